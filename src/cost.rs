@@ -1,0 +1,247 @@
+//! The secondary task `J₂` on the planned trajectory (the design's replacement for
+//! eq. 32), and the paper's potential for comparison.
+//!
+//! Both costs are sums over the planned samples `j = 1..N` of a term of the planned
+//! end-effector position `x(j)` (the position rows of `z_ff`, eq. 27), so their gradient
+//! with respect to the planned positions is computed sample by sample and pulled back
+//! to the input by `Gᵀ` (see [`crate::planner`]).
+//!
+//! **Whole arm** (`cost = "whole_arm"`, the default): `x(j)` maps to joint angles by
+//! closed-form inverse kinematics on the start's elbow branch, and every link–obstacle
+//! pair whose exact signed clearance `d` is below the margin `δ` adds
+//!
+//! ```text
+//! φ(d) = ½ (δ − d)²,   ∇ₓφ = −(δ − d) J⁻ᵀ ∂d/∂q,   ∂d/∂q = −nᵀ J_p(q)
+//! ```
+//!
+//! (witness point and normal from parry, see [`crate::clearance`]). The cost is zero,
+//! and the plan left alone, once every sample clears every obstacle by `δ`.
+//!
+//! **Paper** (`cost = "paper"`): eq. (32) is garbled in print. It is read here, as
+//! ERRATA describes it, as a bounded, flat-topped bump around each obstacle's centre `μ`
+//! acting on the end-effector only:
+//!
+//! ```text
+//! φ(r) = 1/(σ√(2π)) · exp(−½ (r/ρ)¹⁰),   r = ‖x(j) − μ‖,   ρ = R + σ,
+//! ```
+//!
+//! with `R` the obstacle's bounding radius and `σ = 2 cm` the width of its edge. The
+//! printed `1/r` factor is dropped (it is singular at the centre).
+
+use crate::arm::{ElbowBranch, Robot};
+use crate::clearance::ArmClearance;
+use crate::obstacle::Obstacle;
+use nalgebra::{Point2, Vector2};
+
+/// Which obstacle cost the planner minimises.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum CostKind {
+    /// Exact whole-arm clearance below a margin, quadratic penalty (default).
+    WholeArm,
+    /// The paper's super-Gaussian potential on the end-effector (eq. 32, read as above).
+    Paper,
+}
+
+impl CostKind {
+    /// The name used in scenario files.
+    pub fn name(&self) -> &'static str {
+        match self {
+            CostKind::WholeArm => "whole_arm",
+            CostKind::Paper => "paper",
+        }
+    }
+}
+
+/// The obstacle cost over a planned trajectory, with its per-sample working memory.
+#[derive(Clone, Debug)]
+pub struct ObstacleCost {
+    kind: CostKind,
+    margin: f64,
+    sigma: f64,
+    clearance: ArmClearance,
+    centers: Vec<(Point2<f64>, f64)>,
+    branch: ElbowBranch,
+    q0: Vector2<f64>,
+    /// Joint angles of each planned sample `j = 0..N` from the last evaluation.
+    q: Vec<Vector2<f64>>,
+    /// Samples whose planned position was out of reach in the last evaluation.
+    unreachable: usize,
+}
+
+impl ObstacleCost {
+    /// A cost for `samples` = N planned samples of an arm starting at `q0`.
+    ///
+    /// `margin` (m) is the clearance below which the whole-arm cost acts; `sigma` (m)
+    /// the edge width of the paper's potential.
+    pub fn new(
+        kind: CostKind,
+        margin: f64,
+        sigma: f64,
+        clearance: ArmClearance,
+        obstacles: &[Obstacle],
+        q0: Vector2<f64>,
+        samples: usize,
+    ) -> Self {
+        let centers = obstacles
+            .iter()
+            .map(|o| (o.center(), o.bounding_radius() + sigma))
+            .collect();
+        Self {
+            kind,
+            margin,
+            sigma,
+            clearance,
+            centers,
+            branch: ElbowBranch::of(&q0),
+            q0,
+            q: vec![q0; samples + 1],
+            unreachable: 0,
+        }
+    }
+
+    /// The kind of cost.
+    pub fn kind(&self) -> CostKind {
+        self.kind
+    }
+
+    /// The clearance margin `δ`, in m.
+    pub fn margin(&self) -> f64 {
+        self.margin
+    }
+
+    /// The clearance queries this cost uses.
+    pub fn clearance(&self) -> &ArmClearance {
+        &self.clearance
+    }
+
+    /// Joint angles of planned sample `j` (0 = start) from the last evaluation.
+    pub fn planned_q(&self, j: usize) -> Vector2<f64> {
+        self.q[j]
+    }
+
+    /// Planned samples that were out of the arm's reach in the last evaluation.
+    pub fn unreachable_samples(&self) -> usize {
+        self.unreachable
+    }
+
+    /// `J₂` of the planned states `z` (`p·N` entries, layout of
+    /// [`crate::lifted::LiftedModel`], two axes) and its gradient with respect to them,
+    /// written into `grad` (same layout; velocity entries are zero). Allocates nothing.
+    pub fn evaluate(&mut self, z: &[f64], grad: &mut [f64]) -> f64 {
+        const P: usize = 4;
+        let robot = *self.clearance.robot();
+        let samples = z.len() / P;
+        let mut total = 0.0;
+        let mut q_prev = self.q0;
+        self.unreachable = 0;
+        grad.iter_mut().for_each(|g| *g = 0.0);
+        for j in 0..samples {
+            let x = Point2::new(z[j * P], z[j * P + 1]);
+            let (cost, g) = match self.kind {
+                CostKind::WholeArm => match robot.inverse_kinematics(&x, self.branch, q_prev[0]) {
+                    Some(q) => {
+                        q_prev = q;
+                        self.q[j + 1] = q;
+                        self.whole_arm(&robot, &q)
+                    }
+                    None => {
+                        self.unreachable += 1;
+                        (0.0, Vector2::zeros())
+                    }
+                },
+                CostKind::Paper => self.paper(&x),
+            };
+            total += cost;
+            grad[j * P] = g.x;
+            grad[j * P + 1] = g.y;
+        }
+        total
+    }
+
+    fn whole_arm(&self, robot: &Robot, q: &Vector2<f64>) -> (f64, Vector2<f64>) {
+        let delta = self.margin;
+        let mut cost = 0.0;
+        let mut grad_q = Vector2::zeros();
+        self.clearance.for_each_pair_within(q, delta, |p| {
+            let gap = delta - p.distance;
+            cost += 0.5 * gap * gap;
+            grad_q -= gap * self.clearance.gradient(p, q);
+        });
+        if cost == 0.0 {
+            return (0.0, Vector2::zeros());
+        }
+        // ∇ₓ = J⁻ᵀ ∇_q; at a singular Jacobian the sample contributes no gradient.
+        let grad_x = robot
+            .jacobian(q)
+            .transpose()
+            .lu()
+            .solve(&grad_q)
+            .unwrap_or_else(Vector2::zeros);
+        (cost, grad_x)
+    }
+
+    fn paper(&self, x: &Point2<f64>) -> (f64, Vector2<f64>) {
+        let norm = 1.0 / (self.sigma * (2.0 * std::f64::consts::PI).sqrt());
+        let mut cost = 0.0;
+        let mut grad = Vector2::zeros();
+        for (mu, rho) in &self.centers {
+            let d = x - mu;
+            let r = d.norm();
+            let s = r / rho;
+            let phi = norm * (-0.5 * s.powi(10)).exp();
+            cost += phi;
+            if r > 0.0 {
+                // dφ/dr = −5 φ r⁹ / ρ¹⁰
+                grad += (-5.0 * phi * s.powi(9) / rho) * (d / r);
+            }
+        }
+        (cost, grad)
+    }
+
+    /// A bound on the curvature (Lipschitz constant of the gradient) of one sample's
+    /// term with respect to the planned position, used for the step size of eq. (25).
+    ///
+    /// Whole arm: within the margin, `|φ''|∇ₓd|² + φ'∇ₓ²d| ≤ κ² (1 + δ/ρ)`, where `κ ≥ 1`
+    /// bounds how fast any point of the arm moves per unit of tip motion at the given
+    /// configurations (`σ̄(J_elbow J⁻¹)`: a link point moves as a convex combination of
+    /// base, elbow and tip) and `ρ` is the smallest radius of curvature of the clearance
+    /// (the smaller link radius: the capsule rounds every corner of the obstacle by at
+    /// least that much). The bound holds where `0 ≤ d ≤ δ`; deeper inside an obstacle
+    /// steps may be larger than it allows, which only moves the plan out faster. Paper: the largest second
+    /// derivative of `φ` sampled finely over `r ∈ (0, 2ρ]`, times the obstacle count.
+    pub fn curvature_bound(&self, configurations: &[Vector2<f64>]) -> f64 {
+        match self.kind {
+            CostKind::WholeArm => {
+                let robot = self.clearance.robot();
+                let mut kappa: f64 = 1.0;
+                for q in configurations {
+                    let j = robot.jacobian(q);
+                    let je = robot.point_jacobian(0, &robot.elbow(q), q);
+                    if let Some(j_inv) = j.try_inverse() {
+                        let gain = (je * j_inv).singular_values().max();
+                        kappa = kappa.max(gain);
+                    }
+                }
+                let r_link = robot.links[0].radius.min(robot.links[1].radius);
+                let rho = r_link.max(1e-6);
+                kappa * kappa * (1.0 + self.margin / rho)
+            }
+            CostKind::Paper => {
+                let norm = 1.0 / (self.sigma * (2.0 * std::f64::consts::PI).sqrt());
+                let mut worst: f64 = 0.0;
+                for (_, rho) in &self.centers {
+                    let steps = 4000;
+                    for k in 1..=steps {
+                        let r = 2.0 * rho * k as f64 / steps as f64;
+                        let s = r / rho;
+                        let phi = norm * (-0.5 * s.powi(10)).exp();
+                        let d1 = -5.0 * phi * s.powi(9) / rho;
+                        let d2 = phi * (25.0 * s.powi(18) - 45.0 * s.powi(8)) / (rho * rho);
+                        worst = worst.max(d2.abs()).max((d1 / r).abs());
+                    }
+                }
+                worst * self.centers.len().max(1) as f64
+            }
+        }
+    }
+}

@@ -1,0 +1,324 @@
+//! One closed-loop run of a scenario: planner, controller and engine, sample by sample.
+//!
+//! Set-up builds the task (and detects a blocked target), the planner and the
+//! controller, and runs the learning iterations allowed before motion. Then, for each
+//! control sample `j = 0..N`, it measures the engine state, asks the controller for the
+//! torque, records a [`Row`], and steps the engine once (`dt = h`).
+//!
+//! **Blocked target.** When the arm at the target would clear some obstacle by less
+//! than the margin, the target cannot be reached without touching or grazing it. The run
+//! then reports [`Outcome::Blocked`] and plans instead to come to rest at the last point
+//! of the straight start–target line, walked from the start, where the arm still clears
+//! the blocking obstacles by twice the margin (the paper's Fig. 1f).
+
+use crate::arm::{ElbowBranch, Robot};
+use crate::clearance::ArmClearance;
+use crate::controller::Controller;
+use crate::cost::ObstacleCost;
+use crate::engine::{Engine, EngineError};
+use crate::lifted::LiftedModel;
+use crate::planner::Planner;
+use crate::scenario::Scenario;
+use nalgebra::{Point2, Vector2};
+use std::fmt;
+
+/// How a run ended.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Outcome {
+    /// At the target within the position tolerance and at rest at `T`.
+    Reached,
+    /// The target lies in an obstacle (with the arm's radius and the margin); the arm
+    /// stopped short of it.
+    Blocked,
+    /// Neither: the final error or speed is above its tolerance.
+    Missed,
+}
+
+impl Outcome {
+    /// The word used in the console table and `summary.json`.
+    pub fn name(&self) -> &'static str {
+        match self {
+            Outcome::Reached => "reached",
+            Outcome::Blocked => "blocked",
+            Outcome::Missed => "missed",
+        }
+    }
+}
+
+/// One control sample of a run (one CSV row), SI units.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Row {
+    /// Time, in s.
+    pub t: f64,
+    /// Joint angles, in rad.
+    pub q: Vector2<f64>,
+    /// Joint velocities, in rad/s.
+    pub qd: Vector2<f64>,
+    /// Torque applied over the step that starts here, in N·m.
+    pub tau: Vector2<f64>,
+    /// End-effector position, in m.
+    pub x: Point2<f64>,
+    /// End-effector velocity, in m/s.
+    pub v: Vector2<f64>,
+    /// Planned position in use, in m.
+    pub x_plan: Point2<f64>,
+    /// Planned velocity in use, in m/s.
+    pub v_plan: Vector2<f64>,
+    /// Task-space command `ν`, in m/s².
+    pub a_cmd: Vector2<f64>,
+    /// Exact minimum arm–obstacle distance of the engine state, in m (∞ without obstacles).
+    pub clearance: f64,
+    /// Rapier's narrow phase held an arm–obstacle contact point with distance ≤ 0.
+    pub contact: bool,
+}
+
+/// Why a target is blocked, and where the arm stops instead.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Blocked {
+    /// The obstacle that blocks the target.
+    pub obstacle: usize,
+    /// The arm's clearance to it at the target, in m.
+    pub clearance_at_target: f64,
+    /// Where the arm comes to rest instead, in m.
+    pub stop: Point2<f64>,
+}
+
+/// The result of one run.
+#[derive(Clone, Debug)]
+pub struct Episode {
+    /// The scenario that was run.
+    pub scenario: Scenario,
+    /// One row per control sample `j = 0..=N`.
+    pub rows: Vec<Row>,
+    /// How the run ended.
+    pub outcome: Outcome,
+    /// Set when the target was blocked.
+    pub blocked: Option<Blocked>,
+    /// The point the run aimed to be at rest at, at `T`, in m.
+    pub goal: Point2<f64>,
+    /// Distance from the final position to the target, in m.
+    pub final_error: f64,
+    /// Distance from the final position to the goal (the stop point when blocked), in m.
+    pub goal_error: f64,
+    /// Final end-effector speed, in m/s.
+    pub final_speed: f64,
+    /// Smallest clearance over the run, in m.
+    pub min_clearance: f64,
+    /// Number of rows with an engine contact.
+    pub contact_steps: usize,
+    /// Largest |torque| of either joint over the run, in N·m.
+    pub peak_torque: f64,
+    /// Largest distance between the planned and the actual position, in m.
+    pub peak_tracking_error: f64,
+    /// Learning iterations before motion.
+    pub pre_iterations: usize,
+    /// Learning iterations in all.
+    pub iterations: usize,
+    /// The gradient step `α` used (eq. 25).
+    pub step_size: f64,
+    /// Smallest whole-arm clearance of the final plan, over its samples, in m.
+    pub plan_min_clearance: f64,
+    /// The plan as it stood when motion started: positions of samples `0..=N`, in m.
+    pub initial_plan: Vec<Point2<f64>>,
+}
+
+/// A run that could not be set up.
+#[derive(Debug)]
+#[non_exhaustive]
+pub enum EpisodeError {
+    /// The engine could not be built.
+    Engine(EngineError),
+    /// The geometry or task is unusable (already caught by scenario validation).
+    Setup(String),
+}
+
+impl fmt::Display for EpisodeError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            EpisodeError::Engine(e) => write!(f, "engine: {e}"),
+            EpisodeError::Setup(s) => write!(f, "{s}"),
+        }
+    }
+}
+
+impl std::error::Error for EpisodeError {}
+
+/// Finds whether the target is blocked and, if so, where to stop instead.
+pub fn blocked_target(scenario: &Scenario, clearance: &ArmClearance) -> Option<Blocked> {
+    let robot = clearance.robot();
+    let branch = ElbowBranch::of(&scenario.start_q);
+    let start = scenario.start_position();
+    let q_at = |x: &Point2<f64>| robot.inverse_kinematics(x, branch, scenario.start_q[0]);
+    let qt = q_at(&scenario.target)?;
+    let mut blocking: Option<(usize, f64)> = None;
+    clearance.for_each_pair_within(&qt, scenario.margin, |p| {
+        if blocking.is_none_or(|(_, d)| p.distance < d) {
+            blocking = Some((p.obstacle, p.distance));
+        }
+    });
+    let (obstacle, clearance_at_target) = blocking?;
+    // Walk the straight line from the start in 0.5 mm steps; stop before the first point
+    // where the blocking obstacle comes within twice the margin.
+    let chord = scenario.target - start;
+    let steps = (chord.norm() / 5e-4).ceil().max(1.0) as usize;
+    let mut stop = start;
+    for k in 1..=steps {
+        let x = start + chord * (k as f64 / steps as f64);
+        let clear = q_at(&x).and_then(|q| {
+            [0, 1]
+                .iter()
+                .filter_map(|&i| clearance.pair(i, obstacle, &q, 2.0 * scenario.margin))
+                .map(|p| p.distance)
+                .reduce(f64::min)
+        });
+        if clear.is_some() {
+            break;
+        }
+        stop = x;
+    }
+    Some(Blocked {
+        obstacle,
+        clearance_at_target,
+        stop,
+    })
+}
+
+/// Builds the controller of a scenario (planner set up, no iteration run yet), and the
+/// blocked-target decision it was built for.
+pub fn build_controller(
+    scenario: &Scenario,
+) -> Result<(Controller, Option<Blocked>, Point2<f64>), EpisodeError> {
+    let estimate = scenario.estimate();
+    let clearance = ArmClearance::new(&estimate, &scenario.obstacles)
+        .map_err(|e| EpisodeError::Setup(e.to_string()))?;
+    let blocked = blocked_target(scenario, &clearance);
+    let goal = blocked.as_ref().map_or(scenario.target, |b| b.stop);
+    let task = scenario
+        .task_to(&goal)
+        .map_err(|e| EpisodeError::Setup(e.to_string()))?;
+    let model = LiftedModel::new(scenario.dt, scenario.samples, 2);
+    let cost = ObstacleCost::new(
+        scenario.cost,
+        scenario.margin,
+        scenario.paper_sigma,
+        clearance,
+        &scenario.obstacles,
+        scenario.start_q,
+        scenario.samples,
+    );
+    let start = estimate.tip(&scenario.start_q);
+    let z0 = [start.x, start.y, 0.0, 0.0];
+    let planner = Planner::new(model, &task, cost, z0, scenario.step_scale)
+        .map_err(|e| EpisodeError::Setup(e.to_string()))?;
+    let controller = Controller::new(planner, estimate, scenario.gravity, scenario.controller);
+    Ok((controller, blocked, goal))
+}
+
+/// Runs a scenario in the engine, end to end.
+pub fn run(scenario: &Scenario) -> Result<Episode, EpisodeError> {
+    let (mut controller, blocked, goal) = build_controller(scenario)?;
+    let truth: Robot = scenario.robot;
+    let geometry = ArmClearance::new(&truth, &scenario.obstacles)
+        .map_err(|e| EpisodeError::Setup(e.to_string()))?;
+    let mut engine = Engine::new(
+        &truth,
+        &scenario.obstacles,
+        scenario.start_q,
+        scenario.dt,
+        scenario.gravity,
+    )
+    .map_err(EpisodeError::Engine)?;
+
+    let pre_iterations = controller.prepare();
+    let initial_plan = (0..=scenario.samples)
+        .map(|j| controller.planner().state(j).0)
+        .collect();
+
+    let n = scenario.samples;
+    let mut rows = Vec::with_capacity(n + 1);
+    for j in 0..=n {
+        let (q, qd) = (engine.q(), engine.qd());
+        let cmd = controller.step(j, &q, &qd);
+        rows.push(Row {
+            t: j as f64 * scenario.dt,
+            q,
+            qd,
+            tau: cmd.torque,
+            x: truth.tip(&q),
+            v: truth.jacobian(&q) * qd,
+            x_plan: cmd.planned_position,
+            v_plan: cmd.planned_velocity,
+            a_cmd: cmd.acceleration,
+            clearance: geometry.min_distance(&q),
+            contact: false,
+        });
+        // Rapier's narrow phase runs at the start of a step on the poses it starts from,
+        // so the contact state of row j is known after the step that leaves it. The step
+        // after the last row only serves that check.
+        engine.step(&cmd.torque);
+        rows[j].contact = engine.in_contact();
+    }
+    Ok(summarise(
+        scenario,
+        rows,
+        blocked,
+        goal,
+        &controller,
+        pre_iterations,
+        initial_plan,
+    ))
+}
+
+fn summarise(
+    scenario: &Scenario,
+    rows: Vec<Row>,
+    blocked: Option<Blocked>,
+    goal: Point2<f64>,
+    controller: &Controller,
+    pre_iterations: usize,
+    initial_plan: Vec<Point2<f64>>,
+) -> Episode {
+    let last = rows[rows.len() - 1];
+    let final_error = (last.x - scenario.target).norm();
+    let goal_error = (last.x - goal).norm();
+    let final_speed = last.v.norm();
+    let at_rest = final_speed <= scenario.speed_tolerance;
+    let outcome = if blocked.is_some() {
+        Outcome::Blocked
+    } else if final_error <= scenario.position_tolerance && at_rest {
+        Outcome::Reached
+    } else {
+        Outcome::Missed
+    };
+    let planner = controller.planner();
+    let clearance = planner.cost().clearance();
+    let plan_min_clearance = (0..=scenario.samples)
+        .map(|j| planner.cost().planned_q(j))
+        .map(|q| clearance.min_distance(&q))
+        .fold(f64::INFINITY, f64::min);
+    Episode {
+        outcome,
+        final_error,
+        goal_error,
+        final_speed,
+        min_clearance: rows
+            .iter()
+            .map(|r| r.clearance)
+            .fold(f64::INFINITY, f64::min),
+        contact_steps: rows.iter().filter(|r| r.contact).count(),
+        peak_torque: rows.iter().map(|r| r.tau.amax()).fold(0.0, f64::max),
+        peak_tracking_error: rows
+            .iter()
+            .map(|r| (r.x - r.x_plan).norm())
+            .fold(0.0, f64::max),
+        pre_iterations,
+        iterations: planner.iterations(),
+        step_size: planner.step_size(),
+        plan_min_clearance,
+        initial_plan,
+        scenario: scenario.clone(),
+        rows,
+        blocked,
+        goal,
+    }
+}
