@@ -1,24 +1,179 @@
-//! The `trajred` command line: runs scenarios and writes their outputs.
-fn main() {
-    let mut runs = Vec::new();
-    for (name, _) in trajred::scenario::BUILT_IN {
-        let s = trajred::scenario::Scenario::built_in(name)
-            .unwrap()
-            .unwrap();
-        let t = std::time::Instant::now();
-        let e = trajred::episode::run(&s).unwrap();
-        runs.push((e, t.elapsed().as_secs_f64()));
+//! The `trajred` command line. See `trajred --help`.
+//!
+//! Bad input ends with one line on standard error and exit status 2; nothing is written
+//! for a run that fails, and every file is written under a temporary name and renamed
+//! when complete.
+
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+use std::time::Instant;
+use trajred::episode::{self, Episode};
+use trajred::output;
+use trajred::scenario::{Scenario, BUILT_IN};
+
+const HELP: &str = "\
+trajred: trajectory redundancy on a Rapier-simulated two-link arm
+
+USAGE:
+    trajred [--out DIR]                 run every built-in scenario
+    trajred run FILE... [--out DIR]     run scenario files (TOML)
+    trajred list                        list the built-in scenarios
+    trajred show NAME                   print a built-in scenario file (a template)
+    trajred help                        this text
+
+Outputs (into DIR, default `out`): one CSV per scenario, summary.json, paths.svg
+(one panel per scenario) and, for the built-in run, fig1.svg (the paper's Fig. 1).
+";
+
+/// A command-line failure: the message, and the exit status.
+struct Failure(String, u8);
+
+fn usage(msg: impl Into<String>) -> Failure {
+    Failure(format!("{} (see `trajred help`)", msg.into()), 2)
+}
+
+fn main() -> ExitCode {
+    let args: Vec<String> = std::env::args().skip(1).collect();
+    match dispatch(&args) {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(Failure(msg, code)) => {
+            eprintln!("trajred: error: {msg}");
+            ExitCode::from(code)
+        }
     }
+}
+
+fn dispatch(args: &[String]) -> Result<(), Failure> {
+    match args.first().map(String::as_str) {
+        None => run_built_in(&[]),
+        Some(a) if a.starts_with("--") && a != "--help" => run_built_in(args),
+        Some("help" | "--help" | "-h") => {
+            print!("{HELP}");
+            Ok(())
+        }
+        Some("run") => run_files(&args[1..]),
+        Some("list") => {
+            for (name, text) in BUILT_IN {
+                let s = Scenario::from_toml(name, text).map_err(|e| Failure(e.to_string(), 1))?;
+                println!("{name:<8} {}", s.description);
+            }
+            Ok(())
+        }
+        Some("show") => {
+            let name = args
+                .get(1)
+                .ok_or_else(|| usage("`show` needs a scenario name"))?;
+            let (_, text) = BUILT_IN
+                .iter()
+                .find(|(n, _)| n == name)
+                .ok_or_else(|| usage(format!("no built-in scenario `{name}`")))?;
+            print!("{text}");
+            Ok(())
+        }
+        Some(other) => Err(usage(format!("unknown command `{other}`"))),
+    }
+}
+
+/// Splits `--out DIR` from the other arguments.
+fn out_dir(args: &[String]) -> Result<(PathBuf, Vec<String>), Failure> {
+    let mut out = PathBuf::from("out");
+    let mut rest = Vec::new();
+    let mut it = args.iter();
+    while let Some(a) = it.next() {
+        match a.as_str() {
+            "--out" => {
+                out = PathBuf::from(
+                    it.next()
+                        .ok_or_else(|| usage("`--out` needs a directory"))?,
+                )
+            }
+            s if s.starts_with("--") => return Err(usage(format!("unknown option `{s}`"))),
+            s => rest.push(s.to_string()),
+        }
+    }
+    Ok((out, rest))
+}
+
+fn run_built_in(args: &[String]) -> Result<(), Failure> {
+    let (out, rest) = out_dir(args)?;
+    if let Some(extra) = rest.first() {
+        return Err(usage(format!("unexpected argument `{extra}`")));
+    }
+    let scenarios = BUILT_IN
+        .iter()
+        .map(|(n, t)| Scenario::from_toml(&format!("assets/{n}.toml"), t))
+        .collect::<Result<Vec<_>, _>>()
+        .map_err(|e| Failure(e.to_string(), 1))?;
+    run_and_write(&scenarios, &out, true)
+}
+
+fn run_files(args: &[String]) -> Result<(), Failure> {
+    let (out, files) = out_dir(args)?;
+    if files.is_empty() {
+        return Err(usage("`run` needs at least one scenario file"));
+    }
+    let mut scenarios = Vec::new();
+    for f in &files {
+        let text = std::fs::read_to_string(f)
+            .map_err(|e| Failure(format!("{f}: cannot read the file: {e}"), 2))?;
+        scenarios.push(Scenario::from_toml(f, &text).map_err(|e| Failure(e.to_string(), 2))?);
+    }
+    for (i, s) in scenarios.iter().enumerate() {
+        if scenarios[..i].iter().any(|o| o.name == s.name) {
+            return Err(Failure(
+                format!(
+                    "{}: name: \"{}\" is used by an earlier file; names must differ (they name the output files)",
+                    files[i], s.name
+                ),
+                2,
+            ));
+        }
+    }
+    run_and_write(&scenarios, &out, false)
+}
+
+fn run_and_write(scenarios: &[Scenario], out: &Path, built_in: bool) -> Result<(), Failure> {
+    let mut runs: Vec<(Episode, f64)> = Vec::with_capacity(scenarios.len());
+    for s in scenarios {
+        let start = Instant::now();
+        let e = episode::run(s).map_err(|e| Failure(format!("{}: {e}", s.name), 1))?;
+        runs.push((e, start.elapsed().as_secs_f64()));
+    }
+    print!("{}", output::table::render(&runs));
+
+    // Render everything first, then write: a failure leaves no partial set of files.
+    let mut files: Vec<(String, String)> = Vec::new();
+    let mut listed = Vec::new();
     for (e, _) in &runs {
-        println!(
-            "{} pre={} step={:e} plan_min={:.4} peak_track={:.5} goal_err={:.5}",
-            e.scenario.name,
-            e.pre_iterations,
-            e.step_size,
-            e.plan_min_clearance,
-            e.peak_tracking_error,
-            e.goal_error
-        );
+        let csv = format!("{}.csv", e.scenario.name);
+        files.push((csv.clone(), output::csv::render(e)));
+        listed.push((e, csv));
     }
-    print!("{}", trajred::output::table::render(&runs));
+    files.push(("summary.json".into(), output::json::summary(&listed)));
+    let episodes: Vec<&Episode> = runs.iter().map(|(e, _)| e).collect();
+    files.push(("paths.svg".into(), output::svg::figure(&episodes, None)));
+    if built_in {
+        let fig1: Vec<&Episode> = episodes
+            .iter()
+            .copied()
+            .filter(|e| e.scenario.name.starts_with("fig1"))
+            .collect();
+        files.push((
+            "fig1.svg".into(),
+            output::svg::figure(&fig1, Some("Fig. 1: end-effector paths around a 5 cm ball")),
+        ));
+    }
+    std::fs::create_dir_all(out).map_err(|e| {
+        Failure(
+            format!("{}: cannot create the folder: {e}", out.display()),
+            1,
+        )
+    })?;
+    for (name, text) in &files {
+        let path = out.join(name);
+        output::write_atomic(&path, text.as_bytes())
+            .map_err(|e| Failure(format!("{}: cannot write: {e}", path.display()), 1))?;
+    }
+    println!("wrote {} files to {}", files.len(), out.display());
+    Ok(())
 }
