@@ -15,13 +15,19 @@
 //! with `J_p` the Jacobian of the link point (see [`crate::arm::Robot::point_jacobian`]).
 //! A cheap bounding-disc test skips the exact query for pairs that are certainly
 //! farther apart than the distance asked for.
+//!
+//! The query runs on the *cores* of the shapes: each link's axis segment, and each
+//! obstacle with a capsule reduced to its axis segment; the radii are subtracted
+//! afterwards. Between polytopes (segments, rectangles, polygons) and points, parry's
+//! GJK ends on an exact simplex, so distances and witness points are exact to round-off
+//! instead of to GJK's tolerance on rounded shapes.
 
 use crate::arm::Robot;
 use crate::obstacle::{to_parry, Obstacle};
 use nalgebra::{Point2, Vector2};
 use parry2d::math::{Pose, Vector};
 use parry2d::query;
-use parry2d::shape::{Capsule, SharedShape};
+use parry2d::shape::{Segment, SharedShape};
 
 /// Signed distance between one arm link and one obstacle, with its witness data.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -60,7 +66,10 @@ impl std::error::Error for GeometryError {}
 #[derive(Clone)]
 struct ObstacleShape {
     pose: Pose,
+    /// The obstacle less `inflate`: a capsule's axis segment, otherwise the shape itself.
     shape: SharedShape,
+    /// Radius added back to the core's distance, in m.
+    inflate: f64,
     center: Point2<f64>,
     bounding_radius: f64,
 }
@@ -69,7 +78,7 @@ struct ObstacleShape {
 #[derive(Clone)]
 pub struct ArmClearance {
     robot: Robot,
-    links: [Capsule; 2],
+    links: [Segment; 2],
     obstacles: Vec<ObstacleShape>,
 }
 
@@ -88,18 +97,27 @@ const FAR: f64 = 1.0e3;
 impl ArmClearance {
     /// Builds the link capsules of `robot` and the parry shapes of `obstacles`.
     pub fn new(robot: &Robot, obstacles: &[Obstacle]) -> Result<Self, GeometryError> {
-        let links = [0, 1].map(|i| {
-            let l = robot.links[i];
-            Capsule::new(Vector::ZERO, Vector::new(l.length, 0.0), l.radius)
-        });
+        let links =
+            [0, 1].map(|i| Segment::new(Vector::ZERO, Vector::new(robot.links[i].length, 0.0)));
         let obstacles = obstacles
             .iter()
             .enumerate()
             .map(|(k, o)| {
-                let (pose, shape) = o.parry_shape().ok_or(GeometryError { obstacle: k })?;
+                let (pose, shape, inflate) = match o {
+                    Obstacle::Capsule { a, b, radius } => (
+                        Pose::IDENTITY,
+                        SharedShape::segment(to_parry(a), to_parry(b)),
+                        *radius,
+                    ),
+                    _ => {
+                        let (pose, shape) = o.parry_shape().ok_or(GeometryError { obstacle: k })?;
+                        (pose, shape, 0.0)
+                    }
+                };
                 Ok(ObstacleShape {
                     pose,
                     shape,
+                    inflate,
                     center: o.center(),
                     bounding_radius: o.bounding_radius(),
                 })
@@ -145,15 +163,24 @@ impl ArmClearance {
         let (a, _) = self.robot.link_segment(i, q);
         let pose = Pose::new(to_parry(&a), self.robot.link_angle(i, q));
         let o = &self.obstacles[k];
-        let c = query::contact(&pose, &self.links[i], &o.pose, o.shape.as_ref(), within)
-            .ok()
-            .flatten()?;
+        let radii = self.robot.links[i].radius + o.inflate;
+        let c = query::contact(
+            &pose,
+            &self.links[i],
+            &o.pose,
+            o.shape.as_ref(),
+            within + radii,
+        )
+        .ok()
+        .flatten()?;
+        let normal = Vector2::new(c.normal1.x, c.normal1.y);
+        let on_axis = Point2::new(c.point1.x, c.point1.y);
         Some(PairClearance {
             link: i,
             obstacle: k,
-            distance: c.dist,
-            link_point: Point2::new(c.point1.x, c.point1.y),
-            normal: Vector2::new(c.normal1.x, c.normal1.y),
+            distance: c.dist - radii,
+            link_point: on_axis + self.robot.links[i].radius * normal,
+            normal,
         })
     }
 

@@ -1,0 +1,166 @@
+//! The command line: the default run writes its files; bad input exits 2 with one line
+//! and writes nothing.
+
+use std::path::PathBuf;
+use std::process::Command;
+
+fn bin() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_trajred"))
+}
+
+/// A fresh, empty scratch folder under the target directory.
+fn scratch(name: &str) -> PathBuf {
+    let dir = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join(name);
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+#[test]
+fn the_default_run_writes_every_output_and_is_deterministic() {
+    let dir = scratch("cli-default");
+    let out = dir.join("out");
+    let status = bin()
+        .current_dir(&dir)
+        .args(["--out", "out"])
+        .output()
+        .unwrap();
+    assert!(
+        status.status.success(),
+        "{}",
+        String::from_utf8_lossy(&status.stderr)
+    );
+    let table = String::from_utf8(status.stdout).unwrap();
+    for name in ["free", "fig1a", "fig1b", "fig1c", "fig1d", "fig1e", "fig1f"] {
+        assert!(
+            table.lines().any(|l| l.starts_with(name)),
+            "{name} row missing"
+        );
+        let csv = std::fs::read_to_string(out.join(format!("{name}.csv"))).unwrap();
+        let header = csv.lines().next().unwrap();
+        assert!(header.starts_with(
+            "t,q1,q2,dq1,dq2,tau1,tau2,x,y,vx,vy,x_plan,y_plan,vx_plan,vy_plan,ax_cmd,ay_cmd,clearance,contact"
+        ));
+        assert_eq!(
+            csv.lines().count(),
+            1 + 601,
+            "{name}: one row per sample j = 0..N"
+        );
+    }
+    let summary = std::fs::read_to_string(out.join("summary.json")).unwrap();
+    for key in [
+        "\"scenarios\"",
+        "\"outcome\"",
+        "\"final_error_m\"",
+        "\"final_speed_mps\"",
+        "\"min_clearance_m\"",
+        "\"contact_steps\"",
+        "\"csv\"",
+        "\"dt_s\"",
+        "\"duration_s\"",
+        "\"gravity_mps2\"",
+        "\"start_q_rad\"",
+        "\"target_m\"",
+        "\"robot\"",
+        "\"base_m\"",
+        "\"links\"",
+        "\"length_m\"",
+        "\"com_m\"",
+        "\"mass_kg\"",
+        "\"inertia_kgm2\"",
+        "\"radius_m\"",
+        "\"obstacles\"",
+        "\"shape\"",
+        "\"center_m\"",
+    ] {
+        assert!(summary.contains(key), "summary.json lacks {key}");
+    }
+    assert!(summary.contains("\"outcome\": \"blocked\""));
+    let fig = std::fs::read_to_string(out.join("fig1.svg")).unwrap();
+    assert!(fig.starts_with("<svg") && fig.matches("<clipPath").count() == 6);
+
+    // Same input, same bytes.
+    let again = dir.join("again");
+    assert!(bin()
+        .current_dir(&dir)
+        .args(["--out", "again"])
+        .status()
+        .unwrap()
+        .success());
+    for f in ["fig1c.csv", "summary.json", "fig1.svg", "paths.svg"] {
+        assert_eq!(
+            std::fs::read(out.join(f)).unwrap(),
+            std::fs::read(again.join(f)).unwrap(),
+            "{f} differs between runs"
+        );
+    }
+}
+
+#[test]
+fn a_bad_scenario_file_exits_2_with_one_line_and_writes_nothing() {
+    let dir = scratch("cli-bad");
+    let cases = [
+        ("unknown.toml", "[target]\noffset_m = [0.25, 0.0]\nbogus_key = 1\n", "target.bogus_key"),
+        ("radius.toml", "[target]\noffset_m = [0.25, 0.0]\n[[obstacles]]\nshape = \"ball\"\ncenter_m = [0.0, 3.0]\nradius_m = -1\n", "obstacles[0].radius_m"),
+        ("syntax.toml", "[target\n", "line 1"),
+        ("step.toml", "dt_s = 0.0007\n[target]\noffset_m = [0.25, 0.0]\n", "duration_s"),
+    ];
+    for (file, text, key) in cases {
+        std::fs::write(dir.join(file), text).unwrap();
+        let out = bin()
+            .current_dir(&dir)
+            .args(["run", file, "--out", "out"])
+            .output()
+            .unwrap();
+        assert_eq!(out.status.code(), Some(2), "{file}");
+        let err = String::from_utf8(out.stderr).unwrap();
+        assert_eq!(err.lines().count(), 1, "{file}: {err}");
+        assert!(err.contains(file) && err.contains(key), "{file}: {err}");
+        assert!(!dir.join("out").exists(), "{file}: output written");
+    }
+    // A good file followed by a bad one: still nothing written.
+    std::fs::write(dir.join("good.toml"), "[target]\noffset_m = [0.25, 0.0]\n").unwrap();
+    let out = bin()
+        .current_dir(&dir)
+        .args(["run", "good.toml", "unknown.toml", "--out", "out"])
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    assert!(!dir.join("out").exists());
+}
+
+#[test]
+fn unknown_commands_and_options_exit_2() {
+    for args in [
+        &["frobnicate"][..],
+        &["--bogus"],
+        &["run"],
+        &["run", "missing.toml"],
+    ] {
+        let out = bin().args(args).output().unwrap();
+        assert_eq!(out.status.code(), Some(2), "{args:?}");
+        assert_eq!(String::from_utf8(out.stderr).unwrap().lines().count(), 1);
+    }
+}
+
+#[test]
+fn a_user_scenario_runs_like_a_built_in_one() {
+    let dir = scratch("cli-user");
+    let text = "name = \"mine\"\n[target]\noffset_m = [0.0, -0.2]\n\
+                [[obstacles]]\nshape = \"cuboid\"\npath_fraction = 0.5\nhalf_extents_m = [0.03, 0.02]\nangle_rad = 0.3\n";
+    std::fs::write(dir.join("mine.toml"), text).unwrap();
+    let out = bin()
+        .current_dir(&dir)
+        .args(["run", "mine.toml", "--out", "res"])
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let table = String::from_utf8(out.stdout).unwrap();
+    let row = table.lines().find(|l| l.starts_with("mine")).unwrap();
+    assert!(row.contains("reached"), "{row}");
+    assert!(dir.join("res/mine.csv").exists() && dir.join("res/summary.json").exists());
+}
