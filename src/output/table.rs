@@ -6,9 +6,13 @@ use std::fmt::Write;
 /// The table text for runs and their wall times (s).
 pub fn render(runs: &[(Episode, f64)]) -> String {
     let mut out = String::new();
+    let w = runs
+        .iter()
+        .map(|(e, _)| e.scenario.name.len())
+        .fold(12, usize::max);
     let _ = writeln!(
         out,
-        "{:<12} {:<8} {:>10} {:>11} {:>14} {:>8} {:>10} {:>10} {:>9}",
+        "{:<w$} {:<8} {:>10} {:>11} {:>14} {:>8} {:>10} {:>10} {:>9}",
         "scenario",
         "outcome",
         "error mm",
@@ -27,7 +31,7 @@ pub fn render(runs: &[(Episode, f64)]) -> String {
         };
         let _ = writeln!(
             out,
-            "{:<12} {:<8} {:>10.3} {:>11.3} {:>14} {:>8} {:>10.3} {:>10} {:>9.1}",
+            "{:<w$} {:<8} {:>10.3} {:>11.3} {:>14} {:>8} {:>10.3} {:>10} {:>9.1}",
             e.scenario.name,
             e.outcome.name(),
             e.final_error * 1e3,
