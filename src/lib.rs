@@ -9,6 +9,7 @@ pub mod clearance;
 pub mod controller;
 pub mod cost;
 pub mod dense;
+pub mod dynamics;
 pub mod engine;
 pub mod episode;
 pub mod lifted;
