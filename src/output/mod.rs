@@ -1,8 +1,10 @@
 //! Writers for the run's outputs, one per format: CSV rows, `summary.json`, the console
 //! table and the SVG figure. Each turns [`crate::episode::Episode`]s into text; writing
-//! files (atomically, through a temporary name) is [`write_atomic`]'s job.
+//! files (atomically, through a temporary name) is [`write_atomic`]'s job. The writers of
+//! the `trajred dynamics` report are in [`dynamics`].
 
 pub mod csv;
+pub mod dynamics;
 pub mod json;
 pub mod svg;
 pub mod table;
