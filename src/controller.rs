@@ -35,13 +35,16 @@ pub struct ControllerSettings {
 }
 
 impl Default for ControllerSettings {
-    /// The project's defaults: a critically damped feedback pair with a 20 rad/s natural
-    /// frequency (`K_d = 2√K_p`), one iteration per sample, and a plan iterated to
-    /// convergence before motion starts (up to 5000 iterations, 0.1 µm per iteration).
+    /// The project's defaults: a critically damped feedback pair with a 60 rad/s natural
+    /// frequency (`K_d = 2√K_p`; `ω h = 0.06` at 1 kHz), one iteration per sample, and a
+    /// plan iterated to convergence before motion starts (up to 5000 iterations, 0.1 µm
+    /// per iteration). At 60 rad/s a ±20 % error in the estimated masses and inertias
+    /// still ends within 0.5 mm and 1 cm/s of the target (20 rad/s leaves 2.3 mm and
+    /// 4 cm/s on `fig1e`).
     fn default() -> Self {
         Self {
-            kp: 400.0,
-            kd: 40.0,
+            kp: 3600.0,
+            kd: 120.0,
             iterations_per_sample: 1,
             pre_iterations_max: 5000,
             convergence: 1e-7,

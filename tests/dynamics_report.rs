@@ -244,9 +244,9 @@ fn free_motion_energy_has_a_first_order_gain_and_no_upward_drift() {
 
 #[test]
 fn model_mismatch_up_to_20_percent_never_touches() {
-    // Measured: no contact anywhere; final errors 1.6–2.3 mm at ±20 %, 0.6–0.9 mm at
-    // ±10 % (0.16–0.20 mm with the exact model); fig1f stays blocked, ≤ 0.9 mm from its
-    // stop point.
+    // Measured with the default gains (60 rad/s): no contact anywhere; final errors
+    // 0.19–0.37 mm at ±20 %, 0.05–0.25 mm at ±10 %; fig1f stays blocked, ≤ 0.13 mm from
+    // its stop point. Every unblocked run still counts as reached (≤ 1 mm, ≤ 1 cm/s).
     let scenarios = built_in();
     let rows = dynamics::mismatch(&scenarios, &[0.8, 0.9, 1.1, 1.2]).expect("mismatch runs");
     assert_eq!(rows.len(), 7 * 4);
@@ -264,11 +264,11 @@ fn model_mismatch_up_to_20_percent_never_touches() {
         );
         assert_eq!(r.contact_steps, 0, "{r:?}");
         assert!(r.min_clearance > 0.0, "{r:?}");
-        assert!(r.goal_error < 5e-3, "{r:?}");
+        assert!(r.goal_error <= 1e-3, "{r:?}");
         if r.scenario == "fig1f" {
             assert_eq!(r.outcome, Outcome::Blocked);
         } else {
-            assert!(r.final_error < 5e-3, "{r:?}");
+            assert_eq!(r.outcome, Outcome::Reached, "{r:?}");
         }
     }
 }
