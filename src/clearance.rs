@@ -13,15 +13,131 @@
 //! ```
 //!
 //! with `J_p` the Jacobian of the link point (see [`crate::arm::Robot::point_jacobian`]).
-//! A cheap bounding-disc test skips the exact query for pairs that are certainly
-//! farther apart than the distance asked for.
+//!
+//! **Culling.** A cheap bounding-disc test skips the exact query for pairs that are
+//! certainly farther apart than the distance asked for: with `c_k`, `R_k` the centre and
+//! bounding radius of obstacle `k` and `a`–`b` the axis of link `i` (radius `r_i`),
+//!
+//! ```text
+//! d(i, k) ≥ dist(c_k, [a, b]) − R_k − r_i,
+//! ```
+//!
+//! so the pair is skipped when `dist(c_k, [a, b])² > (R_k + r_i + within)²`: a few
+//! multiplications and no square root. Only the pairs that pass reach parry.
+//!
+//! **Arm poses as points.** Every query here needs the arm only as three points: base,
+//! elbow and tip ([`ArmPoints`]). The planner's samples are tip positions, and
+//! [`ArmPoints::from_tip`] finds the elbow from the tip in closed form without any
+//! trigonometric function, so the whole-arm cost never needs joint angles. The links are
+//! handed to parry as capsules in world coordinates (identity pose).
 
-use crate::arm::Robot;
+use crate::arm::{ElbowBranch, Robot};
 use crate::obstacle::{to_parry, Obstacle};
 use nalgebra::{Point2, Vector2};
-use parry2d::math::{Pose, Vector};
+use parry2d::math::Pose;
 use parry2d::query;
 use parry2d::shape::{Capsule, SharedShape};
+
+/// The arm at one configuration as the points its links join: the base, the elbow and
+/// the tip, in m. Link 0 is the segment base–elbow, link 1 elbow–tip.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ArmPoints {
+    /// The base joint.
+    pub base: Point2<f64>,
+    /// The elbow joint.
+    pub elbow: Point2<f64>,
+    /// The end-effector tip.
+    pub tip: Point2<f64>,
+}
+
+impl ArmPoints {
+    /// The points of `robot` at joint angles `q` (forward kinematics).
+    pub fn at(robot: &Robot, q: &Vector2<f64>) -> Self {
+        Self {
+            base: robot.base,
+            elbow: robot.elbow(q),
+            tip: robot.tip(q),
+        }
+    }
+
+    /// The points of `robot` with its tip at `tip` on the elbow `branch`, or `None` when
+    /// `tip` is out of reach: the closed-form inverse kinematics of
+    /// [`Robot::inverse_kinematics`] without its angles. With `r = tip − base`,
+    /// `c₂ = (|r|² − l₁² − l₂²)/(2 l₁ l₂)` and `s₂ = ±√(1 − c₂²)` (the branch's sign),
+    ///
+    /// ```text
+    /// elbow = base + l₁/|r|² · ((l₁ + l₂ c₂) r − l₂ s₂ r⊥),   r⊥ = (−r_y, r_x),
+    /// ```
+    ///
+    /// since the link-1 direction is `r/|r|` turned by `−atan2(l₂ s₂, l₁ + l₂ c₂)` and
+    /// `|(l₁ + l₂ c₂, l₂ s₂)| = |r|`. Reach is decided exactly as the angle form does.
+    ///
+    /// ```
+    /// use nalgebra::Vector2;
+    /// use trajred::arm::{ElbowBranch, Robot};
+    /// use trajred::clearance::ArmPoints;
+    /// let robot = Robot::default();
+    /// let q = Vector2::new(0.4, 1.1);
+    /// let pts = ArmPoints::from_tip(&robot, &robot.tip(&q), ElbowBranch::of(&q)).unwrap();
+    /// assert!((pts.elbow - robot.elbow(&q)).norm() < 1e-14);
+    /// ```
+    #[inline]
+    pub fn from_tip(robot: &Robot, tip: &Point2<f64>, branch: ElbowBranch) -> Option<Self> {
+        let [l1, l2] = [robot.links[0].length, robot.links[1].length];
+        let r = tip - robot.base;
+        let d2 = r.norm_squared();
+        let c2 = (d2 - l1 * l1 - l2 * l2) / (2.0 * l1 * l2);
+        if !(-1.0..=1.0).contains(&c2) {
+            return None;
+        }
+        if d2 <= f64::MIN_POSITIVE {
+            // Tip on the base (l₁ = l₂): every elbow direction fits; take the angle form's.
+            let q = robot.inverse_kinematics(tip, branch, 0.0)?;
+            return Some(Self::at(robot, &q));
+        }
+        let s2 = match branch {
+            ElbowBranch::Positive => (1.0 - c2 * c2).sqrt(),
+            ElbowBranch::Negative => -(1.0 - c2 * c2).sqrt(),
+        };
+        let perp = Vector2::new(-r.y, r.x);
+        let elbow = robot.base + (l1 / d2) * ((l1 + l2 * c2) * r - (l2 * s2) * perp);
+        Some(Self {
+            base: robot.base,
+            elbow,
+            tip: *tip,
+        })
+    }
+
+    /// End points of link `i`'s axis (joint, then next joint or tip), in m.
+    #[inline]
+    pub fn segment(&self, i: usize) -> (Point2<f64>, Point2<f64>) {
+        if i == 0 {
+            (self.base, self.elbow)
+        } else {
+            (self.elbow, self.tip)
+        }
+    }
+
+    /// Jacobian `∂p/∂q` of a world point `p` rigidly attached to link `i` (as
+    /// [`Robot::point_jacobian`]), in m/rad.
+    #[inline]
+    pub fn point_jacobian(&self, i: usize, p: &Point2<f64>) -> nalgebra::Matrix2<f64> {
+        let perp = |v: Vector2<f64>| Vector2::new(-v.y, v.x);
+        let c1 = perp(p - self.base);
+        let c2 = if i == 0 {
+            Vector2::zeros()
+        } else {
+            perp(p - self.elbow)
+        };
+        nalgebra::Matrix2::from_columns(&[c1, c2])
+    }
+
+    /// The end-effector Jacobian `J = ∂tip/∂q` (as [`Robot::jacobian`]), in m/rad.
+    #[inline]
+    pub fn jacobian(&self) -> nalgebra::Matrix2<f64> {
+        self.point_jacobian(1, &self.tip)
+    }
+}
 
 /// Signed distance between one arm link and one obstacle, with its witness data.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -69,7 +185,6 @@ struct ObstacleShape {
 #[derive(Clone)]
 pub struct ArmClearance {
     robot: Robot,
-    links: [Capsule; 2],
     obstacles: Vec<ObstacleShape>,
 }
 
@@ -88,10 +203,6 @@ const FAR: f64 = 1.0e3;
 impl ArmClearance {
     /// Builds the link capsules of `robot` and the parry shapes of `obstacles`.
     pub fn new(robot: &Robot, obstacles: &[Obstacle]) -> Result<Self, GeometryError> {
-        let links = [0, 1].map(|i| {
-            let l = robot.links[i];
-            Capsule::new(Vector::ZERO, Vector::new(l.length, 0.0), l.radius)
-        });
         let obstacles = obstacles
             .iter()
             .enumerate()
@@ -107,7 +218,6 @@ impl ArmClearance {
             .collect::<Result<Vec<_>, _>>()?;
         Ok(Self {
             robot: *robot,
-            links,
             obstacles,
         })
     }
@@ -139,13 +249,26 @@ impl ArmClearance {
         q: &nalgebra::Vector2<f64>,
         within: f64,
     ) -> Option<PairClearance> {
-        if self.lower_bound(i, k, q) > within {
+        self.pair_at(i, k, &ArmPoints::at(&self.robot, q), within)
+    }
+
+    /// [`ArmClearance::pair`] for the arm given as points.
+    #[inline]
+    pub fn pair_at(
+        &self,
+        i: usize,
+        k: usize,
+        arm: &ArmPoints,
+        within: f64,
+    ) -> Option<PairClearance> {
+        let (a, b) = arm.segment(i);
+        let o = &self.obstacles[k];
+        let reach = o.bounding_radius + self.robot.links[i].radius + within;
+        if reach < 0.0 || point_segment_distance_sq(&o.center, &a, &b) > reach * reach {
             return None;
         }
-        let (a, _) = self.robot.link_segment(i, q);
-        let pose = Pose::new(to_parry(&a), self.robot.link_angle(i, q));
-        let o = &self.obstacles[k];
-        let c = query::contact(&pose, &self.links[i], &o.pose, o.shape.as_ref(), within)
+        let capsule = Capsule::new(to_parry(&a), to_parry(&b), self.robot.links[i].radius);
+        let c = query::contact(&Pose::IDENTITY, &capsule, &o.pose, o.shape.as_ref(), within)
             .ok()
             .flatten()?;
         Some(PairClearance {
@@ -163,11 +286,23 @@ impl ArmClearance {
         &self,
         q: &nalgebra::Vector2<f64>,
         within: f64,
+        f: impl FnMut(&PairClearance),
+    ) {
+        self.for_each_pair_within_at(&ArmPoints::at(&self.robot, q), within, f)
+    }
+
+    /// [`ArmClearance::for_each_pair_within`] for the arm given as points: obstacles in
+    /// order, link 0 before link 1 for each. Allocates nothing.
+    #[inline]
+    pub fn for_each_pair_within_at(
+        &self,
+        arm: &ArmPoints,
+        within: f64,
         mut f: impl FnMut(&PairClearance),
     ) {
         for k in 0..self.obstacles.len() {
             for i in 0..2 {
-                if let Some(p) = self.pair(i, k, q, within) {
+                if let Some(p) = self.pair_at(i, k, arm, within) {
                     f(&p);
                 }
             }
@@ -193,13 +328,25 @@ impl ArmClearance {
 
     /// `∂d/∂q` of a pair's signed distance, in m/rad (see the module doc).
     pub fn gradient(&self, pair: &PairClearance, q: &nalgebra::Vector2<f64>) -> Vector2<f64> {
-        let jp = self.robot.point_jacobian(pair.link, &pair.link_point, q);
+        Self::gradient_at(pair, &ArmPoints::at(&self.robot, q))
+    }
+
+    /// [`ArmClearance::gradient`] for the arm given as points.
+    #[inline]
+    pub fn gradient_at(pair: &PairClearance, arm: &ArmPoints) -> Vector2<f64> {
+        let jp = arm.point_jacobian(pair.link, &pair.link_point);
         -(jp.transpose() * pair.normal)
     }
 }
 
 /// Distance from point `p` to the segment `a`–`b`, in m.
 pub fn point_segment_distance(p: &Point2<f64>, a: &Point2<f64>, b: &Point2<f64>) -> f64 {
+    point_segment_distance_sq(p, a, b).sqrt()
+}
+
+/// Squared distance from point `p` to the segment `a`–`b`, in m².
+#[inline]
+pub fn point_segment_distance_sq(p: &Point2<f64>, a: &Point2<f64>, b: &Point2<f64>) -> f64 {
     let ab = b - a;
     let len2 = ab.norm_squared();
     let t = if len2 > 0.0 {
@@ -207,5 +354,5 @@ pub fn point_segment_distance(p: &Point2<f64>, a: &Point2<f64>, b: &Point2<f64>)
     } else {
         0.0
     };
-    (p - (a + t * ab)).norm()
+    (p - (a + t * ab)).norm_squared()
 }

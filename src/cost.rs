@@ -28,8 +28,8 @@
 //! with `R` the obstacle's bounding radius and `σ = 2 cm` the width of its edge. The
 //! printed `1/r` factor is dropped (it is singular at the centre).
 
-use crate::arm::{ElbowBranch, Robot};
-use crate::clearance::ArmClearance;
+use crate::arm::ElbowBranch;
+use crate::clearance::{ArmClearance, ArmPoints};
 use crate::obstacle::Obstacle;
 use nalgebra::{Point2, Vector2};
 
@@ -62,8 +62,9 @@ pub struct ObstacleCost {
     centers: Vec<(Point2<f64>, f64)>,
     branch: ElbowBranch,
     q0: Vector2<f64>,
-    /// Joint angles of each planned sample `j = 0..N` from the last evaluation.
-    q: Vec<Vector2<f64>>,
+    /// Tip position of each planned sample `j = 0..N` that was in reach in the last
+    /// evaluation (an earlier value, or the start's, where it was not).
+    tips: Vec<Point2<f64>>,
     /// Samples whose planned position was out of reach in the last evaluation.
     unreachable: usize,
 }
@@ -86,6 +87,7 @@ impl ObstacleCost {
             .iter()
             .map(|o| (o.center(), o.bounding_radius() + sigma))
             .collect();
+        let start_tip = clearance.robot().tip(&q0);
         Self {
             kind,
             margin,
@@ -94,7 +96,7 @@ impl ObstacleCost {
             centers,
             branch: ElbowBranch::of(&q0),
             q0,
-            q: vec![q0; samples + 1],
+            tips: vec![start_tip; samples + 1],
             unreachable: 0,
         }
     }
@@ -114,9 +116,18 @@ impl ObstacleCost {
         &self.clearance
     }
 
-    /// Joint angles of planned sample `j` (0 = start) from the last evaluation.
+    /// Joint angles of planned sample `j` (0 = start) from the last evaluation of the
+    /// whole-arm cost: the inverse kinematics of its tip on the start's elbow branch, with
+    /// `q1` within π of the start's. Computed on demand; the cost itself never needs
+    /// angles (see [`ArmPoints::from_tip`]).
     pub fn planned_q(&self, j: usize) -> Vector2<f64> {
-        self.q[j]
+        if j == 0 {
+            return self.q0;
+        }
+        self.clearance
+            .robot()
+            .inverse_kinematics(&self.tips[j], self.branch, self.q0[0])
+            .unwrap_or(self.q0)
     }
 
     /// Planned samples that were out of the arm's reach in the last evaluation.
@@ -132,17 +143,14 @@ impl ObstacleCost {
         let robot = *self.clearance.robot();
         let samples = z.len() / P;
         let mut total = 0.0;
-        let mut q_prev = self.q0;
         self.unreachable = 0;
-        grad.iter_mut().for_each(|g| *g = 0.0);
         for j in 0..samples {
             let x = Point2::new(z[j * P], z[j * P + 1]);
             let (cost, g) = match self.kind {
-                CostKind::WholeArm => match robot.inverse_kinematics(&x, self.branch, q_prev[0]) {
-                    Some(q) => {
-                        q_prev = q;
-                        self.q[j + 1] = q;
-                        self.whole_arm(&robot, &q)
+                CostKind::WholeArm => match ArmPoints::from_tip(&robot, &x, self.branch) {
+                    Some(arm) => {
+                        self.tips[j + 1] = x;
+                        self.whole_arm(&arm)
                     }
                     None => {
                         self.unreachable += 1;
@@ -152,27 +160,33 @@ impl ObstacleCost {
                 CostKind::Paper => self.paper(&x),
             };
             total += cost;
-            grad[j * P] = g.x;
-            grad[j * P + 1] = g.y;
+            let s = &mut grad[j * P..j * P + P];
+            s[0] = g.x;
+            s[1] = g.y;
+            s[2] = 0.0;
+            s[3] = 0.0;
         }
         total
     }
 
-    fn whole_arm(&self, robot: &Robot, q: &Vector2<f64>) -> (f64, Vector2<f64>) {
+    /// One sample's whole-arm term and its gradient in the tip position. Pairs beyond the
+    /// margin are culled by [`ArmClearance::for_each_pair_within_at`] before parry.
+    #[inline]
+    fn whole_arm(&self, arm: &ArmPoints) -> (f64, Vector2<f64>) {
         let delta = self.margin;
         let mut cost = 0.0;
         let mut grad_q = Vector2::zeros();
-        self.clearance.for_each_pair_within(q, delta, |p| {
+        self.clearance.for_each_pair_within_at(arm, delta, |p| {
             let gap = delta - p.distance;
             cost += 0.5 * gap * gap;
-            grad_q -= gap * self.clearance.gradient(p, q);
+            grad_q -= gap * ArmClearance::gradient_at(p, arm);
         });
         if cost == 0.0 {
             return (0.0, Vector2::zeros());
         }
         // ∇ₓ = J⁻ᵀ ∇_q; at a singular Jacobian the sample contributes no gradient.
-        let grad_x = robot
-            .jacobian(q)
+        let grad_x = arm
+            .jacobian()
             .transpose()
             .lu()
             .solve(&grad_q)
