@@ -34,9 +34,12 @@
 use crate::arm::{ElbowBranch, Robot};
 use crate::obstacle::{to_parry, Obstacle};
 use nalgebra::{Point2, Vector2};
-use parry2d::math::Pose;
-use parry2d::query;
-use parry2d::shape::{Capsule, SharedShape};
+use parry2d::math::{Pose, Vector};
+use parry2d::query::epa::EPA;
+use parry2d::query::gjk::{self, CsoPoint, GJKResult, VoronoiSimplex};
+use parry2d::query::{self, Contact};
+use parry2d::shape::{Ball, Capsule, ConvexPolygon, Cuboid, SharedShape, SupportMap};
+use std::sync::Mutex;
 
 /// The arm at one configuration as the points its links join: the base, the elbow and
 /// the tip, in m. Link 0 is the segment base–elbow, link 1 elbow–tip.
@@ -173,19 +176,59 @@ impl std::fmt::Display for GeometryError {
 
 impl std::error::Error for GeometryError {}
 
+/// An obstacle's parry shape as its concrete type, so that the exact query is the
+/// specialised parry function the generic dispatcher would pick, called directly.
+#[derive(Clone)]
+enum Geometry {
+    Ball(Ball),
+    Cuboid(Cuboid),
+    Capsule(Capsule),
+    Polygon(ConvexPolygon),
+}
+
+impl Geometry {
+    fn of(shape: &SharedShape) -> Option<Self> {
+        if let Some(b) = shape.as_ball() {
+            Some(Geometry::Ball(*b))
+        } else if let Some(c) = shape.as_cuboid() {
+            Some(Geometry::Cuboid(*c))
+        } else if let Some(c) = shape.as_capsule() {
+            Some(Geometry::Capsule(*c))
+        } else {
+            shape.as_convex_polygon().cloned().map(Geometry::Polygon)
+        }
+    }
+}
+
 #[derive(Clone)]
 struct ObstacleShape {
     pose: Pose,
-    shape: SharedShape,
+    geometry: Geometry,
     center: Point2<f64>,
     bounding_radius: f64,
 }
 
 /// Arm–obstacle distance queries for one arm and a fixed set of obstacles.
-#[derive(Clone)]
+///
+/// Holds the working memory of parry's penetration-depth algorithm (EPA), sized once
+/// when built, so that queries allocate nothing (EPA only runs for a link overlapping a
+/// cuboid, capsule or polygon; ball obstacles never need it).
 pub struct ArmClearance {
     robot: Robot,
     obstacles: Vec<ObstacleShape>,
+    epa: Mutex<EPA>,
+}
+
+impl Clone for ArmClearance {
+    fn clone(&self) -> Self {
+        let out = Self {
+            robot: self.robot,
+            obstacles: self.obstacles.clone(),
+            epa: Mutex::new(EPA::new()),
+        };
+        out.warm_up();
+        out
+    }
 }
 
 impl std::fmt::Debug for ArmClearance {
@@ -210,16 +253,38 @@ impl ArmClearance {
                 let (pose, shape) = o.parry_shape().ok_or(GeometryError { obstacle: k })?;
                 Ok(ObstacleShape {
                     pose,
-                    shape,
+                    geometry: Geometry::of(&shape).ok_or(GeometryError { obstacle: k })?,
                     center: o.center(),
                     bounding_radius: o.bounding_radius(),
                 })
             })
             .collect::<Result<Vec<_>, _>>()?;
-        Ok(Self {
+        let out = Self {
             robot: *robot,
             obstacles,
-        })
+            epa: Mutex::new(EPA::new()),
+        };
+        out.warm_up();
+        Ok(out)
+    }
+
+    /// Sizes the EPA working memory by one deep-penetration query per obstacle that
+    /// needs it: each link's capsule laid through the obstacle's centre.
+    fn warm_up(&self) {
+        for o in &self.obstacles {
+            if matches!(o.geometry, Geometry::Ball(_)) {
+                continue;
+            }
+            for link in &self.robot.links {
+                let half = Vector2::new(o.bounding_radius + link.length, 0.0);
+                let arm = ArmPoints {
+                    base: o.center - half,
+                    elbow: o.center - half,
+                    tip: o.center + half,
+                };
+                let _ = self.exact(&arm, 1, o, link.radius, FAR);
+            }
+        }
     }
 
     /// The arm whose links are measured.
@@ -264,20 +329,80 @@ impl ArmClearance {
         let (a, b) = arm.segment(i);
         let o = &self.obstacles[k];
         let reach = o.bounding_radius + self.robot.links[i].radius + within;
-        if reach < 0.0 || point_segment_distance_sq(&o.center, &a, &b) > reach * reach {
+        if reach < 0.0 || segment_beyond(&o.center, &a, &b, reach) {
             return None;
         }
-        let capsule = Capsule::new(to_parry(&a), to_parry(&b), self.robot.links[i].radius);
-        let c = query::contact(&Pose::IDENTITY, &capsule, &o.pose, o.shape.as_ref(), within)
-            .ok()
-            .flatten()?;
+        let (distance, link_point, normal) =
+            self.exact(arm, i, o, self.robot.links[i].radius, within)?;
         Some(PairClearance {
             link: i,
             obstacle: k,
-            distance: c.dist,
-            link_point: Point2::new(c.point1.x, c.point1.y),
-            normal: Vector2::new(c.normal1.x, c.normal1.y),
+            distance,
+            link_point,
+            normal,
         })
+    }
+
+    /// parry's signed distance of link `i` (radius `radius`) to `o` when at most
+    /// `within`: what `query::contact` returns, through the function its dispatcher
+    /// would choose. The link capsule is built in world coordinates, so the link's pose
+    /// is the identity and the obstacle's pose is the relative pose.
+    #[inline]
+    fn exact(
+        &self,
+        arm: &ArmPoints,
+        i: usize,
+        o: &ObstacleShape,
+        radius: f64,
+        within: f64,
+    ) -> Option<(f64, Point2<f64>, Vector2<f64>)> {
+        let (a, b) = arm.segment(i);
+        let capsule = Capsule::new(to_parry(&a), to_parry(&b), radius);
+        let c = match &o.geometry {
+            Geometry::Ball(ball) => {
+                query::details::contact_convex_polyhedron_ball(&o.pose, &capsule, ball, within)?
+            }
+            Geometry::Cuboid(g) => self.support_map_contact(&o.pose, &capsule, g, within)?,
+            Geometry::Capsule(g) => self.support_map_contact(&o.pose, &capsule, g, within)?,
+            Geometry::Polygon(g) => self.support_map_contact(&o.pose, &capsule, g, within)?,
+        };
+        Some((
+            c.dist,
+            Point2::new(c.point1.x, c.point1.y),
+            Vector2::new(c.normal1.x, c.normal1.y),
+        ))
+    }
+
+    /// `query::details::contact_support_map_support_map` (GJK, then EPA when the
+    /// shapes overlap), with EPA's working memory kept in `self` instead of allocated
+    /// for every overlapping query.
+    fn support_map_contact<G: SupportMap>(
+        &self,
+        pos12: &Pose,
+        g1: &Capsule,
+        g2: &G,
+        prediction: f64,
+    ) -> Option<Contact> {
+        let mut simplex = VoronoiSimplex::new();
+        let dir = pos12.translation.try_normalize().unwrap_or(Vector::X);
+        simplex.reset(CsoPoint::from_shapes(pos12, g1, g2, dir));
+        let mut result = gjk::closest_points(pos12, g1, g2, prediction, true, &mut simplex);
+        if result == GJKResult::Intersection {
+            let mut epa = self.epa.lock().unwrap_or_else(|e| e.into_inner());
+            result = match epa.closest_points(pos12, g1, g2, &simplex) {
+                Some((p1, p2, n)) => GJKResult::ClosestPoints(p1, p2, n),
+                None => GJKResult::NoIntersection(Vector::X),
+            };
+        }
+        match result {
+            GJKResult::ClosestPoints(point1, point2_1, normal1) => {
+                let dist = (point2_1 - point1).dot(normal1);
+                let point2 = pos12.inverse_transform_point(point2_1);
+                let normal2 = pos12.rotation.inverse() * -normal1;
+                Some(Contact::new(point1, point2, normal1, normal2, dist))
+            }
+            _ => None,
+        }
     }
 
     /// Calls `f` for every link–obstacle pair whose signed distance at `q` is at most
@@ -342,6 +467,27 @@ impl ArmClearance {
 /// Distance from point `p` to the segment `a`–`b`, in m.
 pub fn point_segment_distance(p: &Point2<f64>, a: &Point2<f64>, b: &Point2<f64>) -> f64 {
     point_segment_distance_sq(p, a, b).sqrt()
+}
+
+/// True when the point `p` is farther than `reach` (m, ≥ 0) from the segment `a`–`b`,
+/// decided on squares without a division or a square root: beyond the ends it compares
+/// `|p − a|²` or `|p − b|²` with `reach²`, in between `((b − a) × (p − a))²` with
+/// `reach² |b − a|²`.
+#[inline]
+pub fn segment_beyond(p: &Point2<f64>, a: &Point2<f64>, b: &Point2<f64>, reach: f64) -> bool {
+    let ab = b - a;
+    let ap = p - a;
+    let r2 = reach * reach;
+    let t = ap.dot(&ab);
+    if t <= 0.0 {
+        return ap.norm_squared() > r2;
+    }
+    let len2 = ab.norm_squared();
+    if t >= len2 {
+        return (p - b).norm_squared() > r2;
+    }
+    let cross = ab.perp(&ap);
+    cross * cross > r2 * len2
 }
 
 /// Squared distance from point `p` to the segment `a`–`b`, in m².

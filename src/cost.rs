@@ -184,13 +184,18 @@ impl ObstacleCost {
         if cost == 0.0 {
             return (0.0, Vector2::zeros());
         }
-        // ∇ₓ = J⁻ᵀ ∇_q; at a singular Jacobian the sample contributes no gradient.
-        let grad_x = arm
-            .jacobian()
-            .transpose()
-            .lu()
-            .solve(&grad_q)
-            .unwrap_or_else(Vector2::zeros);
+        // ∇ₓ = J⁻ᵀ ∇_q by Cramer's rule on the 2×2 system Jᵀ ∇ₓ = ∇_q; at a singular
+        // Jacobian the sample contributes no gradient.
+        let j = arm.jacobian();
+        let det = j[(0, 0)] * j[(1, 1)] - j[(1, 0)] * j[(0, 1)];
+        if det == 0.0 || !det.is_finite() {
+            return (cost, Vector2::zeros());
+        }
+        // Jᵀ = [[j00, j10], [j01, j11]].
+        let grad_x = Vector2::new(
+            j[(1, 1)] * grad_q.x - j[(1, 0)] * grad_q.y,
+            j[(0, 0)] * grad_q.y - j[(0, 1)] * grad_q.x,
+        ) / det;
         (cost, grad_x)
     }
 

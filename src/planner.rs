@@ -167,21 +167,41 @@ impl Planner {
             self.last_change = 0.0;
             return;
         }
-        self.model.adjoint(&self.grad_z, &mut self.grad_nu);
-        self.decomposition.project(&mut self.grad_nu);
-        for ((n, nn), (r, g)) in self
-            .nu
-            .iter_mut()
-            .zip(self.nu_n.iter_mut())
-            .zip(self.nu_r.iter().zip(&self.grad_nu))
-        {
-            *nn -= self.step * g;
-            *n = r + *nn;
-        }
-        self.model.forward(&self.nu, &self.z0, &mut self.z_next);
+        self.decomposition
+            .projected_adjoint(&self.grad_z, &mut self.grad_nu);
+        self.step_and_replan();
+    }
+
+    /// `ν_N −= α g`, `ν = ν_R* + ν_N` (eqs. 24, 26) and the new plan `z = G ν + H z(0)`
+    /// (eq. 27, the forward sweep of [`LiftedModel::forward`]) in one pass, with the
+    /// largest change of a planned position.
+    fn step_and_replan(&mut self) {
+        let h = self.model.sample_time();
+        let half_h2 = 0.5 * h * h;
+        let step = self.step;
+        let [mut x0, mut x1, mut v0, mut v1] = self.z0;
         let mut change: f64 = 0.0;
-        for (a, b) in self.z_next.chunks(4).zip(self.z.chunks(4)) {
-            change = change.max((a[0] - b[0]).abs()).max((a[1] - b[1]).abs());
+        for ((((nu, nn), r), g), (z, old)) in self
+            .nu
+            .chunks_exact_mut(2)
+            .zip(self.nu_n.chunks_exact_mut(2))
+            .zip(self.nu_r.chunks_exact(2))
+            .zip(self.grad_nu.chunks_exact(2))
+            .zip(self.z_next.chunks_exact_mut(4).zip(self.z.chunks_exact(4)))
+        {
+            nn[0] -= step * g[0];
+            nn[1] -= step * g[1];
+            nu[0] = r[0] + nn[0];
+            nu[1] = r[1] + nn[1];
+            x0 += h * v0 + half_h2 * nu[0];
+            v0 += h * nu[0];
+            x1 += h * v1 + half_h2 * nu[1];
+            v1 += h * nu[1];
+            z[0] = x0;
+            z[1] = x1;
+            z[2] = v0;
+            z[3] = v1;
+            change = change.max((x0 - old[0]).abs()).max((x1 - old[1]).abs());
         }
         self.last_change = change;
         std::mem::swap(&mut self.z, &mut self.z_next);

@@ -14,10 +14,28 @@
 //! `2L × 2L` block shared by all axes. `ΦG v` is a forward sweep that reads the state at
 //! the target samples and `(ΦG)ᵀ c` a backward sweep whose co-state jumps at them, so
 //! every product here costs O(N·L) time and no N×N matrix is formed.
+//!
+//! **The planner's product `Ξ Gᵀ λ`** ([`Decomposition::projected_adjoint`]) needs no
+//! forward sweep at all: from a zero start an input `v(i)` reaches the target sample `w`
+//! with position `h² (w − i − ½) v(i)` and velocity `h v(i)` (eq. 6 summed), so
+//!
+//! ```text
+//! (ΦG v)_l = [h² ((w_l − ½) S₀(w_l) − S₁(w_l)),  h S₀(w_l)],
+//! S₀(w) = Σ_{i<w} v(i),   S₁(w) = Σ_{i<w} i v(i),
+//! ```
+//!
+//! sums that the backward sweep of `Gᵀ λ` accumulates as it produces `v = Gᵀ λ`. With
+//! `s = S⁻¹ ΦG v`, `((ΦG)ᵀ s)(i) = Σ_{l: w_l > i} h² (w_l − i − ½) s_x,l + h s_v,l` is
+//! linear in `i` between consecutive targets, so the correction is one more pass: two
+//! passes in all, O(N + L²).
 
 use crate::lifted::LiftedModel;
 use crate::task::Task;
 use nalgebra::{DMatrix, DVector};
+
+fn samples_len(task: &Task) -> usize {
+    task.targets().len()
+}
 
 /// The range/null-space split of the lifted input for one task (eqs. 21–23).
 #[derive(Clone, Debug)]
@@ -31,6 +49,13 @@ pub struct Decomposition {
     c: DVector<f64>,
     /// Scratch: `S⁻¹ c`, `2L` entries.
     s_c: DVector<f64>,
+    /// Scratch of [`Decomposition::projected_adjoint`]: per axis and target, the suffix
+    /// sums `Σ_{i ≥ w_l} v(i)` and `Σ_{i ≥ w_l} i v(i)`, then the correction's constant
+    /// and slope on the segment that ends at `w_l` (`m·L` entries each).
+    suffix0: Vec<f64>,
+    suffix1: Vec<f64>,
+    offset: Vec<f64>,
+    slope: Vec<f64>,
 }
 
 impl Decomposition {
@@ -47,6 +72,10 @@ impl Decomposition {
             gram_inv: DMatrix::zeros(k, k),
             c: DVector::zeros(k),
             s_c: DVector::zeros(k),
+            suffix0: vec![0.0; model.axes() * samples_len(task)],
+            suffix1: vec![0.0; model.axes() * samples_len(task)],
+            offset: vec![0.0; model.axes() * samples_len(task)],
+            slope: vec![0.0; model.axes() * samples_len(task)],
         };
         let n = model.samples();
         let mut gram = DMatrix::zeros(k, k);
@@ -195,6 +224,158 @@ impl Decomposition {
                     mv += self.s_c[2 * l + 1];
                 }
                 v[i * m + a] -= half_h2 * mx + h * mv;
+            }
+        }
+    }
+
+    /// `out = Ξ(ΦG) Gᵀ λ` (eqs. 13, 22–23): the adjoint sweep of
+    /// [`LiftedModel::adjoint`] and the projection of [`Decomposition::project`] in two
+    /// passes instead of four (see the module doc). `lambda` has `p·N` entries, `out`
+    /// receives `m·N`. Allocates nothing.
+    pub fn projected_adjoint(&mut self, lambda: &[f64], out: &mut [f64]) {
+        match self.model.axes() {
+            1 => self.projected_adjoint_axes::<1>(lambda, out),
+            2 => self.projected_adjoint_axes::<2>(lambda, out),
+            3 => self.projected_adjoint_axes::<3>(lambda, out),
+            _ => {
+                self.model.adjoint(lambda, out);
+                self.project(out);
+            }
+        }
+    }
+
+    fn projected_adjoint_axes<const M: usize>(&mut self, lambda: &[f64], out: &mut [f64]) {
+        let n = self.model.samples();
+        let h = self.model.sample_time();
+        let half_h2 = 0.5 * h * h;
+        let h2 = h * h;
+        let l_count = self.samples.len();
+        debug_assert_eq!(lambda.len(), 2 * M * n);
+        debug_assert_eq!(out.len(), M * n);
+        // Pass 1, backward: v = Gᵀ λ (the co-state sweep of `LiftedModel::adjoint`), with
+        // the running sums Σ v(i) and Σ i v(i) recorded where a target's window ends.
+        let (mut mx, mut mv) = ([0.0; M], [0.0; M]);
+        let (mut t0, mut t1) = ([0.0; M], [0.0; M]);
+        let mut l = l_count;
+        for (i, (o, lam)) in out
+            .chunks_exact_mut(M)
+            .zip(lambda.chunks_exact(2 * M))
+            .enumerate()
+            .rev()
+        {
+            if l > 0 && i + 1 == self.samples[l - 1] {
+                l -= 1;
+                for a in 0..M {
+                    self.suffix0[a * l_count + l] = t0[a];
+                    self.suffix1[a * l_count + l] = t1[a];
+                }
+            }
+            let fi = i as f64;
+            for a in 0..M {
+                mv[a] += h * mx[a];
+                mx[a] += lam[a];
+                mv[a] += lam[M + a];
+                let v = half_h2 * mx[a] + h * mv[a];
+                o[a] = v;
+                t0[a] += v;
+                t1[a] += fi * v;
+            }
+        }
+        // c = ΦG v per axis, s = S⁻¹ c, then the correction's constant and slope per
+        // segment, accumulated from the last target backwards.
+        let k = 2 * l_count;
+        for a in 0..M {
+            for l in 0..l_count {
+                let w = self.samples[l] as f64;
+                let s0 = t0[a] - self.suffix0[a * l_count + l];
+                let s1 = t1[a] - self.suffix1[a * l_count + l];
+                self.c[2 * l] = h2 * ((w - 0.5) * s0 - s1);
+                self.c[2 * l + 1] = h * s0;
+            }
+            for r in 0..k {
+                let mut acc = 0.0;
+                for col in 0..k {
+                    acc += self.gram_inv[(r, col)] * self.c[col];
+                }
+                self.s_c[r] = acc;
+            }
+            let (mut offset, mut slope) = (0.0, 0.0);
+            for l in (0..l_count).rev() {
+                let w = self.samples[l] as f64;
+                offset += h2 * (w - 0.5) * self.s_c[2 * l] + h * self.s_c[2 * l + 1];
+                slope -= h2 * self.s_c[2 * l];
+                self.offset[a * l_count + l] = offset;
+                self.slope[a * l_count + l] = slope;
+            }
+        }
+        // Pass 2: v(i) −= ((ΦG)ᵀ s)(i), linear in i on [w_{l−1}, w_l); zero after w_L.
+        let mut l = 0;
+        for (i, o) in out.chunks_exact_mut(M).enumerate() {
+            while l < l_count && i >= self.samples[l] {
+                l += 1;
+            }
+            if l == l_count {
+                break;
+            }
+            let fi = i as f64;
+            for a in 0..M {
+                o[a] -= self.offset[a * l_count + l] + self.slope[a * l_count + l] * fi;
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::task::Target;
+
+    /// splitmix64, seeded: uniform numbers in [−1, 1).
+    struct Rng(u64);
+    impl Rng {
+        fn next(&mut self) -> f64 {
+            self.0 = self.0.wrapping_add(0x9e37_79b9_7f4a_7c15);
+            let mut z = self.0;
+            z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
+            z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
+            z ^= z >> 31;
+            (z >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
+        }
+    }
+
+    #[test]
+    fn projected_adjoint_equals_adjoint_then_projection() {
+        let mut rng = Rng(7);
+        for (n, m, windows) in [
+            (40, 2, vec![40]),
+            (40, 2, vec![3, 17, 30]),
+            (25, 1, vec![2, 25]),
+            (30, 3, vec![12, 28]),
+            (20, 4, vec![20]),
+        ] {
+            let model = LiftedModel::new(0.01, n, m);
+            let targets = windows
+                .iter()
+                .map(|&w| Target {
+                    sample: w,
+                    position: (0..m).map(|_| rng.next()).collect(),
+                    velocity: (0..m).map(|_| rng.next()).collect(),
+                })
+                .collect();
+            let task = Task::new(n, m, targets).unwrap();
+            let mut d = Decomposition::new(model, &task).unwrap();
+            let lambda: Vec<f64> = (0..2 * m * n).map(|_| rng.next()).collect();
+            let mut want = vec![0.0; m * n];
+            model.adjoint(&lambda, &mut want);
+            d.project(&mut want);
+            let mut got = vec![0.0; m * n];
+            d.projected_adjoint(&lambda, &mut got);
+            let scale = want.iter().fold(0.0f64, |s, v| s.max(v.abs()));
+            for (i, (a, b)) in got.iter().zip(&want).enumerate() {
+                assert!(
+                    (a - b).abs() <= 1e-12 * scale,
+                    "n={n} m={m} {windows:?} entry {i}: {a} vs {b}"
+                );
             }
         }
     }
