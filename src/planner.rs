@@ -26,8 +26,13 @@ use crate::redundancy::Decomposition;
 use crate::task::Task;
 use nalgebra::{Point2, Vector2};
 
-/// Number of power iterations for `σ̄²(PGΞ)`.
+/// Largest number of power iterations for `σ̄²(PGΞ)`.
 const POWER_ITERATIONS: usize = 200;
+
+/// Power iteration stops once its estimate changes by less than this fraction. The
+/// estimate settles to rounding within about ten iterations (the spectrum of `PGΞ`
+/// falls off fast: a double integrator's singular values go as 1/k²).
+const POWER_TOLERANCE: f64 = 1e-12;
 
 /// Why a planner cannot be built.
 #[derive(Clone, Debug, PartialEq)]
@@ -128,14 +133,15 @@ impl Planner {
         Ok(planner)
     }
 
-    /// `σ̄²(PGΞ)` by power iteration on `ΞGᵀPᵀPGΞ`, from a fixed start vector.
+    /// `σ̄²(PGΞ)` by power iteration on `ΞGᵀPᵀPGΞ`, from a fixed start vector, until
+    /// the estimate settles ([`POWER_TOLERANCE`]).
     fn null_space_gain(&mut self) -> f64 {
         let n_in = self.model.input_len();
         let mut v: Vec<f64> = (0..n_in).map(|i| 1.0 + (i as f64 * 0.37).sin()).collect();
         let mut zbuf = vec![0.0; self.model.output_len()];
         let mut w = vec![0.0; n_in];
         let zero = [0.0; 4];
-        let mut estimate = 0.0;
+        let mut estimate: f64 = 0.0;
         for _ in 0..POWER_ITERATIONS {
             let norm = v.iter().map(|x| x * x).sum::<f64>().sqrt();
             if norm == 0.0 {
@@ -148,10 +154,13 @@ impl Planner {
                 s[2] = 0.0;
                 s[3] = 0.0;
             }
-            self.model.adjoint(&zbuf, &mut w);
-            self.decomposition.project(&mut w);
+            self.decomposition.projected_adjoint(&zbuf, &mut w);
+            let previous = estimate;
             estimate = w.iter().zip(&v).map(|(a, b)| a * b).sum::<f64>();
             std::mem::swap(&mut v, &mut w);
+            if (estimate - previous).abs() <= POWER_TOLERANCE * estimate.abs() {
+                break;
+            }
         }
         // Power iteration approaches σ̄² from below; a small allowance keeps α inside
         // the bound.
