@@ -5,6 +5,7 @@
 #![warn(missing_docs)]
 
 pub mod arm;
+pub mod bench;
 pub mod clearance;
 pub mod controller;
 pub mod cost;

@@ -19,6 +19,9 @@ USAGE:
     trajred run FILE... [--out DIR]     run scenario files (TOML)
     trajred list                        list the built-in scenarios
     trajred show NAME                   print a built-in scenario file (a template)
+    trajred bench [--json] [--sizes N,N,...] [--dense-budget-mib M]
+                                        time the planner, controller and closed loop,
+                                        structured against dense (release build)
     trajred help                        this text
 
 Outputs (into DIR, default `out`): one CSV per scenario, summary.json, paths.svg
@@ -70,8 +73,58 @@ fn dispatch(args: &[String]) -> Result<(), Failure> {
             print!("{text}");
             Ok(())
         }
+        Some("bench") => bench(&args[1..]),
         Some(other) => Err(usage(format!("unknown command `{other}`"))),
     }
+}
+
+/// `trajred bench`: flags onto [`trajred::bench::BenchSettings`], the table (or JSON)
+/// on standard output, progress on standard error.
+fn bench(args: &[String]) -> Result<(), Failure> {
+    use trajred::bench::{self, BenchSettings};
+    let mut settings = BenchSettings::default();
+    let mut json = false;
+    let mut it = args.iter();
+    while let Some(a) = it.next() {
+        match a.as_str() {
+            "--json" => json = true,
+            "--sizes" => {
+                let v = it
+                    .next()
+                    .ok_or_else(|| usage("`--sizes` needs a list such as 150,600"))?;
+                settings.sizes = v
+                    .split(',')
+                    .map(|w| w.trim().parse::<usize>())
+                    .collect::<Result<_, _>>()
+                    .map_err(|_| {
+                        usage(format!(
+                            "--sizes: `{v}` is not a comma-separated list of whole numbers"
+                        ))
+                    })?;
+            }
+            "--dense-budget-mib" => {
+                let v = it
+                    .next()
+                    .ok_or_else(|| usage("`--dense-budget-mib` needs a number of MiB"))?;
+                let m: usize = v.parse().map_err(|_| {
+                    usage(format!(
+                        "--dense-budget-mib: `{v}` is not a whole number of MiB (0 skips dense)"
+                    ))
+                })?;
+                settings.dense_budget = m.saturating_mul(1 << 20);
+            }
+            other => return Err(usage(format!("bench: unknown argument `{other}`"))),
+        }
+    }
+    settings.validate().map_err(|e| usage(format!("--{e}")))?;
+    let report = bench::run(&settings, &mut |line| eprintln!("trajred bench: {line}"))
+        .map_err(|e| Failure(e.to_string(), 1))?;
+    if json {
+        print!("{}", bench::render_json(&report));
+    } else {
+        print!("{}", bench::render_table(&report));
+    }
+    Ok(())
 }
 
 /// Splits `--out DIR` from the other arguments.

@@ -318,8 +318,8 @@ impl Decomposition {
                 break;
             }
             let fi = i as f64;
-            for a in 0..M {
-                o[a] -= self.offset[a * l_count + l] + self.slope[a * l_count + l] * fi;
+            for (a, v) in o.iter_mut().enumerate() {
+                *v -= self.offset[a * l_count + l] + self.slope[a * l_count + l] * fi;
             }
         }
     }
