@@ -268,23 +268,23 @@ impl ArmClearance {
         Ok(out)
     }
 
-    /// Sizes the EPA working memory by one deep-penetration query per obstacle that
-    /// needs it: each link's capsule laid through the obstacle's centre.
+    /// Sizes the EPA working memory for every later query, when some obstacle may need
+    /// it. In 2-D each EPA iteration adds one vertex, two edges and at most one net
+    /// entry to its queue, and parry stops after 101 iterations; two deeply overlapping
+    /// discs (a round Minkowski difference, which EPA refines edge by edge without
+    /// reaching its 100 ε tolerance) take all of them, so the capacity they leave is
+    /// the largest any query can need.
     fn warm_up(&self) {
-        for o in &self.obstacles {
-            if matches!(o.geometry, Geometry::Ball(_)) {
-                continue;
-            }
-            for link in &self.robot.links {
-                let half = Vector2::new(o.bounding_radius + link.length, 0.0);
-                let arm = ArmPoints {
-                    base: o.center - half,
-                    elbow: o.center - half,
-                    tip: o.center + half,
-                };
-                let _ = self.exact(&arm, 1, o, link.radius, FAR);
-            }
+        if self
+            .obstacles
+            .iter()
+            .all(|o| matches!(o.geometry, Geometry::Ball(_)))
+        {
+            return;
         }
+        let disc = Capsule::new(Vector::ZERO, Vector::ZERO, 1.0);
+        let pose = Pose::from_translation(Vector::new(0.1, 0.05));
+        let _ = self.support_map_contact(&pose, &disc, &Ball::new(1.0), FAR);
     }
 
     /// The arm whose links are measured.
@@ -501,4 +501,167 @@ pub fn point_segment_distance_sq(p: &Point2<f64>, a: &Point2<f64>, b: &Point2<f6
         0.0
     };
     (p - (a + t * ab)).norm_squared()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// splitmix64, seeded: uniform numbers in [−1, 1).
+    struct Rng(u64);
+    impl Rng {
+        fn next(&mut self) -> f64 {
+            self.0 = self.0.wrapping_add(0x9e37_79b9_7f4a_7c15);
+            let mut z = self.0;
+            z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
+            z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
+            z ^= z >> 31;
+            (z >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
+        }
+    }
+
+    fn obstacles() -> Vec<Obstacle> {
+        let c = Point2::new(0.42, 2.44);
+        vec![
+            Obstacle::Ball {
+                center: c,
+                radius: 0.05,
+            },
+            Obstacle::Cuboid {
+                center: c + Vector2::new(0.1, -0.2),
+                half_extents: Vector2::new(0.06, 0.03),
+                angle: 0.4,
+            },
+            Obstacle::Capsule {
+                a: c + Vector2::new(-0.2, 0.0),
+                b: c + Vector2::new(-0.1, 0.1),
+                radius: 0.03,
+            },
+            Obstacle::Polygon {
+                vertices: [(0.0, 0.0), (0.08, 0.01), (0.09, 0.07), (0.02, 0.09)]
+                    .iter()
+                    .map(|&(x, y)| c + Vector2::new(x - 0.3, y - 0.3))
+                    .collect(),
+            },
+        ]
+    }
+
+    /// Joint angles whose arm passes near the obstacles above (tip within 0.4 m of the
+    /// ball, on the start's elbow branch).
+    fn near_configurations(rng: &mut Rng, robot: &Robot, count: usize) -> Vec<Vector2<f64>> {
+        let q0 = Vector2::new(std::f64::consts::FRAC_PI_4, std::f64::consts::FRAC_PI_2);
+        (0..count)
+            .filter_map(|_| {
+                let x = Point2::new(0.42 + 0.4 * rng.next(), 2.44 + 0.4 * rng.next());
+                robot.inverse_kinematics(&x, ElbowBranch::of(&q0), q0[0])
+            })
+            .collect()
+    }
+
+    #[test]
+    fn pair_equals_parrys_generic_contact() {
+        // Reference: `query::contact` through parry's dispatcher. In the world frame
+        // (the frame `pair` works in) it must give the very same numbers; with the link
+        // capsule in its own frame (joint at the origin, along +x, posed by the joint
+        // angles) the same up to GJK's tolerance on round shapes.
+        let robot = Robot::default();
+        let obs = obstacles();
+        let clearance = ArmClearance::new(&robot, &obs).unwrap();
+        let shapes: Vec<(Pose, SharedShape)> =
+            obs.iter().map(|o| o.parry_shape().unwrap()).collect();
+        let mut rng = Rng(3);
+        let mut compared = [0usize; 2];
+        for q in near_configurations(&mut rng, &robot, 3000) {
+            for (k, (pose2, shape)) in shapes.iter().enumerate() {
+                for i in 0..2 {
+                    let l = robot.links[i];
+                    let (a, _) = robot.link_segment(i, &q);
+                    let pose1 = Pose::new(to_parry(&a), robot.link_angle(i, &q));
+                    let capsule = Capsule::new(Vector::ZERO, Vector::new(l.length, 0.0), l.radius);
+                    let want =
+                        query::contact(&pose1, &capsule, pose2, shape.as_ref(), 0.05).unwrap();
+                    let got = clearance.pair(i, k, &q, 0.05);
+                    let (a, b) = robot.link_segment(i, &q);
+                    let world = Capsule::new(to_parry(&a), to_parry(&b), l.radius);
+                    let same = query::contact(&Pose::IDENTITY, &world, pose2, shape.as_ref(), 0.05)
+                        .unwrap()
+                        .map(|c| (c.dist, c.point1.x, c.point1.y, c.normal1.x, c.normal1.y));
+                    let mine = got.map(|g| {
+                        let (p, n) = (g.link_point, g.normal);
+                        (g.distance, p.x, p.y, n.x, n.y)
+                    });
+                    assert_eq!(same, mine, "obstacle {k} link {i} q {q:?}");
+                    match (want, got) {
+                        (None, None) => {}
+                        (Some(w), Some(g)) => {
+                            compared[usize::from(w.dist < 0.0)] += 1;
+                            let msg = format!(
+                                "obstacle {k} link {i} q {q:?}: {} {:?} vs {} {:?}",
+                                w.dist, w.normal1, g.distance, g.normal
+                            );
+                            assert!((w.dist - g.distance).abs() < 1e-8, "{msg}");
+                            // GJK stops on round shapes when the distance has settled:
+                            // its normal is then good to about √(Δd/r).
+                            let wn = Vector2::new(w.normal1.x, w.normal1.y);
+                            assert!((wn - g.normal).norm() < 1e-3, "{msg}");
+                            // Witness points are unique up to sliding along a face
+                            // normal to `n` (a link parallel to a cuboid side): both lie
+                            // on the link's surface, on one line across `n`.
+                            let wp = Point2::new(w.point1.x, w.point1.y);
+                            let on_surface = point_segment_distance(&g.link_point, &a, &b);
+                            assert!((on_surface - l.radius).abs() < 1e-9, "{msg}");
+                            assert!((wp - g.link_point).dot(&g.normal).abs() < 1e-8, "{msg}");
+                        }
+                        (w, g) => {
+                            // Only at the edge of the range may the two disagree.
+                            let d = w.map(|c| c.dist).or(g.map(|p| p.distance)).unwrap();
+                            assert!((d - 0.05).abs() < 1e-8, "{k} {i} {q}: {d}");
+                        }
+                    }
+                }
+            }
+        }
+        assert!(compared[0] > 100 && compared[1] > 100, "{compared:?}");
+    }
+
+    #[test]
+    fn cull_never_skips_a_pair_within_range() {
+        let robot = Robot::default();
+        let clearance = ArmClearance::new(&robot, &obstacles()).unwrap();
+        let mut rng = Rng(11);
+        for q in near_configurations(&mut rng, &robot, 2000) {
+            let arm = ArmPoints::at(&robot, &q);
+            for k in 0..clearance.obstacle_count() {
+                for i in 0..2 {
+                    let exact = clearance.exact(
+                        &arm,
+                        i,
+                        &clearance.obstacles[k],
+                        robot.links[i].radius,
+                        FAR,
+                    );
+                    let d = exact.unwrap().0;
+                    let culled = clearance.pair_at(i, k, &arm, 0.02).is_none();
+                    assert!(!culled || d > 0.02 - 1e-12, "{k} {i} {q}: {d}");
+                    assert!(clearance.lower_bound(i, k, &q) <= d + 1e-12);
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn arm_points_from_the_tip_match_forward_kinematics() {
+        let robot = Robot::default();
+        let mut rng = Rng(5);
+        for _ in 0..1000 {
+            let q = Vector2::new(3.0 * rng.next(), 3.0 * rng.next());
+            let tip = robot.tip(&q);
+            let pts = ArmPoints::from_tip(&robot, &tip, ElbowBranch::of(&q)).unwrap();
+            assert!((pts.elbow - robot.elbow(&q)).norm() < 1e-12, "{q}");
+            assert_eq!(pts.tip, tip);
+            assert!((pts.jacobian() - robot.jacobian(&q)).norm() < 1e-12);
+        }
+        let far = Point2::new(robot.reach() + 0.01, 0.0);
+        assert!(ArmPoints::from_tip(&robot, &far, ElbowBranch::Positive).is_none());
+    }
 }

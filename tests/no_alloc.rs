@@ -1,0 +1,220 @@
+//! After set-up, a controller step allocates nothing on the heap.
+//!
+//! A counting global allocator counts every allocation, reallocation and free made by
+//! the thread under watch. Each test builds a controller (set-up may allocate), then
+//! closes the loop on the analytic arm (semi-implicit Euler on eq. 1; the engine is not
+//! part of the claim) and counts what `Controller::step` does over a whole run.
+#![allow(unsafe_code)]
+
+use nalgebra::{Point2, Vector2};
+use std::alloc::{GlobalAlloc, Layout, System};
+use std::cell::Cell;
+use trajred::arm::Robot;
+use trajred::bench::{built_in, paper_schedule};
+use trajred::clearance::{ArmClearance, ArmPoints};
+use trajred::episode::build_controller;
+use trajred::obstacle::Obstacle;
+use trajred::scenario::{Scenario, BUILT_IN};
+
+struct Counting;
+
+thread_local! {
+    static WATCHING: Cell<bool> = const { Cell::new(false) };
+    static COUNT: Cell<usize> = const { Cell::new(0) };
+}
+
+fn note() {
+    let _ = WATCHING.try_with(|w| {
+        if w.get() {
+            let _ = COUNT.try_with(|c| c.set(c.get() + 1));
+        }
+    });
+}
+
+// SAFETY: every call is forwarded unchanged to the system allocator; the bookkeeping
+// touches only const-initialised thread-locals, which never allocate.
+unsafe impl GlobalAlloc for Counting {
+    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
+        note();
+        unsafe { System.alloc(layout) }
+    }
+    unsafe fn alloc_zeroed(&self, layout: Layout) -> *mut u8 {
+        note();
+        unsafe { System.alloc_zeroed(layout) }
+    }
+    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
+        note();
+        unsafe { System.realloc(ptr, layout, new_size) }
+    }
+    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
+        note();
+        unsafe { System.dealloc(ptr, layout) }
+    }
+}
+
+#[global_allocator]
+static GLOBAL: Counting = Counting;
+
+/// Runs `f` and returns its result with the heap operations this thread made in it.
+fn heap_operations<R>(f: impl FnOnce() -> R) -> (R, usize) {
+    COUNT.with(|c| c.set(0));
+    WATCHING.with(|w| w.set(true));
+    let r = f();
+    WATCHING.with(|w| w.set(false));
+    (r, COUNT.with(|c| c.get()))
+}
+
+/// Set-up (allowed to allocate), then every control sample of a run on the analytic
+/// arm; returns the heap operations of all `step` calls, the iterations they ran and
+/// the largest cost they saw.
+fn run_steps(scenario: &Scenario) -> (usize, usize, f64) {
+    let (mut controller, _, _) = build_controller(scenario).unwrap();
+    controller.prepare();
+    let before = controller.planner().iterations();
+    let robot = scenario.robot;
+    let (mut q, mut qd) = (scenario.start_q, Vector2::zeros());
+    let mut operations = 0;
+    let mut worst_cost: f64 = 0.0;
+    for j in 0..=scenario.samples {
+        let (cmd, ops) = heap_operations(|| controller.step(j, &q, &qd));
+        operations += ops;
+        worst_cost = worst_cost.max(controller.planner().cost_value());
+        let qdd = robot.forward_dynamics(&q, &qd, &cmd.torque, scenario.gravity);
+        qd += scenario.dt * qdd;
+        q += scenario.dt * qd;
+    }
+    let iterations = controller.planner().iterations() - before;
+    (operations, iterations, worst_cost)
+}
+
+#[test]
+fn the_counter_sees_an_allocation() {
+    let (v, ops) = heap_operations(|| vec![1.0f64; 16]);
+    assert_eq!(v.len(), 16);
+    assert!(ops >= 1, "the counting allocator missed a Vec");
+    let (_, ops) = heap_operations(|| drop(v));
+    assert_eq!(ops, 1, "the counting allocator missed a free");
+}
+
+#[test]
+fn controller_step_allocates_nothing_after_set_up() {
+    for (name, _) in BUILT_IN {
+        let default = built_in(name).unwrap();
+        for scenario in [paper_schedule(&default), default] {
+            let (ops, iterations, _) = run_steps(&scenario);
+            assert_eq!(
+                iterations,
+                scenario.samples * scenario.controller.iterations_per_sample,
+                "{name}: every sample before N runs r iterations"
+            );
+            assert_eq!(ops, 0, "{name}: {ops} heap operations in controller steps");
+        }
+    }
+}
+
+#[test]
+fn controller_step_allocates_nothing_through_obstacles_of_every_shape() {
+    // The least-norm path of fig1c runs through its ball; put a cuboid, a capsule and a
+    // polygon there instead, so the exact query needs parry's GJK and, while a link
+    // overlaps the obstacle, its EPA (whose working memory the clearance keeps).
+    let fig1c = paper_schedule(&built_in("fig1c").unwrap());
+    let Obstacle::Ball { center: c, .. } = fig1c.obstacles[0] else {
+        panic!("fig1c has one ball");
+    };
+    let shapes = [
+        Obstacle::Cuboid {
+            center: c,
+            half_extents: Vector2::new(0.04, 0.03),
+            angle: 0.3,
+        },
+        Obstacle::Capsule {
+            a: c + Vector2::new(-0.02, -0.03),
+            b: c + Vector2::new(0.02, 0.03),
+            radius: 0.02,
+        },
+        Obstacle::Polygon {
+            vertices: [(-0.04, -0.03), (0.04, -0.03), (0.03, 0.04), (-0.03, 0.04)]
+                .iter()
+                .map(|&(x, y)| Point2::new(c.x + x, c.y + y))
+                .collect(),
+        },
+    ];
+    for shape in shapes {
+        let mut s = fig1c.clone();
+        s.obstacles = vec![shape.clone()];
+        let (ops, iterations, worst_cost) = run_steps(&s);
+        assert_eq!(iterations, s.samples);
+        // A sample inside the obstacle costs more than ½δ²: EPA ran.
+        assert!(
+            worst_cost > 0.5 * s.margin * s.margin,
+            "{}: the plan never overlapped the obstacle",
+            shape.kind()
+        );
+        assert_eq!(ops, 0, "{}: {ops} heap operations", shape.kind());
+    }
+}
+
+/// splitmix64, seeded: uniform numbers in [−1, 1).
+struct Rng(u64);
+impl Rng {
+    fn next(&mut self) -> f64 {
+        self.0 = self.0.wrapping_add(0x9e37_79b9_7f4a_7c15);
+        let mut z = self.0;
+        z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
+        z ^= z >> 31;
+        (z >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
+    }
+}
+
+#[test]
+fn overlapping_queries_allocate_nothing_once_built() {
+    // Links laid at random through random cuboids, capsules and polygons: the EPA
+    // working memory sized when the clearance was built is never outgrown.
+    let mut rng = Rng(42);
+    let robot = Robot::default();
+    for round in 0..60 {
+        let c = Point2::new(rng.next(), rng.next());
+        let s = 0.05 + 0.1 * (rng.next() + 1.0);
+        let obstacle = match round % 3 {
+            0 => Obstacle::Cuboid {
+                center: c,
+                half_extents: Vector2::new(s, 0.3 * s + 0.01),
+                angle: 3.0 * rng.next(),
+            },
+            1 => Obstacle::Capsule {
+                a: c,
+                b: c + s * Vector2::new(rng.next(), rng.next()),
+                radius: 0.2 * s,
+            },
+            _ => Obstacle::Polygon {
+                vertices: (0..7)
+                    .map(|k| {
+                        let a = k as f64 * std::f64::consts::TAU / 7.0;
+                        c + s * Vector2::new(a.cos(), a.sin())
+                    })
+                    .collect(),
+            },
+        };
+        let clearance = ArmClearance::new(&robot, &[obstacle]).unwrap();
+        let mut overlaps = 0;
+        let ((), ops) = heap_operations(|| {
+            for _ in 0..50 {
+                let a = c + 0.5 * s * Vector2::new(rng.next(), rng.next());
+                let d = Vector2::new(rng.next(), rng.next());
+                let arm = ArmPoints {
+                    base: a - d,
+                    elbow: a - d,
+                    tip: a + d,
+                };
+                clearance.for_each_pair_within_at(&arm, 1.0, |p| {
+                    if p.distance < 0.0 {
+                        overlaps += 1;
+                    }
+                });
+            }
+        });
+        assert!(overlaps > 0, "round {round}: no query overlapped");
+        assert_eq!(ops, 0, "round {round}: {ops} heap operations");
+    }
+}
