@@ -1,0 +1,91 @@
+//! Criterion benches of the hot paths, on the `fig1c` geometry (one ball, whole-arm
+//! clearance, N = 600, h = 1 ms): one learning iteration (structured, and the dense
+//! implementation of the same algorithm for comparison), one controller step
+//! (`r = 1`), one engine step, and whole closed-loop episodes.
+//!
+//! `cargo bench --bench hot_paths` (or `-- iteration` for one group). `trajred bench`
+//! gives the side-by-side table over N; these are the per-path numbers criterion can
+//! track from one change to the next.
+//!
+//! History (medians on the 2-core development machine, shared with other builds):
+//!
+//! | change | least-norm iteration | converged iteration | dense iteration | controller step | engine step | fig1c paper / default episode |
+//! |---|---|---|---|---|---|---|
+//! | first benches (cull, fused sweeps, no trig) | see the commit | | | | | |
+
+// `criterion_group!` defines a public function that cannot carry a doc comment.
+#![allow(missing_docs)]
+
+use criterion::{criterion_group, criterion_main, BatchSize, Criterion};
+use nalgebra::Vector2;
+use std::hint::black_box;
+use trajred::bench::{built_in, paper_schedule, planner_for, DensePlanner};
+use trajred::engine::Engine;
+use trajred::episode;
+
+fn iteration(c: &mut Criterion) {
+    let s = paper_schedule(&built_in("fig1c").unwrap());
+    let (start, task) = planner_for(&s).unwrap();
+    let mut converged = start.clone();
+    for _ in 0..s.samples {
+        converged.iterate();
+    }
+    let mut g = c.benchmark_group("iteration");
+    // The least-norm plan runs through the ball: the most samples within the margin.
+    g.bench_function("least_norm_plan", |b| {
+        b.iter_batched_ref(|| start.clone(), |p| p.iterate(), BatchSize::SmallInput)
+    });
+    // After an episode's worth of iterations (one per sample): the plan grazes the
+    // margin around the ball.
+    g.bench_function("after_600_iterations", |b| {
+        b.iter_batched_ref(|| converged.clone(), |p| p.iterate(), BatchSize::SmallInput)
+    });
+    let mut dense = DensePlanner::new(&start, &task);
+    g.bench_function("dense_least_norm_plan", |b| {
+        b.iter(|| {
+            dense.set_null_space_input(start.null_space_input());
+            dense.iterate();
+        })
+    });
+    g.finish();
+}
+
+fn controller_step(c: &mut Criterion) {
+    let s = paper_schedule(&built_in("fig1c").unwrap());
+    let (mut controller, _, _) = episode::build_controller(&s).unwrap();
+    let (q, qd) = (s.start_q, Vector2::new(0.1, -0.1));
+    // Each call runs one learning iteration (r = 1), then feedback and OSC.
+    c.bench_function("controller_step", |b| {
+        b.iter(|| controller.step(black_box(300), &q, &qd))
+    });
+}
+
+fn engine_step(c: &mut Criterion) {
+    let s = built_in("fig1c").unwrap();
+    let mut engine = Engine::new(&s.robot, &s.obstacles, s.start_q, s.dt, s.gravity).unwrap();
+    let mut k = 0u64;
+    // A joint-space PD law keeps the arm swinging gently about its start.
+    c.bench_function("engine_step", |b| {
+        b.iter(|| {
+            k += 1;
+            let (q, qd) = (engine.q(), engine.qd());
+            let target = s.start_q + Vector2::repeat(0.05 * (k as f64 * 2e-3).sin());
+            engine.step(&(50.0 * (target - q) - 10.0 * qd));
+        })
+    });
+}
+
+fn closed_loop(c: &mut Criterion) {
+    let default = built_in("fig1c").unwrap();
+    let paper = paper_schedule(&default);
+    let mut g = c.benchmark_group("episode");
+    g.sample_size(10);
+    g.bench_function("fig1c_paper_schedule", |b| {
+        b.iter(|| episode::run(&paper).unwrap())
+    });
+    g.bench_function("fig1c_default", |b| b.iter(|| episode::run(&default).unwrap()));
+    g.finish();
+}
+
+criterion_group!(hot_paths, iteration, controller_step, engine_step, closed_loop);
+criterion_main!(hot_paths);
