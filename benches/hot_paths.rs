@@ -83,9 +83,17 @@ fn closed_loop(c: &mut Criterion) {
     g.bench_function("fig1c_paper_schedule", |b| {
         b.iter(|| episode::run(&paper).unwrap())
     });
-    g.bench_function("fig1c_default", |b| b.iter(|| episode::run(&default).unwrap()));
+    g.bench_function("fig1c_default", |b| {
+        b.iter(|| episode::run(&default).unwrap())
+    });
     g.finish();
 }
 
-criterion_group!(hot_paths, iteration, controller_step, engine_step, closed_loop);
+criterion_group!(
+    hot_paths,
+    iteration,
+    controller_step,
+    engine_step,
+    closed_loop
+);
 criterion_main!(hot_paths);

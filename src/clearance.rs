@@ -73,7 +73,7 @@ impl ArmPoints {
     /// ```
     ///
     /// since the link-1 direction is `r/|r|` turned by `−atan2(l₂ s₂, l₁ + l₂ c₂)` and
-    /// `|(l₁ + l₂ c₂, l₂ s₂)| = |r|`. Reach is decided exactly as the angle form does.
+    /// `|(l₁ + l₂ c₂, l₂ s₂)| = |r|`. The tip is in reach when `|c₂| ≤ 1`, as in the angle form.
     ///
     /// ```
     /// use nalgebra::Vector2;
@@ -89,7 +89,7 @@ impl ArmPoints {
         let [l1, l2] = [robot.links[0].length, robot.links[1].length];
         let r = tip - robot.base;
         let d2 = r.norm_squared();
-        let c2 = (d2 - l1 * l1 - l2 * l2) / (2.0 * l1 * l2);
+        let c2 = (d2 - (l1 * l1 + l2 * l2)) * (0.5 / (l1 * l2));
         if !(-1.0..=1.0).contains(&c2) {
             return None;
         }
@@ -102,13 +102,49 @@ impl ArmPoints {
             ElbowBranch::Positive => (1.0 - c2 * c2).sqrt(),
             ElbowBranch::Negative => -(1.0 - c2 * c2).sqrt(),
         };
-        let perp = Vector2::new(-r.y, r.x);
-        let elbow = robot.base + (l1 / d2) * ((l1 + l2 * c2) * r - (l2 * s2) * perp);
+        let (k, a, b) = (l1 / d2, l1 + l2 * c2, l2 * s2);
+        let elbow = Point2::new(
+            robot.base.x + k * (a * r.x + b * r.y),
+            robot.base.y + k * (a * r.y - b * r.x),
+        );
         Some(Self {
             base: robot.base,
             elbow,
             tip: *tip,
         })
+    }
+
+    /// [`ArmPoints::from_tip`] for many tips at once, in one pass without branches:
+    /// `out[j]` receives the
+    /// elbow of the tip `(tips[j·stride], tips[j·stride + 1])`, or NaN where the tip is
+    /// out of reach or on the base, for which [`ArmPoints::from_tip`] decides.
+    pub fn elbows_from_tips(
+        robot: &Robot,
+        branch: ElbowBranch,
+        tips: &[f64],
+        stride: usize,
+        out: &mut [[f64; 2]],
+    ) {
+        let [l1, l2] = [robot.links[0].length, robot.links[1].length];
+        let (bx, by) = (robot.base.x, robot.base.y);
+        let sum_sq = l1 * l1 + l2 * l2;
+        let inv = 0.5 / (l1 * l2);
+        let sign = match branch {
+            ElbowBranch::Positive => 1.0,
+            ElbowBranch::Negative => -1.0,
+        };
+        for (e, t) in out.iter_mut().zip(tips.chunks_exact(stride)) {
+            let (rx, ry) = (t[0] - bx, t[1] - by);
+            let d2 = rx * rx + ry * ry;
+            let c2 = (d2 - sum_sq) * inv;
+            let s2 = sign * (1.0 - c2 * c2).sqrt();
+            let (k, a, b) = (l1 / d2, l1 + l2 * c2, l2 * s2);
+            // elbow = base + l₁/|r|² ((l₁ + l₂c₂) r − l₂s₂ r⊥), r⊥ = (−r_y, r_x).
+            let ex = bx + k * (a * rx + b * ry);
+            let ey = by + k * (a * ry - b * rx);
+            let valid = c2.abs() <= 1.0 && d2 > f64::MIN_POSITIVE;
+            *e = if valid { [ex, ey] } else { [f64::NAN; 2] };
+        }
     }
 
     /// End points of link `i`'s axis (joint, then next joint or tip), in m.

@@ -67,6 +67,8 @@ pub struct ObstacleCost {
     tips: Vec<Point2<f64>>,
     /// Samples whose planned position was out of reach in the last evaluation.
     unreachable: usize,
+    /// Scratch: the elbow of each planned sample `j = 1..N`, in m.
+    elbows: Vec<[f64; 2]>,
 }
 
 impl ObstacleCost {
@@ -97,6 +99,7 @@ impl ObstacleCost {
             branch: ElbowBranch::of(&q0),
             q0,
             tips: vec![start_tip; samples + 1],
+            elbows: vec![[0.0; 2]; samples],
             unreachable: 0,
         }
     }
@@ -144,19 +147,34 @@ impl ObstacleCost {
         let samples = z.len() / P;
         let mut total = 0.0;
         self.unreachable = 0;
+        if self.kind == CostKind::WholeArm {
+            ArmPoints::elbows_from_tips(&robot, self.branch, z, P, &mut self.elbows[..samples]);
+        }
         for j in 0..samples {
             let x = Point2::new(z[j * P], z[j * P + 1]);
             let (cost, g) = match self.kind {
-                CostKind::WholeArm => match ArmPoints::from_tip(&robot, &x, self.branch) {
-                    Some(arm) => {
-                        self.tips[j + 1] = x;
-                        self.whole_arm(&arm)
+                CostKind::WholeArm => {
+                    let [ex, ey] = self.elbows[j];
+                    let arm = if ex.is_nan() {
+                        ArmPoints::from_tip(&robot, &x, self.branch)
+                    } else {
+                        Some(ArmPoints {
+                            base: robot.base,
+                            elbow: Point2::new(ex, ey),
+                            tip: x,
+                        })
+                    };
+                    match arm {
+                        Some(arm) => {
+                            self.tips[j + 1] = x;
+                            self.whole_arm(&arm)
+                        }
+                        None => {
+                            self.unreachable += 1;
+                            (0.0, Vector2::zeros())
+                        }
                     }
-                    None => {
-                        self.unreachable += 1;
-                        (0.0, Vector2::zeros())
-                    }
-                },
+                }
                 CostKind::Paper => self.paper(&x),
             };
             total += cost;
