@@ -16,6 +16,9 @@
 //!   the largest entry, see [`SizeResult::agreement`]). Dense sizes whose `G` and `Ξ` would need more than the memory
 //!   budget are skipped, and the table says so.
 //! * **Growth exponents** `k` of `time ∝ N^k`, least squares on `ln t` against `ln N`.
+//! * **Obstacles**: one structured iteration at `N = 600` with 1, 2, 4, 8 and 16
+//!   obstacles ([`fig1c_with_obstacles`]: the extra ones clear of the arm, so only the
+//!   culling grows).
 //! * **Controller step** ([`crate::controller::Controller::step`] with `r = 1`, no
 //!   iterations before motion) at `N = 600`, in closed loop with the engine: median and
 //!   99th percentile over every step of several runs; the engine step's median too.
@@ -112,6 +115,9 @@ impl From<EpisodeError> for BenchError {
         BenchError::Episode(e)
     }
 }
+
+/// Obstacle counts at which one iteration is timed ([`fig1c_with_obstacles`]).
+pub const OBSTACLE_COUNTS: [usize; 5] = [1, 2, 4, 8, 16];
 
 /// Largest horizon the benchmark accepts (count).
 pub const MAX_SAMPLES: usize = 100_000;
@@ -248,6 +254,9 @@ pub struct Report {
     pub structured_exponent: Option<f64>,
     /// Growth exponent of the dense iteration over the sizes it ran at.
     pub dense_exponent: Option<f64>,
+    /// Median structured iteration at `N = 600` against the number of obstacles
+    /// ([`fig1c_with_obstacles`]): `(count, s)`.
+    pub obstacles: Vec<(usize, f64)>,
     /// Horizon of the controller-step timing (count).
     pub step_samples: usize,
     /// One controller step (`r = 1`, no iterations before motion).
@@ -456,25 +465,20 @@ fn load_average() -> Option<[f64; 3]> {
     Some([it.next()??, it.next()??, it.next()??])
 }
 
-/// Times one learning iteration at horizon `n`, structured and (within the budget)
-/// dense, on the same states.
-fn measure_size(settings: &BenchSettings, n: usize) -> Result<SizeResult, BenchError> {
-    let scenario = fig1c(n, settings.duration)?;
-    let (base, task) = planner_for(&scenario)?;
-    let dense_bytes = DensePlanner::bytes(base.model());
-    let run_dense = dense_bytes <= settings.dense_budget && settings.dense_samples > 0;
-    let marks: Vec<usize> = if run_dense {
-        let k = settings.dense_samples.min(n);
-        (0..k).map(|i| i * n / k).collect()
-    } else {
-        Vec::new()
-    };
-    // Structured: whole runs of N iterations, repeated for at least `structured_time`.
+/// `ν_N` before and after one structured iteration.
+type Snapshot = (Vec<f64>, Vec<f64>);
+
+/// Times every iteration of runs of the paper's schedule from `base` (N iterations from
+/// the least-norm plan), repeated until `min_time` (s) has passed (at most 50 runs).
+/// Returns the timings (s) and, from the first run, `ν_N` before and after each
+/// iteration listed in `marks`.
+fn structured_runs(base: &Planner, min_time: f64, marks: &[usize]) -> (Vec<f64>, Vec<Snapshot>) {
+    let n = base.model().samples();
     let mut times = Vec::with_capacity(n);
-    let mut snapshots: Vec<(Vec<f64>, Vec<f64>)> = Vec::new();
+    let mut snapshots = Vec::new();
     let started = Instant::now();
     let mut runs = 0;
-    while runs == 0 || (started.elapsed().as_secs_f64() < settings.structured_time && runs < 50) {
+    while runs == 0 || (started.elapsed().as_secs_f64() < min_time && runs < 50) {
         let mut p = base.clone();
         let mut next_mark = 0;
         for k in 0..n {
@@ -490,6 +494,40 @@ fn measure_size(settings: &BenchSettings, n: usize) -> Result<SizeResult, BenchE
         }
         runs += 1;
     }
+    (times, snapshots)
+}
+
+/// `fig1c` with `count − 1` more 5 cm balls in a row 0.45 m above the path, clear of
+/// the arm throughout the motion: the plan is `fig1c`'s, only the culling grows.
+pub fn fig1c_with_obstacles(count: usize) -> Result<Scenario, BenchError> {
+    let mut s = built_in("fig1c")?;
+    let Some(first) = s.obstacles.first().cloned() else {
+        return Err(BenchError::Setting("fig1c has no obstacle".into()));
+    };
+    let c = first.center();
+    for k in 1..count {
+        s.obstacles.push(crate::obstacle::Obstacle::Ball {
+            center: nalgebra::Point2::new(c.x - 1.0 + 0.1 * k as f64, c.y + 0.45),
+            radius: 0.05,
+        });
+    }
+    Ok(s)
+}
+
+/// Times one learning iteration at horizon `n`, structured and (within the budget)
+/// dense, on the same states.
+fn measure_size(settings: &BenchSettings, n: usize) -> Result<SizeResult, BenchError> {
+    let scenario = fig1c(n, settings.duration)?;
+    let (base, task) = planner_for(&scenario)?;
+    let dense_bytes = DensePlanner::bytes(base.model());
+    let run_dense = dense_bytes <= settings.dense_budget && settings.dense_samples > 0;
+    let marks: Vec<usize> = if run_dense {
+        let k = settings.dense_samples.min(n);
+        (0..k).map(|i| i * n / k).collect()
+    } else {
+        Vec::new()
+    };
+    let (times, snapshots) = structured_runs(&base, settings.structured_time, &marks);
     // Dense: one iteration from each snapshot, compared with the structured update.
     let mut dense_times = Vec::new();
     let mut agreement: Option<f64> = None;
@@ -606,6 +644,14 @@ pub fn run(settings: &BenchSettings, progress: &mut dyn FnMut(&str)) -> Result<R
             .collect::<Vec<_>>(),
     );
 
+    let mut obstacles = Vec::new();
+    for &count in &OBSTACLE_COUNTS {
+        progress(&format!("one learning iteration with {count} obstacle(s)"));
+        let (base, _) = planner_for(&paper_schedule(&fig1c_with_obstacles(count)?))?;
+        let (times, _) = structured_runs(&base, settings.structured_time, &[]);
+        obstacles.push((count, median(&times)));
+    }
+
     progress("controller and engine steps (fig1c, N = 600, r = 1)");
     let fig1c_default = built_in("fig1c")?;
     let paper = paper_schedule(&fig1c_default);
@@ -644,6 +690,7 @@ pub fn run(settings: &BenchSettings, progress: &mut dyn FnMut(&str)) -> Result<R
         sizes,
         structured_exponent,
         dense_exponent,
+        obstacles,
         step_samples: paper.samples,
         step,
         engine_step,
@@ -751,6 +798,31 @@ pub fn render_table(r: &Report) -> String {
         exp(r.dense_exponent),
         range(&r.sizes, true)
     );
+    let per: Vec<String> = r
+        .obstacles
+        .iter()
+        .map(|(k, t)| format!("{k}: {} µs", us(*t)))
+        .collect();
+    let _ = writeln!(
+        out,
+        "obstacles (N = 600, fig1c plus balls clear of the arm), median iteration: {}",
+        per.join(", ")
+    );
+    if let (Some(a), Some(b)) = (r.obstacles.first(), r.obstacles.last()) {
+        if b.0 > a.0 {
+            let _ = writeln!(
+                out,
+                "  {} µs per obstacle clear of the arm (growth exponent {})",
+                us((b.1 - a.1) / (b.0 - a.0) as f64),
+                exp(growth_exponent(
+                    &r.obstacles
+                        .iter()
+                        .map(|(k, t)| (*k as f64, *t))
+                        .collect::<Vec<_>>()
+                ))
+            );
+        }
+    }
     let _ = writeln!(out);
     let _ = writeln!(
         out,
@@ -852,6 +924,13 @@ pub fn render_json(r: &Report) -> String {
         .with("structured_growth_exponent", r.structured_exponent)
         .with("dense_growth_exponent", r.dense_exponent)
         .with(
+            "obstacles",
+            r.obstacles
+                .iter()
+                .map(|(k, t)| Json::obj().with("count", *k).with("iteration_median_s", *t))
+                .collect::<Vec<_>>(),
+        )
+        .with(
             "controller_step",
             timing_json(&r.step).with("samples", r.step_samples),
         )
@@ -919,6 +998,33 @@ mod tests {
             assert!((d.cost_value() - p.cost_value()).abs() <= 1e-9 * p.cost_value());
             let e = diff(d.null_space_input(), p.null_space_input());
             assert!(e <= 1e-9 * scale(p.null_space_input()), "{e}");
+        }
+    }
+
+    #[test]
+    fn extra_obstacles_stay_clear_of_the_arm() {
+        // The obstacle-count benchmark must time the same plan with more culling only:
+        // the extra balls never come within the margin, so the iterates are identical.
+        let (mut one, _) = planner_for(&paper_schedule(&fig1c_with_obstacles(1).unwrap())).unwrap();
+        let many = paper_schedule(&fig1c_with_obstacles(16).unwrap());
+        assert_eq!(many.obstacles.len(), 16);
+        let (mut p, _) = planner_for(&many).unwrap();
+        for _ in 0..many.samples {
+            one.iterate();
+            p.iterate();
+        }
+        assert_eq!(one.plan(), p.plan());
+        let clearance = p.cost().clearance();
+        for j in 0..=many.samples {
+            let q = p.cost().planned_q(j);
+            for k in 1..16 {
+                for i in 0..2 {
+                    assert!(
+                        clearance.pair(i, k, &q, 0.1).is_none(),
+                        "sample {j} ball {k}"
+                    );
+                }
+            }
         }
     }
 

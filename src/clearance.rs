@@ -23,7 +23,9 @@
 //! ```
 //!
 //! so the pair is skipped when `dist(c_k, [a, b])² > (R_k + r_i + within)²`: a few
-//! multiplications and no square root. Only the pairs that pass reach parry.
+//! multiplications and no square root. Link 0 never leaves the disc of radius `l₁ + r₀`
+//! about the base, so an obstacle farther than that is skipped for it by one comparison
+//! with a bound computed once. Only the pairs that pass reach parry.
 //!
 //! **Arm poses as points.** Every query here needs the arm only as three points: base,
 //! elbow and tip ([`ArmPoints`]). The planner's samples are tip positions, and
@@ -242,6 +244,9 @@ struct ObstacleShape {
     geometry: Geometry,
     center: Point2<f64>,
     bounding_radius: f64,
+    /// Lower bound on the distance of link 0, in any pose, to this obstacle, in m: link 0
+    /// lies within `l₁ + r₀` of the fixed base.
+    link0_bound: f64,
 }
 
 /// Arm–obstacle distance queries for one arm and a fixed set of obstacles.
@@ -292,6 +297,10 @@ impl ArmClearance {
                     geometry: Geometry::of(&shape).ok_or(GeometryError { obstacle: k })?,
                     center: o.center(),
                     bounding_radius: o.bounding_radius(),
+                    link0_bound: (o.center() - robot.base).norm()
+                        - o.bounding_radius()
+                        - robot.links[0].length
+                        - robot.links[0].radius,
                 })
             })
             .collect::<Result<Vec<_>, _>>()?;
@@ -362,8 +371,11 @@ impl ArmClearance {
         arm: &ArmPoints,
         within: f64,
     ) -> Option<PairClearance> {
-        let (a, b) = arm.segment(i);
         let o = &self.obstacles[k];
+        if i == 0 && o.link0_bound > within {
+            return None;
+        }
+        let (a, b) = arm.segment(i);
         let reach = o.bounding_radius + self.robot.links[i].radius + within;
         if reach < 0.0 || segment_beyond(&o.center, &a, &b, reach) {
             return None;

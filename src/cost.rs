@@ -6,16 +6,21 @@
 //! with respect to the planned positions is computed sample by sample and pulled back
 //! to the input by `Gᵀ` (see [`crate::planner`]).
 //!
-//! **Whole arm** (`cost = "whole_arm"`, the default): `x(j)` maps to joint angles by
-//! closed-form inverse kinematics on the start's elbow branch, and every link–obstacle
-//! pair whose exact signed clearance `d` is below the margin `δ` adds
+//! **Whole arm** (`cost = "whole_arm"`, the default): `x(j)` maps to the arm's pose by
+//! closed-form inverse kinematics on the start's elbow branch (the elbow point, without
+//! angles: [`ArmPoints::from_tip`]), and every link–obstacle pair whose exact signed
+//! clearance `d` is below the margin `δ` adds
 //!
 //! ```text
 //! φ(d) = ½ (δ − d)²,   ∇ₓφ = −(δ − d) J⁻ᵀ ∂d/∂q,   ∂d/∂q = −nᵀ J_p(q)
 //! ```
 //!
 //! (witness point and normal from parry, see [`crate::clearance`]). The cost is zero,
-//! and the plan left alone, once every sample clears every obstacle by `δ`.
+//! and the plan left alone, once every sample clears every obstacle by `δ`. Pairs whose
+//! bounding-disc bound already clears `δ` are culled before parry's exact query, so a
+//! sample far from every obstacle costs a few multiplications per obstacle: the cost of
+//! one evaluation grows as `N · (number of obstacles)`, plus one exact query per pair
+//! within reach.
 //!
 //! **Paper** (`cost = "paper"`): eq. (32) is garbled in print. It is read here, as
 //! ERRATA describes it, as a bounded, flat-topped bump around each obstacle's centre `μ`

@@ -9,9 +9,14 @@
 //! ν_N^{k+1} = ν_N^k − α Ξ Gᵀ Pᵀ ∇ₓJ₂(P z^k)             (eq. 24)
 //! ```
 //!
-//! where `P` takes the positions out of `z`. Each iteration is one forward sweep, one
-//! cost evaluation, one backward sweep and one projection: O(N) time, no allocation.
-//! The targets are met by every iterate, whatever the step, because `ΦGΞ = 0`.
+//! where `P` takes the positions out of `z`. The targets are met by every iterate,
+//! whatever the step, because `ΦGΞ = 0`.
+//!
+//! **Cost of an iteration**: O(N) time, no allocation, four passes over the horizon:
+//! the cost and its gradient at every sample ([`ObstacleCost::evaluate`]), the backward
+//! sweep of `Gᵀ` that also gathers `ΦGGᵀ∇` ([`Decomposition::projected_adjoint`]), the
+//! projection's correction (linear in the sample index between targets), and one
+//! forward pass that updates `ν_N`, forms `ν` and simulates the new plan (eq. 6).
 //!
 //! **Step size** (eq. 25, read as in ERRATA): for a cost with `L_c`-Lipschitz gradient in
 //! the planned positions, the cost of `ν_N` has a gradient that is `σ̄²(PGΞ)·L_c`
