@@ -7,11 +7,16 @@
 //! gives the side-by-side table over N; these are the per-path numbers criterion can
 //! track from one change to the next.
 //!
-//! History (medians on the 2-core development machine, shared with other builds):
+//! History (criterion's median estimate on the 2-core development machine; load
+//! average about 4 from other builds and runs at the time):
 //!
-//! | change | least-norm iteration | converged iteration | dense iteration | controller step | engine step | fig1c paper / default episode |
+//! | change | least-norm iteration | after 600 iterations | dense iteration | controller step | engine step | fig1c episode, paper / default |
 //! |---|---|---|---|---|---|---|
-//! | first benches (cull, fused sweeps, no trig) | see the commit | | | | | |
+//! | first benches: trig-free cull, four-pass iteration, power iteration stopped early | 26.9 µs | 14.5 µs | 5.00 ms | 11.2 µs | 3.9 µs | 12.3 / 13.6 ms |
+//!
+//! Before those changes (measured with `Instant` around the same calls, not criterion):
+//! least-norm iteration 116 µs, after 600 iterations about 69 µs, fig1c episode
+//! 48 / 66 ms.
 
 // `criterion_group!` defines a public function that cannot carry a doc comment.
 #![allow(missing_docs)]
