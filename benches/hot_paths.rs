@@ -14,9 +14,9 @@
 //! |---|---|---|---|---|---|---|
 //! | first benches: trig-free cull, four-pass iteration, power iteration stopped early | 26.9 µs | 14.5 µs | 5.00 ms | 11.2 µs | 3.9 µs | 12.3 / 13.6 ms |
 //!
-//! Before those changes (measured with `Instant` around the same calls, not criterion):
-//! least-norm iteration 116 µs, after 600 iterations about 69 µs, fig1c episode
-//! 48 / 66 ms.
+//! Before those changes (timed with `Instant` around each call, not with criterion):
+//! median of the first 20 iterations from the least-norm plan 116 µs, of the first
+//! 3000 iterations 69 µs; fig1c episode 48 / 66 ms.
 
 // `criterion_group!` defines a public function that cannot carry a doc comment.
 #![allow(missing_docs)]
