@@ -356,8 +356,8 @@ impl DensePlanner {
         for i in 0..xi.nrows() {
             xi[(i, i)] += 1.0;
         }
-        let (x0, _) = planner.state(0);
-        let z0 = DVector::from_vec(vec![x0.x, x0.y, 0.0, 0.0]);
+        let (x0, v0) = planner.state(0);
+        let z0 = DVector::from_vec(vec![x0.x, x0.y, v0.x, v0.y]);
         let h_z0 = dense::lifted_h(&model) * &z0;
         let z_ref = DVector::from_vec(task.reference());
         let nu_r = &pinv * (z_ref - &phi * &h_z0);
@@ -787,7 +787,7 @@ pub fn render_table(r: &Report) -> String {
     }
     let _ = writeln!(
         out,
-        "agreement: largest |ν_N dense − ν_N structured| / max |ν_N| after the same iteration (states 2…)"
+        "agreement: largest |ν_N dense − ν_N structured| / max |ν_N| after the same iteration, at every timed\n  state but the least-norm plan (its tip crosses the ball's centre, where the normal is rounding's choice)"
     );
     let exp = |e: Option<f64>| e.map_or("-".into(), |e| format!("{e:.2}"));
     let _ = writeln!(
