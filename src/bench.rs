@@ -64,7 +64,8 @@ pub struct BenchSettings {
     pub dense_budget: usize,
     /// States of the structured run at which the dense iteration is timed (count).
     pub dense_samples: usize,
-    /// The structured runs at one size are repeated until they took this long, in s.
+    /// The structured runs at one size are repeated until they took this long, in s
+    /// (spread over three rounds through all sizes).
     pub structured_time: f64,
     /// Closed-loop runs of `fig1c` whose controller steps are timed (count).
     pub step_runs: usize,
@@ -514,54 +515,88 @@ pub fn fig1c_with_obstacles(count: usize) -> Result<Scenario, BenchError> {
     Ok(s)
 }
 
-/// Times one learning iteration at horizon `n`, structured and (within the budget)
-/// dense, on the same states.
-fn measure_size(settings: &BenchSettings, n: usize) -> Result<SizeResult, BenchError> {
-    let scenario = fig1c(n, settings.duration)?;
-    let (base, task) = planner_for(&scenario)?;
-    let dense_bytes = DensePlanner::bytes(base.model());
-    let run_dense = dense_bytes <= settings.dense_budget && settings.dense_samples > 0;
-    let marks: Vec<usize> = if run_dense {
-        let k = settings.dense_samples.min(n);
-        (0..k).map(|i| i * n / k).collect()
-    } else {
-        Vec::new()
-    };
-    let (times, snapshots) = structured_runs(&base, settings.structured_time, &marks);
-    // Dense: one iteration from each snapshot, compared with the structured update.
-    let mut dense_times = Vec::new();
-    let mut agreement: Option<f64> = None;
-    if run_dense {
-        let mut d = DensePlanner::new(&base, &task);
-        let worst = |a: &[f64], b: &[f64]| {
-            let scale = b.iter().fold(0.0f64, |s, v| s.max(v.abs())).max(1e-300);
-            a.iter()
-                .zip(b)
-                .fold(0.0f64, |s, (x, y)| s.max((x - y).abs()))
-                / scale
-        };
-        let mut worst_seen = worst(d.tracking_input(), base.tracking_input());
-        for (k, (before, after)) in snapshots.iter().enumerate() {
-            d.set_null_space_input(before);
-            let t = Instant::now();
-            d.iterate();
-            dense_times.push(t.elapsed().as_secs_f64());
-            if k > 0 {
-                worst_seen = worst_seen.max(worst(d.null_space_input(), after));
-            }
-        }
-        agreement = Some(worst_seen);
+/// Structured passes over all sizes: each size gets `structured_time / ROUNDS` per
+/// round, so that a burst of load on a shared machine spreads over every size instead of
+/// biasing one.
+const ROUNDS: usize = 3;
+
+/// Times one learning iteration at every horizon of `settings`, structured and (within
+/// the budget) dense, on the same states.
+fn measure_sizes(
+    settings: &BenchSettings,
+    progress: &mut dyn FnMut(&str),
+) -> Result<Vec<SizeResult>, BenchError> {
+    let mut bases = Vec::new();
+    for &n in &settings.sizes {
+        let scenario = fig1c(n, settings.duration)?;
+        let (base, task) = planner_for(&scenario)?;
+        bases.push((scenario, base, task));
     }
-    Ok(SizeResult {
-        samples: n,
-        sample_time: scenario.dt,
-        structured: median(&times),
-        structured_count: times.len(),
-        dense: run_dense.then(|| median(&dense_times)),
-        dense_count: dense_times.len(),
-        dense_bytes,
-        agreement,
-    })
+    let mut times: Vec<Vec<f64>> = vec![Vec::new(); bases.len()];
+    let mut out = Vec::new();
+    for round in 0..ROUNDS {
+        for (slot, (scenario, base, task)) in bases.iter().enumerate() {
+            let n = scenario.samples;
+            progress(&format!(
+                "one learning iteration at N = {n} (round {} of {ROUNDS})",
+                round + 1
+            ));
+            let dense_bytes = DensePlanner::bytes(base.model());
+            let run_dense =
+                round == 0 && dense_bytes <= settings.dense_budget && settings.dense_samples > 0;
+            let marks: Vec<usize> = if run_dense {
+                let k = settings.dense_samples.min(n);
+                (0..k).map(|i| i * n / k).collect()
+            } else {
+                Vec::new()
+            };
+            let (t, snapshots) =
+                structured_runs(base, settings.structured_time / ROUNDS as f64, &marks);
+            times[slot].extend(t);
+            if round > 0 {
+                continue;
+            }
+            // Dense: one iteration from each snapshot, compared with the structured one.
+            let mut dense_times = Vec::new();
+            let mut agreement: Option<f64> = None;
+            if run_dense {
+                let mut d = DensePlanner::new(base, task);
+                let worst = |a: &[f64], b: &[f64]| {
+                    let scale = b.iter().fold(0.0f64, |s, v| s.max(v.abs())).max(1e-300);
+                    a.iter()
+                        .zip(b)
+                        .fold(0.0f64, |s, (x, y)| s.max((x - y).abs()))
+                        / scale
+                };
+                let mut worst_seen = worst(d.tracking_input(), base.tracking_input());
+                for (k, (before, after)) in snapshots.iter().enumerate() {
+                    d.set_null_space_input(before);
+                    let t = Instant::now();
+                    d.iterate();
+                    dense_times.push(t.elapsed().as_secs_f64());
+                    if k > 0 {
+                        worst_seen = worst_seen.max(worst(d.null_space_input(), after));
+                    }
+                }
+                agreement = Some(worst_seen);
+            }
+            out.push(SizeResult {
+                samples: n,
+                sample_time: scenario.dt,
+                structured: 0.0,
+                structured_count: 0,
+                dense: run_dense.then(|| median(&dense_times)),
+                dense_count: dense_times.len(),
+                dense_bytes,
+                agreement,
+            });
+        }
+    }
+    for (r, t) in out.iter_mut().zip(&times) {
+        r.structured = median(t);
+        r.structured_count = t.len();
+    }
+    Ok(out)
 }
 
 /// Controller and engine steps of `runs` closed-loop runs of `scenario`.
@@ -626,11 +661,7 @@ fn measure_converged(scenario: &Scenario, runs: usize) -> Result<ConvergedPlan, 
 pub fn run(settings: &BenchSettings, progress: &mut dyn FnMut(&str)) -> Result<Report, BenchError> {
     settings.validate()?;
     let load_start = load_average();
-    let mut sizes = Vec::new();
-    for &n in &settings.sizes {
-        progress(&format!("one learning iteration at N = {n}"));
-        sizes.push(measure_size(settings, n)?);
-    }
+    let sizes = measure_sizes(settings, progress)?;
     let structured_exponent = growth_exponent(
         &sizes
             .iter()
@@ -644,13 +675,22 @@ pub fn run(settings: &BenchSettings, progress: &mut dyn FnMut(&str)) -> Result<R
             .collect::<Vec<_>>(),
     );
 
-    let mut obstacles = Vec::new();
+    progress("one learning iteration against the number of obstacles");
+    let mut bases = Vec::new();
     for &count in &OBSTACLE_COUNTS {
-        progress(&format!("one learning iteration with {count} obstacle(s)"));
-        let (base, _) = planner_for(&paper_schedule(&fig1c_with_obstacles(count)?))?;
-        let (times, _) = structured_runs(&base, settings.structured_time, &[]);
-        obstacles.push((count, median(&times)));
+        bases.push(planner_for(&paper_schedule(&fig1c_with_obstacles(count)?))?.0);
     }
+    let mut pooled: Vec<Vec<f64>> = vec![Vec::new(); bases.len()];
+    for _ in 0..ROUNDS {
+        for (base, t) in bases.iter().zip(&mut pooled) {
+            t.extend(structured_runs(base, settings.structured_time / ROUNDS as f64, &[]).0);
+        }
+    }
+    let obstacles: Vec<(usize, f64)> = OBSTACLE_COUNTS
+        .iter()
+        .zip(&pooled)
+        .map(|(&count, t)| (count, median(t)))
+        .collect();
 
     progress("controller and engine steps (fig1c, N = 600, r = 1)");
     let fig1c_default = built_in("fig1c")?;
