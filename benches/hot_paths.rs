@@ -12,7 +12,8 @@
 //!
 //! | change | least-norm iteration | after 600 iterations | dense iteration | controller step | engine step | fig1c episode, paper / default |
 //! |---|---|---|---|---|---|---|
-//! | first benches: trig-free cull, four-pass iteration, power iteration stopped early | 26.9 µs | 14.5 µs | 5.00 ms | 11.2 µs | 3.9 µs | 12.3 / 13.6 ms |
+//! | first benches: trig-free cull, four-pass iteration, power iteration stopped early | 26.9 µs | 14.5 µs | 5.00 ms | 11.2 µs (converged plan) | 3.9 µs | 12.3 / 13.6 ms |
+//! | link 0 culled by one comparison; controller step timed half-way through the motion | 31.4 µs | 15.5 µs | 4.38 ms | 13.6 µs | 3.2 µs | 11.9 / 14.6 ms |
 //!
 //! Before those changes (timed with `Instant` around each call, not with criterion):
 //! median of the first 20 iterations from the least-norm plan 116 µs, of the first
@@ -59,9 +60,17 @@ fn controller_step(c: &mut Criterion) {
     let s = paper_schedule(&built_in("fig1c").unwrap());
     let (mut controller, _, _) = episode::build_controller(&s).unwrap();
     let (q, qd) = (s.start_q, Vector2::new(0.1, -0.1));
-    // Each call runs one learning iteration (r = 1), then feedback and OSC.
+    // Half-way through the motion: 300 steps (one learning iteration each) taken.
+    for j in 0..300 {
+        controller.step(j, &q, &qd);
+    }
+    // One learning iteration (r = 1), then feedback and OSC, from that state each time.
     c.bench_function("controller_step", |b| {
-        b.iter(|| controller.step(black_box(300), &q, &qd))
+        b.iter_batched_ref(
+            || controller.clone(),
+            |c| c.step(black_box(300), &q, &qd),
+            BatchSize::SmallInput,
+        )
     });
 }
 
