@@ -272,9 +272,9 @@ impl Decomposition {
             }
             let fi = i as f64;
             for a in 0..M {
-                mv[a] += h * mx[a];
+                // μ(i) = Aᵀ μ(i+1) + λ(i+1), one addition on each co-state chain.
+                mv[a] += h * mx[a] + lam[M + a];
                 mx[a] += lam[a];
-                mv[a] += lam[M + a];
                 let v = half_h2 * mx[a] + h * mv[a];
                 o[a] = v;
                 t0[a] += v;
