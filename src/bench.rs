@@ -272,6 +272,8 @@ pub struct Report {
     pub load: [Option<[f64; 3]>; 2],
     /// Logical processors seen (count).
     pub processors: usize,
+    /// Whether the code ran with optimisations (a release build, no debug assertions).
+    pub optimized: bool,
 }
 
 /// The built-in scenario `name`, parsed.
@@ -738,6 +740,7 @@ pub fn run(settings: &BenchSettings, progress: &mut dyn FnMut(&str)) -> Result<R
         loops,
         load: [load_start, load_average()],
         processors: std::thread::available_parallelism().map_or(1, |n| n.get()),
+        optimized: !cfg!(debug_assertions),
     })
 }
 
@@ -780,6 +783,12 @@ pub fn render_table(r: &Report) -> String {
         "trajred bench: fig1c geometry (one ball, whole-arm clearance), T = {} s, one thread",
         r.settings.duration
     );
+    if !r.optimized {
+        let _ = writeln!(
+            out,
+            "DEBUG BUILD: these numbers mean little; run `cargo run --release -- bench`"
+        );
+    }
     let _ = writeln!(
         out,
         "load average (1/5/15 min): {} at start, {} at end; {} logical processors",
@@ -988,6 +997,7 @@ pub fn render_json(r: &Report) -> String {
         .with("load_average_start", load(&r.load[0]))
         .with("load_average_end", load(&r.load[1]))
         .with("processors", r.processors)
+        .with("optimized", r.optimized)
         .render()
         + "\n"
 }
