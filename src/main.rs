@@ -116,7 +116,9 @@ fn bench(args: &[String]) -> Result<(), Failure> {
             other => return Err(usage(format!("bench: unknown argument `{other}`"))),
         }
     }
-    settings.validate().map_err(|e| usage(format!("--{e}")))?;
+    settings
+        .validate()
+        .map_err(|e| usage(format!("bench: {e}")))?;
     let report = bench::run(&settings, &mut |line| eprintln!("trajred bench: {line}"))
         .map_err(|e| Failure(e.to_string(), 1))?;
     if json {
