@@ -13,8 +13,10 @@
 //!   same cost and step) is timed on copies of the structured run's states at evenly
 //!   spaced iterations, and its update is compared with the structured one (the
 //!   *agreement* column: largest difference of `ν_N` after the iteration, relative to
-//!   the largest entry, see [`SizeResult::agreement`]). Dense sizes whose `G` and `Ξ` would need more than the memory
-//!   budget are skipped, and the table says so.
+//!   the largest entry, see [`SizeResult::agreement`]). Dense sizes whose `G` and `Ξ`
+//!   would need more than the memory budget are skipped, and the table says so. The
+//!   structured timings of all sizes are taken in three rounds, so that a burst of load
+//!   on a shared machine touches every size alike.
 //! * **Growth exponents** `k` of `time ∝ N^k`, least squares on `ln t` against `ln N`.
 //! * **Obstacles**: one structured iteration at `N = 600` with 1, 2, 4, 8 and 16
 //!   obstacles ([`fig1c_with_obstacles`]: the extra ones clear of the arm, so only the
