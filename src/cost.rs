@@ -6,16 +6,21 @@
 //! with respect to the planned positions is computed sample by sample and pulled back
 //! to the input by `Gᵀ` (see [`crate::planner`]).
 //!
-//! **Whole arm** (`cost = "whole_arm"`, the default): `x(j)` maps to joint angles by
-//! closed-form inverse kinematics on the start's elbow branch, and every link–obstacle
-//! pair whose exact signed clearance `d` is below the margin `δ` adds
+//! **Whole arm** (`cost = "whole_arm"`, the default): `x(j)` maps to the arm's pose by
+//! closed-form inverse kinematics on the start's elbow branch (the elbow point, without
+//! angles: [`ArmPoints::from_tip`]), and every link–obstacle pair whose exact signed
+//! clearance `d` is below the margin `δ` adds
 //!
 //! ```text
 //! φ(d) = ½ (δ − d)²,   ∇ₓφ = −(δ − d) J⁻ᵀ ∂d/∂q,   ∂d/∂q = −nᵀ J_p(q)
 //! ```
 //!
 //! (witness point and normal from parry, see [`crate::clearance`]). The cost is zero,
-//! and the plan left alone, once every sample clears every obstacle by `δ`.
+//! and the plan left alone, once every sample clears every obstacle by `δ`. Pairs whose
+//! bounding-disc bound already clears `δ` are culled before parry's exact query, so a
+//! sample far from every obstacle costs a few multiplications per obstacle: the cost of
+//! one evaluation grows as `N · (number of obstacles)`, plus one exact query per pair
+//! within reach.
 //!
 //! **Paper** (`cost = "paper"`): eq. (32) is garbled in print. It is read here, as
 //! ERRATA describes it, as a bounded, flat-topped bump around each obstacle's centre `μ`
@@ -28,8 +33,8 @@
 //! with `R` the obstacle's bounding radius and `σ = 2 cm` the width of its edge. The
 //! printed `1/r` factor is dropped (it is singular at the centre).
 
-use crate::arm::{ElbowBranch, Robot};
-use crate::clearance::ArmClearance;
+use crate::arm::ElbowBranch;
+use crate::clearance::{ArmClearance, ArmPoints};
 use crate::obstacle::Obstacle;
 use nalgebra::{Point2, Vector2};
 
@@ -62,10 +67,13 @@ pub struct ObstacleCost {
     centers: Vec<(Point2<f64>, f64)>,
     branch: ElbowBranch,
     q0: Vector2<f64>,
-    /// Joint angles of each planned sample `j = 0..N` from the last evaluation.
-    q: Vec<Vector2<f64>>,
+    /// Tip position of each planned sample `j = 0..N` that was in reach in the last
+    /// evaluation (an earlier value, or the start's, where it was not).
+    tips: Vec<Point2<f64>>,
     /// Samples whose planned position was out of reach in the last evaluation.
     unreachable: usize,
+    /// Scratch: the elbow of each planned sample `j = 1..N`, in m.
+    elbows: Vec<[f64; 2]>,
 }
 
 impl ObstacleCost {
@@ -86,6 +94,7 @@ impl ObstacleCost {
             .iter()
             .map(|o| (o.center(), o.bounding_radius() + sigma))
             .collect();
+        let start_tip = clearance.robot().tip(&q0);
         Self {
             kind,
             margin,
@@ -94,7 +103,8 @@ impl ObstacleCost {
             centers,
             branch: ElbowBranch::of(&q0),
             q0,
-            q: vec![q0; samples + 1],
+            tips: vec![start_tip; samples + 1],
+            elbows: vec![[0.0; 2]; samples],
             unreachable: 0,
         }
     }
@@ -114,9 +124,18 @@ impl ObstacleCost {
         &self.clearance
     }
 
-    /// Joint angles of planned sample `j` (0 = start) from the last evaluation.
+    /// Joint angles of planned sample `j` (0 = start) from the last evaluation of the
+    /// whole-arm cost: the inverse kinematics of its tip on the start's elbow branch, with
+    /// `q1` within π of the start's. Computed on demand; the cost itself never needs
+    /// angles (see [`ArmPoints::from_tip`]).
     pub fn planned_q(&self, j: usize) -> Vector2<f64> {
-        self.q[j]
+        if j == 0 {
+            return self.q0;
+        }
+        self.clearance
+            .robot()
+            .inverse_kinematics(&self.tips[j], self.branch, self.q0[0])
+            .unwrap_or(self.q0)
     }
 
     /// Planned samples that were out of the arm's reach in the last evaluation.
@@ -132,51 +151,74 @@ impl ObstacleCost {
         let robot = *self.clearance.robot();
         let samples = z.len() / P;
         let mut total = 0.0;
-        let mut q_prev = self.q0;
         self.unreachable = 0;
-        grad.iter_mut().for_each(|g| *g = 0.0);
+        if self.kind == CostKind::WholeArm {
+            ArmPoints::elbows_from_tips(&robot, self.branch, z, P, &mut self.elbows[..samples]);
+        }
         for j in 0..samples {
             let x = Point2::new(z[j * P], z[j * P + 1]);
             let (cost, g) = match self.kind {
-                CostKind::WholeArm => match robot.inverse_kinematics(&x, self.branch, q_prev[0]) {
-                    Some(q) => {
-                        q_prev = q;
-                        self.q[j + 1] = q;
-                        self.whole_arm(&robot, &q)
+                CostKind::WholeArm => {
+                    let [ex, ey] = self.elbows[j];
+                    let arm = if ex.is_nan() {
+                        ArmPoints::from_tip(&robot, &x, self.branch)
+                    } else {
+                        Some(ArmPoints {
+                            base: robot.base,
+                            elbow: Point2::new(ex, ey),
+                            tip: x,
+                        })
+                    };
+                    match arm {
+                        Some(arm) => {
+                            self.tips[j + 1] = x;
+                            self.whole_arm(&arm)
+                        }
+                        None => {
+                            self.unreachable += 1;
+                            (0.0, Vector2::zeros())
+                        }
                     }
-                    None => {
-                        self.unreachable += 1;
-                        (0.0, Vector2::zeros())
-                    }
-                },
+                }
                 CostKind::Paper => self.paper(&x),
             };
             total += cost;
-            grad[j * P] = g.x;
-            grad[j * P + 1] = g.y;
+            let s = &mut grad[j * P..j * P + P];
+            s[0] = g.x;
+            s[1] = g.y;
+            s[2] = 0.0;
+            s[3] = 0.0;
         }
         total
     }
 
-    fn whole_arm(&self, robot: &Robot, q: &Vector2<f64>) -> (f64, Vector2<f64>) {
+    /// One sample's whole-arm term and its gradient in the tip position. Pairs beyond the
+    /// margin are culled by [`ArmClearance::for_each_pair_within_at`] before parry.
+    #[inline]
+    fn whole_arm(&self, arm: &ArmPoints) -> (f64, Vector2<f64>) {
         let delta = self.margin;
         let mut cost = 0.0;
         let mut grad_q = Vector2::zeros();
-        self.clearance.for_each_pair_within(q, delta, |p| {
+        self.clearance.for_each_pair_within_at(arm, delta, |p| {
             let gap = delta - p.distance;
             cost += 0.5 * gap * gap;
-            grad_q -= gap * self.clearance.gradient(p, q);
+            grad_q -= gap * ArmClearance::gradient_at(p, arm);
         });
         if cost == 0.0 {
             return (0.0, Vector2::zeros());
         }
-        // ∇ₓ = J⁻ᵀ ∇_q; at a singular Jacobian the sample contributes no gradient.
-        let grad_x = robot
-            .jacobian(q)
-            .transpose()
-            .lu()
-            .solve(&grad_q)
-            .unwrap_or_else(Vector2::zeros);
+        // ∇ₓ = J⁻ᵀ ∇_q by Cramer's rule on the 2×2 system Jᵀ ∇ₓ = ∇_q; at a singular
+        // Jacobian the sample contributes no gradient.
+        let j = arm.jacobian();
+        let det = j[(0, 0)] * j[(1, 1)] - j[(1, 0)] * j[(0, 1)];
+        if det == 0.0 || !det.is_finite() {
+            return (cost, Vector2::zeros());
+        }
+        // Jᵀ = [[j00, j10], [j01, j11]].
+        let grad_x = Vector2::new(
+            j[(1, 1)] * grad_q.x - j[(1, 0)] * grad_q.y,
+            j[(0, 0)] * grad_q.y - j[(0, 1)] * grad_q.x,
+        ) / det;
         (cost, grad_x)
     }
 

@@ -9,9 +9,14 @@
 //! ν_N^{k+1} = ν_N^k − α Ξ Gᵀ Pᵀ ∇ₓJ₂(P z^k)             (eq. 24)
 //! ```
 //!
-//! where `P` takes the positions out of `z`. Each iteration is one forward sweep, one
-//! cost evaluation, one backward sweep and one projection: O(N) time, no allocation.
-//! The targets are met by every iterate, whatever the step, because `ΦGΞ = 0`.
+//! where `P` takes the positions out of `z`. The targets are met by every iterate,
+//! whatever the step, because `ΦGΞ = 0`.
+//!
+//! **Cost of an iteration**: O(N) time, no allocation, four passes over the horizon:
+//! the cost and its gradient at every sample ([`ObstacleCost::evaluate`]), the backward
+//! sweep of `Gᵀ` that also gathers `ΦGGᵀ∇` ([`Decomposition::projected_adjoint`]), the
+//! projection's correction (linear in the sample index between targets), and one
+//! forward pass that updates `ν_N`, forms `ν` and simulates the new plan (eq. 6).
 //!
 //! **Step size** (eq. 25, read as in ERRATA): for a cost with `L_c`-Lipschitz gradient in
 //! the planned positions, the cost of `ν_N` has a gradient that is `σ̄²(PGΞ)·L_c`
@@ -26,8 +31,13 @@ use crate::redundancy::Decomposition;
 use crate::task::Task;
 use nalgebra::{Point2, Vector2};
 
-/// Number of power iterations for `σ̄²(PGΞ)`.
+/// Largest number of power iterations for `σ̄²(PGΞ)`.
 const POWER_ITERATIONS: usize = 200;
+
+/// Power iteration stops once its estimate changes by less than this fraction. The
+/// estimate settles to rounding within about ten iterations (the spectrum of `PGΞ`
+/// falls off fast: a double integrator's singular values go as 1/k²).
+const POWER_TOLERANCE: f64 = 1e-12;
 
 /// Why a planner cannot be built.
 #[derive(Clone, Debug, PartialEq)]
@@ -128,14 +138,15 @@ impl Planner {
         Ok(planner)
     }
 
-    /// `σ̄²(PGΞ)` by power iteration on `ΞGᵀPᵀPGΞ`, from a fixed start vector.
+    /// `σ̄²(PGΞ)` by power iteration on `ΞGᵀPᵀPGΞ`, from a fixed start vector, until
+    /// the estimate settles ([`POWER_TOLERANCE`]).
     fn null_space_gain(&mut self) -> f64 {
         let n_in = self.model.input_len();
         let mut v: Vec<f64> = (0..n_in).map(|i| 1.0 + (i as f64 * 0.37).sin()).collect();
         let mut zbuf = vec![0.0; self.model.output_len()];
         let mut w = vec![0.0; n_in];
         let zero = [0.0; 4];
-        let mut estimate = 0.0;
+        let mut estimate: f64 = 0.0;
         for _ in 0..POWER_ITERATIONS {
             let norm = v.iter().map(|x| x * x).sum::<f64>().sqrt();
             if norm == 0.0 {
@@ -148,10 +159,13 @@ impl Planner {
                 s[2] = 0.0;
                 s[3] = 0.0;
             }
-            self.model.adjoint(&zbuf, &mut w);
-            self.decomposition.project(&mut w);
+            self.decomposition.projected_adjoint(&zbuf, &mut w);
+            let previous = estimate;
             estimate = w.iter().zip(&v).map(|(a, b)| a * b).sum::<f64>();
             std::mem::swap(&mut v, &mut w);
+            if (estimate - previous).abs() <= POWER_TOLERANCE * estimate.abs() {
+                break;
+            }
         }
         // Power iteration approaches σ̄² from below; a small allowance keeps α inside
         // the bound.
@@ -167,21 +181,41 @@ impl Planner {
             self.last_change = 0.0;
             return;
         }
-        self.model.adjoint(&self.grad_z, &mut self.grad_nu);
-        self.decomposition.project(&mut self.grad_nu);
-        for ((n, nn), (r, g)) in self
-            .nu
-            .iter_mut()
-            .zip(self.nu_n.iter_mut())
-            .zip(self.nu_r.iter().zip(&self.grad_nu))
-        {
-            *nn -= self.step * g;
-            *n = r + *nn;
-        }
-        self.model.forward(&self.nu, &self.z0, &mut self.z_next);
+        self.decomposition
+            .projected_adjoint(&self.grad_z, &mut self.grad_nu);
+        self.step_and_replan();
+    }
+
+    /// `ν_N −= α g`, `ν = ν_R* + ν_N` (eqs. 24, 26) and the new plan `z = G ν + H z(0)`
+    /// (eq. 27, the forward sweep of [`LiftedModel::forward`]) in one pass, with the
+    /// largest change of a planned position.
+    fn step_and_replan(&mut self) {
+        let h = self.model.sample_time();
+        let half_h2 = 0.5 * h * h;
+        let step = self.step;
+        let [mut x0, mut x1, mut v0, mut v1] = self.z0;
         let mut change: f64 = 0.0;
-        for (a, b) in self.z_next.chunks(4).zip(self.z.chunks(4)) {
-            change = change.max((a[0] - b[0]).abs()).max((a[1] - b[1]).abs());
+        for ((((nu, nn), r), g), (z, old)) in self
+            .nu
+            .chunks_exact_mut(2)
+            .zip(self.nu_n.chunks_exact_mut(2))
+            .zip(self.nu_r.chunks_exact(2))
+            .zip(self.grad_nu.chunks_exact(2))
+            .zip(self.z_next.chunks_exact_mut(4).zip(self.z.chunks_exact(4)))
+        {
+            nn[0] -= step * g[0];
+            nn[1] -= step * g[1];
+            nu[0] = r[0] + nn[0];
+            nu[1] = r[1] + nn[1];
+            x0 += h * v0 + half_h2 * nu[0];
+            v0 += h * nu[0];
+            x1 += h * v1 + half_h2 * nu[1];
+            v1 += h * nu[1];
+            z[0] = x0;
+            z[1] = x1;
+            z[2] = v0;
+            z[3] = v1;
+            change = change.max((x0 - old[0]).abs()).max((x1 - old[1]).abs());
         }
         self.last_change = change;
         std::mem::swap(&mut self.z, &mut self.z_next);
