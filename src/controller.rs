@@ -12,9 +12,16 @@
 //! with the sign of eq. (29) corrected (ERRATA) and the hat terms from the controller's
 //! *estimated* arm model, which is kept apart from the engine's true one. After the last
 //! sample `N` it holds the final planned state with feedback only.
+//!
+//! Between the two lines sits the safety filter ([`crate::safety`]): the `ν` that goes
+//! into eqs. (3)–(4) is the least change of the learned command that keeps every
+//! link–obstacle clearance above the safety distance (barrier condition (B1) there).
+//! It leaves the command untouched while the measured arm is farther than the
+//! activation distance from every obstacle.
 
 use crate::arm::Robot;
 use crate::planner::Planner;
+use crate::safety::{FilterReport, SafetyFilter, SafetySettings};
 use nalgebra::{Point2, Vector2};
 
 /// Gains and learning schedule of the online controller.
@@ -32,12 +39,15 @@ pub struct ControllerSettings {
     /// A plan has converged when no planned position moves by more than this in one
     /// iteration, in m.
     pub convergence: f64,
+    /// The safety filter between the learned command and the torque.
+    pub safety: SafetySettings,
 }
 
 impl Default for ControllerSettings {
     /// The project's defaults: a critically damped feedback pair with a 20 rad/s natural
     /// frequency (`K_d = 2√K_p`), one iteration per sample, and a plan iterated to
-    /// convergence before motion starts (up to 5000 iterations, 0.1 µm per iteration).
+    /// convergence before motion starts (up to 5000 iterations, 0.1 µm per iteration),
+    /// and the safety filter on with [`SafetySettings::default`].
     fn default() -> Self {
         Self {
             kp: 400.0,
@@ -45,13 +55,16 @@ impl Default for ControllerSettings {
             iterations_per_sample: 1,
             pre_iterations_max: 5000,
             convergence: 1e-7,
+            safety: SafetySettings::default(),
         }
     }
 }
 
 impl ControllerSettings {
     /// The paper's schedule (Sec. IV-B): `r = 1`, no iterations before motion, `K = 50`
-    /// for both the position and the velocity gain.
+    /// for both the position and the velocity gain. The safety filter stays on (the
+    /// paper has none; it is what keeps the arm clear while the plan is still crossing
+    /// an obstacle).
     pub fn paper() -> Self {
         Self {
             kp: 50.0,
@@ -59,6 +72,7 @@ impl ControllerSettings {
             iterations_per_sample: 1,
             pre_iterations_max: 0,
             convergence: 1e-7,
+            safety: SafetySettings::default(),
         }
     }
 }
@@ -68,8 +82,13 @@ impl ControllerSettings {
 pub struct Command {
     /// Joint torques `Γ`, in N·m.
     pub torque: Vector2<f64>,
-    /// Task-space command `ν` (feed-forward plus feedback), in m/s².
+    /// Task-space command `ν` given to operational space control (the learned command
+    /// after the safety filter), in m/s².
     pub acceleration: Vector2<f64>,
+    /// The learned command `ν_cmd` (feed-forward plus feedback) before the filter, in m/s².
+    pub learned_acceleration: Vector2<f64>,
+    /// What the safety filter did.
+    pub filter: FilterReport,
     /// Planned position `x_ff(j)` in use, in m.
     pub planned_position: Point2<f64>,
     /// Planned velocity `ẋ_ff(j)` in use, in m/s.
@@ -83,6 +102,7 @@ pub struct Controller {
     estimate: Robot,
     gravity: f64,
     settings: ControllerSettings,
+    filter: SafetyFilter,
 }
 
 impl Controller {
@@ -94,11 +114,14 @@ impl Controller {
         gravity: f64,
         settings: ControllerSettings,
     ) -> Self {
+        let pairs = 2 * planner.cost().clearance().obstacle_count();
+        let filter = SafetyFilter::new(settings.safety, pairs, planner.model().sample_time());
         Self {
             planner,
             estimate,
             gravity,
             settings,
+            filter,
         }
     }
 
@@ -124,7 +147,10 @@ impl Controller {
         let (x_ff, v_ff) = self.planner.state(j.min(n));
         let x = self.estimate.tip(q);
         let v = self.estimate.jacobian(q) * qd;
-        let nu = feed_forward + self.settings.kp * (x_ff - x) + self.settings.kd * (v_ff - v);
+        let learned = feed_forward + self.settings.kp * (x_ff - x) + self.settings.kd * (v_ff - v);
+        let (nu, filter) = self
+            .filter
+            .filter(self.planner.cost().clearance(), q, qd, &learned);
         let torque = self
             .estimate
             .operational_space_torque(q, qd, &nu, self.gravity)
@@ -132,6 +158,8 @@ impl Controller {
         Command {
             torque,
             acceleration: nu,
+            learned_acceleration: learned,
+            filter,
             planned_position: x_ff,
             planned_velocity: v_ff,
         }
@@ -145,5 +173,10 @@ impl Controller {
     /// The settings in use.
     pub fn settings(&self) -> &ControllerSettings {
         &self.settings
+    }
+
+    /// The safety filter, with the constraints of the last step.
+    pub fn safety_filter(&self) -> &SafetyFilter {
+        &self.filter
     }
 }

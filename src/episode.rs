@@ -2,8 +2,20 @@
 //!
 //! Set-up builds the task (and detects a blocked target), the planner and the
 //! controller, and runs the learning iterations allowed before motion. Then, for each
-//! control sample `j = 0..N`, it measures the engine state, asks the controller for the
-//! torque, records a [`Row`], and steps the engine once (`dt = h`).
+//! control sample `j = 0..N` (and the hold samples after `T`, see below), it measures
+//! the engine state (with the scenario's sensor noise, [`crate::stress`]), asks the
+//! controller for the torque, records a [`Row`] of the *true* state, and steps the
+//! engine once (`dt = h`) with that torque plus the scenario's torque disturbance.
+//!
+//! **Hold.** A scenario may ask the controller to keep holding the goal for `hold_s`
+//! after `T` (feedback only, the safety filter still on) before the outcome is judged;
+//! the default, 0, judges it at `T`.
+//!
+//! **Stopped.** When the arm ends at rest short of its goal and the safety filter was
+//! still changing the command in the last 100 ms, the outcome is [`Outcome::Stopped`]:
+//! the learned command kept asking for motion into an obstacle and the filter held the
+//! arm instead. (An arm that the filter let go of and that is still on its way is
+//! `missed`.)
 //!
 //! **Blocked target.** When the arm at the target would clear some obstacle by less
 //! than the margin, the target cannot be reached without touching or grazing it. The run
@@ -19,6 +31,7 @@ use crate::engine::{Engine, EngineError};
 use crate::lifted::LiftedModel;
 use crate::planner::Planner;
 use crate::scenario::Scenario;
+use crate::stress::Stress;
 use nalgebra::{Point2, Vector2};
 use std::fmt;
 
@@ -30,7 +43,11 @@ pub enum Outcome {
     /// The target lies in an obstacle (with the arm's radius and the margin); the arm
     /// stopped short of it.
     Blocked,
-    /// Neither: the final error or speed is above its tolerance.
+    /// The safety filter held the arm: the arm ended at rest (within the speed
+    /// tolerance) short of its goal, with the filter still changing the learned command
+    /// in the last 100 ms (the command kept asking for motion into an obstacle).
+    Stopped,
+    /// None of these: the final error or speed is above its tolerance.
     Missed,
 }
 
@@ -40,6 +57,7 @@ impl Outcome {
         match self {
             Outcome::Reached => "reached",
             Outcome::Blocked => "blocked",
+            Outcome::Stopped => "stopped",
             Outcome::Missed => "missed",
         }
     }
@@ -64,12 +82,30 @@ pub struct Row {
     pub x_plan: Point2<f64>,
     /// Planned velocity in use, in m/s.
     pub v_plan: Vector2<f64>,
-    /// Task-space command `ν`, in m/s².
+    /// Task-space command `ν` given to operational space control (after the safety
+    /// filter), in m/s².
     pub a_cmd: Vector2<f64>,
     /// Exact minimum arm–obstacle distance of the engine state, in m (∞ without obstacles).
     pub clearance: f64,
     /// Rapier's narrow phase held an arm–obstacle contact point with distance ≤ 0.
     pub contact: bool,
+    /// The safety filter changed the learned command at this sample.
+    pub filter_active: bool,
+    /// `‖ν − ν_cmd‖`, the safety filter's change of the command, in m/s².
+    pub filter_dnu: f64,
+}
+
+/// Why the safety filter stopped the arm short of its goal.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Stopped {
+    /// The obstacle of the tightest constraint at the filter's last intervention.
+    pub obstacle: usize,
+    /// Its link (0 from the base, 1 to the tip).
+    pub link: usize,
+    /// The arm's final clearance to any obstacle, in m.
+    pub final_clearance: f64,
+    /// Distance from the final position to the goal, in m.
+    pub goal_error: f64,
 }
 
 /// Why a target is blocked, and where the arm stops instead.
@@ -88,12 +124,14 @@ pub struct Blocked {
 pub struct Episode {
     /// The scenario that was run.
     pub scenario: Scenario,
-    /// One row per control sample `j = 0..=N`.
+    /// One row per control sample `j = 0..=N + hold samples`.
     pub rows: Vec<Row>,
     /// How the run ended.
     pub outcome: Outcome,
     /// Set when the target was blocked.
     pub blocked: Option<Blocked>,
+    /// Set when the outcome is [`Outcome::Stopped`].
+    pub stopped: Option<Stopped>,
     /// The point the run aimed to be at rest at, at `T`, in m.
     pub goal: Point2<f64>,
     /// Distance from the final position to the target, in m.
@@ -106,6 +144,13 @@ pub struct Episode {
     pub min_clearance: f64,
     /// Number of rows with an engine contact.
     pub contact_steps: usize,
+    /// Number of rows where the safety filter changed the command.
+    pub filter_interventions: usize,
+    /// Largest change of the command by the safety filter, in m/s².
+    pub filter_peak_dnu: f64,
+    /// Rows where no command met every barrier constraint (the least-violating was
+    /// taken).
+    pub filter_infeasible: usize,
     /// Largest |torque| of either joint over the run, in N·m.
     pub peak_torque: f64,
     /// Largest distance between the planned and the actual position, in m.
@@ -234,16 +279,25 @@ pub fn run(scenario: &Scenario) -> Result<Episode, EpisodeError> {
         .map(|j| controller.planner().state(j).0)
         .collect();
 
-    let n = scenario.samples;
-    let mut rows = Vec::with_capacity(n + 1);
-    for j in 0..=n {
+    let last = scenario.samples + scenario.hold_samples;
+    let mut stress = Stress::new(scenario.stress);
+    let mut rows = Vec::with_capacity(last + 1);
+    let mut last_pair = None;
+    let mut infeasible = 0;
+    for j in 0..=last {
         let (q, qd) = (engine.q(), engine.qd());
-        let cmd = controller.step(j, &q, &qd);
+        let (qm, qdm) = stress.measure(&q, &qd);
+        let cmd = controller.step(j, &qm, &qdm);
+        let tau = stress.disturb(&cmd.torque);
+        if cmd.filter.active {
+            last_pair = cmd.filter.pair.or(last_pair);
+            infeasible += usize::from(cmd.filter.infeasible);
+        }
         rows.push(Row {
             t: j as f64 * scenario.dt,
             q,
             qd,
-            tau: cmd.torque,
+            tau,
             x: truth.tip(&q),
             v: truth.jacobian(&q) * qd,
             x_plan: cmd.planned_position,
@@ -251,14 +305,16 @@ pub fn run(scenario: &Scenario) -> Result<Episode, EpisodeError> {
             a_cmd: cmd.acceleration,
             clearance: geometry.min_distance(&q),
             contact: false,
+            filter_active: cmd.filter.active,
+            filter_dnu: cmd.filter.change,
         });
         // Rapier's narrow phase runs at the start of a step on the poses it starts from,
         // so the contact state of row j is known after the step that leaves it. The step
         // after the last row only serves that check.
-        engine.step(&cmd.torque);
+        engine.step(&tau);
         rows[j].contact = engine.in_contact();
     }
-    Ok(summarise(
+    let mut episode = summarise(
         scenario,
         rows,
         blocked,
@@ -266,9 +322,13 @@ pub fn run(scenario: &Scenario) -> Result<Episode, EpisodeError> {
         &controller,
         pre_iterations,
         initial_plan,
-    ))
+        last_pair,
+    );
+    episode.filter_infeasible = infeasible;
+    Ok(episode)
 }
 
+#[allow(clippy::too_many_arguments)]
 fn summarise(
     scenario: &Scenario,
     rows: Vec<Row>,
@@ -277,16 +337,41 @@ fn summarise(
     controller: &Controller,
     pre_iterations: usize,
     initial_plan: Vec<Point2<f64>>,
+    last_pair: Option<(usize, usize)>,
 ) -> Episode {
     let last = rows[rows.len() - 1];
     let final_error = (last.x - scenario.target).norm();
     let goal_error = (last.x - goal).norm();
     let final_speed = last.v.norm();
     let at_rest = final_speed <= scenario.speed_tolerance;
+    let filter_interventions = rows.iter().filter(|r| r.filter_active).count();
+    let reached = final_error <= scenario.position_tolerance && at_rest;
+    // Held: the filter changed the command within the last 100 ms of the run.
+    let recent = ((0.1 / scenario.dt).round() as usize).max(1);
+    let held = rows.iter().rev().take(recent).any(|r| r.filter_active);
+    let stopped = match last_pair {
+        Some((link, obstacle))
+            if blocked.is_none()
+                && !reached
+                && at_rest
+                && held
+                && goal_error > scenario.position_tolerance =>
+        {
+            Some(Stopped {
+                obstacle,
+                link,
+                final_clearance: last.clearance,
+                goal_error,
+            })
+        }
+        _ => None,
+    };
     let outcome = if blocked.is_some() {
         Outcome::Blocked
-    } else if final_error <= scenario.position_tolerance && at_rest {
+    } else if reached {
         Outcome::Reached
+    } else if stopped.is_some() {
+        Outcome::Stopped
     } else {
         Outcome::Missed
     };
@@ -306,6 +391,9 @@ fn summarise(
             .map(|r| r.clearance)
             .fold(f64::INFINITY, f64::min),
         contact_steps: rows.iter().filter(|r| r.contact).count(),
+        filter_interventions,
+        filter_peak_dnu: rows.iter().map(|r| r.filter_dnu).fold(0.0, f64::max),
+        filter_infeasible: 0,
         peak_torque: rows.iter().map(|r| r.tau.amax()).fold(0.0, f64::max),
         peak_tracking_error: rows
             .iter()
@@ -319,6 +407,7 @@ fn summarise(
         scenario: scenario.clone(),
         rows,
         blocked,
+        stopped,
         goal,
     }
 }

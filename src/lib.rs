@@ -16,5 +16,8 @@ pub mod obstacle;
 pub mod output;
 pub mod planner;
 pub mod redundancy;
+pub mod safety;
 pub mod scenario;
+pub mod stress;
+pub mod sweep;
 pub mod task;

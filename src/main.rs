@@ -10,6 +10,7 @@ use std::time::Instant;
 use trajred::episode::{self, Episode};
 use trajred::output;
 use trajred::scenario::{Scenario, BUILT_IN};
+use trajred::sweep::{self as sweeping, Counts, Overrides, SweepSettings};
 
 const HELP: &str = "\
 trajred: trajectory redundancy on a Rapier-simulated two-link arm
@@ -19,10 +20,28 @@ USAGE:
     trajred run FILE... [--out DIR]     run scenario files (TOML)
     trajred list                        list the built-in scenarios
     trajred show NAME                   print a built-in scenario file (a template)
+    trajred sweep [OPTIONS]             a closed-loop run per obstacle placement on a grid
     trajred help                        this text
 
 Outputs (into DIR, default `out`): one CSV per scenario, summary.json, paths.svg
 (one panel per scenario) and, for the built-in run, fig1.svg (the paper's Fig. 1).
+
+SWEEP OPTIONS (defaults in the README):
+    --scenario FILE      base scenario (default: the built-in `free`)
+    --grid CxR           placements along x across the path (41x21)
+    --span AxB           extent of the grid along x across the path, m (0.45x0.30)
+    --radius R           ball radius in m, repeatable (0.05)
+    --threads N          worker threads (rayon's default: one per core)
+    --seed N             seed of the runs' noise (0)
+    --paper              the paper's schedule and gains (r = 1, no pre-iterations, K = 50)
+    --mass-scale X       controller's estimated masses scaled by X
+    --inertia-scale X    controller's estimated inertias scaled by X
+    --q-noise RAD        sensor noise on q, standard deviation in rad
+    --qd-noise RADPS     sensor noise on dq, standard deviation in rad/s
+    --torque-noise NM    torque disturbance, standard deviation in N·m
+    --hold S             every run holds its goal S seconds after T before it is judged (0.5)
+    --no-filter          turn the safety filter off
+    --out DIR            sweep.csv, sweep_timing.csv and sweep.svg go here (out)
 ";
 
 /// A command-line failure: the message, and the exit status.
@@ -52,6 +71,7 @@ fn dispatch(args: &[String]) -> Result<(), Failure> {
             Ok(())
         }
         Some("run") => run_files(&args[1..]),
+        Some("sweep") => sweep(&args[1..]),
         Some("list") => {
             for (name, text) in BUILT_IN {
                 let s = Scenario::from_toml(name, text).map_err(|e| Failure(e.to_string(), 1))?;
@@ -114,8 +134,7 @@ fn run_files(args: &[String]) -> Result<(), Failure> {
     }
     let mut scenarios = Vec::new();
     for f in &files {
-        let text = std::fs::read_to_string(f)
-            .map_err(|e| Failure(format!("{f}: cannot read the file: {e}"), 2))?;
+        let text = read_scenario(f)?;
         scenarios.push(Scenario::from_toml(f, &text).map_err(|e| Failure(e.to_string(), 2))?);
     }
     for (i, s) in scenarios.iter().enumerate() {
@@ -130,6 +149,18 @@ fn run_files(args: &[String]) -> Result<(), Failure> {
         }
     }
     run_and_write(&scenarios, &out, false)
+}
+
+/// The text of a scenario file; a file that cannot be read, or is not UTF-8, is bad input.
+fn read_scenario(f: &str) -> Result<String, Failure> {
+    std::fs::read_to_string(f).map_err(|e| {
+        let why = if e.kind() == std::io::ErrorKind::InvalidData {
+            "is not UTF-8 text; a scenario file is TOML in UTF-8".to_string()
+        } else {
+            format!("cannot read the file: {e}")
+        };
+        Failure(format!("{f}: {why}"), 2)
+    })
 }
 
 fn run_and_write(scenarios: &[Scenario], out: &Path, built_in: bool) -> Result<(), Failure> {
@@ -175,5 +206,186 @@ fn run_and_write(scenarios: &[Scenario], out: &Path, built_in: bool) -> Result<(
             .map_err(|e| Failure(format!("{}: cannot write: {e}", path.display()), 1))?;
     }
     println!("wrote {} files to {}", files.len(), out.display());
+    Ok(())
+}
+
+/// The value after a flag.
+fn value<'a>(
+    it: &mut std::slice::Iter<'a, String>,
+    flag: &str,
+    what: &str,
+) -> Result<&'a str, Failure> {
+    it.next()
+        .map(String::as_str)
+        .ok_or_else(|| usage(format!("`{flag}` needs {what}")))
+}
+
+fn number(s: &str, flag: &str, what: &str) -> Result<f64, Failure> {
+    s.parse::<f64>()
+        .ok()
+        .filter(|x| x.is_finite())
+        .ok_or_else(|| usage(format!("{flag}: `{s}` is not a number; {what}")))
+}
+
+fn pair<T: std::str::FromStr>(s: &str, flag: &str, what: &str) -> Result<(T, T), Failure> {
+    let bad = || usage(format!("{flag}: `{s}` is not of the form AxB; {what}"));
+    let (a, b) = s.split_once('x').ok_or_else(bad)?;
+    Ok((a.parse().map_err(|_| bad())?, b.parse().map_err(|_| bad())?))
+}
+
+fn sweep(args: &[String]) -> Result<(), Failure> {
+    let mut settings = SweepSettings::default();
+    let mut overrides = Overrides::default();
+    let mut radii = Vec::new();
+    let mut out = PathBuf::from("out");
+    let mut threads = None;
+    let mut file = None;
+    let mut it = args.iter();
+    while let Some(a) = it.next() {
+        let flag = a.as_str();
+        match flag {
+            "--scenario" => file = Some(value(&mut it, flag, "a scenario file")?.to_string()),
+            "--grid" => {
+                let what = "whole numbers of placements, e.g. 41x21";
+                let (c, r) = pair::<usize>(value(&mut it, flag, what)?, flag, what)?;
+                settings.columns = c;
+                settings.rows = r;
+            }
+            "--span" => {
+                let what = "extents in m, e.g. 0.45x0.30";
+                let (a, b) = pair::<f64>(value(&mut it, flag, what)?, flag, what)?;
+                settings.along = a;
+                settings.across = b;
+            }
+            "--radius" => {
+                let what = "a radius in m > 0";
+                radii.push(number(value(&mut it, flag, what)?, flag, what)?);
+            }
+            "--threads" => {
+                let what = "a whole number of threads ≥ 1";
+                let v = value(&mut it, flag, what)?;
+                threads = Some(
+                    v.parse::<usize>()
+                        .ok()
+                        .filter(|n| *n >= 1)
+                        .ok_or_else(|| usage(format!("{flag}: `{v}` is not {what}")))?,
+                );
+            }
+            "--seed" => {
+                let what = "a whole number ≥ 0";
+                let v = value(&mut it, flag, what)?;
+                settings.seed = v
+                    .parse::<u64>()
+                    .map_err(|_| usage(format!("{flag}: `{v}` is not {what}")))?;
+            }
+            "--paper" => overrides.paper = true,
+            "--no-filter" => overrides.filter = Some(false),
+            "--hold" => {
+                let what = "a time in s ≥ 0";
+                settings.hold = number(value(&mut it, flag, what)?, flag, what)?;
+            }
+            "--mass-scale" | "--inertia-scale" | "--q-noise" | "--qd-noise" | "--torque-noise" => {
+                let what = "a number";
+                let x = Some(number(value(&mut it, flag, what)?, flag, what)?);
+                match flag {
+                    "--mass-scale" => overrides.mass_scale = x,
+                    "--inertia-scale" => overrides.inertia_scale = x,
+                    "--q-noise" => overrides.q_noise = x,
+                    "--qd-noise" => overrides.qd_noise = x,
+                    _ => overrides.torque_noise = x,
+                }
+            }
+            "--out" => out = PathBuf::from(value(&mut it, flag, "a directory")?),
+            other => return Err(usage(format!("unknown sweep option `{other}`"))),
+        }
+    }
+    if !radii.is_empty() {
+        settings.radii = radii;
+    }
+    settings.check().map_err(usage)?;
+    let scenario = match &file {
+        Some(f) => {
+            let text = read_scenario(f)?;
+            Scenario::from_toml(f, &text).map_err(|e| Failure(e.to_string(), 2))?
+        }
+        None => Scenario::built_in("free")
+            .ok_or_else(|| Failure("the built-in scenario `free` is missing".into(), 1))?
+            .map_err(|e| Failure(e.to_string(), 1))?,
+    };
+    let base = sweeping::base(&scenario, &settings, &overrides).map_err(usage)?;
+
+    let total = settings.len();
+    let bar = indicatif::ProgressBar::new(total as u64);
+    if let Ok(style) = indicatif::ProgressStyle::with_template(
+        "{bar:32} {pos}/{len} runs  {msg}  [{elapsed_precise}, {eta} left]",
+    ) {
+        bar.set_style(style);
+    }
+    let counts = std::sync::Mutex::new(Counts::default());
+    let progress = |r: &sweeping::SweepRun| {
+        if let Ok(mut c) = counts.lock() {
+            c.add(r);
+            bar.set_message(format!(
+                "reached {}  blocked {}  stopped {}  missed {}  rejected {}  touched {}",
+                c.reached, c.blocked, c.stopped, c.missed, c.rejected, c.touched
+            ));
+        }
+        bar.inc(1);
+    };
+    let start = Instant::now();
+    let runs = match threads {
+        None => sweeping::run(&base, &settings, &progress),
+        Some(n) => rayon::ThreadPoolBuilder::new()
+            .num_threads(n)
+            .build()
+            .map_err(|e| Failure(format!("cannot start {n} threads: {e}"), 1))?
+            .install(|| sweeping::run(&base, &settings, &progress)),
+    };
+    bar.finish_and_clear();
+    let wall = start.elapsed().as_secs_f64();
+    let all = Counts::of(&runs);
+
+    let title = format!(
+        "Sweep of {} over {} placements: {all}",
+        base.name,
+        runs.len()
+    );
+    let files = [
+        ("sweep.csv", output::sweep::csv(&runs)),
+        ("sweep_timing.csv", output::sweep::timing(&runs)),
+        (
+            "sweep.svg",
+            output::sweep::svg(&base, &settings, &runs, &title),
+        ),
+    ];
+    std::fs::create_dir_all(&out).map_err(|e| {
+        Failure(
+            format!("{}: cannot create the folder: {e}", out.display()),
+            1,
+        )
+    })?;
+    for (name, text) in &files {
+        let path = out.join(name);
+        output::write_atomic(&path, text.as_bytes())
+            .map_err(|e| Failure(format!("{}: cannot write: {e}", path.display()), 1))?;
+    }
+    for (k, r) in settings.radii.iter().enumerate() {
+        let c = Counts::of(runs.iter().filter(|x| x.placement.radius_index == k));
+        println!("radius {:>5.1} mm: {:>5} runs: {c}", r * 1e3, c.done);
+    }
+    println!(
+        "all:              {:>5} runs: {all}; {:.1} s wall",
+        all.done, wall
+    );
+    println!("wrote {} files to {}", files.len(), out.display());
+    if all.touched > 0 || all.failed > 0 {
+        return Err(Failure(
+            format!(
+                "{} run(s) touched an obstacle, {} failed",
+                all.touched, all.failed
+            ),
+            1,
+        ));
+    }
     Ok(())
 }

@@ -9,6 +9,8 @@ use crate::clearance::ArmClearance;
 use crate::controller::ControllerSettings;
 use crate::cost::CostKind;
 use crate::obstacle::{is_strictly_convex_ccw, Obstacle};
+use crate::safety::SafetySettings;
+use crate::stress::StressSettings;
 use crate::task::{Target, Task};
 use nalgebra::{Point2, Vector2};
 use std::fmt;
@@ -24,6 +26,9 @@ pub const BUILT_IN: [(&str, &str); 7] = [
     ("fig1e", include_str!("../assets/fig1e.toml")),
     ("fig1f", include_str!("../assets/fig1f.toml")),
 ];
+
+/// The largest seed a scenario may give (`2^53`: every seed prints exactly in JSON).
+pub const MAX_SEED: u64 = 1 << 53;
 
 /// A scenario file that cannot be used, with the file, key and what is allowed.
 #[derive(Clone, Debug, PartialEq)]
@@ -102,6 +107,13 @@ pub struct Scenario {
     pub position_tolerance: f64,
     /// Final speed below which the arm counts as at rest, in m/s.
     pub speed_tolerance: f64,
+    /// Time the controller keeps holding the goal after `T` before the outcome is
+    /// judged, in s (a multiple of `dt`; 0: judged at `T`).
+    pub hold: f64,
+    /// Number of hold samples, `hold / dt`.
+    pub hold_samples: usize,
+    /// Sensor noise and torque disturbance.
+    pub stress: StressSettings,
 }
 
 impl Scenario {
@@ -173,6 +185,7 @@ impl Scenario {
                 "controller",
                 "estimate",
                 "outcome",
+                "stress",
             ],
         )?;
         let stem = file
@@ -256,7 +269,7 @@ impl Scenario {
                 cx.err(
                     "target",
                     format!(
-                        "({}, {}) m is out of the arm's reach ({} m to {} m from the base)",
+                        "({}, {}) m is out of the arm's reach ({:.3} m to {:.3} m from the base)",
                         target.x,
                         target.y,
                         (robot.links[0].length - robot.links[1].length).abs(),
@@ -334,20 +347,35 @@ impl Scenario {
             }
             None => (1.0, 1.0),
         };
-        let (position_tolerance, speed_tolerance) = match cx.table(&root, "outcome")? {
+        let (position_tolerance, speed_tolerance, hold) = match cx.table(&root, "outcome")? {
             Some(t) => {
                 cx.keys(
                     t,
                     "outcome",
-                    &["position_tolerance_m", "speed_tolerance_mps"],
+                    &["position_tolerance_m", "speed_tolerance_mps", "hold_s"],
                 )?;
                 (
                     cx.positive(t, "outcome", "position_tolerance_m", 1e-3)?,
                     cx.positive(t, "outcome", "speed_tolerance_mps", 1e-2)?,
+                    cx.non_negative(t, "outcome", "hold_s", 0.0)?,
                 )
             }
-            None => (1e-3, 1e-2),
+            None => (1e-3, 1e-2, 0.0),
         };
+        let hold_ratio = hold / dt;
+        if (hold_ratio - hold_ratio.round()).abs() > 1e-6 * hold_ratio.max(1.0)
+            || samples as f64 + hold_ratio.round() > 1.0e6
+        {
+            return Err(cx.err(
+                "outcome.hold_s",
+                format!(
+                    "{hold} s must be a whole multiple of dt_s = {dt} s, with at most 1000000 \
+                     samples in all (duration_s + hold_s)"
+                ),
+            ));
+        }
+        let hold_samples = hold_ratio.round() as usize;
+        let stress = cx.stress(root.get("stress"))?;
 
         let scenario = Scenario {
             name,
@@ -370,9 +398,27 @@ impl Scenario {
             step_scale,
             position_tolerance,
             speed_tolerance,
+            hold,
+            hold_samples,
+            stress,
         };
+        scenario
+            .controller
+            .safety
+            .check(dt)
+            .map_err(|e| cx.err(&format!("controller.{}", e.key), e.message))?;
+        scenario.check(file)?;
+        Ok(scenario)
+    }
 
-        // Whole-scenario checks: geometry, the start pose, redundancy.
+    /// The checks of a whole scenario, after its keys were read: the obstacle
+    /// geometry, an arm start pose clear of every obstacle, and trajectory redundancy
+    /// of the task. [`Scenario::from_toml`] runs them; a scenario changed in code (the
+    /// sweep adds an obstacle) runs them again. `file` names the scenario in errors.
+    pub fn check(&self, file: &str) -> Result<(), ScenarioError> {
+        let cx = Cx { file };
+        let scenario = self;
+        let start_q = self.start_q;
         let clearance = ArmClearance::new(&scenario.robot, &scenario.obstacles).map_err(|e| {
             cx.err(
                 &format!("obstacles[{}].vertices_m", e.obstacle),
@@ -392,7 +438,7 @@ impl Scenario {
                 ));
             }
         }
-        scenario.task_to(&target).map_err(|e| {
+        scenario.task_to(&scenario.target).map_err(|e| {
             let key = if scenario.vias.is_empty() {
                 "duration_s"
             } else {
@@ -400,7 +446,7 @@ impl Scenario {
             };
             cx.err(key, format!("no trajectory redundancy: {e}"))
         })?;
-        Ok(scenario)
+        Ok(())
     }
 
     /// The built-in scenario called `name`.
@@ -472,6 +518,50 @@ impl Cx<'_> {
             return Err(self.err(key, "must be a finite number (not nan or inf)"));
         }
         Ok(x)
+    }
+
+    fn boolean(&self, t: &Table, prefix: &str, key: &str, d: bool) -> Result<bool, ScenarioError> {
+        match t.get(key) {
+            None => Ok(d),
+            Some(Value::Boolean(b)) => Ok(*b),
+            Some(_) => Err(self.err(&join(prefix, key), "must be true or false")),
+        }
+    }
+
+    fn stress(&self, v: Option<&Value>) -> Result<StressSettings, ScenarioError> {
+        let empty = Table::new();
+        let t = match v {
+            None => &empty,
+            Some(Value::Table(t)) => t,
+            Some(_) => return Err(self.err("stress", "must be a table")),
+        };
+        let p = "stress";
+        self.keys(
+            t,
+            p,
+            &[
+                "q_noise_rad",
+                "qd_noise_rad_per_s",
+                "torque_noise_nm",
+                "seed",
+            ],
+        )?;
+        let seed = match t.get("seed") {
+            None => 0,
+            Some(Value::Integer(i)) if (0..=MAX_SEED as i64).contains(i) => *i as u64,
+            Some(_) => {
+                return Err(self.err(
+                    "stress.seed",
+                    format!("must be a whole number from 0 to {MAX_SEED} (2^53, exact in JSON)"),
+                ))
+            }
+        };
+        Ok(StressSettings {
+            q_noise: self.non_negative(t, p, "q_noise_rad", 0.0)?,
+            qd_noise: self.non_negative(t, p, "qd_noise_rad_per_s", 0.0)?,
+            torque_noise: self.non_negative(t, p, "torque_noise_nm", 0.0)?,
+            seed,
+        })
     }
 
     fn float(&self, t: &Table, prefix: &str, key: &str) -> Result<Option<f64>, ScenarioError> {
@@ -741,6 +831,11 @@ impl Cx<'_> {
                 "cost",
                 "margin_m",
                 "paper_sigma_m",
+                "safety_filter",
+                "safety_distance_m",
+                "safety_activation_m",
+                "safety_k1_per_s",
+                "safety_k0_per_s2",
             ],
         )?;
         let base = match self.string(t, p, "preset")?.as_deref() {
@@ -764,6 +859,13 @@ impl Cx<'_> {
             )?,
             pre_iterations_max: self.count(t, p, "pre_iterations_max", base.pre_iterations_max)?,
             convergence: self.positive(t, p, "convergence_m", base.convergence)?,
+            safety: SafetySettings {
+                enabled: self.boolean(t, p, "safety_filter", base.safety.enabled)?,
+                distance: self.positive(t, p, "safety_distance_m", base.safety.distance)?,
+                activation: self.positive(t, p, "safety_activation_m", base.safety.activation)?,
+                k1: self.positive(t, p, "safety_k1_per_s", base.safety.k1)?,
+                k0: self.positive(t, p, "safety_k0_per_s2", base.safety.k0)?,
+            },
         };
         let cost = match self.string(t, p, "cost")?.as_deref() {
             None | Some("whole_arm") => CostKind::WholeArm,

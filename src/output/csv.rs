@@ -5,14 +5,17 @@
 //! `x_plan,y_plan,vx_plan,vy_plan` the feed-forward sample in use; `ax_cmd,ay_cmd` the
 //! task-space command `ν` (m/s²); `clearance` the exact minimum arm–obstacle distance of
 //! the engine state (m, `inf` without obstacles); `contact` 1 when Rapier's narrow phase
-//! held an arm–obstacle contact point with distance ≤ 0.
+//! held an arm–obstacle contact point with distance ≤ 0; `filter_active` 1 when the
+//! safety filter changed the learned command at this sample, and `filter_dnu` how much,
+//! `‖ν − ν_cmd‖` (m/s², 0 when inactive; `ax_cmd,ay_cmd` are the command after it).
+//! Rows after `T` (the scenario's `hold_s`) hold the final planned state.
 
 use super::num;
 use crate::episode::Episode;
 use std::fmt::Write;
 
 /// The header line.
-pub const HEADER: &str = "t,q1,q2,dq1,dq2,tau1,tau2,x,y,vx,vy,x_plan,y_plan,vx_plan,vy_plan,ax_cmd,ay_cmd,clearance,contact";
+pub const HEADER: &str = "t,q1,q2,dq1,dq2,tau1,tau2,x,y,vx,vy,x_plan,y_plan,vx_plan,vy_plan,ax_cmd,ay_cmd,clearance,contact,filter_active,filter_dnu";
 
 /// The CSV text of one run.
 pub fn render(episode: &Episode) -> String {
@@ -44,7 +47,13 @@ pub fn render(episode: &Episode) -> String {
             out.push_str(&num(f));
             out.push(',');
         }
-        let _ = writeln!(out, "{}", u8::from(r.contact));
+        let _ = writeln!(
+            out,
+            "{},{},{}",
+            u8::from(r.contact),
+            u8::from(r.filter_active),
+            num(r.filter_dnu)
+        );
     }
     out
 }

@@ -210,6 +210,9 @@ pub fn episode(e: &Episode, csv: &str) -> Json {
         .with("final_speed_mps", e.final_speed)
         .with("min_clearance_m", e.min_clearance)
         .with("contact_steps", e.contact_steps)
+        .with("filter_interventions", e.filter_interventions)
+        .with("filter_peak_dnu_mps2", e.filter_peak_dnu)
+        .with("filter_infeasible_steps", e.filter_infeasible)
         .with("peak_torque_nm", e.peak_torque)
         .with("peak_tracking_error_m", e.peak_tracking_error)
         .with("plan_min_clearance_m", e.plan_min_clearance)
@@ -219,6 +222,7 @@ pub fn episode(e: &Episode, csv: &str) -> Json {
         .with("csv", csv)
         .with("dt_s", s.dt)
         .with("duration_s", s.duration)
+        .with("hold_s", s.hold)
         .with("samples", s.samples)
         .with("gravity_mps2", s.gravity)
         .with("start_q_rad", vec![s.start_q[0], s.start_q[1]])
@@ -232,6 +236,16 @@ pub fn episode(e: &Episode, csv: &str) -> Json {
                     .with("obstacle", b.obstacle)
                     .with("clearance_at_target_m", b.clearance_at_target)
                     .with("stop_m", xy(&b.stop))
+            }),
+        )
+        .with(
+            "stopped",
+            e.stopped.as_ref().map(|st| {
+                Json::obj()
+                    .with("obstacle", st.obstacle)
+                    .with("link", st.link)
+                    .with("final_clearance_m", st.final_clearance)
+                    .with("goal_error_m", st.goal_error)
             }),
         )
         .with(
@@ -256,7 +270,20 @@ pub fn episode(e: &Episode, csv: &str) -> Json {
                 .with("convergence_m", c.convergence)
                 .with("step_scale", s.step_scale)
                 .with("cost", s.cost.name())
-                .with("margin_m", s.margin),
+                .with("margin_m", s.margin)
+                .with("safety_filter", c.safety.enabled)
+                .with("safety_distance_m", c.safety.distance)
+                .with("safety_activation_m", c.safety.activation)
+                .with("safety_k1_per_s", c.safety.k1)
+                .with("safety_k0_per_s2", c.safety.k0),
+        )
+        .with(
+            "stress",
+            Json::obj()
+                .with("q_noise_rad", s.stress.q_noise)
+                .with("qd_noise_rad_per_s", s.stress.qd_noise)
+                .with("torque_noise_nm", s.stress.torque_noise)
+                .with("seed", s.stress.seed as f64),
         )
         .with(
             "obstacles",

@@ -1,10 +1,12 @@
 //! Writers for the run's outputs, one per format: CSV rows, `summary.json`, the console
-//! table and the SVG figure. Each turns [`crate::episode::Episode`]s into text; writing
-//! files (atomically, through a temporary name) is [`write_atomic`]'s job.
+//! table and the SVG figure, and the sweep's CSV and map ([`sweep`]). Each turns
+//! [`crate::episode::Episode`]s (or sweep runs) into text; writing files (atomically,
+//! through a temporary name) is [`write_atomic`]'s job.
 
 pub mod csv;
 pub mod json;
 pub mod svg;
+pub mod sweep;
 pub mod table;
 
 use std::io::Write;

@@ -1,4 +1,5 @@
-//! The console table: one row per scenario.
+//! The console table: one row per scenario. `filter` counts the samples where the
+//! safety filter changed the learned command.
 
 use crate::episode::Episode;
 use std::fmt::Write;
@@ -8,13 +9,14 @@ pub fn render(runs: &[(Episode, f64)]) -> String {
     let mut out = String::new();
     let _ = writeln!(
         out,
-        "{:<12} {:<8} {:>10} {:>11} {:>14} {:>8} {:>10} {:>10} {:>9}",
+        "{:<12} {:<8} {:>10} {:>11} {:>14} {:>8} {:>7} {:>10} {:>10} {:>9}",
         "scenario",
         "outcome",
         "error mm",
         "speed mm/s",
         "clearance mm",
         "contact",
+        "filter",
         "peak N·m",
         "iterations",
         "wall ms"
@@ -27,13 +29,14 @@ pub fn render(runs: &[(Episode, f64)]) -> String {
         };
         let _ = writeln!(
             out,
-            "{:<12} {:<8} {:>10.3} {:>11.3} {:>14} {:>8} {:>10.3} {:>10} {:>9.1}",
+            "{:<12} {:<8} {:>10.3} {:>11.3} {:>14} {:>8} {:>7} {:>10.3} {:>10} {:>9.1}",
             e.scenario.name,
             e.outcome.name(),
             e.final_error * 1e3,
             e.final_speed * 1e3,
             clearance,
             e.contact_steps,
+            e.filter_interventions,
             e.peak_torque,
             e.iterations,
             wall * 1e3
