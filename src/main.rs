@@ -42,6 +42,7 @@ SWEEP OPTIONS (defaults in the README):
     --hold S             every run holds its goal S seconds after T before it is judged (0.5)
     --no-filter          turn the safety filter off
     --out DIR            sweep.csv, sweep_timing.csv and sweep.svg go here (out)
+    A sweep in which any run touched an obstacle ends with exit status 1.
 ";
 
 /// A command-line failure: the message, and the exit status.
@@ -346,9 +347,11 @@ fn sweep(args: &[String]) -> Result<(), Failure> {
     let all = Counts::of(&runs);
 
     let title = format!(
-        "Sweep of {} over {} placements: {all}",
+        "Sweep of `{}`, {}: {} placements, judged {} s after T",
         base.name,
-        runs.len()
+        overrides.describe(),
+        runs.len(),
+        settings.hold
     );
     let files = [
         ("sweep.csv", output::sweep::csv(&runs)),

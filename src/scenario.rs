@@ -402,23 +402,23 @@ impl Scenario {
             hold_samples,
             stress,
         };
-        scenario
-            .controller
-            .safety
-            .check(dt)
-            .map_err(|e| cx.err(&format!("controller.{}", e.key), e.message))?;
         scenario.check(file)?;
         Ok(scenario)
     }
 
-    /// The checks of a whole scenario, after its keys were read: the obstacle
-    /// geometry, an arm start pose clear of every obstacle, and trajectory redundancy
-    /// of the task. [`Scenario::from_toml`] runs them; a scenario changed in code (the
-    /// sweep adds an obstacle) runs them again. `file` names the scenario in errors.
+    /// The checks of a whole scenario, after its keys were read: the safety filter's
+    /// settings against `dt`, the obstacle geometry, an arm start pose clear of every
+    /// obstacle, and trajectory redundancy of the task. [`Scenario::from_toml`] runs
+    /// them; a scenario changed in code (the sweep adds an obstacle) runs them again.
+    /// `file` names the scenario in errors.
     pub fn check(&self, file: &str) -> Result<(), ScenarioError> {
         let cx = Cx { file };
         let scenario = self;
         let start_q = self.start_q;
+        self.controller
+            .safety
+            .check(self.dt)
+            .map_err(|e| cx.err(&format!("controller.{}", e.key), e.message))?;
         let clearance = ArmClearance::new(&scenario.robot, &scenario.obstacles).map_err(|e| {
             cx.err(
                 &format!("obstacles[{}].vertices_m", e.obstacle),

@@ -89,7 +89,8 @@ impl SweepSettings {
     /// Checks the settings; the error names the setting (as a `trajred sweep` flag)
     /// and what is allowed.
     pub fn check(&self) -> Result<(), String> {
-        if self.columns == 0 || self.rows == 0 || self.columns * self.rows > 1_000_000 {
+        let points = self.columns.saturating_mul(self.rows);
+        if self.columns == 0 || self.rows == 0 || points > 1_000_000 {
             return Err(format!(
                 "--grid: {}x{} must be at least 1x1 and at most 1000000 points",
                 self.columns, self.rows
@@ -102,8 +103,8 @@ impl SweepSettings {
                 self.along, self.across
             ));
         }
-        if self.radii.is_empty() {
-            return Err("--radius: at least one radius is needed".into());
+        if self.radii.is_empty() || self.radii.len() > 100 {
+            return Err("--radius: give from 1 to 100 radii".into());
         }
         if let Some(r) = self.radii.iter().find(|r| !(r.is_finite() && **r > 0.0)) {
             return Err(format!("--radius: {r} must be a finite number of m > 0"));
@@ -153,6 +154,37 @@ pub struct Overrides {
 }
 
 impl Overrides {
+    /// The stress modes in words (`nominal` for none), e.g. for a figure's title.
+    pub fn describe(&self) -> String {
+        let mut parts = Vec::new();
+        if self.paper {
+            parts.push("the paper's schedule and gains".to_string());
+        }
+        if let Some(x) = self.mass_scale {
+            parts.push(format!("masses ×{x}"));
+        }
+        if let Some(x) = self.inertia_scale {
+            parts.push(format!("inertias ×{x}"));
+        }
+        if let Some(x) = self.q_noise {
+            parts.push(format!("q noise {x} rad"));
+        }
+        if let Some(x) = self.qd_noise {
+            parts.push(format!("q̇ noise {x} rad/s"));
+        }
+        if let Some(x) = self.torque_noise {
+            parts.push(format!("torque noise {x} N·m"));
+        }
+        if self.filter == Some(false) {
+            parts.push("safety filter off".to_string());
+        }
+        if parts.is_empty() {
+            "nominal".to_string()
+        } else {
+            parts.join(", ")
+        }
+    }
+
     /// Applies the overrides to `scenario`. The error names the flag and what is
     /// allowed.
     pub fn apply(&self, scenario: &mut Scenario) -> Result<(), String> {

@@ -226,6 +226,13 @@ fn built_in_scenarios_run_bit_for_bit_as_without_the_filter() {
         assert_eq!(on.rows, off.rows, "{name}: the filter changed the run");
         assert_eq!(on.outcome, off.outcome);
         assert_eq!(on.contact_steps, 0, "{name}");
+        let wanted = if name == "fig1f" {
+            Outcome::Blocked
+        } else {
+            Outcome::Reached
+        };
+        assert_eq!(on.outcome, wanted, "{name}");
+        assert!(on.final_speed <= 1e-2, "{name}: not at rest");
     }
 }
 

@@ -123,7 +123,7 @@ pub fn svg(
 ) -> String {
     const SCALE: f64 = 1400.0; // px per m
     const MARGIN: f64 = 40.0;
-    const HEAD: f64 = 56.0;
+    const HEAD: f64 = 72.0;
     let frame = PathFrame::of(base);
     let cell_u = if settings.columns > 1 {
         settings.along / (settings.columns - 1) as f64
@@ -139,7 +139,7 @@ pub fn svg(
     let ph = (settings.across + cell_w) * SCALE;
     let panels = settings.radii.len();
     let width = pw + 2.0 * MARGIN;
-    let height = HEAD + panels as f64 * (ph + MARGIN + 24.0) + 40.0;
+    let height = HEAD + panels as f64 * (ph + MARGIN + 24.0) + 48.0;
     let mut out = String::new();
     let _ = writeln!(
         out,
@@ -155,8 +155,12 @@ pub fn svg(
     );
     let _ = writeln!(
         out,
-        r#"<text x="{MARGIN}" y="42" font-size="12">Each cell is one placement of the ball's centre (along the path →, its left ↑; {} × {} over {} m × {} m). Darker: smaller minimum clearance (0 to 20 mm).</text>"#,
+        r#"<text x="{MARGIN}" y="40" font-size="12">Each cell: one placement of the ball's centre (along the path →, to its left ↑; {} × {} over {} m × {} m).</text>"#,
         settings.columns, settings.rows, settings.along, settings.across
+    );
+    let _ = writeln!(
+        out,
+        r#"<text x="{MARGIN}" y="56" font-size="12">Darker: smaller minimum clearance over the run (0 to 20 mm).</text>"#
     );
     for (k, &radius) in settings.radii.iter().enumerate() {
         let oy = HEAD + k as f64 * (ph + MARGIN + 24.0) + 20.0;
@@ -264,11 +268,16 @@ pub fn svg(
             f2(ph)
         );
     }
-    let y = height - 14.0;
+    let y = height - 30.0;
     let _ = writeln!(
         out,
-        r##"<text x="{MARGIN}" y="{}" font-size="12"><tspan fill="hsl(120,55%,40%)">■ reached</tspan>   <tspan fill="hsl(215,60%,40%)">■ blocked</tspan>   <tspan fill="hsl(32,90%,45%)">■ stopped by the safety filter</tspan>   <tspan fill="hsl(0,75%,45%)">■ missed</tspan>   <tspan fill="#999">■ rejected (overlaps the start arm)</tspan>   ▢ black frame: touched   - - path, ○ start, × target, blue: arm at start, dotted: the ball to scale</text>"##,
+        r##"<text x="{MARGIN}" y="{}" font-size="12"><tspan fill="hsl(120,55%,40%)">■ reached</tspan>   <tspan fill="hsl(215,60%,40%)">■ blocked</tspan>   <tspan fill="hsl(32,90%,45%)">■ stopped by the safety filter</tspan>   <tspan fill="hsl(0,75%,45%)">■ missed</tspan>   <tspan fill="#999">■ rejected (on the start arm)</tspan></text>"##,
         f2(y)
+    );
+    let _ = writeln!(
+        out,
+        r##"<text x="{MARGIN}" y="{}" font-size="12">Black frame: touched. Dashed: path, ○ start, × target. Blue: arm at start. Dotted: ball to scale.</text>"##,
+        f2(y + 16.0)
     );
     out.push_str("</svg>\n");
     out
