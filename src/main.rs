@@ -26,8 +26,8 @@ USAGE:
 Outputs (into DIR, default `out`): one CSV per scenario, summary.json, paths.svg
 (one panel per scenario) and, for the built-in run, fig1.svg (the paper's Fig. 1).
 
-SWEEP OPTIONS (defaults in the README):
-    --scenario FILE      base scenario (default: the built-in `free`)
+SWEEP OPTIONS (defaults in parentheses):
+    --scenario FILE      base scenario; its own obstacles stay (the built-in `free`)
     --grid CxR           placements along x across the path (41x21)
     --span AxB           extent of the grid along x across the path, m (0.45x0.30)
     --radius R           ball radius in m, repeatable (0.05)
