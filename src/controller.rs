@@ -12,9 +12,16 @@
 //! with the sign of eq. (29) corrected (ERRATA) and the hat terms from the controller's
 //! *estimated* arm model, which is kept apart from the engine's true one. After the last
 //! sample `N` it holds the final planned state with feedback only.
+//!
+//! Between the two lines sits the safety filter ([`crate::safety`]): the `ν` that goes
+//! into eqs. (3)–(4) is the least change of the learned command that keeps every
+//! link–obstacle clearance above the safety distance (barrier condition (B1) there).
+//! It leaves the command untouched while the measured arm is farther than the
+//! activation distance from every obstacle.
 
 use crate::arm::Robot;
 use crate::planner::Planner;
+use crate::safety::{FilterReport, SafetyFilter, SafetySettings};
 use nalgebra::{Point2, Vector2};
 
 /// Gains and learning schedule of the online controller.
@@ -32,29 +39,37 @@ pub struct ControllerSettings {
     /// A plan has converged when no planned position moves by more than this in one
     /// iteration, in m.
     pub convergence: f64,
+    /// The safety filter between the learned command and the torque.
+    pub safety: SafetySettings,
 }
 
 impl Default for ControllerSettings {
-    /// The project's defaults: a critically damped feedback pair with a 60 rad/s natural
-    /// frequency (`K_d = 2√K_p`; `ω h = 0.06` at 1 kHz), one iteration per sample, and a
-    /// plan iterated to convergence before motion starts (up to 5000 iterations, 0.1 µm
-    /// per iteration). At 60 rad/s a ±20 % error in the estimated masses and inertias
-    /// still ends within 0.5 mm and 1 cm/s of the target (20 rad/s leaves 2.3 mm and
-    /// 4 cm/s on `fig1e`).
+    /// The project's defaults: a critically damped feedback pair with a 20 rad/s natural
+    /// frequency (`K_d = 2√K_p`), one iteration per sample, a plan iterated to
+    /// convergence before motion starts (up to 5000 iterations, 0.1 µm per iteration),
+    /// and the safety filter on with [`SafetySettings::default`].
+    ///
+    /// A stiffer loop (60 rad/s) would end a ±20 % model error within 0.4 mm of the
+    /// target at `T` instead of 2.3 mm, but halves what the safety filter keeps of its
+    /// 2 mm distance when the feedback pulls the arm into an obstacle (1.4 mm left
+    /// instead of 1.9 mm, with 32 N·m torque peaks instead of 8 N·m).
     fn default() -> Self {
         Self {
-            kp: 3600.0,
-            kd: 120.0,
+            kp: 400.0,
+            kd: 40.0,
             iterations_per_sample: 1,
             pre_iterations_max: 5000,
             convergence: 1e-7,
+            safety: SafetySettings::default(),
         }
     }
 }
 
 impl ControllerSettings {
     /// The paper's schedule (Sec. IV-B): `r = 1`, no iterations before motion, `K = 50`
-    /// for both the position and the velocity gain.
+    /// for both the position and the velocity gain. The safety filter stays on (the
+    /// paper has none; it is what keeps the arm clear while the plan is still crossing
+    /// an obstacle).
     pub fn paper() -> Self {
         Self {
             kp: 50.0,
@@ -62,6 +77,7 @@ impl ControllerSettings {
             iterations_per_sample: 1,
             pre_iterations_max: 0,
             convergence: 1e-7,
+            safety: SafetySettings::default(),
         }
     }
 }
@@ -71,8 +87,13 @@ impl ControllerSettings {
 pub struct Command {
     /// Joint torques `Γ`, in N·m.
     pub torque: Vector2<f64>,
-    /// Task-space command `ν` (feed-forward plus feedback), in m/s².
+    /// Task-space command `ν` given to operational space control (the learned command
+    /// after the safety filter), in m/s².
     pub acceleration: Vector2<f64>,
+    /// The learned command `ν_cmd` (feed-forward plus feedback) before the filter, in m/s².
+    pub learned_acceleration: Vector2<f64>,
+    /// What the safety filter did.
+    pub filter: FilterReport,
     /// Planned position `x_ff(j)` in use, in m.
     pub planned_position: Point2<f64>,
     /// Planned velocity `ẋ_ff(j)` in use, in m/s.
@@ -86,6 +107,7 @@ pub struct Controller {
     estimate: Robot,
     gravity: f64,
     settings: ControllerSettings,
+    filter: SafetyFilter,
 }
 
 impl Controller {
@@ -97,11 +119,14 @@ impl Controller {
         gravity: f64,
         settings: ControllerSettings,
     ) -> Self {
+        let pairs = 2 * planner.cost().clearance().obstacle_count();
+        let filter = SafetyFilter::new(settings.safety, pairs, planner.model().sample_time());
         Self {
             planner,
             estimate,
             gravity,
             settings,
+            filter,
         }
     }
 
@@ -127,7 +152,10 @@ impl Controller {
         let (x_ff, v_ff) = self.planner.state(j.min(n));
         let x = self.estimate.tip(q);
         let v = self.estimate.jacobian(q) * qd;
-        let nu = feed_forward + self.settings.kp * (x_ff - x) + self.settings.kd * (v_ff - v);
+        let learned = feed_forward + self.settings.kp * (x_ff - x) + self.settings.kd * (v_ff - v);
+        let (nu, filter) = self
+            .filter
+            .filter(self.planner.cost().clearance(), q, qd, &learned);
         let torque = self
             .estimate
             .operational_space_torque(q, qd, &nu, self.gravity)
@@ -135,6 +163,8 @@ impl Controller {
         Command {
             torque,
             acceleration: nu,
+            learned_acceleration: learned,
+            filter,
             planned_position: x_ff,
             planned_velocity: v_ff,
         }
@@ -148,5 +178,10 @@ impl Controller {
     /// The settings in use.
     pub fn settings(&self) -> &ControllerSettings {
         &self.settings
+    }
+
+    /// The safety filter, with the constraints of the last step.
+    pub fn safety_filter(&self) -> &SafetyFilter {
+        &self.filter
     }
 }
