@@ -262,18 +262,24 @@ fn run_and_write(scenarios: &[Scenario], out: &Path, built_in: bool) -> Result<(
             output::svg::figure(&fig1, Some("Fig. 1: end-effector paths around a 5 cm ball")),
         ));
     }
-    std::fs::create_dir_all(out).map_err(|e| {
+    write_files(out, &files)?;
+    println!("wrote {} files to {}", files.len(), out.display());
+    Ok(())
+}
+
+/// Creates `dir` and writes each `(name, text)` into it, each file atomically.
+fn write_files<N: AsRef<str>, T: AsRef<str>>(dir: &Path, files: &[(N, T)]) -> Result<(), Failure> {
+    std::fs::create_dir_all(dir).map_err(|e| {
         Failure(
-            format!("{}: cannot create the folder: {e}", out.display()),
+            format!("{}: cannot create the folder: {e}", dir.display()),
             1,
         )
     })?;
-    for (name, text) in &files {
-        let path = out.join(name);
-        output::write_atomic(&path, text.as_bytes())
+    for (name, text) in files {
+        let path = dir.join(name.as_ref());
+        output::write_atomic(&path, text.as_ref().as_bytes())
             .map_err(|e| Failure(format!("{}: cannot write: {e}", path.display()), 1))?;
     }
-    println!("wrote {} files to {}", files.len(), out.display());
     Ok(())
 }
 
@@ -413,17 +419,7 @@ fn dynamics(args: &[String]) -> Result<(), Failure> {
             ("dynamics.json", json_text),
             ("error_vs_dt.svg", svg),
         ];
-        std::fs::create_dir_all(&dir).map_err(|e| {
-            Failure(
-                format!("{}: cannot create the folder: {e}", dir.display()),
-                1,
-            )
-        })?;
-        for (name, body) in &files {
-            let path = dir.join(name);
-            output::write_atomic(&path, body.as_bytes())
-                .map_err(|e| Failure(format!("{}: cannot write: {e}", path.display()), 1))?;
-        }
+        write_files(&dir, &files)?;
         // With --json, stdout holds only the JSON.
         if !json {
             println!("wrote {} files to {}", files.len(), dir.display());
@@ -583,17 +579,7 @@ fn sweep(args: &[String]) -> Result<(), Failure> {
             output::sweep::svg(&base, &settings, &runs, &title),
         ),
     ];
-    std::fs::create_dir_all(&out).map_err(|e| {
-        Failure(
-            format!("{}: cannot create the folder: {e}", out.display()),
-            1,
-        )
-    })?;
-    for (name, text) in &files {
-        let path = out.join(name);
-        output::write_atomic(&path, text.as_bytes())
-            .map_err(|e| Failure(format!("{}: cannot write: {e}", path.display()), 1))?;
-    }
+    write_files(&out, &files)?;
     for (k, r) in settings.radii.iter().enumerate() {
         let c = Counts::of(runs.iter().filter(|x| x.placement.radius_index == k));
         println!("radius {:>5.1} mm: {:>5} runs: {c}", r * 1e3, c.done);
