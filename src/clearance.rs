@@ -583,16 +583,11 @@ pub fn point_segment_distance_sq(p: &Point2<f64>, a: &Point2<f64>, b: &Point2<f6
 mod tests {
     use super::*;
 
-    /// splitmix64, seeded: uniform numbers in [−1, 1).
-    struct Rng(u64);
+    /// The crate's seeded SplitMix64: uniform numbers in [−1, 1).
+    struct Rng(crate::stress::SplitMix64);
     impl Rng {
         fn next(&mut self) -> f64 {
-            self.0 = self.0.wrapping_add(0x9e37_79b9_7f4a_7c15);
-            let mut z = self.0;
-            z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
-            z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
-            z ^= z >> 31;
-            (z >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
+            self.0.uniform(-1.0, 1.0)
         }
     }
 
@@ -645,7 +640,7 @@ mod tests {
         let clearance = ArmClearance::new(&robot, &obs).unwrap();
         let shapes: Vec<(Pose, SharedShape)> =
             obs.iter().map(|o| o.parry_shape().unwrap()).collect();
-        let mut rng = Rng(3);
+        let mut rng = Rng(crate::stress::SplitMix64::new(3));
         let mut compared = [0usize; 2];
         for q in near_configurations(&mut rng, &robot, 3000) {
             for (k, (pose2, shape)) in shapes.iter().enumerate() {
@@ -717,7 +712,7 @@ mod tests {
     fn cull_never_skips_a_pair_within_range() {
         let robot = Robot::default();
         let clearance = ArmClearance::new(&robot, &obstacles()).unwrap();
-        let mut rng = Rng(11);
+        let mut rng = Rng(crate::stress::SplitMix64::new(11));
         for q in near_configurations(&mut rng, &robot, 2000) {
             let arm = ArmPoints::at(&robot, &q);
             for k in 0..clearance.obstacle_count() {
@@ -741,7 +736,7 @@ mod tests {
     #[test]
     fn arm_points_from_the_tip_match_forward_kinematics() {
         let robot = Robot::default();
-        let mut rng = Rng(5);
+        let mut rng = Rng(crate::stress::SplitMix64::new(5));
         for _ in 0..1000 {
             let q = Vector2::new(3.0 * rng.next(), 3.0 * rng.next());
             let tip = robot.tip(&q);

@@ -83,6 +83,7 @@ use crate::arm::Robot;
 use crate::engine::{Engine, EngineError};
 use crate::episode::{self, EpisodeError, Outcome};
 use crate::scenario::Scenario;
+use crate::stress::SplitMix64;
 use nalgebra::{Matrix2, Vector2};
 use std::f64::consts::{FRAC_PI_2, FRAC_PI_4, PI, TAU};
 use std::fmt;
@@ -305,25 +306,6 @@ impl From<EngineError> for DynamicsError {
     }
 }
 
-/// SplitMix64: a tiny seeded generator, so every run draws the same states.
-struct SplitMix64(u64);
-
-impl SplitMix64 {
-    fn next_u64(&mut self) -> u64 {
-        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-        z ^ (z >> 31)
-    }
-
-    /// Uniform in `[lo, hi)`.
-    fn uniform(&mut self, lo: f64, hi: f64) -> f64 {
-        let unit = (self.next_u64() >> 11) as f64 / (1u64 << 53) as f64;
-        lo + (hi - lo) * unit
-    }
-}
-
 /// One drawn state: joint angles (rad), velocities (rad/s) and torques (N·m).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct State {
@@ -338,7 +320,7 @@ pub struct State {
 /// The seeded states of a report: angles uniform over the whole circle `[−π, π)`,
 /// velocities uniform in `±max_speed`, torques uniform in `±max_torque`.
 pub fn states(settings: &DynamicsSettings) -> Vec<State> {
-    let mut rng = SplitMix64(settings.seed);
+    let mut rng = SplitMix64::new(settings.seed);
     let (v, t) = (settings.max_speed, settings.max_torque);
     (0..settings.states)
         .map(|_| State {

@@ -330,22 +330,17 @@ mod tests {
     use super::*;
     use crate::task::Target;
 
-    /// splitmix64, seeded: uniform numbers in [−1, 1).
-    struct Rng(u64);
+    /// The crate's seeded SplitMix64: uniform numbers in [−1, 1).
+    struct Rng(crate::stress::SplitMix64);
     impl Rng {
         fn next(&mut self) -> f64 {
-            self.0 = self.0.wrapping_add(0x9e37_79b9_7f4a_7c15);
-            let mut z = self.0;
-            z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
-            z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
-            z ^= z >> 31;
-            (z >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
+            self.0.uniform(-1.0, 1.0)
         }
     }
 
     #[test]
     fn projected_adjoint_equals_adjoint_then_projection() {
-        let mut rng = Rng(7);
+        let mut rng = Rng(crate::stress::SplitMix64::new(7));
         for (n, m, windows) in [
             (40, 2, vec![40]),
             (40, 2, vec![3, 17, 30]),

@@ -48,6 +48,12 @@ impl SplitMix64 {
         mix(self.0)
     }
 
+    /// Uniform on `[lo, hi)`.
+    pub fn uniform(&mut self, lo: f64, hi: f64) -> f64 {
+        let unit = (self.next_u64() >> 11) as f64 / (1u64 << 53) as f64;
+        lo + (hi - lo) * unit
+    }
+
     /// Uniform on `(0, 1]`.
     pub fn unit(&mut self) -> f64 {
         ((self.next_u64() >> 11) as f64 + 1.0) / (1u64 << 53) as f64
