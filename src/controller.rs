@@ -108,6 +108,8 @@ pub struct Controller {
     gravity: f64,
     settings: ControllerSettings,
     filter: SafetyFilter,
+    /// Learning iterations of the planners replaced by [`Controller::replan`].
+    earlier_iterations: usize,
 }
 
 impl Controller {
@@ -127,7 +129,27 @@ impl Controller {
             gravity,
             settings,
             filter,
+            earlier_iterations: 0,
         }
+    }
+
+    /// Replaces the plan with a new motion (`planner`, same obstacles), and runs the
+    /// iterations allowed before it starts, as [`Controller::prepare`] does; sample 0 of
+    /// the new plan is the next step. Returns how many iterations ran.
+    pub fn replan(&mut self, planner: Planner) -> usize {
+        self.earlier_iterations += self.planner.iterations();
+        self.planner = planner;
+        self.prepare()
+    }
+
+    /// Learning iterations run so far, by every plan this controller followed.
+    pub fn iterations(&self) -> usize {
+        self.earlier_iterations + self.planner.iterations()
+    }
+
+    /// The controller's estimated arm model.
+    pub fn estimate(&self) -> &Robot {
+        &self.estimate
     }
 
     /// Learning iterations before motion starts: until converged, at most

@@ -8,8 +8,16 @@
 //! engine once (`dt = h`) with that torque plus the scenario's torque disturbance.
 //!
 //! **Hold.** A scenario may ask the controller to keep holding the goal for `hold_s`
-//! after `T` (feedback only, the safety filter still on) before the outcome is judged;
-//! the default, 0, judges it at `T`.
+//! after `T` (the safety filter still on) before the outcome is judged; the default, 0,
+//! judges it at `T`. An arm that is at its goal at `T` holds it by feedback alone, and
+//! so does any arm when the hold is shorter than `2T`. Otherwise an arm that is not at
+//! its goal (held back by the filter, or slowed by model error) gets one new
+//! point-to-point motion: the same method, planned from the measured state at
+//! `T` to the goal, at rest after another `T` (the rest of the hold to settle), with
+//! the same cost, schedule and learning (a second task with trajectory redundancy,
+//! eqs. 21–31). Pure feedback would
+//! drag such an arm along the barrier towards the goal through the obstacle; the new
+//! plan learns a way around it.
 //!
 //! **Stopped.** When the arm ends at rest short of its goal and the safety filter was
 //! still changing the command in the last 100 ms, the outcome is [`Outcome::Stopped`]:
@@ -165,6 +173,8 @@ pub struct Episode {
     pub plan_min_clearance: f64,
     /// The plan as it stood when motion started: positions of samples `0..=N`, in m.
     pub initial_plan: Vec<Point2<f64>>,
+    /// The arm was short of its goal at `T` and got a new motion for the hold.
+    pub replanned: bool,
 }
 
 /// A run that could not be set up.
@@ -228,6 +238,33 @@ pub fn blocked_target(scenario: &Scenario, clearance: &ArmClearance) -> Option<B
     })
 }
 
+/// A planner for `task` from the measured joint state `(q, q̇)`, under the scenario's
+/// cost and the controller's model `estimate`.
+fn planner_from(
+    scenario: &Scenario,
+    estimate: &Robot,
+    clearance: ArmClearance,
+    (q, qd): (Vector2<f64>, Vector2<f64>),
+    task: &crate::task::Task,
+) -> Result<Planner, EpisodeError> {
+    let samples = task.samples();
+    let model = LiftedModel::new(scenario.dt, samples, 2);
+    let cost = ObstacleCost::new(
+        scenario.cost,
+        scenario.margin,
+        scenario.paper_sigma,
+        clearance,
+        &scenario.obstacles,
+        q,
+        samples,
+    );
+    let x = estimate.tip(&q);
+    let v = estimate.jacobian(&q) * qd;
+    let z0 = [x.x, x.y, v.x, v.y];
+    Planner::new(model, task, cost, z0, scenario.step_scale)
+        .map_err(|e| EpisodeError::Setup(e.to_string()))
+}
+
 /// Builds the controller of a scenario (planner set up, no iteration run yet), and the
 /// blocked-target decision it was built for.
 pub fn build_controller(
@@ -241,22 +278,38 @@ pub fn build_controller(
     let task = scenario
         .task_to(&goal)
         .map_err(|e| EpisodeError::Setup(e.to_string()))?;
-    let model = LiftedModel::new(scenario.dt, scenario.samples, 2);
-    let cost = ObstacleCost::new(
-        scenario.cost,
-        scenario.margin,
-        scenario.paper_sigma,
+    let planner = planner_from(
+        scenario,
+        &estimate,
         clearance,
-        &scenario.obstacles,
-        scenario.start_q,
-        scenario.samples,
-    );
-    let start = estimate.tip(&scenario.start_q);
-    let z0 = [start.x, start.y, 0.0, 0.0];
-    let planner = Planner::new(model, &task, cost, z0, scenario.step_scale)
-        .map_err(|e| EpisodeError::Setup(e.to_string()))?;
+        (scenario.start_q, Vector2::zeros()),
+        &task,
+    )?;
     let controller = Controller::new(planner, estimate, scenario.gravity, scenario.controller);
     Ok((controller, blocked, goal))
+}
+
+/// A new motion of the hold (see the module doc): from the measured state to `goal`, at
+/// rest after `samples` samples; `None` when that is too short for a task with
+/// trajectory redundancy.
+fn hold_planner(
+    scenario: &Scenario,
+    state: (Vector2<f64>, Vector2<f64>),
+    goal: &Point2<f64>,
+    samples: usize,
+) -> Result<Option<Planner>, EpisodeError> {
+    let target = crate::task::Target {
+        sample: samples,
+        position: vec![goal.x, goal.y],
+        velocity: vec![0.0, 0.0],
+    };
+    let Ok(task) = crate::task::Task::new(samples, 2, vec![target]) else {
+        return Ok(None);
+    };
+    let estimate = scenario.estimate();
+    let clearance = ArmClearance::new(&estimate, &scenario.obstacles)
+        .map_err(|e| EpisodeError::Setup(e.to_string()))?;
+    planner_from(scenario, &estimate, clearance, state, &task).map(Some)
 }
 
 /// Runs a scenario in the engine, end to end.
@@ -284,10 +337,27 @@ pub fn run(scenario: &Scenario) -> Result<Episode, EpisodeError> {
     let mut rows = Vec::with_capacity(last + 1);
     let mut last_pair = None;
     let mut infeasible = 0;
+    let n = scenario.samples;
+    let mut offset = 0;
+    let mut replanned = false;
     for j in 0..=last {
         let (q, qd) = (engine.q(), engine.qd());
         let (qm, qdm) = stress.measure(&q, &qd);
-        let cmd = controller.step(j, &qm, &qdm);
+        if j == n && last - j >= 2 * n {
+            // End of the motion with at least 2T of hold: an arm short of its goal gets a
+            // new motion (once; the rest of the hold is left to settle).
+            let estimate = controller.estimate();
+            let off = (estimate.tip(&qm) - goal).norm() > scenario.position_tolerance
+                || (estimate.jacobian(&qm) * qdm).norm() > scenario.speed_tolerance;
+            if off {
+                if let Some(planner) = hold_planner(scenario, (qm, qdm), &goal, n)? {
+                    controller.replan(planner);
+                    offset = j;
+                    replanned = true;
+                }
+            }
+        }
+        let cmd = controller.step(j - offset, &qm, &qdm);
         let tau = stress.disturb(&cmd.torque);
         if cmd.filter.active {
             last_pair = cmd.filter.pair.or(last_pair);
@@ -325,6 +395,7 @@ pub fn run(scenario: &Scenario) -> Result<Episode, EpisodeError> {
         last_pair,
     );
     episode.filter_infeasible = infeasible;
+    episode.replanned = replanned;
     Ok(episode)
 }
 
@@ -377,7 +448,8 @@ fn summarise(
     };
     let planner = controller.planner();
     let clearance = planner.cost().clearance();
-    let plan_min_clearance = (0..=scenario.samples)
+    // The last plan followed: the hold's new motion when there was one.
+    let plan_min_clearance = (0..=planner.model().samples())
         .map(|j| planner.cost().planned_q(j))
         .map(|q| clearance.min_distance(&q))
         .fold(f64::INFINITY, f64::min);
@@ -400,10 +472,11 @@ fn summarise(
             .map(|r| (r.x - r.x_plan).norm())
             .fold(0.0, f64::max),
         pre_iterations,
-        iterations: planner.iterations(),
+        iterations: controller.iterations(),
         step_size: planner.step_size(),
         plan_min_clearance,
         initial_plan,
+        replanned: false,
         scenario: scenario.clone(),
         rows,
         blocked,

@@ -339,3 +339,27 @@ fn an_arm_the_filter_must_hold_back_ends_stopped_at_rest() {
     assert!(why.final_clearance > 0.0015, "{}", why.final_clearance);
     assert!(why.goal_error > 0.05);
 }
+
+#[test]
+fn an_arm_left_behind_at_t_gets_a_new_motion_in_a_long_hold() {
+    // Found by the paper-schedule sweep: with r = 1, no iterations before motion and
+    // K = 50, the plan still crosses this ball when the arm gets there; the filter holds
+    // the arm, and at T it is 11 cm short. Pure feedback drags it along the barrier for
+    // seconds (still 113 mm short and moving 5 s later); a new point-to-point motion
+    // from where it is learns a way around and reaches.
+    let ball = "[[obstacles]]\nshape = \"ball\"\ncenter_m = [0.45991378028648466, 2.364518395093589]\nradius_m = 0.05\n";
+    let long = scenario(&format!(
+        "{ball}[controller]\npreset = \"paper\"\n[outcome]\nhold_s = 5.0\n"
+    ));
+    let e = run(&long);
+    assert!(e.replanned);
+    assert_eq!(e.contact_steps, 0);
+    assert_eq!(e.outcome, Outcome::Reached, "{:?}", e.outcome);
+    // A hold shorter than 2T keeps feedback only: no new motion.
+    let short = scenario(&format!(
+        "{ball}[controller]\npreset = \"paper\"\n[outcome]\nhold_s = 1.0\n"
+    ));
+    let e = run(&short);
+    assert!(!e.replanned);
+    assert_eq!(e.contact_steps, 0);
+}
