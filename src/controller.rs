@@ -50,9 +50,9 @@ impl Default for ControllerSettings {
     /// and the safety filter on with [`SafetySettings::default`].
     ///
     /// A stiffer loop (60 rad/s) would end a ±20 % model error within 0.4 mm of the
-    /// target at `T` instead of 2.3 mm, but halves what the safety filter keeps of its
-    /// 2 mm distance when the feedback pulls the arm into an obstacle (1.4 mm left
-    /// instead of 1.9 mm, with 32 N·m torque peaks instead of 8 N·m).
+    /// target at `T` instead of 2.3 mm, but when the feedback pulls the arm into an
+    /// obstacle the safety filter then keeps only 1.4 mm of its 2 mm distance (1.9 mm
+    /// at 20 rad/s), with 32 N·m torque peaks instead of 8 N·m.
     fn default() -> Self {
         Self {
             kp: 400.0,
