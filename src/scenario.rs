@@ -30,6 +30,11 @@ pub const BUILT_IN: [(&str, &str); 7] = [
 /// The largest seed a scenario may give (`2^53`: every seed prints exactly in JSON).
 pub const MAX_SEED: u64 = 1 << 53;
 
+/// The longest horizon `N = T/h` a scenario may ask for. Each control sample runs
+/// learning iterations over the whole horizon (O(N) each), so a run costs O(N²): at this
+/// limit, minutes.
+pub const MAX_SAMPLES: usize = 100_000;
+
 /// A scenario file that cannot be used, with the file, key and what is allowed.
 #[derive(Clone, Debug, PartialEq)]
 pub struct ScenarioError {
@@ -216,10 +221,13 @@ impl Scenario {
                 format!("{duration} s is not a whole multiple of dt_s = {dt} s"),
             ));
         }
-        if samples > 1.0e6 {
+        if samples > MAX_SAMPLES as f64 {
             return Err(cx.err(
                 "duration_s",
-                format!("{samples} samples; at most 1000000 (duration_s / dt_s) are allowed"),
+                format!(
+                    "{samples} samples; at most {MAX_SAMPLES} (duration_s / dt_s) are allowed, \
+                     since every control sample runs learning iterations over the whole horizon"
+                ),
             ));
         }
         let samples = samples as usize;

@@ -34,7 +34,7 @@ fn check(file: &str, text: &str) -> bool {
     match Scenario::from_toml(file, text) {
         Ok(s) => {
             assert!(s.dt > 0.0 && s.dt.is_finite(), "{file}: dt {}", s.dt);
-            assert!(s.samples >= 1 && s.samples <= 1_000_000);
+            assert!(s.samples >= 1 && s.samples <= trajred::scenario::MAX_SAMPLES);
             assert!(s.samples + s.hold_samples <= 1_000_000);
             assert!(s.duration.is_finite() && s.start_q.iter().all(|x| x.is_finite()));
             assert!(s.target.iter().all(|x| x.is_finite()));
