@@ -184,11 +184,10 @@ pub fn obstacle(o: &Obstacle) -> Json {
     }
 }
 
-/// The summary object of one run; `csv` is the name of its CSV file.
-pub fn episode(e: &Episode, csv: &str) -> Json {
-    let s = &e.scenario;
-    let links: Vec<Json> = s
-        .robot
+/// The JSON description of an arm: `base_m` and, per link, `length_m`, `com_m`,
+/// `mass_kg`, `inertia_kgm2`, `radius_m`.
+pub fn robot(r: &crate::arm::Robot) -> Json {
+    let links: Vec<Json> = r
         .links
         .iter()
         .map(|l| {
@@ -200,6 +199,12 @@ pub fn episode(e: &Episode, csv: &str) -> Json {
                 .with("radius_m", l.radius)
         })
         .collect();
+    Json::obj().with("base_m", xy(&r.base)).with("links", links)
+}
+
+/// The summary object of one run; `csv` is the name of its CSV file.
+pub fn episode(e: &Episode, csv: &str) -> Json {
+    let s = &e.scenario;
     let c = &s.controller;
     Json::obj()
         .with("name", s.name.as_str())
@@ -249,12 +254,7 @@ pub fn episode(e: &Episode, csv: &str) -> Json {
                     .with("goal_error_m", st.goal_error)
             }),
         )
-        .with(
-            "robot",
-            Json::obj()
-                .with("base_m", xy(&s.robot.base))
-                .with("links", links),
-        )
+        .with("robot", robot(&s.robot))
         .with(
             "estimate",
             Json::obj()

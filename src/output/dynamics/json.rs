@@ -1,7 +1,6 @@
 //! `dynamics.json` and the single-state JSON: SI units in every key's name, the same
 //! deterministic [`Json`] writer as `summary.json`.
 
-use crate::arm::Robot;
 use crate::dynamics::{
     Accelerations, Convergence, EnergyDrift, MismatchRow, ModelTerms, Report, SingleState, State,
     TermError,
@@ -31,23 +30,6 @@ fn term(t: &TermError) -> Json {
     Json::obj()
         .with("max_relative_error", t.max_relative)
         .with("worst_state", state(&t.worst))
-}
-
-fn robot(r: &Robot) -> Json {
-    let links: Vec<Json> = r
-        .links
-        .iter()
-        .map(|l| {
-            Json::obj()
-                .with("length_m", l.length)
-                .with("com_m", l.com)
-                .with("mass_kg", l.mass)
-                .with("inertia_kgm2", l.inertia)
-        })
-        .collect();
-    Json::obj()
-        .with("base_m", Json::from(vec![r.base.x, r.base.y]))
-        .with("links", links)
 }
 
 fn model_terms(m: &ModelTerms) -> Json {
@@ -143,7 +125,7 @@ pub fn report(r: &Report) -> String {
         .with("energy_duration_s", s.energy_duration)
         .with("mismatch_scales", s.mismatch_scales.clone());
     let mut text = Json::obj()
-        .with("robot", robot(&r.robot))
+        .with("robot", crate::output::json::robot(&r.robot))
         .with("settings", settings)
         .with("model_terms", model_terms(&r.model_terms))
         .with("accelerations", accelerations(&r.accelerations))
@@ -177,7 +159,7 @@ pub fn single_state(s: &SingleState) -> String {
         .with("qdd_analytic_radps2", v2(&s.qdd_analytic))
         .with("qdd_engine_radps2", v2(&s.qdd_engine))
         .with("qdd_scheme_radps2", v2(&s.qdd_scheme))
-        .with("robot", robot(&s.robot))
+        .with("robot", crate::output::json::robot(&s.robot))
         .render();
     text.push('\n');
     text
