@@ -58,7 +58,7 @@ impl Default for ControllerSettings {
             kp: 400.0,
             kd: 40.0,
             iterations_per_sample: 1,
-            pre_iterations_max: 5000,
+            pre_iterations_max: REPLAN_ITERATIONS_MAX,
             convergence: 1e-7,
             safety: SafetySettings::default(),
         }
@@ -100,6 +100,10 @@ pub struct Command {
     pub planned_velocity: Vector2<f64>,
 }
 
+/// Learning iterations a new motion ([`Controller::replan`]) may run before it starts,
+/// at least: the default schedule's `pre_iterations_max`.
+pub const REPLAN_ITERATIONS_MAX: usize = 5000;
+
 /// The online point-to-point learning controller.
 #[derive(Clone, Debug)]
 pub struct Controller {
@@ -133,13 +137,21 @@ impl Controller {
         }
     }
 
-    /// Replaces the plan with a new motion (`planner`, same obstacles), and runs the
-    /// iterations allowed before it starts, as [`Controller::prepare`] does; sample 0 of
-    /// the new plan is the next step. Returns how many iterations ran.
+    /// Replaces the plan with a new motion (`planner`, same obstacles) and converges it
+    /// before it starts: at most `max(pre_iterations_max, REPLAN_ITERATIONS_MAX)`
+    /// iterations, until converged, whatever the schedule (the online schedule then
+    /// goes on with its `r` iterations per sample). Sample 0 of the new plan is the next
+    /// step. Returns how many iterations ran before it.
+    ///
+    /// Why converged even under the paper's schedule: a new motion is needed when the
+    /// first one did not bring the arm to its goal, typically because its plan was
+    /// still crossing an obstacle when the arm got there. Starting the next one just as
+    /// unconverged would repeat that.
     pub fn replan(&mut self, planner: Planner) -> usize {
         self.earlier_iterations += self.planner.iterations();
         self.planner = planner;
-        self.prepare()
+        let max = self.settings.pre_iterations_max.max(REPLAN_ITERATIONS_MAX);
+        self.planner.converge(max, self.settings.convergence)
     }
 
     /// Learning iterations run so far, by every plan this controller followed.

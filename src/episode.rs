@@ -9,15 +9,16 @@
 //!
 //! **Hold.** A scenario may ask the controller to keep holding the goal for `hold_s`
 //! after `T` (the safety filter still on) before the outcome is judged; the default, 0,
-//! judges it at `T`. An arm that is at its goal at `T` holds it by feedback alone, and
-//! so does any arm when the hold is shorter than `2T`. Otherwise an arm that is not at
-//! its goal (held back by the filter, or slowed by model error) gets one new
-//! point-to-point motion: the same method, planned from the measured state at
-//! `T` to the goal, at rest after another `T` (the rest of the hold to settle), with
-//! the same cost, schedule and learning (a second task with trajectory redundancy,
-//! eqs. 21–31). Pure feedback would
-//! drag such an arm along the barrier towards the goal through the obstacle; the new
-//! plan learns a way around it.
+//! judges it at `T`. An arm that is at its goal when a motion ends holds it by feedback
+//! alone, and so does any arm once less than `2T` of the hold is left. Otherwise an arm
+//! that is not at its goal (held back by the filter, off its plan, or slowed by model
+//! error) gets a new point-to-point motion: the same method, planned from the measured
+//! state to the goal, at rest after another `T`, with the same cost and learning (a new
+//! task with trajectory redundancy, eqs. 21–31), its plan converged before it starts
+//! ([`Controller::replan`]). When that motion ends the same rule applies again, so a
+//! long hold gives an arm several tries and always leaves at least `T` to settle. Pure
+//! feedback would drag such an arm along the barrier towards the goal through the
+//! obstacle; a new plan learns a way around it.
 //!
 //! **Stopped.** When the arm ends at rest short of its goal and the safety filter was
 //! still changing the command in the last 100 ms, the outcome is [`Outcome::Stopped`]:
@@ -173,8 +174,8 @@ pub struct Episode {
     pub plan_min_clearance: f64,
     /// The plan as it stood when motion started: positions of samples `0..=N`, in m.
     pub initial_plan: Vec<Point2<f64>>,
-    /// The arm was short of its goal at `T` and got a new motion for the hold.
-    pub replanned: bool,
+    /// New motions the hold gave an arm that was short of its goal when a motion ended.
+    pub replans: usize,
 }
 
 /// A run that could not be set up.
@@ -339,13 +340,13 @@ pub fn run(scenario: &Scenario) -> Result<Episode, EpisodeError> {
     let mut infeasible = 0;
     let n = scenario.samples;
     let mut offset = 0;
-    let mut replanned = false;
+    let mut replans = 0;
     for j in 0..=last {
         let (q, qd) = (engine.q(), engine.qd());
         let (qm, qdm) = stress.measure(&q, &qd);
-        if j == n && last - j >= 2 * n {
-            // End of the motion with at least 2T of hold: an arm short of its goal gets a
-            // new motion (once; the rest of the hold is left to settle).
+        if j == offset + n && last - j >= 2 * n {
+            // A motion ends with at least 2T of the run left: an arm short of its goal
+            // gets a new motion (which leaves at least T to settle).
             let estimate = controller.estimate();
             let off = (estimate.tip(&qm) - goal).norm() > scenario.position_tolerance
                 || (estimate.jacobian(&qm) * qdm).norm() > scenario.speed_tolerance;
@@ -353,7 +354,7 @@ pub fn run(scenario: &Scenario) -> Result<Episode, EpisodeError> {
                 if let Some(planner) = hold_planner(scenario, (qm, qdm), &goal, n)? {
                     controller.replan(planner);
                     offset = j;
-                    replanned = true;
+                    replans += 1;
                 }
             }
         }
@@ -395,7 +396,7 @@ pub fn run(scenario: &Scenario) -> Result<Episode, EpisodeError> {
         last_pair,
     );
     episode.filter_infeasible = infeasible;
-    episode.replanned = replanned;
+    episode.replans = replans;
     Ok(episode)
 }
 
@@ -476,7 +477,7 @@ fn summarise(
         step_size: planner.step_size(),
         plan_min_clearance,
         initial_plan,
-        replanned: false,
+        replans: 0,
         scenario: scenario.clone(),
         rows,
         blocked,

@@ -53,7 +53,9 @@ SWEEP OPTIONS (defaults in parentheses):
     --q-noise RAD        sensor noise on q, standard deviation in rad
     --qd-noise RADPS     sensor noise on dq, standard deviation in rad/s
     --torque-noise NM    torque disturbance, standard deviation in N·m
-    --hold S             every run holds its goal S seconds after T before it is judged (0.5)
+    --hold S             every run holds its goal S seconds after T before it is judged
+                         (0.5; 5 with --paper, whose K = 50 loop settles with a 1 s time
+                         constant)
     --no-filter          turn the safety filter off
     --out DIR            sweep.csv, sweep_timing.csv and sweep.svg go here (out)
     A sweep in which any run touched an obstacle ends with exit status 1.
@@ -456,6 +458,7 @@ fn sweep(args: &[String]) -> Result<(), Failure> {
     let mut settings = SweepSettings::default();
     let mut overrides = Overrides::default();
     let mut radii = Vec::new();
+    let mut hold = None;
     let mut out = PathBuf::from("out");
     let mut threads = None;
     let mut file = None;
@@ -501,7 +504,7 @@ fn sweep(args: &[String]) -> Result<(), Failure> {
             "--no-filter" => overrides.filter = Some(false),
             "--hold" => {
                 let what = "a time in s ≥ 0";
-                settings.hold = number(value(&mut it, flag, what)?, flag, what)?;
+                hold = Some(number(value(&mut it, flag, what)?, flag, what)?);
             }
             "--mass-scale" | "--inertia-scale" | "--q-noise" | "--qd-noise" | "--torque-noise" => {
                 let what = "a number";
@@ -521,6 +524,11 @@ fn sweep(args: &[String]) -> Result<(), Failure> {
     if !radii.is_empty() {
         settings.radii = radii;
     }
+    settings.hold = hold.unwrap_or(if overrides.paper {
+        sweeping::PAPER_HOLD_S
+    } else {
+        settings.hold
+    });
     settings.check().map_err(usage)?;
     let scenario = match &file {
         Some(f) => {

@@ -47,6 +47,14 @@ use nalgebra::{Point2, Vector2};
 use rayon::prelude::*;
 use std::time::Instant;
 
+/// The hold of a sweep under the paper's schedule and gains (`--paper`) unless
+/// `--hold` says otherwise, in s. The paper's `K_p = K_d = 50` (1/s², 1/s) puts the
+/// tracking loop's poles at the roots of `s² + 50 s + 50`, `−48.98` and `−1.021` 1/s: a
+/// position error decays with a 0.98 s time constant, so an arm a few millimetres off
+/// at `T` needs seconds to come within 1 mm. Five seconds are five time constants, and
+/// long enough for new motions ([`crate::episode`]).
+pub const PAPER_HOLD_S: f64 = 5.0;
+
 /// The grid and the radii of a sweep.
 #[derive(Clone, Debug, PartialEq)]
 pub struct SweepSettings {

@@ -352,7 +352,7 @@ fn an_arm_left_behind_at_t_gets_a_new_motion_in_a_long_hold() {
         "{ball}[controller]\npreset = \"paper\"\n[outcome]\nhold_s = 5.0\n"
     ));
     let e = run(&long);
-    assert!(e.replanned);
+    assert!(e.replans >= 1);
     assert_eq!(e.contact_steps, 0);
     assert_eq!(e.outcome, Outcome::Reached, "{:?}", e.outcome);
     // A hold shorter than 2T keeps feedback only: no new motion.
@@ -360,6 +360,23 @@ fn an_arm_left_behind_at_t_gets_a_new_motion_in_a_long_hold() {
         "{ball}[controller]\npreset = \"paper\"\n[outcome]\nhold_s = 1.0\n"
     ));
     let e = run(&short);
-    assert!(!e.replanned);
+    assert_eq!(e.replans, 0);
     assert_eq!(e.contact_steps, 0);
+}
+
+#[test]
+fn an_arm_still_off_its_goal_after_a_new_motion_gets_another() {
+    // Found by the paper-schedule sweep (a 2 cm ball): the first new motion, tracked
+    // with K = 50, leaves the arm 15 cm from its goal when it ends at 2T. With that one
+    // new motion only, feedback then dragged the arm along the barrier until 2.4 s,
+    // and 5 s after T it was still 2.9 mm off, moving at 2.9 mm/s (`missed`). A second
+    // new motion reaches.
+    let ball = "[[obstacles]]\nshape = \"ball\"\ncenter_m = [0.48241378028648463, 2.364518395093589]\nradius_m = 0.02\n";
+    let s = scenario(&format!(
+        "{ball}[controller]\npreset = \"paper\"\n[outcome]\nhold_s = 5.0\n"
+    ));
+    let e = run(&s);
+    assert!(e.replans >= 2, "{}", e.replans);
+    assert_eq!(e.contact_steps, 0);
+    assert_eq!(e.outcome, Outcome::Reached, "{:?}", e.outcome);
 }

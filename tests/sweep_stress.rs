@@ -50,15 +50,13 @@ fn start_clearance(base: &Scenario, settings: &SweepSettings, r: &SweepRun) -> f
         .min_distance(&s.start_q)
 }
 
-/// Asserts the acceptance of a sweep; `late_ok`: a run the safety filter held back may
-/// still be on its way to the target when judged (`missed`), as under the paper's slow
-/// gains, but it must have been held by the filter.
+/// Asserts the acceptance of a sweep: no contact, and every run reached, blocked or
+/// stopped at rest with a reason, or rejected as bad input; never `missed`.
 fn assert_safe_and_decided(
     mode: &str,
     base: &Scenario,
     settings: &SweepSettings,
     runs: &[SweepRun],
-    late_ok: bool,
 ) {
     let counts = Counts::of(runs);
     println!("{mode}: {counts}");
@@ -79,9 +77,6 @@ fn assert_safe_and_decided(
                 assert!(r.final_speed <= base.speed_tolerance, "{at}: not at rest");
                 assert!(!r.reason.is_empty(), "{at}: no reason");
             }
-            SweepOutcome::Run(Outcome::Missed) if late_ok && r.filter_interventions > 0 => {
-                println!("{at}: missed, held back by the filter ({})", r.reason);
-            }
             other => panic!("{at}: {} ({})", other.name(), r.reason),
         }
         // Never closer than the safety distance, less what noise and model error take,
@@ -99,7 +94,7 @@ fn assert_safe_and_decided(
 fn reduced_sweep_nominal() {
     let s = reduced(0.5);
     let (base, runs) = sweep_in("nominal", &Overrides::default(), &s);
-    assert_safe_and_decided("nominal", &base, &s, &runs, false);
+    assert_safe_and_decided("nominal", &base, &s, &runs);
     let c = Counts::of(&runs);
     // Every kind of placement occurs: the grid reaches past both ends and both sides.
     assert!(
@@ -119,7 +114,7 @@ fn reduced_sweep_model_error() {
         let s = reduced(0.5);
         let mode = format!("mass ×{m}, inertia ×{i}");
         let (base, runs) = sweep_in(&mode, &o, &s);
-        assert_safe_and_decided(&mode, &base, &s, &runs, false);
+        assert_safe_and_decided(&mode, &base, &s, &runs);
     }
 }
 
@@ -132,7 +127,7 @@ fn reduced_sweep_sensor_noise() {
     };
     let s = reduced(0.5);
     let (base, runs) = sweep_in("noise", &o, &s);
-    assert_safe_and_decided("noise", &base, &s, &runs, false);
+    assert_safe_and_decided("noise", &base, &s, &runs);
 }
 
 #[test]
@@ -143,7 +138,7 @@ fn reduced_sweep_torque_disturbance() {
     };
     let s = reduced(0.5);
     let (base, runs) = sweep_in("torque", &o, &s);
-    assert_safe_and_decided("torque", &base, &s, &runs, false);
+    assert_safe_and_decided("torque", &base, &s, &runs);
 }
 
 #[test]
@@ -152,14 +147,19 @@ fn reduced_sweep_paper_schedule_and_gains() {
         paper: true,
         ..Overrides::default()
     };
-    // K = 50 on both gains leaves a slow mode at 1 rad/s (poles at 1.0 and 49 1/s): the
-    // runs are judged 2 s after T, and a run the filter held back for long may still be
-    // catching up then (here: one, 23 mm from the target at 23 mm/s). It must not touch.
-    let s = reduced(2.0);
+    // K = 50 on both gains leaves a slow mode (poles at 1.02 and 49 1/s): the runs are
+    // judged after the sweep's hold for that schedule, five time constants, in which an
+    // arm the filter held back gets new motions (`trajred::episode`).
+    let s = reduced(sweep::PAPER_HOLD_S);
     let (base, runs) = sweep_in("paper", &o, &s);
-    assert_safe_and_decided("paper", &base, &s, &runs, true);
+    assert_safe_and_decided("paper", &base, &s, &runs);
     let c = Counts::of(&runs);
-    assert!(c.missed <= 2, "paper: {c}");
+    // The filter had to hold some arm back: the plan of 600 online iterations still
+    // crosses the ball in places when the arm gets there.
+    assert!(
+        runs.iter().any(|r| r.filter_interventions > 0),
+        "paper: {c}"
+    );
 }
 
 #[test]

@@ -228,7 +228,7 @@ pub fn episode(e: &Episode, csv: &str) -> Json {
         .with("dt_s", s.dt)
         .with("duration_s", s.duration)
         .with("hold_s", s.hold)
-        .with("replanned", e.replanned)
+        .with("replans", e.replans)
         .with("samples", s.samples)
         .with("gravity_mps2", s.gravity)
         .with("start_q_rad", vec![s.start_q[0], s.start_q[1]])
