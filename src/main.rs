@@ -17,8 +17,9 @@ const HELP: &str = "\
 trajred: trajectory redundancy on a Rapier-simulated two-link arm
 
 USAGE:
-    trajred [--out DIR]                 run every built-in scenario
-    trajred run FILE... [--out DIR]     run scenario files (TOML)
+    trajred [STRESS] [--out DIR]        run every built-in scenario
+    trajred run FILE... [STRESS] [--out DIR]
+                                        run scenario files (TOML)
     trajred list                        list the built-in scenarios
     trajred show NAME                   print a built-in scenario file (a template)
     trajred dynamics [--scenario FILE] [--gravity G] [--json] [--out DIR]
@@ -31,7 +32,7 @@ USAGE:
     trajred bench [--json] [--sizes N,N,...] [--dense-budget-mib M]
                                         time the planner, controller and closed loop,
                                         structured against dense (release build)
-    trajred sweep [OPTIONS]             a closed-loop run per obstacle placement on a grid
+    trajred sweep [OPTIONS] [STRESS]    a closed-loop run per obstacle placement on a grid
     trajred help                        this text
 
 Outputs (into DIR, default `out`): one CSV per scenario, summary.json, paths.svg
@@ -40,13 +41,7 @@ Outputs (into DIR, default `out`): one CSV per scenario, summary.json, paths.svg
 dynamics.txt, dynamics.json and error_vs_dt.svg there. The arm comes from the
 built-in `free` scenario or FILE; G (m/s², along -y) overrides its gravity.
 
-SWEEP OPTIONS (defaults in parentheses):
-    --scenario FILE      base scenario; its own obstacles stay (the built-in `free`)
-    --grid CxR           placements along x across the path (41x21)
-    --span AxB           extent of the grid along x across the path, m (0.45x0.30)
-    --radius R           ball radius in m, repeatable (0.05)
-    --threads N          worker threads (rayon's default: one per core)
-    --seed N             seed of the runs' noise (0)
+STRESS (override every scenario run; a scenario file's own keys otherwise):
     --paper              the paper's schedule and gains (r = 1, no pre-iterations, K = 50)
     --mass-scale X       controller's estimated masses scaled by X
     --inertia-scale X    controller's estimated inertias scaled by X
@@ -54,9 +49,17 @@ SWEEP OPTIONS (defaults in parentheses):
     --qd-noise RADPS     sensor noise on dq, standard deviation in rad/s
     --torque-noise NM    torque disturbance, standard deviation in N·m
     --hold S             every run holds its goal S seconds after T before it is judged
-                         (0.5; 5 with --paper, whose K = 50 loop settles with a 1 s time
-                         constant)
+                         (run: the file's hold_s; sweep: 0.5, or 5 with --paper, whose
+                         K = 50 loop settles with a 1 s time constant)
     --no-filter          turn the safety filter off
+
+SWEEP OPTIONS (defaults in parentheses):
+    --scenario FILE      base scenario; its own obstacles stay (the built-in `free`)
+    --grid CxR           placements along x across the path (41x21)
+    --span AxB           extent of the grid along x across the path, m (0.45x0.30)
+    --radius R           ball radius in m, repeatable (0.05)
+    --threads N          worker threads (rayon's default: one per core)
+    --seed N             seed of the runs' noise (0)
     --out DIR            sweep.csv, sweep_timing.csv and sweep.svg go here (out)
     A sweep in which any run touched an obstacle ends with exit status 1.
 ";
@@ -164,48 +167,82 @@ fn bench(args: &[String]) -> Result<(), Failure> {
     Ok(())
 }
 
-/// Splits `--out DIR` from the other arguments.
-fn out_dir(args: &[String]) -> Result<(PathBuf, Vec<String>), Failure> {
+/// Splits `--out DIR` and the stress flags from the other arguments.
+fn run_options(args: &[String]) -> Result<(PathBuf, Overrides, Vec<String>), Failure> {
     let mut out = PathBuf::from("out");
+    let mut overrides = Overrides::default();
     let mut rest = Vec::new();
     let mut it = args.iter();
     while let Some(a) = it.next() {
         match a.as_str() {
-            "--out" => {
-                out = PathBuf::from(
-                    it.next()
-                        .ok_or_else(|| usage("`--out` needs a directory"))?,
-                )
-            }
+            "--out" => out = PathBuf::from(value(&mut it, "--out", "a directory")?),
+            s if stress_flag(s, &mut it, &mut overrides)? => {}
             s if s.starts_with("--") => return Err(usage(format!("unknown option `{s}`"))),
             s => rest.push(s.to_string()),
         }
     }
-    Ok((out, rest))
+    Ok((out, overrides, rest))
+}
+
+/// Parses one of the stress flags that `run`, the built-in run and `sweep` share into
+/// `overrides`; `Ok(false)` when `flag` is not one of them.
+fn stress_flag(
+    flag: &str,
+    it: &mut std::slice::Iter<'_, String>,
+    overrides: &mut Overrides,
+) -> Result<bool, Failure> {
+    match flag {
+        "--paper" => overrides.paper = true,
+        "--no-filter" => overrides.filter = Some(false),
+        "--hold" => {
+            let what = "a time in s ≥ 0";
+            overrides.hold = Some(number(value(it, flag, what)?, flag, what)?);
+        }
+        "--mass-scale" | "--inertia-scale" | "--q-noise" | "--qd-noise" | "--torque-noise" => {
+            let what = "a number";
+            let x = Some(number(value(it, flag, what)?, flag, what)?);
+            match flag {
+                "--mass-scale" => overrides.mass_scale = x,
+                "--inertia-scale" => overrides.inertia_scale = x,
+                "--q-noise" => overrides.q_noise = x,
+                "--qd-noise" => overrides.qd_noise = x,
+                _ => overrides.torque_noise = x,
+            }
+        }
+        _ => return Ok(false),
+    }
+    Ok(true)
 }
 
 fn run_built_in(args: &[String]) -> Result<(), Failure> {
-    let (out, rest) = out_dir(args)?;
+    let (out, overrides, rest) = run_options(args)?;
     if let Some(extra) = rest.first() {
         return Err(usage(format!("unexpected argument `{extra}`")));
     }
-    let scenarios = BUILT_IN
+    let mut scenarios = BUILT_IN
         .iter()
         .map(|(n, t)| Scenario::from_toml(&format!("assets/{n}.toml"), t))
         .collect::<Result<Vec<_>, _>>()
         .map_err(|e| Failure(e.to_string(), 1))?;
+    for s in &mut scenarios {
+        overrides.apply(s).map_err(usage)?;
+    }
     run_and_write(&scenarios, &out, true)
 }
 
 fn run_files(args: &[String]) -> Result<(), Failure> {
-    let (out, files) = out_dir(args)?;
+    let (out, overrides, files) = run_options(args)?;
     if files.is_empty() {
         return Err(usage("`run` needs at least one scenario file"));
     }
     let mut scenarios = Vec::new();
     for f in &files {
         let text = read_scenario(f)?;
-        scenarios.push(Scenario::from_toml(f, &text).map_err(|e| Failure(e.to_string(), 2))?);
+        let mut s = Scenario::from_toml(f, &text).map_err(|e| Failure(e.to_string(), 2))?;
+        overrides
+            .apply(&mut s)
+            .map_err(|e| usage(format!("{f}: {e}")))?;
+        scenarios.push(s);
     }
     for (i, s) in scenarios.iter().enumerate() {
         if scenarios[..i].iter().any(|o| o.name == s.name) {
@@ -458,7 +495,6 @@ fn sweep(args: &[String]) -> Result<(), Failure> {
     let mut settings = SweepSettings::default();
     let mut overrides = Overrides::default();
     let mut radii = Vec::new();
-    let mut hold = None;
     let mut out = PathBuf::from("out");
     let mut threads = None;
     let mut file = None;
@@ -500,23 +536,7 @@ fn sweep(args: &[String]) -> Result<(), Failure> {
                     .parse::<u64>()
                     .map_err(|_| usage(format!("{flag}: `{v}` is not {what}")))?;
             }
-            "--paper" => overrides.paper = true,
-            "--no-filter" => overrides.filter = Some(false),
-            "--hold" => {
-                let what = "a time in s ≥ 0";
-                hold = Some(number(value(&mut it, flag, what)?, flag, what)?);
-            }
-            "--mass-scale" | "--inertia-scale" | "--q-noise" | "--qd-noise" | "--torque-noise" => {
-                let what = "a number";
-                let x = Some(number(value(&mut it, flag, what)?, flag, what)?);
-                match flag {
-                    "--mass-scale" => overrides.mass_scale = x,
-                    "--inertia-scale" => overrides.inertia_scale = x,
-                    "--q-noise" => overrides.q_noise = x,
-                    "--qd-noise" => overrides.qd_noise = x,
-                    _ => overrides.torque_noise = x,
-                }
-            }
+            f if stress_flag(f, &mut it, &mut overrides)? => {}
             "--out" => out = PathBuf::from(value(&mut it, flag, "a directory")?),
             other => return Err(usage(format!("unknown sweep option `{other}`"))),
         }
@@ -524,7 +544,7 @@ fn sweep(args: &[String]) -> Result<(), Failure> {
     if !radii.is_empty() {
         settings.radii = radii;
     }
-    settings.hold = hold.unwrap_or(if overrides.paper {
+    settings.hold = overrides.hold.take().unwrap_or(if overrides.paper {
         sweeping::PAPER_HOLD_S
     } else {
         settings.hold

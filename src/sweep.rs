@@ -159,6 +159,10 @@ pub struct Overrides {
     pub torque_noise: Option<f64>,
     /// Safety filter on or off (`controller.safety_filter`).
     pub filter: Option<bool>,
+    /// Hold after `T` before the outcome is judged, in s (`outcome.hold_s`; a whole
+    /// multiple of the scenario's `dt_s`). A sweep's own hold
+    /// ([`SweepSettings::hold`]) replaces it.
+    pub hold: Option<f64>,
 }
 
 impl Overrides {
@@ -185,6 +189,9 @@ impl Overrides {
         }
         if self.filter == Some(false) {
             parts.push("safety filter off".to_string());
+        }
+        if let Some(h) = self.hold {
+            parts.push(format!("hold {h} s"));
         }
         if parts.is_empty() {
             "nominal".to_string()
@@ -232,8 +239,29 @@ impl Overrides {
         if let Some(on) = self.filter {
             scenario.controller.safety.enabled = on;
         }
+        if let Some(hold) = self.hold {
+            set_hold(scenario, hold)?;
+        }
         Ok(())
     }
+}
+
+/// Sets the hold of `scenario` to `hold` s; the error names `--hold` and what is allowed.
+fn set_hold(s: &mut Scenario, hold: f64) -> Result<(), String> {
+    let ratio = hold / s.dt;
+    if !(hold.is_finite() && hold >= 0.0)
+        || (ratio - ratio.round()).abs() > 1e-6 * ratio.max(1.0)
+        || s.samples as f64 + ratio.round() > 1.0e6
+    {
+        return Err(format!(
+            "--hold: {hold} s must be a finite number ≥ 0 and a whole multiple of the \
+             scenario's dt_s = {} s (at most 1000000 samples in all)",
+            s.dt
+        ));
+    }
+    s.hold = hold;
+    s.hold_samples = ratio.round() as usize;
+    Ok(())
 }
 
 /// The base scenario of a sweep: `scenario` with the stress `overrides` and the sweep's
@@ -246,18 +274,7 @@ pub fn base(
     settings.check()?;
     let mut s = scenario.clone();
     overrides.apply(&mut s)?;
-    let ratio = settings.hold / s.dt;
-    if (ratio - ratio.round()).abs() > 1e-6 * ratio.max(1.0)
-        || s.samples as f64 + ratio.round() > 1.0e6
-    {
-        return Err(format!(
-            "--hold: {} s must be a whole multiple of the scenario's dt_s = {} s \
-             (at most 1000000 samples in all)",
-            settings.hold, s.dt
-        ));
-    }
-    s.hold = settings.hold;
-    s.hold_samples = ratio.round() as usize;
+    set_hold(&mut s, settings.hold)?;
     Ok(s)
 }
 

@@ -164,3 +164,54 @@ fn a_user_scenario_runs_like_a_built_in_one() {
     assert!(row.contains("reached"), "{row}");
     assert!(dir.join("res/mine.csv").exists() && dir.join("res/summary.json").exists());
 }
+
+#[test]
+fn stress_flags_override_a_scenario_file_and_bad_values_write_nothing() {
+    let dir = scratch("cli-stress");
+    std::fs::write(dir.join("plain.toml"), "[target]\noffset_m = [0.25, 0.0]\n").unwrap();
+    let out = bin()
+        .current_dir(&dir)
+        .args(["run", "plain.toml", "--paper", "--mass-scale", "0.8"])
+        .args(["--q-noise", "1e-4", "--hold", "0.5", "--out", "res"])
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    // summary.json describes the run as it was made: the paper's gains, the scaled model,
+    // the noise and the hold, none of which the file asks for.
+    let summary = std::fs::read_to_string(dir.join("res/summary.json")).unwrap();
+    for field in [
+        "\"kp_per_s2\": 50",
+        "\"pre_iterations_max\": 0",
+        "\"mass_scale\": 0.8",
+        "\"q_noise_rad\": 0.0001",
+        "\"hold_s\": 0.5",
+    ] {
+        assert!(summary.contains(field), "{field} missing in {summary}");
+    }
+    let csv = std::fs::read_to_string(dir.join("res/plain.csv")).unwrap();
+    assert_eq!(csv.lines().count(), 1 + 601 + 500, "rows of T and the hold");
+    // A bad value names its flag, exits 2 and writes nothing, for files and built-ins.
+    for args in [
+        &["run", "plain.toml", "--hold", "0.0005"][..],
+        &["run", "plain.toml", "--mass-scale", "-1"],
+        &["--torque-noise", "nan"],
+        &["--hold"],
+    ] {
+        let out = bin()
+            .current_dir(&dir)
+            .args(args)
+            .args(["--out", "bad"])
+            .output()
+            .unwrap();
+        assert_eq!(out.status.code(), Some(2), "{args:?}");
+        let err = String::from_utf8(out.stderr).unwrap();
+        assert_eq!(err.lines().count(), 1, "{args:?}: {err}");
+        let flag = args.iter().find(|a| a.starts_with("--")).unwrap();
+        assert!(err.contains(flag), "{args:?}: {err}");
+        assert!(!dir.join("bad").exists(), "{args:?}: output written");
+    }
+}
