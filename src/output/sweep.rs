@@ -148,9 +148,12 @@ pub fn svg(
         h = f2(height)
     );
     let _ = writeln!(out, r#"<rect width="100%" height="100%" fill="white"/>"#);
+    // A title wider than the panels (at about 0.62 em a character) gets a smaller font.
+    let title_size = (pw / (0.62 * title.chars().count().max(1) as f64)).min(16.0);
     let _ = writeln!(
         out,
-        r#"<text x="{MARGIN}" y="22" font-size="16">{}</text>"#,
+        r#"<text x="{MARGIN}" y="22" font-size="{}">{}</text>"#,
+        f2(title_size),
         title.replace('&', "&amp;").replace('<', "&lt;")
     );
     let _ = writeln!(
