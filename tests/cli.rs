@@ -1,11 +1,23 @@
 //! The command line: the default run writes its files; bad input exits 2 with one line
 //! and writes nothing.
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::process::Command;
 
 fn bin() -> Command {
     Command::new(env!("CARGO_BIN_EXE_trajred"))
+}
+
+/// Runs `trajred ARGS` in `dir`, asserts that it succeeded, and returns its standard
+/// output.
+fn succeeds_in(dir: &Path, args: &[&str]) -> String {
+    let out = bin().current_dir(dir).args(args).output().unwrap();
+    assert!(
+        out.status.success(),
+        "{args:?}: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    String::from_utf8(out.stdout).unwrap()
 }
 
 /// A fresh, empty scratch folder under the target directory.
@@ -20,17 +32,7 @@ fn scratch(name: &str) -> PathBuf {
 fn the_default_run_writes_every_output_and_is_deterministic() {
     let dir = scratch("cli-default");
     let out = dir.join("out");
-    let status = bin()
-        .current_dir(&dir)
-        .args(["--out", "out"])
-        .output()
-        .unwrap();
-    assert!(
-        status.status.success(),
-        "{}",
-        String::from_utf8_lossy(&status.stderr)
-    );
-    let table = String::from_utf8(status.stdout).unwrap();
+    let table = succeeds_in(&dir, &["--out", "out"]);
     for name in ["free", "fig1a", "fig1b", "fig1c", "fig1d", "fig1e", "fig1f"] {
         assert!(
             table.lines().any(|l| l.starts_with(name)),
@@ -81,12 +83,7 @@ fn the_default_run_writes_every_output_and_is_deterministic() {
 
     // Same input, same bytes.
     let again = dir.join("again");
-    assert!(bin()
-        .current_dir(&dir)
-        .args(["--out", "again"])
-        .status()
-        .unwrap()
-        .success());
+    succeeds_in(&dir, &["--out", "again"]);
     for f in ["fig1c.csv", "summary.json", "fig1.svg", "paths.svg"] {
         assert_eq!(
             std::fs::read(out.join(f)).unwrap(),
@@ -149,17 +146,7 @@ fn a_user_scenario_runs_like_a_built_in_one() {
     let text = "name = \"mine\"\n[target]\noffset_m = [0.0, -0.2]\n\
                 [[obstacles]]\nshape = \"cuboid\"\npath_fraction = 0.5\nhalf_extents_m = [0.03, 0.02]\nangle_rad = 0.3\n";
     std::fs::write(dir.join("mine.toml"), text).unwrap();
-    let out = bin()
-        .current_dir(&dir)
-        .args(["run", "mine.toml", "--out", "res"])
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let table = String::from_utf8(out.stdout).unwrap();
+    let table = succeeds_in(&dir, &["run", "mine.toml", "--out", "res"]);
     let row = table.lines().find(|l| l.starts_with("mine")).unwrap();
     assert!(row.contains("reached"), "{row}");
     assert!(dir.join("res/mine.csv").exists() && dir.join("res/summary.json").exists());
@@ -169,16 +156,21 @@ fn a_user_scenario_runs_like_a_built_in_one() {
 fn stress_flags_override_a_scenario_file_and_bad_values_write_nothing() {
     let dir = scratch("cli-stress");
     std::fs::write(dir.join("plain.toml"), "[target]\noffset_m = [0.25, 0.0]\n").unwrap();
-    let out = bin()
-        .current_dir(&dir)
-        .args(["run", "plain.toml", "--paper", "--mass-scale", "0.8"])
-        .args(["--q-noise", "1e-4", "--hold", "0.5", "--out", "res"])
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
+    succeeds_in(
+        &dir,
+        &[
+            "run",
+            "plain.toml",
+            "--paper",
+            "--mass-scale",
+            "0.8",
+            "--q-noise",
+            "1e-4",
+            "--hold",
+            "0.5",
+            "--out",
+            "res",
+        ],
     );
     // summary.json describes the run as it was made: the paper's gains, the scaled model,
     // the noise and the hold, none of which the file asks for.

@@ -340,6 +340,16 @@ fn an_arm_the_filter_must_hold_back_ends_stopped_at_rest() {
     assert!(why.goal_error > 0.05);
 }
 
+/// The scenario with one ball, under the paper's schedule and gains, judged `hold` s
+/// after `T`.
+fn paper_with_ball(center: [f64; 2], radius: f64, hold: f64) -> Scenario {
+    scenario(&format!(
+        "[[obstacles]]\nshape = \"ball\"\ncenter_m = [{}, {}]\nradius_m = {radius}\n\
+         [controller]\npreset = \"paper\"\n[outcome]\nhold_s = {hold}\n",
+        center[0], center[1]
+    ))
+}
+
 #[test]
 fn an_arm_left_behind_at_t_gets_a_new_motion_in_a_long_hold() {
     // Found by the paper-schedule sweep: with r = 1, no iterations before motion and
@@ -347,19 +357,13 @@ fn an_arm_left_behind_at_t_gets_a_new_motion_in_a_long_hold() {
     // the arm, and at T it is 11 cm short. Pure feedback drags it along the barrier for
     // seconds (still 113 mm short and moving 5 s later); a new point-to-point motion
     // from where it is learns a way around and reaches.
-    let ball = "[[obstacles]]\nshape = \"ball\"\ncenter_m = [0.45991378028648466, 2.364518395093589]\nradius_m = 0.05\n";
-    let long = scenario(&format!(
-        "{ball}[controller]\npreset = \"paper\"\n[outcome]\nhold_s = 5.0\n"
-    ));
-    let e = run(&long);
+    let center = [0.45991378028648466, 2.364518395093589];
+    let e = run(&paper_with_ball(center, 0.05, 5.0));
     assert!(e.replans >= 1);
     assert_eq!(e.contact_steps, 0);
     assert_eq!(e.outcome, Outcome::Reached, "{:?}", e.outcome);
     // A hold shorter than 2T keeps feedback only: no new motion.
-    let short = scenario(&format!(
-        "{ball}[controller]\npreset = \"paper\"\n[outcome]\nhold_s = 1.0\n"
-    ));
-    let e = run(&short);
+    let e = run(&paper_with_ball(center, 0.05, 1.0));
     assert_eq!(e.replans, 0);
     assert_eq!(e.contact_steps, 0);
 }
@@ -371,11 +375,11 @@ fn an_arm_still_off_its_goal_after_a_new_motion_gets_another() {
     // new motion only, feedback then dragged the arm along the barrier until 2.4 s,
     // and 5 s after T it was still 2.9 mm off, moving at 2.9 mm/s (`missed`). A second
     // new motion reaches.
-    let ball = "[[obstacles]]\nshape = \"ball\"\ncenter_m = [0.48241378028648463, 2.364518395093589]\nradius_m = 0.02\n";
-    let s = scenario(&format!(
-        "{ball}[controller]\npreset = \"paper\"\n[outcome]\nhold_s = 5.0\n"
+    let e = run(&paper_with_ball(
+        [0.48241378028648463, 2.364518395093589],
+        0.02,
+        5.0,
     ));
-    let e = run(&s);
     assert!(e.replans >= 2, "{}", e.replans);
     assert_eq!(e.contact_steps, 0);
     assert_eq!(e.outcome, Outcome::Reached, "{:?}", e.outcome);
