@@ -146,7 +146,8 @@ impl Controller {
     /// Why converged even under the paper's schedule: a new motion is needed when the
     /// first one did not bring the arm to its goal, typically because its plan was
     /// still crossing an obstacle when the arm got there. Starting the next one just as
-    /// unconverged would repeat that.
+    /// unconverged would repeat that. The iterations run at once, between two samples
+    /// (up to about 60 ms at N = 600): a set-up, not a 1 kHz control step.
     pub fn replan(&mut self, planner: Planner) -> usize {
         self.earlier_iterations += self.planner.iterations();
         self.planner = planner;
