@@ -34,7 +34,7 @@
 //!
 //! The dense matrices live here only: nothing on the controller's path uses them.
 
-use crate::controller::ControllerSettings;
+use crate::controller::{ControllerSettings, REPLAN_ITERATIONS_PER_SAMPLE};
 use crate::cost::ObstacleCost;
 use crate::dense;
 use crate::engine::Engine;
@@ -264,6 +264,9 @@ pub struct Report {
     pub step_samples: usize,
     /// One controller step (`r = 1`, no iterations before motion).
     pub step: Timing,
+    /// One sample that holds the arm still while a new motion is planned (its start
+    /// moved, [`REPLAN_ITERATIONS_PER_SAMPLE`] iterations, the hold command).
+    pub hold_step: Timing,
     /// One engine step, from the same runs.
     pub engine_step: Timing,
     /// Time to a converged `fig1c` plan.
@@ -631,6 +634,55 @@ fn measure_steps(scenario: &Scenario, runs: usize) -> Result<(Timing, Timing), B
     Ok((Timing::of(&control), Timing::of(&physics)))
 }
 
+/// Samples that hold the arm still while a new motion is planned (as a long hold does,
+/// [`episode`]): `runs` times, the arm is driven half-way along `scenario`'s motion, and
+/// then each of the next `N/2` samples moves the new plan's start to the measured state,
+/// runs [`REPLAN_ITERATIONS_PER_SAMPLE`] iterations (all of them: no early stop) and
+/// commands the hold.
+fn measure_hold(scenario: &Scenario, runs: usize) -> Result<Timing, BenchError> {
+    let mut times = Vec::new();
+    for _ in 0..runs {
+        let (mut controller, _, goal) = episode::build_controller(scenario)?;
+        let mut engine = Engine::new(
+            &scenario.robot,
+            &scenario.obstacles,
+            scenario.start_q,
+            scenario.dt,
+            scenario.gravity,
+        )
+        .map_err(EpisodeError::Engine)?;
+        controller.prepare();
+        let half = scenario.samples / 2;
+        for j in 0..half {
+            let cmd = controller.step(j, &engine.q(), &engine.qd());
+            engine.step(&cmd.torque);
+        }
+        let state = (engine.q(), engine.qd());
+        let Some(mut planner) =
+            episode::new_motion_planner(scenario, state, &goal, scenario.samples)?
+        else {
+            return Err(BenchError::Episode(EpisodeError::Setup(
+                "no new motion from half-way along fig1c".into(),
+            )));
+        };
+        let x_hold = controller.estimate().tip(&state.0);
+        for _ in 0..half {
+            let (q, qd) = (engine.q(), engine.qd());
+            let t = Instant::now();
+            let x = controller.estimate().tip(&q);
+            let v = controller.estimate().jacobian(&q) * qd;
+            planner.restart_from([x.x, x.y, v.x, v.y]);
+            for _ in 0..REPLAN_ITERATIONS_PER_SAMPLE {
+                planner.iterate();
+            }
+            let cmd = controller.hold(&x_hold, &q, &qd);
+            times.push(t.elapsed().as_secs_f64());
+            engine.step(&cmd.torque);
+        }
+    }
+    Ok(Timing::of(&times))
+}
+
 /// Set-up plus iterations until the plan stalls, `runs` times.
 fn measure_converged(scenario: &Scenario, runs: usize) -> Result<ConvergedPlan, BenchError> {
     let mut walls = Vec::new();
@@ -701,6 +753,9 @@ pub fn run(settings: &BenchSettings, progress: &mut dyn FnMut(&str)) -> Result<R
     let paper = paper_schedule(&fig1c_default);
     let (step, engine_step) = measure_steps(&paper, settings.step_runs)?;
 
+    progress("holding still while a new motion is planned (fig1c, N = 600)");
+    let hold_step = measure_hold(&paper, settings.step_runs)?;
+
     progress("converged fig1c plan before motion");
     let converged = measure_converged(&fig1c_default, settings.loop_runs)?;
 
@@ -737,6 +792,7 @@ pub fn run(settings: &BenchSettings, progress: &mut dyn FnMut(&str)) -> Result<R
         obstacles,
         step_samples: paper.samples,
         step,
+        hold_step,
         engine_step,
         converged,
         loops,
@@ -892,6 +948,14 @@ pub fn render_table(r: &Report) -> String {
     );
     let _ = writeln!(
         out,
+        "holding still while a new motion is planned ({REPLAN_ITERATIONS_PER_SAMPLE} iterations per sample, {} samples): median {} µs, p99 {} µs, max {} µs",
+        r.hold_step.count,
+        us(r.hold_step.median),
+        us(r.hold_step.p99),
+        us(r.hold_step.max)
+    );
+    let _ = writeln!(
+        out,
         "converged fig1c plan before motion: {:.2} ms (set-up {:.2} ms + {} iterations, until an iteration moves the plan < {:.1} µm and lowers J₂ < {:.0e} m²)",
         r.converged.wall * 1e3,
         r.converged.set_up * 1e3,
@@ -986,6 +1050,10 @@ pub fn render_json(r: &Report) -> String {
             timing_json(&r.step).with("samples", r.step_samples),
         )
         .with("engine_step", timing_json(&r.engine_step))
+        .with(
+            "hold_step",
+            timing_json(&r.hold_step).with("iterations", REPLAN_ITERATIONS_PER_SAMPLE),
+        )
         .with(
             "converged_plan",
             Json::obj()

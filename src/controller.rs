@@ -101,8 +101,14 @@ pub struct Command {
 }
 
 /// Learning iterations a new motion ([`Controller::replan`]) may run before it starts,
-/// at least: the default schedule's `pre_iterations_max`.
+/// at least (the default schedule's `pre_iterations_max`; the larger of the two is
+/// used).
 pub const REPLAN_ITERATIONS_MAX: usize = 5000;
+
+/// Learning iterations per control sample for a new motion's plan while the arm holds
+/// still ([`Controller::hold`]): a median 0.11 ms, p99 0.22 ms of a 1 ms sample at
+/// N = 600 (`trajred bench`), so 5000 iterations take at most 0.625 s of holding.
+pub const REPLAN_ITERATIONS_PER_SAMPLE: usize = 8;
 
 /// The online point-to-point learning controller.
 #[derive(Clone, Debug)]
@@ -137,22 +143,13 @@ impl Controller {
         }
     }
 
-    /// Replaces the plan with a new motion (`planner`, same obstacles) and converges it
-    /// before it starts: at most `max(pre_iterations_max, REPLAN_ITERATIONS_MAX)`
-    /// iterations, until converged, whatever the schedule (the online schedule then
-    /// goes on with its `r` iterations per sample). Sample 0 of the new plan is the next
-    /// step. Returns how many iterations ran before it.
-    ///
-    /// Why converged even under the paper's schedule: a new motion is needed when the
-    /// first one did not bring the arm to its goal, typically because its plan was
-    /// still crossing an obstacle when the arm got there. Starting the next one just as
-    /// unconverged would repeat that. The iterations run at once, between two samples
-    /// (up to about 60 ms at N = 600): a set-up, not a 1 kHz control step.
-    pub fn replan(&mut self, planner: Planner) -> usize {
+    /// Replaces the plan with a new motion (`planner`, same obstacles, typically
+    /// converged while the arm held still, [`Controller::hold`]); sample 0 of the new
+    /// plan is the next step, and the schedule goes on with its `r` iterations per
+    /// sample.
+    pub fn replan(&mut self, planner: Planner) {
         self.earlier_iterations += self.planner.iterations();
         self.planner = planner;
-        let max = self.settings.pre_iterations_max.max(REPLAN_ITERATIONS_MAX);
-        self.planner.converge(max, self.settings.convergence)
     }
 
     /// Learning iterations run so far, by every plan this controller followed.
@@ -188,6 +185,29 @@ impl Controller {
         let x = self.estimate.tip(q);
         let v = self.estimate.jacobian(q) * qd;
         let learned = feed_forward + self.settings.kp * (x_ff - x) + self.settings.kd * (v_ff - v);
+        self.command(q, qd, learned, x_ff, v_ff)
+    }
+
+    /// The command that holds the arm still at `x_hold` (m): feedback alone,
+    /// `ν = K_p (x_hold − x) − K_d ẋ`, through the safety filter and operational space
+    /// control, while a new motion is planned. Runs no learning iteration. Allocates
+    /// nothing.
+    pub fn hold(&mut self, x_hold: &Point2<f64>, q: &Vector2<f64>, qd: &Vector2<f64>) -> Command {
+        let x = self.estimate.tip(q);
+        let v = self.estimate.jacobian(q) * qd;
+        let learned = self.settings.kp * (x_hold - x) - self.settings.kd * v;
+        self.command(q, qd, learned, *x_hold, Vector2::zeros())
+    }
+
+    /// The learned command `learned` through the filter, and its torque.
+    fn command(
+        &mut self,
+        q: &Vector2<f64>,
+        qd: &Vector2<f64>,
+        learned: Vector2<f64>,
+        x_ff: Point2<f64>,
+        v_ff: Vector2<f64>,
+    ) -> Command {
         let (nu, filter) = self
             .filter
             .filter(self.planner.cost().clearance(), q, qd, &learned);

@@ -10,14 +10,23 @@
 //! **Hold.** A scenario may ask the controller to keep holding the goal for `hold_s`
 //! after `T` (the safety filter still on) before the outcome is judged; the default, 0,
 //! judges it at `T`. An arm that is at its goal when a motion ends holds it by feedback
-//! alone, and so does any arm once less than `2T` of the hold is left. Otherwise an arm
+//! alone, and so does any arm once less than `2T` of the run is left. Otherwise an arm
 //! that is not at its goal (held back by the filter, off its plan, or slowed by model
-//! error) gets a new point-to-point motion: the same method, planned from the measured
-//! state to the goal, at rest after another `T`, with the same cost and learning (a new
-//! task with trajectory redundancy, eqs. 21–31), its plan converged before it starts
-//! ([`Controller::replan`]). When that motion ends the same rule applies again, so a
-//! long hold gives an arm several tries and always leaves at least `T` to settle. Pure
-//! feedback would drag such an arm along the barrier towards the goal through the
+//! error) gets a new point-to-point motion, to the goal, at rest `T` after it starts,
+//! with the same cost and learning (a new task with trajectory redundancy,
+//! eqs. 21–31):
+//!
+//! - while it is planned, the arm holds still where the motion ended
+//!   ([`Controller::hold`]), and the new plan learns at
+//!   [`REPLAN_ITERATIONS_PER_SAMPLE`] iterations per sample (under a fifth of a 1 ms sample),
+//!   its start moved to each new measured state ([`Planner::restart_from`]: the learned
+//!   null-space input does not depend on the start, eq. 23);
+//! - it starts once its plan has converged, after [`REPLAN_ITERATIONS_MAX`] iterations,
+//!   or when only `2T` of the run is left, whichever comes first;
+//! - when it ends the same rule applies again, so a long hold gives an arm several
+//!   tries and always leaves at least `T` to settle.
+//!
+//! Pure feedback would drag such an arm along the barrier towards the goal through the
 //! obstacle; a new plan learns a way around it.
 //!
 //! **Stopped.** When the arm ends at rest short of its goal and the safety filter was
@@ -34,7 +43,7 @@
 
 use crate::arm::{ElbowBranch, Robot};
 use crate::clearance::ArmClearance;
-use crate::controller::Controller;
+use crate::controller::{Controller, REPLAN_ITERATIONS_MAX, REPLAN_ITERATIONS_PER_SAMPLE};
 use crate::cost::ObstacleCost;
 use crate::engine::{Engine, EngineError};
 use crate::lifted::LiftedModel;
@@ -290,10 +299,11 @@ pub fn build_controller(
     Ok((controller, blocked, goal))
 }
 
-/// A new motion of the hold (see the module doc): from the measured state to `goal`, at
-/// rest after `samples` samples; `None` when that is too short for a task with
+/// The planner of a new motion in the hold (see the module doc): from the measured
+/// joint state to `goal`, at rest after `samples` samples, its start movable
+/// ([`Planner::restart_from`]); `None` when that is too short for a task with
 /// trajectory redundancy.
-fn hold_planner(
+pub fn new_motion_planner(
     scenario: &Scenario,
     state: (Vector2<f64>, Vector2<f64>),
     goal: &Point2<f64>,
@@ -310,7 +320,7 @@ fn hold_planner(
     let estimate = scenario.estimate();
     let clearance = ArmClearance::new(&estimate, &scenario.obstacles)
         .map_err(|e| EpisodeError::Setup(e.to_string()))?;
-    planner_from(scenario, &estimate, clearance, state, &task).map(Some)
+    planner_from(scenario, &estimate, clearance, state, &task).map(|p| Some(p.with_restart(&task)))
 }
 
 /// Runs a scenario in the engine, end to end.
@@ -341,24 +351,54 @@ pub fn run(scenario: &Scenario) -> Result<Episode, EpisodeError> {
     let n = scenario.samples;
     let mut offset = 0;
     let mut replans = 0;
+    // A new motion being planned while the arm holds still: its planner (its start
+    // moved to each measured state), the point held, and the iterations run so far.
+    let mut pending: Option<(Planner, Point2<f64>, usize)> = None;
+    let settings = &scenario.controller;
+    let replan_max = settings.pre_iterations_max.max(REPLAN_ITERATIONS_MAX);
     for j in 0..=last {
         let (q, qd) = (engine.q(), engine.qd());
         let (qm, qdm) = stress.measure(&q, &qd);
-        if j == offset + n && last - j >= 2 * n {
+        let estimate = controller.estimate();
+        let (xm, vm) = (estimate.tip(&qm), estimate.jacobian(&qm) * qdm);
+        if pending.is_none() && j == offset + n && last - j >= 2 * n {
             // A motion ends with at least 2T of the run left: an arm short of its goal
-            // gets a new motion (which leaves at least T to settle).
-            let estimate = controller.estimate();
-            let off = (estimate.tip(&qm) - goal).norm() > scenario.position_tolerance
-                || (estimate.jacobian(&qm) * qdm).norm() > scenario.speed_tolerance;
+            // holds still while a new motion to the goal is planned.
+            let off = (xm - goal).norm() > scenario.position_tolerance
+                || vm.norm() > scenario.speed_tolerance;
             if off {
-                if let Some(planner) = hold_planner(scenario, (qm, qdm), &goal, n)? {
-                    controller.replan(planner);
-                    offset = j;
-                    replans += 1;
-                }
+                pending = new_motion_planner(scenario, (qm, qdm), &goal, n)?.map(|p| (p, xm, 0));
             }
         }
-        let cmd = controller.step(j - offset, &qm, &qdm);
+        // Some(true): the pending plan is ready to start; Some(false): keep holding.
+        let ready = pending.as_mut().map(|(planner, _, spent)| {
+            planner.restart_from([xm.x, xm.y, vm.x, vm.y]);
+            let mut converged = false;
+            for _ in 0..REPLAN_ITERATIONS_PER_SAMPLE {
+                planner.iterate();
+                *spent += 1;
+                if planner.is_converged(settings.convergence) {
+                    converged = true;
+                    break;
+                }
+            }
+            // Start once converged, out of iterations, or when only 2T is left.
+            converged || *spent >= replan_max || last - j <= 2 * n
+        });
+        let cmd = match (ready, pending.take()) {
+            (Some(true), Some((planner, _, _))) => {
+                controller.replan(planner);
+                offset = j;
+                replans += 1;
+                controller.step(0, &qm, &qdm)
+            }
+            (Some(false), Some(p)) => {
+                let cmd = controller.hold(&p.1, &qm, &qdm);
+                pending = Some(p);
+                cmd
+            }
+            _ => controller.step(j - offset, &qm, &qdm),
+        };
         let tau = stress.disturb(&cmd.torque);
         if cmd.filter.active {
             last_pair = cmd.filter.pair.or(last_pair);

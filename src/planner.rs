@@ -81,6 +81,15 @@ pub struct Planner {
     cost_value: f64,
     iterations: usize,
     last_change: f64,
+    /// Set by [`Planner::with_restart`]: `ν_R*` as an affine map of the start state.
+    restart: Option<Box<Restart>>,
+}
+
+/// `ν_R*(z0) = base + Σ_i z0_i · basis_i` (eq. 21 is linear in `z_ref − ΦH z(0)`).
+#[derive(Clone, Debug)]
+struct Restart {
+    base: Vec<f64>,
+    basis: [Vec<f64>; 4],
 }
 
 impl Planner {
@@ -117,6 +126,7 @@ impl Planner {
             cost_value: f64::NAN,
             iterations: 0,
             last_change: f64::INFINITY,
+            restart: None,
         };
         planner
             .model
@@ -233,6 +243,54 @@ impl Planner {
             }
         }
         self.iterations - start
+    }
+
+    /// Makes the plan's start movable ([`Planner::restart_from`]) for `task`, the task
+    /// this planner was built for: stores `ν_R*` as an affine map of the start state
+    /// (five tracking inputs, O(N) each, at set-up).
+    pub fn with_restart(mut self, task: &Task) -> Self {
+        let base = self.decomposition.tracking_input(task, &[0.0; 4]);
+        let basis = std::array::from_fn(|i| {
+            let mut unit = [0.0; 4];
+            unit[i] = 1.0;
+            let mut e = self.decomposition.tracking_input(task, &unit);
+            for (e, b) in e.iter_mut().zip(&base) {
+                *e -= b;
+            }
+            e
+        });
+        self.restart = Some(Box::new(Restart { base, basis }));
+        self
+    }
+
+    /// Moves the plan's start state to `z0 = [x; ẋ]` (m, m/s), keeping the learned
+    /// `ν_N`: `ν_N` lies in the null space of `ΦG`, which does not depend on `z(0)`
+    /// (eq. 23), so only `ν_R*` changes (eq. 21), and the new plan meets the targets
+    /// exactly from the new start. O(N); allocates nothing. Returns `false` (and changes
+    /// nothing) unless [`Planner::with_restart`] made the start movable.
+    pub fn restart_from(&mut self, z0: [f64; 4]) -> bool {
+        let Some(r) = &self.restart else {
+            return false;
+        };
+        for (k, (nu, (nu_r, nu_n))) in self
+            .nu
+            .iter_mut()
+            .zip(self.nu_r.iter_mut().zip(&self.nu_n))
+            .enumerate()
+        {
+            *nu_r = r.base[k]
+                + z0[0] * r.basis[0][k]
+                + z0[1] * r.basis[1][k]
+                + z0[2] * r.basis[2][k]
+                + z0[3] * r.basis[3][k];
+            *nu = *nu_r + nu_n;
+        }
+        self.z0 = z0;
+        self.model.forward(&self.nu, &self.z0, &mut self.z);
+        // The next iteration judges convergence, and the cost, on the moved plan.
+        self.last_change = f64::INFINITY;
+        self.cost_value = f64::NAN;
+        true
     }
 
     /// True once the last iteration found zero cost or moved no planned position by more

@@ -9,7 +9,7 @@
 use nalgebra::{Point2, Vector2};
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::cell::Cell;
-use trajred::arm::Robot;
+use trajred::arm::{ElbowBranch, Robot};
 use trajred::bench::{built_in, paper_schedule};
 use trajred::clearance::{ArmClearance, ArmPoints};
 use trajred::episode::build_controller;
@@ -152,6 +152,49 @@ fn controller_step_allocates_nothing_through_obstacles_of_every_shape() {
         );
         assert_eq!(ops, 0, "{}: {ops} heap operations", shape.kind());
     }
+}
+
+#[test]
+fn holding_still_while_a_new_motion_is_planned_allocates_nothing() {
+    // What a long hold does between motions (`trajred::episode`): each sample moves the
+    // new plan's start to the measured state, runs its iterations, and commands the arm
+    // to hold still.
+    let s = paper_schedule(&built_in("fig1c").unwrap());
+    let (mut controller, _, goal) = build_controller(&s).unwrap();
+    let task = s.task_to(&goal).unwrap();
+    let mut planner = controller.planner().clone().with_restart(&task);
+    let robot = s.robot;
+    // Half-way along, moving: the plan's start moves every sample.
+    let mut q = robot
+        .inverse_kinematics(
+            &controller.planner().state(300).0,
+            ElbowBranch::of(&s.start_q),
+            s.start_q[0],
+        )
+        .unwrap();
+    let mut qd = Vector2::new(0.3, -0.2);
+    let x_hold = robot.tip(&q);
+    let first_speed = (robot.jacobian(&q) * qd).norm();
+    let mut operations = 0;
+    for _ in 0..300 {
+        let (cmd, ops) = heap_operations(|| {
+            let x = robot.tip(&q);
+            let v = robot.jacobian(&q) * qd;
+            assert!(planner.restart_from([x.x, x.y, v.x, v.y]));
+            for _ in 0..trajred::controller::REPLAN_ITERATIONS_PER_SAMPLE {
+                planner.iterate();
+            }
+            controller.hold(&x_hold, &q, &qd)
+        });
+        operations += ops;
+        let qdd = robot.forward_dynamics(&q, &qd, &cmd.torque, s.gravity);
+        qd += s.dt * qdd;
+        q += s.dt * qd;
+    }
+    assert_eq!(operations, 0, "{operations} heap operations while holding");
+    // The hold brakes the arm: its tip moves at under a tenth of its first speed.
+    let speed = |q: &Vector2<f64>, qd: &Vector2<f64>| (robot.jacobian(q) * qd).norm();
+    assert!(speed(&q, &qd) < 0.1 * first_speed, "{}", speed(&q, &qd));
 }
 
 /// splitmix64, seeded: uniform numbers in [−1, 1).

@@ -75,3 +75,55 @@ fn the_step_size_follows_the_bound_of_eq_25() {
         sigma * sigma
     );
 }
+
+#[test]
+fn a_moved_start_keeps_the_learned_null_space_input_and_meets_the_target() {
+    let s = Scenario::built_in("fig1c").unwrap().unwrap();
+    let (controller, _, goal) = build_controller(&s).unwrap();
+    let task = s.task_to(&goal).unwrap();
+    let mut fixed = controller.planner().clone();
+    for _ in 0..100 {
+        fixed.iterate();
+    }
+    // Without `with_restart` the start cannot move.
+    let before = fixed.plan().to_vec();
+    assert!(!fixed.restart_from([0.3, 2.4, 0.0, 0.0]));
+    assert_eq!(fixed.plan(), &before[..]);
+
+    let mut moved = fixed.clone().with_restart(&task);
+    let (x0, _) = fixed.state(0);
+    let z0 = [x0.x + 0.01, x0.y - 0.02, 0.1, 0.05];
+    assert!(moved.restart_from(z0));
+    // ν_N is untouched (eq. 23 does not involve z(0)); the plan starts at the new state
+    // and still ends at the goal, at rest.
+    assert_eq!(moved.null_space_input(), fixed.null_space_input());
+    let (x, v) = moved.state(0);
+    assert_eq!([x.x, x.y, v.x, v.y], z0);
+    let (x, v) = moved.state(s.samples);
+    assert!((x - goal).norm() < 1e-9 && v.norm() < 1e-9, "{x} {v}");
+    // ν_R* from the affine map equals ν_R* solved afresh from the new start (eq. 21).
+    let fresh = trajred::planner::Planner::new(
+        *fixed.model(),
+        &task,
+        fixed.cost().clone(),
+        z0,
+        s.step_scale,
+    )
+    .unwrap();
+    let scale = fresh
+        .tracking_input()
+        .iter()
+        .fold(0.0_f64, |m, v| m.max(v.abs()));
+    for (a, b) in moved.tracking_input().iter().zip(fresh.tracking_input()) {
+        assert!((a - b).abs() <= 1e-9 * scale, "{a} vs {b}");
+    }
+    // Learning goes on from the moved plan.
+    let c0 = {
+        moved.iterate();
+        moved.cost_value()
+    };
+    for _ in 0..50 {
+        moved.iterate();
+    }
+    assert!(moved.cost_value() <= c0 * (1.0 + 1e-12) + 1e-18);
+}

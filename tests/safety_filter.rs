@@ -370,11 +370,10 @@ fn an_arm_left_behind_at_t_gets_a_new_motion_in_a_long_hold() {
 
 #[test]
 fn an_arm_still_off_its_goal_after_a_new_motion_gets_another() {
-    // Found by the paper-schedule sweep (a 2 cm ball): the first new motion, tracked
-    // with K = 50, leaves the arm 15 cm from its goal when it ends at 2T. With that one
-    // new motion only, feedback then dragged the arm along the barrier until 2.4 s,
-    // and 5 s after T it was still 2.9 mm off, moving at 2.9 mm/s (`missed`). A second
-    // new motion reaches.
+    // Found by the paper-schedule sweep (a 2 cm ball). The first new motion, planned
+    // while the arm held still next to the ball from T on, still swings wide round
+    // the ball (at up to 1.8 m/s), and K = 50 tracks it so loosely that the arm ends it
+    // 9 mm short; a second new motion, clear of the ball, takes it to the goal.
     let e = run(&paper_with_ball(
         [0.48241378028648463, 2.364518395093589],
         0.02,
