@@ -18,9 +18,9 @@
 //!
 //! - while it is planned, the arm holds still where the motion ended
 //!   ([`Controller::hold`]), and the new plan learns at
-//!   [`REPLAN_ITERATIONS_PER_SAMPLE`] iterations per sample (under a fifth of a 1 ms sample),
-//!   its start moved to each new measured state ([`Planner::restart_from`]: the learned
-//!   null-space input does not depend on the start, eq. 23);
+//!   [`REPLAN_ITERATIONS_PER_SAMPLE`] iterations per sample (under a fifth of a 1 ms
+//!   sample), its start moved to each new measured state ([`Planner::restart_from`]:
+//!   the learned null-space input does not depend on the start, eq. 23);
 //! - it starts once its plan has converged, after [`REPLAN_ITERATIONS_MAX`] iterations,
 //!   or when only `2T` of the run is left, whichever comes first;
 //! - when it ends the same rule applies again, so a long hold gives an arm several
