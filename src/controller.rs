@@ -100,9 +100,10 @@ pub struct Command {
     pub planned_velocity: Vector2<f64>,
 }
 
-/// Learning iterations a new motion ([`Controller::replan`]) may run before it starts,
-/// at least (the default schedule's `pre_iterations_max`; the larger of the two is
-/// used).
+/// Learning iterations a new motion in a long hold may run before it starts
+/// ([`crate::episode`]): the larger of this and the schedule's `pre_iterations_max`,
+/// so the paper's schedule (none before motion) plans a new motion like the default
+/// schedule plans its first.
 pub const REPLAN_ITERATIONS_MAX: usize = 5000;
 
 /// Learning iterations per control sample for a new motion's plan while the arm holds
