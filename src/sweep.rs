@@ -439,6 +439,8 @@ pub struct SweepRun {
     pub filter_interventions: usize,
     /// Largest change of the command by the filter, in m/s².
     pub filter_peak_dnu: f64,
+    /// New motions the hold gave the arm ([`crate::episode`]).
+    pub replans: usize,
     /// Wall time of the run, in s (not deterministic; kept out of `sweep.csv`).
     pub wall: f64,
 }
@@ -456,6 +458,7 @@ pub fn run_placement(base: &Scenario, settings: &SweepSettings, placement: &Plac
         contact_steps: 0,
         filter_interventions: 0,
         filter_peak_dnu: 0.0,
+        replans: 0,
         wall: 0.0,
     };
     let scenario = match scenario_for(base, settings, placement) {
@@ -483,6 +486,7 @@ pub fn run_placement(base: &Scenario, settings: &SweepSettings, placement: &Plac
             run.contact_steps = e.contact_steps;
             run.filter_interventions = e.filter_interventions;
             run.filter_peak_dnu = e.filter_peak_dnu;
+            run.replans = e.replans;
             run.reason = match (&e.outcome, &e.blocked, &e.stopped) {
                 (Outcome::Blocked, Some(b), _) => format!(
                     "target blocked by obstacle {}: the arm there clears it by {:.1} mm, \

@@ -8,8 +8,9 @@
 //! (`reached`, `blocked`, `stopped`, `missed`, `rejected` or `failed`); `final_error_m`
 //! (m); `final_speed_mps` (m/s); `min_clearance_m` (m); `contact_steps` (count);
 //! `filter_interventions` (samples where the safety filter changed the command);
-//! `filter_peak_dnu_mps2` (its largest change, m/s²); `reason` (quoted text). Numbers of
-//! a placement that was not run are empty.
+//! `filter_peak_dnu_mps2` (its largest change, m/s²); `replans` (new motions in the
+//! hold, count); `reason` (quoted text). Numbers of a placement that was not run are
+//! empty.
 //!
 //! `sweep_timing.csv` columns: `index`, `wall_s` (the run's wall time, s).
 
@@ -20,7 +21,7 @@ use nalgebra::Point2;
 use std::fmt::Write;
 
 /// The header line of `sweep.csv`.
-pub const HEADER: &str = "index,radius_m,column,row,along_m,across_m,x_m,y_m,outcome,final_error_m,final_speed_mps,min_clearance_m,contact_steps,filter_interventions,filter_peak_dnu_mps2,reason";
+pub const HEADER: &str = "index,radius_m,column,row,along_m,across_m,x_m,y_m,outcome,final_error_m,final_speed_mps,min_clearance_m,contact_steps,filter_interventions,filter_peak_dnu_mps2,replans,reason";
 
 fn quoted(s: &str) -> String {
     format!("\"{}\"", s.replace('"', "\"\""))
@@ -45,7 +46,7 @@ pub fn csv(runs: &[SweepRun]) -> String {
         let count = |n: usize| if ran { n.to_string() } else { String::new() };
         let _ = writeln!(
             out,
-            "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}",
+            "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}",
             p.index,
             num(p.radius),
             p.column,
@@ -65,6 +66,7 @@ pub fn csv(runs: &[SweepRun]) -> String {
             } else {
                 String::new()
             },
+            count(r.replans),
             quoted(&r.reason)
         );
     }
