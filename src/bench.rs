@@ -37,7 +37,6 @@
 use crate::controller::{ControllerSettings, REPLAN_ITERATIONS_PER_SAMPLE};
 use crate::cost::ObstacleCost;
 use crate::dense;
-use crate::engine::Engine;
 use crate::episode::{self, EpisodeError};
 use crate::lifted::LiftedModel;
 use crate::output::json::Json;
@@ -612,14 +611,7 @@ fn measure_steps(scenario: &Scenario, runs: usize) -> Result<(Timing, Timing), B
     let mut physics = Vec::new();
     for _ in 0..runs {
         let (mut controller, _, _) = episode::build_controller(scenario)?;
-        let mut engine = Engine::new(
-            &scenario.robot,
-            &scenario.obstacles,
-            scenario.start_q,
-            scenario.dt,
-            scenario.gravity,
-        )
-        .map_err(EpisodeError::Engine)?;
+        let mut engine = episode::engine_for(scenario)?;
         controller.prepare();
         for j in 0..=scenario.samples {
             let (q, qd) = (engine.q(), engine.qd());
@@ -643,14 +635,7 @@ fn measure_hold(scenario: &Scenario, runs: usize) -> Result<Timing, BenchError> 
     let mut times = Vec::new();
     for _ in 0..runs {
         let (mut controller, _, goal) = episode::build_controller(scenario)?;
-        let mut engine = Engine::new(
-            &scenario.robot,
-            &scenario.obstacles,
-            scenario.start_q,
-            scenario.dt,
-            scenario.gravity,
-        )
-        .map_err(EpisodeError::Engine)?;
+        let mut engine = episode::engine_for(scenario)?;
         controller.prepare();
         let half = scenario.samples / 2;
         for j in 0..half {

@@ -323,20 +323,26 @@ pub fn new_motion_planner(
     planner_from(scenario, &estimate, clearance, state, &task).map(|p| Some(p.with_restart(&task)))
 }
 
+/// The engine of a scenario: its true arm at its start pose, its obstacles, `dt` and
+/// gravity.
+pub fn engine_for(scenario: &Scenario) -> Result<Engine, EpisodeError> {
+    Engine::new(
+        &scenario.robot,
+        &scenario.obstacles,
+        scenario.start_q,
+        scenario.dt,
+        scenario.gravity,
+    )
+    .map_err(EpisodeError::Engine)
+}
+
 /// Runs a scenario in the engine, end to end.
 pub fn run(scenario: &Scenario) -> Result<Episode, EpisodeError> {
     let (mut controller, blocked, goal) = build_controller(scenario)?;
     let truth: Robot = scenario.robot;
     let geometry = ArmClearance::new(&truth, &scenario.obstacles)
         .map_err(|e| EpisodeError::Setup(e.to_string()))?;
-    let mut engine = Engine::new(
-        &truth,
-        &scenario.obstacles,
-        scenario.start_q,
-        scenario.dt,
-        scenario.gravity,
-    )
-    .map_err(EpisodeError::Engine)?;
+    let mut engine = engine_for(scenario)?;
 
     let pre_iterations = controller.prepare();
     let initial_plan = (0..=scenario.samples)
