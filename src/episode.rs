@@ -358,8 +358,9 @@ pub fn run(scenario: &Scenario) -> Result<Episode, EpisodeError> {
     let mut offset = 0;
     let mut replans = 0;
     // A new motion being planned while the arm holds still: its planner (its start
-    // moved to each measured state), the point held, and the iterations run so far.
-    let mut pending: Option<(Planner, Point2<f64>, usize)> = None;
+    // moved to each measured state; a fresh planner, so its iterations are the ones run
+    // for it) and the point held.
+    let mut pending: Option<(Planner, Point2<f64>)> = None;
     let settings = &scenario.controller;
     let replan_max = settings.pre_iterations_max.max(REPLAN_ITERATIONS_MAX);
     for j in 0..=last {
@@ -373,37 +374,29 @@ pub fn run(scenario: &Scenario) -> Result<Episode, EpisodeError> {
             let off = (xm - goal).norm() > scenario.position_tolerance
                 || vm.norm() > scenario.speed_tolerance;
             if off {
-                pending = new_motion_planner(scenario, (qm, qdm), &goal, n)?.map(|p| (p, xm, 0));
+                pending = new_motion_planner(scenario, (qm, qdm), &goal, n)?.map(|p| (p, xm));
             }
         }
-        // Some(true): the pending plan is ready to start; Some(false): keep holding.
-        let ready = pending.as_mut().map(|(planner, _, spent)| {
-            planner.restart_from([xm.x, xm.y, vm.x, vm.y]);
-            let mut converged = false;
-            for _ in 0..REPLAN_ITERATIONS_PER_SAMPLE {
-                planner.iterate();
-                *spent += 1;
-                if planner.is_converged(settings.convergence) {
-                    converged = true;
-                    break;
+        let cmd = match pending.take() {
+            Some((mut planner, hold)) => {
+                planner.restart_from([xm.x, xm.y, vm.x, vm.y]);
+                planner.converge(REPLAN_ITERATIONS_PER_SAMPLE, settings.convergence);
+                // Start once converged, out of iterations, or when only 2T is left.
+                if planner.is_converged(settings.convergence)
+                    || planner.iterations() >= replan_max
+                    || last - j <= 2 * n
+                {
+                    controller.replan(planner);
+                    offset = j;
+                    replans += 1;
+                    controller.step(0, &qm, &qdm)
+                } else {
+                    let cmd = controller.hold(&hold, &qm, &qdm);
+                    pending = Some((planner, hold));
+                    cmd
                 }
             }
-            // Start once converged, out of iterations, or when only 2T is left.
-            converged || *spent >= replan_max || last - j <= 2 * n
-        });
-        let cmd = match (ready, pending.take()) {
-            (Some(true), Some((planner, _, _))) => {
-                controller.replan(planner);
-                offset = j;
-                replans += 1;
-                controller.step(0, &qm, &qdm)
-            }
-            (Some(false), Some(p)) => {
-                let cmd = controller.hold(&p.1, &qm, &qdm);
-                pending = Some(p);
-                cmd
-            }
-            _ => controller.step(j - offset, &qm, &qdm),
+            None => controller.step(j - offset, &qm, &qdm),
         };
         let tau = stress.disturb(&cmd.torque);
         if cmd.filter.active {
