@@ -25,9 +25,9 @@
 use criterion::{criterion_group, criterion_main, BatchSize, Criterion};
 use nalgebra::Vector2;
 use std::hint::black_box;
-use trajred::bench::{built_in, paper_schedule, planner_for, DensePlanner};
-use trajred::engine::Engine;
-use trajred::episode;
+use trajred::report::bench::{built_in, paper_schedule, planner_for, DensePlanner};
+use trajred::sim::engine::Engine;
+use trajred::sim::episode;
 
 fn iteration(c: &mut Criterion) {
     let s = paper_schedule(&built_in("fig1c").unwrap());

@@ -2,24 +2,36 @@
 //!
 //! Trajectory redundancy for point-to-point robot motion, after "Trajectory Redundancy
 //! in Point-to-Point Tracking and Applications to Obstacle Avoidance".
+//!
+//! The folders follow the layers of the design, each importing only those above it:
+//!
+//! - [`model`]: the arm, the lifted model, the task and its redundancy (eqs. 1–23);
+//! - [`geometry`]: obstacles and exact clearance;
+//! - [`plan`]: the cost and the null-space learning planner (eqs. 24–27);
+//! - [`control`]: the online controller (eqs. 27–31) and the safety filter;
+//! - [`sim`]: the Rapier engine, stress, and one closed-loop episode;
+//! - [`scenario`]: the TOML scenario files;
+//! - [`report`]: benchmarks, the dynamics report, sweeps and output writers.
+//!
+//! [`prelude`] re-exports the types most programs need.
 #![warn(missing_docs)]
 
-pub mod arm;
-pub mod bench;
-pub mod clearance;
-pub mod controller;
-pub mod cost;
-pub mod dense;
-pub mod dynamics;
-pub mod engine;
-pub mod episode;
-pub mod lifted;
-pub mod obstacle;
-pub mod output;
-pub mod planner;
-pub mod redundancy;
-pub mod safety;
+pub mod control;
+pub mod geometry;
+pub mod model;
+pub mod plan;
+pub mod report;
 pub mod scenario;
-pub mod stress;
-pub mod sweep;
-pub mod task;
+pub mod sim;
+
+/// The types most programs need, in one `use trajred::prelude::*;`.
+pub mod prelude {
+    pub use crate::control::controller::{Controller, ControllerSettings};
+    pub use crate::geometry::obstacle::Obstacle;
+    pub use crate::model::arm::Robot;
+    pub use crate::model::task::Task;
+    pub use crate::plan::planner::Planner;
+    pub use crate::scenario::Scenario;
+    pub use crate::sim::engine::Engine;
+    pub use crate::sim::episode::{Episode, Outcome};
+}

@@ -7,11 +7,11 @@
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 use std::time::Instant;
-use trajred::dynamics::{self, DynamicsError, DynamicsSettings};
-use trajred::episode::{self, Episode};
-use trajred::output;
+use trajred::report::dynamics::{self, DynamicsError, DynamicsSettings};
+use trajred::report::output;
+use trajred::report::sweep::{self as sweeping, Counts, Overrides, SweepSettings};
 use trajred::scenario::{Scenario, BUILT_IN};
-use trajred::sweep::{self as sweeping, Counts, Overrides, SweepSettings};
+use trajred::sim::episode::{self, Episode};
 
 const HELP: &str = "\
 trajred: trajectory redundancy on a Rapier-simulated two-link arm
@@ -116,10 +116,10 @@ fn dispatch(args: &[String]) -> Result<(), Failure> {
     }
 }
 
-/// `trajred bench`: flags onto [`trajred::bench::BenchSettings`], the table (or JSON)
+/// `trajred bench`: flags onto [`trajred::report::bench::BenchSettings`], the table (or JSON)
 /// on standard output, progress on standard error.
 fn bench(args: &[String]) -> Result<(), Failure> {
-    use trajred::bench::{self, BenchSettings};
+    use trajred::report::bench::{self, BenchSettings};
     let mut settings = BenchSettings::default();
     let mut json = false;
     let mut it = args.iter();

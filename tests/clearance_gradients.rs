@@ -2,10 +2,10 @@
 //! differences, for every obstacle shape, at seeded random poses.
 
 use nalgebra::{Point2, Vector2};
-use trajred::arm::Robot;
-use trajred::clearance::ArmClearance;
-use trajred::cost::{CostKind, ObstacleCost};
-use trajred::obstacle::Obstacle;
+use trajred::geometry::clearance::ArmClearance;
+use trajred::geometry::obstacle::Obstacle;
+use trajred::model::arm::Robot;
+use trajred::plan::cost::{CostKind, ObstacleCost};
 
 struct Rng(u64);
 impl Rng {

@@ -1,9 +1,9 @@
 //! The acceptance of `trajred dynamics`, asserted on the same library functions
-//! (`trajred::dynamics`) that make the report, and on the command itself.
+//! (`trajred::report::dynamics`) that make the report, and on the command itself.
 //!
 //! Reference values: the closed-form two-link model of `src/arm.rs` (eq. 1), checked
 //! here against finite differences of its own Lagrangian; RK4 of that model; the
-//! scheme of one Rapier step as written out in `trajred::dynamics` (read from Rapier's
+//! scheme of one Rapier step as written out in `trajred::report::dynamics` (read from Rapier's
 //! `multibody.rs`). Measured numbers quoted in comments come from
 //! `cargo run --release -- dynamics` on the development machine.
 //!
@@ -11,12 +11,12 @@
 
 use nalgebra::{Matrix2, Vector2};
 use std::process::Command;
-use trajred::arm::Robot;
-use trajred::dynamics::{self, DynamicsSettings, Profile, State};
-use trajred::engine::Engine;
-use trajred::episode::Outcome;
-use trajred::output;
+use trajred::model::arm::Robot;
+use trajred::report::dynamics::{self, DynamicsSettings, Profile, State};
+use trajred::report::output;
 use trajred::scenario::{Scenario, BUILT_IN};
+use trajred::sim::engine::Engine;
+use trajred::sim::episode::Outcome;
 
 fn built_in() -> Vec<Scenario> {
     BUILT_IN
@@ -208,7 +208,7 @@ fn trajectories_converge_at_first_order() {
 fn free_motion_energy_has_a_first_order_gain_and_no_upward_drift() {
     // The issue asks that the free-motion energy never rise above its start by more than
     // 1e-9 relative. Rapier's scheme does not meet that at any step of the ladder, and
-    // no honest way of measuring it does (see the module docs of trajred::dynamics):
+    // no honest way of measuring it does (see the module docs of trajred::report::dynamics):
     // measured at the engine's state the energy peaks 1.19e-3 above E0 at 1 ms (0.36 s
     // in), and with the half-step-consistent midpoint measure 1.02e-3; both halve with
     // dt. This is the O(h) energy error of semi-implicit Euler with a q-dependent M, not

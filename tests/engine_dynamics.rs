@@ -1,5 +1,5 @@
-//! Integration tests of the Rapier engine adapter (`trajred::engine`) against the
-//! analytic two-link model (`trajred::arm::Robot`), through the crate's public API only.
+//! Integration tests of the Rapier engine adapter (`trajred::sim::engine`) against the
+//! analytic two-link model (`trajred::model::arm::Robot`), through the crate's public API only.
 //!
 //! Reference values come from the closed-form model in `src/arm.rs` (eq. 1 of the
 //! paper: `M(q)`, `b(q, q̇)`, `g(q)`, forward dynamics, energy, forward kinematics) and,
@@ -11,9 +11,9 @@
 
 use nalgebra::{Point2, Vector2};
 use std::f64::consts::{PI, TAU};
-use trajred::arm::Robot;
-use trajred::engine::Engine;
-use trajred::obstacle::Obstacle;
+use trajred::geometry::obstacle::Obstacle;
+use trajred::model::arm::Robot;
+use trajred::sim::engine::Engine;
 
 /// SplitMix64: a tiny seeded generator, so every run tests the same states.
 struct SplitMix64(u64);
@@ -382,7 +382,7 @@ fn engine_reports_contact_when_arm_hits_obstacle() {
 #[test]
 fn engine_rejects_bad_input() {
     // Reference: the documented EngineError cases (no panic on user input).
-    use trajred::engine::EngineError;
+    use trajred::sim::engine::EngineError;
     let robot = Robot::default();
     let clockwise = Obstacle::Polygon {
         vertices: vec![

@@ -1,11 +1,11 @@
 //! The structured O(N) operators against their dense definitions (the oracle in
-//! `trajred::dense`), and the algebraic properties of the null-space projector.
+//! `trajred::model::dense`), and the algebraic properties of the null-space projector.
 
 use nalgebra::{DMatrix, DVector};
-use trajred::dense;
-use trajred::lifted::LiftedModel;
-use trajred::redundancy::Decomposition;
-use trajred::task::{Target, Task};
+use trajred::model::dense;
+use trajred::model::lifted::LiftedModel;
+use trajred::model::redundancy::Decomposition;
+use trajred::model::task::{Target, Task};
 
 /// splitmix64: a tiny seeded generator so the tests need no dependency.
 struct Rng(u64);

@@ -9,12 +9,12 @@
 use nalgebra::{Point2, Vector2};
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::cell::Cell;
-use trajred::arm::{ElbowBranch, Robot};
-use trajred::bench::{built_in, paper_schedule};
-use trajred::clearance::{ArmClearance, ArmPoints};
-use trajred::episode::build_controller;
-use trajred::obstacle::Obstacle;
+use trajred::geometry::clearance::{ArmClearance, ArmPoints};
+use trajred::geometry::obstacle::Obstacle;
+use trajred::model::arm::{ElbowBranch, Robot};
+use trajred::report::bench::{built_in, paper_schedule};
 use trajred::scenario::{Scenario, BUILT_IN};
+use trajred::sim::episode::build_controller;
 
 struct Counting;
 
@@ -156,7 +156,7 @@ fn controller_step_allocates_nothing_through_obstacles_of_every_shape() {
 
 #[test]
 fn holding_still_while_a_new_motion_is_planned_allocates_nothing() {
-    // What a long hold does between motions (`trajred::episode`): each sample moves the
+    // What a long hold does between motions (`trajred::sim::episode`): each sample moves the
     // new plan's start to the measured state, runs its iterations, and commands the arm
     // to hold still.
     let s = paper_schedule(&built_in("fig1c").unwrap());
@@ -181,7 +181,7 @@ fn holding_still_while_a_new_motion_is_planned_allocates_nothing() {
             let x = robot.tip(&q);
             let v = robot.jacobian(&q) * qd;
             assert!(planner.restart_from([x.x, x.y, v.x, v.y]));
-            for _ in 0..trajred::controller::REPLAN_ITERATIONS_PER_SAMPLE {
+            for _ in 0..trajred::control::controller::REPLAN_ITERATIONS_PER_SAMPLE {
                 planner.iterate();
             }
             controller.hold(&x_hold, &q, &qd)

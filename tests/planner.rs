@@ -1,7 +1,7 @@
 //! The null-space learning planner: descent, targets kept, convergence.
 
-use trajred::episode::build_controller;
 use trajred::scenario::Scenario;
+use trajred::sim::episode::build_controller;
 
 #[test]
 fn every_iterate_keeps_the_targets_and_the_cost_never_rises() {
@@ -59,9 +59,9 @@ fn the_step_size_follows_the_bound_of_eq_25() {
     let (controller, _, _) = build_controller(&small).unwrap();
     let model = *controller.planner().model();
     let task = small.task_to(&small.target).unwrap();
-    let g = trajred::dense::lifted_g(&model);
-    let phi_g = trajred::dense::selection(&model, &task) * &g;
-    let xi = trajred::dense::null_projector(&phi_g);
+    let g = trajred::model::dense::lifted_g(&model);
+    let phi_g = trajred::model::dense::selection(&model, &task) * &g;
+    let xi = trajred::model::dense::null_projector(&phi_g);
     let mut pos = nalgebra::DMatrix::zeros(2 * model.samples(), 4 * model.samples());
     for j in 0..model.samples() {
         pos[(2 * j, 4 * j)] = 1.0;
@@ -102,7 +102,7 @@ fn a_moved_start_keeps_the_learned_null_space_input_and_meets_the_target() {
     let (x, v) = moved.state(s.samples);
     assert!((x - goal).norm() < 1e-9 && v.norm() < 1e-9, "{x} {v}");
     // ν_R* from the affine map equals ν_R* solved afresh from the new start (eq. 21).
-    let fresh = trajred::planner::Planner::new(
+    let fresh = trajred::plan::planner::Planner::new(
         *fixed.model(),
         &task,
         fixed.cost().clone(),

@@ -1,4 +1,4 @@
-//! The safety filter (`trajred::safety`): its small QP is the exact least change, its
+//! The safety filter (`trajred::control::safety`): its small QP is the exact least change, its
 //! model of the clearance's acceleration matches the dynamics, it leaves clear motion
 //! alone bit for bit, and it keeps the arm off obstacles that the plan runs through.
 //!
@@ -9,12 +9,12 @@
 //! same run with the filter off.
 
 use nalgebra::{Point2, Vector2};
-use trajred::arm::Robot;
-use trajred::clearance::ArmClearance;
-use trajred::episode::{self, Episode, Outcome};
-use trajred::obstacle::Obstacle;
-use trajred::safety::{project, Constraint, SafetyFilter, SafetySettings};
+use trajred::control::safety::{project, Constraint, SafetyFilter, SafetySettings};
+use trajred::geometry::clearance::ArmClearance;
+use trajred::geometry::obstacle::Obstacle;
+use trajred::model::arm::Robot;
 use trajred::scenario::{Scenario, BUILT_IN};
+use trajred::sim::episode::{self, Episode, Outcome};
 
 struct Rng(u64);
 

@@ -1,7 +1,7 @@
 //! The built-in scenarios end to end in the engine: the acceptance of the core issue.
 
-use trajred::episode::{self, Episode, Outcome};
 use trajred::scenario::{Scenario, BUILT_IN};
+use trajred::sim::episode::{self, Episode, Outcome};
 
 fn run(name: &str) -> Episode {
     let s = Scenario::built_in(name).expect("built in").expect("valid");
@@ -96,7 +96,7 @@ fn an_obstacle_on_the_target_blocks_it_and_the_arm_rests_short_of_it() {
 fn a_run_is_deterministic() {
     let a = run("fig1c");
     let b = run("fig1c");
-    let text = |e: &Episode| trajred::output::csv::render(e);
+    let text = |e: &Episode| trajred::report::output::csv::render(e);
     assert_eq!(text(&a), text(&b));
 }
 

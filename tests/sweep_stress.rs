@@ -6,12 +6,12 @@
 //! run is bit for bit the run without the safety filter.
 
 use rayon::prelude::*;
-use trajred::arm::ElbowBranch;
-use trajred::clearance::ArmClearance;
-use trajred::episode::{self, Outcome};
-use trajred::output;
+use trajred::geometry::clearance::ArmClearance;
+use trajred::model::arm::ElbowBranch;
+use trajred::report::output;
+use trajred::report::sweep::{self, Counts, Overrides, SweepOutcome, SweepRun, SweepSettings};
 use trajred::scenario::Scenario;
-use trajred::sweep::{self, Counts, Overrides, SweepOutcome, SweepRun, SweepSettings};
+use trajred::sim::episode::{self, Outcome};
 
 fn free() -> Scenario {
     Scenario::built_in("free").unwrap().unwrap()
@@ -40,10 +40,11 @@ fn sweep_in(
 /// The arm's clearance at its start pose with the placement's ball, in m.
 fn start_clearance(base: &Scenario, settings: &SweepSettings, r: &SweepRun) -> f64 {
     let mut s = base.clone();
-    s.obstacles.push(trajred::obstacle::Obstacle::Ball {
-        center: r.placement.center,
-        radius: r.placement.radius,
-    });
+    s.obstacles
+        .push(trajred::geometry::obstacle::Obstacle::Ball {
+            center: r.placement.center,
+            radius: r.placement.radius,
+        });
     let _ = settings;
     ArmClearance::new(&s.robot, &s.obstacles)
         .unwrap()
@@ -149,7 +150,7 @@ fn reduced_sweep_paper_schedule_and_gains() {
     };
     // K = 50 on both gains leaves a slow mode (poles at 1.02 and 49 1/s): the runs are
     // judged after the sweep's hold for that schedule, five time constants, in which an
-    // arm the filter held back gets new motions (`trajred::episode`).
+    // arm the filter held back gets new motions (`trajred::sim::episode`).
     let s = reduced(sweep::PAPER_HOLD_S);
     let (base, runs) = sweep_in("paper", &o, &s);
     assert_safe_and_decided("paper", &base, &s, &runs);

@@ -1,0 +1,243 @@
+//! The online controller (eqs. 27–31) on top of operational space control (eqs. 2–4).
+//!
+//! At control sample `j` the controller runs `r` learning iterations of the planner
+//! (several, or some before motion starts, are allowed because the feed-forward never
+//! depends on measurements: ERRATA, eq. 31), then commands
+//!
+//! ```text
+//! ν(j) = ν_T(j) + K_p (x_ff(j) − x(j)) + K_d (ẋ_ff(j) − ẋ(j))        (eqs. 28–31)
+//! Γ    = Jᵀ (Λ̂ ν + μ̂ + p̂)                                          (eqs. 3–4)
+//! ```
+//!
+//! with the sign of eq. (29) corrected (ERRATA) and the hat terms from the controller's
+//! *estimated* arm model, which is kept apart from the engine's true one. After the last
+//! sample `N` it holds the final planned state with feedback only.
+//!
+//! Between the two lines sits the safety filter ([`crate::control::safety`]): the `ν` that goes
+//! into eqs. (3)–(4) is the least change of the learned command that keeps every
+//! link–obstacle clearance above the safety distance (barrier condition (B1) there).
+//! It leaves the command untouched while the measured arm is farther than the
+//! activation distance from every obstacle.
+
+use crate::control::safety::{FilterReport, SafetyFilter, SafetySettings};
+use crate::model::arm::Robot;
+use crate::plan::planner::Planner;
+use nalgebra::{Point2, Vector2};
+
+/// Gains and learning schedule of the online controller.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ControllerSettings {
+    /// Position gain `K_p`, in 1/s².
+    pub kp: f64,
+    /// Velocity gain `K_d`, in 1/s.
+    pub kd: f64,
+    /// Learning iterations `r` per control sample (count).
+    pub iterations_per_sample: usize,
+    /// Learning iterations allowed before motion starts, stopping early once the plan has
+    /// converged (count; 0 for the paper's schedule).
+    pub pre_iterations_max: usize,
+    /// A plan has converged when no planned position moves by more than this in one
+    /// iteration, in m.
+    pub convergence: f64,
+    /// The safety filter between the learned command and the torque.
+    pub safety: SafetySettings,
+}
+
+impl Default for ControllerSettings {
+    /// The project's defaults: a critically damped feedback pair with a 20 rad/s natural
+    /// frequency (`K_d = 2√K_p`), one iteration per sample, a plan iterated to
+    /// convergence before motion starts (up to 5000 iterations, 0.1 µm per iteration),
+    /// and the safety filter on with [`SafetySettings::default`].
+    ///
+    /// A stiffer loop (60 rad/s) would end a ±20 % model error within 0.4 mm of the
+    /// target at `T` instead of 2.3 mm, but when the feedback pulls the arm into an
+    /// obstacle the safety filter then keeps only 1.4 mm of its 2 mm distance (1.9 mm
+    /// at 20 rad/s), with 32 N·m torque peaks instead of 8 N·m.
+    fn default() -> Self {
+        Self {
+            kp: 400.0,
+            kd: 40.0,
+            iterations_per_sample: 1,
+            pre_iterations_max: REPLAN_ITERATIONS_MAX,
+            convergence: 1e-7,
+            safety: SafetySettings::default(),
+        }
+    }
+}
+
+impl ControllerSettings {
+    /// The paper's schedule (Sec. IV-B): `r = 1`, no iterations before motion, `K = 50`
+    /// for both the position and the velocity gain. The safety filter stays on (the
+    /// paper has none; it is what keeps the arm clear while the plan is still crossing
+    /// an obstacle).
+    pub fn paper() -> Self {
+        Self {
+            kp: 50.0,
+            kd: 50.0,
+            iterations_per_sample: 1,
+            pre_iterations_max: 0,
+            convergence: 1e-7,
+            safety: SafetySettings::default(),
+        }
+    }
+}
+
+/// What the controller commands at one sample.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Command {
+    /// Joint torques `Γ`, in N·m.
+    pub torque: Vector2<f64>,
+    /// Task-space command `ν` given to operational space control (the learned command
+    /// after the safety filter), in m/s².
+    pub acceleration: Vector2<f64>,
+    /// The learned command `ν_cmd` (feed-forward plus feedback) before the filter, in m/s².
+    pub learned_acceleration: Vector2<f64>,
+    /// What the safety filter did.
+    pub filter: FilterReport,
+    /// Planned position `x_ff(j)` in use, in m.
+    pub planned_position: Point2<f64>,
+    /// Planned velocity `ẋ_ff(j)` in use, in m/s.
+    pub planned_velocity: Vector2<f64>,
+}
+
+/// Learning iterations a new motion in a long hold may run before it starts
+/// ([`crate::sim::episode`]): the larger of this and the schedule's `pre_iterations_max`,
+/// so the paper's schedule (none before motion) plans a new motion like the default
+/// schedule plans its first.
+pub const REPLAN_ITERATIONS_MAX: usize = 5000;
+
+/// Learning iterations per control sample for a new motion's plan while the arm holds
+/// still ([`Controller::hold`]): a median 0.11 ms, p99 0.22 ms of a 1 ms sample at
+/// N = 600 (`trajred bench`), so 5000 iterations take at most 0.625 s of holding.
+pub const REPLAN_ITERATIONS_PER_SAMPLE: usize = 8;
+
+/// The online point-to-point learning controller.
+#[derive(Clone, Debug)]
+pub struct Controller {
+    planner: Planner,
+    estimate: Robot,
+    gravity: f64,
+    settings: ControllerSettings,
+    filter: SafetyFilter,
+    /// Learning iterations of the planners replaced by [`Controller::replan`].
+    earlier_iterations: usize,
+}
+
+impl Controller {
+    /// A controller driving `planner`'s plan with the estimated arm `estimate` under the
+    /// estimated gravity `gravity` (m/s², along −y).
+    pub fn new(
+        planner: Planner,
+        estimate: Robot,
+        gravity: f64,
+        settings: ControllerSettings,
+    ) -> Self {
+        let pairs = 2 * planner.cost().clearance().obstacle_count();
+        let filter = SafetyFilter::new(settings.safety, pairs, planner.model().sample_time());
+        Self {
+            planner,
+            estimate,
+            gravity,
+            settings,
+            filter,
+            earlier_iterations: 0,
+        }
+    }
+
+    /// Replaces the plan with a new motion (`planner`, same obstacles, typically
+    /// converged while the arm held still, [`Controller::hold`]); sample 0 of the new
+    /// plan is the next step, and the schedule goes on with its `r` iterations per
+    /// sample.
+    pub fn replan(&mut self, planner: Planner) {
+        self.earlier_iterations += self.planner.iterations();
+        self.planner = planner;
+    }
+
+    /// Learning iterations run so far, by every plan this controller followed.
+    pub fn iterations(&self) -> usize {
+        self.earlier_iterations + self.planner.iterations()
+    }
+
+    /// The controller's estimated arm model.
+    pub fn estimate(&self) -> &Robot {
+        &self.estimate
+    }
+
+    /// Learning iterations before motion starts: until converged, at most
+    /// `pre_iterations_max`. Returns how many ran.
+    pub fn prepare(&mut self) -> usize {
+        self.planner
+            .converge(self.settings.pre_iterations_max, self.settings.convergence)
+    }
+
+    /// The command at control sample `j` (`0..=N`) for the measured joint state.
+    /// Runs `r` learning iterations first for `j < N`. Allocates nothing.
+    pub fn step(&mut self, j: usize, q: &Vector2<f64>, qd: &Vector2<f64>) -> Command {
+        let n = self.planner.model().samples();
+        let feed_forward = if j < n {
+            for _ in 0..self.settings.iterations_per_sample {
+                self.planner.iterate();
+            }
+            self.planner.input(j)
+        } else {
+            Vector2::zeros()
+        };
+        let (x_ff, v_ff) = self.planner.state(j.min(n));
+        let x = self.estimate.tip(q);
+        let v = self.estimate.jacobian(q) * qd;
+        let learned = feed_forward + self.settings.kp * (x_ff - x) + self.settings.kd * (v_ff - v);
+        self.command(q, qd, learned, x_ff, v_ff)
+    }
+
+    /// The command that holds the arm still at `x_hold` (m): feedback alone,
+    /// `ν = K_p (x_hold − x) − K_d ẋ`, through the safety filter and operational space
+    /// control, while a new motion is planned. Runs no learning iteration. Allocates
+    /// nothing.
+    pub fn hold(&mut self, x_hold: &Point2<f64>, q: &Vector2<f64>, qd: &Vector2<f64>) -> Command {
+        let x = self.estimate.tip(q);
+        let v = self.estimate.jacobian(q) * qd;
+        let learned = self.settings.kp * (x_hold - x) - self.settings.kd * v;
+        self.command(q, qd, learned, *x_hold, Vector2::zeros())
+    }
+
+    /// The learned command `learned` through the filter, and its torque.
+    fn command(
+        &mut self,
+        q: &Vector2<f64>,
+        qd: &Vector2<f64>,
+        learned: Vector2<f64>,
+        x_ff: Point2<f64>,
+        v_ff: Vector2<f64>,
+    ) -> Command {
+        let (nu, filter) = self
+            .filter
+            .filter(self.planner.cost().clearance(), q, qd, &learned);
+        let torque = self
+            .estimate
+            .operational_space_torque(q, qd, &nu, self.gravity)
+            .unwrap_or_else(|| self.estimate.bias(q, qd) + self.estimate.gravity(q, self.gravity));
+        Command {
+            torque,
+            acceleration: nu,
+            learned_acceleration: learned,
+            filter,
+            planned_position: x_ff,
+            planned_velocity: v_ff,
+        }
+    }
+
+    /// The planner behind the controller.
+    pub fn planner(&self) -> &Planner {
+        &self.planner
+    }
+
+    /// The settings in use.
+    pub fn settings(&self) -> &ControllerSettings {
+        &self.settings
+    }
+
+    /// The safety filter, with the constraints of the last step.
+    pub fn safety_filter(&self) -> &SafetyFilter {
+        &self.filter
+    }
+}

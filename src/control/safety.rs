@@ -1,0 +1,506 @@
+//! The safety filter: a second-order (exponential) control barrier on every
+//! link–obstacle clearance, between the learned command `ν` and the torque.
+//!
+//! # The barrier
+//!
+//! For a link–obstacle pair with exact signed clearance `d(q)` (parry, see
+//! [`crate::geometry::clearance`]) the barrier function is `h = d − d_s`, with `d_s` the safety
+//! distance. `h` has relative degree two in the task-space command, so the filter asks
+//! for the exponential barrier condition
+//!
+//! ```text
+//! ḧ + k₁ ḣ + k₀ h ≥ 0,     k₁ = p₁ + p₂,  k₀ = p₁ p₂,  p₁, p₂ > 0 real.        (B1)
+//! ```
+//!
+//! If it holds at all times and `ḣ(0) + p₁ h(0) ≥ 0`, `h(0) ≥ 0`, then
+//! `h₁ = ḣ + p₁ h ≥ 0` (since `ḣ₁ + p₂ h₁ ≥ 0`) and so `h ≥ 0`: the clearance never goes
+//! below `d_s`. Real poles are required (`k₁² ≥ 4 k₀`), or `h` could ring below zero.
+//!
+//! # The clearance's acceleration, in the command
+//!
+//! With `∇d = ∂d/∂q = −nᵀ J_p(q)` ([`ArmClearance::gradient`]), along the motion
+//!
+//! ```text
+//! ḋ = ∇d · q̇,
+//! d̈ = ∇d · q̈ + q̇ᵀ ∇²d q̇.                                                      (B2)
+//! ```
+//!
+//! Operational space control (eqs. 2–4) with the controller's model makes the tip
+//! acceleration `ν`, i.e. `q̈ = J⁻¹ (ν − J̇ q̇)` with `J` the end-effector Jacobian and
+//! `J̇q̇` its velocity-product term ([`Robot::jacobian_dot_qdot`]). So (B2) is affine in
+//! `ν`:
+//!
+//! ```text
+//! d̈ = aᵀ ν + c,    a = J⁻ᵀ ∇d,    c = q̇ᵀ ∇²d q̇ − aᵀ J̇ q̇.                     (B3)
+//! ```
+//!
+//! The quadratic term `q̇ᵀ∇²d q̇` is the rate of change of `∇d · q̇` along `q + t q̇`.
+//! Written out it is `−nᵀ J̇_p q̇` — the velocity-product acceleration of the witness
+//! point as a point fixed to its link (for link 1, `−q̇₁² (p − base)`; for link 2,
+//! `−q̇₁² (elbow − base) − (q̇₁ + q̇₂)² (p − elbow)`) — plus the terms that come from
+//! the normal turning and the witness points sliding over curved surfaces. The latter
+//! are not small: a link's round end cap sliding past a flat face has `d̈ = −nᵀ c̈` for
+//! the cap's centre `c`, which differs from the witness point's own term by
+//! `(q̇₁ + q̇₂)² r`, and a link passing a ball gains `|v_t|²/ρ` from the tangential
+//! speed. Rather than a case for every shape pair, the filter takes the whole term as a
+//! central difference of the exact gradient along the motion,
+//!
+//! ```text
+//! q̇ᵀ ∇²d q̇ ≈ [∇d(q + ε q̇) − ∇d(q − ε q̇)] · q̇ / (2ε),    ε = h (one sample),   (B4)
+//! ```
+//!
+//! which is exact to `O(ε²)` wherever `d` is twice differentiable (tests compare it
+//! with second differences of `d` itself and with the engine).
+//!
+//! # Activation
+//!
+//! A pair is *active* (constrained) when it is within the activation distance `d_a`,
+//! or closing fast enough that it soon would need the barrier:
+//!
+//! ```text
+//! d ≤ d_a   or   h ≤ h_a + max(0, −ḋ)/p₁,    h_a = d_a − d_s.                     (B5)
+//! ```
+//!
+//! At the moment a pair becomes active, `ḣ + p₁ h ≥ p₁ h_a > 0` whatever its closing
+//! speed, which is the invariance condition above: a pair is never taken on too late.
+//! (With a fixed activation distance alone, a link closing at 2.3 m/s — a plan that
+//! swings the arm through an obstacle — is taken on 6 mm above `d_s`, too late to stop
+//! it with any finite acceleration the sampling can resolve.) Pairs are looked for
+//! within `d_a + v̄/p₁`, with `v̄` a bound on the speed of any point of the arm.
+//!
+//! # The filter
+//!
+//! Every active pair gives one half-plane of (B1) with (B3) in the command:
+//!
+//! ```text
+//! aᵢᵀ ν ≥ bᵢ,    bᵢ = −cᵢ − k₁ ḋᵢ − k₀ (dᵢ − d_s),
+//! ```
+//!
+//! and the filter returns the least change of the learned command that meets them all,
+//! `ν = argmin ‖ν − ν_cmd‖²` ([`project`]). The minimiser of a distance to a point
+//! over a convex polygon is the point itself, its projection on one edge line or a
+//! vertex (two edge lines), so the problem in ℝ² is solved exactly by checking the
+//! unconstrained point, every single-constraint projection and every pair intersection
+//! and keeping the feasible one closest to `ν_cmd`. If no `ν` meets every half-plane
+//! (two obstacles pinching the arm from opposite sides), the filter takes the
+//! candidate with the smallest worst violation and says so.
+//!
+//! **It never acts on motion that is clear.** A half-plane that `ν_cmd` already meets
+//! changes nothing, and pairs that are neither within `d_a` nor closing fast are not
+//! constrained at all, so the command passes through bit for bit unless the arm is
+//! about to break (B1). For motion clear by the planner's 1 cm margin, (B1) asks for
+//! `ḧ ≥ k₁ v − k₀ h`, below zero for closing speeds `v` under `k₀ h / k₁ = 0.4 m/s` at
+//! `h = 8 mm` (the tip's peak speed in the built-in scenarios is about 0.6 m/s, mostly
+//! along the path, not towards an obstacle).
+//!
+//! # Default gains
+//!
+//! A double pole `p₁ = p₂ = 100 1/s` (`k₁ = 200 1/s`, `k₀ = 10⁴ 1/s²`): ten times
+//! slower than the 1 kHz sampling (`p·h = 0.1`, so holding `ν` over a sample barely
+//! changes the barrier's response; the check allows up to `0.5/h`) and five times
+//! faster than the default tracking loop (`√K_p = 20 rad/s`; the paper's `K = 50` pair
+//! has poles at 1 and 49 1/s), so the barrier wins when it acts. (B1) binds once
+//! `h < 2v/p` for a closing speed `v`. A faster barrier acts later and less often, but
+//! `k₀` multiplies the *measured* clearance: sensor noise of σ = 10⁻⁴ rad (about 0.3 mm
+//! at the tip) becomes `k₀ · 0.3 mm` = 3 m/s² of command noise at 100 1/s and 12 m/s²
+//! at 200 1/s, which kept an arm held against the barrier moving at over 1 cm/s. In a
+//! sweep of 1722 placements the double pole at 200 1/s intervened in 62 runs and the
+//! one at 100 1/s in 113 (mostly plans that clear by 1 cm but close fast and then turn
+//! away), with no contact and the same smallest clearance in either.
+//!
+//! `d_s = 2 mm`, below which the sampling, sensor noise and model error still leave a
+//! margin to contact; `d_a = 8 mm`, below the planner's 1 cm margin, so a plan that
+//! keeps its margin is left alone.
+//!
+//! The filter allocates nothing per step: its constraint list is sized for every pair
+//! when it is built.
+
+use crate::geometry::clearance::{ArmClearance, PairClearance};
+use crate::model::arm::Robot;
+use nalgebra::{Matrix2, Vector2};
+
+/// Distance range asked of parry for the differenced gradients of (B4), in m: any pair
+/// near enough to be constrained is well within it.
+const FAR: f64 = 1.0e3;
+
+/// Settings of the safety filter. Checked by the scenario parser
+/// ([`SafetySettings::check`]).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SafetySettings {
+    /// Whether the filter acts at all.
+    pub enabled: bool,
+    /// Safety distance `d_s` that every clearance is kept above, in m.
+    pub distance: f64,
+    /// Activation distance `d_a`: only pairs at most this close are constrained, in m.
+    pub activation: f64,
+    /// Velocity gain `k₁` of (B1), in 1/s.
+    pub k1: f64,
+    /// Position gain `k₀` of (B1), in 1/s².
+    pub k0: f64,
+}
+
+impl Default for SafetySettings {
+    /// On; `d_s` = 2 mm, `d_a` = 8 mm, a double pole at 100 1/s (`k₁` = 200 1/s,
+    /// `k₀` = 10⁴ 1/s²). See the module doc for why.
+    fn default() -> Self {
+        Self {
+            enabled: true,
+            distance: 0.002,
+            activation: 0.008,
+            k1: 200.0,
+            k0: 1.0e4,
+        }
+    }
+}
+
+/// Why a set of safety settings cannot be used: the setting's name (as in scenario
+/// files) and what is allowed.
+#[derive(Clone, Debug, PartialEq)]
+pub struct SafetyError {
+    /// The offending setting, as a `[controller]` key.
+    pub key: &'static str,
+    /// What is wrong and what is allowed.
+    pub message: String,
+}
+
+impl SafetySettings {
+    /// The barrier's poles `(p₁, p₂)`, in 1/s (`p₁ ≤ p₂`; NaN when complex).
+    pub fn poles(&self) -> (f64, f64) {
+        let disc = (self.k1 * self.k1 - 4.0 * self.k0).sqrt();
+        (0.5 * (self.k1 - disc), 0.5 * (self.k1 + disc))
+    }
+
+    /// Checks the settings for a control sample `dt` (s): `0 < d_s < d_a`, `k₁, k₀ > 0`,
+    /// real poles (`k₁² ≥ 4k₀`) and a fastest pole `p₂ ≤ 0.5/dt` (a barrier faster than
+    /// that is not resolved by the sampling).
+    ///
+    /// ```
+    /// use trajred::control::safety::SafetySettings;
+    /// assert!(SafetySettings::default().check(0.001).is_ok());
+    /// let ringing = SafetySettings { k1: 10.0, k0: 1.0e4, ..SafetySettings::default() };
+    /// assert_eq!(ringing.check(0.001).unwrap_err().key, "safety_k0_per_s2");
+    /// ```
+    pub fn check(&self, dt: f64) -> Result<(), SafetyError> {
+        let err = |key, message: String| Err(SafetyError { key, message });
+        let finite_pos = |x: f64| x.is_finite() && x > 0.0;
+        if !finite_pos(self.distance) {
+            return err(
+                "safety_distance_m",
+                format!("{} must be > 0", self.distance),
+            );
+        }
+        if !(self.activation.is_finite() && self.activation > self.distance) {
+            return err(
+                "safety_activation_m",
+                format!(
+                    "{} must be > safety_distance_m = {}",
+                    self.activation, self.distance
+                ),
+            );
+        }
+        if !finite_pos(self.k1) {
+            return err("safety_k1_per_s", format!("{} must be > 0", self.k1));
+        }
+        if !finite_pos(self.k0) {
+            return err("safety_k0_per_s2", format!("{} must be > 0", self.k0));
+        }
+        if self.k1 * self.k1 < 4.0 * self.k0 {
+            return err(
+                "safety_k0_per_s2",
+                format!(
+                    "{} gives complex barrier poles; needs k1² ≥ 4·k0, i.e. at most {} for safety_k1_per_s = {}",
+                    self.k0,
+                    self.k1 * self.k1 / 4.0,
+                    self.k1
+                ),
+            );
+        }
+        let (_, fast) = self.poles();
+        if fast * dt > 0.5 {
+            return err(
+                "safety_k1_per_s",
+                format!(
+                    "the barrier's fastest pole {fast:.1} 1/s is too fast for dt_s = {dt} s; \
+                     at most 0.5/dt_s = {} 1/s",
+                    0.5 / dt
+                ),
+            );
+        }
+        Ok(())
+    }
+}
+
+/// One half-plane `aᵀν ≥ b` of the filter, with the pair it came from.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Constraint {
+    /// `a = J⁻ᵀ ∇d` (dimensionless: m of clearance per m of tip motion).
+    pub a: Vector2<f64>,
+    /// `b`, in m/s².
+    pub b: f64,
+    /// The link (0 or 1) of the pair.
+    pub link: usize,
+    /// The obstacle of the pair.
+    pub obstacle: usize,
+    /// The pair's clearance, in m.
+    pub distance: f64,
+}
+
+impl Constraint {
+    fn slack(&self, nu: &Vector2<f64>) -> f64 {
+        self.a.dot(nu) - self.b
+    }
+}
+
+/// What the filter did at one sample.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct FilterReport {
+    /// The command was changed.
+    pub active: bool,
+    /// `‖ν − ν_cmd‖`, in m/s².
+    pub change: f64,
+    /// Pairs within the activation distance (constraints considered).
+    pub constraints: usize,
+    /// No command met every constraint (the least-violating one was taken).
+    pub infeasible: bool,
+    /// The pair `(link, obstacle)` of the tightest constraint when active.
+    pub pair: Option<(usize, usize)>,
+}
+
+/// The solution of [`project`].
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Projection {
+    /// The command chosen, in m/s².
+    pub nu: Vector2<f64>,
+    /// Every constraint is met (to round-off).
+    pub feasible: bool,
+}
+
+/// The point closest to `nu_cmd` that meets every half-plane `aᵢᵀν ≥ bᵢ`, found
+/// exactly by enumeration (module doc). Without a feasible point, the candidate with
+/// the smallest worst violation `max (bᵢ − aᵢᵀν)/‖aᵢ‖` (ties: closest to `nu_cmd`).
+/// Allocates nothing.
+///
+/// ```
+/// use nalgebra::Vector2;
+/// use trajred::control::safety::{project, Constraint};
+/// let c = |ax: f64, ay: f64, b: f64| Constraint {
+///     a: Vector2::new(ax, ay), b, link: 0, obstacle: 0, distance: 0.0 };
+/// // ν_x ≥ 1 and ν_y ≥ 2 from the origin: the corner (1, 2).
+/// let p = project(&Vector2::zeros(), &[c(1.0, 0.0, 1.0), c(0.0, 1.0, 2.0)]);
+/// assert!(p.feasible && (p.nu - Vector2::new(1.0, 2.0)).norm() < 1e-12);
+/// ```
+pub fn project(nu_cmd: &Vector2<f64>, constraints: &[Constraint]) -> Projection {
+    let scale = constraints
+        .iter()
+        .map(|c| c.b.abs())
+        .fold(nu_cmd.norm(), f64::max)
+        .max(1.0);
+    let tol = 1e-12 * scale;
+    // Worst normalised violation of a candidate (≤ tol·… means feasible).
+    let worst = |nu: &Vector2<f64>| -> f64 {
+        constraints
+            .iter()
+            .filter(|c| c.a.norm_squared() > 0.0)
+            .map(|c| -c.slack(nu) / c.a.norm())
+            .fold(f64::NEG_INFINITY, f64::max)
+            .max(
+                // A constraint with a = 0 is met by every ν, or by none.
+                constraints
+                    .iter()
+                    .filter(|c| c.a.norm_squared() == 0.0 && c.b > 0.0)
+                    .map(|c| c.b)
+                    .fold(f64::NEG_INFINITY, f64::max),
+            )
+    };
+    let feasible = |nu: &Vector2<f64>| constraints.iter().all(|c| c.slack(nu) >= -tol);
+    if feasible(nu_cmd) {
+        return Projection {
+            nu: *nu_cmd,
+            feasible: true,
+        };
+    }
+    let mut best: Option<(f64, Vector2<f64>)> = None;
+    let mut fallback: Option<(f64, f64, Vector2<f64>)> = None;
+    let mut consider = |nu: Vector2<f64>| {
+        if !(nu.x.is_finite() && nu.y.is_finite()) {
+            return;
+        }
+        let change = (nu - nu_cmd).norm_squared();
+        if feasible(&nu) {
+            if best.is_none_or(|(c, _)| change < c) {
+                best = Some((change, nu));
+            }
+        } else {
+            let w = worst(&nu);
+            if fallback.is_none_or(|(fw, fc, _)| w < fw || (w == fw && change < fc)) {
+                fallback = Some((w, change, nu));
+            }
+        }
+    };
+    consider(*nu_cmd);
+    for (i, ci) in constraints.iter().enumerate() {
+        let n2 = ci.a.norm_squared();
+        if n2 == 0.0 {
+            continue;
+        }
+        // Projection on the line aᵢᵀν = bᵢ.
+        consider(nu_cmd + ci.a * ((ci.b - ci.a.dot(nu_cmd)) / n2));
+        for cj in &constraints[i + 1..] {
+            let m = Matrix2::new(ci.a.x, ci.a.y, cj.a.x, cj.a.y);
+            let det = m.determinant();
+            if det.abs() <= 1e-12 * ci.a.norm() * cj.a.norm() {
+                continue;
+            }
+            if let Some(inv) = m.try_inverse() {
+                consider(inv * Vector2::new(ci.b, cj.b));
+            }
+        }
+    }
+    match (best, fallback) {
+        (Some((_, nu)), _) => Projection { nu, feasible: true },
+        (None, Some((_, _, nu))) => Projection {
+            nu,
+            feasible: false,
+        },
+        (None, None) => Projection {
+            nu: *nu_cmd,
+            feasible: false,
+        },
+    }
+}
+
+/// The safety filter's working memory (one per controller).
+#[derive(Clone, Debug)]
+pub struct SafetyFilter {
+    settings: SafetySettings,
+    /// Difference step `ε` of (B4), in s.
+    epsilon: f64,
+    constraints: Vec<Constraint>,
+}
+
+impl SafetyFilter {
+    /// A filter for `pairs` link–obstacle pairs (two per obstacle), with the quadratic
+    /// term of (B4) differenced over `epsilon` (s; the control sample `h`).
+    pub fn new(settings: SafetySettings, pairs: usize, epsilon: f64) -> Self {
+        Self {
+            settings,
+            epsilon,
+            constraints: Vec::with_capacity(pairs),
+        }
+    }
+
+    /// The settings in use.
+    pub fn settings(&self) -> &SafetySettings {
+        &self.settings
+    }
+
+    /// The constraints of the last call to [`SafetyFilter::filter`].
+    pub fn constraints(&self) -> &[Constraint] {
+        &self.constraints
+    }
+
+    /// The half-plane of (B1) for one pair at `(q, q̇)` whose gradient `∇d` is `grad`
+    /// (m/rad), or `None` where the end-effector Jacobian is singular.
+    pub fn constraint(
+        &self,
+        clearance: &ArmClearance,
+        pair: &PairClearance,
+        grad: &Vector2<f64>,
+        q: &Vector2<f64>,
+        qd: &Vector2<f64>,
+    ) -> Option<Constraint> {
+        let robot: &Robot = clearance.robot();
+        let s = &self.settings;
+        let j_inv = robot.jacobian(q).try_inverse()?;
+        let a = j_inv.transpose() * grad;
+        let d_dot = grad.dot(qd);
+        // (B4): the quadratic term from the gradient at q ± ε q̇.
+        let curvature = if qd.norm_squared() > 0.0 {
+            let e = self.epsilon;
+            let at = |sign: f64| {
+                let qe = q + sign * e * qd;
+                clearance
+                    .pair(pair.link, pair.obstacle, &qe, FAR)
+                    .map(|p| clearance.gradient(&p, &qe))
+            };
+            match (at(1.0), at(-1.0)) {
+                (Some(gp), Some(gm)) => (gp - gm).dot(qd) / (2.0 * e),
+                _ => 0.0,
+            }
+        } else {
+            0.0
+        };
+        let c = curvature - a.dot(&robot.jacobian_dot_qdot(q, qd));
+        let b = -c - s.k1 * d_dot - s.k0 * (pair.distance - s.distance);
+        Some(Constraint {
+            a,
+            b,
+            link: pair.link,
+            obstacle: pair.obstacle,
+            distance: pair.distance,
+        })
+    }
+
+    /// True when the pair at clearance `d` (m) closing at `−ḋ` (m/s) is constrained
+    /// (module doc, *Activation*): `d ≤ d_a`, or `h ≤ h_a + max(0, −ḋ)/p₁`.
+    pub fn is_active(&self, d: f64, d_dot: f64) -> bool {
+        let s = &self.settings;
+        let (p1, _) = s.poles();
+        d <= s.activation || d - s.distance <= s.activation - s.distance + (-d_dot).max(0.0) / p1
+    }
+
+    /// An upper bound on the speed of any point of the arm at `q̇`, in m/s: a point of
+    /// link 2 moves at most `|q̇₁| |p − base| + |q̇₂| |p − elbow|`.
+    fn speed_bound(robot: &Robot, qd: &Vector2<f64>) -> f64 {
+        let r = robot.links[0].radius.max(robot.links[1].radius);
+        qd[0].abs() * (robot.reach() + r) + qd[1].abs() * (robot.links[1].length + r)
+    }
+
+    /// The least change of `nu_cmd` (m/s²) that meets (B1) for every active pair at the
+    /// measured `(q, q̇)`, and what was done. Returns `nu_cmd` unchanged (bit for bit)
+    /// when no pair is active, when every constraint is already met, or when the
+    /// filter is off. Allocates nothing.
+    pub fn filter(
+        &mut self,
+        clearance: &ArmClearance,
+        q: &Vector2<f64>,
+        qd: &Vector2<f64>,
+        nu_cmd: &Vector2<f64>,
+    ) -> (Vector2<f64>, FilterReport) {
+        self.constraints.clear();
+        if !self.settings.enabled {
+            return (*nu_cmd, FilterReport::default());
+        }
+        let mut list = std::mem::take(&mut self.constraints);
+        let (p1, _) = self.settings.poles();
+        let range = self.settings.activation + Self::speed_bound(clearance.robot(), qd) / p1;
+        clearance.for_each_pair_within(q, range, |p| {
+            let grad = clearance.gradient(p, q);
+            if self.is_active(p.distance, grad.dot(qd)) {
+                if let Some(c) = self.constraint(clearance, p, &grad, q, qd) {
+                    list.push(c);
+                }
+            }
+        });
+        self.constraints = list;
+        let mut report = FilterReport {
+            constraints: self.constraints.len(),
+            ..FilterReport::default()
+        };
+        if self.constraints.is_empty() {
+            return (*nu_cmd, report);
+        }
+        let p = project(nu_cmd, &self.constraints);
+        if p.nu != *nu_cmd {
+            report.active = true;
+            report.change = (p.nu - nu_cmd).norm();
+            report.infeasible = !p.feasible;
+            report.pair = self
+                .constraints
+                .iter()
+                .min_by(|x, y| x.slack(&p.nu).total_cmp(&y.slack(&p.nu)))
+                .map(|c| (c.link, c.obstacle));
+        }
+        (p.nu, report)
+    }
+}

@@ -1,0 +1,4 @@
+//! Obstacles and the exact whole-arm clearance to them (parry queries).
+
+pub mod clearance;
+pub mod obstacle;

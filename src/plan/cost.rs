@@ -1,0 +1,289 @@
+//! The secondary task `J₂` on the planned trajectory (the design's replacement for
+//! eq. 32), and the paper's potential for comparison.
+//!
+//! Both costs are sums over the planned samples `j = 1..N` of a term of the planned
+//! end-effector position `x(j)` (the position rows of `z_ff`, eq. 27), so their gradient
+//! with respect to the planned positions is computed sample by sample and pulled back
+//! to the input by `Gᵀ` (see [`crate::plan::planner`]).
+//!
+//! **Whole arm** (`cost = "whole_arm"`, the default): `x(j)` maps to the arm's pose by
+//! closed-form inverse kinematics on the start's elbow branch (the elbow point, without
+//! angles: [`ArmPoints::from_tip`]), and every link–obstacle pair whose exact signed
+//! clearance `d` is below the margin `δ` adds
+//!
+//! ```text
+//! φ(d) = ½ (δ − d)²,   ∇ₓφ = −(δ − d) J⁻ᵀ ∂d/∂q,   ∂d/∂q = −nᵀ J_p(q)
+//! ```
+//!
+//! (witness point and normal from parry, see [`crate::geometry::clearance`]). The cost is zero,
+//! and the plan left alone, once every sample clears every obstacle by `δ`. Pairs whose
+//! bounding-disc bound already clears `δ` are culled before parry's exact query, so a
+//! sample far from every obstacle costs a few multiplications per obstacle: the cost of
+//! one evaluation grows as `N · (number of obstacles)`, plus one exact query per pair
+//! within reach.
+//!
+//! **Paper** (`cost = "paper"`): eq. (32) is garbled in print. It is read here, as
+//! ERRATA describes it, as a bounded, flat-topped bump around each obstacle's centre `μ`
+//! acting on the end-effector only:
+//!
+//! ```text
+//! φ(r) = 1/(σ√(2π)) · exp(−½ (r/ρ)¹⁰),   r = ‖x(j) − μ‖,   ρ = R + σ,
+//! ```
+//!
+//! with `R` the obstacle's bounding radius and `σ = 2 cm` the width of its edge. The
+//! printed `1/r` factor is dropped (it is singular at the centre).
+
+use crate::geometry::clearance::{ArmClearance, ArmPoints};
+use crate::geometry::obstacle::Obstacle;
+use crate::model::arm::ElbowBranch;
+use nalgebra::{Point2, Vector2};
+
+/// Which obstacle cost the planner minimises.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum CostKind {
+    /// Exact whole-arm clearance below a margin, quadratic penalty (default).
+    WholeArm,
+    /// The paper's super-Gaussian potential on the end-effector (eq. 32, read as above).
+    Paper,
+}
+
+impl CostKind {
+    /// The name used in scenario files.
+    pub fn name(&self) -> &'static str {
+        match self {
+            CostKind::WholeArm => "whole_arm",
+            CostKind::Paper => "paper",
+        }
+    }
+}
+
+/// The obstacle cost over a planned trajectory, with its per-sample working memory.
+#[derive(Clone, Debug)]
+pub struct ObstacleCost {
+    kind: CostKind,
+    margin: f64,
+    sigma: f64,
+    clearance: ArmClearance,
+    centers: Vec<(Point2<f64>, f64)>,
+    branch: ElbowBranch,
+    q0: Vector2<f64>,
+    /// Tip position of each planned sample `j = 0..N` that was in reach in the last
+    /// evaluation (an earlier value, or the start's, where it was not).
+    tips: Vec<Point2<f64>>,
+    /// Samples whose planned position was out of reach in the last evaluation.
+    unreachable: usize,
+    /// Scratch: the elbow of each planned sample `j = 1..N`, in m.
+    elbows: Vec<[f64; 2]>,
+}
+
+impl ObstacleCost {
+    /// A cost for `samples` = N planned samples of an arm starting at `q0`.
+    ///
+    /// `margin` (m) is the clearance below which the whole-arm cost acts; `sigma` (m)
+    /// the edge width of the paper's potential.
+    pub fn new(
+        kind: CostKind,
+        margin: f64,
+        sigma: f64,
+        clearance: ArmClearance,
+        obstacles: &[Obstacle],
+        q0: Vector2<f64>,
+        samples: usize,
+    ) -> Self {
+        let centers = obstacles
+            .iter()
+            .map(|o| (o.center(), o.bounding_radius() + sigma))
+            .collect();
+        let start_tip = clearance.robot().tip(&q0);
+        Self {
+            kind,
+            margin,
+            sigma,
+            clearance,
+            centers,
+            branch: ElbowBranch::of(&q0),
+            q0,
+            tips: vec![start_tip; samples + 1],
+            elbows: vec![[0.0; 2]; samples],
+            unreachable: 0,
+        }
+    }
+
+    /// The kind of cost.
+    pub fn kind(&self) -> CostKind {
+        self.kind
+    }
+
+    /// The clearance margin `δ`, in m.
+    pub fn margin(&self) -> f64 {
+        self.margin
+    }
+
+    /// The clearance queries this cost uses.
+    pub fn clearance(&self) -> &ArmClearance {
+        &self.clearance
+    }
+
+    /// Joint angles of planned sample `j` (0 = start) from the last evaluation of the
+    /// whole-arm cost: the inverse kinematics of its tip on the start's elbow branch, with
+    /// `q1` within π of the start's. Computed on demand; the cost itself never needs
+    /// angles (see [`ArmPoints::from_tip`]).
+    pub fn planned_q(&self, j: usize) -> Vector2<f64> {
+        if j == 0 {
+            return self.q0;
+        }
+        self.clearance
+            .robot()
+            .inverse_kinematics(&self.tips[j], self.branch, self.q0[0])
+            .unwrap_or(self.q0)
+    }
+
+    /// Planned samples that were out of the arm's reach in the last evaluation.
+    pub fn unreachable_samples(&self) -> usize {
+        self.unreachable
+    }
+
+    /// `J₂` of the planned states `z` (`p·N` entries, layout of
+    /// [`crate::model::lifted::LiftedModel`], two axes) and its gradient with respect to them,
+    /// written into `grad` (same layout; velocity entries are zero). Allocates nothing.
+    pub fn evaluate(&mut self, z: &[f64], grad: &mut [f64]) -> f64 {
+        const P: usize = 4;
+        let robot = *self.clearance.robot();
+        let samples = z.len() / P;
+        let mut total = 0.0;
+        self.unreachable = 0;
+        if self.kind == CostKind::WholeArm {
+            ArmPoints::elbows_from_tips(&robot, self.branch, z, P, &mut self.elbows[..samples]);
+        }
+        for j in 0..samples {
+            let x = Point2::new(z[j * P], z[j * P + 1]);
+            let (cost, g) = match self.kind {
+                CostKind::WholeArm => {
+                    let [ex, ey] = self.elbows[j];
+                    let arm = if ex.is_nan() {
+                        ArmPoints::from_tip(&robot, &x, self.branch)
+                    } else {
+                        Some(ArmPoints {
+                            base: robot.base,
+                            elbow: Point2::new(ex, ey),
+                            tip: x,
+                        })
+                    };
+                    match arm {
+                        Some(arm) => {
+                            self.tips[j + 1] = x;
+                            self.whole_arm(&arm)
+                        }
+                        None => {
+                            self.unreachable += 1;
+                            (0.0, Vector2::zeros())
+                        }
+                    }
+                }
+                CostKind::Paper => self.paper(&x),
+            };
+            total += cost;
+            let s = &mut grad[j * P..j * P + P];
+            s[0] = g.x;
+            s[1] = g.y;
+            s[2] = 0.0;
+            s[3] = 0.0;
+        }
+        total
+    }
+
+    /// One sample's whole-arm term and its gradient in the tip position. Pairs beyond the
+    /// margin are culled by [`ArmClearance::for_each_pair_within_at`] before parry.
+    #[inline]
+    fn whole_arm(&self, arm: &ArmPoints) -> (f64, Vector2<f64>) {
+        let delta = self.margin;
+        let mut cost = 0.0;
+        let mut grad_q = Vector2::zeros();
+        self.clearance.for_each_pair_within_at(arm, delta, |p| {
+            let gap = delta - p.distance;
+            cost += 0.5 * gap * gap;
+            grad_q -= gap * ArmClearance::gradient_at(p, arm);
+        });
+        if cost == 0.0 {
+            return (0.0, Vector2::zeros());
+        }
+        // ∇ₓ = J⁻ᵀ ∇_q by Cramer's rule on the 2×2 system Jᵀ ∇ₓ = ∇_q; at a singular
+        // Jacobian the sample contributes no gradient.
+        let j = arm.jacobian();
+        let det = j[(0, 0)] * j[(1, 1)] - j[(1, 0)] * j[(0, 1)];
+        if det == 0.0 || !det.is_finite() {
+            return (cost, Vector2::zeros());
+        }
+        // Jᵀ = [[j00, j10], [j01, j11]].
+        let grad_x = Vector2::new(
+            j[(1, 1)] * grad_q.x - j[(1, 0)] * grad_q.y,
+            j[(0, 0)] * grad_q.y - j[(0, 1)] * grad_q.x,
+        ) / det;
+        (cost, grad_x)
+    }
+
+    fn paper(&self, x: &Point2<f64>) -> (f64, Vector2<f64>) {
+        let norm = 1.0 / (self.sigma * (2.0 * std::f64::consts::PI).sqrt());
+        let mut cost = 0.0;
+        let mut grad = Vector2::zeros();
+        for (mu, rho) in &self.centers {
+            let d = x - mu;
+            let r = d.norm();
+            let s = r / rho;
+            let phi = norm * (-0.5 * s.powi(10)).exp();
+            cost += phi;
+            if r > 0.0 {
+                // dφ/dr = −5 φ r⁹ / ρ¹⁰
+                grad += (-5.0 * phi * s.powi(9) / rho) * (d / r);
+            }
+        }
+        (cost, grad)
+    }
+
+    /// A bound on the curvature (Lipschitz constant of the gradient) of one sample's
+    /// term with respect to the planned position, used for the step size of eq. (25).
+    ///
+    /// Whole arm: within the margin, `|φ''|∇ₓd|² + φ'∇ₓ²d| ≤ κ² (1 + δ/ρ)`, where `κ ≥ 1`
+    /// bounds how fast any point of the arm moves per unit of tip motion at the given
+    /// configurations (`σ̄(J_elbow J⁻¹)`: a link point moves as a convex combination of
+    /// base, elbow and tip) and `ρ` is the smallest radius of curvature of the clearance
+    /// (the smaller link radius: the capsule rounds every corner of the obstacle by at
+    /// least that much). The bound holds where `0 ≤ d ≤ δ`; deeper inside an obstacle
+    /// steps may be larger than it allows, which only moves the plan out faster. Paper: the largest second
+    /// derivative of `φ` sampled finely over `r ∈ (0, 2ρ]`, times the obstacle count.
+    pub fn curvature_bound(&self, configurations: &[Vector2<f64>]) -> f64 {
+        match self.kind {
+            CostKind::WholeArm => {
+                let robot = self.clearance.robot();
+                let mut kappa: f64 = 1.0;
+                for q in configurations {
+                    let j = robot.jacobian(q);
+                    let je = robot.point_jacobian(0, &robot.elbow(q), q);
+                    if let Some(j_inv) = j.try_inverse() {
+                        let gain = (je * j_inv).singular_values().max();
+                        kappa = kappa.max(gain);
+                    }
+                }
+                let r_link = robot.links[0].radius.min(robot.links[1].radius);
+                let rho = r_link.max(1e-6);
+                kappa * kappa * (1.0 + self.margin / rho)
+            }
+            CostKind::Paper => {
+                let norm = 1.0 / (self.sigma * (2.0 * std::f64::consts::PI).sqrt());
+                let mut worst: f64 = 0.0;
+                for (_, rho) in &self.centers {
+                    let steps = 4000;
+                    for k in 1..=steps {
+                        let r = 2.0 * rho * k as f64 / steps as f64;
+                        let s = r / rho;
+                        let phi = norm * (-0.5 * s.powi(10)).exp();
+                        let d1 = -5.0 * phi * s.powi(9) / rho;
+                        let d2 = phi * (25.0 * s.powi(18) - 45.0 * s.powi(8)) / (rho * rho);
+                        worst = worst.max(d2.abs()).max((d1 / r).abs());
+                    }
+                }
+                worst * self.centers.len().max(1) as f64
+            }
+        }
+    }
+}

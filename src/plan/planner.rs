@@ -1,0 +1,366 @@
+//! The null-space learning planner (eqs. 21–27).
+//!
+//! The lifted input is `ν_T = ν_R* + ν_N` (eq. 26) with `ν_R*` the least-norm input that
+//! meets the targets (eq. 21) and `ν_N = Ξ ν_O` in the null space of `ΦG` (eq. 23).
+//! Because `Ξ` is a projector, the planner iterates `ν_N` directly (ERRATA, eq. 24):
+//!
+//! ```text
+//! z^k   = G (ν_R* + ν_N^k) + H z(0)                      (eq. 27, the plan z_ff)
+//! ν_N^{k+1} = ν_N^k − α Ξ Gᵀ Pᵀ ∇ₓJ₂(P z^k)             (eq. 24)
+//! ```
+//!
+//! where `P` takes the positions out of `z`. The targets are met by every iterate,
+//! whatever the step, because `ΦGΞ = 0`.
+//!
+//! **Cost of an iteration**: O(N) time, no allocation, four passes over the horizon:
+//! the cost and its gradient at every sample ([`ObstacleCost::evaluate`]), the backward
+//! sweep of `Gᵀ` that also gathers `ΦGGᵀ∇` ([`Decomposition::projected_adjoint`]), the
+//! projection's correction (linear in the sample index between targets), and one
+//! forward pass that updates `ν_N`, forms `ν` and simulates the new plan (eq. 6).
+//!
+//! **Step size** (eq. 25, read as in ERRATA): for a cost with `L_c`-Lipschitz gradient in
+//! the planned positions, the cost of `ν_N` has a gradient that is `σ̄²(PGΞ)·L_c`
+//! Lipschitz, and gradient descent decreases it for `α < 2/(σ̄²(PGΞ) L_c)`. The planner
+//! takes `α = step_scale / (σ̄²(PGΞ) L_c)`, with `σ̄²(PGΞ)` from power iteration and `L_c`
+//! from [`ObstacleCost::curvature_bound`]; `step_scale` (default 1, the bound is 2)
+//! scales it.
+
+use crate::model::lifted::LiftedModel;
+use crate::model::redundancy::Decomposition;
+use crate::model::task::Task;
+use crate::plan::cost::ObstacleCost;
+use nalgebra::{Point2, Vector2};
+
+/// Largest number of power iterations for `σ̄²(PGΞ)`.
+const POWER_ITERATIONS: usize = 200;
+
+/// Power iteration stops once its estimate changes by less than this fraction. The
+/// estimate settles to rounding within about ten iterations (the spectrum of `PGΞ`
+/// falls off fast: a double integrator's singular values go as 1/k²).
+const POWER_TOLERANCE: f64 = 1e-12;
+
+/// Why a planner cannot be built.
+#[derive(Clone, Debug, PartialEq)]
+#[non_exhaustive]
+pub enum PlanError {
+    /// The task and the lifted model disagree on the horizon or the axes.
+    Mismatch,
+    /// The Gram matrix `ΦG(ΦG)ᵀ` is not positive definite.
+    Singular,
+}
+
+impl std::fmt::Display for PlanError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            PlanError::Mismatch => write!(f, "the task does not fit the lifted model"),
+            PlanError::Singular => write!(f, "the task's Gram matrix is singular"),
+        }
+    }
+}
+
+impl std::error::Error for PlanError {}
+
+/// The planner's state: the current null-space input, the plan it gives, and the
+/// working memory of one iteration.
+#[derive(Clone, Debug)]
+pub struct Planner {
+    model: LiftedModel,
+    decomposition: Decomposition,
+    cost: ObstacleCost,
+    z0: [f64; 4],
+    nu_r: Vec<f64>,
+    nu_n: Vec<f64>,
+    nu: Vec<f64>,
+    z: Vec<f64>,
+    z_next: Vec<f64>,
+    grad_z: Vec<f64>,
+    grad_nu: Vec<f64>,
+    step: f64,
+    sigma_max_sq: f64,
+    curvature: f64,
+    cost_value: f64,
+    iterations: usize,
+    last_change: f64,
+    /// Set by [`Planner::with_restart`]: `ν_R*` as an affine map of the start state.
+    restart: Option<Box<Restart>>,
+}
+
+/// `ν_R*(z0) = base + Σ_i z0_i · basis_i` (eq. 21 is linear in `z_ref − ΦH z(0)`).
+#[derive(Clone, Debug)]
+struct Restart {
+    base: Vec<f64>,
+    basis: [Vec<f64>; 4],
+}
+
+impl Planner {
+    /// A planner for `task` from the start state `z0 = [x; ẋ]` (m, m/s) of a planar
+    /// (two-axis) end-effector, minimising `cost`, with the step scaled by `step_scale`.
+    pub fn new(
+        model: LiftedModel,
+        task: &Task,
+        cost: ObstacleCost,
+        z0: [f64; 4],
+        step_scale: f64,
+    ) -> Result<Self, PlanError> {
+        if model.axes() != 2 || task.axes() != 2 || task.samples() != model.samples() {
+            return Err(PlanError::Mismatch);
+        }
+        let mut decomposition = Decomposition::new(model, task).ok_or(PlanError::Singular)?;
+        let nu_r = decomposition.tracking_input(task, &z0);
+        let (n_in, n_out) = (model.input_len(), model.output_len());
+        let mut planner = Self {
+            model,
+            decomposition,
+            cost,
+            z0,
+            nu: nu_r.clone(),
+            nu_r,
+            nu_n: vec![0.0; n_in],
+            z: vec![0.0; n_out],
+            z_next: vec![0.0; n_out],
+            grad_z: vec![0.0; n_out],
+            grad_nu: vec![0.0; n_in],
+            step: 0.0,
+            sigma_max_sq: 0.0,
+            curvature: 0.0,
+            cost_value: f64::NAN,
+            iterations: 0,
+            last_change: f64::INFINITY,
+            restart: None,
+        };
+        planner
+            .model
+            .forward(&planner.nu, &planner.z0, &mut planner.z);
+        planner.sigma_max_sq = planner.null_space_gain();
+        let q_start = planner.cost.planned_q(0);
+        let last = task.targets().last().map(|t| t.position.clone());
+        let mut configurations = vec![q_start];
+        if let Some(p) = last {
+            let robot = planner.cost.clearance().robot();
+            let branch = crate::model::arm::ElbowBranch::of(&q_start);
+            if let Some(q) = robot.inverse_kinematics(&Point2::new(p[0], p[1]), branch, q_start[0])
+            {
+                configurations.push(q);
+            }
+        }
+        planner.curvature = planner.cost.curvature_bound(&configurations);
+        planner.step = step_scale / (planner.sigma_max_sq * planner.curvature);
+        Ok(planner)
+    }
+
+    /// `σ̄²(PGΞ)` by power iteration on `ΞGᵀPᵀPGΞ`, from a fixed start vector, until
+    /// the estimate settles ([`POWER_TOLERANCE`]).
+    fn null_space_gain(&mut self) -> f64 {
+        let n_in = self.model.input_len();
+        let mut v: Vec<f64> = (0..n_in).map(|i| 1.0 + (i as f64 * 0.37).sin()).collect();
+        let mut zbuf = vec![0.0; self.model.output_len()];
+        let mut w = vec![0.0; n_in];
+        let zero = [0.0; 4];
+        let mut estimate: f64 = 0.0;
+        for _ in 0..POWER_ITERATIONS {
+            let norm = v.iter().map(|x| x * x).sum::<f64>().sqrt();
+            if norm == 0.0 {
+                return 0.0;
+            }
+            v.iter_mut().for_each(|x| *x /= norm);
+            self.decomposition.project(&mut v);
+            self.model.forward(&v, &zero, &mut zbuf);
+            for s in zbuf.chunks_mut(4) {
+                s[2] = 0.0;
+                s[3] = 0.0;
+            }
+            self.decomposition.projected_adjoint(&zbuf, &mut w);
+            let previous = estimate;
+            estimate = w.iter().zip(&v).map(|(a, b)| a * b).sum::<f64>();
+            std::mem::swap(&mut v, &mut w);
+            if (estimate - previous).abs() <= POWER_TOLERANCE * estimate.abs() {
+                break;
+            }
+        }
+        // Power iteration approaches σ̄² from below; a small allowance keeps α inside
+        // the bound.
+        estimate * 1.01
+    }
+
+    /// One learning iteration (eq. 24): evaluates the cost of the current plan, steps
+    /// `ν_N` along the projected negative gradient, and re-plans. Allocates nothing.
+    pub fn iterate(&mut self) {
+        self.cost_value = self.cost.evaluate(&self.z, &mut self.grad_z);
+        self.iterations += 1;
+        if self.cost_value == 0.0 {
+            self.last_change = 0.0;
+            return;
+        }
+        self.decomposition
+            .projected_adjoint(&self.grad_z, &mut self.grad_nu);
+        self.step_and_replan();
+    }
+
+    /// `ν_N −= α g`, `ν = ν_R* + ν_N` (eqs. 24, 26) and the new plan `z = G ν + H z(0)`
+    /// (eq. 27, the forward sweep of [`LiftedModel::forward`]) in one pass, with the
+    /// largest change of a planned position.
+    fn step_and_replan(&mut self) {
+        let h = self.model.sample_time();
+        let half_h2 = 0.5 * h * h;
+        let step = self.step;
+        let [mut x0, mut x1, mut v0, mut v1] = self.z0;
+        let mut change: f64 = 0.0;
+        for ((((nu, nn), r), g), (z, old)) in self
+            .nu
+            .chunks_exact_mut(2)
+            .zip(self.nu_n.chunks_exact_mut(2))
+            .zip(self.nu_r.chunks_exact(2))
+            .zip(self.grad_nu.chunks_exact(2))
+            .zip(self.z_next.chunks_exact_mut(4).zip(self.z.chunks_exact(4)))
+        {
+            nn[0] -= step * g[0];
+            nn[1] -= step * g[1];
+            nu[0] = r[0] + nn[0];
+            nu[1] = r[1] + nn[1];
+            x0 += h * v0 + half_h2 * nu[0];
+            v0 += h * nu[0];
+            x1 += h * v1 + half_h2 * nu[1];
+            v1 += h * nu[1];
+            z[0] = x0;
+            z[1] = x1;
+            z[2] = v0;
+            z[3] = v1;
+            change = change.max((x0 - old[0]).abs()).max((x1 - old[1]).abs());
+        }
+        self.last_change = change;
+        std::mem::swap(&mut self.z, &mut self.z_next);
+    }
+
+    /// Iterates until the plan clears every obstacle (zero cost) or the largest change of
+    /// a planned position in one iteration falls below `tolerance` (m), at most
+    /// `max_iterations` times. Returns the number of iterations taken.
+    pub fn converge(&mut self, max_iterations: usize, tolerance: f64) -> usize {
+        let start = self.iterations;
+        for _ in 0..max_iterations {
+            self.iterate();
+            if self.is_converged(tolerance) {
+                break;
+            }
+        }
+        self.iterations - start
+    }
+
+    /// Makes the plan's start movable ([`Planner::restart_from`]) for `task`, the task
+    /// this planner was built for: stores `ν_R*` as an affine map of the start state
+    /// (five tracking inputs, O(N) each, at set-up).
+    pub fn with_restart(mut self, task: &Task) -> Self {
+        let base = self.decomposition.tracking_input(task, &[0.0; 4]);
+        let basis = std::array::from_fn(|i| {
+            let mut unit = [0.0; 4];
+            unit[i] = 1.0;
+            let mut e = self.decomposition.tracking_input(task, &unit);
+            for (e, b) in e.iter_mut().zip(&base) {
+                *e -= b;
+            }
+            e
+        });
+        self.restart = Some(Box::new(Restart { base, basis }));
+        self
+    }
+
+    /// Moves the plan's start state to `z0 = [x; ẋ]` (m, m/s), keeping the learned
+    /// `ν_N`: `ν_N` lies in the null space of `ΦG`, which does not depend on `z(0)`
+    /// (eq. 23), so only `ν_R*` changes (eq. 21), and the new plan meets the targets
+    /// exactly from the new start. O(N); allocates nothing. Returns `false` (and changes
+    /// nothing) unless [`Planner::with_restart`] made the start movable.
+    pub fn restart_from(&mut self, z0: [f64; 4]) -> bool {
+        let Some(r) = &self.restart else {
+            return false;
+        };
+        for (k, (nu, (nu_r, nu_n))) in self
+            .nu
+            .iter_mut()
+            .zip(self.nu_r.iter_mut().zip(&self.nu_n))
+            .enumerate()
+        {
+            *nu_r = r.base[k]
+                + z0[0] * r.basis[0][k]
+                + z0[1] * r.basis[1][k]
+                + z0[2] * r.basis[2][k]
+                + z0[3] * r.basis[3][k];
+            *nu = *nu_r + nu_n;
+        }
+        self.z0 = z0;
+        self.model.forward(&self.nu, &self.z0, &mut self.z);
+        // The next iteration judges convergence, and the cost, on the moved plan.
+        self.last_change = f64::INFINITY;
+        self.cost_value = f64::NAN;
+        true
+    }
+
+    /// True once the last iteration found zero cost or moved no planned position by more
+    /// than `tolerance` (m).
+    pub fn is_converged(&self, tolerance: f64) -> bool {
+        self.cost_value == 0.0 || self.last_change < tolerance
+    }
+
+    /// Feed-forward input `ν_T(j)` of the current plan, in m/s² (`j < N`).
+    pub fn input(&self, j: usize) -> Vector2<f64> {
+        Vector2::new(self.nu[2 * j], self.nu[2 * j + 1])
+    }
+
+    /// Planned position and velocity `z_ff(j)` (eq. 27), `j = 0..=N`, in m and m/s.
+    pub fn state(&self, j: usize) -> (Point2<f64>, Vector2<f64>) {
+        let s: &[f64] = if j == 0 {
+            &self.z0
+        } else {
+            &self.z[(j - 1) * 4..j * 4]
+        };
+        (Point2::new(s[0], s[1]), Vector2::new(s[2], s[3]))
+    }
+
+    /// The lifted model.
+    pub fn model(&self) -> &LiftedModel {
+        &self.model
+    }
+
+    /// The obstacle cost being minimised.
+    pub fn cost(&self) -> &ObstacleCost {
+        &self.cost
+    }
+
+    /// The cost `J₂` of the plan at the start of the last iteration.
+    pub fn cost_value(&self) -> f64 {
+        self.cost_value
+    }
+
+    /// Learning iterations taken so far.
+    pub fn iterations(&self) -> usize {
+        self.iterations
+    }
+
+    /// The gradient step `α` (eq. 25, see the module doc).
+    pub fn step_size(&self) -> f64 {
+        self.step
+    }
+
+    /// `σ̄²(PGΞ)`, the squared gain from null-space input to planned positions.
+    pub fn null_space_gain_sq(&self) -> f64 {
+        self.sigma_max_sq
+    }
+
+    /// The cost's curvature bound `L_c` used for the step.
+    pub fn curvature_bound(&self) -> f64 {
+        self.curvature
+    }
+
+    /// The least-norm tracking input `ν_R*` (eq. 21).
+    pub fn tracking_input(&self) -> &[f64] {
+        &self.nu_r
+    }
+
+    /// The current null-space input `ν_N`.
+    pub fn null_space_input(&self) -> &[f64] {
+        &self.nu_n
+    }
+
+    /// The current plan `z_ff` for samples `1..=N` (layout of [`LiftedModel`]).
+    pub fn plan(&self) -> &[f64] {
+        &self.z
+    }
+}

@@ -1,0 +1,1151 @@
+//! `trajred bench`: the project's speed, measured in one run, side by side with a dense
+//! implementation of the same algorithm.
+//!
+//! Everything is measured on the `fig1c` geometry (the paper's arm, one 5 cm ball dead
+//! centre of the path, whole-arm clearance), release build, one thread:
+//!
+//! * **One learning iteration** (eq. 24: forward pass, whole-arm clearance and gradient
+//!   at every sample, adjoint, projection, update) for `N` = 150 … 9600 samples with the
+//!   duration fixed at `T` = 0.6 s (`h = T/N`). The structured code ([`Planner`]) is
+//!   timed at every iteration of a run of the paper's schedule (one iteration per sample,
+//!   `N` iterations from the least-norm plan); the median is reported. The dense code
+//!   ([`DensePlanner`]: `G`, `H`, `Φ`, `(ΦG)†` and `Ξ` as full nalgebra matrices, the
+//!   same cost and step) is timed on copies of the structured run's states at evenly
+//!   spaced iterations, and its update is compared with the structured one (the
+//!   *agreement* column: largest difference of `ν_N` after the iteration, relative to
+//!   the largest entry, see [`SizeResult::agreement`]). Dense sizes whose `G` and `Ξ`
+//!   would need more than the memory budget are skipped, and the table says so. The
+//!   structured timings of all sizes are taken in three rounds, so that a burst of load
+//!   on a shared machine touches every size alike.
+//! * **Growth exponents** `k` of `time ∝ N^k`, least squares on `ln t` against `ln N`.
+//! * **Obstacles**: one structured iteration at `N = 600` with 1, 2, 4, 8 and 16
+//!   obstacles ([`fig1c_with_obstacles`]: the extra ones clear of the arm, so only the
+//!   culling grows).
+//! * **Controller step** ([`crate::control::controller::Controller::step`] with `r = 1`, no
+//!   iterations before motion) at `N = 600`, in closed loop with the engine: median and
+//!   99th percentile over every step of several runs; the engine step's median too.
+//! * **Converged plan before motion**: set-up of the planner plus iterations until the
+//!   update and the cost stall (no planned position moves by more than
+//!   [`STALL_UPDATE`] and `J₂` falls by less than [`STALL_COST`] in one iteration).
+//! * **Closed loop**: the real-time factor (simulated time / wall time of
+//!   [`crate::sim::episode::run`], set-up included) of every built-in scenario with the
+//!   paper's schedule (`r = 1`, no iterations before motion) and with the default
+//!   settings (`r = 1` after up to 5000 iterations before motion).
+//!
+//! The dense matrices live here only: nothing on the controller's path uses them.
+
+use crate::control::controller::{ControllerSettings, REPLAN_ITERATIONS_PER_SAMPLE};
+use crate::model::dense;
+use crate::model::lifted::LiftedModel;
+use crate::model::task::Task;
+use crate::plan::cost::ObstacleCost;
+use crate::plan::planner::Planner;
+use crate::report::output::json::Json;
+use crate::scenario::{Scenario, BUILT_IN};
+use crate::sim::episode::{self, EpisodeError};
+use nalgebra::{DMatrix, DVector};
+use std::fmt::{self, Write};
+use std::time::Instant;
+
+/// A plan has stalled when no planned position moves by more than this in one
+/// iteration, in m (the controller's default convergence tolerance).
+pub const STALL_UPDATE: f64 = 1e-7;
+
+/// … and `J₂` falls by less than this in one iteration, in m².
+pub const STALL_COST: f64 = 1e-12;
+
+/// What `trajred bench` measures, and how much.
+#[derive(Clone, Debug, PartialEq)]
+pub struct BenchSettings {
+    /// Horizons `N` to time one learning iteration at (count, each ≥ 2).
+    pub sizes: Vec<usize>,
+    /// Duration `T` of the `fig1c` motion for every `N`, in s.
+    pub duration: f64,
+    /// Largest memory the dense `G` and `Ξ` may take, in bytes; larger sizes are skipped.
+    pub dense_budget: usize,
+    /// States of the structured run at which the dense iteration is timed (count).
+    pub dense_samples: usize,
+    /// The structured runs at one size are repeated until they took this long, in s
+    /// (spread over three rounds through all sizes).
+    pub structured_time: f64,
+    /// Closed-loop runs of `fig1c` whose controller steps are timed (count).
+    pub step_runs: usize,
+    /// Runs per scenario and schedule for the real-time factor; the median is kept.
+    pub loop_runs: usize,
+}
+
+impl Default for BenchSettings {
+    /// `N` = 150 … 9600 (doubling), `T` = 0.6 s, a 1 GiB budget for the dense matrices,
+    /// 8 dense samples, 0.3 s of structured runs per size, 5 timed closed-loop runs and
+    /// 3 runs per scenario.
+    fn default() -> Self {
+        Self {
+            sizes: vec![150, 300, 600, 1200, 2400, 4800, 9600],
+            duration: 0.6,
+            dense_budget: 1 << 30,
+            dense_samples: 8,
+            structured_time: 0.3,
+            step_runs: 5,
+            loop_runs: 3,
+        }
+    }
+}
+
+/// Why the benchmark cannot run.
+#[derive(Debug)]
+#[non_exhaustive]
+pub enum BenchError {
+    /// A setting is out of range: which one and what is allowed.
+    Setting(String),
+    /// A scenario could not be set up.
+    Episode(EpisodeError),
+}
+
+impl fmt::Display for BenchError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            BenchError::Setting(s) => write!(f, "{s}"),
+            BenchError::Episode(e) => write!(f, "{e}"),
+        }
+    }
+}
+
+impl std::error::Error for BenchError {}
+
+impl From<EpisodeError> for BenchError {
+    fn from(e: EpisodeError) -> Self {
+        BenchError::Episode(e)
+    }
+}
+
+/// Obstacle counts at which one iteration is timed ([`fig1c_with_obstacles`]).
+pub const OBSTACLE_COUNTS: [usize; 5] = [1, 2, 4, 8, 16];
+
+/// Largest horizon the benchmark accepts (count).
+pub const MAX_SAMPLES: usize = 100_000;
+
+impl BenchSettings {
+    /// Checks every setting; the message names the setting and what is allowed.
+    pub fn validate(&self) -> Result<(), BenchError> {
+        let bad = |s: String| Err(BenchError::Setting(s));
+        if self.sizes.is_empty() {
+            return bad("sizes: at least one horizon N is needed".into());
+        }
+        if let Some(n) = self.sizes.iter().find(|n| !(2..=MAX_SAMPLES).contains(*n)) {
+            return bad(format!(
+                "sizes: N = {n} is outside 2..={MAX_SAMPLES} (a task needs two samples)"
+            ));
+        }
+        if !(self.duration.is_finite() && self.duration > 0.0) {
+            return bad(format!(
+                "duration: {} s must be finite and positive",
+                self.duration
+            ));
+        }
+        if !(self.structured_time.is_finite() && self.structured_time >= 0.0) {
+            return bad(format!(
+                "structured_time: {} s must be finite and not negative",
+                self.structured_time
+            ));
+        }
+        if self.step_runs == 0 || self.loop_runs == 0 {
+            return bad("step_runs and loop_runs must be at least 1".into());
+        }
+        Ok(())
+    }
+}
+
+/// One learning iteration at one horizon.
+#[derive(Clone, Debug, PartialEq)]
+pub struct SizeResult {
+    /// The horizon `N` (count).
+    pub samples: usize,
+    /// The sample time `h = T/N`, in s.
+    pub sample_time: f64,
+    /// Median time of one structured iteration, in s.
+    pub structured: f64,
+    /// Structured iterations timed (count).
+    pub structured_count: usize,
+    /// Median time of one dense iteration, in s; `None` when skipped.
+    pub dense: Option<f64>,
+    /// Dense iterations timed (count).
+    pub dense_count: usize,
+    /// Memory of the dense `G` and `Ξ`, in bytes.
+    pub dense_bytes: usize,
+    /// Largest difference between the dense and the structured `ν_N` after the same
+    /// iteration, relative to the largest entry of the structured one, over the timed
+    /// states but the first, and between the two `ν_R*`. (The first state, `fig1c`'s
+    /// least-norm plan, has its tip exactly at the ball's centre at `N/2`: the
+    /// clearance normal is undefined there and rounding picks it.)
+    pub agreement: Option<f64>,
+}
+
+/// Median and tail of a timed quantity.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Timing {
+    /// Median, in s.
+    pub median: f64,
+    /// 99th percentile (nearest rank), in s.
+    pub p99: f64,
+    /// Largest, in s.
+    pub max: f64,
+    /// Number of timings (count).
+    pub count: usize,
+}
+
+impl Timing {
+    /// The statistics of `times` (s); all zero for none.
+    pub fn of(times: &[f64]) -> Self {
+        let mut t = times.to_vec();
+        t.sort_by(f64::total_cmp);
+        Self {
+            median: percentile(&t, 50.0),
+            p99: percentile(&t, 99.0),
+            max: t.last().copied().unwrap_or(0.0),
+            count: t.len(),
+        }
+    }
+}
+
+/// The closed loop of one built-in scenario.
+#[derive(Clone, Debug, PartialEq)]
+pub struct LoopResult {
+    /// Scenario name.
+    pub scenario: String,
+    /// Simulated time `T`, in s.
+    pub simulated: f64,
+    /// Median wall time of a run with the paper's schedule, in s.
+    pub paper_wall: f64,
+    /// Median wall time of a run with the default settings, in s.
+    pub default_wall: f64,
+    /// Iterations before motion with the default settings (count).
+    pub default_pre_iterations: usize,
+}
+
+impl LoopResult {
+    /// Real-time factor with the paper's schedule (simulated / wall time).
+    pub fn paper_factor(&self) -> f64 {
+        self.simulated / self.paper_wall
+    }
+
+    /// Real-time factor with the default settings (simulated / wall time).
+    pub fn default_factor(&self) -> f64 {
+        self.simulated / self.default_wall
+    }
+}
+
+/// Time to a converged `fig1c` plan before motion.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ConvergedPlan {
+    /// Median wall time of set-up plus iterations, in s.
+    pub wall: f64,
+    /// Median wall time of the set-up alone (Gram matrix, `ν_R*`, step size), in s.
+    pub set_up: f64,
+    /// Iterations until the plan stalled (count).
+    pub iterations: usize,
+}
+
+/// Everything `trajred bench` measured in one run.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Report {
+    /// The settings used.
+    pub settings: BenchSettings,
+    /// One learning iteration per horizon.
+    pub sizes: Vec<SizeResult>,
+    /// Growth exponent of the structured iteration over all sizes.
+    pub structured_exponent: Option<f64>,
+    /// Growth exponent of the dense iteration over the sizes it ran at.
+    pub dense_exponent: Option<f64>,
+    /// Median structured iteration at `N = 600` against the number of obstacles
+    /// ([`fig1c_with_obstacles`]): `(count, s)`.
+    pub obstacles: Vec<(usize, f64)>,
+    /// Horizon of the controller-step timing (count).
+    pub step_samples: usize,
+    /// One controller step (`r = 1`, no iterations before motion).
+    pub step: Timing,
+    /// One sample that holds the arm still while a new motion is planned (its start
+    /// moved, [`REPLAN_ITERATIONS_PER_SAMPLE`] iterations, the hold command).
+    pub hold_step: Timing,
+    /// One engine step, from the same runs.
+    pub engine_step: Timing,
+    /// Time to a converged `fig1c` plan.
+    pub converged: ConvergedPlan,
+    /// The closed loop of every built-in scenario.
+    pub loops: Vec<LoopResult>,
+    /// `/proc/loadavg` (1, 5, 15 min) at the start and the end, where readable.
+    pub load: [Option<[f64; 3]>; 2],
+    /// Logical processors seen (count).
+    pub processors: usize,
+    /// Whether the code ran with optimisations (a release build, no debug assertions).
+    pub optimized: bool,
+}
+
+/// The built-in scenario `name`, parsed.
+pub fn built_in(name: &str) -> Result<Scenario, BenchError> {
+    let (_, text) = BUILT_IN
+        .iter()
+        .find(|(n, _)| *n == name)
+        .ok_or_else(|| BenchError::Setting(format!("no built-in scenario `{name}`")))?;
+    Scenario::from_toml(name, text).map_err(|e| BenchError::Setting(e.to_string()))
+}
+
+/// `fig1c` with `samples` = N samples over `duration` seconds (`h = duration/N`).
+pub fn fig1c(samples: usize, duration: f64) -> Result<Scenario, BenchError> {
+    let mut s = built_in("fig1c")?;
+    s.duration = duration;
+    s.samples = samples;
+    s.dt = duration / samples as f64;
+    Ok(s)
+}
+
+/// The paper's schedule (eq. 31): one iteration per sample, none before motion; the
+/// scenario's gains are kept.
+pub fn paper_schedule(s: &Scenario) -> Scenario {
+    let mut out = s.clone();
+    out.controller = ControllerSettings {
+        iterations_per_sample: 1,
+        pre_iterations_max: 0,
+        ..s.controller
+    };
+    out
+}
+
+/// The planner of a scenario as [`crate::sim::episode::run`] builds it (set up, not iterated),
+/// and the task it plans for.
+pub fn planner_for(s: &Scenario) -> Result<(Planner, Task), BenchError> {
+    let (controller, _, goal) = episode::build_controller(s)?;
+    let task = s
+        .task_to(&goal)
+        .map_err(|e| BenchError::Episode(EpisodeError::Setup(e.to_string())))?;
+    Ok((controller.planner().clone(), task))
+}
+
+/// The dense implementation of the planner's iteration, the form most research code
+/// takes: `z = G ν + H z(0)`, `∇_ν = Gᵀ ∇_z`, `g = Ξ ∇_ν` as dense matrix–vector
+/// products (eqs. 13, 23, 24), with the same cost, step and update as [`Planner`].
+/// O(N²) memory and time per iteration; for `trajred bench` only.
+#[derive(Clone, Debug)]
+pub struct DensePlanner {
+    g: DMatrix<f64>,
+    xi: DMatrix<f64>,
+    h_z0: DVector<f64>,
+    nu_r: DVector<f64>,
+    nu_n: DVector<f64>,
+    nu: DVector<f64>,
+    z: DVector<f64>,
+    grad_z: DVector<f64>,
+    grad_nu: DVector<f64>,
+    projected: DVector<f64>,
+    cost: ObstacleCost,
+    step: f64,
+    cost_value: f64,
+}
+
+impl DensePlanner {
+    /// Memory of the dense `G` (`pN × mN`) and `Ξ` (`mN × mN`) for `model`, in bytes.
+    pub fn bytes(model: &LiftedModel) -> usize {
+        let (n_in, n_out) = (model.input_len(), model.output_len());
+        (n_out * n_in + n_in * n_in) * std::mem::size_of::<f64>()
+    }
+
+    /// The dense counterpart of `planner` (at its least-norm plan) for `task`: dense
+    /// `G`, `H`, `Φ`, `(ΦG)†` and `Ξ` from [`crate::model::dense`], `ν_R*` from the dense
+    /// pseudo-inverse (eq. 21); the step size and the cost are the planner's.
+    pub fn new(planner: &Planner, task: &Task) -> Self {
+        let model = *planner.model();
+        let g = dense::lifted_g(&model);
+        let phi = dense::selection(&model, task);
+        let phi_g = &phi * &g;
+        let pinv = dense::phi_g_pinv(&phi_g);
+        // Ξ = I − (ΦG)†ΦG (eq. 23), formed in place to keep one N²-sized matrix.
+        let mut xi = &pinv * &phi_g;
+        xi.neg_mut();
+        for i in 0..xi.nrows() {
+            xi[(i, i)] += 1.0;
+        }
+        let (x0, v0) = planner.state(0);
+        let z0 = DVector::from_vec(vec![x0.x, x0.y, v0.x, v0.y]);
+        let h_z0 = dense::lifted_h(&model) * &z0;
+        let z_ref = DVector::from_vec(task.reference());
+        let nu_r = &pinv * (z_ref - &phi * &h_z0);
+        let (n_in, n_out) = (model.input_len(), model.output_len());
+        Self {
+            g,
+            xi,
+            h_z0,
+            nu: nu_r.clone(),
+            nu_r,
+            nu_n: DVector::zeros(n_in),
+            z: DVector::zeros(n_out),
+            grad_z: DVector::zeros(n_out),
+            grad_nu: DVector::zeros(n_in),
+            projected: DVector::zeros(n_in),
+            cost: planner.cost().clone(),
+            step: planner.step_size(),
+            cost_value: f64::NAN,
+        }
+    }
+
+    /// Sets the null-space input `ν_N` (the state one iteration starts from).
+    pub fn set_null_space_input(&mut self, nu_n: &[f64]) {
+        self.nu_n.copy_from_slice(nu_n);
+    }
+
+    /// One learning iteration (eq. 24) from the current `ν_N`, all in dense products.
+    pub fn iterate(&mut self) {
+        self.nu.copy_from(&self.nu_r);
+        self.nu += &self.nu_n;
+        self.g.mul_to(&self.nu, &mut self.z);
+        self.z += &self.h_z0;
+        self.cost_value = self
+            .cost
+            .evaluate(self.z.as_slice(), self.grad_z.as_mut_slice());
+        if self.cost_value == 0.0 {
+            return;
+        }
+        self.g.tr_mul_to(&self.grad_z, &mut self.grad_nu);
+        self.xi.mul_to(&self.grad_nu, &mut self.projected);
+        self.nu_n.axpy(-self.step, &self.projected, 1.0);
+    }
+
+    /// The current null-space input `ν_N`.
+    pub fn null_space_input(&self) -> &[f64] {
+        self.nu_n.as_slice()
+    }
+
+    /// The least-norm tracking input `ν_R*` (eq. 21), from the dense pseudo-inverse.
+    pub fn tracking_input(&self) -> &[f64] {
+        self.nu_r.as_slice()
+    }
+
+    /// The cost `J₂` at the start of the last iteration.
+    pub fn cost_value(&self) -> f64 {
+        self.cost_value
+    }
+}
+
+/// The value at percentile `q` (0–100, nearest rank) of sorted `t`; 0 when empty.
+pub fn percentile(t: &[f64], q: f64) -> f64 {
+    if t.is_empty() {
+        return 0.0;
+    }
+    let rank = ((q / 100.0) * t.len() as f64).ceil() as usize;
+    t[rank.clamp(1, t.len()) - 1]
+}
+
+/// The median of `t` (any order); 0 when empty.
+pub fn median(t: &[f64]) -> f64 {
+    let mut s = t.to_vec();
+    s.sort_by(f64::total_cmp);
+    match s.len() {
+        0 => 0.0,
+        n if n % 2 == 1 => s[n / 2],
+        n => 0.5 * (s[n / 2 - 1] + s[n / 2]),
+    }
+}
+
+/// The least-squares slope `k` of `ln t` against `ln n` (time ∝ Nᵏ); `None` with fewer
+/// than two distinct sizes.
+///
+/// ```
+/// use trajred::report::bench::growth_exponent;
+/// let points = [(100.0, 3.0e-4), (200.0, 1.2e-3), (400.0, 4.8e-3)];
+/// assert!((growth_exponent(&points).unwrap() - 2.0).abs() < 1e-12);
+/// ```
+pub fn growth_exponent(points: &[(f64, f64)]) -> Option<f64> {
+    let pts: Vec<(f64, f64)> = points
+        .iter()
+        .filter(|(n, t)| *n > 0.0 && *t > 0.0)
+        .map(|(n, t)| (n.ln(), t.ln()))
+        .collect();
+    let count = pts.len() as f64;
+    let mx = pts.iter().map(|p| p.0).sum::<f64>() / count;
+    let my = pts.iter().map(|p| p.1).sum::<f64>() / count;
+    let sxx: f64 = pts.iter().map(|p| (p.0 - mx).powi(2)).sum();
+    let sxy: f64 = pts.iter().map(|p| (p.0 - mx) * (p.1 - my)).sum();
+    (pts.len() >= 2 && sxx > 0.0).then(|| sxy / sxx)
+}
+
+fn load_average() -> Option<[f64; 3]> {
+    let text = std::fs::read_to_string("/proc/loadavg").ok()?;
+    let mut it = text.split_whitespace().map(|w| w.parse::<f64>().ok());
+    Some([it.next()??, it.next()??, it.next()??])
+}
+
+/// `ν_N` before and after one structured iteration.
+type Snapshot = (Vec<f64>, Vec<f64>);
+
+/// Times every iteration of runs of the paper's schedule from `base` (N iterations from
+/// the least-norm plan), repeated until `min_time` (s) has passed (at most 50 runs).
+/// Returns the timings (s) and, from the first run, `ν_N` before and after each
+/// iteration listed in `marks`.
+fn structured_runs(base: &Planner, min_time: f64, marks: &[usize]) -> (Vec<f64>, Vec<Snapshot>) {
+    let n = base.model().samples();
+    let mut times = Vec::with_capacity(n);
+    let mut snapshots = Vec::new();
+    let started = Instant::now();
+    let mut runs = 0;
+    while runs == 0 || (started.elapsed().as_secs_f64() < min_time && runs < 50) {
+        let mut p = base.clone();
+        let mut next_mark = 0;
+        for k in 0..n {
+            let before = (runs == 0 && marks.get(next_mark) == Some(&k))
+                .then(|| p.null_space_input().to_vec());
+            let t = Instant::now();
+            p.iterate();
+            times.push(t.elapsed().as_secs_f64());
+            if let Some(b) = before {
+                snapshots.push((b, p.null_space_input().to_vec()));
+                next_mark += 1;
+            }
+        }
+        runs += 1;
+    }
+    (times, snapshots)
+}
+
+/// `fig1c` with `count − 1` more 5 cm balls in a row 0.45 m above the path, clear of
+/// the arm throughout the motion: the plan is `fig1c`'s, only the culling grows.
+pub fn fig1c_with_obstacles(count: usize) -> Result<Scenario, BenchError> {
+    let mut s = built_in("fig1c")?;
+    let Some(first) = s.obstacles.first().cloned() else {
+        return Err(BenchError::Setting("fig1c has no obstacle".into()));
+    };
+    let c = first.center();
+    for k in 1..count {
+        s.obstacles.push(crate::geometry::obstacle::Obstacle::Ball {
+            center: nalgebra::Point2::new(c.x - 1.0 + 0.1 * k as f64, c.y + 0.45),
+            radius: 0.05,
+        });
+    }
+    Ok(s)
+}
+
+/// Structured passes over all sizes: each size gets `structured_time / ROUNDS` per
+/// round, so that a burst of load on a shared machine spreads over every size instead of
+/// biasing one.
+const ROUNDS: usize = 3;
+
+/// Times one learning iteration at every horizon of `settings`, structured and (within
+/// the budget) dense, on the same states.
+fn measure_sizes(
+    settings: &BenchSettings,
+    progress: &mut dyn FnMut(&str),
+) -> Result<Vec<SizeResult>, BenchError> {
+    let mut bases = Vec::new();
+    for &n in &settings.sizes {
+        let scenario = fig1c(n, settings.duration)?;
+        let (base, task) = planner_for(&scenario)?;
+        bases.push((scenario, base, task));
+    }
+    let mut times: Vec<Vec<f64>> = vec![Vec::new(); bases.len()];
+    let mut out = Vec::new();
+    for round in 0..ROUNDS {
+        for (slot, (scenario, base, task)) in bases.iter().enumerate() {
+            let n = scenario.samples;
+            progress(&format!(
+                "one learning iteration at N = {n} (round {} of {ROUNDS})",
+                round + 1
+            ));
+            let dense_bytes = DensePlanner::bytes(base.model());
+            let run_dense =
+                round == 0 && dense_bytes <= settings.dense_budget && settings.dense_samples > 0;
+            let marks: Vec<usize> = if run_dense {
+                let k = settings.dense_samples.min(n);
+                (0..k).map(|i| i * n / k).collect()
+            } else {
+                Vec::new()
+            };
+            let (t, snapshots) =
+                structured_runs(base, settings.structured_time / ROUNDS as f64, &marks);
+            times[slot].extend(t);
+            if round > 0 {
+                continue;
+            }
+            // Dense: one iteration from each snapshot, compared with the structured one.
+            let mut dense_times = Vec::new();
+            let mut agreement: Option<f64> = None;
+            if run_dense {
+                let mut d = DensePlanner::new(base, task);
+                let worst = |a: &[f64], b: &[f64]| {
+                    let scale = b.iter().fold(0.0f64, |s, v| s.max(v.abs())).max(1e-300);
+                    a.iter()
+                        .zip(b)
+                        .fold(0.0f64, |s, (x, y)| s.max((x - y).abs()))
+                        / scale
+                };
+                let mut worst_seen = worst(d.tracking_input(), base.tracking_input());
+                for (k, (before, after)) in snapshots.iter().enumerate() {
+                    d.set_null_space_input(before);
+                    let t = Instant::now();
+                    d.iterate();
+                    dense_times.push(t.elapsed().as_secs_f64());
+                    if k > 0 {
+                        worst_seen = worst_seen.max(worst(d.null_space_input(), after));
+                    }
+                }
+                agreement = Some(worst_seen);
+            }
+            out.push(SizeResult {
+                samples: n,
+                sample_time: scenario.dt,
+                structured: 0.0,
+                structured_count: 0,
+                dense: run_dense.then(|| median(&dense_times)),
+                dense_count: dense_times.len(),
+                dense_bytes,
+                agreement,
+            });
+        }
+    }
+    for (r, t) in out.iter_mut().zip(&times) {
+        r.structured = median(t);
+        r.structured_count = t.len();
+    }
+    Ok(out)
+}
+
+/// Controller and engine steps of `runs` closed-loop runs of `scenario`.
+fn measure_steps(scenario: &Scenario, runs: usize) -> Result<(Timing, Timing), BenchError> {
+    let mut control = Vec::new();
+    let mut physics = Vec::new();
+    for _ in 0..runs {
+        let (mut controller, _, _) = episode::build_controller(scenario)?;
+        let mut engine = episode::engine_for(scenario)?;
+        controller.prepare();
+        for j in 0..=scenario.samples {
+            let (q, qd) = (engine.q(), engine.qd());
+            let t = Instant::now();
+            let cmd = controller.step(j, &q, &qd);
+            control.push(t.elapsed().as_secs_f64());
+            let t = Instant::now();
+            engine.step(&cmd.torque);
+            physics.push(t.elapsed().as_secs_f64());
+        }
+    }
+    Ok((Timing::of(&control), Timing::of(&physics)))
+}
+
+/// Samples that hold the arm still while a new motion is planned (as a long hold does,
+/// [`episode`]): `runs` times, the arm is driven half-way along `scenario`'s motion, and
+/// then each of the next `N/2` samples moves the new plan's start to the measured state,
+/// runs [`REPLAN_ITERATIONS_PER_SAMPLE`] iterations (all of them: no early stop) and
+/// commands the hold.
+fn measure_hold(scenario: &Scenario, runs: usize) -> Result<Timing, BenchError> {
+    let mut times = Vec::new();
+    for _ in 0..runs {
+        let (mut controller, _, goal) = episode::build_controller(scenario)?;
+        let mut engine = episode::engine_for(scenario)?;
+        controller.prepare();
+        let half = scenario.samples / 2;
+        for j in 0..half {
+            let cmd = controller.step(j, &engine.q(), &engine.qd());
+            engine.step(&cmd.torque);
+        }
+        let state = (engine.q(), engine.qd());
+        let Some(mut planner) =
+            episode::new_motion_planner(scenario, state, &goal, scenario.samples)?
+        else {
+            return Err(BenchError::Episode(EpisodeError::Setup(
+                "no new motion from half-way along fig1c".into(),
+            )));
+        };
+        let x_hold = controller.estimate().tip(&state.0);
+        for _ in 0..half {
+            let (q, qd) = (engine.q(), engine.qd());
+            let t = Instant::now();
+            let x = controller.estimate().tip(&q);
+            let v = controller.estimate().jacobian(&q) * qd;
+            planner.restart_from([x.x, x.y, v.x, v.y]);
+            for _ in 0..REPLAN_ITERATIONS_PER_SAMPLE {
+                planner.iterate();
+            }
+            let cmd = controller.hold(&x_hold, &q, &qd);
+            times.push(t.elapsed().as_secs_f64());
+            engine.step(&cmd.torque);
+        }
+    }
+    Ok(Timing::of(&times))
+}
+
+/// Set-up plus iterations until the plan stalls, `runs` times.
+fn measure_converged(scenario: &Scenario, runs: usize) -> Result<ConvergedPlan, BenchError> {
+    let mut walls = Vec::new();
+    let mut set_ups = Vec::new();
+    let mut iterations = 0;
+    for _ in 0..runs.max(3) {
+        let start = Instant::now();
+        let (mut p, _) = planner_for(scenario)?;
+        set_ups.push(start.elapsed().as_secs_f64());
+        let mut previous = f64::INFINITY;
+        let mut k = 0;
+        while k < scenario.controller.pre_iterations_max.max(1) {
+            p.iterate();
+            k += 1;
+            let drop = previous - p.cost_value();
+            previous = p.cost_value();
+            if p.cost_value() == 0.0 || (p.is_converged(STALL_UPDATE) && drop.abs() < STALL_COST) {
+                break;
+            }
+        }
+        walls.push(start.elapsed().as_secs_f64());
+        iterations = k;
+    }
+    Ok(ConvergedPlan {
+        wall: median(&walls),
+        set_up: median(&set_ups),
+        iterations,
+    })
+}
+
+/// Runs every measurement; `progress` hears one line per phase.
+pub fn run(settings: &BenchSettings, progress: &mut dyn FnMut(&str)) -> Result<Report, BenchError> {
+    settings.validate()?;
+    let load_start = load_average();
+    let sizes = measure_sizes(settings, progress)?;
+    let structured_exponent = growth_exponent(
+        &sizes
+            .iter()
+            .map(|s| (s.samples as f64, s.structured))
+            .collect::<Vec<_>>(),
+    );
+    let dense_exponent = growth_exponent(
+        &sizes
+            .iter()
+            .filter_map(|s| s.dense.map(|d| (s.samples as f64, d)))
+            .collect::<Vec<_>>(),
+    );
+
+    progress("one learning iteration against the number of obstacles");
+    let mut bases = Vec::new();
+    for &count in &OBSTACLE_COUNTS {
+        bases.push(planner_for(&paper_schedule(&fig1c_with_obstacles(count)?))?.0);
+    }
+    let mut pooled: Vec<Vec<f64>> = vec![Vec::new(); bases.len()];
+    for _ in 0..ROUNDS {
+        for (base, t) in bases.iter().zip(&mut pooled) {
+            t.extend(structured_runs(base, settings.structured_time / ROUNDS as f64, &[]).0);
+        }
+    }
+    let obstacles: Vec<(usize, f64)> = OBSTACLE_COUNTS
+        .iter()
+        .zip(&pooled)
+        .map(|(&count, t)| (count, median(t)))
+        .collect();
+
+    progress("controller and engine steps (fig1c, N = 600, r = 1)");
+    let fig1c_default = built_in("fig1c")?;
+    let paper = paper_schedule(&fig1c_default);
+    let (step, engine_step) = measure_steps(&paper, settings.step_runs)?;
+
+    progress("holding still while a new motion is planned (fig1c, N = 600)");
+    let hold_step = measure_hold(&paper, settings.step_runs)?;
+
+    progress("converged fig1c plan before motion");
+    let converged = measure_converged(&fig1c_default, settings.loop_runs)?;
+
+    let mut loops = Vec::new();
+    for (name, _) in BUILT_IN {
+        progress(&format!("closed loop: {name}"));
+        let default = built_in(name)?;
+        let paper = paper_schedule(&default);
+        let mut paper_walls = Vec::new();
+        let mut default_walls = Vec::new();
+        let mut pre = 0;
+        for _ in 0..settings.loop_runs {
+            let t = Instant::now();
+            episode::run(&paper)?;
+            paper_walls.push(t.elapsed().as_secs_f64());
+            let t = Instant::now();
+            let e = episode::run(&default)?;
+            default_walls.push(t.elapsed().as_secs_f64());
+            pre = e.pre_iterations;
+        }
+        loops.push(LoopResult {
+            scenario: name.to_string(),
+            simulated: default.duration,
+            paper_wall: median(&paper_walls),
+            default_wall: median(&default_walls),
+            default_pre_iterations: pre,
+        });
+    }
+    Ok(Report {
+        settings: settings.clone(),
+        sizes,
+        structured_exponent,
+        dense_exponent,
+        obstacles,
+        step_samples: paper.samples,
+        step,
+        hold_step,
+        engine_step,
+        converged,
+        loops,
+        load: [load_start, load_average()],
+        processors: std::thread::available_parallelism().map_or(1, |n| n.get()),
+        optimized: !cfg!(debug_assertions),
+    })
+}
+
+fn mib(bytes: usize) -> String {
+    let m = bytes as f64 / (1u64 << 20) as f64;
+    if m >= 1024.0 {
+        format!("{:.1} GiB", m / 1024.0)
+    } else {
+        format!("{m:.0} MiB")
+    }
+}
+
+fn us(s: f64) -> String {
+    format!("{:.1}", s * 1e6)
+}
+
+fn load_text(l: &Option<[f64; 3]>) -> String {
+    l.map_or("unknown".into(), |[a, b, c]| {
+        format!("{a:.2} {b:.2} {c:.2}")
+    })
+}
+
+fn range(sizes: &[SizeResult], dense: bool) -> String {
+    let ns: Vec<usize> = sizes
+        .iter()
+        .filter(|s| !dense || s.dense.is_some())
+        .map(|s| s.samples)
+        .collect();
+    match (ns.first(), ns.last()) {
+        (Some(a), Some(b)) => format!("N = {a}…{b}"),
+        _ => "no sizes".into(),
+    }
+}
+
+/// The console table of a report.
+pub fn render_table(r: &Report) -> String {
+    let mut out = String::new();
+    let _ = writeln!(
+        out,
+        "trajred bench: fig1c geometry (one ball, whole-arm clearance), T = {} s, one thread",
+        r.settings.duration
+    );
+    if !r.optimized {
+        let _ = writeln!(
+            out,
+            "DEBUG BUILD: these numbers mean little; run `cargo run --release -- bench`"
+        );
+    }
+    let _ = writeln!(
+        out,
+        "load average (1/5/15 min): {} at start, {} at end; {} logical processors",
+        load_text(&r.load[0]),
+        load_text(&r.load[1]),
+        r.processors
+    );
+    let _ = writeln!(out);
+    let _ = writeln!(
+        out,
+        "one learning iteration, median (structured: every iteration of a run of N; dense: {} of its states)",
+        r.settings.dense_samples
+    );
+    let _ = writeln!(
+        out,
+        "{:>6} {:>8} {:>15} {:>12} {:>8} {:>10}",
+        "N", "h ms", "structured µs", "dense µs", "ratio", "agreement"
+    );
+    for s in &r.sizes {
+        let head = format!(
+            "{:>6} {:>8.4} {:>15}",
+            s.samples,
+            s.sample_time * 1e3,
+            us(s.structured)
+        );
+        match (s.dense, s.agreement) {
+            (Some(d), a) => {
+                let _ = writeln!(
+                    out,
+                    "{head} {:>12} {:>7.0}× {:>10}",
+                    us(d),
+                    d / s.structured,
+                    a.map_or("-".into(), |a| format!("{a:.0e}"))
+                );
+            }
+            (None, _) => {
+                let _ = writeln!(
+                    out,
+                    "{head}   dense skipped: G and Ξ would need {} (budget {})",
+                    mib(s.dense_bytes),
+                    mib(r.settings.dense_budget)
+                );
+            }
+        }
+    }
+    let _ = writeln!(
+        out,
+        "agreement: largest |ν_N dense − ν_N structured| / max |ν_N| after the same iteration, at every timed\n  state but the least-norm plan (its tip crosses the ball's centre, where the normal is rounding's choice)"
+    );
+    let exp = |e: Option<f64>| e.map_or("-".into(), |e| format!("{e:.2}"));
+    let _ = writeln!(
+        out,
+        "growth exponent k (time ∝ N^k): structured {} ({}), dense {} ({})",
+        exp(r.structured_exponent),
+        range(&r.sizes, false),
+        exp(r.dense_exponent),
+        range(&r.sizes, true)
+    );
+    let per: Vec<String> = r
+        .obstacles
+        .iter()
+        .map(|(k, t)| format!("{k}: {} µs", us(*t)))
+        .collect();
+    let _ = writeln!(
+        out,
+        "obstacles (N = 600, fig1c plus balls clear of the arm), median iteration: {}",
+        per.join(", ")
+    );
+    if let (Some(a), Some(b)) = (r.obstacles.first(), r.obstacles.last()) {
+        if b.0 > a.0 {
+            let _ = writeln!(
+                out,
+                "  {} µs per obstacle clear of the arm (growth exponent {})",
+                us((b.1 - a.1) / (b.0 - a.0) as f64),
+                exp(growth_exponent(
+                    &r.obstacles
+                        .iter()
+                        .map(|(k, t)| (*k as f64, *t))
+                        .collect::<Vec<_>>()
+                ))
+            );
+        }
+    }
+    let _ = writeln!(out);
+    let _ = writeln!(
+        out,
+        "controller step, N = {}, r = 1, no iterations before motion ({} steps): median {} µs, p99 {} µs, max {} µs",
+        r.step_samples,
+        r.step.count,
+        us(r.step.median),
+        us(r.step.p99),
+        us(r.step.max)
+    );
+    let _ = writeln!(
+        out,
+        "engine step (Rapier, one substep), same runs: median {} µs, p99 {} µs",
+        us(r.engine_step.median),
+        us(r.engine_step.p99)
+    );
+    let _ = writeln!(
+        out,
+        "holding still while a new motion is planned ({REPLAN_ITERATIONS_PER_SAMPLE} iterations per sample, {} samples): median {} µs, p99 {} µs, max {} µs",
+        r.hold_step.count,
+        us(r.hold_step.median),
+        us(r.hold_step.p99),
+        us(r.hold_step.max)
+    );
+    let _ = writeln!(
+        out,
+        "converged fig1c plan before motion: {:.2} ms (set-up {:.2} ms + {} iterations, until an iteration moves the plan < {:.1} µm and lowers J₂ < {:.0e} m²)",
+        r.converged.wall * 1e3,
+        r.converged.set_up * 1e3,
+        r.converged.iterations,
+        STALL_UPDATE * 1e6,
+        STALL_COST
+    );
+    let _ = writeln!(out);
+    let _ = writeln!(
+        out,
+        "closed loop (engine + controller, set-up included): real-time factor = simulated / wall time, median of {} runs",
+        r.settings.loop_runs
+    );
+    let _ = writeln!(
+        out,
+        "{:<10} {:>22} {:>24} {:>16}",
+        "scenario", "r = 1, none before", "default settings", "before motion"
+    );
+    for l in &r.loops {
+        let _ = writeln!(
+            out,
+            "{:<10} {:>12.1}× {:>6.1} ms {:>14.1}× {:>6.1} ms {:>16}",
+            l.scenario,
+            l.paper_factor(),
+            l.paper_wall * 1e3,
+            l.default_factor(),
+            l.default_wall * 1e3,
+            l.default_pre_iterations
+        );
+    }
+    out
+}
+
+fn timing_json(t: &Timing) -> Json {
+    Json::obj()
+        .with("median_s", t.median)
+        .with("p99_s", t.p99)
+        .with("max_s", t.max)
+        .with("count", t.count)
+}
+
+/// The same numbers as [`render_table`], as JSON (SI units in every key's name).
+pub fn render_json(r: &Report) -> String {
+    let sizes: Vec<Json> = r
+        .sizes
+        .iter()
+        .map(|s| {
+            Json::obj()
+                .with("samples", s.samples)
+                .with("sample_time_s", s.sample_time)
+                .with("structured_median_s", s.structured)
+                .with("structured_count", s.structured_count)
+                .with("dense_median_s", s.dense)
+                .with("dense_count", s.dense_count)
+                .with("dense_bytes", s.dense_bytes)
+                .with("dense_skipped", s.dense.is_none())
+                .with("ratio", s.dense.map(|d| d / s.structured))
+                .with("agreement", s.agreement)
+        })
+        .collect();
+    let loops: Vec<Json> = r
+        .loops
+        .iter()
+        .map(|l| {
+            Json::obj()
+                .with("scenario", l.scenario.as_str())
+                .with("simulated_s", l.simulated)
+                .with("paper_schedule_wall_s", l.paper_wall)
+                .with("paper_schedule_real_time_factor", l.paper_factor())
+                .with("default_wall_s", l.default_wall)
+                .with("default_real_time_factor", l.default_factor())
+                .with("default_pre_iterations", l.default_pre_iterations)
+        })
+        .collect();
+    let load = |l: &Option<[f64; 3]>| l.map(|a| a.to_vec());
+    Json::obj()
+        .with("geometry", "fig1c")
+        .with("duration_s", r.settings.duration)
+        .with("dense_budget_bytes", r.settings.dense_budget)
+        .with("iteration", sizes)
+        .with("structured_growth_exponent", r.structured_exponent)
+        .with("dense_growth_exponent", r.dense_exponent)
+        .with(
+            "obstacles",
+            r.obstacles
+                .iter()
+                .map(|(k, t)| Json::obj().with("count", *k).with("iteration_median_s", *t))
+                .collect::<Vec<_>>(),
+        )
+        .with(
+            "controller_step",
+            timing_json(&r.step).with("samples", r.step_samples),
+        )
+        .with("engine_step", timing_json(&r.engine_step))
+        .with(
+            "hold_step",
+            timing_json(&r.hold_step).with("iterations", REPLAN_ITERATIONS_PER_SAMPLE),
+        )
+        .with(
+            "converged_plan",
+            Json::obj()
+                .with("wall_s", r.converged.wall)
+                .with("set_up_s", r.converged.set_up)
+                .with("iterations", r.converged.iterations)
+                .with("stall_update_m", STALL_UPDATE)
+                .with("stall_cost_m2", STALL_COST),
+        )
+        .with("closed_loop", loops)
+        .with("load_average_start", load(&r.load[0]))
+        .with("load_average_end", load(&r.load[1]))
+        .with("processors", r.processors)
+        .with("optimized", r.optimized)
+        .render()
+        + "\n"
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn percentile_is_nearest_rank() {
+        let t: Vec<f64> = (1..=100).map(f64::from).collect();
+        assert_eq!(percentile(&t, 50.0), 50.0);
+        assert_eq!(percentile(&t, 99.0), 99.0);
+        assert_eq!(percentile(&t, 100.0), 100.0);
+        assert_eq!(percentile(&[3.0], 99.0), 3.0);
+        assert_eq!(median(&[4.0, 1.0, 3.0, 2.0]), 2.5);
+    }
+
+    #[test]
+    fn growth_exponent_of_a_line_and_of_too_few_points() {
+        let pts: Vec<(f64, f64)> = [150.0, 300.0, 600.0, 1200.0]
+            .iter()
+            .map(|&n| (n, 2.0e-8 * n))
+            .collect();
+        assert!((growth_exponent(&pts).unwrap() - 1.0).abs() < 1e-12);
+        assert_eq!(growth_exponent(&pts[..1]), None);
+    }
+
+    #[test]
+    fn dense_iteration_equals_the_structured_one() {
+        // The dense oracle and the structured planner take the same step from the same
+        // state: reference values from the planner itself, at a small N.
+        let s = paper_schedule(&fig1c(60, 0.6).unwrap());
+        let (mut p, task) = planner_for(&s).unwrap();
+        let mut d = DensePlanner::new(&p, &task);
+        let scale = |v: &[f64]| v.iter().fold(0.0f64, |m, x| m.max(x.abs()));
+        let diff = |a: &[f64], b: &[f64]| {
+            a.iter()
+                .zip(b)
+                .fold(0.0f64, |m, (x, y)| m.max((x - y).abs()))
+        };
+        assert!(diff(d.tracking_input(), p.tracking_input()) <= 1e-9 * scale(p.tracking_input()));
+        for _ in 0..5 {
+            d.set_null_space_input(p.null_space_input());
+            d.iterate();
+            p.iterate();
+            assert!(p.cost_value() > 0.0, "the least-norm plan crosses the ball");
+            assert!((d.cost_value() - p.cost_value()).abs() <= 1e-9 * p.cost_value());
+            let e = diff(d.null_space_input(), p.null_space_input());
+            assert!(e <= 1e-9 * scale(p.null_space_input()), "{e}");
+        }
+    }
+
+    #[test]
+    fn extra_obstacles_stay_clear_of_the_arm() {
+        // The obstacle-count benchmark must time the same plan with more culling only:
+        // the extra balls never come within the margin, so the iterates are identical.
+        let (mut one, _) = planner_for(&paper_schedule(&fig1c_with_obstacles(1).unwrap())).unwrap();
+        let many = paper_schedule(&fig1c_with_obstacles(16).unwrap());
+        assert_eq!(many.obstacles.len(), 16);
+        let (mut p, _) = planner_for(&many).unwrap();
+        for _ in 0..many.samples {
+            one.iterate();
+            p.iterate();
+        }
+        assert_eq!(one.plan(), p.plan());
+        let clearance = p.cost().clearance();
+        for j in 0..=many.samples {
+            let q = p.cost().planned_q(j);
+            for k in 1..16 {
+                for i in 0..2 {
+                    assert!(
+                        clearance.pair(i, k, &q, 0.1).is_none(),
+                        "sample {j} ball {k}"
+                    );
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn bad_settings_name_the_setting() {
+        let mut s = BenchSettings {
+            sizes: vec![1],
+            ..BenchSettings::default()
+        };
+        assert!(s.validate().unwrap_err().to_string().starts_with("sizes:"));
+        s.sizes = vec![600];
+        s.duration = 0.0;
+        assert!(s
+            .validate()
+            .unwrap_err()
+            .to_string()
+            .starts_with("duration:"));
+    }
+}

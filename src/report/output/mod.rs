@@ -1,0 +1,50 @@
+//! Writers for the run's outputs, one per format: CSV rows, `summary.json`, the console
+//! table and the SVG figure, and the sweep's CSV and map ([`sweep`]). Each turns
+//! [`crate::sim::episode::Episode`]s (or sweep runs) into text; writing files (atomically,
+//! through a temporary name) is [`write_atomic`]'s job. The writers of the
+//! `trajred dynamics` report are in [`dynamics`].
+
+pub mod csv;
+pub mod dynamics;
+pub mod json;
+pub mod svg;
+pub mod sweep;
+pub mod table;
+
+use std::io::Write;
+use std::path::Path;
+
+/// Writes `bytes` to `path` through a temporary file in the same folder, renamed into
+/// place once complete, so a failed run never leaves a half-written file.
+pub fn write_atomic(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
+    let dir = path.parent().unwrap_or_else(|| Path::new("."));
+    let name = path
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_default();
+    let tmp = dir.join(format!(".{name}.tmp{}", std::process::id()));
+    let result = (|| {
+        let mut f = std::fs::File::create(&tmp)?;
+        f.write_all(bytes)?;
+        f.sync_all()?;
+        std::fs::rename(&tmp, path)
+    })();
+    if result.is_err() {
+        let _ = std::fs::remove_file(&tmp);
+    }
+    result
+}
+
+/// Formats a float for CSV and JSON: shortest round-trip decimal; non-finite as `null`
+/// in JSON (see [`json`]) and as `inf`/`nan` spelled out in CSV.
+pub(crate) fn num(x: f64) -> String {
+    if x.is_finite() {
+        format!("{x}")
+    } else if x.is_nan() {
+        "nan".into()
+    } else if x > 0.0 {
+        "inf".into()
+    } else {
+        "-inf".into()
+    }
+}

@@ -1,0 +1,229 @@
+//! The paths figure, in the manner of the paper's Fig. 1: one panel per run, zoomed on
+//! the motion, with the obstacles (filled), the target (open circle), the plan at the
+//! start of motion (dashed), the executed end-effector path (solid) and the arm's
+//! outline at the start and at the end (light capsules, clipped to the panel).
+
+use crate::geometry::obstacle::Obstacle;
+use crate::sim::episode::Episode;
+use nalgebra::Point2;
+use std::fmt::Write;
+
+const PANEL: f64 = 300.0;
+const GAP: f64 = 16.0;
+const TITLE: f64 = 22.0;
+const COLUMNS: usize = 3;
+
+struct View {
+    ox: f64,
+    oy: f64,
+    cx: f64,
+    cy: f64,
+    scale: f64,
+}
+
+impl View {
+    fn p(&self, p: &Point2<f64>) -> (f64, f64) {
+        (
+            self.ox + PANEL / 2.0 + (p.x - self.cx) * self.scale,
+            self.oy + PANEL / 2.0 - (p.y - self.cy) * self.scale,
+        )
+    }
+}
+
+fn r(x: f64) -> String {
+    format!("{:.2}", x)
+}
+
+fn polyline(out: &mut String, v: &View, pts: &[Point2<f64>], style: &str) {
+    let mut d = String::new();
+    for p in pts {
+        let (x, y) = v.p(p);
+        let _ = write!(d, "{},{} ", r(x), r(y));
+    }
+    let _ = writeln!(
+        out,
+        r#"<polyline points="{}" fill="none" {style}/>"#,
+        d.trim_end()
+    );
+}
+
+fn obstacle(out: &mut String, v: &View, o: &Obstacle) {
+    let style = r##"fill="#555" fill-opacity="0.85" stroke="#222""##;
+    match o {
+        Obstacle::Ball { center, radius } => {
+            let (x, y) = v.p(center);
+            let _ = writeln!(
+                out,
+                r#"<circle cx="{}" cy="{}" r="{}" {style}/>"#,
+                r(x),
+                r(y),
+                r(radius * v.scale)
+            );
+        }
+        Obstacle::Capsule { a, b, radius } => {
+            let (x1, y1) = v.p(a);
+            let (x2, y2) = v.p(b);
+            let _ = writeln!(
+                out,
+                r##"<line x1="{}" y1="{}" x2="{}" y2="{}" stroke="#555" stroke-opacity="0.85" stroke-width="{}" stroke-linecap="round"/>"##,
+                r(x1),
+                r(y1),
+                r(x2),
+                r(y2),
+                r(2.0 * radius * v.scale)
+            );
+        }
+        Obstacle::Cuboid {
+            center,
+            half_extents,
+            angle,
+        } => {
+            let rot = nalgebra::Rotation2::new(*angle);
+            let corners: Vec<Point2<f64>> = [(-1.0, -1.0), (1.0, -1.0), (1.0, 1.0), (-1.0, 1.0)]
+                .iter()
+                .map(|(sx, sy)| {
+                    center + rot * nalgebra::Vector2::new(sx * half_extents.x, sy * half_extents.y)
+                })
+                .collect();
+            polygon(out, v, &corners, style);
+        }
+        Obstacle::Polygon { vertices } => polygon(out, v, vertices, style),
+    }
+}
+
+fn polygon(out: &mut String, v: &View, pts: &[Point2<f64>], style: &str) {
+    let mut d = String::new();
+    for p in pts {
+        let (x, y) = v.p(p);
+        let _ = write!(d, "{},{} ", r(x), r(y));
+    }
+    let _ = writeln!(out, r#"<polygon points="{}" {style}/>"#, d.trim_end());
+}
+
+fn arm(out: &mut String, v: &View, e: &Episode, q: &nalgebra::Vector2<f64>, color: &str) {
+    let robot = &e.scenario.robot;
+    for i in 0..2 {
+        let (a, b) = robot.link_segment(i, q);
+        let (x1, y1) = v.p(&a);
+        let (x2, y2) = v.p(&b);
+        let _ = writeln!(
+            out,
+            r#"<line x1="{}" y1="{}" x2="{}" y2="{}" stroke="{color}" stroke-opacity="0.35" stroke-width="{}" stroke-linecap="round"/>"#,
+            r(x1),
+            r(y1),
+            r(x2),
+            r(y2),
+            r(2.0 * robot.links[i].radius * v.scale)
+        );
+    }
+}
+
+fn panel(out: &mut String, e: &Episode, index: usize, ox: f64, oy: f64) {
+    let s = &e.scenario;
+    // Frame: the start, the target and the paths, plus 8 cm around them.
+    let mut pts: Vec<Point2<f64>> = vec![s.start_position(), s.target];
+    pts.extend(e.rows.iter().map(|r| r.x));
+    pts.extend(e.initial_plan.iter().copied());
+    let (mut lo, mut hi) = (pts[0], pts[0]);
+    for p in &pts {
+        lo = lo.inf(p);
+        hi = hi.sup(p);
+    }
+    let span = (hi - lo).max() + 0.16;
+    let view = View {
+        ox,
+        oy: oy + TITLE,
+        cx: 0.5 * (lo.x + hi.x),
+        cy: 0.5 * (lo.y + hi.y),
+        scale: PANEL / span,
+    };
+    let _ = writeln!(
+        out,
+        r#"<text x="{}" y="{}" font-size="13" font-family="sans-serif">({}) {}: {}</text>"#,
+        r(ox + 4.0),
+        r(oy + 15.0),
+        (b'a' + (index % 26) as u8) as char,
+        s.name,
+        e.outcome.name()
+    );
+    let _ = writeln!(
+        out,
+        r##"<clipPath id="clip{index}"><rect x="{}" y="{}" width="{PANEL}" height="{PANEL}"/></clipPath>"##,
+        r(ox),
+        r(oy + TITLE)
+    );
+    let _ = writeln!(
+        out,
+        r##"<rect x="{}" y="{}" width="{PANEL}" height="{PANEL}" fill="white" stroke="#999"/>"##,
+        r(ox),
+        r(oy + TITLE)
+    );
+    let _ = writeln!(out, r#"<g clip-path="url(#clip{index})">"#);
+    if let (Some(first), Some(last)) = (e.rows.first(), e.rows.last()) {
+        arm(out, &view, e, &first.q, "#1f77b4");
+        arm(out, &view, e, &last.q, "#d62728");
+    }
+    for o in &s.obstacles {
+        obstacle(out, &view, o);
+    }
+    let (tx, ty) = view.p(&s.target);
+    let _ = writeln!(
+        out,
+        r##"<circle cx="{}" cy="{}" r="{}" fill="#2ca02c" fill-opacity="0.15" stroke="#2ca02c"/>"##,
+        r(tx),
+        r(ty),
+        r(0.02 * view.scale)
+    );
+    polyline(
+        out,
+        &view,
+        &e.initial_plan,
+        r##"stroke="#1f77b4" stroke-width="1.5" stroke-dasharray="5,4""##,
+    );
+    let path: Vec<Point2<f64>> = e.rows.iter().map(|r| r.x).collect();
+    polyline(
+        out,
+        &view,
+        &path,
+        r##"stroke="#d62728" stroke-width="1.5""##,
+    );
+    let _ = writeln!(out, "</g>");
+}
+
+/// The SVG text of the figure for `runs`, with an optional title line.
+pub fn figure(runs: &[&Episode], title: Option<&str>) -> String {
+    let cols = COLUMNS.min(runs.len()).max(1);
+    let rows = runs.len().div_ceil(cols).max(1);
+    let head = 28.0;
+    let legend = 24.0;
+    let width = GAP + cols as f64 * (PANEL + GAP);
+    let height = head + rows as f64 * (PANEL + TITLE + GAP) + legend;
+    let mut out = String::new();
+    let _ = writeln!(
+        out,
+        r#"<svg xmlns="http://www.w3.org/2000/svg" width="{}" height="{}" viewBox="0 0 {} {}">"#,
+        r(width),
+        r(height),
+        r(width),
+        r(height)
+    );
+    let _ = writeln!(out, r#"<rect width="100%" height="100%" fill="white"/>"#);
+    let _ = writeln!(
+        out,
+        r#"<text x="{GAP}" y="19" font-size="15" font-family="sans-serif">{}</text>"#,
+        title.unwrap_or("End-effector paths")
+    );
+    for (k, e) in runs.iter().enumerate() {
+        let ox = GAP + (k % cols) as f64 * (PANEL + GAP);
+        let oy = head + (k / cols) as f64 * (PANEL + TITLE + GAP);
+        panel(&mut out, e, k, ox, oy);
+    }
+    let y = height - 8.0;
+    let _ = writeln!(
+        out,
+        r##"<text x="{GAP}" y="{}" font-size="12" font-family="sans-serif"><tspan fill="#1f77b4">- - plan at start of motion, arm at start</tspan>   <tspan fill="#d62728">— executed path, arm at end</tspan>   <tspan fill="#2ca02c">○ target</tspan>   <tspan fill="#555">● obstacle</tspan></text>"##,
+        r(y)
+    );
+    out.push_str("</svg>\n");
+    out
+}

@@ -1,0 +1,521 @@
+//! The physics engine adapter: the single door to Rapier.
+//!
+//! No other module of the crate imports `rapier2d`. Everything here takes and returns
+//! nalgebra types; Rapier's own math types (glam `DVec2`, `Pose`) are converted at this
+//! boundary and never leak out.
+//!
+//! # How the arm is built
+//!
+//! * A fixed root body sits at [`Robot::base`](crate::model::arm::Robot::base). Each link is a
+//!   dynamic body whose frame has its origin at the link's joint and its +x axis along
+//!   the link. Two revolute **multibody** (reduced-coordinate) joints connect
+//!   root → link 1 (anchor at the root's origin) and link 1 → link 2 (anchor at
+//!   `(l1, 0)` in link 1's frame, at the link-2 frame's origin).
+//! * Each link carries a capsule collider of the link's radius from its joint to the
+//!   next joint (or tip), along local +x. Colliders have density 0; the link's mass,
+//!   centre of mass `(com, 0)` and inertia about the centre of mass are set explicitly
+//!   with `MassProperties::new` through `additional_mass_properties`.
+//! * Rapier's default multibody joint damping (0.1 per revolute DoF) is zeroed, so the
+//!   engine integrates the undamped model of [`crate::model::arm`].
+//! * Contacts between the arm's own links are off (per joint and for the multibody);
+//!   adjacent capsules overlap at the elbow.
+//! * Obstacles are fixed colliders with no parent body, with the world pose and shape
+//!   of [`Obstacle::parry_shape`](crate::geometry::obstacle::Obstacle::parry_shape).
+//! * The link bodies can never sleep and CCD is off (globally, `max_ccd_substeps = 0`).
+//!
+//! # How torques enter
+//!
+//! Rapier has no generalized-force input for multibodies: a torque on a link body
+//! enters the joint space as `Jᵢᵀ·[force; torque]`. A joint torque `τ_j` acts as `+τ_j`
+//! on the child link and `−τ_j` on the parent, so link 1's body gets `τ1 − τ2` and link
+//! 2's body gets `τ2` (the root is fixed, so the reaction of `τ1` is lost into it).
+//! User torques persist in Rapier between steps, so they are reset and re-applied at
+//! every [`Engine::step`].
+//!
+//! # Integration
+//!
+//! One call to [`Engine::step`] is one control sample `dt` and runs exactly one
+//! `PhysicsPipeline::step` with **one** solver substep (`num_solver_iterations = 1`).
+//! Each substep is symplectic (semi-implicit) Euler in joint space: `q̇⁺ = q̇ + dt·q̈`,
+//! then `q⁺ = q + dt·q̇⁺`, with Rapier's linearly implicit Coriolis term (and its
+//! energy guard). From rest (`q̇ = 0`) the step's `q̈` is exactly `M⁻¹(Γ − g)`;
+//! trajectories converge to the exact solution at first order in `dt`.
+//!
+//! Measured (tests/engine_dynamics.rs), unlike what the shared Rapier notes say: in free
+//! motion the energy is *not* monotone. It oscillates by O(`dt`) (up to 1.2e-3 relative
+//! above its start value at `dt` = 1 ms, half that at 0.5 ms) before the implicit
+//! Coriolis term's dissipation takes over (−2.3 % after 10 s at 1 ms); there is no net
+//! gain.
+//!
+//! # Contact detection
+//!
+//! Rapier's narrow phase runs at the start of each pipeline step, on the poses the arm
+//! has *before* that step's integration, and keeps contact manifolds for every
+//! arm-collider/obstacle-collider pair whose bounding boxes (inflated by the prediction
+//! distance) overlap. Manifold points can be predictive (`dist > 0`, not yet touching);
+//! [`Engine::in_contact`] only counts points with `dist <= 0`, i.e. touching or
+//! penetrating. Contact recycling is turned off so that `dist` is always freshly
+//! computed rather than reused from an earlier step. Contacts with obstacles are also
+//! solved by Rapier (the arm is pushed back), as in any Rapier scene.
+
+use nalgebra::{Matrix2, Point2, Vector2};
+use rapier2d::prelude::*;
+
+use crate::geometry::obstacle::Obstacle;
+use crate::model::arm::Robot;
+
+/// Why an [`Engine`] could not be built.
+#[derive(Clone, Debug, PartialEq)]
+pub enum EngineError {
+    /// The control sample `dt` is not a finite positive number (s).
+    InvalidTimeStep(f64),
+    /// A scalar input (the named one) is not finite.
+    NonFinite(&'static str),
+    /// Link `index` has a non-finite or non-physical parameter (the named one): length,
+    /// mass and inertia must be positive, the radius non-negative.
+    InvalidLink {
+        /// Index of the link (0 or 1).
+        index: usize,
+        /// Name of the offending parameter.
+        parameter: &'static str,
+    },
+    /// Obstacle `index` has no parry shape (e.g. a polygon that is not strictly convex
+    /// and counter-clockwise, which parry cannot build).
+    InvalidObstacle {
+        /// Index of the obstacle in the slice given to [`Engine::new`].
+        index: usize,
+    },
+    /// Rapier refused to build the arm (the named step failed).
+    Build(&'static str),
+}
+
+impl std::fmt::Display for EngineError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            EngineError::InvalidTimeStep(dt) => {
+                write!(f, "time step must be finite and positive, got {dt} s")
+            }
+            EngineError::NonFinite(what) => write!(f, "{what} must be finite"),
+            EngineError::InvalidLink { index, parameter } => {
+                write!(f, "link {index} has an invalid {parameter}")
+            }
+            EngineError::InvalidObstacle { index } => {
+                write!(f, "obstacle {index} cannot be turned into a parry shape")
+            }
+            EngineError::Build(step) => write!(f, "Rapier could not build the arm: {step}"),
+        }
+    }
+}
+
+impl std::error::Error for EngineError {}
+
+/// The two-link arm and its obstacles, simulated by Rapier (f64, reduced coordinates).
+///
+/// See the [module documentation](self) for how the arm is built, how torques enter,
+/// how it is integrated and how contact is detected.
+pub struct Engine {
+    gravity: Vector,
+    params: IntegrationParameters,
+    pipeline: PhysicsPipeline,
+    islands: IslandManager,
+    broad_phase: BroadPhaseBvh,
+    narrow_phase: NarrowPhase,
+    bodies: RigidBodySet,
+    colliders: ColliderSet,
+    impulse_joints: ImpulseJointSet,
+    multibody_joints: MultibodyJointSet,
+    soft_bodies: SoftBodySet,
+    ccd_solver: CCDSolver,
+    /// The link bodies, from the base outwards.
+    links: [RigidBodyHandle; 2],
+    /// The multibody joints: root → link 1, link 1 → link 2.
+    joints: [MultibodyJointHandle; 2],
+    /// The link capsules, from the base outwards.
+    link_colliders: [ColliderHandle; 2],
+    /// The obstacles' fixed colliders, in the order given to [`Engine::new`].
+    obstacle_colliders: Vec<ColliderHandle>,
+    /// Joint accelerations of the last step, rad/s².
+    last_acceleration: Vector2<f64>,
+}
+
+/// nalgebra point → Rapier vector.
+fn to_vec(p: &Point2<f64>) -> Vector {
+    Vector::new(p.x, p.y)
+}
+
+/// Checks that link `index` of `robot` is physical.
+fn check_link(robot: &Robot, index: usize) -> Result<(), EngineError> {
+    let link = &robot.links[index];
+    let bad = |parameter| Err(EngineError::InvalidLink { index, parameter });
+    if !(link.length.is_finite() && link.length > 0.0) {
+        return bad("length");
+    }
+    if !link.com.is_finite() {
+        return bad("centre of mass");
+    }
+    if !(link.mass.is_finite() && link.mass > 0.0) {
+        return bad("mass");
+    }
+    if !(link.inertia.is_finite() && link.inertia > 0.0) {
+        return bad("inertia");
+    }
+    if !(link.radius.is_finite() && link.radius >= 0.0) {
+        return bad("radius");
+    }
+    Ok(())
+}
+
+impl Engine {
+    /// Build the arm (fixed base at `robot.base`, two revolute multibody joints, link
+    /// capsules of `robot.links[i].radius` from joint to next joint along the link's
+    /// local +x, colliders with density 0 and mass properties set explicitly with
+    /// `MassProperties::new(local_com = (com, 0), mass, inertia about com)` via
+    /// `additional_mass_properties`), default joint damping zeroed, contacts between
+    /// the arm's own links off, obstacles as fixed colliders (no parent body) with the
+    /// pose/shape from [`Obstacle::parry_shape`]. Gravity `gravity` (m/s², along −y).
+    /// `dt` (s) is one control sample, integrated with one substep per step. The arm
+    /// starts at joint angles `q0` (rad) with zero velocity.
+    ///
+    /// Errors: a non-positive or non-finite `dt`, non-finite `q0`/`gravity`/base, a
+    /// link with a non-physical parameter, or an obstacle parry cannot build.
+    pub fn new(
+        robot: &Robot,
+        obstacles: &[Obstacle],
+        q0: Vector2<f64>,
+        dt: f64,
+        gravity: f64,
+    ) -> Result<Engine, EngineError> {
+        if !(dt.is_finite() && dt > 0.0) {
+            return Err(EngineError::InvalidTimeStep(dt));
+        }
+        if !gravity.is_finite() {
+            return Err(EngineError::NonFinite("gravity"));
+        }
+        if !(q0[0].is_finite() && q0[1].is_finite()) {
+            return Err(EngineError::NonFinite("initial joint angles"));
+        }
+        if !(robot.base.x.is_finite() && robot.base.y.is_finite()) {
+            return Err(EngineError::NonFinite("base position"));
+        }
+        check_link(robot, 0)?;
+        check_link(robot, 1)?;
+        // Build every obstacle shape first so a bad one fails before any Rapier work.
+        let shapes = obstacles
+            .iter()
+            .enumerate()
+            .map(|(index, o)| {
+                o.parry_shape()
+                    .ok_or(EngineError::InvalidObstacle { index })
+            })
+            .collect::<Result<Vec<_>, _>>()?;
+
+        let mut bodies = RigidBodySet::new();
+        let mut colliders = ColliderSet::new();
+        let mut multibody_joints = MultibodyJointSet::new();
+
+        let base = bodies.insert(RigidBodyBuilder::fixed().translation(to_vec(&robot.base)));
+
+        // Initial body poses consistent with q0 (the multibody overrides them anyway).
+        let elbow = robot.elbow(&q0);
+        let initial_poses = [
+            Pose::new(to_vec(&robot.base), robot.link_angle(0, &q0)),
+            Pose::new(to_vec(&elbow), robot.link_angle(1, &q0)),
+        ];
+        let mut links = [RigidBodyHandle::invalid(); 2];
+        let mut link_colliders = [ColliderHandle::invalid(); 2];
+        for (i, link) in robot.links.iter().enumerate() {
+            let mprops = MassProperties::new(Vector::new(link.com, 0.0), link.mass, link.inertia);
+            let body = RigidBodyBuilder::dynamic()
+                .pose(initial_poses[i])
+                .additional_mass_properties(mprops)
+                .can_sleep(false)
+                .ccd_enabled(false)
+                .build();
+            links[i] = bodies.insert(body);
+            let capsule = ColliderBuilder::capsule_from_endpoints(
+                Vector::ZERO,
+                Vector::new(link.length, 0.0),
+                link.radius,
+            )
+            .density(0.0)
+            .build();
+            link_colliders[i] = colliders.insert_with_parent(capsule, links[i], &mut bodies);
+        }
+
+        let joint1 = RevoluteJointBuilder::new()
+            .local_anchor1(Vector::ZERO)
+            .local_anchor2(Vector::ZERO)
+            .contacts_enabled(false);
+        let joint2 = RevoluteJointBuilder::new()
+            .local_anchor1(Vector::new(robot.links[0].length, 0.0))
+            .local_anchor2(Vector::ZERO)
+            .contacts_enabled(false);
+        let j1 = multibody_joints
+            .insert(base, links[0], joint1, true)
+            .ok_or(EngineError::Build("inserting the shoulder joint"))?;
+        let j2 = multibody_joints
+            .insert(links[0], links[1], joint2, true)
+            .ok_or(EngineError::Build("inserting the elbow joint"))?;
+
+        let mut obstacle_colliders = Vec::with_capacity(shapes.len());
+        for (pose, shape) in shapes {
+            let collider = ColliderBuilder::new(shape).position(pose).build();
+            obstacle_colliders.push(colliders.insert(collider));
+        }
+
+        // Mass properties are otherwise only computed inside the first step; the
+        // multibody's forward kinematics below needs each link's local centre of mass.
+        for &h in &links {
+            if let Some(rb) = bodies.get_mut(h) {
+                rb.recompute_mass_properties_from_colliders(&colliders);
+            }
+        }
+
+        let params = IntegrationParameters {
+            dt,
+            // One substep per step (the substep count is `num_solver_iterations` in 0.36).
+            num_solver_iterations: 1,
+            // Zero disables all CCD, including the automatic CCD of fast bodies.
+            max_ccd_substeps: 0,
+            // Never reuse stale contact points: `in_contact` reads their `dist`.
+            contact_recycling: false,
+            ..IntegrationParameters::default()
+        };
+
+        let mut engine = Engine {
+            gravity: Vector::new(0.0, -gravity),
+            params,
+            pipeline: PhysicsPipeline::new(),
+            islands: IslandManager::new(),
+            broad_phase: BroadPhaseBvh::new(),
+            narrow_phase: NarrowPhase::new(),
+            bodies,
+            colliders,
+            impulse_joints: ImpulseJointSet::new(),
+            multibody_joints,
+            soft_bodies: SoftBodySet::new(),
+            ccd_solver: CCDSolver::new(),
+            links,
+            joints: [j1, j2],
+            link_colliders,
+            obstacle_colliders,
+            last_acceleration: Vector2::zeros(),
+        };
+
+        {
+            let (mb, _) = engine
+                .multibody_joints
+                .get_mut(j1)
+                .ok_or(EngineError::Build("finding the arm's multibody"))?;
+            // Collapse the root (it starts as a free joint) so the DoFs are the two
+            // revolute angles only, then drop the default joint damping.
+            mb.forward_kinematics(&engine.bodies, true);
+            mb.set_self_contacts_enabled(false);
+            mb.damping_mut().fill(0.0);
+        }
+        if engine.dof_layout().is_none() {
+            return Err(EngineError::Build("the arm is not a two-DoF chain"));
+        }
+        engine.set_state(&q0, &Vector2::zeros());
+        Ok(engine)
+    }
+
+    /// Apply joint torques `tau` (N·m) over one step of `dt` and advance.
+    ///
+    /// The torques are held constant over the step (link 1's body gets `τ1 − τ2`, link
+    /// 2's body `τ2`); one `PhysicsPipeline::step` with one substep is run.
+    pub fn step(&mut self, tau: &Vector2<f64>) {
+        let qd_before = self.qd();
+        let body_torques = [tau[0] - tau[1], tau[1]];
+        for (h, t) in self.links.iter().zip(body_torques) {
+            if let Some(rb) = self.bodies.get_mut(*h) {
+                rb.reset_torques(false);
+                rb.add_torque(t, false);
+            }
+        }
+        self.pipeline_step();
+        self.last_acceleration = (self.qd() - qd_before) / self.params.dt;
+    }
+
+    /// One `PhysicsPipeline::step` with the current parameters.
+    fn pipeline_step(&mut self) {
+        self.pipeline.step(
+            self.gravity,
+            &self.params,
+            &mut self.islands,
+            &mut self.broad_phase,
+            &mut self.narrow_phase,
+            &mut self.bodies,
+            &mut self.colliders,
+            &mut self.impulse_joints,
+            &mut self.multibody_joints,
+            &mut self.soft_bodies,
+            &mut self.ccd_solver,
+            &(),
+            &(),
+        );
+    }
+
+    /// Internal link ids and generalized-coordinate (assembly) indices of the two
+    /// joints' child links, `None` unless the multibody is the expected two-DoF chain.
+    fn dof_layout(&self) -> Option<([usize; 2], [usize; 2])> {
+        let mut ids = [0; 2];
+        let mut aids = [0; 2];
+        for j in 0..2 {
+            let (mb, id) = self.multibody_joints.get(self.joints[j])?;
+            let aid = mb.link(id)?.assembly_id();
+            if mb.ndofs() != 2 || aid >= 2 {
+                return None;
+            }
+            ids[j] = id;
+            aids[j] = aid;
+        }
+        (aids[0] != aids[1]).then_some((ids, aids))
+    }
+
+    /// Joint angle and velocity of joint `j`, read from the multibody: the angular
+    /// entry of `link.joint().coords()` (relative, not wrapped) and the link's entry of
+    /// the generalized velocity. NaN if the link cannot be found.
+    fn joint_state(&self, j: usize) -> (f64, f64) {
+        self.multibody_joints
+            .get(self.joints[j])
+            .and_then(|(mb, id)| {
+                let link = mb.link(id)?;
+                let qd = mb.generalized_velocity().get(link.assembly_id()).copied()?;
+                Some((link.joint().coords().z, qd))
+            })
+            .unwrap_or((f64::NAN, f64::NAN))
+    }
+
+    /// Joint angles (rad): the angular entry of `link.joint().coords()`, relative to the
+    /// parent link, not wrapped.
+    pub fn q(&self) -> Vector2<f64> {
+        Vector2::new(self.joint_state(0).0, self.joint_state(1).0)
+    }
+
+    /// Joint velocities (rad/s).
+    pub fn qd(&self) -> Vector2<f64> {
+        Vector2::new(self.joint_state(0).1, self.joint_state(1).1)
+    }
+
+    /// Set the joint state (angles `q` in rad, velocities `qd` in rad/s) and update the
+    /// link poses, body velocities and collider poses (the latter through a zero-length
+    /// pipeline step, which also refreshes the narrow phase, so [`Engine::in_contact`]
+    /// describes the new state). E.g. for tests.
+    pub fn set_state(&mut self, q: &Vector2<f64>, qd: &Vector2<f64>) {
+        let q_now = self.q();
+        let Some((ids, aids)) = self.dof_layout() else {
+            return;
+        };
+        let Some((mb, _)) = self.multibody_joints.get_mut(self.joints[0]) else {
+            return;
+        };
+        let mut disp = [0.0; 2];
+        for j in 0..2 {
+            disp[aids[j]] = q[j] - q_now[j];
+        }
+        mb.apply_displacements(&disp);
+        {
+            let mut v = mb.generalized_velocity_mut();
+            for j in 0..2 {
+                v[aids[j]] = qd[j];
+            }
+        }
+        mb.forward_kinematics(&self.bodies, false);
+        mb.update_rigid_bodies(&mut self.bodies, true);
+        // Body velocities from the centre-of-mass Jacobians (Rapier would otherwise only
+        // refresh them at the start of the next solve).
+        let mb = &*mb;
+        for (j, h) in self.links.iter().enumerate() {
+            let jac = mb.body_jacobian(ids[j]);
+            let mut vel = [0.0; 3];
+            for (row, out) in vel.iter_mut().enumerate() {
+                *out = jac[(row, aids[0])] * qd[0] + jac[(row, aids[1])] * qd[1];
+            }
+            if let Some(rb) = self.bodies.get_mut(*h) {
+                rb.set_linvel(Vector::new(vel[0], vel[1]), false);
+                rb.set_angvel(vel[2], false);
+            }
+        }
+        // A zero-length step applies the user changes (collider poses) and updates
+        // collision detection without advancing time.
+        let dt = self.params.dt;
+        self.params.dt = 0.0;
+        self.pipeline_step();
+        self.params.dt = dt;
+        self.last_acceleration = Vector2::zeros();
+    }
+
+    /// `true` if Rapier's narrow phase holds, for some arm-collider/obstacle-collider
+    /// pair, a contact point with `dist <= 0` (touching or penetrating), not merely a
+    /// predicted point with `dist > 0`.
+    ///
+    /// The narrow phase is updated at the start of each pipeline step, so after
+    /// [`Engine::step`] this describes the poses the arm had *before* that step's
+    /// integration (one step of lag); after [`Engine::set_state`] it describes the new
+    /// state.
+    pub fn in_contact(&self) -> bool {
+        self.link_colliders.iter().any(|&a| {
+            self.obstacle_colliders.iter().any(|&b| {
+                self.narrow_phase.contact_pair(a, b).is_some_and(|pair| {
+                    pair.manifolds()
+                        .iter()
+                        .any(|m| m.points.iter().any(|p| p.dist <= 0.0))
+                })
+            })
+        })
+    }
+
+    /// Rapier's own joint-space mass matrix `M(q)` (kg·m²) at the current state.
+    ///
+    /// Read from the multibody: `dof_inverse_inertia` re-runs its forward kinematics and
+    /// assembles its mass matrix with `dt = 0` (no damping term; the armature is zero),
+    /// after which `inv_augmented_mass()` is the LU factorization `P·M = L·U`, and `M`
+    /// is rebuilt from the factors. The next step reassembles its own matrices, so this
+    /// does not perturb the simulation. NaN if the multibody cannot be found.
+    pub fn mass_matrix(&mut self) -> Matrix2<f64> {
+        let nan = Matrix2::from_element(f64::NAN);
+        let Some((_, aids)) = self.dof_layout() else {
+            return nan;
+        };
+        let Some((mb, _)) = self.multibody_joints.get_mut(self.joints[0]) else {
+            return nan;
+        };
+        let _ = mb.dof_inverse_inertia(&self.bodies);
+        let lu = mb.inv_augmented_mass();
+        let mut m = lu.l() * lu.u();
+        lu.p().inv_permute_rows(&mut m);
+        if m.nrows() != 2 || m.ncols() != 2 {
+            return nan;
+        }
+        // The factorized matrix is in assembly order; map it to joint order.
+        Matrix2::from_fn(|r, c| m[(aids[r], aids[c])])
+    }
+
+    /// Joint accelerations of the last step, `(q̇_after − q̇_before)/dt`, in rad/s².
+    /// Zero before the first step and after [`Engine::set_state`].
+    pub fn last_acceleration(&self) -> Vector2<f64> {
+        self.last_acceleration
+    }
+
+    /// World poses of the two link frames as `(origin, angle)`, read from the link
+    /// bodies: origin at the link's joint (m), angle of the link axis from +x (rad, in
+    /// `(−π, π]`, i.e. wrapped). For comparing with the analytic forward kinematics.
+    pub fn link_frames(&self) -> [(Point2<f64>, f64); 2] {
+        self.links.map(|h| match self.bodies.get(h) {
+            Some(rb) => {
+                let pose = rb.position();
+                (
+                    Point2::new(pose.translation.x, pose.translation.y),
+                    pose.rotation.angle(),
+                )
+            }
+            None => (Point2::new(f64::NAN, f64::NAN), f64::NAN),
+        })
+    }
+
+    /// Control sample `dt`, in s.
+    pub fn dt(&self) -> f64 {
+        self.params.dt
+    }
+}

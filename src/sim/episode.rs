@@ -1,0 +1,526 @@
+//! One closed-loop run of a scenario: planner, controller and engine, sample by sample.
+//!
+//! Set-up builds the task (and detects a blocked target), the planner and the
+//! controller, and runs the learning iterations allowed before motion. Then, for each
+//! control sample `j = 0..N` (and the hold samples after `T`, see below), it measures
+//! the engine state (with the scenario's sensor noise, [`crate::sim::stress`]), asks the
+//! controller for the torque, records a [`Row`] of the *true* state, and steps the
+//! engine once (`dt = h`) with that torque plus the scenario's torque disturbance.
+//!
+//! **Hold.** A scenario may ask the controller to keep holding the goal for `hold_s`
+//! after `T` (the safety filter still on) before the outcome is judged; the default, 0,
+//! judges it at `T`. An arm that is at its goal when a motion ends holds it by feedback
+//! alone, and so does any arm once less than `2T` of the run is left. Otherwise an arm
+//! that is not at its goal (held back by the filter, off its plan, or slowed by model
+//! error) gets a new point-to-point motion, to the goal, at rest `T` after it starts,
+//! with the same cost and learning (a new task with trajectory redundancy,
+//! eqs. 21–31):
+//!
+//! - while it is planned, the arm holds still where the motion ended
+//!   ([`Controller::hold`]), and the new plan learns at
+//!   [`REPLAN_ITERATIONS_PER_SAMPLE`] iterations per sample (under a fifth of a 1 ms
+//!   sample), its start moved to each new measured state ([`Planner::restart_from`]:
+//!   the learned null-space input does not depend on the start, eq. 23);
+//! - it starts once its plan has converged, after [`REPLAN_ITERATIONS_MAX`] iterations,
+//!   or when only `2T` of the run is left, whichever comes first;
+//! - when it ends the same rule applies again, so a long hold gives an arm several
+//!   tries and always leaves at least `T` to settle.
+//!
+//! Pure feedback would drag such an arm along the barrier towards the goal through the
+//! obstacle; a new plan learns a way around it.
+//!
+//! **Stopped.** When the arm ends at rest short of its goal and the safety filter was
+//! still changing the command in the last 100 ms, the outcome is [`Outcome::Stopped`]:
+//! the learned command kept asking for motion into an obstacle and the filter held the
+//! arm instead. (An arm that the filter let go of and that is still on its way is
+//! `missed`.)
+//!
+//! **Blocked target.** When the arm at the target would clear some obstacle by less
+//! than the margin, the target cannot be reached without touching or grazing it. The run
+//! then reports [`Outcome::Blocked`] and plans instead to come to rest at the last point
+//! of the straight start–target line, walked from the start, where the arm still clears
+//! the blocking obstacles by twice the margin (the paper's Fig. 1f).
+
+use crate::control::controller::{Controller, REPLAN_ITERATIONS_MAX, REPLAN_ITERATIONS_PER_SAMPLE};
+use crate::geometry::clearance::ArmClearance;
+use crate::model::arm::{ElbowBranch, Robot};
+use crate::model::lifted::LiftedModel;
+use crate::plan::cost::ObstacleCost;
+use crate::plan::planner::Planner;
+use crate::scenario::Scenario;
+use crate::sim::engine::{Engine, EngineError};
+use crate::sim::stress::Stress;
+use nalgebra::{Point2, Vector2};
+use std::fmt;
+
+/// How a run ended.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Outcome {
+    /// At the target within the position tolerance and at rest at `T`.
+    Reached,
+    /// The target lies in an obstacle (with the arm's radius and the margin); the arm
+    /// stopped short of it.
+    Blocked,
+    /// The safety filter held the arm: the arm ended at rest (within the speed
+    /// tolerance) short of its goal, with the filter still changing the learned command
+    /// in the last 100 ms (the command kept asking for motion into an obstacle).
+    Stopped,
+    /// None of these: the final error or speed is above its tolerance.
+    Missed,
+}
+
+impl Outcome {
+    /// The word used in the console table and `summary.json`.
+    pub fn name(&self) -> &'static str {
+        match self {
+            Outcome::Reached => "reached",
+            Outcome::Blocked => "blocked",
+            Outcome::Stopped => "stopped",
+            Outcome::Missed => "missed",
+        }
+    }
+}
+
+/// One control sample of a run (one CSV row), SI units.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Row {
+    /// Time, in s.
+    pub t: f64,
+    /// Joint angles, in rad.
+    pub q: Vector2<f64>,
+    /// Joint velocities, in rad/s.
+    pub qd: Vector2<f64>,
+    /// Torque applied over the step that starts here, in N·m.
+    pub tau: Vector2<f64>,
+    /// End-effector position, in m.
+    pub x: Point2<f64>,
+    /// End-effector velocity, in m/s.
+    pub v: Vector2<f64>,
+    /// Planned position in use, in m.
+    pub x_plan: Point2<f64>,
+    /// Planned velocity in use, in m/s.
+    pub v_plan: Vector2<f64>,
+    /// Task-space command `ν` given to operational space control (after the safety
+    /// filter), in m/s².
+    pub a_cmd: Vector2<f64>,
+    /// Exact minimum arm–obstacle distance of the engine state, in m (∞ without obstacles).
+    pub clearance: f64,
+    /// Rapier's narrow phase held an arm–obstacle contact point with distance ≤ 0.
+    pub contact: bool,
+    /// The safety filter changed the learned command at this sample.
+    pub filter_active: bool,
+    /// `‖ν − ν_cmd‖`, the safety filter's change of the command, in m/s².
+    pub filter_dnu: f64,
+}
+
+/// Why the safety filter stopped the arm short of its goal.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Stopped {
+    /// The obstacle of the tightest constraint at the filter's last intervention.
+    pub obstacle: usize,
+    /// Its link (0 from the base, 1 to the tip).
+    pub link: usize,
+    /// The arm's final clearance to any obstacle, in m.
+    pub final_clearance: f64,
+    /// Distance from the final position to the goal, in m.
+    pub goal_error: f64,
+}
+
+/// Why a target is blocked, and where the arm stops instead.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Blocked {
+    /// The obstacle that blocks the target.
+    pub obstacle: usize,
+    /// The arm's clearance to it at the target, in m.
+    pub clearance_at_target: f64,
+    /// Where the arm comes to rest instead, in m.
+    pub stop: Point2<f64>,
+}
+
+/// The result of one run.
+#[derive(Clone, Debug)]
+pub struct Episode {
+    /// The scenario that was run.
+    pub scenario: Scenario,
+    /// One row per control sample `j = 0..=N + hold samples`.
+    pub rows: Vec<Row>,
+    /// How the run ended.
+    pub outcome: Outcome,
+    /// Set when the target was blocked.
+    pub blocked: Option<Blocked>,
+    /// Set when the outcome is [`Outcome::Stopped`].
+    pub stopped: Option<Stopped>,
+    /// The point the run aimed to be at rest at, at `T`, in m.
+    pub goal: Point2<f64>,
+    /// Distance from the final position to the target, in m.
+    pub final_error: f64,
+    /// Distance from the final position to the goal (the stop point when blocked), in m.
+    pub goal_error: f64,
+    /// Final end-effector speed, in m/s.
+    pub final_speed: f64,
+    /// Smallest clearance over the run, in m.
+    pub min_clearance: f64,
+    /// Number of rows with an engine contact.
+    pub contact_steps: usize,
+    /// Number of rows where the safety filter changed the command.
+    pub filter_interventions: usize,
+    /// Largest change of the command by the safety filter, in m/s².
+    pub filter_peak_dnu: f64,
+    /// Rows where no command met every barrier constraint (the least-violating was
+    /// taken).
+    pub filter_infeasible: usize,
+    /// Largest |torque| of either joint over the run, in N·m.
+    pub peak_torque: f64,
+    /// Largest distance between the planned and the actual position, in m.
+    pub peak_tracking_error: f64,
+    /// Learning iterations before motion.
+    pub pre_iterations: usize,
+    /// Learning iterations in all.
+    pub iterations: usize,
+    /// The gradient step `α` used (eq. 25).
+    pub step_size: f64,
+    /// Smallest whole-arm clearance of the final plan, over its samples, in m.
+    pub plan_min_clearance: f64,
+    /// The plan as it stood when motion started: positions of samples `0..=N`, in m.
+    pub initial_plan: Vec<Point2<f64>>,
+    /// New motions the hold gave an arm that was short of its goal when a motion ended.
+    pub replans: usize,
+}
+
+/// A run that could not be set up.
+#[derive(Debug)]
+#[non_exhaustive]
+pub enum EpisodeError {
+    /// The engine could not be built.
+    Engine(EngineError),
+    /// The geometry or task is unusable (already caught by scenario validation).
+    Setup(String),
+}
+
+impl fmt::Display for EpisodeError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            EpisodeError::Engine(e) => write!(f, "engine: {e}"),
+            EpisodeError::Setup(s) => write!(f, "{s}"),
+        }
+    }
+}
+
+impl std::error::Error for EpisodeError {}
+
+/// Finds whether the target is blocked and, if so, where to stop instead.
+pub fn blocked_target(scenario: &Scenario, clearance: &ArmClearance) -> Option<Blocked> {
+    let robot = clearance.robot();
+    let branch = ElbowBranch::of(&scenario.start_q);
+    let start = scenario.start_position();
+    let q_at = |x: &Point2<f64>| robot.inverse_kinematics(x, branch, scenario.start_q[0]);
+    let qt = q_at(&scenario.target)?;
+    let mut blocking: Option<(usize, f64)> = None;
+    clearance.for_each_pair_within(&qt, scenario.margin, |p| {
+        if blocking.is_none_or(|(_, d)| p.distance < d) {
+            blocking = Some((p.obstacle, p.distance));
+        }
+    });
+    let (obstacle, clearance_at_target) = blocking?;
+    // Walk the straight line from the start in 0.5 mm steps; stop before the first point
+    // where the blocking obstacle comes within twice the margin.
+    let chord = scenario.target - start;
+    let steps = (chord.norm() / 5e-4).ceil().max(1.0) as usize;
+    let mut stop = start;
+    for k in 1..=steps {
+        let x = start + chord * (k as f64 / steps as f64);
+        let clear = q_at(&x).and_then(|q| {
+            [0, 1]
+                .iter()
+                .filter_map(|&i| clearance.pair(i, obstacle, &q, 2.0 * scenario.margin))
+                .map(|p| p.distance)
+                .reduce(f64::min)
+        });
+        if clear.is_some() {
+            break;
+        }
+        stop = x;
+    }
+    Some(Blocked {
+        obstacle,
+        clearance_at_target,
+        stop,
+    })
+}
+
+/// A planner for `task` from the measured joint state `(q, q̇)`, under the scenario's
+/// cost and the controller's model `estimate`.
+fn planner_from(
+    scenario: &Scenario,
+    estimate: &Robot,
+    clearance: ArmClearance,
+    (q, qd): (Vector2<f64>, Vector2<f64>),
+    task: &crate::model::task::Task,
+) -> Result<Planner, EpisodeError> {
+    let samples = task.samples();
+    let model = LiftedModel::new(scenario.dt, samples, 2);
+    let cost = ObstacleCost::new(
+        scenario.cost,
+        scenario.margin,
+        scenario.paper_sigma,
+        clearance,
+        &scenario.obstacles,
+        q,
+        samples,
+    );
+    let x = estimate.tip(&q);
+    let v = estimate.jacobian(&q) * qd;
+    let z0 = [x.x, x.y, v.x, v.y];
+    Planner::new(model, task, cost, z0, scenario.step_scale)
+        .map_err(|e| EpisodeError::Setup(e.to_string()))
+}
+
+/// Builds the controller of a scenario (planner set up, no iteration run yet), and the
+/// blocked-target decision it was built for.
+pub fn build_controller(
+    scenario: &Scenario,
+) -> Result<(Controller, Option<Blocked>, Point2<f64>), EpisodeError> {
+    let estimate = scenario.estimate();
+    let clearance = ArmClearance::new(&estimate, &scenario.obstacles)
+        .map_err(|e| EpisodeError::Setup(e.to_string()))?;
+    let blocked = blocked_target(scenario, &clearance);
+    let goal = blocked.as_ref().map_or(scenario.target, |b| b.stop);
+    let task = scenario
+        .task_to(&goal)
+        .map_err(|e| EpisodeError::Setup(e.to_string()))?;
+    let planner = planner_from(
+        scenario,
+        &estimate,
+        clearance,
+        (scenario.start_q, Vector2::zeros()),
+        &task,
+    )?;
+    let controller = Controller::new(planner, estimate, scenario.gravity, scenario.controller);
+    Ok((controller, blocked, goal))
+}
+
+/// The planner of a new motion in the hold (see the module doc): from the measured
+/// joint state to `goal`, at rest after `samples` samples, its start movable
+/// ([`Planner::restart_from`]); `None` when that is too short for a task with
+/// trajectory redundancy.
+pub fn new_motion_planner(
+    scenario: &Scenario,
+    state: (Vector2<f64>, Vector2<f64>),
+    goal: &Point2<f64>,
+    samples: usize,
+) -> Result<Option<Planner>, EpisodeError> {
+    let target = crate::model::task::Target {
+        sample: samples,
+        position: vec![goal.x, goal.y],
+        velocity: vec![0.0, 0.0],
+    };
+    let Ok(task) = crate::model::task::Task::new(samples, 2, vec![target]) else {
+        return Ok(None);
+    };
+    let estimate = scenario.estimate();
+    let clearance = ArmClearance::new(&estimate, &scenario.obstacles)
+        .map_err(|e| EpisodeError::Setup(e.to_string()))?;
+    planner_from(scenario, &estimate, clearance, state, &task).map(|p| Some(p.with_restart(&task)))
+}
+
+/// The engine of a scenario: its true arm at its start pose, its obstacles, `dt` and
+/// gravity.
+pub fn engine_for(scenario: &Scenario) -> Result<Engine, EpisodeError> {
+    Engine::new(
+        &scenario.robot,
+        &scenario.obstacles,
+        scenario.start_q,
+        scenario.dt,
+        scenario.gravity,
+    )
+    .map_err(EpisodeError::Engine)
+}
+
+/// Runs a scenario in the engine, end to end.
+pub fn run(scenario: &Scenario) -> Result<Episode, EpisodeError> {
+    let (mut controller, blocked, goal) = build_controller(scenario)?;
+    let truth: Robot = scenario.robot;
+    let geometry = ArmClearance::new(&truth, &scenario.obstacles)
+        .map_err(|e| EpisodeError::Setup(e.to_string()))?;
+    let mut engine = engine_for(scenario)?;
+
+    let pre_iterations = controller.prepare();
+    let initial_plan = (0..=scenario.samples)
+        .map(|j| controller.planner().state(j).0)
+        .collect();
+
+    let last = scenario.samples + scenario.hold_samples;
+    let mut stress = Stress::new(scenario.stress);
+    let mut rows = Vec::with_capacity(last + 1);
+    let mut last_pair = None;
+    let mut infeasible = 0;
+    let n = scenario.samples;
+    let mut offset = 0;
+    let mut replans = 0;
+    // A new motion being planned while the arm holds still: its planner (its start
+    // moved to each measured state; a fresh planner, so its iterations are the ones run
+    // for it) and the point held.
+    let mut pending: Option<(Planner, Point2<f64>)> = None;
+    let settings = &scenario.controller;
+    let replan_max = settings.pre_iterations_max.max(REPLAN_ITERATIONS_MAX);
+    for j in 0..=last {
+        let (q, qd) = (engine.q(), engine.qd());
+        let (qm, qdm) = stress.measure(&q, &qd);
+        let estimate = controller.estimate();
+        let (xm, vm) = (estimate.tip(&qm), estimate.jacobian(&qm) * qdm);
+        if pending.is_none() && j == offset + n && last - j >= 2 * n {
+            // A motion ends with at least 2T of the run left: an arm short of its goal
+            // holds still while a new motion to the goal is planned.
+            let off = (xm - goal).norm() > scenario.position_tolerance
+                || vm.norm() > scenario.speed_tolerance;
+            if off {
+                pending = new_motion_planner(scenario, (qm, qdm), &goal, n)?.map(|p| (p, xm));
+            }
+        }
+        let cmd = match pending.take() {
+            Some((mut planner, hold)) => {
+                planner.restart_from([xm.x, xm.y, vm.x, vm.y]);
+                planner.converge(REPLAN_ITERATIONS_PER_SAMPLE, settings.convergence);
+                // Start once converged, out of iterations, or when only 2T is left.
+                if planner.is_converged(settings.convergence)
+                    || planner.iterations() >= replan_max
+                    || last - j <= 2 * n
+                {
+                    controller.replan(planner);
+                    offset = j;
+                    replans += 1;
+                    controller.step(0, &qm, &qdm)
+                } else {
+                    let cmd = controller.hold(&hold, &qm, &qdm);
+                    pending = Some((planner, hold));
+                    cmd
+                }
+            }
+            None => controller.step(j - offset, &qm, &qdm),
+        };
+        let tau = stress.disturb(&cmd.torque);
+        if cmd.filter.active {
+            last_pair = cmd.filter.pair.or(last_pair);
+            infeasible += usize::from(cmd.filter.infeasible);
+        }
+        rows.push(Row {
+            t: j as f64 * scenario.dt,
+            q,
+            qd,
+            tau,
+            x: truth.tip(&q),
+            v: truth.jacobian(&q) * qd,
+            x_plan: cmd.planned_position,
+            v_plan: cmd.planned_velocity,
+            a_cmd: cmd.acceleration,
+            clearance: geometry.min_distance(&q),
+            contact: false,
+            filter_active: cmd.filter.active,
+            filter_dnu: cmd.filter.change,
+        });
+        // Rapier's narrow phase runs at the start of a step on the poses it starts from,
+        // so the contact state of row j is known after the step that leaves it. The step
+        // after the last row only serves that check.
+        engine.step(&tau);
+        rows[j].contact = engine.in_contact();
+    }
+    let mut episode = summarise(
+        scenario,
+        rows,
+        blocked,
+        goal,
+        &controller,
+        pre_iterations,
+        initial_plan,
+        last_pair,
+    );
+    episode.filter_infeasible = infeasible;
+    episode.replans = replans;
+    Ok(episode)
+}
+
+#[allow(clippy::too_many_arguments)]
+fn summarise(
+    scenario: &Scenario,
+    rows: Vec<Row>,
+    blocked: Option<Blocked>,
+    goal: Point2<f64>,
+    controller: &Controller,
+    pre_iterations: usize,
+    initial_plan: Vec<Point2<f64>>,
+    last_pair: Option<(usize, usize)>,
+) -> Episode {
+    let last = rows[rows.len() - 1];
+    let final_error = (last.x - scenario.target).norm();
+    let goal_error = (last.x - goal).norm();
+    let final_speed = last.v.norm();
+    let at_rest = final_speed <= scenario.speed_tolerance;
+    let filter_interventions = rows.iter().filter(|r| r.filter_active).count();
+    let reached = final_error <= scenario.position_tolerance && at_rest;
+    // Held: the filter changed the command within the last 100 ms of the run.
+    let recent = ((0.1 / scenario.dt).round() as usize).max(1);
+    let held = rows.iter().rev().take(recent).any(|r| r.filter_active);
+    let stopped = match last_pair {
+        Some((link, obstacle))
+            if blocked.is_none()
+                && !reached
+                && at_rest
+                && held
+                && goal_error > scenario.position_tolerance =>
+        {
+            Some(Stopped {
+                obstacle,
+                link,
+                final_clearance: last.clearance,
+                goal_error,
+            })
+        }
+        _ => None,
+    };
+    let outcome = if blocked.is_some() {
+        Outcome::Blocked
+    } else if reached {
+        Outcome::Reached
+    } else if stopped.is_some() {
+        Outcome::Stopped
+    } else {
+        Outcome::Missed
+    };
+    let planner = controller.planner();
+    let clearance = planner.cost().clearance();
+    // The last plan followed: the hold's new motion when there was one.
+    let plan_min_clearance = (0..=planner.model().samples())
+        .map(|j| planner.cost().planned_q(j))
+        .map(|q| clearance.min_distance(&q))
+        .fold(f64::INFINITY, f64::min);
+    Episode {
+        outcome,
+        final_error,
+        goal_error,
+        final_speed,
+        min_clearance: rows
+            .iter()
+            .map(|r| r.clearance)
+            .fold(f64::INFINITY, f64::min),
+        contact_steps: rows.iter().filter(|r| r.contact).count(),
+        filter_interventions,
+        filter_peak_dnu: rows.iter().map(|r| r.filter_dnu).fold(0.0, f64::max),
+        filter_infeasible: 0,
+        peak_torque: rows.iter().map(|r| r.tau.amax()).fold(0.0, f64::max),
+        peak_tracking_error: rows
+            .iter()
+            .map(|r| (r.x - r.x_plan).norm())
+            .fold(0.0, f64::max),
+        pre_iterations,
+        iterations: controller.iterations(),
+        step_size: planner.step_size(),
+        plan_min_clearance,
+        initial_plan,
+        replans: 0,
+        scenario: scenario.clone(),
+        rows,
+        blocked,
+        stopped,
+        goal,
+    }
+}
