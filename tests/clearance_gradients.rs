@@ -7,17 +7,8 @@ use trajred::geometry::obstacle::Obstacle;
 use trajred::model::arm::Robot;
 use trajred::plan::cost::{CostKind, ObstacleCost};
 
-struct Rng(u64);
-impl Rng {
-    fn uniform(&mut self, lo: f64, hi: f64) -> f64 {
-        self.0 = self.0.wrapping_add(0x9e37_79b9_7f4a_7c15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
-        z ^= z >> 31;
-        lo + (hi - lo) * ((z >> 11) as f64 / (1u64 << 53) as f64)
-    }
-}
+mod common;
+use common::Rng;
 
 /// One obstacle of each kind, placed near the arm's workspace around `c`.
 fn shapes(c: Point2<f64>, rng: &mut Rng) -> Vec<Obstacle> {
@@ -51,7 +42,7 @@ fn shapes(c: Point2<f64>, rng: &mut Rng) -> Vec<Obstacle> {
 #[test]
 fn clearance_gradient_matches_central_differences_for_every_shape() {
     let robot = Robot::default();
-    let mut rng = Rng(7);
+    let mut rng = Rng::new(7);
     let mut checked = [0usize; 4];
     let mut worst: f64 = 0.0;
     while checked.iter().any(|&c| c < 25) {
@@ -117,7 +108,7 @@ fn whole_arm_cost_gradient_matches_central_differences() {
     let robot = Robot::default();
     let q0 = Vector2::new(std::f64::consts::FRAC_PI_4, std::f64::consts::FRAC_PI_2);
     let start = robot.tip(&q0);
-    let mut rng = Rng(11);
+    let mut rng = Rng::new(11);
     let mut checked = 0;
     for _ in 0..200 {
         let x = start + Vector2::new(rng.uniform(0.0, 0.25), rng.uniform(-0.08, 0.08));

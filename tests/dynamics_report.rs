@@ -14,16 +14,12 @@ use std::process::Command;
 use trajred::model::arm::Robot;
 use trajred::report::dynamics::{self, DynamicsSettings, Profile, State};
 use trajred::report::output;
-use trajred::scenario::{Scenario, BUILT_IN};
+
 use trajred::sim::engine::Engine;
 use trajred::sim::episode::Outcome;
 
-fn built_in() -> Vec<Scenario> {
-    BUILT_IN
-        .iter()
-        .map(|(n, t)| Scenario::from_toml(n, t).expect("built-in scenario parses"))
-        .collect()
-}
+mod common;
+use common::built_ins;
 
 #[test]
 fn analytic_terms_follow_from_the_lagrangian() {
@@ -247,7 +243,7 @@ fn model_mismatch_up_to_20_percent_never_touches() {
     // Measured with the default gains (20 rad/s): no contact anywhere; final errors
     // 1.6–2.3 mm at ±20 %, 0.6–0.9 mm at ±10 % (0.16–0.20 mm with the exact model);
     // fig1f stays blocked, ≤ 0.9 mm from its stop point.
-    let scenarios = built_in();
+    let scenarios = built_ins();
     let rows = dynamics::mismatch(&scenarios, &[0.8, 0.9, 1.1, 1.2]).expect("mismatch runs");
     assert_eq!(rows.len(), 7 * 4);
     for r in &rows {
@@ -312,7 +308,7 @@ fn report_is_deterministic_and_every_writer_renders_it() {
         mismatch_scales: vec![0.9],
         ..DynamicsSettings::default()
     };
-    let scenarios = vec![built_in().remove(0)];
+    let scenarios = vec![built_ins().remove(0)];
     let a = dynamics::report(&robot, &scenarios, &settings).expect("report");
     let b = dynamics::report(&robot, &scenarios, &settings).expect("report");
     let json = output::dynamics::json::report(&a);

@@ -4,7 +4,7 @@
 //! Reference values come from the closed-form model in `src/arm.rs` (eq. 1 of the
 //! paper: `M(q)`, `b(q, q̇)`, `g(q)`, forward dynamics, energy, forward kinematics) and,
 //! for trajectories, from a fine fourth-order Runge–Kutta integration of that model
-//! written in this file. Randomness comes from a seeded SplitMix64 defined below.
+//! written in this file. Randomness comes from the seeded SplitMix64 of `tests/common`.
 //!
 //! Run with `cargo test --release --test engine_dynamics -- --nocapture` to see the
 //! measured numbers.
@@ -15,24 +15,8 @@ use trajred::geometry::obstacle::Obstacle;
 use trajred::model::arm::Robot;
 use trajred::sim::engine::Engine;
 
-/// SplitMix64: a tiny seeded generator, so every run tests the same states.
-struct SplitMix64(u64);
-
-impl SplitMix64 {
-    fn next_u64(&mut self) -> u64 {
-        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-        z ^ (z >> 31)
-    }
-
-    /// Uniform in `[lo, hi)`.
-    fn uniform(&mut self, lo: f64, hi: f64) -> f64 {
-        let unit = (self.next_u64() >> 11) as f64 / (1u64 << 53) as f64;
-        lo + (hi - lo) * unit
-    }
-}
+mod common;
+use common::Rng;
 
 /// Wraps an angle difference to `(−π, π]`.
 fn wrap(a: f64) -> f64 {
@@ -52,7 +36,7 @@ fn engine_at(q: Vector2<f64>, dt: f64, g: f64, obstacles: &[Obstacle]) -> Engine
 fn engine_mass_matrix_matches_analytic() {
     // Reference: the closed-form M(q) of eq. 1 (Robot::mass_matrix).
     let robot = Robot::default();
-    let mut rng = SplitMix64(0x5EED_0001);
+    let mut rng = Rng::new(0x5EED_0001);
     let mut engine = engine_at(Vector2::zeros(), 1e-3, 9.81, &[]);
     let mut worst: f64 = 0.0;
     for _ in 0..100 {
@@ -91,7 +75,7 @@ fn engine_acceleration_from_rest_matches_analytic() {
     // With one substep from rest, Rapier's symplectic Euler step gives q̇⁺ = dt·q̈ with
     // the exact q̈ (the implicit Coriolis term vanishes at q̇ = 0).
     let robot = Robot::default();
-    let mut rng = SplitMix64(0x5EED_0002);
+    let mut rng = Rng::new(0x5EED_0002);
     let dt = 1e-3;
     for &g in &[9.81, 0.0] {
         let mut engine = engine_at(Vector2::zeros(), dt, g, &[]);
@@ -254,7 +238,7 @@ fn engine_free_motion_does_not_gain_energy() {
 fn engine_link_frames_match_forward_kinematics() {
     // Reference: Robot::link_segment (joint positions) and Robot::link_angle.
     let robot = Robot::default();
-    let mut rng = SplitMix64(0x5EED_0005);
+    let mut rng = Rng::new(0x5EED_0005);
     let mut engine = engine_at(Vector2::zeros(), 1e-3, 9.81, &[]);
     let mut worst_pos: f64 = 0.0;
     let mut worst_ang: f64 = 0.0;

@@ -7,21 +7,8 @@ use trajred::model::lifted::LiftedModel;
 use trajred::model::redundancy::Decomposition;
 use trajred::model::task::{Target, Task};
 
-/// splitmix64: a tiny seeded generator so the tests need no dependency.
-struct Rng(u64);
-impl Rng {
-    fn next(&mut self) -> f64 {
-        self.0 = self.0.wrapping_add(0x9e37_79b9_7f4a_7c15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
-        z ^= z >> 31;
-        (z >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
-    }
-    fn vec(&mut self, n: usize) -> Vec<f64> {
-        (0..n).map(|_| self.next()).collect()
-    }
-}
+mod common;
+use common::Rng;
 
 fn rel(a: &[f64], b: &[f64]) -> f64 {
     let d: f64 = a
@@ -61,7 +48,7 @@ fn tasks(n: usize, rng: &mut Rng) -> Vec<Task> {
 
 #[test]
 fn forward_and_adjoint_equal_dense_g_and_h() {
-    let mut rng = Rng(1);
+    let mut rng = Rng::new(1);
     for &(n, m) in &[(5usize, 1usize), (17, 2), (40, 2), (33, 3)] {
         let model = LiftedModel::new(0.013, n, m);
         let g = dense::lifted_g(&model);
@@ -83,7 +70,7 @@ fn forward_and_adjoint_equal_dense_g_and_h() {
 
 #[test]
 fn tracking_input_and_projector_equal_dense_definitions() {
-    let mut rng = Rng(2);
+    let mut rng = Rng::new(2);
     for &n in &[12usize, 25, 40] {
         let model = LiftedModel::new(0.015, n, 2);
         let g = dense::lifted_g(&model);
@@ -126,7 +113,7 @@ fn tracking_input_and_projector_equal_dense_definitions() {
 
 #[test]
 fn projector_is_symmetric_idempotent_and_annihilated_by_phi_g() {
-    let mut rng = Rng(3);
+    let mut rng = Rng::new(3);
     let n = 30;
     let model = LiftedModel::new(0.02, n, 2);
     let g = dense::lifted_g(&model);

@@ -12,9 +12,12 @@ use std::cell::Cell;
 use trajred::geometry::clearance::{ArmClearance, ArmPoints};
 use trajred::geometry::obstacle::Obstacle;
 use trajred::model::arm::{ElbowBranch, Robot};
-use trajred::report::bench::{built_in, paper_schedule};
+use trajred::report::bench::paper_schedule;
 use trajred::scenario::{Scenario, BUILT_IN};
 use trajred::sim::episode::build_controller;
+
+mod common;
+use common::{built_in, Rng};
 
 struct Counting;
 
@@ -99,7 +102,7 @@ fn the_counter_sees_an_allocation() {
 #[test]
 fn controller_step_allocates_nothing_after_set_up() {
     for (name, _) in BUILT_IN {
-        let default = built_in(name).unwrap();
+        let default = built_in(name);
         for scenario in [paper_schedule(&default), default] {
             let (ops, iterations, _) = run_steps(&scenario);
             assert_eq!(
@@ -117,7 +120,7 @@ fn controller_step_allocates_nothing_through_obstacles_of_every_shape() {
     // The least-norm path of fig1c runs through its ball; put a cuboid, a capsule and a
     // polygon there instead, so the exact query needs parry's GJK and, while a link
     // overlaps the obstacle, its EPA (whose working memory the clearance keeps).
-    let fig1c = paper_schedule(&built_in("fig1c").unwrap());
+    let fig1c = paper_schedule(&built_in("fig1c"));
     let Obstacle::Ball { center: c, .. } = fig1c.obstacles[0] else {
         panic!("fig1c has one ball");
     };
@@ -159,7 +162,7 @@ fn holding_still_while_a_new_motion_is_planned_allocates_nothing() {
     // What a long hold does between motions (`trajred::sim::episode`): each sample moves the
     // new plan's start to the measured state, runs its iterations, and commands the arm
     // to hold still.
-    let s = paper_schedule(&built_in("fig1c").unwrap());
+    let s = paper_schedule(&built_in("fig1c"));
     let (mut controller, _, goal) = build_controller(&s).unwrap();
     let task = s.task_to(&goal).unwrap();
     let mut planner = controller.planner().clone().with_restart(&task);
@@ -197,37 +200,24 @@ fn holding_still_while_a_new_motion_is_planned_allocates_nothing() {
     assert!(speed(&q, &qd) < 0.1 * first_speed, "{}", speed(&q, &qd));
 }
 
-/// splitmix64, seeded: uniform numbers in [−1, 1).
-struct Rng(u64);
-impl Rng {
-    fn next(&mut self) -> f64 {
-        self.0 = self.0.wrapping_add(0x9e37_79b9_7f4a_7c15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
-        z ^= z >> 31;
-        (z >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
-    }
-}
-
 #[test]
 fn overlapping_queries_allocate_nothing_once_built() {
     // Links laid at random through random cuboids, capsules and polygons: the EPA
     // working memory sized when the clearance was built is never outgrown.
-    let mut rng = Rng(42);
+    let mut rng = Rng::new(42);
     let robot = Robot::default();
     for round in 0..60 {
-        let c = Point2::new(rng.next(), rng.next());
-        let s = 0.05 + 0.1 * (rng.next() + 1.0);
+        let c = Point2::new(rng.signed(), rng.signed());
+        let s = 0.05 + 0.1 * (rng.signed() + 1.0);
         let obstacle = match round % 3 {
             0 => Obstacle::Cuboid {
                 center: c,
                 half_extents: Vector2::new(s, 0.3 * s + 0.01),
-                angle: 3.0 * rng.next(),
+                angle: 3.0 * rng.signed(),
             },
             1 => Obstacle::Capsule {
                 a: c,
-                b: c + s * Vector2::new(rng.next(), rng.next()),
+                b: c + s * Vector2::new(rng.signed(), rng.signed()),
                 radius: 0.2 * s,
             },
             _ => Obstacle::Polygon {
@@ -243,8 +233,8 @@ fn overlapping_queries_allocate_nothing_once_built() {
         let mut overlaps = 0;
         let ((), ops) = heap_operations(|| {
             for _ in 0..50 {
-                let a = c + 0.5 * s * Vector2::new(rng.next(), rng.next());
-                let d = Vector2::new(rng.next(), rng.next());
+                let a = c + 0.5 * s * Vector2::new(rng.signed(), rng.signed());
+                let d = Vector2::new(rng.signed(), rng.signed());
                 let arm = ArmPoints {
                     base: a - d,
                     elbow: a - d,

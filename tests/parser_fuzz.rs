@@ -7,27 +7,8 @@
 use toml::{Table, Value};
 use trajred::scenario::{Scenario, BUILT_IN};
 
-/// SplitMix64, seeded: the test's only source of randomness.
-struct Rng(u64);
-
-impl Rng {
-    fn next(&mut self) -> u64 {
-        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-        z ^ (z >> 31)
-    }
-    fn below(&mut self, n: usize) -> usize {
-        (self.next() % n as u64) as usize
-    }
-    fn unit(&mut self) -> f64 {
-        (self.next() >> 11) as f64 / (1u64 << 53) as f64
-    }
-    fn pick<'a, T>(&mut self, items: &'a [T]) -> &'a T {
-        &items[self.below(items.len())]
-    }
-}
+mod common;
+use common::Rng;
 
 /// Checks one answer of the parser.
 fn check(file: &str, text: &str) -> bool {
@@ -56,14 +37,14 @@ fn check(file: &str, text: &str) -> bool {
 
 #[test]
 fn random_bytes_never_panic() {
-    let mut rng = Rng(0x5eed_0001);
+    let mut rng = Rng::new(0x5eed_0001);
     let alphabet = b"[]{}=\"',.#\n \t0123456789-+eE_abcdefghijklmnopqrstuvwxyz";
     for case in 0..4000 {
         let len = rng.below(300);
         let bytes: Vec<u8> = (0..len)
             .map(|_| {
                 if rng.below(4) == 0 {
-                    rng.next() as u8
+                    rng.next_u64() as u8
                 } else {
                     *rng.pick(alphabet)
                 }
@@ -362,7 +343,7 @@ fn near_valid(rng: &mut Rng) -> Table {
 
 #[test]
 fn random_toml_documents_never_panic() {
-    let mut rng = Rng(0x5eed_0002);
+    let mut rng = Rng::new(0x5eed_0002);
     let mut accepted = 0;
     let n = 6000;
     for case in 0..n {
@@ -382,7 +363,7 @@ fn random_toml_documents_never_panic() {
 
 #[test]
 fn random_edits_of_the_built_in_files_never_panic() {
-    let mut rng = Rng(0x5eed_0003);
+    let mut rng = Rng::new(0x5eed_0003);
     let mut accepted = 0;
     for case in 0..3000 {
         let (_, text) = rng.pick(&BUILT_IN);

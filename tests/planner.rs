@@ -3,10 +3,13 @@
 use trajred::scenario::Scenario;
 use trajred::sim::episode::build_controller;
 
+mod common;
+use common::built_in;
+
 #[test]
 fn every_iterate_keeps_the_targets_and_the_cost_never_rises() {
     for name in ["fig1b", "fig1c", "fig1d", "fig1e"] {
-        let s = Scenario::built_in(name).unwrap().unwrap();
+        let s = built_in(name);
         let (controller, _, goal) = build_controller(&s).unwrap();
         let mut planner = controller.planner().clone();
         let n = s.samples;
@@ -44,7 +47,7 @@ fn every_iterate_keeps_the_targets_and_the_cost_never_rises() {
 
 #[test]
 fn the_step_size_follows_the_bound_of_eq_25() {
-    let s = Scenario::built_in("fig1c").unwrap().unwrap();
+    let s = built_in("fig1c");
     let (controller, _, _) = build_controller(&s).unwrap();
     let p = controller.planner();
     let l = p.null_space_gain_sq() * p.curvature_bound();
@@ -78,7 +81,7 @@ fn the_step_size_follows_the_bound_of_eq_25() {
 
 #[test]
 fn a_moved_start_keeps_the_learned_null_space_input_and_meets_the_target() {
-    let s = Scenario::built_in("fig1c").unwrap().unwrap();
+    let s = built_in("fig1c");
     let (controller, _, goal) = build_controller(&s).unwrap();
     let task = s.task_to(&goal).unwrap();
     let mut fixed = controller.planner().clone();

@@ -16,20 +16,8 @@ use trajred::model::arm::Robot;
 use trajred::scenario::{Scenario, BUILT_IN};
 use trajred::sim::episode::{self, Episode, Outcome};
 
-struct Rng(u64);
-
-impl Rng {
-    fn next(&mut self) -> u64 {
-        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-        z ^ (z >> 31)
-    }
-    fn uniform(&mut self, lo: f64, hi: f64) -> f64 {
-        lo + (hi - lo) * ((self.next() >> 11) as f64 / (1u64 << 53) as f64)
-    }
-}
+mod common;
+use common::Rng;
 
 fn half_plane(a: Vector2<f64>, b: f64) -> Constraint {
     Constraint {
@@ -63,9 +51,9 @@ fn dykstra(x0: &Vector2<f64>, cs: &[Constraint]) -> Vector2<f64> {
 
 #[test]
 fn the_small_qp_is_the_exact_least_change() {
-    let mut rng = Rng(11);
+    let mut rng = Rng::new(11);
     for case in 0..300 {
-        let m = 1 + (rng.next() % 4) as usize;
+        let m = 1 + (rng.next_u64() % 4) as usize;
         // Feasible by construction: every half-plane holds at z with some slack.
         let z = Vector2::new(rng.uniform(-5.0, 5.0), rng.uniform(-5.0, 5.0));
         let cs: Vec<Constraint> = (0..m)
@@ -157,20 +145,20 @@ fn the_barrier_sees_the_true_acceleration_of_the_clearance() {
     let robot = Robot::default();
     let settings = SafetySettings::default();
     let filter = SafetyFilter::new(settings, 2, 1e-3);
-    let mut rng = Rng(23);
+    let mut rng = Rng::new(23);
     let mut checked = 0;
     for case in 0..200 {
         let q = Vector2::new(rng.uniform(-1.0, 2.5), rng.uniform(0.4, 2.6));
         let qd = Vector2::new(rng.uniform(-1.5, 1.5), rng.uniform(-1.5, 1.5));
         let nu = Vector2::new(rng.uniform(-5.0, 5.0), rng.uniform(-5.0, 5.0));
-        let i = (rng.next() % 2) as usize;
+        let i = (rng.next_u64() % 2) as usize;
         let o = obstacle_near(
             &robot,
             &q,
             i,
             rng.uniform(0.3, 0.9),
             rng.uniform(0.005, 0.03),
-            rng.next(),
+            rng.next_u64(),
         );
         let kind = o.kind();
         let clearance = ArmClearance::new(&robot, &[o]).unwrap();

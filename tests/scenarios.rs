@@ -3,8 +3,11 @@
 use trajred::scenario::{Scenario, BUILT_IN};
 use trajred::sim::episode::{self, Episode, Outcome};
 
+mod common;
+use common::built_in;
+
 fn run(name: &str) -> Episode {
-    let s = Scenario::built_in(name).expect("built in").expect("valid");
+    let s = built_in(name);
     episode::run(&s).expect("runs")
 }
 

@@ -13,8 +13,11 @@ use trajred::report::sweep::{self, Counts, Overrides, SweepOutcome, SweepRun, Sw
 use trajred::scenario::Scenario;
 use trajred::sim::episode::{self, Outcome};
 
+mod common;
+use common::built_in;
+
 fn free() -> Scenario {
-    Scenario::built_in("free").unwrap().unwrap()
+    built_in("free")
 }
 
 fn reduced(hold: f64) -> SweepSettings {
