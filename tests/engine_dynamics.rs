@@ -13,7 +13,7 @@ use nalgebra::{Point2, Vector2};
 use std::f64::consts::{PI, TAU};
 use trajred::geometry::obstacle::Obstacle;
 use trajred::model::arm::Robot;
-use trajred::sim::engine::Engine;
+use trajred::sim::engine::{Engine, DEFAULT_SUBSTEPS, MAX_SUBSTEPS};
 
 /// SplitMix64: a tiny seeded generator, so every run tests the same states.
 struct SplitMix64(u64);
@@ -44,8 +44,24 @@ fn wrap(a: f64) -> f64 {
     }
 }
 
+/// An engine with one substep per step: Rapier's plain scheme at `dt`, whose identities
+/// (exact `q̈` from rest, first order in `dt`, the energy's O(dt) excursion) most tests
+/// here check.
 fn engine_at(q: Vector2<f64>, dt: f64, g: f64, obstacles: &[Obstacle]) -> Engine {
-    Engine::new(&Robot::default(), obstacles, q, dt, g).expect("engine builds")
+    engine_with(q, dt, g, obstacles, 1)
+}
+
+/// An engine with `substeps` substeps per control sample of `dt`.
+fn engine_with(
+    q: Vector2<f64>,
+    dt: f64,
+    g: f64,
+    obstacles: &[Obstacle],
+    substeps: usize,
+) -> Engine {
+    Engine::new(&Robot::default(), obstacles, q, dt, g)
+        .and_then(|e| e.with_substeps(substeps))
+        .expect("engine builds")
 }
 
 #[test]
@@ -188,6 +204,63 @@ fn engine_converges_to_rk4_at_first_order() {
     }
 }
 
+#[test]
+fn a_sample_of_k_substeps_is_k_plain_steps_of_dt_over_k() {
+    // Reference: the engine itself with one substep per step at dt/k, k steps per
+    // sample with the same held torque. Rapier re-assembles the multibody between
+    // substeps, so both integrate the same sequence; measured bit-identical (k = 1…32).
+    let q0 = Vector2::new(PI / 4.0, PI / 2.0);
+    let dt = 1e-3;
+    for k in [2, 7, DEFAULT_SUBSTEPS] {
+        let mut sampled = engine_with(q0, dt, 9.81, &[], k);
+        let mut fine = engine_at(q0, dt / k as f64, 9.81, &[]);
+        for n in 0..300 {
+            let tau = torque_profile(n as f64 * dt);
+            sampled.step(&tau);
+            for _ in 0..k {
+                fine.step(&tau);
+            }
+        }
+        let dq = (sampled.q() - fine.q()).norm();
+        let dqd = (sampled.qd() - fine.qd()).norm();
+        println!("k = {k}: |dq| = {dq:.1e} rad, |dqd| = {dqd:.1e} rad/s after 0.3 s");
+        assert!(
+            dq <= 1e-12 && dqd <= 1e-10,
+            "k = {k}: {dq:e} rad, {dqd:e} rad/s"
+        );
+        assert_eq!(sampled.substeps(), k);
+    }
+}
+
+#[test]
+fn substeps_divide_the_first_order_error() {
+    // Reference: RK4 (10 µs) of the analytic model under the same 1 ms zero-order-hold
+    // torques. The engine's error at a 1 ms sample shrinks as 1/k with k substeps
+    // (first order in the substep dt/k): measured 1.774e-4 rad at k = 1, 1.110e-5 at 16.
+    let robot = Robot::default();
+    let q0 = Vector2::new(PI / 4.0, PI / 2.0);
+    let dt = 1e-3;
+    let steps = 1000;
+    let q_ref = rk4_zoh(&robot, q0, 0.0, dt, steps, 100);
+    let error = |k: usize| {
+        let mut engine = engine_with(q0, dt, 0.0, &[], k);
+        for n in 0..steps {
+            engine.step(&torque_profile(n as f64 * dt));
+        }
+        (engine.q() - q_ref).norm()
+    };
+    let e1 = error(1);
+    for k in [4, DEFAULT_SUBSTEPS] {
+        let ek = error(k);
+        let gain = e1 / ek;
+        println!("k = {k}: |dq| at 1 s = {ek:.3e} rad ({gain:.2}× smaller than one substep)");
+        assert!(
+            (0.85 * k as f64..=1.15 * k as f64).contains(&gain),
+            "k = {k}: gain {gain}"
+        );
+    }
+}
+
 /// Free motion (gravity off, no torque) from `(q0, qd0)` for `t_end` s at `dt`:
 /// returns E0 and the largest relative energy excess `(E − E0)/E0` in each 1 s window.
 fn free_motion_energy(dt: f64, t_end: f64) -> (f64, Vec<f64>) {
@@ -315,14 +388,15 @@ struct Swing {
 /// shoulder torque for 2 s with a ball obstacle, comparing `in_contact()` after each
 /// step with the analytic clearance of the pose the step started from (Rapier's narrow
 /// phase runs at the start of a step, on the pre-step pose).
-fn swing_into(center: Point2<f64>, radius: f64) -> Swing {
+fn swing_into(center: Point2<f64>, radius: f64, substeps: usize) -> Swing {
     let robot = Robot::default();
     let dt = 1e-3;
-    let mut engine = engine_at(
+    let mut engine = engine_with(
         Vector2::zeros(),
         dt,
         0.0,
         &[Obstacle::Ball { center, radius }],
+        substeps,
     );
     assert!(!engine.in_contact(), "no contact at the start");
     let mut out = Swing {
@@ -348,10 +422,18 @@ fn swing_into(center: Point2<f64>, radius: f64) -> Swing {
 fn engine_reports_contact_when_arm_hits_obstacle() {
     // Reference: the analytic capsule–ball clearance from Robot::link_segment. The ball
     // (centre (1, 0.3) m, radius 0.1 m) sits 0.185 m above link 1; the shoulder torque
-    // swings link 1 up into it (link 2 lags behind and folds down, away from it).
-    let near = swing_into(Point2::new(1.0, 0.3), 0.1);
+    // swings link 1 up into it (link 2 lags behind and folds down, away from it). The
+    // narrow phase runs once per control sample whatever the substep count, so the same
+    // holds with one substep and with the default count.
+    for substeps in [1, DEFAULT_SUBSTEPS] {
+        contact_matches_clearance(substeps);
+    }
+}
+
+fn contact_matches_clearance(substeps: usize) {
+    let near = swing_into(Point2::new(1.0, 0.3), 0.1, substeps);
     println!(
-        "near ball: first contact after step {:?}; max analytic clearance at a contact step \
+        "{substeps} substeps, near ball: first contact after step {:?}; max analytic clearance at a contact step \
          = {:.3e} m; min analytic clearance at a no-contact step = {:.3e} m",
         near.first_contact, near.max_clearance_in_contact, near.min_clearance_free
     );
@@ -371,7 +453,7 @@ fn engine_reports_contact_when_arm_hits_obstacle() {
         near.min_clearance_free
     );
 
-    let far = swing_into(Point2::new(10.0, 10.0), 0.1);
+    let far = swing_into(Point2::new(10.0, 10.0), 0.1, substeps);
     println!(
         "far ball: first contact {:?}, smallest clearance {:.3} m",
         far.first_contact, far.min_clearance_free
@@ -408,5 +490,11 @@ fn engine_rejects_bad_input() {
     );
     if let Some(e) = err {
         println!("error message: {e}");
+    }
+    for k in [0, MAX_SUBSTEPS + 1] {
+        let err = Engine::new(&robot, &[], Vector2::zeros(), 1e-3, 9.81)
+            .and_then(|e| e.with_substeps(k))
+            .err();
+        assert_eq!(err, Some(EngineError::InvalidSubsteps(k)));
     }
 }

@@ -119,6 +119,9 @@ pub struct Scenario {
     pub hold_samples: usize,
     /// Sensor noise and torque disturbance.
     pub stress: StressSettings,
+    /// Engine substeps per control sample (`[engine] substeps_per_sample`, count), see
+    /// [`crate::sim::engine::Engine::with_substeps`].
+    pub engine_substeps: usize,
 }
 
 impl Scenario {
@@ -191,6 +194,7 @@ impl Scenario {
                 "estimate",
                 "outcome",
                 "stress",
+                "engine",
             ],
         )?;
         let stem = file
@@ -384,6 +388,7 @@ impl Scenario {
         }
         let hold_samples = hold_ratio.round() as usize;
         let stress = cx.stress(root.get("stress"))?;
+        let engine_substeps = cx.engine_substeps(&root)?;
 
         let scenario = Scenario {
             name,
@@ -409,6 +414,7 @@ impl Scenario {
             hold,
             hold_samples,
             stress,
+            engine_substeps,
         };
         scenario.check(file)?;
         Ok(scenario)
@@ -605,6 +611,23 @@ impl Cx<'_> {
             None => Ok(d),
             Some(x) if x >= 0.0 => Ok(x),
             Some(x) => Err(self.err(&join(prefix, key), format!("{x} must be ≥ 0"))),
+        }
+    }
+
+    /// `[engine] substeps_per_sample`: a whole number in `1..=MAX_SUBSTEPS`.
+    fn engine_substeps(&self, root: &Table) -> Result<usize, ScenarioError> {
+        use crate::sim::engine::{DEFAULT_SUBSTEPS, MAX_SUBSTEPS};
+        let Some(t) = self.table(root, "engine")? else {
+            return Ok(DEFAULT_SUBSTEPS);
+        };
+        self.keys(t, "engine", &["substeps_per_sample"])?;
+        match t.get("substeps_per_sample") {
+            None => Ok(DEFAULT_SUBSTEPS),
+            Some(Value::Integer(i)) if (1..=MAX_SUBSTEPS as i64).contains(i) => Ok(*i as usize),
+            Some(_) => Err(self.err(
+                "engine.substeps_per_sample",
+                format!("must be a whole number from 1 to {MAX_SUBSTEPS}"),
+            )),
         }
     }
 

@@ -35,11 +35,21 @@
 //! # Integration
 //!
 //! One call to [`Engine::step`] is one control sample `dt` and runs exactly one
-//! `PhysicsPipeline::step` with **one** solver substep (`num_solver_iterations = 1`).
-//! Each substep is symplectic (semi-implicit) Euler in joint space: `q̇⁺ = q̇ + dt·q̈`,
-//! then `q⁺ = q + dt·q̇⁺`, with Rapier's linearly implicit Coriolis term (and its
-//! energy guard). From rest (`q̇ = 0`) the step's `q̈` is exactly `M⁻¹(Γ − g)`;
-//! trajectories converge to the exact solution at first order in `dt`.
+//! `PhysicsPipeline::step` with `k` solver substeps (`num_solver_iterations = k`,
+//! [`Engine::substeps`], [`DEFAULT_SUBSTEPS`] unless [`Engine::with_substeps`] says
+//! otherwise). The joint torques are held over the whole sample. Each substep of
+//! `δ = dt/k` is symplectic (semi-implicit) Euler in joint space: `q̇⁺ = q̇ + δ·q̈`, then
+//! `q⁺ = q + δ·q̇⁺`, with Rapier's linearly implicit Coriolis term (and its energy
+//! guard); Rapier re-runs the multibody's forward kinematics and re-assembles its mass
+//! matrix and accelerations between substeps. With one substep and `q̇ = 0` the step's
+//! `q̈` is exactly `M⁻¹(Γ − g)`; trajectories converge to the exact solution at first
+//! order in `δ`.
+//!
+//! Why substeps inside one pipeline step rather than `k` pipeline steps of `dt/k`: both
+//! integrate the same sequence of substeps (measured: bit-identical joint angles after
+//! 1 s of a smooth torque profile without contacts, k = 1…32), but the narrow phase then runs once per control sample, so
+//! [`Engine::in_contact`] keeps its meaning (the contacts of the pose the sample starts
+//! from), and the step is cheaper (broad and narrow phase once, not `k` times).
 //!
 //! Measured (tests/engine_dynamics.rs), unlike what the shared Rapier notes say: in free
 //! motion the energy is *not* monotone. It oscillates by O(`dt`) (up to 1.2e-3 relative
@@ -64,6 +74,14 @@ use rapier2d::prelude::*;
 use crate::geometry::obstacle::Obstacle;
 use crate::model::arm::Robot;
 
+/// Engine substeps per control sample unless [`Engine::with_substeps`] sets another
+/// count. Chosen by measurement (README, "Dynamics"): with a perfect model, 16 substeps
+/// of 1/16 ms keep every built-in scenario within 0.02 mm of its plan.
+pub const DEFAULT_SUBSTEPS: usize = 16;
+
+/// The largest substep count [`Engine::with_substeps`] accepts.
+pub const MAX_SUBSTEPS: usize = 1000;
+
 /// Why an [`Engine`] could not be built.
 #[derive(Clone, Debug, PartialEq)]
 pub enum EngineError {
@@ -87,6 +105,8 @@ pub enum EngineError {
     },
     /// Rapier refused to build the arm (the named step failed).
     Build(&'static str),
+    /// The substep count is not in `1..=MAX_SUBSTEPS`.
+    InvalidSubsteps(usize),
 }
 
 impl std::fmt::Display for EngineError {
@@ -103,6 +123,10 @@ impl std::fmt::Display for EngineError {
                 write!(f, "obstacle {index} cannot be turned into a parry shape")
             }
             EngineError::Build(step) => write!(f, "Rapier could not build the arm: {step}"),
+            EngineError::InvalidSubsteps(k) => write!(
+                f,
+                "substeps per control sample must be from 1 to {MAX_SUBSTEPS}, got {k}"
+            ),
         }
     }
 }
@@ -173,7 +197,8 @@ impl Engine {
     /// `additional_mass_properties`), default joint damping zeroed, contacts between
     /// the arm's own links off, obstacles as fixed colliders (no parent body) with the
     /// pose/shape from [`Obstacle::parry_shape`]. Gravity `gravity` (m/s², along −y).
-    /// `dt` (s) is one control sample, integrated with one substep per step. The arm
+    /// `dt` (s) is one control sample, integrated with [`DEFAULT_SUBSTEPS`] substeps
+    /// per step (see [`Engine::with_substeps`]). The arm
     /// starts at joint angles `q0` (rad) with zero velocity.
     ///
     /// Errors: a non-positive or non-finite `dt`, non-finite `q0`/`gravity`/base, a
@@ -273,8 +298,8 @@ impl Engine {
 
         let params = IntegrationParameters {
             dt,
-            // One substep per step (the substep count is `num_solver_iterations` in 0.36).
-            num_solver_iterations: 1,
+            // The substep count is `num_solver_iterations` in 0.36.
+            num_solver_iterations: DEFAULT_SUBSTEPS,
             // Zero disables all CCD, including the automatic CCD of fast bodies.
             max_ccd_substeps: 0,
             // Never reuse stale contact points: `in_contact` reads their `dist`.
@@ -320,10 +345,29 @@ impl Engine {
         Ok(engine)
     }
 
-    /// Apply joint torques `tau` (N·m) over one step of `dt` and advance.
+    /// The same engine with `substeps` solver substeps per control sample (each of
+    /// `dt / substeps`), from the next [`Engine::step`] on. `1` is Rapier's plain scheme
+    /// at `dt`.
     ///
-    /// The torques are held constant over the step (link 1's body gets `τ1 − τ2`, link
-    /// 2's body `τ2`); one `PhysicsPipeline::step` with one substep is run.
+    /// Errors: a count outside `1..=MAX_SUBSTEPS`.
+    pub fn with_substeps(mut self, substeps: usize) -> Result<Engine, EngineError> {
+        if !(1..=MAX_SUBSTEPS).contains(&substeps) {
+            return Err(EngineError::InvalidSubsteps(substeps));
+        }
+        self.params.num_solver_iterations = substeps;
+        Ok(self)
+    }
+
+    /// Solver substeps per control sample (count).
+    pub fn substeps(&self) -> usize {
+        self.params.num_solver_iterations
+    }
+
+    /// Apply joint torques `tau` (N·m) over one control sample of `dt` and advance.
+    ///
+    /// The torques are held constant over the sample (link 1's body gets `τ1 − τ2`,
+    /// link 2's body `τ2`); one `PhysicsPipeline::step` with [`Engine::substeps`]
+    /// substeps is run.
     pub fn step(&mut self, tau: &Vector2<f64>) {
         let qd_before = self.qd();
         let body_torques = [tau[0] - tau[1], tau[1]];
@@ -492,7 +536,8 @@ impl Engine {
         Matrix2::from_fn(|r, c| m[(aids[r], aids[c])])
     }
 
-    /// Joint accelerations of the last step, `(q̇_after − q̇_before)/dt`, in rad/s².
+    /// Joint accelerations of the last step, `(q̇_after − q̇_before)/dt` (the mean over
+    /// its substeps), in rad/s².
     /// Zero before the first step and after [`Engine::set_state`].
     pub fn last_acceleration(&self) -> Vector2<f64> {
         self.last_acceleration

@@ -333,6 +333,7 @@ pub fn engine_for(scenario: &Scenario) -> Result<Engine, EpisodeError> {
         scenario.dt,
         scenario.gravity,
     )
+    .and_then(|engine| engine.with_substeps(scenario.engine_substeps))
     .map_err(EpisodeError::Engine)
 }
 
