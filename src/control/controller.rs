@@ -119,6 +119,8 @@ pub struct Controller {
     gravity: f64,
     settings: ControllerSettings,
     filter: SafetyFilter,
+    /// Control sample `h` over which each torque is held, in s.
+    sample_time: f64,
     /// Learning iterations of the planners replaced by [`Controller::replan`].
     earlier_iterations: usize,
 }
@@ -133,8 +135,10 @@ impl Controller {
         settings: ControllerSettings,
     ) -> Self {
         let pairs = 2 * planner.cost().clearance().obstacle_count();
-        let filter = SafetyFilter::new(settings.safety, pairs, planner.model().sample_time());
+        let sample_time = planner.model().sample_time();
+        let filter = SafetyFilter::new(settings.safety, pairs, sample_time);
         Self {
+            sample_time,
             planner,
             estimate,
             gravity,
@@ -200,7 +204,8 @@ impl Controller {
         self.command(q, qd, learned, *x_hold, Vector2::zeros())
     }
 
-    /// The learned command `learned` through the filter, and its torque.
+    /// The learned command `learned` through the filter, and its torque (held over the
+    /// sample, eqs. 3–4 at the mid-sample state).
     fn command(
         &mut self,
         q: &Vector2<f64>,
@@ -214,7 +219,7 @@ impl Controller {
             .filter(self.planner.cost().clearance(), q, qd, &learned);
         let torque = self
             .estimate
-            .operational_space_torque(q, qd, &nu, self.gravity)
+            .operational_space_torque_over_sample(q, qd, &nu, self.gravity, self.sample_time)
             .unwrap_or_else(|| self.estimate.bias(q, qd) + self.estimate.gravity(q, self.gravity));
         Command {
             torque,

@@ -20,6 +20,20 @@
 //! Operational space (Sec. II, read as in ERRATA): `Λ = (J M⁻¹ Jᵀ)⁻¹`,
 //! `μ = Λ (J M⁻¹ b − J̇ q̇)`, `p = Λ J M⁻¹ g`, `F = Λ̂ ν + μ̂ + p̂` (eq. 4) and
 //! `Γ = Jᵀ F` (eq. 3).
+//!
+//! Discrete-time operational space step ([`Robot::operational_space_torque_over_sample`]):
+//! a torque held over a control sample `h` gives the tip the acceleration `ν` at the
+//! state the torque is computed for, but the state moves during the sample. Evaluating
+//! eqs. (2)–(4) at the predicted mid-sample state
+//!
+//! ```text
+//! q̈ₚ = J⁻¹ (ν − J̇ q̇),   q_m = q + h/2 q̇ + h²/8 q̈ₚ,   q̇_m = q̇ + h/2 q̈ₚ,
+//! Γ  = Jᵀ(q_m) (Λ(q_m) ν + μ(q_m, q̇_m) + p(q_m))
+//! ```
+//!
+//! makes the mean tip acceleration over the sample `ν` up to `O(h²)` (midpoint rule), so
+//! the held torque produces the zero-order-hold motion `x⁺ = x + h ẋ + h²/2 ν`,
+//! `ẋ⁺ = ẋ + h ν` that the lifted model plans with.
 
 use nalgebra::{Matrix2, Point2, Vector2};
 
@@ -271,6 +285,29 @@ impl Robot {
     }
 }
 
+impl Robot {
+    /// The discrete-time operational space step: the torque (N·m), held over a control
+    /// sample of `h` s, whose mean tip acceleration over the sample is `ν` (m/s²) under
+    /// this (estimated) model. Eqs. (2)–(4) evaluated at the predicted mid-sample state
+    /// `q_m = q + h/2 q̇ + h²/8 q̈ₚ`, `q̇_m = q̇ + h/2 q̈ₚ` with `q̈ₚ = J⁻¹(ν − J̇q̇)` (the
+    /// [module documentation](self)). `h = 0` gives
+    /// [`Robot::operational_space_torque`]. `None` at a kinematic singularity of the
+    /// current or the mid-sample pose. Allocates nothing.
+    pub fn operational_space_torque_over_sample(
+        &self,
+        q: &Vector2<f64>,
+        qd: &Vector2<f64>,
+        nu: &Vector2<f64>,
+        g: f64,
+        h: f64,
+    ) -> Option<Vector2<f64>> {
+        let qdd = self.jacobian(q).try_inverse()? * (nu - self.jacobian_dot_qdot(q, qd));
+        let q_mid = q + 0.5 * h * qd + 0.125 * h * h * qdd;
+        let qd_mid = qd + 0.5 * h * qdd;
+        self.operational_space_torque(&q_mid, &qd_mid, nu, g)
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -323,5 +360,72 @@ mod tests {
         let qdd = r.forward_dynamics(&q, &qd, &tau, 9.81);
         let acc = r.jacobian(&q) * qdd + r.jacobian_dot_qdot(&q, &qd);
         assert!((acc - nu).norm() < 1e-10, "{acc} vs {nu}");
+    }
+
+    /// RK4 of eq. (1) over one sample of `h` with the torque held, `sub` steps.
+    fn rk4_hold(
+        r: &Robot,
+        q: Vector2<f64>,
+        qd: Vector2<f64>,
+        tau: Vector2<f64>,
+        h: f64,
+        sub: usize,
+    ) -> (Vector2<f64>, Vector2<f64>) {
+        let f = |q: &Vector2<f64>, qd: &Vector2<f64>| (*qd, r.forward_dynamics(q, qd, &tau, 9.81));
+        let (mut q, mut qd, d) = (q, qd, h / sub as f64);
+        for _ in 0..sub {
+            let (k1q, k1v) = f(&q, &qd);
+            let (k2q, k2v) = f(&(q + 0.5 * d * k1q), &(qd + 0.5 * d * k1v));
+            let (k3q, k3v) = f(&(q + 0.5 * d * k2q), &(qd + 0.5 * d * k2v));
+            let (k4q, k4v) = f(&(q + d * k3q), &(qd + d * k3v));
+            q += d / 6.0 * (k1q + 2.0 * k2q + 2.0 * k3q + k4q);
+            qd += d / 6.0 * (k1v + 2.0 * k2v + 2.0 * k3v + k4v);
+        }
+        (q, qd)
+    }
+
+    #[test]
+    fn the_mid_sample_step_gives_the_zero_order_hold_tip_motion() {
+        // Reference: the tip's zero-order-hold motion x⁺ = x + h ẋ + h²/2 ν, ẋ⁺ = ẋ + h ν
+        // that the lifted model plans with, against the arm integrated exactly (RK4,
+        // 100 steps) under the held torque. With the mean tip acceleration over the
+        // sample equal to ν up to O(h²), the mid-sample step leaves an O(h³) velocity
+        // miss, where the plain step (the torque of the sample's start state) leaves
+        // O(h²); both leave O(h³) in position (midpoint rule: h³/12·ẍ' against h³/6·ẍ').
+        let r = Robot::default();
+        let q = Vector2::new(0.7, 1.3);
+        let qd = Vector2::new(2.0, -3.0);
+        let nu = Vector2::new(3.0, -20.0);
+        let (x, v) = (r.tip(&q), r.jacobian(&q) * qd);
+        let miss = |tau: Vector2<f64>, h: f64| {
+            let (q1, qd1) = rk4_hold(&r, q, qd, tau, h, 100);
+            (
+                (r.jacobian(&q1) * qd1 - (v + h * nu)).norm(),
+                (r.tip(&q1) - (x + h * v + 0.5 * h * h * nu)).norm(),
+            )
+        };
+        let mut last: Option<f64> = None;
+        for h in [2e-3, 1e-3] {
+            let mid = r
+                .operational_space_torque_over_sample(&q, &qd, &nu, 9.81, h)
+                .unwrap();
+            let plain = r.operational_space_torque(&q, &qd, &nu, 9.81).unwrap();
+            let ((v_mid, x_mid), (v_plain, x_plain)) = (miss(mid, h), miss(plain, h));
+            assert!(
+                v_mid < 0.05 * v_plain,
+                "h = {h}: velocity miss {v_mid:e} vs {v_plain:e}"
+            );
+            assert!(
+                x_mid < 0.7 * x_plain,
+                "h = {h}: position miss {x_mid:e} vs {x_plain:e}"
+            );
+            if let Some(prev) = last {
+                let order = (prev / v_mid).log2();
+                assert!(order > 2.7, "velocity miss order {order}");
+            }
+            last = Some(v_mid);
+        }
+        let at_zero = r.operational_space_torque_over_sample(&q, &qd, &nu, 9.81, 0.0);
+        assert_eq!(at_zero, r.operational_space_torque(&q, &qd, &nu, 9.81));
     }
 }
