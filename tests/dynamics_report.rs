@@ -15,7 +15,7 @@ use trajred::model::arm::Robot;
 use trajred::report::dynamics::{self, DynamicsSettings, Profile, State};
 use trajred::report::output;
 use trajred::scenario::{Scenario, BUILT_IN};
-use trajred::sim::engine::Engine;
+use trajred::sim::engine::{Engine, DEFAULT_SUBSTEPS};
 use trajred::sim::episode::Outcome;
 
 fn built_in() -> Vec<Scenario> {
@@ -145,6 +145,40 @@ fn accelerations_from_rest_are_exact_and_in_motion_follow_the_scheme() {
 }
 
 #[test]
+fn a_control_sample_is_k_scheme_substeps_and_k_times_closer_to_exact() {
+    // Reference: dynamics::substepped_scheme_step (k written-out scheme steps of h/k)
+    // and the exact mean acceleration over the sample (RK4, 64 steps, torque held).
+    // Measured (1 ms, 16 substeps, 200 states): against the scheme 1e-13; against the
+    // exact mean 1.6e-3 with 16 substeps, 2.6e-2 with one.
+    let robot = Robot::default();
+    let settings = DynamicsSettings::default();
+    assert_eq!(settings.substeps, DEFAULT_SUBSTEPS);
+    let a = dynamics::accelerations(&robot, &settings).expect("accelerations");
+    println!(
+        "sample: residual {:.2e}, error {:.3e} ({} substeps), {:.3e} (1 substep)",
+        a.sample_residual.max_relative,
+        a.sample_error.max_relative,
+        a.substeps,
+        a.sample_error_one_substep.max_relative
+    );
+    assert_eq!(a.substeps, DEFAULT_SUBSTEPS);
+    assert!(
+        a.sample_residual.max_relative <= 1e-9,
+        "{:?}",
+        a.sample_residual
+    );
+    let gain = a.sample_error_one_substep.max_relative / a.sample_error.max_relative;
+    let k = DEFAULT_SUBSTEPS as f64;
+    assert!((0.8 * k..=1.2 * k).contains(&gain), "gain {gain}");
+    let bad = DynamicsSettings {
+        substeps: 0,
+        ..settings
+    };
+    let err = dynamics::accelerations(&robot, &bad).unwrap_err();
+    assert!(err.to_string().starts_with("substeps:"), "{err}");
+}
+
+#[test]
 fn scheme_step_reproduces_the_engine_trajectory() {
     // Reference: dynamics::scheme_step, the written-out Rapier step. Over 1 s of the
     // torque profile and of the swing, the engine and the replica agree to round-off.
@@ -154,19 +188,28 @@ fn scheme_step_reproduces_the_engine_trajectory() {
     for profile in Profile::ALL {
         let g = profile.gravity(&settings);
         let q0 = settings.start_q;
-        let mut engine = Engine::new(&robot, &[], q0, dt, g).expect("engine");
-        let (mut q, mut qd) = (q0, Vector2::zeros());
-        for k in 0..1000 {
-            let tau = profile.torque(k as f64 * dt);
-            engine.step(&tau);
-            (q, qd) = dynamics::scheme_step(&robot, &q, &qd, &tau, g, dt);
+        for substeps in [1, DEFAULT_SUBSTEPS] {
+            let mut engine = Engine::new(&robot, &[], q0, dt, g)
+                .and_then(|e| e.with_substeps(substeps))
+                .expect("engine");
+            let (mut q, mut qd) = (q0, Vector2::zeros());
+            for k in 0..1000 {
+                let tau = profile.torque(k as f64 * dt);
+                engine.step(&tau);
+                let s = State { q, qd, tau };
+                (q, qd) = if substeps == 1 {
+                    dynamics::scheme_step(&robot, &q, &qd, &tau, g, dt)
+                } else {
+                    dynamics::substepped_scheme_step(&robot, &s, g, dt, substeps)
+                };
+            }
+            let diff = (engine.q() - q).norm() + (engine.qd() - qd).norm();
+            println!(
+                "{}, {substeps} substeps: engine against the written-out scheme after 1 s: {diff:.2e}",
+                profile.name()
+            );
+            assert!(diff <= 1e-9, "{}: {diff:e}", profile.name());
         }
-        let diff = (engine.q() - q).norm() + (engine.qd() - qd).norm();
-        println!(
-            "{}: engine against the written-out scheme after 1 s: {diff:.2e}",
-            profile.name()
-        );
-        assert!(diff <= 1e-9, "{}: {diff:e}", profile.name());
     }
 }
 
@@ -201,11 +244,21 @@ fn trajectories_converge_at_first_order() {
             "reference {reference:e}, finest {finest:e}"
         );
         assert!(c.moved > 0.1, "the arm moves: {}", c.moved);
+        // k substeps per sample divide the first-order error by k.
+        assert_eq!(c.substeps, DEFAULT_SUBSTEPS);
+        let k = c.substeps as f64;
+        for (one, many) in c.errors_one_substep.iter().zip(&c.errors) {
+            let gain = one / many;
+            assert!((0.8 * k..=1.2 * k).contains(&gain), "gain {gain}");
+        }
     }
 }
 
 #[test]
 fn free_motion_energy_has_a_first_order_gain_and_no_upward_drift() {
+    // Run with the default 16 substeps per sample; the numbers quoted below are those
+    // of one substep (`trajred dynamics` with `[engine] substeps_per_sample = 1`), and
+    // 16 substeps divide them by 16. The ratios asserted hold for both.
     // The issue asks that the free-motion energy never rise above its start by more than
     // 1e-9 relative. Rapier's scheme does not meet that at any step of the ladder, and
     // no honest way of measuring it does (see the module docs of trajred::report::dynamics):
@@ -224,9 +277,11 @@ fn free_motion_energy_has_a_first_order_gain_and_no_upward_drift() {
     assert_eq!(e.rows.len(), 5);
     for row in &e.rows {
         assert!(row.peak_gain > 0.0, "the known early gain is gone: {row:?}");
+        // O(δ) with the substep δ = dt/k: 1.49e-4 at 2 ms with 16 substeps.
+        let substep = row.dt / e.substeps as f64;
         assert!(
-            row.peak_gain <= 1.5 * row.dt,
-            "gain {} above 1.5·dt/s at dt = {}",
+            row.peak_gain <= 1.5 * substep,
+            "gain {} above 1.5·δ/s at dt = {}",
             row.peak_gain,
             row.dt
         );
@@ -244,9 +299,11 @@ fn free_motion_energy_has_a_first_order_gain_and_no_upward_drift() {
 
 #[test]
 fn model_mismatch_up_to_20_percent_never_touches() {
-    // Measured with the default gains (20 rad/s): no contact anywhere; final errors
-    // 1.6–2.3 mm at ±20 %, 0.6–0.9 mm at ±10 % (0.16–0.20 mm with the exact model);
-    // fig1f stays blocked, ≤ 0.9 mm from its stop point.
+    // Measured with the default gains (20 rad/s) and 16 engine substeps: no contact
+    // anywhere; final errors 1.2–2.5 mm at ±20 % (1.8–2.5 mm at 0.8, 1.2–1.5 mm at
+    // 1.2; with one substep 1.6–2.3 and 1.3–1.7 mm: the old engine's bias offset part
+    // of an underestimated model), 0.01–0.013 mm with the exact model; fig1f stays
+    // blocked, ≤ 1 mm from its stop point.
     let scenarios = built_in();
     let rows = dynamics::mismatch(&scenarios, &[0.8, 0.9, 1.1, 1.2]).expect("mismatch runs");
     assert_eq!(rows.len(), 7 * 4);

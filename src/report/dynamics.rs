@@ -6,8 +6,9 @@
 //! # What one engine step computes
 //!
 //! Read from Rapier's `multibody.rs` (`update_mass_matrix`, `update_acceleration`) and
-//! confirmed here to round-off (see [`Accelerations::in_motion_residual`]): one step of
-//! `h` with one substep is
+//! confirmed here to round-off (see [`Accelerations::in_motion_residual`]): one substep
+//! of `h` (Rapier's scheme; sections 1 and 2 and `--state` probe it with one substep per
+//! step) is
 //!
 //! ```text
 //! (M(q) + h·C_R(q, q̇)) q̈_e = Γ − b(q, q̇) − g(q)     linearly implicit Coriolis term
@@ -28,6 +29,18 @@
 //! `−h (M + hC_R)⁻¹ C_R q̈ = O(h·|q̇|)` relative. Rapier's energy guard (PR #992) would
 //! fall back to the plain mass matrix when a step injects more than 1 % of the kinetic
 //! energy; at these step sizes it never trips (the residual above would show it).
+//!
+//! # One control sample: `k` substeps
+//!
+//! The engine runs [`DynamicsSettings::substeps`] substeps of `δ = h/k` per control
+//! sample of `h`, the torque held over the sample ([`Engine::with_substeps`]). That is
+//! the scheme above applied `k` times at `δ` ([`substepped_scheme_step`]); section 2
+//! checks it to round-off ([`Accelerations::sample_residual`]) and measures the mean
+//! acceleration over a sample against the exact one, with `k` substeps and with one
+//! ([`Accelerations::sample_error`]). The trajectories and the energy of section 3 run
+//! `k` substeps per `dt` of the ladder (what a scenario's engine does), beside the
+//! one-substep errors ([`Convergence::errors_one_substep`]): the first-order error
+//! shrinks by `k`.
 //!
 //! # Recovering the model terms from the engine
 //!
@@ -60,11 +73,13 @@
 //! # Energy in free motion
 //!
 //! Gravity off, no torque, `E = ½ q̇ᵀ M(q) q̇`. Two measures of the engine's energy are
-//! reported: at the engine's state `(q_n, q̇_n)`, and the half-step-consistent
-//! `E((q_{n−1} + q_n)/2, q̇_n)`, where `q̇_n = (q_n − q_{n−1})/h` is exactly the chord
-//! velocity of the last step (symplectic Euler's velocity lives half a step before its
-//! position). Both show the same O(h) rise early on (about 1e-3 relative at 1 ms,
-//! halving with `dt`), so it is not a staggering artefact. The scheme is not symplectic
+//! reported: at the engine's state `(q_n, q̇_n)`, and the half-substep-consistent
+//! `E(q_n − δ/2·q̇_n, q̇_n)` with `δ = h/k`, where `q̇_n` is exactly the chord velocity
+//! of the last substep (symplectic Euler's velocity lives half a step before its
+//! position; with one substep this is `E((q_{n−1} + q_n)/2, q̇_n)`). With one substep
+//! both show the same O(h) rise early on (about 1e-3 relative at 1 ms, halving with
+//! `dt`), so it is not a staggering artefact; `k` substeps divide it by `k`
+//! (7.4e-5 at 1 ms with 16). The scheme is not symplectic
 //! for this arm: `M` depends on `q`, and semi-implicit Euler in the velocities is not
 //! symplectic Euler in the canonical momenta, so there is no conserved modified energy.
 //! Its per-step energy error is O(h²), of either sign, and adds up to an O(h)
@@ -81,7 +96,7 @@
 
 use crate::model::arm::Robot;
 use crate::scenario::Scenario;
-use crate::sim::engine::{Engine, EngineError};
+use crate::sim::engine::{Engine, EngineError, DEFAULT_SUBSTEPS, MAX_SUBSTEPS};
 use crate::sim::episode::{self, EpisodeError, Outcome};
 use crate::sim::stress::SplitMix64;
 use nalgebra::{Matrix2, Vector2};
@@ -108,6 +123,10 @@ pub struct DynamicsSettings {
     /// Engine step of the model-term probes and the accelerations, in s (> 0; the
     /// scenario's `dt`).
     pub dt: f64,
+    /// Engine substeps per control sample for the per-sample checks of section 2 and
+    /// the trajectories and energy of section 3 (count, 1 to `MAX_SUBSTEPS`; the
+    /// scenario's `[engine] substeps_per_sample`).
+    pub substeps: usize,
     /// Torque `k` of the probe steps that identify the engine's step
     /// ([`engine_step_model`]), in N·m (> 0; typical 0.1 to 10).
     pub probe_torque: f64,
@@ -133,7 +152,7 @@ pub struct DynamicsSettings {
 
 impl Default for DynamicsSettings {
     /// 200 states with speeds up to 10 rad/s and torques up to (2, 1) N·m, g = 9.81
-    /// m/s², `dt` = 1 ms, probe torques of 10 N·m, the ladder
+    /// m/s², `dt` = 1 ms, [`DEFAULT_SUBSTEPS`] substeps per sample, probe torques of 10 N·m, the ladder
     /// 2, 1, 0.5, 0.25, 0.125 ms over 1 s from `(π/4, π/2)` with an RK4 step of at most
     /// 10 µs, 10 s of free motion from `q = (0.3, 1.1)` rad, `q̇ = (2, −3)` rad/s, and
     /// the scales 0.8, 0.9, 1, 1.1, 1.2.
@@ -145,6 +164,7 @@ impl Default for DynamicsSettings {
             max_torque: Vector2::new(2.0, 1.0),
             gravity: STANDARD_GRAVITY,
             dt: 1e-3,
+            substeps: DEFAULT_SUBSTEPS,
             probe_torque: 10.0,
             ladder: vec![2e-3, 1e-3, 0.5e-3, 0.25e-3, 0.125e-3],
             horizon: 1.0,
@@ -159,7 +179,7 @@ impl Default for DynamicsSettings {
 }
 
 impl DynamicsSettings {
-    /// The defaults for a scenario: its `dt` and start angles, and its gravity when it
+    /// The defaults for a scenario: its `dt`, substeps and start angles, and its gravity when it
     /// has some (else [`STANDARD_GRAVITY`]), unless `gravity` (m/s²) overrides it.
     pub fn for_scenario(scenario: &Scenario, gravity: Option<f64>) -> Self {
         let g = gravity.unwrap_or(if scenario.gravity > 0.0 {
@@ -170,6 +190,7 @@ impl DynamicsSettings {
         Self {
             gravity: g,
             dt: scenario.dt,
+            substeps: scenario.engine_substeps,
             start_q: scenario.start_q,
             ..Self::default()
         }
@@ -204,6 +225,12 @@ impl DynamicsSettings {
         }
         if !positive(self.dt) {
             return bad("dt", format!("{} s must be finite and > 0", self.dt));
+        }
+        if !(1..=MAX_SUBSTEPS).contains(&self.substeps) {
+            return bad(
+                "substeps",
+                format!("{} must be from 1 to {MAX_SUBSTEPS}", self.substeps),
+            );
         }
         if !positive(self.probe_torque) {
             return bad(
@@ -399,15 +426,33 @@ pub fn scheme_step(
     (q + h * qd_next, qd_next)
 }
 
-/// The engine's `q̈` (rad/s²) of one step of `h` (s) from `(q, q̇)` under `tau` (N·m)
-/// and gravity `g` (m/s²), on a fresh engine.
+/// `k` steps of the engine's scheme of `h/k` each ([`scheme_step`]), the torque held:
+/// what one control sample of `h` with `k` substeps computes, written out on the
+/// analytic model. Returns `(q⁺, q̇⁺)` (rad, rad/s).
+pub fn substepped_scheme_step(
+    robot: &Robot,
+    state: &State,
+    g: f64,
+    h: f64,
+    substeps: usize,
+) -> (Vector2<f64>, Vector2<f64>) {
+    let d = h / substeps.max(1) as f64;
+    let (mut q, mut qd) = (state.q, state.qd);
+    for _ in 0..substeps.max(1) {
+        (q, qd) = scheme_step(robot, &q, &qd, &state.tau, g, d);
+    }
+    (q, qd)
+}
+
+/// The engine's `q̈` (rad/s²) of one step of `h` (s) with one substep (Rapier's
+/// scheme) from `(q, q̇)` under `tau` (N·m) and gravity `g` (m/s²), on a fresh engine.
 pub fn engine_acceleration(
     robot: &Robot,
     state: &State,
     g: f64,
     h: f64,
 ) -> Result<Vector2<f64>, EngineError> {
-    let mut engine = Engine::new(robot, &[], state.q, h, g)?;
+    let mut engine = Engine::new(robot, &[], state.q, h, g)?.with_substeps(1)?;
     engine.set_state(&state.q, &state.qd);
     engine.step(&state.tau);
     Ok(engine.last_acceleration())
@@ -547,7 +592,7 @@ pub fn model_terms(
         bias_single_step: TermError::new(),
         affinity_residual: 0.0,
     };
-    let mut engine = Engine::new(robot, &[], Vector2::zeros(), h, 0.0)?;
+    let mut engine = Engine::new(robot, &[], Vector2::zeros(), h, 0.0)?.with_substeps(1)?;
     for drawn in states(settings) {
         // The terms take no torque (the probes bring their own).
         let s = State {
@@ -606,6 +651,64 @@ pub struct Accelerations {
     /// In motion: largest discrepancy divided by `dt·max|q̇_j|` (rad), the constant `c` in
     /// "relative error ≈ c·h·|q̇|".
     pub per_step_turn: f64,
+    /// Substeps `k` of the per-sample checks below (count).
+    pub substeps: usize,
+    /// One control sample of `dt` with `k` substeps: largest relative difference of its
+    /// mean acceleration `(q̇⁺ − q̇)/dt` from that of [`substepped_scheme_step`], relative
+    /// to the exact mean. Expected: round-off.
+    pub sample_residual: TermError,
+    /// One control sample with `k` substeps: largest relative error of its mean
+    /// acceleration against the exact mean (RK4, 64 steps per sample, torque held).
+    pub sample_error: TermError,
+    /// The same with one substep per sample: the error `k` substeps divide.
+    pub sample_error_one_substep: TermError,
+}
+
+/// The exact `(q̇⁺ − q̇)/h` of a sample of `h` under a held torque: RK4 of eq. (1) with
+/// `sub` steps, in rad/s².
+fn exact_mean_acceleration(robot: &Robot, s: &State, g: f64, h: f64, sub: usize) -> Vector2<f64> {
+    let f = |q: &Vector2<f64>, qd: &Vector2<f64>| (*qd, robot.forward_dynamics(q, qd, &s.tau, g));
+    let d = h / sub as f64;
+    let (mut q, mut qd) = (s.q, s.qd);
+    for _ in 0..sub {
+        let (k1q, k1v) = f(&q, &qd);
+        let (k2q, k2v) = f(&(q + 0.5 * d * k1q), &(qd + 0.5 * d * k1v));
+        let (k3q, k3v) = f(&(q + 0.5 * d * k2q), &(qd + 0.5 * d * k2v));
+        let (k4q, k4v) = f(&(q + d * k3q), &(qd + d * k3v));
+        q += d / 6.0 * (k1q + 2.0 * k2q + 2.0 * k3q + k4q);
+        qd += d / 6.0 * (k1v + 2.0 * k2v + 2.0 * k3v + k4v);
+    }
+    (qd - s.qd) / h
+}
+
+/// Section 2, per control sample: the `k`-substep step against the written-out scheme
+/// and both against the exact mean acceleration.
+fn sample_checks(
+    robot: &Robot,
+    settings: &DynamicsSettings,
+    out: &mut Accelerations,
+) -> Result<(), DynamicsError> {
+    let (g, h, k) = (settings.gravity, settings.dt, settings.substeps);
+    let mut one = Engine::new(robot, &[], Vector2::zeros(), h, g)?.with_substeps(1)?;
+    let mut many = Engine::new(robot, &[], Vector2::zeros(), h, g)?.with_substeps(k)?;
+    for s in states(settings) {
+        let exact = exact_mean_acceleration(robot, &s, g, h, 64);
+        let scale = exact.norm();
+        let mean = |engine: &mut Engine| {
+            engine.set_state(&s.q, &s.qd);
+            engine.step(&s.tau);
+            engine.last_acceleration()
+        };
+        let (a1, ak) = (mean(&mut one), mean(&mut many));
+        let scheme = (substepped_scheme_step(robot, &s, g, h, k).1 - s.qd) / h;
+        out.sample_residual
+            .add(relative((ak - scheme).norm(), scale), &s);
+        out.sample_error
+            .add(relative((ak - exact).norm(), scale), &s);
+        out.sample_error_one_substep
+            .add(relative((a1 - exact).norm(), scale), &s);
+    }
+    Ok(())
 }
 
 /// Section 2: compares accelerations at the seeded states, from rest and in motion.
@@ -624,8 +727,12 @@ pub fn accelerations(
         in_motion_expected: 0.0,
         in_motion_residual: TermError::new(),
         per_step_turn: 0.0,
+        substeps: settings.substeps,
+        sample_residual: TermError::new(),
+        sample_error: TermError::new(),
+        sample_error_one_substep: TermError::new(),
     };
-    let mut engine = Engine::new(robot, &[], Vector2::zeros(), h, g)?;
+    let mut engine = Engine::new(robot, &[], Vector2::zeros(), h, g)?.with_substeps(1)?;
     let mut step = |s: &State| {
         engine.set_state(&s.q, &s.qd);
         engine.step(&s.tau);
@@ -657,6 +764,7 @@ pub fn accelerations(
             out.per_step_turn = out.per_step_turn.max(rel / turn);
         }
     }
+    sample_checks(robot, settings, &mut out)?;
     Ok(out)
 }
 
@@ -715,15 +823,19 @@ pub struct Convergence {
     pub gravity: f64,
     /// Length of the trajectory, in s.
     pub horizon: f64,
-    /// The engine steps, in s.
+    /// The control samples, in s.
     pub dts: Vec<f64>,
-    /// `‖q_engine(T) − q_rk4(T)‖` at each step, in rad.
+    /// Engine substeps per sample (count).
+    pub substeps: usize,
+    /// `‖q_engine(T) − q_rk4(T)‖` at each sample with `substeps` substeps, in rad.
     pub errors: Vec<f64>,
+    /// The same with one substep per sample (Rapier's plain scheme at `dt`), in rad.
+    pub errors_one_substep: Vec<f64>,
     /// The reference's own error at each step (RK4 against RK4 at half its step), in rad.
     pub reference_errors: Vec<f64>,
-    /// `log(e_i / e_{i+1}) / log(dt_i / dt_{i+1})` for neighbouring steps.
+    /// `log(e_i / e_{i+1}) / log(dt_i / dt_{i+1})` for neighbouring steps (of `errors`).
     pub pairwise_orders: Vec<f64>,
-    /// Least-squares slope of `log e` against `log dt` over the ladder.
+    /// Least-squares slope of `log e` against `log dt` over the ladder (of `errors`).
     pub order: f64,
     /// `‖q_rk4(T) − q(0)‖` at the finest step: how far the arm moved, in rad.
     pub moved: f64,
@@ -784,7 +896,9 @@ pub fn convergence(
         gravity: g,
         horizon: settings.horizon,
         dts: settings.ladder.clone(),
+        substeps: settings.substeps,
         errors: Vec::new(),
+        errors_one_substep: Vec::new(),
         reference_errors: Vec::new(),
         pairwise_orders: Vec::new(),
         order: f64::NAN,
@@ -792,14 +906,17 @@ pub fn convergence(
     };
     for &dt in &settings.ladder {
         let steps = (settings.horizon / dt).round() as usize;
-        let mut engine = Engine::new(robot, &[], q0, dt, g)?;
+        let mut engine = Engine::new(robot, &[], q0, dt, g)?.with_substeps(settings.substeps)?;
+        let mut plain = Engine::new(robot, &[], q0, dt, g)?.with_substeps(1)?;
         for k in 0..steps {
             engine.step(&profile.torque(k as f64 * dt));
+            plain.step(&profile.torque(k as f64 * dt));
         }
         let sub = (dt / settings.reference_step).ceil().max(1.0) as usize;
         let reference = rk4_zoh(robot, profile, q0, g, dt, steps, sub);
         let finer = rk4_zoh(robot, profile, q0, g, dt, steps, 2 * sub);
         out.errors.push((engine.q() - reference).norm());
+        out.errors_one_substep.push((plain.q() - reference).norm());
         out.reference_errors.push((reference - finer).norm());
         out.moved = (reference - q0).norm();
     }
@@ -810,17 +927,18 @@ pub fn convergence(
     Ok(out)
 }
 
-/// Section 3, energy: one `dt` of the free motion.
+/// Section 3, energy: one `dt` of the free motion, [`DynamicsSettings::substeps`]
+/// substeps per sample.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct EnergyRow {
-    /// The engine step, in s.
+    /// The control sample, in s.
     pub dt: f64,
     /// Largest `(E(q_n, q̇_n) − E0)/E0` over the run (relative; > 0 is a gain).
     pub peak_gain: f64,
     /// When it occurred, in s.
     pub peak_time: f64,
-    /// Largest relative gain of the half-step-consistent measure
-    /// `E((q_{n−1} + q_n)/2, q̇_n)`.
+    /// Largest relative gain of the half-substep-consistent measure
+    /// `E(q_n − δ/2·q̇_n, q̇_n)`, `δ = dt/k` (with one substep `E((q_{n−1} + q_n)/2, q̇_n)`).
     pub peak_gain_midpoint: f64,
     /// Largest relative gain after the first second.
     pub peak_gain_after_1s: f64,
@@ -839,6 +957,8 @@ pub struct EnergyDrift {
     pub e0: f64,
     /// Length of the run, in s.
     pub duration: f64,
+    /// Engine substeps per sample (count).
+    pub substeps: usize,
     /// One row per `dt` of the ladder.
     pub rows: Vec<EnergyRow>,
 }
@@ -855,7 +975,7 @@ pub fn energy_drift(
     let mut rows = Vec::new();
     for &dt in &settings.ladder {
         let steps = (settings.energy_duration / dt).round().max(1.0) as usize;
-        let mut engine = Engine::new(robot, &[], q0, dt, 0.0)?;
+        let mut engine = Engine::new(robot, &[], q0, dt, 0.0)?.with_substeps(settings.substeps)?;
         engine.set_state(&q0, &qd0);
         let mut row = EnergyRow {
             dt,
@@ -865,7 +985,8 @@ pub fn energy_drift(
             peak_gain_after_1s: f64::NEG_INFINITY,
             final_change: 0.0,
         };
-        let mut q_prev = q0;
+        // The last substep's chord: q_n − q_(n−1/k) = δ·q̇_n with δ = dt/k.
+        let delta = dt / settings.substeps as f64;
         for n in 1..=steps {
             engine.step(&Vector2::zeros());
             let (q, qd) = (engine.q(), engine.qd());
@@ -875,13 +996,12 @@ pub fn energy_drift(
                 row.peak_gain = gain;
                 row.peak_time = t;
             }
-            let mid = (energy(&(0.5 * (q_prev + q)), &qd) - e0) / e0;
+            let mid = (energy(&(q - 0.5 * delta * qd), &qd) - e0) / e0;
             row.peak_gain_midpoint = row.peak_gain_midpoint.max(mid);
             if t > 1.0 {
                 row.peak_gain_after_1s = row.peak_gain_after_1s.max(gain);
             }
             row.final_change = gain;
-            q_prev = q;
         }
         rows.push(row);
     }
@@ -890,6 +1010,7 @@ pub fn energy_drift(
         qd0,
         e0,
         duration: settings.energy_duration,
+        substeps: settings.substeps,
         rows,
     })
 }

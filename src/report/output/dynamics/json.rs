@@ -55,6 +55,13 @@ fn accelerations(a: &Accelerations) -> Json {
         .with("in_motion_expected_relative_error", a.in_motion_expected)
         .with("in_motion_residual", term(&a.in_motion_residual))
         .with("relative_error_per_step_turn_per_rad", a.per_step_turn)
+        .with("sample_substeps", a.substeps)
+        .with("sample_residual", term(&a.sample_residual))
+        .with("sample_error", term(&a.sample_error))
+        .with(
+            "sample_error_one_substep",
+            term(&a.sample_error_one_substep),
+        )
 }
 
 fn convergence(c: &Convergence) -> Json {
@@ -64,7 +71,9 @@ fn convergence(c: &Convergence) -> Json {
         .with("gravity_mps2", c.gravity)
         .with("horizon_s", c.horizon)
         .with("dt_s", c.dts.clone())
+        .with("substeps", c.substeps)
         .with("error_rad", c.errors.clone())
+        .with("error_one_substep_rad", c.errors_one_substep.clone())
         .with("reference_error_rad", c.reference_errors.clone())
         .with("pairwise_order", c.pairwise_orders.clone())
         .with("order", c.order)
@@ -90,6 +99,7 @@ fn energy(e: &EnergyDrift) -> Json {
         .with("qd0_radps", v2(&e.qd0))
         .with("e0_j", e.e0)
         .with("duration_s", e.duration)
+        .with("substeps", e.substeps)
         .with("rows", rows)
 }
 
@@ -117,6 +127,7 @@ pub fn report(r: &Report) -> String {
         .with("max_torque_nm", v2(&s.max_torque))
         .with("gravity_mps2", s.gravity)
         .with("dt_s", s.dt)
+        .with("substeps", s.substeps)
         .with("probe_torque_nm", s.probe_torque)
         .with("ladder_s", s.ladder.clone())
         .with("horizon_s", s.horizon)

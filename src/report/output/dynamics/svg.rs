@@ -121,9 +121,10 @@ pub fn error_vs_dt(runs: &[Convergence]) -> String {
     }
     let _ = writeln!(
         out,
-        r#"<text x="{}" y="{}" font-size="13" text-anchor="middle">engine step dt (ms, log scale)</text>"#,
+        r#"<text x="{}" y="{}" font-size="13" text-anchor="middle">control sample dt (ms, log scale), {} engine substeps each</text>"#,
         r(LEFT + pw / 2.0),
-        r(TOP + ph + 36.0)
+        r(TOP + ph + 36.0),
+        runs.first().map_or(1, |c| c.substeps)
     );
     let _ = writeln!(
         out,

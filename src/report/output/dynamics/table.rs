@@ -46,7 +46,8 @@ pub fn report(r: &Report) -> String {
     let [l1, l2] = r.robot.links;
     let _ = writeln!(
         out,
-        "Analytic model (eq. 1) against Rapier (f64, reduced coordinates, one substep per step)"
+        "Analytic model (eq. 1) against Rapier (f64, reduced coordinates); a control sample runs {} substeps",
+        s.substeps
     );
     let _ = writeln!(
         out,
@@ -109,7 +110,7 @@ pub fn report(r: &Report) -> String {
     let a = &r.accelerations;
     let _ = writeln!(
         out,
-        "\n2. Accelerations after one engine step of {} ms against M⁻¹(Γ − b − g), g = {} m/s², random Γ",
+        "\n2. Accelerations after one engine step of {} ms (one substep) against M⁻¹(Γ − b − g), g = {} m/s², random Γ",
         a.dt * 1e3,
         a.gravity
     );
@@ -134,20 +135,49 @@ pub fn report(r: &Report) -> String {
         &a.in_motion_residual,
         "against (M + h·C_R)⁻¹(Γ − b − g): the engine step to round-off",
     );
+    let _ = writeln!(
+        out,
+        "   One control sample of {} ms with {} substeps, mean (q̇⁺ − q̇)/h against the exact mean (RK4, torque held)",
+        a.dt * 1e3,
+        a.substeps
+    );
+    term_line(
+        &mut out,
+        "sample vs the scheme",
+        &a.sample_residual,
+        &format!(
+            "against {} scheme steps of h/{}: the engine sample to round-off",
+            a.substeps, a.substeps
+        ),
+    );
+    term_line(
+        &mut out,
+        &format!("sample, {} substeps", a.substeps),
+        &a.sample_error,
+        "against the exact mean acceleration over the sample",
+    );
+    term_line(
+        &mut out,
+        "sample, 1 substep",
+        &a.sample_error_one_substep,
+        "the same with Rapier's plain step at h",
+    );
 
     let _ = writeln!(
         out,
-        "\n3. Trajectories against RK4 of the analytic model ({} s from q = {} rad at rest, same zero-order-hold torques)",
+        "\n3. Trajectories against RK4 of the analytic model ({} s from q = {} rad at rest, same zero-order-hold torques),\n   {} substeps per sample (1 substep beside)",
         s.horizon,
-        pair(&s.start_q)
+        pair(&s.start_q),
+        s.substeps
     );
     let _ = write!(out, "  {:>8}", "dt ms");
     for c in &r.convergence {
         let _ = write!(
             out,
-            "  {:>14} {:>7}",
+            "  {:>14} {:>7} {:>11}",
             format!("{} |Δq| rad", c.profile.name()),
-            "order"
+            "order",
+            "1 substep"
         );
     }
     out.push('\n');
@@ -160,13 +190,17 @@ pub fn report(r: &Report) -> String {
                 } else {
                     format!("{:.3}", c.pairwise_orders[i - 1])
                 };
-                let _ = write!(out, "  {:>14.3e} {:>7}", c.errors[i], order);
+                let _ = write!(
+                    out,
+                    "  {:>14.3e} {:>7} {:>11.3e}",
+                    c.errors[i], order, c.errors_one_substep[i]
+                );
             }
             out.push('\n');
         }
         let _ = write!(out, "  {:>8}", "fitted");
         for c in &r.convergence {
-            let _ = write!(out, "  {:>14} {:>7.3}", "", c.order);
+            let _ = write!(out, "  {:>14} {:>7.3} {:>11}", "", c.order, "");
         }
         out.push('\n');
     }
@@ -185,11 +219,12 @@ pub fn report(r: &Report) -> String {
     let e = &r.energy;
     let _ = writeln!(
         out,
-        "\n   Energy in free motion (gravity off, no torque, q = {} rad, q̇ = {} rad/s, E0 = {:.6} J, {} s)",
+        "\n   Energy in free motion (gravity off, no torque, q = {} rad, q̇ = {} rad/s, E0 = {:.6} J, {} s, {} substeps)",
         pair(&e.q0),
         pair(&e.qd0),
         e.e0,
-        e.duration
+        e.duration,
+        e.substeps
     );
     let _ = writeln!(
         out,
