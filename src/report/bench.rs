@@ -23,7 +23,10 @@
 //!   culling grows).
 //! * **Controller step** ([`crate::control::controller::Controller::step`] with `r = 1`, no
 //!   iterations before motion) at `N = 600`, in closed loop with the engine: median and
-//!   99th percentile over every step of several runs; the engine step's median too.
+//!   99th percentile over every step of several runs. The engine step per control
+//!   sample of the same runs, median and p99, with the scenario's substep count
+//!   ([`crate::sim::engine::DEFAULT_SUBSTEPS`]) and, for comparison, with one substep
+//!   (a second engine in the same loop, fed the same torques).
 //! * **Converged plan before motion**: set-up of the planner plus iterations until the
 //!   update and the cost stall (no planned position moves by more than
 //!   [`STALL_UPDATE`] and `J₂` falls by less than [`STALL_COST`] in one iteration).
@@ -266,8 +269,13 @@ pub struct Report {
     /// One sample that holds the arm still while a new motion is planned (its start
     /// moved, [`REPLAN_ITERATIONS_PER_SAMPLE`] iterations, the hold command).
     pub hold_step: Timing,
-    /// One engine step, from the same runs.
+    /// One engine step per control sample with `engine_substeps` substeps, from the
+    /// same runs.
     pub engine_step: Timing,
+    /// Engine substeps per control sample of `engine_step` (count).
+    pub engine_substeps: usize,
+    /// One engine step with a single substep, fed the same torques in the same runs.
+    pub engine_step_one_substep: Timing,
     /// Time to a converged `fig1c` plan.
     pub converged: ConvergedPlan,
     /// The closed loop of every built-in scenario.
@@ -605,13 +613,19 @@ fn measure_sizes(
     Ok(out)
 }
 
-/// Controller and engine steps of `runs` closed-loop runs of `scenario`.
-fn measure_steps(scenario: &Scenario, runs: usize) -> Result<(Timing, Timing), BenchError> {
+/// Controller and engine steps of `runs` closed-loop runs of `scenario`: the
+/// controller step, the engine step with the scenario's substeps, and a second engine
+/// with one substep fed the same torques.
+fn measure_steps(scenario: &Scenario, runs: usize) -> Result<(Timing, Timing, Timing), BenchError> {
     let mut control = Vec::new();
     let mut physics = Vec::new();
+    let mut plain = Vec::new();
     for _ in 0..runs {
         let (mut controller, _, _) = episode::build_controller(scenario)?;
         let mut engine = episode::engine_for(scenario)?;
+        let mut one = episode::engine_for(scenario)?
+            .with_substeps(1)
+            .map_err(EpisodeError::Engine)?;
         controller.prepare();
         for j in 0..=scenario.samples {
             let (q, qd) = (engine.q(), engine.qd());
@@ -621,9 +635,16 @@ fn measure_steps(scenario: &Scenario, runs: usize) -> Result<(Timing, Timing), B
             let t = Instant::now();
             engine.step(&cmd.torque);
             physics.push(t.elapsed().as_secs_f64());
+            let t = Instant::now();
+            one.step(&cmd.torque);
+            plain.push(t.elapsed().as_secs_f64());
         }
     }
-    Ok((Timing::of(&control), Timing::of(&physics)))
+    Ok((
+        Timing::of(&control),
+        Timing::of(&physics),
+        Timing::of(&plain),
+    ))
 }
 
 /// Samples that hold the arm still while a new motion is planned (as a long hold does,
@@ -736,7 +757,7 @@ pub fn run(settings: &BenchSettings, progress: &mut dyn FnMut(&str)) -> Result<R
     progress("controller and engine steps (fig1c, N = 600, r = 1)");
     let fig1c_default = built_in("fig1c")?;
     let paper = paper_schedule(&fig1c_default);
-    let (step, engine_step) = measure_steps(&paper, settings.step_runs)?;
+    let (step, engine_step, engine_step_one_substep) = measure_steps(&paper, settings.step_runs)?;
 
     progress("holding still while a new motion is planned (fig1c, N = 600)");
     let hold_step = measure_hold(&paper, settings.step_runs)?;
@@ -779,6 +800,8 @@ pub fn run(settings: &BenchSettings, progress: &mut dyn FnMut(&str)) -> Result<R
         step,
         hold_step,
         engine_step,
+        engine_substeps: paper.engine_substeps,
+        engine_step_one_substep,
         converged,
         loops,
         load: [load_start, load_average()],
@@ -927,9 +950,12 @@ pub fn render_table(r: &Report) -> String {
     );
     let _ = writeln!(
         out,
-        "engine step (Rapier, one substep), same runs: median {} µs, p99 {} µs",
+        "engine step per control sample (Rapier, {} substeps), same runs: median {} µs, p99 {} µs; with 1 substep: median {} µs, p99 {} µs",
+        r.engine_substeps,
         us(r.engine_step.median),
-        us(r.engine_step.p99)
+        us(r.engine_step.p99),
+        us(r.engine_step_one_substep.median),
+        us(r.engine_step_one_substep.p99)
     );
     let _ = writeln!(
         out,
@@ -1034,7 +1060,14 @@ pub fn render_json(r: &Report) -> String {
             "controller_step",
             timing_json(&r.step).with("samples", r.step_samples),
         )
-        .with("engine_step", timing_json(&r.engine_step))
+        .with(
+            "engine_step",
+            timing_json(&r.engine_step).with("substeps", r.engine_substeps),
+        )
+        .with(
+            "engine_step_one_substep",
+            timing_json(&r.engine_step_one_substep).with("substeps", 1usize),
+        )
         .with(
             "hold_step",
             timing_json(&r.hold_step).with("iterations", REPLAN_ITERATIONS_PER_SAMPLE),
