@@ -245,9 +245,9 @@ pub fn report(r: &Report) -> String {
     }
     let _ = writeln!(
         out,
-        "  (relative to E0; \"midpoint\" evaluates E at (q_(n-1) + q_n)/2 with the step's velocity.\n   \
-         The early gain is the O(dt) energy error of semi-implicit Euler with a q-dependent M;\n   \
-         the implicit Coriolis term then dissipates, O(dt) per second.)"
+        "  (relative to E0; \"midpoint\" evaluates E at q_n − δ/2·q̇_n, δ = dt/substeps, with the last substep's velocity.\n   \
+         The early gain is the O(δ) energy error of semi-implicit Euler with a q-dependent M;\n   \
+         the implicit Coriolis term then dissipates, O(δ) per second.)"
     );
 
     let _ = writeln!(
