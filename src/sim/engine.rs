@@ -52,10 +52,10 @@
 //! from), and the step is cheaper (broad and narrow phase once, not `k` times).
 //!
 //! Measured (tests/engine_dynamics.rs), unlike what the shared Rapier notes say: in free
-//! motion the energy is *not* monotone. It oscillates by O(`dt`) (up to 1.2e-3 relative
-//! above its start value at `dt` = 1 ms, half that at 0.5 ms) before the implicit
-//! Coriolis term's dissipation takes over (−2.3 % after 10 s at 1 ms); there is no net
-//! gain.
+//! motion the energy is *not* monotone. With one substep it oscillates by O(`dt`) (up
+//! to 1.2e-3 relative above its start value at `dt` = 1 ms, half that at 0.5 ms) before
+//! the implicit Coriolis term's dissipation takes over (−2.3 % after 10 s at 1 ms);
+//! there is no net gain. `k` substeps divide both by `k` (7.4e-5 and −0.14 % with 16).
 //!
 //! # Contact detection
 //!
