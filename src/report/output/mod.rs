@@ -2,11 +2,13 @@
 //! table and the SVG figure, and the sweep's CSV and map ([`sweep`]). Each turns
 //! [`crate::sim::episode::Episode`]s (or sweep runs) into text; writing files (atomically,
 //! through a temporary name) is [`write_atomic`]'s job. The writers of the
-//! `trajred dynamics` report are in [`dynamics`].
+//! `trajred dynamics` report are in [`dynamics`]. Every SVG writer draws through
+//! [`plot`].
 
 pub mod csv;
 pub mod dynamics;
 pub mod json;
+pub mod plot;
 pub mod svg;
 pub mod sweep;
 pub mod table;

@@ -1,12 +1,14 @@
 //! The paths figure, in the manner of the paper's Fig. 1: one panel per run, zoomed on
 //! the motion, with the obstacles (filled), the target (open circle), the plan at the
 //! start of motion (dashed), the executed end-effector path (solid) and the arm's
-//! outline at the start and at the end (light capsules, clipped to the panel).
+//! outline at the start and at the end (light capsules, clipped to the panel). A scale
+//! bar in each panel's lower left corner gives the length (the panels have no axes, as in
+//! the paper).
 
+use super::plot::{f2 as r, Svg};
 use crate::geometry::obstacle::Obstacle;
 use crate::sim::episode::Episode;
 use nalgebra::Point2;
-use std::fmt::Write;
 
 const PANEL: f64 = 300.0;
 const GAP: f64 = 16.0;
@@ -30,48 +32,33 @@ impl View {
     }
 }
 
-fn r(x: f64) -> String {
-    format!("{:.2}", x)
+fn polyline(out: &mut Svg, v: &View, pts: &[Point2<f64>], style: &str) {
+    out.polyline(pts.iter().map(|p| v.p(p)), style);
 }
 
-fn polyline(out: &mut String, v: &View, pts: &[Point2<f64>], style: &str) {
-    let mut d = String::new();
-    for p in pts {
-        let (x, y) = v.p(p);
-        let _ = write!(d, "{},{} ", r(x), r(y));
-    }
-    let _ = writeln!(
-        out,
-        r#"<polyline points="{}" fill="none" {style}/>"#,
-        d.trim_end()
-    );
-}
-
-fn obstacle(out: &mut String, v: &View, o: &Obstacle) {
+fn obstacle(out: &mut Svg, v: &View, o: &Obstacle) {
     let style = r##"fill="#555" fill-opacity="0.85" stroke="#222""##;
     match o {
         Obstacle::Ball { center, radius } => {
             let (x, y) = v.p(center);
-            let _ = writeln!(
-                out,
+            out.put(format_args!(
                 r#"<circle cx="{}" cy="{}" r="{}" {style}/>"#,
                 r(x),
                 r(y),
                 r(radius * v.scale)
-            );
+            ));
         }
         Obstacle::Capsule { a, b, radius } => {
             let (x1, y1) = v.p(a);
             let (x2, y2) = v.p(b);
-            let _ = writeln!(
-                out,
+            out.put(format_args!(
                 r##"<line x1="{}" y1="{}" x2="{}" y2="{}" stroke="#555" stroke-opacity="0.85" stroke-width="{}" stroke-linecap="round"/>"##,
                 r(x1),
                 r(y1),
                 r(x2),
                 r(y2),
                 r(2.0 * radius * v.scale)
-            );
+            ));
         }
         Obstacle::Cuboid {
             center,
@@ -91,34 +78,38 @@ fn obstacle(out: &mut String, v: &View, o: &Obstacle) {
     }
 }
 
-fn polygon(out: &mut String, v: &View, pts: &[Point2<f64>], style: &str) {
-    let mut d = String::new();
-    for p in pts {
-        let (x, y) = v.p(p);
-        let _ = write!(d, "{},{} ", r(x), r(y));
-    }
-    let _ = writeln!(out, r#"<polygon points="{}" {style}/>"#, d.trim_end());
+fn polygon(out: &mut Svg, v: &View, pts: &[Point2<f64>], style: &str) {
+    let d: Vec<String> = pts
+        .iter()
+        .map(|p| {
+            let (x, y) = v.p(p);
+            format!("{},{}", r(x), r(y))
+        })
+        .collect();
+    out.put(format_args!(
+        r#"<polygon points="{}" {style}/>"#,
+        d.join(" ")
+    ));
 }
 
-fn arm(out: &mut String, v: &View, e: &Episode, q: &nalgebra::Vector2<f64>, color: &str) {
+fn arm(out: &mut Svg, v: &View, e: &Episode, q: &nalgebra::Vector2<f64>, color: &str) {
     let robot = &e.scenario.robot;
     for i in 0..2 {
         let (a, b) = robot.link_segment(i, q);
         let (x1, y1) = v.p(&a);
         let (x2, y2) = v.p(&b);
-        let _ = writeln!(
-            out,
+        out.put(format_args!(
             r#"<line x1="{}" y1="{}" x2="{}" y2="{}" stroke="{color}" stroke-opacity="0.35" stroke-width="{}" stroke-linecap="round"/>"#,
             r(x1),
             r(y1),
             r(x2),
             r(y2),
             r(2.0 * robot.links[i].radius * v.scale)
-        );
+        ));
     }
 }
 
-fn panel(out: &mut String, e: &Episode, index: usize, ox: f64, oy: f64) {
+fn panel(out: &mut Svg, e: &Episode, index: usize, ox: f64, oy: f64) {
     let s = &e.scenario;
     // Frame: the start, the target and the paths, plus 8 cm around them.
     let mut pts: Vec<Point2<f64>> = vec![s.start_position(), s.target];
@@ -137,28 +128,25 @@ fn panel(out: &mut String, e: &Episode, index: usize, ox: f64, oy: f64) {
         cy: 0.5 * (lo.y + hi.y),
         scale: PANEL / span,
     };
-    let _ = writeln!(
-        out,
-        r#"<text x="{}" y="{}" font-size="13" font-family="sans-serif">({}) {}: {}</text>"#,
+    out.put(format_args!(
+        r#"<text x="{}" y="{}" font-size="13">({}) {}: {}</text>"#,
         r(ox + 4.0),
         r(oy + 15.0),
         (b'a' + (index % 26) as u8) as char,
         s.name,
         e.outcome.name()
-    );
-    let _ = writeln!(
-        out,
+    ));
+    out.put(format_args!(
         r##"<clipPath id="clip{index}"><rect x="{}" y="{}" width="{PANEL}" height="{PANEL}"/></clipPath>"##,
         r(ox),
         r(oy + TITLE)
-    );
-    let _ = writeln!(
-        out,
+    ));
+    out.put(format_args!(
         r##"<rect x="{}" y="{}" width="{PANEL}" height="{PANEL}" fill="white" stroke="#999"/>"##,
         r(ox),
         r(oy + TITLE)
-    );
-    let _ = writeln!(out, r#"<g clip-path="url(#clip{index})">"#);
+    ));
+    out.put(format_args!(r#"<g clip-path="url(#clip{index})">"#));
     if let (Some(first), Some(last)) = (e.rows.first(), e.rows.last()) {
         arm(out, &view, e, &first.q, "#1f77b4");
         arm(out, &view, e, &last.q, "#d62728");
@@ -167,13 +155,12 @@ fn panel(out: &mut String, e: &Episode, index: usize, ox: f64, oy: f64) {
         obstacle(out, &view, o);
     }
     let (tx, ty) = view.p(&s.target);
-    let _ = writeln!(
-        out,
+    out.put(format_args!(
         r##"<circle cx="{}" cy="{}" r="{}" fill="#2ca02c" fill-opacity="0.15" stroke="#2ca02c"/>"##,
         r(tx),
         r(ty),
         r(0.02 * view.scale)
-    );
+    ));
     polyline(
         out,
         &view,
@@ -187,7 +174,34 @@ fn panel(out: &mut String, e: &Episode, index: usize, ox: f64, oy: f64) {
         &path,
         r##"stroke="#d62728" stroke-width="1.5""##,
     );
-    let _ = writeln!(out, "</g>");
+    out.raw("</g>\n");
+    scale_bar(out, &view);
+}
+
+/// A bar of a round length (1, 2 or 5 × 10ᵏ m, about a quarter of the panel) in the
+/// panel's lower left corner, labelled in cm.
+fn scale_bar(out: &mut Svg, v: &View) {
+    let span = PANEL / v.scale;
+    let raw = 0.25 * span;
+    let magnitude = 10f64.powf(raw.log10().floor());
+    let length = [5.0, 2.0, 1.0]
+        .iter()
+        .map(|m| m * magnitude)
+        .find(|l| *l <= raw)
+        .unwrap_or(magnitude);
+    let (x0, y) = (v.ox + 12.0, v.oy + PANEL - 12.0);
+    let x1 = x0 + length * v.scale;
+    let style = r##"stroke="#222" stroke-width="1.5""##;
+    out.line((x0, y), (x1, y), style);
+    out.line((x0, y - 4.0), (x0, y + 4.0), style);
+    out.line((x1, y - 4.0), (x1, y + 4.0), style);
+    out.text(
+        0.5 * (x0 + x1),
+        y - 6.0,
+        11.0,
+        r##" text-anchor="middle" fill="#222""##,
+        &format!("{} cm", (length * 1e5).round() / 1e3),
+    );
 }
 
 /// The SVG text of the figure for `runs`, with an optional title line.
@@ -198,32 +212,20 @@ pub fn figure(runs: &[&Episode], title: Option<&str>) -> String {
     let legend = 24.0;
     let width = GAP + cols as f64 * (PANEL + GAP);
     let height = head + rows as f64 * (PANEL + TITLE + GAP) + legend;
-    let mut out = String::new();
-    let _ = writeln!(
-        out,
-        r#"<svg xmlns="http://www.w3.org/2000/svg" width="{}" height="{}" viewBox="0 0 {} {}">"#,
-        r(width),
-        r(height),
-        r(width),
-        r(height)
-    );
-    let _ = writeln!(out, r#"<rect width="100%" height="100%" fill="white"/>"#);
-    let _ = writeln!(
-        out,
-        r#"<text x="{GAP}" y="19" font-size="15" font-family="sans-serif">{}</text>"#,
+    let mut out = Svg::new(width, height, "");
+    out.put(format_args!(
+        r#"<text x="{GAP}" y="19" font-size="15">{}</text>"#,
         title.unwrap_or("End-effector paths")
-    );
+    ));
     for (k, e) in runs.iter().enumerate() {
         let ox = GAP + (k % cols) as f64 * (PANEL + GAP);
         let oy = head + (k / cols) as f64 * (PANEL + TITLE + GAP);
         panel(&mut out, e, k, ox, oy);
     }
     let y = height - 8.0;
-    let _ = writeln!(
-        out,
-        r##"<text x="{GAP}" y="{}" font-size="12" font-family="sans-serif"><tspan fill="#1f77b4">- - plan at start of motion, arm at start</tspan>   <tspan fill="#d62728">— executed path, arm at end</tspan>   <tspan fill="#2ca02c">○ target</tspan>   <tspan fill="#555">● obstacle</tspan></text>"##,
+    out.put(format_args!(
+        r##"<text x="{GAP}" y="{}" font-size="12"><tspan fill="#1f77b4">- - plan at start of motion, arm at start</tspan>   <tspan fill="#d62728">— executed path, arm at end</tspan>   <tspan fill="#2ca02c">○ target</tspan>   <tspan fill="#555">● obstacle</tspan></text>"##,
         r(y)
-    );
-    out.push_str("</svg>\n");
-    out
+    ));
+    out.finish()
 }

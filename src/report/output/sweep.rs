@@ -15,6 +15,7 @@
 //! `sweep_timing.csv` columns: `index`, `wall_s` (the run's wall time, s).
 
 use super::num;
+use super::plot::{f2, linear_ticks, Axes, Frame, Margins, Plot, Scale, Svg};
 use crate::report::sweep::{PathFrame, SweepOutcome, SweepRun, SweepSettings};
 use crate::sim::episode::Outcome;
 use nalgebra::Point2;
@@ -82,10 +83,6 @@ pub fn timing(runs: &[SweepRun]) -> String {
     out
 }
 
-fn f2(x: f64) -> String {
-    format!("{x:.2}")
-}
-
 /// Hue (degrees) and saturation (%) of an outcome; `None` for grey.
 fn hue(o: SweepOutcome) -> Option<(u32, u32)> {
     match o {
@@ -114,176 +111,197 @@ fn fill(r: &SweepRun) -> String {
     }
 }
 
+/// The map's scale, px per m.
+const SCALE: f64 = 1400.0;
+/// Around the panels (the head holds the title and the notes), px.
+const MARGINS: Margins = Margins::new(72.0, 24.0, 72.0, 40.0);
+/// Height below each panel for its x tick labels and axis title, and above it for its
+/// title, px.
+const BELOW: f64 = 44.0;
+const ABOVE: f64 = 24.0;
+
+/// The map's layout: the grid's cell size and extent in m, panel size in px.
+struct Layout {
+    /// A cell's extent along and across the path, m.
+    cell: [f64; 2],
+    /// A panel's width and height, px.
+    panel: [f64; 2],
+}
+
+impl Layout {
+    fn of(settings: &SweepSettings) -> Self {
+        let cell = |span: f64, n: usize| if n > 1 { span / (n - 1) as f64 } else { 0.02 };
+        let cell_u = cell(settings.along, settings.columns);
+        let cell_w = cell(settings.across, settings.rows);
+        Layout {
+            cell: [cell_u, cell_w],
+            panel: [
+                (settings.along + cell_u) * SCALE,
+                (settings.across + cell_w) * SCALE,
+            ],
+        }
+    }
+
+    /// The plot of panel `k`: path-frame metres (along, across) onto px.
+    fn plot(&self, settings: &SweepSettings, k: usize) -> Plot {
+        let (hu, hw) = (
+            0.5 * (settings.along + self.cell[0]),
+            0.5 * (settings.across + self.cell[1]),
+        );
+        Plot {
+            frame: Frame {
+                x: MARGINS.left,
+                y: MARGINS.top + k as f64 * (self.panel[1] + BELOW + ABOVE) + ABOVE,
+                w: self.panel[0],
+                h: self.panel[1],
+            },
+            x: Scale::linear(-hu, hu),
+            y: Scale::linear(-hw, hw),
+        }
+    }
+}
+
+/// The cells of panel `k`, one per placement, clipped to the panel.
+fn cells(svg: &mut Svg, plot: &Plot, layout: &Layout, runs: &[SweepRun], k: usize) {
+    for r in runs.iter().filter(|r| r.placement.radius_index == k) {
+        let p = &r.placement;
+        let (x, y) = plot.p(p.along, p.across);
+        let stroke = if r.contact_steps > 0 {
+            r##" stroke="black" stroke-width="3""##
+        } else {
+            r##" stroke="white" stroke-width="0.5""##
+        };
+        svg.put(format_args!(
+            r#"<rect x="{}" y="{}" width="{}" height="{}" fill="{}"{stroke}/>"#,
+            f2(x - 0.5 * layout.cell[0] * SCALE),
+            f2(y - 0.5 * layout.cell[1] * SCALE),
+            f2(layout.cell[0] * SCALE),
+            f2(layout.cell[1] * SCALE),
+            fill(r)
+        ));
+    }
+}
+
+/// The arm at its start pose, the path, the start, the target and the ball to scale.
+fn scene(svg: &mut Svg, plot: &Plot, base: &crate::scenario::Scenario, radius: f64) {
+    let frame = PathFrame::of(base);
+    let world = |p: &Point2<f64>| {
+        let (u, w) = frame.coordinates(p);
+        plot.p(u, w)
+    };
+    for i in 0..2 {
+        let (a, b) = base.robot.link_segment(i, &base.start_q);
+        svg.line(
+            world(&a),
+            world(&b),
+            &format!(
+                r##"stroke="#1f77b4" stroke-opacity="0.45" stroke-width="{}" stroke-linecap="round""##,
+                f2(2.0 * base.robot.links[i].radius * SCALE)
+            ),
+        );
+    }
+    let (sx, sy) = world(&base.start_position());
+    let (tx, ty) = world(&base.target);
+    svg.line(
+        (sx, sy),
+        (tx, ty),
+        r##"stroke="black" stroke-width="1.5" stroke-dasharray="6,4""##,
+    );
+    svg.put(format_args!(
+        r##"<circle cx="{}" cy="{}" r="6" fill="none" stroke="black" stroke-width="2"/>"##,
+        f2(sx),
+        f2(sy)
+    ));
+    svg.put(format_args!(
+        r##"<path d="M{} {}l12 12m0 -12l-12 12" stroke="black" stroke-width="2"/>"##,
+        f2(tx - 6.0),
+        f2(ty - 6.0)
+    ));
+    // The ball to scale, drawn once at the midpoint as an outline.
+    let (mx, my) = plot.p(0.0, 0.0);
+    svg.put(format_args!(
+        r##"<circle cx="{}" cy="{}" r="{}" fill="none" stroke="#444" stroke-dasharray="2,3"/>"##,
+        f2(mx),
+        f2(my),
+        f2(radius * SCALE)
+    ));
+}
+
 /// The text of `sweep.svg`: one panel per radius, the grid in the path's frame (along
-/// the path to the right, its left upwards), the straight path, the start (open
-/// circle), the target (cross) and the arm at its start pose.
+/// the path to the right, its left upwards; axes in mm from the path's midpoint), the
+/// straight path, the start (open circle), the target (cross) and the arm at its start
+/// pose.
 pub fn svg(
     base: &crate::scenario::Scenario,
     settings: &SweepSettings,
     runs: &[SweepRun],
     title: &str,
 ) -> String {
-    const SCALE: f64 = 1400.0; // px per m
-    const MARGIN: f64 = 40.0;
-    const HEAD: f64 = 72.0;
-    let frame = PathFrame::of(base);
-    let cell_u = if settings.columns > 1 {
-        settings.along / (settings.columns - 1) as f64
-    } else {
-        0.02
-    };
-    let cell_w = if settings.rows > 1 {
-        settings.across / (settings.rows - 1) as f64
-    } else {
-        0.02
-    };
-    let pw = (settings.along + cell_u) * SCALE;
-    let ph = (settings.across + cell_w) * SCALE;
-    let panels = settings.radii.len();
-    let width = pw + 2.0 * MARGIN;
-    let height = HEAD + panels as f64 * (ph + MARGIN + 24.0) + 48.0;
-    let mut out = String::new();
-    let _ = writeln!(
-        out,
-        r#"<svg xmlns="http://www.w3.org/2000/svg" width="{w}" height="{h}" viewBox="0 0 {w} {h}" font-family="sans-serif">"#,
-        w = f2(width),
-        h = f2(height)
-    );
-    let _ = writeln!(out, r#"<rect width="100%" height="100%" fill="white"/>"#);
+    let layout = Layout::of(settings);
+    let width = MARGINS.left + layout.panel[0] + MARGINS.right;
+    let height = MARGINS.top
+        + settings.radii.len() as f64 * (layout.panel[1] + BELOW + ABOVE)
+        + MARGINS.bottom;
+    let mut svg = Svg::new(width, height, "");
     // A title wider than the panels (at about 0.62 em a character) gets a smaller font.
-    let title_size = (pw / (0.62 * title.chars().count().max(1) as f64)).min(16.0);
-    let _ = writeln!(
-        out,
-        r#"<text x="{MARGIN}" y="22" font-size="{}">{}</text>"#,
-        f2(title_size),
-        title.replace('&', "&amp;").replace('<', "&lt;")
-    );
-    let _ = writeln!(
-        out,
-        r#"<text x="{MARGIN}" y="40" font-size="12">Each cell: one placement of the ball's centre (along the path →, to its left ↑; {} × {} over {} m × {} m).</text>"#,
+    let title_size =
+        ((width - MARGINS.left) / (0.62 * title.chars().count().max(1) as f64)).min(16.0);
+    svg.text(MARGINS.left, 22.0, title_size, "", title);
+    svg.text(MARGINS.left, 40.0, 12.0, "", &format!(
+        "Each cell: one placement of the ball's centre (along the path →, to its left ↑; {} × {} over {} m × {} m).",
         settings.columns, settings.rows, settings.along, settings.across
-    );
-    let _ = writeln!(
-        out,
-        r#"<text x="{MARGIN}" y="56" font-size="12">Darker: smaller minimum clearance over the run (0 to 20 mm).</text>"#
+    ));
+    svg.text(
+        MARGINS.left,
+        56.0,
+        12.0,
+        "",
+        "Darker: smaller minimum clearance over the run (0 to 20 mm).",
     );
     for (k, &radius) in settings.radii.iter().enumerate() {
-        let oy = HEAD + k as f64 * (ph + MARGIN + 24.0) + 20.0;
-        let ox = MARGIN;
-        // Frame (u, w) → panel pixels.
-        let px = |u: f64, w: f64| {
-            (
-                ox + (u + 0.5 * (settings.along + cell_u)) * SCALE,
-                oy + (0.5 * (settings.across + cell_w) - w) * SCALE,
-            )
-        };
-        let world = |p: &Point2<f64>| {
-            let (u, w) = frame.coordinates(p);
-            px(u, w)
-        };
+        let plot = layout.plot(settings, k);
+        let Frame { x, y, w, h } = plot.frame;
         let counts =
             crate::report::sweep::Counts::of(runs.iter().filter(|r| r.placement.radius_index == k));
-        let _ = writeln!(
-            out,
-            r#"<text x="{}" y="{}" font-size="13">radius {} mm: {}</text>"#,
-            f2(ox),
-            f2(oy - 6.0),
-            num(radius * 1e3),
-            counts
+        svg.text(
+            x,
+            y - 6.0,
+            13.0,
+            "",
+            &format!("radius {} mm: {counts}", super::num(radius * 1e3)),
         );
-        let _ = writeln!(
-            out,
+        svg.put(format_args!(
             r##"<clipPath id="panel{k}"><rect x="{}" y="{}" width="{}" height="{}"/></clipPath>"##,
-            f2(ox),
-            f2(oy),
-            f2(pw),
-            f2(ph)
+            f2(x),
+            f2(y),
+            f2(w),
+            f2(h)
+        ));
+        svg.put(format_args!(r#"<g clip-path="url(#panel{k})">"#));
+        cells(&mut svg, &plot, &layout, runs, k);
+        scene(&mut svg, &plot, base, radius);
+        svg.raw("</g>\n");
+        let half = |span: f64, cell: f64| 0.5 * (span + cell);
+        let (hu, hw) = (
+            half(settings.along, layout.cell[0]),
+            half(settings.across, layout.cell[1]),
         );
-        let _ = writeln!(out, r#"<g clip-path="url(#panel{k})">"#);
-        for r in runs.iter().filter(|r| r.placement.radius_index == k) {
-            let p = &r.placement;
-            let (x, y) = px(p.along, p.across);
-            let stroke = if r.contact_steps > 0 {
-                r##" stroke="black" stroke-width="3""##
-            } else {
-                r##" stroke="white" stroke-width="0.5""##
-            };
-            let _ = writeln!(
-                out,
-                r#"<rect x="{}" y="{}" width="{}" height="{}" fill="{}"{stroke}/>"#,
-                f2(x - 0.5 * cell_u * SCALE),
-                f2(y - 0.5 * cell_w * SCALE),
-                f2(cell_u * SCALE),
-                f2(cell_w * SCALE),
-                fill(r)
-            );
-        }
-        // The arm at its start pose, the path, the start and the target.
-        for i in 0..2 {
-            let (a, b) = base.robot.link_segment(i, &base.start_q);
-            let ((x1, y1), (x2, y2)) = (world(&a), world(&b));
-            let _ = writeln!(
-                out,
-                r##"<line x1="{}" y1="{}" x2="{}" y2="{}" stroke="#1f77b4" stroke-opacity="0.45" stroke-width="{}" stroke-linecap="round"/>"##,
-                f2(x1),
-                f2(y1),
-                f2(x2),
-                f2(y2),
-                f2(2.0 * base.robot.links[i].radius * SCALE)
-            );
-        }
-        let (sx, sy) = world(&base.start_position());
-        let (tx, ty) = world(&base.target);
-        let _ = writeln!(
-            out,
-            r##"<line x1="{}" y1="{}" x2="{}" y2="{}" stroke="black" stroke-width="1.5" stroke-dasharray="6,4"/>"##,
-            f2(sx),
-            f2(sy),
-            f2(tx),
-            f2(ty)
-        );
-        let _ = writeln!(
-            out,
-            r##"<circle cx="{}" cy="{}" r="6" fill="none" stroke="black" stroke-width="2"/>"##,
-            f2(sx),
-            f2(sy)
-        );
-        let _ = writeln!(
-            out,
-            r##"<path d="M{} {}l12 12m0 -12l-12 12" stroke="black" stroke-width="2"/>"##,
-            f2(tx - 6.0),
-            f2(ty - 6.0)
-        );
-        // The ball to scale, drawn once at the midpoint as an outline.
-        let (mx, my) = px(0.0, 0.0);
-        let _ = writeln!(
-            out,
-            r##"<circle cx="{}" cy="{}" r="{}" fill="none" stroke="#444" stroke-dasharray="2,3"/>"##,
-            f2(mx),
-            f2(my),
-            f2(radius * SCALE)
-        );
-        let _ = writeln!(out, "</g>");
-        let _ = writeln!(
-            out,
-            r##"<rect x="{}" y="{}" width="{}" height="{}" fill="none" stroke="#999"/>"##,
-            f2(ox),
-            f2(oy),
-            f2(pw),
-            f2(ph)
+        plot.axes(
+            &mut svg,
+            &Axes {
+                x_ticks: &linear_ticks(-hu, hu, 8, 1e3),
+                y_ticks: &linear_ticks(-hw, hw, 8, 1e3),
+                x_title: Some("along the path from its midpoint (mm)"),
+                y_title: "to its left (mm)",
+            },
         );
     }
     let y = height - 30.0;
-    let _ = writeln!(
-        out,
-        r##"<text x="{MARGIN}" y="{}" font-size="12"><tspan fill="hsl(120,55%,40%)">■ reached</tspan>   <tspan fill="hsl(215,60%,40%)">■ blocked</tspan>   <tspan fill="hsl(32,90%,45%)">■ stopped by the safety filter</tspan>   <tspan fill="hsl(0,75%,45%)">■ missed</tspan>   <tspan fill="#999">■ rejected (on the start arm)</tspan></text>"##,
-        f2(y)
-    );
-    let _ = writeln!(
-        out,
-        r##"<text x="{MARGIN}" y="{}" font-size="12">Black frame: touched. Dashed: path, ○ start, × target. Blue: arm at start. Dotted: ball to scale.</text>"##,
-        f2(y + 16.0)
-    );
-    out.push_str("</svg>\n");
-    out
+    svg.put(format_args!(
+        r##"<text x="{left}" y="{}" font-size="12"><tspan fill="hsl(120,55%,40%)">■ reached</tspan>   <tspan fill="hsl(215,60%,40%)">■ blocked</tspan>   <tspan fill="hsl(32,90%,45%)">■ stopped by the safety filter</tspan>   <tspan fill="hsl(0,75%,45%)">■ missed</tspan>   <tspan fill="#999">■ rejected (on the start arm)</tspan></text>"##,
+        f2(y),
+        left = MARGINS.left
+    ));
+    svg.text(MARGINS.left, y + 16.0, 12.0, "", "Black frame: touched. Dashed: path, ○ start, × target. Blue: arm at start. Dotted: ball to scale.");
+    svg.finish()
 }
