@@ -285,6 +285,7 @@ fn run_and_write(scenarios: &[Scenario], out: &Path, built_in: bool) -> Result<(
     for (e, _) in &runs {
         let csv = format!("{}.csv", e.scenario.name);
         files.push((csv.clone(), output::csv::render(e)));
+        files.extend(output::viewer_files(e, &csv));
         listed.push((e, csv));
     }
     files.push(("summary.json".into(), output::json::summary(&listed)));

@@ -48,6 +48,11 @@ fn the_default_run_writes_every_output_and_is_deterministic() {
             1 + 601,
             "{name}: one row per sample j = 0..N"
         );
+        // Beside each CSV: the time-series figure and the viewer page.
+        let series = std::fs::read_to_string(out.join(format!("{name}_series.svg"))).unwrap();
+        assert!(series.starts_with("<svg") && series.contains("time t (s)"));
+        let page = std::fs::read_to_string(out.join(format!("{name}.html"))).unwrap();
+        assert!(page.starts_with("<!DOCTYPE html>") && page.contains("id=\"trajred-data\""));
     }
     let summary = std::fs::read_to_string(out.join("summary.json")).unwrap();
     for key in [
@@ -84,7 +89,14 @@ fn the_default_run_writes_every_output_and_is_deterministic() {
     // Same input, same bytes.
     let again = dir.join("again");
     succeeds_in(&dir, &["--out", "again"]);
-    for f in ["fig1c.csv", "summary.json", "fig1.svg", "paths.svg"] {
+    for f in [
+        "fig1c.csv",
+        "fig1c_series.svg",
+        "fig1c.html",
+        "summary.json",
+        "fig1.svg",
+        "paths.svg",
+    ] {
         assert_eq!(
             std::fs::read(out.join(f)).unwrap(),
             std::fs::read(again.join(f)).unwrap(),

@@ -2,13 +2,16 @@
 //! table and the SVG figure, and the sweep's CSV and map ([`sweep`]). Each turns
 //! [`crate::sim::episode::Episode`]s (or sweep runs) into text; writing files (atomically,
 //! through a temporary name) is [`write_atomic`]'s job. The writers of the
-//! `trajred dynamics` report are in [`dynamics`]. Every SVG writer draws through
-//! [`plot`].
+//! `trajred dynamics` report are in [`dynamics`]. Beside each run's CSV go its
+//! time-series figure ([`series`]) and its viewer page ([`html`]): [`viewer_files`].
+//! Every SVG writer draws through [`plot`].
 
 pub mod csv;
 pub mod dynamics;
+pub mod html;
 pub mod json;
 pub mod plot;
+pub mod series;
 pub mod svg;
 pub mod sweep;
 pub mod table;
@@ -35,6 +38,16 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
         let _ = std::fs::remove_file(&tmp);
     }
     result
+}
+
+/// The files that go beside a run's CSV `csv`: `NAME_series.svg` (the run against
+/// time) and `NAME.html` (the page that animates it), as (file name, text).
+pub fn viewer_files(episode: &crate::sim::episode::Episode, csv: &str) -> [(String, String); 2] {
+    let name = &episode.scenario.name;
+    [
+        (format!("{name}_series.svg"), series::figure(episode)),
+        (format!("{name}.html"), html::page(episode, csv)),
+    ]
 }
 
 /// Formats a float for CSV and JSON: shortest round-trip decimal; non-finite as `null`

@@ -1,0 +1,116 @@
+//! `NAME.html`: a page that plays one run back. It needs no network: the run's data is a
+//! JSON blob in the page, the drawing is inline SVG made by an inline script
+//! (`viewer.js`), and the time-series figure ([`super::series`]) sits beside it.
+//!
+//! The page animates the arm (both links as capsules of their collision radius), the
+//! obstacles, the plan sample in use (`x_plan`, `y_plan`) and the executed end-effector
+//! path, with play/pause, a time slider, a speed choice and a cursor on the time
+//! series. It shows the sample nearest to the chosen time (`t_j = j·dt`).
+//!
+//! The data blob (`<script type="application/json" id="trajred-data">`) holds:
+//! - `summary`: the run's entry of `summary.json` (robot, obstacles, outcome, …); the
+//!   obstacles are drawn from its `obstacles` descriptions;
+//! - `initial_plan_m`: the plan at the start of motion, `[x, y]` per sample, m;
+//! - `series`: one array per column, a value per sample: `t_s`, `q1_rad`, `q2_rad`,
+//!   `x_m`, `y_m`, `x_plan_m`, `y_plan_m`, `clearance_m` (`null` when infinite),
+//!   `filter_active` (0 or 1);
+//! - `obstacle_tracks`: one entry per obstacle, `null` for a fixed one, or
+//!   `{"t_s": [...], "center_m": [[x, y], ...]}` for one that moves (its shape is then
+//!   drawn translated by `center(t) − center_m`, linearly interpolated). Every obstacle
+//!   is fixed today.
+//!
+//! For tests, the page reads a time from its address (`NAME.html#t=0.3`) and shows that
+//! sample paused; the drawn pose is in the DOM: the link capsules `#link1`, `#link2` are
+//! `<line>` elements in world metres (the view flips y with a transform), and `#arm`
+//! carries `data-sample`, `data-t-s` and `data-joints-m` (base, elbow, tip as `x,y`
+//! triples in m). `window.trajred.pose()` returns the same joints.
+
+use super::{json, series};
+use crate::sim::episode::Episode;
+use serde_json::{json, Value};
+
+const SCRIPT: &str = include_str!("viewer.js");
+
+const STYLE: &str = "body{font-family:sans-serif;margin:16px;color:#222}\
+h1{font-size:18px;margin:0 0 4px}p{margin:0 0 8px;font-size:13px;color:#555}\
+#controls{display:flex;gap:10px;align-items:center;margin:6px 0 10px;font-size:13px}\
+#slider{width:420px}#views{display:flex;gap:16px;align-items:flex-start}#legend{width:480px;margin-top:6px;font-size:12px}\
+#world{border:1px solid #999;background:#fff}#views-world{position:relative}\
+#overview{position:absolute;right:1px;top:1px;border-left:1px solid #999;border-bottom:1px solid #999}button{width:64px}";
+
+/// The run's data for the page (see the module docs).
+fn data(e: &Episode, csv: &str) -> Value {
+    let summary_text = json::summary(&[(e, csv.to_string())]);
+    let summary = serde_json::from_str::<Value>(&summary_text)
+        .ok()
+        .and_then(|mut v| v.get_mut("scenarios")?.get_mut(0).map(Value::take))
+        .unwrap_or(Value::Null);
+    let column = |f: fn(&crate::sim::episode::Row) -> f64| -> Value {
+        e.rows.iter().map(f).collect::<Vec<f64>>().into()
+    };
+    let plan: Vec<[f64; 2]> = e.initial_plan.iter().map(|p| [p.x, p.y]).collect();
+    json!({
+        "format": "trajred viewer data 1",
+        "summary": summary,
+        "initial_plan_m": plan,
+        "series": {
+            "t_s": column(|r| r.t),
+            "q1_rad": column(|r| r.q[0]),
+            "q2_rad": column(|r| r.q[1]),
+            "x_m": column(|r| r.x.x),
+            "y_m": column(|r| r.x.y),
+            "x_plan_m": column(|r| r.x_plan.x),
+            "y_plan_m": column(|r| r.x_plan.y),
+            "clearance_m": column(|r| r.clearance),
+            "filter_active": column(|r| f64::from(u8::from(r.filter_active))),
+        },
+        "obstacle_tracks": vec![Value::Null; e.scenario.obstacles.len()],
+    })
+}
+
+/// The page of `e`, whose CSV is named `csv`.
+pub fn page(e: &Episode, csv: &str) -> String {
+    // `<` only occurs inside JSON strings, where `\u003c` means the same: the blob then
+    // cannot close its script element.
+    let blob = data(e, csv).to_string().replace('<', "\\u003c");
+    let name = super::plot::escape(&e.scenario.name);
+    let description = super::plot::escape(&e.scenario.description);
+    let samples = e.rows.len().saturating_sub(1);
+    format!(
+        r#"<!DOCTYPE html>
+<html lang="en">
+<head>
+<meta charset="utf-8">
+<title>trajred: {name}</title>
+<style>{STYLE}</style>
+</head>
+<body>
+<h1>{name}: {outcome}</h1>
+<p>{description}</p>
+<div id="controls">
+<button id="play" type="button">play</button>
+<input id="slider" type="range" min="0" max="{samples}" step="1" value="0" aria-label="time">
+<span id="time">t = 0.000 s</span>
+<label>speed <select id="speed">
+<option value="0.1">0.1×</option><option value="0.25">0.25×</option><option value="0.5">0.5×</option><option value="1" selected>1×</option><option value="2">2×</option>
+</select></label>
+</div>
+<div id="views">
+<div id="views-world">
+<svg id="world" xmlns="http://www.w3.org/2000/svg" width="480" height="480"></svg>
+<svg id="overview" xmlns="http://www.w3.org/2000/svg" width="120" height="120"></svg>
+<p id="legend"><span style="color:#d62728">— executed path</span> · <span style="color:#1f77b4">○ plan sample in use, ┄ its trace</span> · <span style="color:#8fb3d6">┄ plan at start of motion</span> · <span style="color:#2ca02c">○ target</span> · <span style="color:#555">● obstacle</span> · inset: whole arm, red frame = this view</p>
+</div>
+<div id="series">
+{series}</div>
+</div>
+<script type="application/json" id="trajred-data">{blob}</script>
+<script type="module">
+{SCRIPT}</script>
+</body>
+</html>
+"#,
+        outcome = e.outcome.name(),
+        series = series::figure(e),
+    )
+}
