@@ -1,0 +1,210 @@
+//! The viewer page in a real browser: `fig1c.html` from the default run is opened in
+//! headless Chromium at a few times (`fig1c.html#t=…`), and the arm it draws must be
+//! the CSV's pose at that time: the link capsules' end points equal the forward
+//! kinematics of the CSV's `q1, q2` within 1e-6 m.
+//!
+//! Without a Chromium (`chromium`, `chromium-browser`, `google-chrome`, or the program
+//! named by `TRAJRED_CHROMIUM`), the test says why and passes; `.ci/run` installs one.
+//! With `TRAJRED_SCREENSHOT=FILE.png` set, it also saves a screenshot of the page at
+//! t = 0.3 s there (the README's picture was made that way).
+
+use nalgebra::{Point2, Vector2};
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output, Stdio};
+use std::time::{Duration, Instant};
+use trajred::prelude::Scenario;
+
+/// A fresh, empty scratch folder under the target directory.
+fn scratch(name: &str) -> PathBuf {
+    let dir = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join(name);
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+/// The first browser that answers `--version`.
+fn chromium() -> Option<String> {
+    let mut names: Vec<String> = std::env::var("TRAJRED_CHROMIUM").into_iter().collect();
+    names.extend(["chromium", "chromium-browser", "google-chrome"].map(String::from));
+    names.into_iter().find(|n| {
+        Command::new(n)
+            .arg("--version")
+            .stdout(Stdio::null())
+            .stderr(Stdio::null())
+            .status()
+            .is_ok_and(|s| s.success())
+    })
+}
+
+/// Runs headless `browser` with `args` and its own profile folder, killing it after
+/// two minutes.
+fn headless(browser: &str, profile: &Path, args: &[String]) -> Output {
+    let mut child = Command::new(browser)
+        .args([
+            "--headless",
+            "--no-sandbox",
+            "--disable-gpu",
+            "--no-first-run",
+            "--hide-scrollbars",
+        ])
+        .arg(format!("--user-data-dir={}", profile.display()))
+        .args(args)
+        .stdout(Stdio::piped())
+        .stderr(Stdio::null())
+        .spawn()
+        .expect("start the browser");
+    // Read the output while the browser runs: a page's DOM outgrows the pipe's buffer.
+    let mut stdout = child.stdout.take().unwrap();
+    let reader = std::thread::spawn(move || {
+        let mut bytes = Vec::new();
+        std::io::Read::read_to_end(&mut stdout, &mut bytes).map(|_| bytes)
+    });
+    let start = Instant::now();
+    let status = loop {
+        if let Some(status) = child.try_wait().unwrap() {
+            break status;
+        }
+        if start.elapsed() > Duration::from_secs(120) {
+            let _ = child.kill();
+            panic!("{browser} did not finish within 120 s");
+        }
+        std::thread::sleep(Duration::from_millis(50));
+    };
+    let stdout = reader.join().unwrap().unwrap();
+    Output {
+        status,
+        stdout,
+        stderr: Vec::new(),
+    }
+}
+
+/// The value of attribute `name` of the first element whose start tag begins with
+/// `start` in `dom`.
+fn attribute(dom: &str, start: &str, name: &str) -> String {
+    let at = dom
+        .find(start)
+        .unwrap_or_else(|| panic!("no {start} in the page"));
+    let tag = &dom[at..at + dom[at..].find('>').unwrap()];
+    let key = format!(" {name}=\"");
+    let from = tag
+        .find(&key)
+        .unwrap_or_else(|| panic!("{start} has no {name}: {tag}"))
+        + key.len();
+    tag[from..from + tag[from..].find('"').unwrap()].to_string()
+}
+
+fn number(dom: &str, start: &str, name: &str) -> f64 {
+    let text = attribute(dom, start, name);
+    text.parse()
+        .unwrap_or_else(|_| panic!("{start} {name} = {text:?} is not a number"))
+}
+
+/// The drawn link axes: (start, end) of `#link1` and `#link2`, in m.
+fn drawn_links(dom: &str) -> [(Point2<f64>, Point2<f64>); 2] {
+    [r#"<line id="link1""#, r#"<line id="link2""#].map(|tag| {
+        (
+            Point2::new(number(dom, tag, "x1"), number(dom, tag, "y1")),
+            Point2::new(number(dom, tag, "x2"), number(dom, tag, "y2")),
+        )
+    })
+}
+
+/// The CSV's rows as numbers, and the index of each named column.
+fn csv(text: &str) -> (Vec<Vec<f64>>, impl Fn(&str) -> usize + '_) {
+    let mut lines = text.lines();
+    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+    let rows = lines
+        .map(|l| {
+            l.split(',')
+                .map(|f| f.parse().unwrap_or(f64::NAN))
+                .collect()
+        })
+        .collect();
+    let column = move |name: &str| header.iter().position(|h| *h == name).unwrap();
+    (rows, column)
+}
+
+#[test]
+fn the_page_draws_the_csv_pose_at_the_chosen_time() {
+    let Some(browser) = chromium() else {
+        println!(
+            "skipped: no Chromium found (chromium, chromium-browser, google-chrome or \
+             $TRAJRED_CHROMIUM); `apt-get install chromium` to run this test"
+        );
+        return;
+    };
+    let dir = scratch("viewer");
+    let run = Command::new(env!("CARGO_BIN_EXE_trajred"))
+        .current_dir(&dir)
+        .args(["--out", "out"])
+        .output()
+        .unwrap();
+    assert!(run.status.success(), "{run:?}");
+    let page = dir.join("out").join("fig1c.html");
+    let html = std::fs::read_to_string(&page).unwrap();
+    // Self-contained: the only address in the page is the SVG namespace.
+    assert_eq!(
+        html.matches("http").count(),
+        html.matches("http://www.w3.org/2000/svg").count(),
+        "the page refers to the network"
+    );
+    let text = std::fs::read_to_string(dir.join("out").join("fig1c.csv")).unwrap();
+    let (rows, column) = csv(&text);
+    let (t, q1, q2, x, y) = (
+        column("t"),
+        column("q1"),
+        column("q2"),
+        column("x"),
+        column("y"),
+    );
+    let robot = Scenario::built_in("fig1c").unwrap().unwrap().robot;
+
+    // Times between samples too (the page shows the nearest sample), and the last one.
+    for time in [0.0, 0.1234, 0.3, 0.4567, 0.6] {
+        let url = format!("file://{}#t={time}", page.display());
+        let out = headless(
+            &browser,
+            &dir.join("profile"),
+            &["--dump-dom".into(), url.clone()],
+        );
+        let dom = String::from_utf8_lossy(&out.stdout);
+        let j = attribute(&dom, r#"<g id="arm""#, "data-sample")
+            .parse::<usize>()
+            .unwrap();
+        let nearest = (0..rows.len())
+            .min_by(|a, b| {
+                let d = |k: usize| (rows[k][t] - time).abs();
+                d(*a).total_cmp(&d(*b))
+            })
+            .unwrap();
+        assert_eq!(j, nearest, "{url}: drawn sample");
+        let q = Vector2::new(rows[j][q1], rows[j][q2]);
+        let expected = [robot.link_segment(0, &q), robot.link_segment(1, &q)];
+        for (k, (drawn, want)) in drawn_links(&dom).iter().zip(expected).enumerate() {
+            for (d, w) in [(drawn.0, want.0), (drawn.1, want.1)] {
+                assert!(
+                    (d - w).norm() < 1e-6,
+                    "{url}: link {} drawn at {d}, CSV pose gives {w}",
+                    k + 1
+                );
+            }
+        }
+        // The tip is also the CSV's end-effector position.
+        let tip = drawn_links(&dom)[1].1;
+        assert!((tip - Point2::new(rows[j][x], rows[j][y])).norm() < 1e-6);
+    }
+
+    if let Ok(png) = std::env::var("TRAJRED_SCREENSHOT") {
+        let url = format!("file://{}#t=0.3", page.display());
+        let out = headless(
+            &browser,
+            &dir.join("profile"),
+            &[
+                format!("--screenshot={png}"),
+                "--window-size=1120,700".into(),
+                url,
+            ],
+        );
+        assert!(out.status.success() && Path::new(&png).exists(), "{png}");
+    }
+}
