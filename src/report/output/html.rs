@@ -99,7 +99,7 @@ pub fn page(e: &Episode, csv: &str) -> String {
 <div id="views-world">
 <svg id="world" xmlns="http://www.w3.org/2000/svg" width="480" height="480"></svg>
 <svg id="overview" xmlns="http://www.w3.org/2000/svg" width="120" height="120"></svg>
-<p id="legend"><span style="color:#d62728">— executed path</span> · <span style="color:#1f77b4">○ plan sample in use, ┄ its trace</span> · <span style="color:#8fb3d6">┄ plan at start of motion</span> · <span style="color:#2ca02c">○ target</span> · <span style="color:#555">● obstacle</span> · inset: whole arm, red frame = this view</p>
+<p id="legend"><span style="color:#d62728">— executed path</span> · <span style="color:#1f77b4">○ plan sample in use, ┄ its trace</span> · <span style="color:#8fb3d6">┄ plan at start of motion</span> · <span style="color:#ff7f0e">● safety filter acted</span> · <span style="color:#2ca02c">○ target</span> · <span style="color:#555">● obstacle</span> · inset: whole arm, red frame = this view</p>
 </div>
 <div id="series">
 {series}</div>

@@ -1,8 +1,8 @@
 //! `NAME_series.svg`: one run against time, four stacked panels on a shared time axis:
 //! the arm's clearance to the obstacles (mm, with the safety filter's distance dashed),
 //! the tracking error `‖x − x_plan‖` (mm), the joint torques `τ1, τ2` (N·m) and the
-//! task-space command `ν` (m/s²). Bands mark the samples where the safety filter
-//! changed the command; a dotted line marks `T`, the end of the motion.
+//! task-space command `ν` (m/s²). Bands (at least 2 px wide) mark the samples where the
+//! safety filter changed the command; a dotted line marks `T`, the end of the motion.
 //!
 //! The root element carries the time axis' mapping (`data-t0-s`, `data-t1-s`,
 //! `data-x0-px`, `data-x1-px`, `data-top-px`, `data-bottom-px`) so the viewer page
@@ -105,10 +105,10 @@ fn panel(svg: &mut Svg, e: &Episode, k: usize, p: &Panel, time: Scale, dt: f64) 
     for (t0, t1) in interventions(&e.rows) {
         let (x0, x1) = (plot.px(t0 - 0.5 * dt), plot.px(t1 + 0.5 * dt));
         svg.put(format_args!(
-            r##"<rect x="{}" y="{}" width="{}" height="{}" fill="#ff7f0e" fill-opacity="0.25"/>"##,
+            r##"<rect x="{}" y="{}" width="{}" height="{}" fill="#ff7f0e" fill-opacity="0.35"/>"##,
             f2(x0),
             f2(frame.y),
-            f2((x1 - x0).max(0.5)),
+            f2((x1 - x0).max(2.0)),
             f2(frame.h)
         ));
     }
@@ -200,7 +200,7 @@ pub fn figure(e: &Episode) -> String {
     }
     let y = h - 14.0;
     svg.put(format_args!(
-        r##"<rect x="{left}" y="{}" width="14" height="10" fill="#ff7f0e" fill-opacity="0.25"/>"##,
+        r##"<rect x="{left}" y="{}" width="14" height="10" fill="#ff7f0e" fill-opacity="0.35"/>"##,
         f2(y - 9.0),
         left = MARGINS.left
     ));

@@ -62,7 +62,9 @@ for (g = Math.ceil((c[0] - half) / step); g <= Math.floor((c[0] + half) / step);
 }
 for (g = Math.ceil((c[1] - half) / step); g <= Math.floor((c[1] + half) / step); g++) {
   el(grid, "line", { x1: c[0] - half, y1: -g * step, x2: c[0] + half, y2: -g * step });
-  el(labels, "text", { x: c[0] - half + 3 * px, y: -g * step - 3 * px }).textContent = (g * step).toFixed(digits);
+  if (g * step < c[1] + half - 14 * px) {
+    el(labels, "text", { x: c[0] - half + 3 * px, y: -g * step - 3 * px }).textContent = (g * step).toFixed(digits);
+  }
 }
 el(labels, "text", { x: c[0] + half - 4 * px, y: -(c[1] - half) - 18 * px, "text-anchor": "end" })
   .textContent = "x, y in m (grid " + step.toFixed(digits) + " m)";
@@ -111,6 +113,16 @@ var planTrace = el(scene, "polyline", {
 var pathTrace = el(scene, "polyline", {
   id: "path", fill: "none", stroke: "#d62728", "stroke-width": 2 * px
 });
+
+// Where the safety filter changed the command: dots on the path, shown once passed.
+var filterDots = [];
+for (j = 0; j < n; j++) {
+  if (S.filter_active[j]) {
+    filterDots.push([j, el(scene, "circle", {
+      "class": "filter", cx: S.x_m[j], cy: S.y_m[j], r: 3 * px, fill: "#ff7f0e"
+    })]);
+  }
+}
 
 // The arm: two capsules of the links' collision radii, joints as dots.
 var arm = el(scene, "g", { id: "arm" });
@@ -209,6 +221,7 @@ function draw(j) {
     path.push(S.x_m[k] + "," + S.y_m[k]);
   }
   planTrace.setAttribute("points", plan.join(" "));
+  filterDots.forEach(function (d) { d[1].setAttribute("visibility", d[0] <= j ? "visible" : "hidden"); });
   pathTrace.setAttribute("points", path.join(" "));
   obstacleGroups.forEach(function (g, i) {
     var d = trackOffset(i, t);
