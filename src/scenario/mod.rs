@@ -86,6 +86,11 @@ pub struct Scenario {
     pub gravity: f64,
     /// The true arm, simulated by the engine.
     pub robot: Robot,
+    /// Per link, the torque limit of the joint that drives it, in N·m
+    /// (`robot.links[i].torque_limit_nm`; `None`: no limit given). Reported only: the
+    /// console table and `summary.json` flag a run whose peak exceeds it; the planner
+    /// does not enforce it.
+    pub torque_limits: [Option<f64>; 2],
     /// Scale of the controller's estimated masses (1 = exact).
     pub mass_scale: f64,
     /// Scale of the controller's estimated inertias (1 = exact).
@@ -233,7 +238,7 @@ impl Scenario {
         let samples = samples as usize;
         let gravity = cx.non_negative(&root, "", "gravity_mps2", 0.0)?;
 
-        let robot = cx.robot(root.get("robot"))?;
+        let (robot, torque_limits) = cx.robot(root.get("robot"))?;
         let start = cx.table(&root, "start")?;
         let start_q = match start {
             Some(t) => {
@@ -393,6 +398,7 @@ impl Scenario {
             samples,
             gravity,
             robot,
+            torque_limits,
             mass_scale,
             inertia_scale,
             start_q,
@@ -641,9 +647,14 @@ impl Cx<'_> {
         }
     }
 
-    fn robot(&self, v: Option<&Value>) -> Result<Robot, ScenarioError> {
+    /// The `[robot]` table: the arm, and the per-link torque limits (N·m, `None` when
+    /// not given).
+    fn robot(&self, v: Option<&Value>) -> Result<(Robot, [Option<f64>; 2]), ScenarioError> {
         let mut robot = Robot::default();
-        let Some(v) = v else { return Ok(robot) };
+        let mut limits = [None; 2];
+        let Some(v) = v else {
+            return Ok((robot, limits));
+        };
         let t = v
             .as_table()
             .ok_or_else(|| self.err("robot", "must be a table"))?;
@@ -666,8 +677,25 @@ impl Cx<'_> {
                 self.keys(
                     lt,
                     &key,
-                    &["length_m", "com_m", "mass_kg", "inertia_kgm2", "radius_m"],
+                    &[
+                        "length_m",
+                        "com_m",
+                        "mass_kg",
+                        "inertia_kgm2",
+                        "radius_m",
+                        "torque_limit_nm",
+                    ],
                 )?;
+                limits[i] = match self.float(lt, &key, "torque_limit_nm")? {
+                    None => None,
+                    Some(x) if x > 0.0 => Some(x),
+                    Some(x) => {
+                        return Err(self.err(
+                            &format!("{key}.torque_limit_nm"),
+                            format!("{x} must be > 0 (N·m), or leave the key out for no limit"),
+                        ))
+                    }
+                };
                 let d = robot.links[i];
                 let link = Link {
                     length: self.positive(lt, &key, "length_m", d.length)?,
@@ -688,7 +716,7 @@ impl Cx<'_> {
                 robot.links[i] = link;
             }
         }
-        Ok(robot)
+        Ok((robot, limits))
     }
 
     fn obstacle(

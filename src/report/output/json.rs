@@ -202,6 +202,22 @@ pub fn robot(r: &crate::model::arm::Robot) -> Json {
     Json::obj().with("base_m", xy(&r.base)).with("links", links)
 }
 
+/// Per link, the peak torque of the joint that drives it and its limit:
+/// `peak_torque_nm`, `torque_limit_nm` (`null` when the scenario gives none) and
+/// `exceeds_limit` (reported; the planner does not enforce limits).
+fn link_torques(e: &Episode) -> Json {
+    let list = super::table::link_torques(e)
+        .iter()
+        .map(|t| {
+            Json::obj()
+                .with("peak_torque_nm", t.peak)
+                .with("torque_limit_nm", t.limit)
+                .with("exceeds_limit", t.exceeded)
+        })
+        .collect();
+    Json::Arr(list)
+}
+
 /// The summary object of one run; `csv` is the name of its CSV file.
 pub fn episode(e: &Episode, csv: &str) -> Json {
     let s = &e.scenario;
@@ -219,6 +235,7 @@ pub fn episode(e: &Episode, csv: &str) -> Json {
         .with("filter_peak_dnu_mps2", e.filter_peak_dnu)
         .with("filter_infeasible_steps", e.filter_infeasible)
         .with("peak_torque_nm", e.peak_torque)
+        .with("link_torques", link_torques(e))
         .with("peak_tracking_error_m", e.peak_tracking_error)
         .with("plan_min_clearance_m", e.plan_min_clearance)
         .with("pre_iterations", e.pre_iterations)

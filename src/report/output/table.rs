@@ -1,8 +1,35 @@
 //! The console table: one row per scenario. `filter` counts the samples where the
-//! safety filter changed the learned command.
+//! safety filter changed the learned command. A `!` after `peak N·m` marks a run whose
+//! peak joint torque exceeded a link's `torque_limit_nm`; a footnote under the table
+//! names the link, its peak and its limit.
 
 use crate::sim::episode::Episode;
 use std::fmt::Write;
+
+/// The peak torque of one joint over a run, against the limit its link gives.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct LinkTorque {
+    /// Largest |torque| of the joint that drives the link, over every row, in N·m.
+    pub peak: f64,
+    /// The link's `torque_limit_nm`, in N·m (`None`: no limit given).
+    pub limit: Option<f64>,
+    /// True when a limit is given and the peak is above it.
+    pub exceeded: bool,
+}
+
+/// The peak torque of each joint of a run (link 1 from the base, link 2 to the tip),
+/// against the scenario's per-link limits. The limits are reported, not enforced.
+pub fn link_torques(e: &Episode) -> [LinkTorque; 2] {
+    std::array::from_fn(|i| {
+        let peak = e.rows.iter().map(|r| r.tau[i].abs()).fold(0.0, f64::max);
+        let limit = e.scenario.torque_limits[i];
+        LinkTorque {
+            peak,
+            limit,
+            exceeded: limit.is_some_and(|l| peak > l),
+        }
+    })
+}
 
 /// The table text for runs and their wall times (s).
 pub fn render(runs: &[(Episode, f64)]) -> String {
@@ -13,7 +40,7 @@ pub fn render(runs: &[(Episode, f64)]) -> String {
         .fold(12, usize::max);
     let _ = writeln!(
         out,
-        "{:<w$} {:<8} {:>10} {:>11} {:>14} {:>8} {:>7} {:>10} {:>10} {:>9}",
+        "{:<w$} {:<8} {:>10} {:>11} {:>14} {:>8} {:>7} {:>10}  {:>10} {:>9}",
         "scenario",
         "outcome",
         "error mm",
@@ -25,15 +52,33 @@ pub fn render(runs: &[(Episode, f64)]) -> String {
         "iterations",
         "wall ms"
     );
+    let mut over = Vec::new();
     for (e, wall) in runs {
         let clearance = if e.min_clearance.is_finite() {
             format!("{:.2}", e.min_clearance * 1e3)
         } else {
             "-".to_string()
         };
+        let torques = link_torques(e);
+        for (i, t) in torques.iter().enumerate() {
+            if let (true, Some(limit)) = (t.exceeded, t.limit) {
+                over.push(format!(
+                    "{} link {}: {:.3} N·m > {} N·m",
+                    e.scenario.name,
+                    i + 1,
+                    t.peak,
+                    limit
+                ));
+            }
+        }
+        let flag = if torques.iter().any(|t| t.exceeded) {
+            "!"
+        } else {
+            " "
+        };
         let _ = writeln!(
             out,
-            "{:<w$} {:<8} {:>10.3} {:>11.3} {:>14} {:>8} {:>7} {:>10.3} {:>10} {:>9.1}",
+            "{:<w$} {:<8} {:>10.3} {:>11.3} {:>14} {:>8} {:>7} {:>10.3}{flag} {:>10} {:>9.1}",
             e.scenario.name,
             e.outcome.name(),
             e.final_error * 1e3,
@@ -44,6 +89,13 @@ pub fn render(runs: &[(Episode, f64)]) -> String {
             e.peak_torque,
             e.iterations,
             wall * 1e3
+        );
+    }
+    if !over.is_empty() {
+        let _ = writeln!(
+            out,
+            "! peak joint torque above the link's torque_limit_nm (reported, not enforced): {}",
+            over.join("; ")
         );
     }
     out
