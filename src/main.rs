@@ -33,6 +33,11 @@ USAGE:
                                         time the planner, controller and closed loop,
                                         structured against dense (release build)
     trajred sweep [OPTIONS] [STRESS]    a closed-loop run per obstacle placement on a grid
+    trajred fuzz [--count N] [--seed S] [--threads N] [--out DIR]
+                                        random well-formed scenes (200, seed 0), in
+                                        parallel: fuzz.csv in DIR (out) and a table of
+                                        outcomes; exit status 1 if any run touched
+    trajred fuzz --show I [--seed S]    print scene I's file (for `trajred run`)
     trajred help                        this text
 
 Outputs (into DIR, default `out`): one CSV per scenario, summary.json, paths.svg
@@ -93,6 +98,7 @@ fn dispatch(args: &[String]) -> Result<(), Failure> {
         Some("run") => run_files(&args[1..]),
         Some("dynamics") => dynamics(&args[1..]),
         Some("sweep") => sweep(&args[1..]),
+        Some("fuzz") => fuzz(&args[1..]),
         Some("list") => {
             for (name, text) in BUILT_IN {
                 let s = Scenario::from_toml(name, text).map_err(|e| Failure(e.to_string(), 1))?;
@@ -617,6 +623,48 @@ fn sweep(args: &[String]) -> Result<(), Failure> {
         all.done, wall
     );
     println!("wrote {} files to {}", files.len(), out.display());
+    if all.touched > 0 || all.failed > 0 {
+        return Err(Failure(
+            format!(
+                "{} run(s) touched an obstacle, {} failed",
+                all.touched, all.failed
+            ),
+            1,
+        ));
+    }
+    Ok(())
+}
+
+/// `trajred fuzz`: flags parsed by [`trajred::report::fuzz::parse_args`]; scene `I`'s
+/// file with `--show I`, else every scene run, `fuzz.csv` written and the table printed.
+fn fuzz(args: &[String]) -> Result<(), Failure> {
+    use trajred::report::fuzz;
+    let a = fuzz::parse_args(args).map_err(usage)?;
+    if let Some(i) = a.show {
+        print!("{}", fuzz::scene(a.settings.seed, i).text);
+        return Ok(());
+    }
+    let bar = trajred::report::progress_bar(a.settings.count as u64);
+    let counts = std::sync::Mutex::new(Counts::default());
+    let progress = |r: &fuzz::FuzzRun| {
+        if let Ok(mut c) = counts.lock() {
+            c.count(r.outcome, r.contact_steps, r.filter_interventions);
+            bar.set_message(c.to_string());
+        }
+        bar.inc(1);
+    };
+    let start = Instant::now();
+    let runs =
+        fuzz::run_with_threads(&a.settings, a.threads, &progress).map_err(|e| Failure(e, 1))?;
+    bar.finish_and_clear();
+    write_files(&a.out, &[("fuzz.csv", output::fuzz::csv(&runs))])?;
+    print!("{}", output::fuzz::table(&a.settings, &runs));
+    let all = fuzz::counts(&runs);
+    println!(
+        "{:.1} s wall; wrote fuzz.csv to {}",
+        start.elapsed().as_secs_f64(),
+        a.out.display()
+    );
     if all.touched > 0 || all.failed > 0 {
         return Err(Failure(
             format!(

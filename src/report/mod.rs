@@ -1,7 +1,20 @@
-//! What the commands measure and write: benchmarks, the dynamics report, sweeps and
-//! the output writers.
+//! What the commands measure and write: benchmarks, the dynamics report, sweeps,
+//! random scenes (`trajred fuzz`) and the output writers.
 
 pub mod bench;
 pub mod dynamics;
+pub mod fuzz;
 pub mod output;
 pub mod sweep;
+
+/// A progress bar over `len` runs in the style of `trajred sweep` and `trajred fuzz`
+/// (bar, count, a message, elapsed and remaining time), drawn on standard error.
+pub fn progress_bar(len: u64) -> indicatif::ProgressBar {
+    let bar = indicatif::ProgressBar::new(len);
+    if let Ok(style) = indicatif::ProgressStyle::with_template(
+        "{bar:32} {pos}/{len} runs  {msg}  [{elapsed_precise}, {eta} left]",
+    ) {
+        bar.set_style(style);
+    }
+    bar
+}

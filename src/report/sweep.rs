@@ -487,34 +487,41 @@ pub fn run_placement(base: &Scenario, settings: &SweepSettings, placement: &Plac
             run.filter_interventions = e.filter_interventions;
             run.filter_peak_dnu = e.filter_peak_dnu;
             run.replans = e.replans;
-            run.reason = match (&e.outcome, &e.blocked, &e.stopped) {
-                (Outcome::Blocked, Some(b), _) => format!(
-                    "target blocked by obstacle {}: the arm there clears it by {:.1} mm, \
-                     below the {:.0} mm margin; stopped {:.1} mm short",
-                    b.obstacle,
-                    b.clearance_at_target * 1e3,
-                    scenario.margin * 1e3,
-                    (scenario.target - b.stop).norm() * 1e3
-                ),
-                (Outcome::Stopped, _, Some(s)) => format!(
-                    "the safety filter held link {} off obstacle {}; at rest {:.1} mm from the \
-                     goal, {:.1} mm clear",
-                    s.link + 1,
-                    s.obstacle,
-                    s.goal_error * 1e3,
-                    s.final_clearance * 1e3
-                ),
-                (Outcome::Missed, _, _) => format!(
-                    "final error {:.3} mm, speed {:.2} mm/s",
-                    e.final_error * 1e3,
-                    e.final_speed * 1e3
-                ),
-                _ => String::new(),
-            };
+            run.reason = reason(&scenario, &e);
         }
     }
     run.wall = start.elapsed().as_secs_f64();
     run
+}
+
+/// Why a run ended as it did, in words: the blocking obstacle and the stop point, the
+/// obstacle the safety filter held the arm off, or the final error of a miss (empty
+/// for a reached target). `trajred sweep` and `trajred fuzz` write it in their CSVs.
+pub fn reason(scenario: &Scenario, e: &crate::sim::episode::Episode) -> String {
+    match (&e.outcome, &e.blocked, &e.stopped) {
+        (Outcome::Blocked, Some(b), _) => format!(
+            "target blocked by obstacle {}: the arm there clears it by {:.1} mm, \
+             below the {:.0} mm margin; stopped {:.1} mm short",
+            b.obstacle,
+            b.clearance_at_target * 1e3,
+            scenario.margin * 1e3,
+            (scenario.target - b.stop).norm() * 1e3
+        ),
+        (Outcome::Stopped, _, Some(s)) => format!(
+            "the safety filter held link {} off obstacle {}; at rest {:.1} mm from the \
+             goal, {:.1} mm clear",
+            s.link + 1,
+            s.obstacle,
+            s.goal_error * 1e3,
+            s.final_clearance * 1e3
+        ),
+        (Outcome::Missed, _, _) => format!(
+            "final error {:.3} mm, speed {:.2} mm/s",
+            e.final_error * 1e3,
+            e.final_speed * 1e3
+        ),
+        _ => String::new(),
+    }
 }
 
 /// Runs every placement of a sweep over `base` (see [`base`]), in parallel on rayon's current thread
@@ -561,8 +568,20 @@ pub struct Counts {
 impl Counts {
     /// Counts one run.
     pub fn add(&mut self, r: &SweepRun) {
+        self.count(r.outcome, r.contact_steps, r.filter_interventions);
+    }
+
+    /// Counts one run that ended as `outcome`, with `contact_steps` rows in contact
+    /// and `filter_interventions` rows where the safety filter changed the command
+    /// (for runs that are not sweep placements, such as `trajred fuzz`'s scenes).
+    pub fn count(
+        &mut self,
+        outcome: SweepOutcome,
+        contact_steps: usize,
+        filter_interventions: usize,
+    ) {
         self.done += 1;
-        match r.outcome {
+        match outcome {
             SweepOutcome::Run(Outcome::Reached) => self.reached += 1,
             SweepOutcome::Run(Outcome::Blocked) => self.blocked += 1,
             SweepOutcome::Run(Outcome::Stopped) => self.stopped += 1,
@@ -570,8 +589,8 @@ impl Counts {
             SweepOutcome::Rejected => self.rejected += 1,
             SweepOutcome::Failed => self.failed += 1,
         }
-        self.touched += usize::from(r.contact_steps > 0);
-        self.filtered += usize::from(r.filter_interventions > 0);
+        self.touched += usize::from(contact_steps > 0);
+        self.filtered += usize::from(filter_interventions > 0);
     }
 
     /// The counts of `runs`.

@@ -1,11 +1,13 @@
 //! Writers for the run's outputs, one per format: CSV rows, `summary.json`, the console
-//! table and the SVG figure, and the sweep's CSV and map ([`sweep`]). Each turns
+//! table and the SVG figure, the sweep's CSV and map ([`sweep`]) and the fuzz's CSV
+//! and table ([`fuzz`]). Each turns
 //! [`crate::sim::episode::Episode`]s (or sweep runs) into text; writing files (atomically,
 //! through a temporary name) is [`write_atomic`]'s job. The writers of the
 //! `trajred dynamics` report are in [`dynamics`].
 
 pub mod csv;
 pub mod dynamics;
+pub mod fuzz;
 pub mod json;
 pub mod svg;
 pub mod sweep;

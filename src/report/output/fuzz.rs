@@ -1,0 +1,222 @@
+//! The fuzz's outputs: `fuzz.csv` (one row a scene, deterministic) and the console
+//! table of outcomes.
+//!
+//! `fuzz.csv` columns: `index` (the scene's index `i`); `seed` (its own seed `s_i`;
+//! `trajred fuzz --show i --seed S` prints its file); `outcome` (`reached`, `blocked`,
+//! `stopped`, `missed`, `rejected` or `failed`); `duration_s` (`T`, s); `distance_m`
+//! (start tip to target, m); `gravity_mps2` (m/s²); `via` (`yes` or `no`);
+//! `obstacles` (count); `shapes` (their shapes in file order, joined by `+`);
+//! `target_clearance_m`, `via_clearance_m` (the arm's clearance from every obstacle at
+//! the target and at the via point, on the start's elbow branch, m; empty without a
+//! via point);
+//! `final_error_m` (m); `final_speed_mps` (m/s); `min_clearance_m` (smallest
+//! arm–obstacle distance over the run, m); `plan_min_clearance_m` (of the last plan
+//! followed, m); `contact_steps` (count); `filter_interventions` (samples where the
+//! safety filter changed the command); `peak_torque_nm` (largest |torque| of either
+//! joint, N·m); `peak_tracking_error_m` (largest plan-to-arm distance, m); `replans`
+//! (new motions in the hold, count); `reason` (quoted text: why it was blocked,
+//! stopped or missed, or the parser's error). Numbers of a scene that was not run are
+//! empty.
+
+use super::num;
+use crate::report::fuzz::{counts, FuzzRun, FuzzSettings};
+use crate::report::sweep::SweepOutcome;
+use std::fmt::Write;
+
+/// The header line of `fuzz.csv`.
+pub const HEADER: &str = "index,seed,outcome,duration_s,distance_m,gravity_mps2,via,obstacles,shapes,target_clearance_m,via_clearance_m,final_error_m,final_speed_mps,min_clearance_m,plan_min_clearance_m,contact_steps,filter_interventions,peak_torque_nm,peak_tracking_error_m,replans,reason";
+
+fn quoted(s: &str) -> String {
+    format!("\"{}\"", s.replace('"', "\"\""))
+}
+
+fn opt(x: f64) -> String {
+    if x.is_nan() {
+        String::new()
+    } else {
+        num(x)
+    }
+}
+
+/// The text of `fuzz.csv`.
+pub fn csv(runs: &[FuzzRun]) -> String {
+    let mut out = String::with_capacity(200 * (runs.len() + 1));
+    out.push_str(HEADER);
+    out.push('\n');
+    for r in runs {
+        let s = &r.scene;
+        let ran = r.started();
+        let count = |n: usize| if ran { n.to_string() } else { String::new() };
+        let _ = writeln!(
+            out,
+            "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}",
+            s.index,
+            s.seed,
+            r.outcome.name(),
+            num(s.duration),
+            num(s.distance),
+            num(s.gravity),
+            if s.via { "yes" } else { "no" },
+            s.shapes.len(),
+            s.shapes.join("+"),
+            opt(s.target_clearance),
+            opt(s.via_clearance),
+            opt(r.final_error),
+            opt(r.final_speed),
+            opt(r.min_clearance),
+            opt(r.plan_min_clearance),
+            count(r.contact_steps),
+            count(r.filter_interventions),
+            opt(r.peak_torque),
+            opt(r.peak_tracking_error),
+            count(r.replans),
+            quoted(&r.reason)
+        );
+    }
+    out
+}
+
+/// The kind of a reason: its words before the first `:`, without numbers
+/// (`target blocked by obstacle 2: …` → `target blocked by obstacle`).
+pub fn reason_kind(reason: &str) -> String {
+    let head = reason.split(':').next().unwrap_or("");
+    let words: Vec<&str> = head
+        .split_whitespace()
+        .filter(|w| !w.chars().all(|c| c.is_ascii_digit() || c == '.'))
+        .collect();
+    if words.is_empty() {
+        "(no reason)".into()
+    } else {
+        words.join(" ")
+    }
+}
+
+/// `(kind, count)` of the reasons of the runs that ended as `outcome`, most common
+/// first (ties by name).
+fn kinds(runs: &[FuzzRun], outcome: SweepOutcome) -> Vec<(String, usize)> {
+    let mut out: Vec<(String, usize)> = Vec::new();
+    for r in runs.iter().filter(|r| r.outcome == outcome) {
+        let k = reason_kind(&r.reason);
+        match out.iter_mut().find(|(x, _)| *x == k) {
+            Some((_, n)) => *n += 1,
+            None => out.push((k, 1)),
+        }
+    }
+    out.sort_by(|a, b| b.1.cmp(&a.1).then_with(|| a.0.cmp(&b.0)));
+    out
+}
+
+/// A test that picks runs of one kind.
+type Pick = dyn Fn(&FuzzRun) -> bool;
+
+fn pct(n: usize, of: usize) -> String {
+    if of == 0 {
+        "-".into()
+    } else {
+        format!("{:.1} %", 100.0 * n as f64 / of as f64)
+    }
+}
+
+/// The smallest finite value of `f` over the runs, with its scene index.
+fn least(runs: &[FuzzRun], f: impl Fn(&FuzzRun) -> f64) -> Option<(f64, usize)> {
+    runs.iter()
+        .map(|r| (f(r), r.scene.index))
+        .filter(|(x, _)| x.is_finite())
+        .min_by(|a, b| a.0.total_cmp(&b.0))
+}
+
+/// The console table of outcomes: counts and shares of every scene and of the started
+/// ones, blocked and rejected scenes by reason, the misses with and without a via point
+/// and gravity, the closest approach over all runs and the largest torque.
+pub fn table(settings: &FuzzSettings, runs: &[FuzzRun]) -> String {
+    let c = counts(runs);
+    let all = runs.len();
+    let started: Vec<&FuzzRun> = runs.iter().filter(|r| r.started()).collect();
+    let n = started.len();
+    let mut out = String::new();
+    let _ = writeln!(
+        out,
+        "trajred fuzz --seed {}: {all} scenes, {n} started (run in the engine)",
+        settings.seed
+    );
+    let _ = writeln!(
+        out,
+        "{:<34} {:>7} {:>8} {:>11}",
+        "outcome", "scenes", "of all", "of started"
+    );
+    let mut row = |name: &str, k: usize, of_started: bool| {
+        let s = if of_started { pct(k, n) } else { String::new() };
+        let _ = writeln!(out, "{name:<34} {k:>7} {:>8} {s:>11}", pct(k, all));
+    };
+    row("reached", c.reached, true);
+    row("blocked", c.blocked, true);
+    for (kind, k) in kinds(
+        runs,
+        SweepOutcome::Run(crate::sim::episode::Outcome::Blocked),
+    ) {
+        row(&format!("  {kind}"), k, true);
+    }
+    row("stopped", c.stopped, true);
+    row("missed", c.missed, true);
+    row("rejected (the parser refused it)", c.rejected, false);
+    for (kind, k) in kinds(runs, SweepOutcome::Rejected) {
+        row(&format!("  {kind}"), k, false);
+    }
+    if c.failed > 0 {
+        row("failed (set-up error)", c.failed, false);
+    }
+    row("touched (any contact)", c.touched, true);
+    row("safety filter acted", c.filtered, true);
+    row("missed or stopped", c.missed + c.stopped, true);
+    let bad = |r: &&FuzzRun| {
+        matches!(
+            r.outcome,
+            SweepOutcome::Run(crate::sim::episode::Outcome::Missed)
+                | SweepOutcome::Run(crate::sim::episode::Outcome::Stopped)
+        )
+    };
+    let _ = writeln!(out, "missed or stopped, by kind of started scene:");
+    let margin = crate::report::fuzz::MARGIN_M;
+    let groups: [(String, &Pick); 5] = [
+        ("  with a via point".into(), &|r| r.scene.via),
+        (
+            format!(
+                "    its arm pose within {:.0} mm of an obstacle",
+                margin * 1e3
+            ),
+            &|r| r.scene.via_clearance < crate::report::fuzz::MARGIN_M,
+        ),
+        ("  without a via point".into(), &|r| !r.scene.via),
+        ("  gravity on".into(), &|r| r.scene.gravity > 0.0),
+        ("  gravity off".into(), &|r| r.scene.gravity == 0.0),
+    ];
+    for (name, pick) in groups {
+        let group: Vec<&&FuzzRun> = started.iter().filter(|r| pick(r)).collect();
+        let k = group.iter().filter(|r| bad(r)).count();
+        let _ = writeln!(
+            out,
+            "{name:<48} {k:>5} of {:>5} {:>8}",
+            group.len(),
+            pct(k, group.len())
+        );
+    }
+    match least(runs, |r| r.min_clearance) {
+        Some((d, i)) => {
+            let under = |x: f64| runs.iter().filter(|r| r.min_clearance < x).count();
+            let _ = writeln!(
+                out,
+                "closest approach over all runs: {:.3} mm (scene {i}); runs closer than 1 mm: {}, than 2 mm: {}",
+                d * 1e3,
+                under(1e-3),
+                under(2e-3)
+            );
+        }
+        None => {
+            let _ = writeln!(out, "closest approach over all runs: - (no run)");
+        }
+    }
+    if let Some((t, i)) = least(runs, |r| -r.peak_torque) {
+        let _ = writeln!(out, "largest peak torque: {:.1} N·m (scene {i})", -t);
+    }
+    out
+}
