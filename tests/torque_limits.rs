@@ -1,0 +1,74 @@
+//! Per-link torque limits (`robot.links[i].torque_limit_nm`) are reported, not
+//! enforced: a run whose joint's peak torque exceeds its link's limit gets a `!` in the
+//! console table and a footnote, and `summary.json` says per link the peak, the limit
+//! and whether it was exceeded. A run with limits moves exactly as without them.
+
+use trajred::report::output;
+use trajred::scenario::Scenario;
+use trajred::sim::episode;
+
+/// The built-in `fig1c` (peak 4.18 N·m, on joint 1, on today's engine: README table) with the
+/// given `[[robot.links]]` limits, in N·m.
+fn fig1c_with(limits: [Option<f64>; 2]) -> Scenario {
+    let (_, base) = trajred::scenario::BUILT_IN
+        .iter()
+        .find(|(n, _)| *n == "fig1c")
+        .expect("fig1c");
+    let mut text = base.to_string();
+    for l in limits {
+        text.push_str("\n[[robot.links]]\n");
+        if let Some(x) = l {
+            text.push_str(&format!("torque_limit_nm = {x}\n"));
+        }
+    }
+    Scenario::from_toml("fig1c.toml", &text).expect("valid")
+}
+
+#[test]
+fn a_limit_below_the_peak_is_flagged_in_the_table_and_the_summary() {
+    let free = episode::run(&fig1c_with([None, None])).expect("run");
+    let limited = episode::run(&fig1c_with([Some(2.0), Some(1000.0)])).expect("run");
+    // Reported only: the motion is bit for bit the same.
+    assert_eq!(free.rows, limited.rows);
+    let torques = output::table::link_torques(&limited);
+    // The overall peak is the larger of the two joints' peaks.
+    assert_eq!(torques[0].peak.max(torques[1].peak), limited.peak_torque);
+    // Joint 1 carries the motion (4.18 N·m), joint 2 little (0.11 N·m).
+    assert!(
+        torques[0].peak > 2.0 && torques[1].peak < 1000.0,
+        "{torques:?}"
+    );
+    assert!(torques[0].exceeded && !torques[1].exceeded, "{torques:?}");
+
+    let table = output::table::render(&[(limited.clone(), 0.0)]);
+    print!("{table}");
+    let row = table.lines().nth(1).expect("row");
+    assert!(
+        row.contains(&format!("{:.3}!", limited.peak_torque)),
+        "{row}"
+    );
+    assert!(table.contains("fig1c link 1:"), "{table}");
+    assert!(table.contains("> 2 N·m"), "{table}");
+    assert!(!table.contains("link 2:"), "{table}");
+    let plain = output::table::render(&[(free.clone(), 0.0)]);
+    assert!(!plain.contains('!'), "{plain}");
+
+    let json = output::json::summary(&[(&limited, "fig1c.csv".into())]);
+    let block = json.split("\"link_torques\"").nth(1).expect("link_torques");
+    let block = &block[..block.find(']').expect("end of list")];
+    assert!(block.contains("\"torque_limit_nm\": 1000,"), "{block}");
+    assert!(block.contains("\"torque_limit_nm\": 2,"), "{block}");
+    assert_eq!(
+        block.matches("\"exceeds_limit\": false").count(),
+        1,
+        "{block}"
+    );
+    assert_eq!(
+        block.matches("\"exceeds_limit\": true").count(),
+        1,
+        "{block}"
+    );
+    let json = output::json::summary(&[(&free, "fig1c.csv".into())]);
+    assert_eq!(json.matches("\"torque_limit_nm\": null").count(), 2);
+    assert_eq!(json.matches("\"exceeds_limit\": true").count(), 0);
+}
