@@ -507,6 +507,9 @@ pub struct FuzzRun {
     pub peak_tracking_error: f64,
     /// New motions the hold gave the arm.
     pub replans: usize,
+    /// Smallest `|sin q2|` of the arm over the run (0: the elbow singularity, where
+    /// operational space control needs unbounded torque; NaN when not run).
+    pub min_abs_sin_q2: f64,
     /// Wall time of the scene, in s (not deterministic; kept out of `fuzz.csv`).
     pub wall: f64,
 }
@@ -535,6 +538,7 @@ pub fn run_scene(seed: u64, index: usize) -> FuzzRun {
         peak_torque: f64::NAN,
         peak_tracking_error: f64::NAN,
         replans: 0,
+        min_abs_sin_q2: f64::NAN,
         wall: 0.0,
     };
     let file = format!("fuzz-{seed}-{index}.toml");
@@ -563,6 +567,11 @@ pub fn run_scene(seed: u64, index: usize) -> FuzzRun {
                 run.peak_torque = e.peak_torque;
                 run.peak_tracking_error = e.peak_tracking_error;
                 run.replans = e.replans;
+                run.min_abs_sin_q2 = e
+                    .rows
+                    .iter()
+                    .map(|r| r.q[1].sin().abs())
+                    .fold(f64::INFINITY, f64::min);
             }
         },
     }

@@ -14,7 +14,8 @@
 //! followed, m); `contact_steps` (count); `filter_interventions` (samples where the
 //! safety filter changed the command); `peak_torque_nm` (largest |torque| of either
 //! joint, N·m); `peak_tracking_error_m` (largest plan-to-arm distance, m); `replans`
-//! (new motions in the hold, count); `reason` (quoted text: why it was blocked,
+//! (new motions in the hold, count); `min_abs_sin_q2` (smallest `|sin q2|` over the
+//! run; 0 is the elbow singularity); `reason` (quoted text: why it was blocked,
 //! stopped or missed, or the parser's error). Numbers of a scene that was not run are
 //! empty.
 
@@ -24,7 +25,7 @@ use crate::report::sweep::SweepOutcome;
 use std::fmt::Write;
 
 /// The header line of `fuzz.csv`.
-pub const HEADER: &str = "index,seed,outcome,duration_s,distance_m,gravity_mps2,via,obstacles,shapes,target_clearance_m,via_clearance_m,final_error_m,final_speed_mps,min_clearance_m,plan_min_clearance_m,contact_steps,filter_interventions,peak_torque_nm,peak_tracking_error_m,replans,reason";
+pub const HEADER: &str = "index,seed,outcome,duration_s,distance_m,gravity_mps2,via,obstacles,shapes,target_clearance_m,via_clearance_m,final_error_m,final_speed_mps,min_clearance_m,plan_min_clearance_m,contact_steps,filter_interventions,peak_torque_nm,peak_tracking_error_m,replans,min_abs_sin_q2,reason";
 
 fn quoted(s: &str) -> String {
     format!("\"{}\"", s.replace('"', "\"\""))
@@ -49,7 +50,7 @@ pub fn csv(runs: &[FuzzRun]) -> String {
         let count = |n: usize| if ran { n.to_string() } else { String::new() };
         let _ = writeln!(
             out,
-            "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}",
+            "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}",
             s.index,
             s.seed,
             r.outcome.name(),
@@ -70,6 +71,7 @@ pub fn csv(runs: &[FuzzRun]) -> String {
             opt(r.peak_torque),
             opt(r.peak_tracking_error),
             count(r.replans),
+            opt(r.min_abs_sin_q2),
             quoted(&r.reason)
         );
     }
@@ -216,7 +218,16 @@ pub fn table(settings: &FuzzSettings, runs: &[FuzzRun]) -> String {
         }
     }
     if let Some((t, i)) = least(runs, |r| -r.peak_torque) {
-        let _ = writeln!(out, "largest peak torque: {:.1} N·m (scene {i})", -t);
+        let over = |x: f64| runs.iter().filter(|r| r.peak_torque > x).count();
+        let near = runs.iter().filter(|r| r.min_abs_sin_q2 < 0.05).count();
+        let _ = writeln!(
+            out,
+            "largest peak torque: {:.1} N·m (scene {i}); runs above 100 N·m: {}, above 1000 N·m: {}; \
+             runs that came within |sin q2| < 0.05 of the elbow singularity: {near}",
+            -t,
+            over(100.0),
+            over(1000.0)
+        );
     }
     out
 }
