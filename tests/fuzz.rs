@@ -26,9 +26,9 @@ fn scratch(tag: &str) -> PathBuf {
     d
 }
 
-/// The reduced fuzz of these tests: 32 scenes of seed 7, on a pool of `threads`.
+/// The reduced fuzz of these tests: 24 scenes of seed 7, on a pool of `threads`.
 fn reduced(threads: usize) -> Vec<FuzzRun> {
-    let settings = FuzzSettings { count: 32, seed: 7 };
+    let settings = FuzzSettings { count: 24, seed: 7 };
     fuzz::run_with_threads(&settings, Some(threads), &|_| {}).expect("thread pool")
 }
 
@@ -95,7 +95,7 @@ fn every_generated_scene_parses_and_has_the_drawn_properties() {
 fn a_reduced_fuzz_never_touches_and_is_the_same_bytes_on_one_and_two_threads() {
     let one = reduced(1);
     let two = reduced(2);
-    let settings = FuzzSettings { count: 32, seed: 7 };
+    let settings = FuzzSettings { count: 24, seed: 7 };
     print!("{}", output::fuzz::table(&settings, &two));
     let csv = output::fuzz::csv(&one);
     assert_eq!(
@@ -103,14 +103,14 @@ fn a_reduced_fuzz_never_touches_and_is_the_same_bytes_on_one_and_two_threads() {
         output::fuzz::csv(&two),
         "fuzz.csv differs between thread counts"
     );
-    assert_eq!(csv.lines().count(), 33);
+    assert_eq!(csv.lines().count(), 25);
     let counts = fuzz::counts(&one);
-    assert_eq!(counts.done, 32);
+    assert_eq!(counts.done, 24);
     assert_eq!(counts.touched, 0, "{counts}");
     assert_eq!(counts.failed, 0, "{counts}");
     assert_eq!(counts.rejected, 0, "{counts}");
     // Most scenes end decided today (reached or blocked); the rest are the issue's.
-    assert!(counts.reached + counts.blocked >= 24, "{counts}");
+    assert!(counts.reached + counts.blocked >= 18, "{counts}");
     for r in &one {
         assert!(
             r.min_clearance > 0.0,

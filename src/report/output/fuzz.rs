@@ -127,9 +127,38 @@ fn least(runs: &[FuzzRun], f: impl Fn(&FuzzRun) -> f64) -> Option<(f64, usize)> 
         .min_by(|a, b| a.0.total_cmp(&b.0))
 }
 
+/// The likely causes of missed and stopped runs, each run counted under the first
+/// that applies: its via point's arm pose lies within the margin of an obstacle (no
+/// route can pass it); the last plan still crosses an obstacle (the learning stopped
+/// in a local minimum); the plan clears every obstacle but the arm ended short (it
+/// tracked the plan loosely and the filter held it); the rest.
+fn causes(missed: &[&&FuzzRun]) -> [(&'static str, usize); 4] {
+    let margin = crate::report::fuzz::MARGIN_M;
+    let mut out = [
+        ("via point's arm pose within the margin", 0),
+        ("plan still crosses an obstacle", 0),
+        ("plan clear, arm ended short of it", 0),
+        ("other", 0),
+    ];
+    for r in missed {
+        let k = if r.scene.via_clearance < margin {
+            0
+        } else if r.plan_min_clearance < 0.0 {
+            1
+        } else if r.plan_min_clearance >= 0.0 {
+            2
+        } else {
+            3
+        };
+        out[k].1 += 1;
+    }
+    out
+}
+
 /// The console table of outcomes: counts and shares of every scene and of the started
 /// ones, blocked and rejected scenes by reason, the misses with and without a via point
-/// and gravity, the closest approach over all runs and the largest torque.
+/// and gravity and by likely cause, the closest approach over all runs and the largest
+/// torque.
 pub fn table(settings: &FuzzSettings, runs: &[FuzzRun]) -> String {
     let c = counts(runs);
     let all = runs.len();
@@ -201,6 +230,14 @@ pub fn table(settings: &FuzzSettings, runs: &[FuzzRun]) -> String {
             group.len(),
             pct(k, group.len())
         );
+    }
+    let missed: Vec<&&FuzzRun> = started.iter().filter(|r| bad(r)).collect();
+    let _ = writeln!(
+        out,
+        "missed or stopped, by likely cause (the first that applies):"
+    );
+    for (name, k) in causes(&missed) {
+        let _ = writeln!(out, "  {name:<46} {k:>5} {:>8}", pct(k, n));
     }
     match least(runs, |r| r.min_clearance) {
         Some((d, i)) => {
