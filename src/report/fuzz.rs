@@ -25,7 +25,7 @@
 //! - `T` a whole number of ms from 300 to 1500 (`dt_s` = 1 ms), gravity 9.81 m/s²
 //!   or 0 with equal odds;
 //! - with odds 1/3 a via point: at path fraction `f = U(0.3, 0.7)` and `U(−0.3, 0.3)·d`
-//!   to the path's left, at time `clamp(f + U(−0.1, 0.1), 0.2, 0.8)·T` (hundreds of
+//!   to the path's left, at time `clamp(f + U(−0.1, 0.1), 0.2, 0.8)·T` (at least 60
 //!   samples from the start and the end, far beyond Remark 1's two), with a velocity
 //!   of `U(0.3, 1.2)·1.5·d/T` (1.5 d/T is the peak speed of the least-norm motion) in
 //!   the path's direction turned by `U(−0.6, 0.6)` rad;

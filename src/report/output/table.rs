@@ -1,5 +1,6 @@
 //! The console table: one row per scenario. `filter` counts the samples where the
-//! safety filter changed the learned command. A `!` after `peak N·m` marks a run whose
+//! safety filter changed the learned command. A `!` after `peak N·m` (in the space
+//! before the next column, so the layout is unchanged) marks a run whose
 //! peak joint torque exceeded a link's `torque_limit_nm`; a footnote under the table
 //! names the link, its peak and its limit.
 
@@ -40,7 +41,7 @@ pub fn render(runs: &[(Episode, f64)]) -> String {
         .fold(12, usize::max);
     let _ = writeln!(
         out,
-        "{:<w$} {:<8} {:>10} {:>11} {:>14} {:>8} {:>7} {:>10}  {:>10} {:>9}",
+        "{:<w$} {:<8} {:>10} {:>11} {:>14} {:>8} {:>7} {:>10} {:>10} {:>9}",
         "scenario",
         "outcome",
         "error mm",
@@ -78,7 +79,7 @@ pub fn render(runs: &[(Episode, f64)]) -> String {
         };
         let _ = writeln!(
             out,
-            "{:<w$} {:<8} {:>10.3} {:>11.3} {:>14} {:>8} {:>7} {:>10.3}{flag} {:>10} {:>9.1}",
+            "{:<w$} {:<8} {:>10.3} {:>11.3} {:>14} {:>8} {:>7} {:>10.3}{flag}{:>10} {:>9.1}",
             e.scenario.name,
             e.outcome.name(),
             e.final_error * 1e3,
