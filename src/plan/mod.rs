@@ -1,5 +1,8 @@
-//! Planning in the null space: the secondary cost and the learning planner
-//! (eqs. 24–27).
+//! Planning in the null space: the secondary cost, the learning planner (eqs. 24–27)
+//! and the global route that seeds it when the learning alone stays stuck.
 
 pub mod cost;
 pub mod planner;
+pub mod route;
+
+pub use route::{NoRoute, Route, RouteGrid, RouteSettings, Waypoint};

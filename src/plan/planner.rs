@@ -293,6 +293,30 @@ impl Planner {
         true
     }
 
+    /// Seeds the learning with a reference input `nu_ref` (m/s², layout of `ν`), e.g.
+    /// the input that makes the plan follow a global route ([`crate::plan::route`]):
+    /// `ν_N = Ξ (ν_ref − ν_R*)` (eq. 23), so that `ν = ν_R* + ν_N` (eq. 26) is the input
+    /// closest to `ν_ref`, in the input norm, of all that meet the targets exactly, and
+    /// equals `ν_ref` when `ν_ref` meets them. Re-plans (eq. 27); the next iteration
+    /// judges convergence and the cost afresh. O(N·L). Returns `false` (and changes
+    /// nothing) when `nu_ref` has the wrong length.
+    pub fn seed_null_space(&mut self, nu_ref: &[f64]) -> bool {
+        if nu_ref.len() != self.nu_n.len() {
+            return false;
+        }
+        for ((nn, r), x) in self.nu_n.iter_mut().zip(&self.nu_r).zip(nu_ref) {
+            *nn = x - r;
+        }
+        self.decomposition.project(&mut self.nu_n);
+        for ((nu, r), nn) in self.nu.iter_mut().zip(&self.nu_r).zip(&self.nu_n) {
+            *nu = r + nn;
+        }
+        self.model.forward(&self.nu, &self.z0, &mut self.z);
+        self.last_change = f64::INFINITY;
+        self.cost_value = f64::NAN;
+        true
+    }
+
     /// True once the last iteration found zero cost or moved no planned position by more
     /// than `tolerance` (m).
     pub fn is_converged(&self, tolerance: f64) -> bool {

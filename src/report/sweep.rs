@@ -488,14 +488,7 @@ pub fn run_placement(base: &Scenario, settings: &SweepSettings, placement: &Plac
             run.filter_peak_dnu = e.filter_peak_dnu;
             run.replans = e.replans;
             run.reason = match (&e.outcome, &e.blocked, &e.stopped) {
-                (Outcome::Blocked, Some(b), _) => format!(
-                    "target blocked by obstacle {}: the arm there clears it by {:.1} mm, \
-                     below the {:.0} mm margin; stopped {:.1} mm short",
-                    b.obstacle,
-                    b.clearance_at_target * 1e3,
-                    scenario.margin * 1e3,
-                    (scenario.target - b.stop).norm() * 1e3
-                ),
+                (Outcome::Blocked, Some(b), _) => b.describe(scenario.margin, &scenario.target),
                 (Outcome::Stopped, _, Some(s)) => format!(
                     "the safety filter held link {} off obstacle {}; at rest {:.1} mm from the \
                      goal, {:.1} mm clear",

@@ -42,11 +42,12 @@
 //! the blocking obstacles by twice the margin (the paper's Fig. 1f).
 
 use crate::control::controller::{Controller, REPLAN_ITERATIONS_MAX, REPLAN_ITERATIONS_PER_SAMPLE};
-use crate::geometry::clearance::ArmClearance;
+use crate::geometry::clearance::{ArmClearance, ArmPoints};
 use crate::model::arm::{ElbowBranch, Robot};
 use crate::model::lifted::LiftedModel;
 use crate::plan::cost::ObstacleCost;
 use crate::plan::planner::Planner;
+use crate::plan::route::{NoRoute, RouteGrid, RouteSettings, Waypoint};
 use crate::scenario::Scenario;
 use crate::sim::engine::{Engine, EngineError};
 use crate::sim::stress::Stress;
@@ -126,16 +127,131 @@ pub struct Stopped {
     pub goal_error: f64,
 }
 
-/// Why a target is blocked, and where the arm stops instead.
+/// What makes a run blocked.
+#[derive(Clone, Debug, PartialEq)]
+pub enum BlockReason {
+    /// The arm at the target would clear an obstacle by less than the margin.
+    TargetInObstacle,
+    /// The arm at via point `via` (0-based, in time order) would clear an obstacle by
+    /// less than the margin.
+    ViaInObstacle {
+        /// The via point.
+        via: usize,
+    },
+    /// No route at the margin joins the start, the via points and the target
+    /// ([`crate::plan::route`]); [`Blocked::obstacles`] close the way.
+    NoRoute {
+        /// The closed leg: 0 from the start to the first via point (or the target),
+        /// `k` from via point `k − 1` on.
+        leg: usize,
+        /// The workspace edge closes the way together with the obstacles.
+        workspace_edge: bool,
+    },
+}
+
+impl BlockReason {
+    /// The words used in `summary.json`: `target in obstacle`, `via in obstacle` or
+    /// `no route`.
+    pub fn name(&self) -> &'static str {
+        match self {
+            BlockReason::TargetInObstacle => "target in obstacle",
+            BlockReason::ViaInObstacle { .. } => "via in obstacle",
+            BlockReason::NoRoute { .. } => "no route",
+        }
+    }
+}
+
+/// Why a run is blocked, and where the arm stops instead.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Blocked {
-    /// The obstacle that blocks the target.
+    /// What blocks the run.
+    pub reason: BlockReason,
+    /// The obstacle that blocks the target or via point (the closest one), or the
+    /// first of those that close the way.
     pub obstacle: usize,
-    /// The arm's clearance to it at the target, in m.
+    /// Every obstacle that blocks: those within the margin of the arm at the target or
+    /// via point, or those that close the way.
+    pub obstacles: Vec<usize>,
+    /// The arm's clearance to [`Blocked::obstacle`] at the target (or via point), in m;
+    /// for `no route`, the arm's clearance at the target to any obstacle.
     pub clearance_at_target: f64,
     /// Where the arm comes to rest instead, in m.
     pub stop: Point2<f64>,
 }
+
+impl Blocked {
+    /// One line saying why, for a scenario with the clearance margin `margin` (m) and
+    /// the target `target`.
+    pub fn describe(&self, margin: f64, target: &Point2<f64>) -> String {
+        let short = (target - self.stop).norm() * 1e3;
+        let list = self
+            .obstacles
+            .iter()
+            .map(|k| k.to_string())
+            .collect::<Vec<_>>()
+            .join(", ");
+        match &self.reason {
+            BlockReason::TargetInObstacle => format!(
+                "target blocked by obstacle {}: the arm there clears it by {:.1} mm, below \
+                 the {:.0} mm margin; stopped {short:.1} mm short",
+                self.obstacle,
+                self.clearance_at_target * 1e3,
+                margin * 1e3
+            ),
+            BlockReason::ViaInObstacle { via } => format!(
+                "via point {via} in obstacle {}: the arm there clears it by {:.1} mm, below \
+                 the {:.0} mm margin; stopped {short:.1} mm short of the target",
+                self.obstacle,
+                self.clearance_at_target * 1e3,
+                margin * 1e3
+            ),
+            BlockReason::NoRoute {
+                leg,
+                workspace_edge,
+            } => format!(
+                "no route at the {:.0} mm margin {}: obstacle(s) {list}{} close the way; \
+                 stopped {short:.1} mm short of the target",
+                margin * 1e3,
+                if *leg == 0 {
+                    "from the start".to_string()
+                } else {
+                    format!("from via point {}", leg - 1)
+                },
+                if *workspace_edge {
+                    " with the workspace edge"
+                } else {
+                    ""
+                }
+            ),
+        }
+    }
+}
+
+/// A via point's result: the arm's state at the via point's time against the wanted one.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ViaResult {
+    /// The via point's time, in s.
+    pub time: f64,
+    /// The wanted position, in m.
+    pub position: Point2<f64>,
+    /// Distance of the end-effector from it at that time, in m.
+    pub position_error: f64,
+    /// Difference of the end-effector velocity from the wanted one, in m/s.
+    pub velocity_error: f64,
+    /// Within the position tolerance and [`VIA_VELOCITY_TOLERANCE_MPS`].
+    pub met: bool,
+}
+
+/// Velocity tolerance of a via point, in m/s: a via point is met within the scenario's
+/// position tolerance and this. The arm passes a via point in motion, so its velocity
+/// error is the tracking loop's (`K_d` times the velocity error balances `K_p` times
+/// the position error): 0.05 m/s is 50 mm/s.
+pub const VIA_VELOCITY_TOLERANCE_MPS: f64 = 0.05;
+
+/// Learning iterations before motion after which a plan that still clears some obstacle
+/// by less than half the margin is judged stuck and the global route is searched
+/// ([`crate::plan::route`]; see the module doc).
+pub const ROUTE_AFTER_ITERATIONS: usize = 500;
 
 /// The result of one run.
 #[derive(Clone, Debug)]
@@ -185,6 +301,10 @@ pub struct Episode {
     pub initial_plan: Vec<Point2<f64>>,
     /// New motions the hold gave an arm that was short of its goal when a motion ended.
     pub replans: usize,
+    /// Per via point, in time order: the arm's errors at its time.
+    pub vias: Vec<ViaResult>,
+    /// What the global route did.
+    pub route: RouteUse,
 }
 
 /// A run that could not be set up.
@@ -212,40 +332,82 @@ impl std::error::Error for EpisodeError {}
 pub fn blocked_target(scenario: &Scenario, clearance: &ArmClearance) -> Option<Blocked> {
     let robot = clearance.robot();
     let branch = ElbowBranch::of(&scenario.start_q);
-    let start = scenario.start_position();
-    let q_at = |x: &Point2<f64>| robot.inverse_kinematics(x, branch, scenario.start_q[0]);
-    let qt = q_at(&scenario.target)?;
+    let qt = robot.inverse_kinematics(&scenario.target, branch, scenario.start_q[0])?;
+    let (obstacle, clearance_at_target, obstacles) =
+        within_margin(clearance, &qt, scenario.margin)?;
+    Some(Blocked {
+        reason: BlockReason::TargetInObstacle,
+        stop: stop_point(scenario, clearance, &[obstacle]),
+        obstacle,
+        obstacles,
+        clearance_at_target,
+    })
+}
+
+/// The closest obstacle within `margin` of the arm at `q`, its clearance, and every
+/// obstacle within the margin.
+fn within_margin(
+    clearance: &ArmClearance,
+    q: &Vector2<f64>,
+    margin: f64,
+) -> Option<(usize, f64, Vec<usize>)> {
     let mut blocking: Option<(usize, f64)> = None;
-    clearance.for_each_pair_within(&qt, scenario.margin, |p| {
+    let mut all = Vec::new();
+    clearance.for_each_pair_within(q, margin, |p| {
         if blocking.is_none_or(|(_, d)| p.distance < d) {
             blocking = Some((p.obstacle, p.distance));
         }
+        if !all.contains(&p.obstacle) {
+            all.push(p.obstacle);
+        }
     });
-    let (obstacle, clearance_at_target) = blocking?;
-    // Walk the straight line from the start in 0.5 mm steps; stop before the first point
-    // where the blocking obstacle comes within twice the margin.
+    blocking.map(|(k, d)| (k, d, all))
+}
+
+/// Finds the first via point whose arm pose (on the start's elbow branch, like the
+/// route) clears some obstacle by less than the margin.
+pub fn blocked_via(scenario: &Scenario, clearance: &ArmClearance) -> Option<Blocked> {
+    let robot = clearance.robot();
+    let branch = ElbowBranch::of(&scenario.start_q);
+    scenario.vias.iter().enumerate().find_map(|(via, v)| {
+        let q = robot.inverse_kinematics(&v.position, branch, scenario.start_q[0])?;
+        let (obstacle, d, obstacles) = within_margin(clearance, &q, scenario.margin)?;
+        Some(Blocked {
+            reason: BlockReason::ViaInObstacle { via },
+            stop: stop_point(scenario, clearance, &obstacles),
+            obstacle,
+            obstacles,
+            clearance_at_target: d,
+        })
+    })
+}
+
+/// The last point of the straight start–target line, walked from the start in 0.5 mm
+/// steps, before the first point where one of `obstacles` comes within twice the
+/// margin of the arm (the paper's Fig. 1f).
+fn stop_point(scenario: &Scenario, clearance: &ArmClearance, obstacles: &[usize]) -> Point2<f64> {
+    let robot = clearance.robot();
+    let branch = ElbowBranch::of(&scenario.start_q);
+    let start = scenario.start_position();
+    let q_at = |x: &Point2<f64>| robot.inverse_kinematics(x, branch, scenario.start_q[0]);
     let chord = scenario.target - start;
     let steps = (chord.norm() / 5e-4).ceil().max(1.0) as usize;
     let mut stop = start;
     for k in 1..=steps {
         let x = start + chord * (k as f64 / steps as f64);
-        let clear = q_at(&x).and_then(|q| {
-            [0, 1]
-                .iter()
-                .filter_map(|&i| clearance.pair(i, obstacle, &q, 2.0 * scenario.margin))
-                .map(|p| p.distance)
-                .reduce(f64::min)
+        let close = q_at(&x).is_some_and(|q| {
+            obstacles.iter().any(|&o| {
+                [0, 1]
+                    .iter()
+                    .any(|&i| clearance.pair(i, o, &q, 2.0 * scenario.margin).is_some())
+            })
         });
-        if clear.is_some() {
+        if close {
             break;
         }
         stop = x;
     }
-    Some(Blocked {
-        obstacle,
-        clearance_at_target,
-        stop,
-    })
+    stop
 }
 
 /// A planner for `task` from the measured joint state `(q, q̇)`, under the scenario's
@@ -276,18 +438,49 @@ fn planner_from(
 }
 
 /// Builds the controller of a scenario (planner set up, no iteration run yet), and the
-/// blocked-target decision it was built for.
+/// blocked-target (or blocked via point) decision it was built for. The global route
+/// is not searched here ([`prepare`] does that).
 pub fn build_controller(
     scenario: &Scenario,
 ) -> Result<(Controller, Option<Blocked>, Point2<f64>), EpisodeError> {
     let estimate = scenario.estimate();
     let clearance = ArmClearance::new(&estimate, &scenario.obstacles)
         .map_err(|e| EpisodeError::Setup(e.to_string()))?;
-    let blocked = blocked_target(scenario, &clearance);
+    let blocked =
+        blocked_target(scenario, &clearance).or_else(|| blocked_via(scenario, &clearance));
     let goal = blocked.as_ref().map_or(scenario.target, |b| b.stop);
-    let task = scenario
-        .task_to(&goal)
-        .map_err(|e| EpisodeError::Setup(e.to_string()))?;
+    // A blocked via point drops the via points: the arm only comes to rest.
+    let with_vias = !matches!(
+        blocked.as_ref().map(|b| &b.reason),
+        Some(BlockReason::ViaInObstacle { .. })
+    );
+    let controller = controller_to(scenario, clearance, &goal, with_vias)?;
+    Ok((controller, blocked, goal))
+}
+
+/// The controller of a motion from the scenario's start to `goal` at rest at `T`,
+/// through the via points when `with_vias`.
+fn controller_to(
+    scenario: &Scenario,
+    clearance: ArmClearance,
+    goal: &Point2<f64>,
+    with_vias: bool,
+) -> Result<Controller, EpisodeError> {
+    let estimate = scenario.estimate();
+    let task = if with_vias {
+        scenario.task_to(goal)
+    } else {
+        crate::model::task::Task::new(
+            scenario.samples,
+            2,
+            vec![crate::model::task::Target {
+                sample: scenario.samples,
+                position: vec![goal.x, goal.y],
+                velocity: vec![0.0, 0.0],
+            }],
+        )
+    }
+    .map_err(|e| EpisodeError::Setup(e.to_string()))?;
     let planner = planner_from(
         scenario,
         &estimate,
@@ -295,8 +488,213 @@ pub fn build_controller(
         (scenario.start_q, Vector2::zeros()),
         &task,
     )?;
-    let controller = Controller::new(planner, estimate, scenario.gravity, scenario.controller);
-    Ok((controller, blocked, goal))
+    Ok(Controller::new(
+        planner,
+        estimate,
+        scenario.gravity,
+        scenario.controller,
+    ))
+}
+
+/// What the global route did for a run.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct RouteUse {
+    /// The route was searched (the learning alone stayed stuck).
+    pub searched: bool,
+    /// The plan followed was seeded from the route.
+    pub seeded: bool,
+    /// Wall-clock-free cost of the search: clearance queries made (count).
+    pub queries: usize,
+}
+
+/// A controller ready for motion: its plan learned before motion, the blocked decision,
+/// the goal, and the learning iterations run.
+pub struct Prepared {
+    /// The controller.
+    pub controller: Controller,
+    /// Set when the run is blocked.
+    pub blocked: Option<Blocked>,
+    /// Where the arm aims to be at rest at `T`, in m.
+    pub goal: Point2<f64>,
+    /// Learning iterations before motion, of every plan tried.
+    pub pre_iterations: usize,
+    /// What the route did.
+    pub route: RouteUse,
+}
+
+/// Smallest whole-arm clearance of a planner's current plan, over samples `0..=N`
+/// (the arm on the start's branch), in m; `−∞` when a sample is out of reach.
+pub fn plan_clearance(planner: &Planner) -> f64 {
+    let clearance = planner.cost().clearance();
+    let robot = clearance.robot();
+    let branch = ElbowBranch::of(&planner.cost().planned_q(0));
+    (0..=planner.model().samples())
+        .map(|j| {
+            let x = planner.state(j).0;
+            ArmPoints::from_tip(robot, &x, branch).map_or(f64::NEG_INFINITY, |arm| {
+                let mut d = f64::INFINITY;
+                clearance.for_each_pair_within_at(&arm, 1.0, |p| d = d.min(p.distance));
+                d
+            })
+        })
+        .fold(f64::INFINITY, f64::min)
+}
+
+/// Builds the controller and learns its plan before motion (see the module doc):
+/// [`ROUTE_AFTER_ITERATIONS`] iterations (or the schedule's `pre_iterations_max`, when
+/// smaller) from the least-norm plan; a plan that still clears some obstacle by less
+/// than half the margin then has the global route searched. No route makes the run
+/// `blocked`. With a route and iterations left, a second planner is seeded from it
+/// and learns with the rest of the budget; it is kept when it clears half the margin,
+/// else the first one learns its rest too and the plan that clears more is kept.
+pub fn prepare(scenario: &Scenario) -> Result<Prepared, EpisodeError> {
+    let (mut controller, blocked, goal) = build_controller(scenario)?;
+    let settings = *controller.settings();
+    let (max, tol) = (settings.pre_iterations_max, settings.convergence);
+    let mut route = RouteUse::default();
+    if blocked.is_some() || scenario.obstacles.is_empty() {
+        let pre_iterations = controller.prepare();
+        return Ok(Prepared {
+            controller,
+            blocked,
+            goal,
+            pre_iterations,
+            route,
+        });
+    }
+    let fresh = controller.planner().clone();
+    let mut a = fresh.clone();
+    let first = a.converge(ROUTE_AFTER_ITERATIONS.min(max), tol);
+    let enough = 0.5 * scenario.margin;
+    if plan_clearance(&a) >= enough {
+        if !a.is_converged(tol) {
+            a.converge(max - first, tol);
+        }
+        let pre_iterations = a.iterations();
+        controller.replan(a);
+        return Ok(Prepared {
+            controller,
+            blocked,
+            goal,
+            pre_iterations,
+            route,
+        });
+    }
+    route.searched = true;
+    let clearance = fresh.cost().clearance();
+    let mut grid = RouteGrid::new(
+        clearance,
+        scenario.margin,
+        &scenario.start_q,
+        &RouteSettings::default(),
+    );
+    let waypoints = waypoints_of(scenario);
+    let found = grid.search(clearance, &scenario.start_q, &waypoints);
+    route.queries = grid.queries;
+    let found = match found {
+        Ok(r) => r,
+        Err(no) => return blocked_by_no_route(scenario, no, route),
+    };
+    if first >= max {
+        // No iterations left to learn from the route (the paper's schedule).
+        controller.replan(a);
+        return Ok(Prepared {
+            controller,
+            blocked,
+            goal,
+            pre_iterations: first,
+            route,
+        });
+    }
+    let mut b = fresh;
+    let nu = found.reference_input(
+        controller.estimate(),
+        scenario.dt,
+        Vector2::zeros(),
+        &waypoints,
+    );
+    b.seed_null_space(&nu);
+    b.converge(max - first, tol);
+    let seeded_clear = plan_clearance(&b);
+    let (keep, other, seeded) = if seeded_clear >= enough {
+        (b, a, true)
+    } else {
+        if !a.is_converged(tol) {
+            a.converge(max - first, tol);
+        }
+        if seeded_clear > plan_clearance(&a) {
+            (b, a, true)
+        } else {
+            (a, b, false)
+        }
+    };
+    route.seeded = seeded;
+    let pre_iterations = keep.iterations() + other.iterations();
+    controller.replan(other);
+    controller.replan(keep);
+    Ok(Prepared {
+        controller,
+        blocked,
+        goal,
+        pre_iterations,
+        route,
+    })
+}
+
+/// The via points and the target as the route's waypoints.
+fn waypoints_of(scenario: &Scenario) -> Vec<Waypoint> {
+    let mut out: Vec<Waypoint> = scenario
+        .vias
+        .iter()
+        .map(|v| Waypoint {
+            sample: (v.time / scenario.dt).round() as usize,
+            position: v.position,
+            velocity: v.velocity,
+        })
+        .collect();
+    out.push(Waypoint {
+        sample: scenario.samples,
+        position: scenario.target,
+        velocity: Vector2::zeros(),
+    });
+    out
+}
+
+/// A run blocked because no route exists: the arm comes to rest on the straight line
+/// short of the first obstacle that closes the way (all of them when none is on it).
+fn blocked_by_no_route(
+    scenario: &Scenario,
+    no: NoRoute,
+    route: RouteUse,
+) -> Result<Prepared, EpisodeError> {
+    let estimate = scenario.estimate();
+    let clearance = ArmClearance::new(&estimate, &scenario.obstacles)
+        .map_err(|e| EpisodeError::Setup(e.to_string()))?;
+    let all: Vec<usize> = (0..scenario.obstacles.len()).collect();
+    let stop = stop_point(scenario, &clearance, &all);
+    let branch = ElbowBranch::of(&scenario.start_q);
+    let at_target = estimate
+        .inverse_kinematics(&scenario.target, branch, scenario.start_q[0])
+        .map_or(f64::NAN, |q| clearance.min_distance(&q));
+    let blocked = Blocked {
+        reason: BlockReason::NoRoute {
+            leg: no.leg,
+            workspace_edge: no.workspace_edge,
+        },
+        obstacle: no.obstacles.first().copied().unwrap_or(0),
+        obstacles: no.obstacles,
+        clearance_at_target: at_target,
+        stop,
+    };
+    let mut controller = controller_to(scenario, clearance, &stop, false)?;
+    let pre_iterations = controller.prepare();
+    Ok(Prepared {
+        controller,
+        blocked: Some(blocked),
+        goal: stop,
+        pre_iterations,
+        route,
+    })
 }
 
 /// The planner of a new motion in the hold (see the module doc): from the measured
@@ -338,13 +736,18 @@ pub fn engine_for(scenario: &Scenario) -> Result<Engine, EpisodeError> {
 
 /// Runs a scenario in the engine, end to end.
 pub fn run(scenario: &Scenario) -> Result<Episode, EpisodeError> {
-    let (mut controller, blocked, goal) = build_controller(scenario)?;
+    let Prepared {
+        mut controller,
+        blocked,
+        goal,
+        pre_iterations,
+        route,
+    } = prepare(scenario)?;
     let truth: Robot = scenario.robot;
     let geometry = ArmClearance::new(&truth, &scenario.obstacles)
         .map_err(|e| EpisodeError::Setup(e.to_string()))?;
     let mut engine = engine_for(scenario)?;
 
-    let pre_iterations = controller.prepare();
     let initial_plan = (0..=scenario.samples)
         .map(|j| controller.planner().state(j).0)
         .collect();
@@ -436,6 +839,7 @@ pub fn run(scenario: &Scenario) -> Result<Episode, EpisodeError> {
     );
     episode.filter_infeasible = infeasible;
     episode.replans = replans;
+    episode.route = route;
     Ok(episode)
 }
 
@@ -456,7 +860,9 @@ fn summarise(
     let final_speed = last.v.norm();
     let at_rest = final_speed <= scenario.speed_tolerance;
     let filter_interventions = rows.iter().filter(|r| r.filter_active).count();
-    let reached = final_error <= scenario.position_tolerance && at_rest;
+    let vias = via_results(scenario, &rows);
+    let reached =
+        final_error <= scenario.position_tolerance && at_rest && vias.iter().all(|v| v.met);
     // Held: the filter changed the command within the last 100 ms of the run.
     let recent = ((0.1 / scenario.dt).round() as usize).max(1);
     let held = rows.iter().rev().take(recent).any(|r| r.filter_active);
@@ -517,10 +923,35 @@ fn summarise(
         plan_min_clearance,
         initial_plan,
         replans: 0,
+        vias,
+        route: RouteUse::default(),
         scenario: scenario.clone(),
         rows,
         blocked,
         stopped,
         goal,
     }
+}
+
+/// Each via point's errors at its time (the row of its sample).
+fn via_results(scenario: &Scenario, rows: &[Row]) -> Vec<ViaResult> {
+    scenario
+        .vias
+        .iter()
+        .map(|v| {
+            let j = ((v.time / scenario.dt).round() as usize).min(rows.len() - 1);
+            let (position_error, velocity_error) = (
+                (rows[j].x - v.position).norm(),
+                (rows[j].v - v.velocity).norm(),
+            );
+            ViaResult {
+                time: v.time,
+                position: v.position,
+                position_error,
+                velocity_error,
+                met: position_error <= scenario.position_tolerance
+                    && velocity_error <= VIA_VELOCITY_TOLERANCE_MPS,
+            }
+        })
+        .collect()
 }

@@ -202,6 +202,17 @@ pub fn robot(r: &crate::model::arm::Robot) -> Json {
     Json::obj().with("base_m", xy(&r.base)).with("links", links)
 }
 
+/// A via point's result: `time_s`, `position_m`, `position_error_m`,
+/// `velocity_error_mps` (at its time) and `met`.
+fn via(v: &crate::sim::episode::ViaResult) -> Json {
+    Json::obj()
+        .with("time_s", v.time)
+        .with("position_m", xy(&v.position))
+        .with("position_error_m", v.position_error)
+        .with("velocity_error_mps", v.velocity_error)
+        .with("met", v.met)
+}
+
 /// The summary object of one run; `csv` is the name of its CSV file.
 pub fn episode(e: &Episode, csv: &str) -> Json {
     let s = &e.scenario;
@@ -239,10 +250,27 @@ pub fn episode(e: &Episode, csv: &str) -> Json {
             "blocked",
             e.blocked.as_ref().map(|b| {
                 Json::obj()
+                    .with("reason", b.reason.name())
+                    .with("message", b.describe(s.margin, &s.target))
                     .with("obstacle", b.obstacle)
+                    .with("obstacles", b.obstacles.clone())
+                    .with(
+                        "via",
+                        match b.reason {
+                            crate::sim::episode::BlockReason::ViaInObstacle { via } => Some(via),
+                            _ => None,
+                        },
+                    )
                     .with("clearance_at_target_m", b.clearance_at_target)
                     .with("stop_m", xy(&b.stop))
             }),
+        )
+        .with("via", Json::Arr(e.vias.iter().map(via).collect()))
+        .with(
+            "route",
+            Json::obj()
+                .with("searched", e.route.searched)
+                .with("seeded", e.route.seeded),
         )
         .with(
             "stopped",
