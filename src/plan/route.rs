@@ -73,12 +73,13 @@ pub struct RouteSettings {
 }
 
 impl Default for RouteSettings {
-    /// 1024 × 512 cells (6.1 mrad by 6.1 mrad, see the README for the measurement),
+    /// 2048 × 1024 cells (3.1 mrad by 3.0 mrad: a bound of 7.6 mm per half cell on the
+    /// Table I arm, 8 ms for `fig1c` in `trajred bench`, against 15.2 mm at 1024 × 512),
     /// blocks of 16 × 16, a 0.02 rad band off the workspace edge.
     fn default() -> Self {
         Self {
-            cells_q1: 1024,
-            cells_q2: 512,
+            cells_q1: 2048,
+            cells_q2: 1024,
             block_cells: 16,
             singular_band_rad: 0.02,
         }
@@ -124,6 +125,12 @@ const BLOCKED: u8 = 0;
 const OPTIMISTIC: u8 = 1;
 const NOMINAL: u8 = 2;
 const CERTAIN: u8 = 3;
+/// Certain, with [`ROOM_M`] to spare: the cells a route prefers.
+const ROOMY: u8 = 4;
+
+/// Clearance beyond the margin that a route prefers to keep, in m: the smoothing of
+/// [`Route::tip_path`] cuts corners, and the learning then starts clear.
+pub const ROOM_M: f64 = 0.02;
 
 /// The classified grid over the start's branch.
 #[derive(Clone, Debug)]
@@ -222,8 +229,8 @@ impl RouteGrid {
         let fine = self.bounds(0.5 * self.c1, 0.5 * self.c2);
         let half_block = (0.5 * b as f64 * self.c1, 0.5 * b as f64 * self.c2);
         let block = self.bounds(half_block.0, half_block.1);
-        let within_block = m + block[0].max(block[1]);
-        let within_fine = m + fine[0].max(fine[1]);
+        let within_block = m + ROOM_M + block[0].max(block[1]);
+        let within_fine = m + ROOM_M + fine[0].max(fine[1]);
         for bi in 0..self.n1 / b {
             for bj in 0..self.n2 / b {
                 let q = self.centre((bi * b) as f64 + 0.5 * b as f64 - 0.5, {
@@ -231,8 +238,8 @@ impl RouteGrid {
                 });
                 let d = Self::link_distances(clearance, &q, within_block);
                 self.queries += 1;
-                let uniform = if d[0] - block[0] >= m && d[1] - block[1] >= m {
-                    Some(CERTAIN)
+                let uniform = if d[0] - block[0] >= m + ROOM_M && d[1] - block[1] >= m + ROOM_M {
+                    Some(ROOMY)
                 } else if d[0] + block[0] < m || d[1] + block[1] < m {
                     Some(BLOCKED)
                 } else {
@@ -257,7 +264,9 @@ impl RouteGrid {
     }
 
     fn class_of(d: [f64; 2], bound: [f64; 2], m: f64) -> u8 {
-        if d[0] - bound[0] >= m && d[1] - bound[1] >= m {
+        if d[0] - bound[0] >= m + ROOM_M && d[1] - bound[1] >= m + ROOM_M {
+            ROOMY
+        } else if d[0] - bound[0] >= m && d[1] - bound[1] >= m {
             CERTAIN
         } else if d[0].min(d[1]) >= m {
             NOMINAL
@@ -343,7 +352,7 @@ impl RouteGrid {
                 self.cell_of(&pair[0]).ok_or_else(|| self.edge(leg))?,
                 self.cell_of(&pair[1]).ok_or_else(|| self.edge(leg))?,
             );
-            let (dist, parent) = self.dijkstra(from);
+            let (dist, parent) = self.dijkstra(from, Some(to));
             if dist[to.0 * self.n2 + to.1] == u32::MAX {
                 return Err(self.blame(clearance, leg, &dist, to));
             }
@@ -351,7 +360,7 @@ impl RouteGrid {
             cells += path.len();
             certain &= path[1..path.len().saturating_sub(1)]
                 .iter()
-                .all(|&(i, j)| self.class[i * self.n2 + j] == CERTAIN);
+                .all(|&(i, j)| self.class[i * self.n2 + j] >= CERTAIN);
             let start = legs
                 .last()
                 .and_then(|l: &Vec<Vector2<f64>>| l.last().copied());
@@ -372,7 +381,8 @@ impl RouteGrid {
         }
     }
 
-    fn neighbours(&self, i: usize, j: usize) -> impl Iterator<Item = (usize, usize, u32)> + '_ {
+    /// The passable-or-not neighbours of cell `(i, j)`: direction, cell, step cost.
+    fn neighbours(&self, i: usize, j: usize) -> impl Iterator<Item = (u8, usize, usize, u32)> + '_ {
         const STEPS: [(isize, isize, u32); 8] = [
             (1, 0, 2),
             (-1, 0, 2),
@@ -384,57 +394,75 @@ impl RouteGrid {
             (-1, -1, 3),
         ];
         let (n1, n2) = (self.n1 as isize, self.n2 as isize);
-        STEPS.iter().filter_map(move |&(di, dj, w)| {
-            let jj = j as isize + dj;
-            if jj < 0 || jj >= n2 {
-                return None;
-            }
-            let ii = (i as isize + di).rem_euclid(n1);
-            Some((ii as usize, jj as usize, w))
-        })
+        STEPS
+            .iter()
+            .enumerate()
+            .filter_map(move |(dir, &(di, dj, w))| {
+                let jj = j as isize + dj;
+                if jj < 0 || jj >= n2 {
+                    return None;
+                }
+                let ii = (i as isize + di).rem_euclid(n1);
+                Some((dir as u8, ii as usize, jj as usize, w))
+            })
     }
 
-    /// Dijkstra over the passable cells (Dial's buckets: small integer edge costs,
-    /// 2 straight and 3 diagonal, times 1, 3 or 10 for a certain, nominal or optimistic
-    /// cell entered). Returns the distances (`u32::MAX`: unreached) and each cell's
-    /// parent direction.
-    fn dijkstra(&self, from: (usize, usize)) -> (Vec<u32>, Vec<u8>) {
-        const WIDTH: usize = 31;
-        let n2 = self.n2;
-        let mut dist = vec![u32::MAX; self.n1 * n2];
-        let mut parent = vec![u8::MAX; self.n1 * n2];
+    /// A* over the passable cells, or Dijkstra over all reachable ones without a goal
+    /// (Dial's buckets: small integer edge costs, 2 straight and 3 diagonal, times 1, 3
+    /// 1, 2, 6 or 20 for a roomy, certain, nominal or optimistic cell entered; the octile heuristic
+    /// `2·max + min` of the cell offsets, wrapping in `q1`, is consistent with them).
+    /// Returns the costs from `from` (`u32::MAX`: unreached) and each cell's parent
+    /// direction; with a goal, it stops once the goal's cost is final.
+    fn dijkstra(&self, from: (usize, usize), goal: Option<(usize, usize)>) -> (Vec<u32>, Vec<u8>) {
+        const WIDTH: usize = 128;
+        let (n1, n2) = (self.n1, self.n2);
+        let h = |k: usize| -> u32 {
+            goal.map_or(0, |(gi, gj)| {
+                let di = (k / n2).abs_diff(gi);
+                let di = di.min(n1 - di) as u32;
+                let dj = (k % n2).abs_diff(gj) as u32;
+                2 * di.max(dj) + di.min(dj)
+            })
+        };
+        let target = goal.map(|(i, j)| i * n2 + j);
+        let mut dist = vec![u32::MAX; n1 * n2];
+        let mut parent = vec![u8::MAX; n1 * n2];
         let mut buckets: Vec<Vec<(u32, u32)>> = vec![Vec::new(); WIDTH];
-        let start = (from.0 * n2 + from.1) as u32;
-        dist[start as usize] = 0;
-        buckets[0].push((start, 0));
+        let start = from.0 * n2 + from.1;
+        dist[start] = 0;
+        let mut f = h(start);
+        buckets[f as usize % WIDTH].push((start as u32, 0));
         let mut pending = 1usize;
-        let mut d = 0u32;
         while pending > 0 {
-            let slot = d as usize % WIDTH;
-            while let Some((k, dk)) = buckets[slot].pop() {
+            let slot = f as usize % WIDTH;
+            while let Some((k, g)) = buckets[slot].pop() {
                 pending -= 1;
-                if dk != dist[k as usize] {
+                let k = k as usize;
+                if g != dist[k] {
                     continue;
                 }
-                let (i, j) = (k as usize / n2, k as usize % n2);
-                for (dir, (ii, jj, w)) in self.neighbours(i, j).enumerate() {
+                if Some(k) == target {
+                    return (dist, parent);
+                }
+                for (dir, ii, jj, w) in self.neighbours(k / n2, k % n2) {
                     let kk = ii * n2 + jj;
                     let weight = match self.class[kk] {
                         BLOCKED => continue,
-                        OPTIMISTIC => 10,
-                        NOMINAL => 3,
+                        OPTIMISTIC => 20,
+                        NOMINAL => 6,
+                        CERTAIN => 2,
                         _ => 1,
                     };
-                    let nd = dk + w * weight;
+                    let nd = g + w * weight;
                     if nd < dist[kk] {
                         dist[kk] = nd;
-                        parent[kk] = dir as u8;
-                        buckets[nd as usize % WIDTH].push((kk as u32, nd));
+                        parent[kk] = dir;
+                        buckets[(nd + h(kk)) as usize % WIDTH].push((kk as u32, nd));
                         pending += 1;
                     }
                 }
             }
-            d += 1;
+            f += 1;
         }
         (dist, parent)
     }
@@ -552,7 +580,7 @@ impl RouteGrid {
         to: (usize, usize),
     ) -> NoRoute {
         let from_start = self.boundary(clearance, leg, dist);
-        let (dist_end, _) = self.dijkstra(to);
+        let (dist_end, _) = self.dijkstra(to, None);
         let from_end = self.boundary(clearance, leg, &dist_end);
         if from_end.obstacles.len() < from_start.obstacles.len() && !from_end.obstacles.is_empty() {
             from_end
@@ -575,7 +603,7 @@ impl RouteGrid {
             if j == 0 || j + 1 == n2 {
                 edge = true;
             }
-            for (ii, jj, _) in self.neighbours(i, j) {
+            for (_, ii, jj, _) in self.neighbours(i, j) {
                 if self.class[ii * n2 + jj] != BLOCKED {
                     continue;
                 }

@@ -35,11 +35,13 @@
 //! The dense matrices live here only: nothing on the controller's path uses them.
 
 use crate::control::controller::{ControllerSettings, REPLAN_ITERATIONS_PER_SAMPLE};
+use crate::geometry::clearance::ArmClearance;
 use crate::model::dense;
 use crate::model::lifted::LiftedModel;
 use crate::model::task::Task;
 use crate::plan::cost::ObstacleCost;
 use crate::plan::planner::Planner;
+use crate::plan::route::{RouteGrid, RouteSettings, Waypoint};
 use crate::report::output::json::Json;
 use crate::scenario::{Scenario, BUILT_IN};
 use crate::sim::episode::{self, EpisodeError};
@@ -272,12 +274,75 @@ pub struct Report {
     pub converged: ConvergedPlan,
     /// The closed loop of every built-in scenario.
     pub loops: Vec<LoopResult>,
+    /// The global route's search on `fig1c`, per grid resolution.
+    pub route: Vec<RouteTiming>,
     /// `/proc/loadavg` (1, 5, 15 min) at the start and the end, where readable.
     pub load: [Option<[f64; 3]>; 2],
     /// Logical processors seen (count).
     pub processors: usize,
     /// Whether the code ran with optimisations (a release build, no debug assertions).
     pub optimized: bool,
+}
+
+/// One global route search ([`crate::plan::route`]) on `fig1c`: grid, bound, cost.
+#[derive(Clone, Debug, PartialEq)]
+pub struct RouteTiming {
+    /// Cells along `q1` and `q2` (count).
+    pub cells: (usize, usize),
+    /// The cells' Lipschitz bound over half a cell ([`RouteGrid::resolution_m`]), in m.
+    pub resolution: f64,
+    /// Clearance queries of one search (count).
+    pub queries: usize,
+    /// Median wall time of classifying the grid and searching the route, in s.
+    pub median: f64,
+    /// Searches timed (count).
+    pub count: usize,
+}
+
+/// Grids timed for the route search: `(cells along q1, cells along q2)`.
+pub const ROUTE_GRIDS: [(usize, usize); 3] = [(512, 256), (1024, 512), (2048, 1024)];
+
+/// Times the route search from `fig1c`'s start to its target, `runs` times per grid of
+/// [`ROUTE_GRIDS`].
+fn measure_route(runs: usize) -> Result<Vec<RouteTiming>, BenchError> {
+    let s = built_in("fig1c")?;
+    let clearance = ArmClearance::new(&s.robot, &s.obstacles)
+        .map_err(|e| BenchError::Setting(e.to_string()))?;
+    let target = Waypoint {
+        sample: s.samples,
+        position: s.target,
+        velocity: nalgebra::Vector2::zeros(),
+    };
+    let mut out = Vec::new();
+    for (cells_q1, cells_q2) in ROUTE_GRIDS {
+        let settings = RouteSettings {
+            cells_q1,
+            cells_q2,
+            ..RouteSettings::default()
+        };
+        let mut times = Vec::new();
+        let mut last = None;
+        for _ in 0..runs.max(3) {
+            let t = Instant::now();
+            let mut grid = RouteGrid::new(&clearance, s.margin, &s.start_q, &settings);
+            let found = grid.search(&clearance, &s.start_q, &[target]).is_ok();
+            times.push(t.elapsed().as_secs_f64());
+            if !found {
+                return Err(BenchError::Setting("no route on fig1c".into()));
+            }
+            last = Some(grid);
+        }
+        if let Some(grid) = last {
+            out.push(RouteTiming {
+                cells: grid.cells(),
+                resolution: grid.resolution_m(),
+                queries: grid.queries,
+                median: median(&times),
+                count: times.len(),
+            });
+        }
+    }
+    Ok(out)
 }
 
 /// The built-in scenario `name`, parsed.
@@ -769,7 +834,10 @@ pub fn run(settings: &BenchSettings, progress: &mut dyn FnMut(&str)) -> Result<R
             default_pre_iterations: pre,
         });
     }
+    progress("global route search (fig1c)");
+    let route = measure_route(settings.step_runs.min(9))?;
     Ok(Report {
+        route,
         settings: settings.clone(),
         sizes,
         structured_exponent,
@@ -971,6 +1039,23 @@ pub fn render_table(r: &Report) -> String {
             l.default_pre_iterations
         );
     }
+    let _ = writeln!(out);
+    let _ = writeln!(
+        out,
+        "global route search (fig1c start to target, grid classified and searched), median of runs"
+    );
+    for g in &r.route {
+        let _ = writeln!(
+            out,
+            "  {:>4} × {:<4} cells, bound {:>5.1} mm per half cell: {:>7.1} ms, {} clearance queries ({} runs)",
+            g.cells.0,
+            g.cells.1,
+            g.resolution * 1e3,
+            g.median * 1e3,
+            g.queries,
+            g.count
+        );
+    }
     out
 }
 
@@ -1049,6 +1134,21 @@ pub fn render_json(r: &Report) -> String {
                 .with("stall_cost_m2", STALL_COST),
         )
         .with("closed_loop", loops)
+        .with(
+            "route_search",
+            r.route
+                .iter()
+                .map(|g| {
+                    Json::obj()
+                        .with("cells_q1", g.cells.0)
+                        .with("cells_q2", g.cells.1)
+                        .with("half_cell_bound_m", g.resolution)
+                        .with("queries", g.queries)
+                        .with("median_s", g.median)
+                        .with("count", g.count)
+                })
+                .collect::<Vec<_>>(),
+        )
         .with("load_average_start", load(&r.load[0]))
         .with("load_average_end", load(&r.load[1]))
         .with("processors", r.processors)

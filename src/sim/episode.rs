@@ -249,7 +249,7 @@ pub struct ViaResult {
 pub const VIA_VELOCITY_TOLERANCE_MPS: f64 = 0.05;
 
 /// Learning iterations before motion after which a plan that still clears some obstacle
-/// by less than half the margin is judged stuck and the global route is searched
+/// by less than half the margin (see [`prepare`]) is judged stuck and the global route is searched
 /// ([`crate::plan::route`]; see the module doc).
 pub const ROUTE_AFTER_ITERATIONS: usize = 500;
 
@@ -543,7 +543,8 @@ pub fn plan_clearance(planner: &Planner) -> f64 {
 /// Builds the controller and learns its plan before motion (see the module doc):
 /// [`ROUTE_AFTER_ITERATIONS`] iterations (or the schedule's `pre_iterations_max`, when
 /// smaller) from the least-norm plan; a plan that still clears some obstacle by less
-/// than half the margin then has the global route searched. No route makes the run
+/// than half the margin (or 90 % of the start pose's clearance, when that is smaller)
+/// then has the global route searched. No route makes the run
 /// `blocked`. With a route and iterations left, a second planner is seeded from it
 /// and learns with the rest of the budget; it is kept when it clears half the margin,
 /// else the first one learns its rest too and the plan that clears more is kept.
@@ -565,7 +566,10 @@ pub fn prepare(scenario: &Scenario) -> Result<Prepared, EpisodeError> {
     let fresh = controller.planner().clone();
     let mut a = fresh.clone();
     let first = a.converge(ROUTE_AFTER_ITERATIONS.min(max), tol);
-    let enough = 0.5 * scenario.margin;
+    // A start pose closer than the margin bounds every plan's clearance: judge the
+    // plan against 90 % of it then.
+    let start_clearance = fresh.cost().clearance().min_distance(&scenario.start_q);
+    let enough = (0.5 * scenario.margin).min(0.9 * start_clearance);
     if plan_clearance(&a) >= enough {
         if !a.is_converged(tol) {
             a.converge(max - first, tol);
