@@ -74,7 +74,7 @@ pub struct RouteSettings {
 
 impl Default for RouteSettings {
     /// 2048 × 1024 cells (3.1 mrad by 3.0 mrad: a bound of 7.6 mm per half cell on the
-    /// Table I arm, 8 ms for `fig1c` in `trajred bench`, against 15.2 mm at 1024 × 512),
+    /// Table I arm, 5–8 ms for `fig1c` in `trajred bench`, against 15.2 mm at 1024 × 512),
     /// blocks of 16 × 16, a 0.02 rad band off the workspace edge.
     fn default() -> Self {
         Self {

@@ -255,7 +255,7 @@ pub fn episode(e: &Episode, csv: &str) -> Json {
                     .with("obstacle", b.obstacle)
                     .with("obstacles", b.obstacles.clone())
                     .with(
-                        "via",
+                        "via_index",
                         match b.reason {
                             crate::sim::episode::BlockReason::ViaInObstacle { via } => Some(via),
                             _ => None,

@@ -1,5 +1,6 @@
 //! The console table: one row per scenario. `filter` counts the samples where the
-//! safety filter changed the learned command.
+//! safety filter changed the learned command. Below it, one line per via point (its
+//! errors at its time, met or missed) and one per blocked run (why).
 
 use crate::sim::episode::Episode;
 use std::fmt::Write;
@@ -46,5 +47,32 @@ pub fn render(runs: &[(Episode, f64)]) -> String {
             wall * 1e3
         );
     }
+    for (e, _) in runs {
+        via_lines(&mut out, e);
+    }
     out
+}
+
+/// One line per via point of a run, and the reason of a blocked run.
+fn via_lines(out: &mut String, e: &Episode) {
+    let name = &e.scenario.name;
+    for (k, v) in e.vias.iter().enumerate() {
+        let _ = writeln!(
+            out,
+            "{name}: via {k} at {} s: {:.3} mm, {:.1} mm/s off, {}",
+            v.time,
+            v.position_error * 1e3,
+            v.velocity_error * 1e3,
+            if v.met { "met" } else { "missed" }
+        );
+    }
+    if let Some(b) = &e.blocked {
+        if !matches!(b.reason, crate::sim::episode::BlockReason::TargetInObstacle) {
+            let _ = writeln!(
+                out,
+                "{name}: {}",
+                b.describe(e.scenario.margin, &e.scenario.target)
+            );
+        }
+    }
 }
