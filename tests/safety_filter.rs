@@ -322,9 +322,13 @@ fn model_error_and_noise_do_not_break_the_barrier() {
 #[test]
 fn an_arm_the_filter_must_hold_back_ends_stopped_at_rest() {
     // A 2 cm ball that link 2 would sweep over on the way (found by the sweep): the
-    // planner finds no way past, and only stopping keeps the arm clear.
+    // learning finds no way past, and only stopping keeps the arm clear. (The global
+    // route finds one; with fewer iterations before motion than the route waits for,
+    // `ROUTE_AFTER_ITERATIONS`, the plan stays the learning's.)
     let ball = "[[obstacles]]\nshape = \"ball\"\npath_fraction = 0.95\npath_offset_m = -0.15\nradius_m = 0.02\n";
-    let s = scenario(&format!("{ball}[outcome]\nhold_s = 0.5\n"));
+    let s = scenario(&format!(
+        "{ball}[controller]\npre_iterations_max = 400\n[outcome]\nhold_s = 0.5\n"
+    ));
     let off = run(&with_filter(&s, false));
     assert!(
         off.contact_steps > 0,

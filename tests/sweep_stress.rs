@@ -98,8 +98,10 @@ fn reduced_sweep_nominal() {
     assert_safe_and_decided("nominal", &base, &s, &runs);
     let c = Counts::of(&runs);
     // Every kind of placement occurs: the grid reaches past both ends and both sides.
+    // None ends stopped: the 2 cm balls the learning alone found no way past (and the
+    // filter held the arm at) get a way round from the global route.
     assert!(
-        c.reached > 0 && c.blocked > 0 && c.rejected > 0 && c.stopped > 0,
+        c.reached > 0 && c.blocked > 0 && c.rejected > 0 && c.stopped == 0,
         "{c}"
     );
 }
