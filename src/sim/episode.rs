@@ -39,7 +39,19 @@
 //! than the margin, the target cannot be reached without touching or grazing it. The run
 //! then reports [`Outcome::Blocked`] and plans instead to come to rest at the last point
 //! of the straight start–target line, walked from the start, where the arm still clears
-//! the blocking obstacles by twice the margin (the paper's Fig. 1f).
+//! every obstacle by twice the margin (the paper's Fig. 1f). So does a run with a via
+//! point whose arm pose lies within the margin of an obstacle, and one for which the
+//! global route finds no way ([`prepare`], [`crate::plan::route`]); [`BlockReason`]
+//! says which.
+//!
+//! **Global route.** A plan still inside half the margin after
+//! [`ROUTE_AFTER_ITERATIONS`] learning iterations before motion has the global route
+//! searched; the route seeds a second planner, and the better plan is kept
+//! ([`prepare`]).
+//!
+//! **Via points.** Each via point's position and velocity errors at its time are
+//! reported ([`ViaResult`]); [`Outcome::Reached`] needs every via point met as well as
+//! the target.
 
 use crate::control::controller::{Controller, REPLAN_ITERATIONS_MAX, REPLAN_ITERATIONS_PER_SAMPLE};
 use crate::geometry::clearance::{ArmClearance, ArmPoints};
@@ -57,10 +69,11 @@ use std::fmt;
 /// How a run ended.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Outcome {
-    /// At the target within the position tolerance and at rest at `T`.
+    /// At the target within the position tolerance and at rest at `T`, every via point
+    /// met ([`ViaResult::met`]).
     Reached,
-    /// The target lies in an obstacle (with the arm's radius and the margin); the arm
-    /// stopped short of it.
+    /// The target or a via point lies in an obstacle (with the arm's radius and the
+    /// margin), or no route joins them ([`BlockReason`]); the arm stopped short.
     Blocked,
     /// The safety filter held the arm: the arm ended at rest (within the speed
     /// tolerance) short of its goal, with the filter still changing the learned command
@@ -335,9 +348,12 @@ pub fn blocked_target(scenario: &Scenario, clearance: &ArmClearance) -> Option<B
     let qt = robot.inverse_kinematics(&scenario.target, branch, scenario.start_q[0])?;
     let (obstacle, clearance_at_target, obstacles) =
         within_margin(clearance, &qt, scenario.margin)?;
+    // The walk stops short of every obstacle on the line, not only the blocking one:
+    // the plan to the stop point then starts clear.
+    let all: Vec<usize> = (0..clearance.obstacle_count()).collect();
     Some(Blocked {
         reason: BlockReason::TargetInObstacle,
-        stop: stop_point(scenario, clearance, &[obstacle]),
+        stop: stop_point(scenario, clearance, &all),
         obstacle,
         obstacles,
         clearance_at_target,
@@ -374,7 +390,11 @@ pub fn blocked_via(scenario: &Scenario, clearance: &ArmClearance) -> Option<Bloc
         let (obstacle, d, obstacles) = within_margin(clearance, &q, scenario.margin)?;
         Some(Blocked {
             reason: BlockReason::ViaInObstacle { via },
-            stop: stop_point(scenario, clearance, &obstacles),
+            stop: stop_point(
+                scenario,
+                clearance,
+                &(0..clearance.obstacle_count()).collect::<Vec<_>>(),
+            ),
             obstacle,
             obstacles,
             clearance_at_target: d,
