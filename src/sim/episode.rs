@@ -469,11 +469,8 @@ pub fn build_controller(
     let blocked =
         blocked_target(scenario, &clearance).or_else(|| blocked_via(scenario, &clearance));
     let goal = blocked.as_ref().map_or(scenario.target, |b| b.stop);
-    // A blocked via point drops the via points: the arm only comes to rest.
-    let with_vias = !matches!(
-        blocked.as_ref().map(|b| &b.reason),
-        Some(BlockReason::ViaInObstacle { .. })
-    );
+    // A blocked run drops the via points: the arm only comes to rest.
+    let with_vias = blocked.is_none();
     let controller = controller_to(scenario, clearance, &goal, with_vias)?;
     Ok((controller, blocked, goal))
 }
@@ -560,7 +557,8 @@ pub fn plan_clearance(planner: &Planner) -> f64 {
         .fold(f64::INFINITY, f64::min)
 }
 
-/// Builds the controller and learns its plan before motion (see the module doc):
+/// Builds the controller and learns its plan before motion (see the module doc; a
+/// blocked run's plan, to its stop point, learns the same way):
 /// [`ROUTE_AFTER_ITERATIONS`] iterations (or the schedule's `pre_iterations_max`, when
 /// smaller) from the least-norm plan; a plan that still clears some obstacle by less
 /// than half the margin (or 90 % of the start pose's clearance, when that is smaller)
@@ -573,7 +571,7 @@ pub fn prepare(scenario: &Scenario) -> Result<Prepared, EpisodeError> {
     let settings = *controller.settings();
     let (max, tol) = (settings.pre_iterations_max, settings.convergence);
     let mut route = RouteUse::default();
-    if blocked.is_some() || scenario.obstacles.is_empty() {
+    if scenario.obstacles.is_empty() {
         let pre_iterations = controller.prepare();
         return Ok(Prepared {
             controller,
@@ -612,24 +610,31 @@ pub fn prepare(scenario: &Scenario) -> Result<Prepared, EpisodeError> {
         &scenario.start_q,
         &RouteSettings::default(),
     );
-    let waypoints = waypoints_of(scenario);
+    // A blocked run's plan goes to its stop point, without the via points.
+    let with_vias = blocked.is_none();
+    let waypoints = waypoints_for(scenario, &goal, with_vias);
     let found = grid.search(clearance, &scenario.start_q, &waypoints);
     route.queries = grid.queries;
-    let found = match found {
-        Ok(r) => r,
-        Err(no) => return blocked_by_no_route(scenario, no, route),
+    let found = match (found, &blocked) {
+        (Ok(r), _) if first < max => r,
+        (Err(no), None) => return blocked_by_no_route(scenario, no, route),
+        _ => {
+            // No iterations left to learn from the route (the paper's schedule), or a
+            // blocked run's stop point without a route: the first plan goes on alone.
+            if !a.is_converged(tol) {
+                a.converge(max - first, tol);
+            }
+            let pre_iterations = a.iterations();
+            controller.replan(a);
+            return Ok(Prepared {
+                controller,
+                blocked,
+                goal,
+                pre_iterations,
+                route,
+            });
+        }
     };
-    if first >= max {
-        // No iterations left to learn from the route (the paper's schedule).
-        controller.replan(a);
-        return Ok(Prepared {
-            controller,
-            blocked,
-            goal,
-            pre_iterations: first,
-            route,
-        });
-    }
     let mut b = fresh;
     let nu = found.reference_input(
         controller.estimate(),
@@ -665,10 +670,10 @@ pub fn prepare(scenario: &Scenario) -> Result<Prepared, EpisodeError> {
     })
 }
 
-/// The via points and the target as the route's waypoints.
-fn waypoints_of(scenario: &Scenario) -> Vec<Waypoint> {
-    let mut out: Vec<Waypoint> = scenario
-        .vias
+/// The via points (when `with_vias`) and the goal as the route's waypoints.
+fn waypoints_for(scenario: &Scenario, goal: &Point2<f64>, with_vias: bool) -> Vec<Waypoint> {
+    let vias = if with_vias { &scenario.vias[..] } else { &[] };
+    let mut out: Vec<Waypoint> = vias
         .iter()
         .map(|v| Waypoint {
             sample: (v.time / scenario.dt).round() as usize,
@@ -678,7 +683,7 @@ fn waypoints_of(scenario: &Scenario) -> Vec<Waypoint> {
         .collect();
     out.push(Waypoint {
         sample: scenario.samples,
-        position: scenario.target,
+        position: *goal,
         velocity: Vector2::zeros(),
     });
     out
