@@ -152,6 +152,25 @@ pub struct RouteGrid {
 impl RouteGrid {
     /// Classifies the grid of `settings` on the branch of `start_q`, centred on its
     /// `q1`, against the obstacles of `clearance` at the margin `margin` (m).
+    ///
+    /// ```
+    /// use nalgebra::{Point2, Vector2};
+    /// use trajred::geometry::{clearance::ArmClearance, obstacle::Obstacle};
+    /// use trajred::model::arm::Robot;
+    /// use trajred::plan::route::{RouteGrid, RouteSettings, Waypoint};
+    /// let robot = Robot::default();
+    /// let start = Vector2::new(0.785, 1.571);
+    /// let target = robot.tip(&start) + Vector2::new(0.25, 0.0);
+    /// // A ball dead centre on the straight path (fig1c): a way round exists.
+    /// let ball = Obstacle::Ball { center: robot.tip(&start) + Vector2::new(0.125, 0.0), radius: 0.05 };
+    /// let clearance = ArmClearance::new(&robot, &[ball]).unwrap();
+    /// let mut grid = RouteGrid::new(&clearance, 0.01, &start, &RouteSettings::default());
+    /// let end = Waypoint { sample: 600, position: target, velocity: Vector2::zeros() };
+    /// let route = grid.search(&clearance, &start, &[end]).unwrap();
+    /// assert!(route.certain);
+    /// let last = *route.legs[0].last().unwrap();
+    /// assert!((robot.tip(&last) - target).norm() < 1e-9);
+    /// ```
     pub fn new(
         clearance: &ArmClearance,
         margin: f64,
