@@ -43,7 +43,9 @@
 use crate::geometry::obstacle::{to_parry, Obstacle};
 use crate::model::arm::{ElbowBranch, Robot};
 use nalgebra::{Point2, Vector2};
+use parry2d::bounding_volume::Aabb;
 use parry2d::math::{Pose, Vector};
+use parry2d::partitioning::{Bvh, BvhBuildStrategy};
 use parry2d::query::epa::EPA;
 use parry2d::query::gjk::{self, CsoPoint, GJKResult, VoronoiSimplex};
 use parry2d::query::{self, Contact};
@@ -265,7 +267,18 @@ pub struct ArmClearance {
     robot: Robot,
     obstacles: Vec<ObstacleShape>,
     epa: Mutex<EPA>,
+    /// Bounding-volume hierarchy over the obstacles' bounding-disc boxes, built when
+    /// there are more than [`BVH_MIN_OBSTACLES`] (link 1's queries).
+    bvh: Option<Bvh>,
+    /// The obstacles by increasing `link0_bound`, with it (link 0's queries, which
+    /// stop at the first bound beyond the range).
+    link0_order: Vec<(f64, usize)>,
 }
+
+/// Obstacle count above which the pair queries cull through a bounding-volume hierarchy
+/// instead of testing every obstacle (below it, the linear scan is as fast and keeps
+/// the obstacles' order).
+pub const BVH_MIN_OBSTACLES: usize = 8;
 
 impl Clone for ArmClearance {
     fn clone(&self) -> Self {
@@ -273,6 +286,8 @@ impl Clone for ArmClearance {
             robot: self.robot,
             obstacles: self.obstacles.clone(),
             epa: Mutex::new(EPA::new()),
+            bvh: self.bvh.clone(),
+            link0_order: self.link0_order.clone(),
         };
         out.warm_up();
         out
@@ -311,10 +326,28 @@ impl ArmClearance {
                 })
             })
             .collect::<Result<Vec<_>, _>>()?;
+        let bvh = (obstacles.len() > BVH_MIN_OBSTACLES).then(|| {
+            let boxes: Vec<Aabb> = obstacles
+                .iter()
+                .map(|o| {
+                    let (c, r) = (o.center, o.bounding_radius);
+                    Aabb::new(Vector::new(c.x - r, c.y - r), Vector::new(c.x + r, c.y + r))
+                })
+                .collect();
+            Bvh::from_leaves(BvhBuildStrategy::Binned, &boxes)
+        });
+        let mut link0_order: Vec<(f64, usize)> = obstacles
+            .iter()
+            .enumerate()
+            .map(|(k, o)| (o.link0_bound, k))
+            .collect();
+        link0_order.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
         let out = Self {
             robot: *robot,
             obstacles,
             epa: Mutex::new(EPA::new()),
+            bvh,
+            link0_order,
         };
         out.warm_up();
         Ok(out)
@@ -494,6 +527,14 @@ impl ArmClearance {
 
     /// [`ArmClearance::for_each_pair_within`] for the arm given as points: obstacles in
     /// order, link 0 before link 1 for each. Allocates nothing.
+    ///
+    /// With more than [`BVH_MIN_OBSTACLES`] obstacles: link 0's pairs first, from the
+    /// obstacles whose link-0 bound (see the module doc) is within range, taken from a
+    /// list sorted by that bound once; then link 1's, from the bounding-volume hierarchy's
+    /// obstacles whose bounding-disc box meets the link's axis box grown by
+    /// `r₁ + within` (a box that holds every point within `r₁ + within` of the axis, so
+    /// no pair within range is culled), in the hierarchy's order. A query then costs
+    /// O(log K + hits) instead of O(K) for K obstacles.
     #[inline]
     pub fn for_each_pair_within_at(
         &self,
@@ -501,6 +542,30 @@ impl ArmClearance {
         within: f64,
         mut f: impl FnMut(&PairClearance),
     ) {
+        if let Some(bvh) = &self.bvh {
+            // Link 0 stays within l₁ + r₀ of the base: only the obstacles whose bound
+            // is in range, nearest first.
+            for &(bound, k) in &self.link0_order {
+                if bound > within {
+                    break;
+                }
+                if let Some(p) = self.pair_at(0, k, arm, within) {
+                    f(&p);
+                }
+            }
+            let (a, b) = arm.segment(1);
+            let grow = self.robot.links[1].radius + within;
+            let query = Aabb::new(
+                Vector::new(a.x.min(b.x) - grow, a.y.min(b.y) - grow),
+                Vector::new(a.x.max(b.x) + grow, a.y.max(b.y) + grow),
+            );
+            for k in bvh.intersect_aabb(&query) {
+                if let Some(p) = self.pair_at(1, k as usize, arm, within) {
+                    f(&p);
+                }
+            }
+            return;
+        }
         for k in 0..self.obstacles.len() {
             for i in 0..2 {
                 if let Some(p) = self.pair_at(i, k, arm, within) {
@@ -731,6 +796,55 @@ mod tests {
                 }
             }
         }
+    }
+
+    #[test]
+    fn the_hierarchy_finds_the_pairs_the_linear_scan_finds() {
+        // 400 seeded balls and boxes around the arm's workspace: through the BVH, the
+        // same pairs as testing every obstacle (as a set: the order differs).
+        let robot = Robot::default();
+        let mut rng = Rng(crate::sim::stress::SplitMix64::new(17));
+        let obs: Vec<Obstacle> = (0..400)
+            .map(|k| {
+                let center = Point2::new(0.6 + 0.8 * rng.next(), 2.2 + 0.6 * rng.next());
+                if k % 2 == 0 {
+                    Obstacle::Ball {
+                        center,
+                        radius: 0.01 + 0.02 * rng.next().abs(),
+                    }
+                } else {
+                    Obstacle::Cuboid {
+                        center,
+                        half_extents: Vector2::new(0.02, 0.01),
+                        angle: rng.next(),
+                    }
+                }
+            })
+            .collect();
+        let clearance = ArmClearance::new(&robot, &obs).unwrap();
+        assert!(clearance.bvh.is_some());
+        let mut found = 0;
+        for q in near_configurations(&mut rng, &robot, 300) {
+            let arm = ArmPoints::at(&robot, &q);
+            for within in [0.0, 0.01, 0.05] {
+                let mut bvh = Vec::new();
+                clearance.for_each_pair_within_at(&arm, within, |p| {
+                    bvh.push((p.obstacle, p.link, p.distance))
+                });
+                let mut all = Vec::new();
+                for k in 0..obs.len() {
+                    for i in 0..2 {
+                        if let Some(p) = clearance.pair_at(i, k, &arm, within) {
+                            all.push((p.obstacle, p.link, p.distance));
+                        }
+                    }
+                }
+                bvh.sort_by_key(|p| (p.0, p.1));
+                assert_eq!(bvh, all, "{q} {within}");
+                found += all.len();
+            }
+        }
+        assert!(found > 100, "{found}");
     }
 
     #[test]
