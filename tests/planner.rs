@@ -1,5 +1,6 @@
 //! The null-space learning planner: descent, targets kept, convergence.
 
+use trajred::plan::cost::Objective;
 use trajred::scenario::Scenario;
 use trajred::sim::episode::build_controller;
 
@@ -8,7 +9,11 @@ fn every_iterate_keeps_the_targets_and_the_cost_never_rises() {
     for name in ["fig1b", "fig1c", "fig1d", "fig1e"] {
         let s = Scenario::built_in(name).unwrap().unwrap();
         let (controller, _, goal) = build_controller(&s).unwrap();
-        let mut planner = controller.planner().clone();
+        // Eq. (25)'s descent property is the clear objective's (the default is effort).
+        let mut planner = controller
+            .planner()
+            .clone()
+            .with_objective(Objective::Clear);
         let n = s.samples;
         let mut last = f64::INFINITY;
         let mut first = None;
@@ -81,7 +86,10 @@ fn a_moved_start_keeps_the_learned_null_space_input_and_meets_the_target() {
     let s = Scenario::built_in("fig1c").unwrap().unwrap();
     let (controller, _, goal) = build_controller(&s).unwrap();
     let task = s.task_to(&goal).unwrap();
-    let mut fixed = controller.planner().clone();
+    let mut fixed = controller
+        .planner()
+        .clone()
+        .with_objective(Objective::Clear);
     for _ in 0..100 {
         fixed.iterate();
     }

@@ -322,9 +322,18 @@ fn model_error_and_noise_do_not_break_the_barrier() {
 #[test]
 fn an_arm_the_filter_must_hold_back_ends_stopped_at_rest() {
     // A 2 cm ball that link 2 would sweep over on the way (found by the sweep): the
-    // planner finds no way past, and only stopping keeps the arm clear.
+    // clear objective finds no way past, and only stopping keeps the arm clear.
     let ball = "[[obstacles]]\nshape = \"ball\"\npath_fraction = 0.95\npath_offset_m = -0.15\nradius_m = 0.02\n";
-    let s = scenario(&format!("{ball}[outcome]\nhold_s = 0.5\n"));
+    // The least-effort objective (the default) does find one, unfiltered and clear.
+    let effort = run(&with_filter(
+        &scenario(&format!("{ball}[outcome]\nhold_s = 0.5\n")),
+        false,
+    ));
+    assert_eq!(effort.outcome, Outcome::Reached);
+    assert_eq!(effort.contact_steps, 0);
+    let s = scenario(&format!(
+        "{ball}[controller]\nobjective = \"clear\"\n[outcome]\nhold_s = 0.5\n"
+    ));
     let off = run(&with_filter(&s, false));
     assert!(
         off.contact_steps > 0,

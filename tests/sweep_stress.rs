@@ -98,8 +98,10 @@ fn reduced_sweep_nominal() {
     assert_safe_and_decided("nominal", &base, &s, &runs);
     let c = Counts::of(&runs);
     // Every kind of placement occurs: the grid reaches past both ends and both sides.
+    // (No run ends `stopped`: the least-effort objective finds a way past the balls
+    // the clear objective could not; `tests/safety_filter.rs` keeps a stopped case.)
     assert!(
-        c.reached > 0 && c.blocked > 0 && c.rejected > 0 && c.stopped > 0,
+        c.reached > 0 && c.blocked > 0 && c.rejected > 0 && c.stopped == 0,
         "{c}"
     );
 }

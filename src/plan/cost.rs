@@ -22,6 +22,12 @@
 //! one evaluation grows as `N · (number of obstacles)`, plus one exact query per pair
 //! within reach.
 //!
+//! **Constraints** ([`ObstacleCost::augmented`], for the effort objective): the same
+//! exact clearances as constraints `c(j, i) = min_k d_ik − δ ≥ 0`, one per sample and
+//! link, each entering the augmented Lagrangian through `ψ(c, λ)`
+//! ([`augmented_term`]); `∂ψ/∂x = ∂ψ/∂c · J⁻ᵀ ∂d/∂q` as above. A pair is queried when
+//! within `δ + λ/ρ`, where `ψ` is not flat.
+//!
 //! **Paper** (`cost = "paper"`): eq. (32) is garbled in print. It is read here, as
 //! ERRATA describes it, as a bounded, flat-topped bump around each obstacle's centre `μ`
 //! acting on the end-effector only:
@@ -54,6 +60,42 @@ impl CostKind {
             CostKind::WholeArm => "whole_arm",
             CostKind::Paper => "paper",
         }
+    }
+}
+
+/// What the planner optimises (scenario key `controller.objective`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Objective {
+    /// Learn until the plan clears every obstacle by the margin (the cost [`CostKind`]
+    /// reaches zero), then leave it alone: the first safe plan.
+    Clear,
+    /// The least effort `h·Σ|ν|²` subject to whole-arm clearance ≥ margin at every
+    /// planned sample (see [`crate::plan::planner`] for the augmented Lagrangian).
+    Effort,
+}
+
+impl Objective {
+    /// The name used in scenario files.
+    pub fn name(&self) -> &'static str {
+        match self {
+            Objective::Clear => "clear",
+            Objective::Effort => "effort",
+        }
+    }
+}
+
+/// `ψ_ρ(c, λ)` of the augmented Lagrangian for one constraint `c ≥ 0` (Rockafellar's
+/// form) and its derivative `∂ψ/∂c = −max(0, λ − ρc)`:
+///
+/// ```text
+/// ψ = −λc + ρc²/2   if ρc < λ,     ψ = −λ²/(2ρ)   otherwise.
+/// ```
+#[inline]
+pub fn augmented_term(c: f64, lambda: f64, rho: f64) -> (f64, f64) {
+    if rho * c < lambda {
+        (-lambda * c + 0.5 * rho * c * c, rho * c - lambda)
+    } else {
+        (-0.5 * lambda * lambda / rho, 0.0)
     }
 }
 
@@ -192,6 +234,120 @@ impl ObstacleCost {
         total
     }
 
+    /// The constraint terms of the augmented Lagrangian (see [`crate::plan::planner`]) on
+    /// the planned states `z` (layout of [`ObstacleCost::evaluate`]), whole arm.
+    ///
+    /// There is one constraint per planned sample `j = 1..N` and link `i`:
+    /// `c(j, i) = min_k d_ik(x(j)) − δ`, the link's clearance to its closest obstacle
+    /// less the margin. Its multiplier is `lambda[2(j−1) + i]` (m/s³); `rho` (1/s³) is the
+    /// penalty weight. Every other obstacle within the margin of that link adds a
+    /// pure penalty `ψ_ρ(d − δ, 0)`. Writes `c` into `c_out` (`+∞` where no obstacle is
+    /// within `δ + λ/ρ`, so that the term is flat there) and `∂/∂x` of the sum of the
+    /// terms into `grad` (velocity entries zero). Returns the sum of the terms, with
+    /// `−λ²/(2ρ)` for the flat ones. Allocates nothing.
+    pub fn augmented(
+        &mut self,
+        z: &[f64],
+        lambda: &[f64],
+        rho: f64,
+        c_out: &mut [f64],
+        grad: &mut [f64],
+    ) -> f64 {
+        const P: usize = 4;
+        let robot = *self.clearance.robot();
+        let samples = z.len() / P;
+        let delta = self.margin;
+        let mut total = 0.0;
+        self.unreachable = 0;
+        ArmPoints::elbows_from_tips(&robot, self.branch, z, P, &mut self.elbows[..samples]);
+        for j in 0..samples {
+            let x = Point2::new(z[j * P], z[j * P + 1]);
+            let s = &mut grad[j * P..j * P + P];
+            s.iter_mut().for_each(|v| *v = 0.0);
+            let lam = [lambda[2 * j], lambda[2 * j + 1]];
+            let [ex, ey] = self.elbows[j];
+            let arm = if ex.is_nan() {
+                ArmPoints::from_tip(&robot, &x, self.branch)
+            } else {
+                Some(ArmPoints {
+                    base: robot.base,
+                    elbow: Point2::new(ex, ey),
+                    tip: x,
+                })
+            };
+            let Some(arm) = arm else {
+                self.unreachable += 1;
+                for (i, l) in lam.iter().enumerate() {
+                    c_out[2 * j + i] = f64::INFINITY;
+                    total += augmented_term(f64::INFINITY, *l, rho).0;
+                }
+                continue;
+            };
+            self.tips[j + 1] = x;
+            let within = delta + lam[0].max(lam[1]).max(0.0) / rho;
+            // Per link: the closest pair (its distance and ∂d/∂q), and the pure
+            // penalty of every pair within the margin.
+            let mut closest = [(f64::INFINITY, Vector2::zeros()); 2];
+            let mut grad_q = Vector2::zeros();
+            self.clearance.for_each_pair_within_at(&arm, within, |p| {
+                let dq = ArmClearance::gradient_at(p, &arm);
+                let c = p.distance - delta;
+                if c < 0.0 {
+                    total += 0.5 * rho * c * c;
+                    grad_q += rho * c * dq;
+                }
+                if p.distance < closest[p.link].0 {
+                    closest[p.link] = (p.distance, dq);
+                }
+            });
+            for i in 0..2 {
+                let (d, dq) = closest[i];
+                let c = d - delta;
+                c_out[2 * j + i] = c;
+                if c.is_finite() && c < 0.0 {
+                    // Replace the pure penalty of the closest pair by its full term.
+                    total -= 0.5 * rho * c * c;
+                    grad_q -= rho * c * dq;
+                }
+                let (value, slope) = augmented_term(c, lam[i], rho);
+                total += value;
+                if slope != 0.0 {
+                    grad_q += slope * dq;
+                }
+            }
+            if grad_q == Vector2::zeros() {
+                continue;
+            }
+            if let Some(g) = tip_gradient(&arm, &grad_q) {
+                s[0] = g.x;
+                s[1] = g.y;
+            }
+        }
+        total
+    }
+
+    /// `∂c/∂x` of constraint `(j, i)` (sample `j ≥ 1`, link `i`) at the tip position `x`
+    /// of that sample: the gradient of the link's clearance to its closest obstacle,
+    /// `J⁻ᵀ ∂d/∂q`; `None` when no obstacle is within `within` (m) of the link, or the
+    /// tip is out of reach or at a singular pose. For tests and diagnostics.
+    pub fn constraint_gradient(
+        &self,
+        x: &Point2<f64>,
+        link: usize,
+        within: f64,
+    ) -> Option<(f64, Vector2<f64>)> {
+        let robot = self.clearance.robot();
+        let arm = ArmPoints::from_tip(robot, x, self.branch)?;
+        let mut best: Option<(f64, Vector2<f64>)> = None;
+        self.clearance.for_each_pair_within_at(&arm, within, |p| {
+            if p.link == link && best.is_none_or(|b| p.distance < b.0) {
+                best = Some((p.distance, ArmClearance::gradient_at(p, &arm)));
+            }
+        });
+        let (d, dq) = best?;
+        Some((d - self.margin, tip_gradient(&arm, &dq)?))
+    }
+
     /// One sample's whole-arm term and its gradient in the tip position. Pairs beyond the
     /// margin are culled by [`ArmClearance::for_each_pair_within_at`] before parry.
     #[inline]
@@ -207,19 +363,10 @@ impl ObstacleCost {
         if cost == 0.0 {
             return (0.0, Vector2::zeros());
         }
-        // ∇ₓ = J⁻ᵀ ∇_q by Cramer's rule on the 2×2 system Jᵀ ∇ₓ = ∇_q; at a singular
-        // Jacobian the sample contributes no gradient.
-        let j = arm.jacobian();
-        let det = j[(0, 0)] * j[(1, 1)] - j[(1, 0)] * j[(0, 1)];
-        if det == 0.0 || !det.is_finite() {
-            return (cost, Vector2::zeros());
-        }
-        // Jᵀ = [[j00, j10], [j01, j11]].
-        let grad_x = Vector2::new(
-            j[(1, 1)] * grad_q.x - j[(1, 0)] * grad_q.y,
-            j[(0, 0)] * grad_q.y - j[(0, 1)] * grad_q.x,
-        ) / det;
-        (cost, grad_x)
+        (
+            cost,
+            tip_gradient(arm, &grad_q).unwrap_or_else(Vector2::zeros),
+        )
     }
 
     fn paper(&self, x: &Point2<f64>) -> (f64, Vector2<f64>) {
@@ -286,4 +433,22 @@ impl ObstacleCost {
             }
         }
     }
+}
+
+/// `∇ₓ = J⁻ᵀ ∇_q` by Cramer's rule on the 2×2 system `Jᵀ ∇ₓ = ∇_q`; `None` at a
+/// singular Jacobian (the sample then contributes no gradient).
+#[inline]
+fn tip_gradient(arm: &ArmPoints, grad_q: &Vector2<f64>) -> Option<Vector2<f64>> {
+    let j = arm.jacobian();
+    let det = j[(0, 0)] * j[(1, 1)] - j[(1, 0)] * j[(0, 1)];
+    if det == 0.0 || !det.is_finite() {
+        return None;
+    }
+    // Jᵀ = [[j00, j10], [j01, j11]].
+    Some(
+        Vector2::new(
+            j[(1, 1)] * grad_q.x - j[(1, 0)] * grad_q.y,
+            j[(0, 0)] * grad_q.y - j[(0, 1)] * grad_q.x,
+        ) / det,
+    )
 }

@@ -23,12 +23,44 @@
 //! Lipschitz, and gradient descent decreases it for `α < 2/(σ̄²(PGΞ) L_c)`. The planner
 //! takes `α = step_scale / (σ̄²(PGΞ) L_c)`, with `σ̄²(PGΞ)` from power iteration and `L_c`
 //! from [`ObstacleCost::curvature_bound`]; `step_scale` (default 1, the bound is 2)
-//! scales it.
+//! scales it. That is the **clear** objective ([`Objective::Clear`]): the plan is left
+//! alone once the cost is zero.
+//!
+//! **Effort objective** ([`Objective::Effort`], [`Planner::with_objective`]): the least
+//! effort at the margin,
+//!
+//! ```text
+//! min  E = h·Σ|ν(j)|² = h(|ν_R*|² + |ν_N|²)      (ν_R* lies in the row space of ΦG)
+//! s.t. c(j, i) = min_k d_ik(x(j)) − δ ≥ 0,      j = 1..N, link i = 0, 1,
+//! ```
+//!
+//! the targets holding by construction. The constraints enter an augmented Lagrangian
+//! with one multiplier `λ(j, i) ≥ 0` per sample and link (allocated once) and a weight
+//! `ρ` (Rockafellar's form, [`crate::plan::cost::augmented_term`]):
+//!
+//! ```text
+//! Φ(ν_N) = h|ν_N|² + Σ ψ(c(j, i), λ(j, i)),   ψ(c, λ) = −λc + ρc²/2 if ρc < λ, else −λ²/(2ρ)
+//! ∇Φ     = 2hν_N − Ξ Gᵀ Pᵀ Σ λ̃(j, i) ∇ₓc(j, i),   λ̃ = max(0, λ − ρc),
+//! ```
+//!
+//! so `∇Φ` *is* the Lagrangian's gradient at the multipliers `λ̃ ≥ 0`, and the KKT test
+//! reads off the iterate: converged when the largest violation `max(0, −c)` is at most
+//! [`FEASIBILITY_TOLERANCE`] (5 µm), `‖∇Φ‖₂ ≤` [`STATIONARITY_TOLERANCE`]` · 2h‖ν‖₂`
+//! and `Σ λ̃|c| ≤` [`COMPLEMENTARITY_TOLERANCE`]` · E` ([`Kkt`]).
+//! Each iteration takes one L-BFGS step on `Φ` in `ν_N` (two-loop recursion over
+//! [`LBFGS_MEMORY`] pairs `s = Δν_N`, `y = Δ∇Φ`, `H₀ = (sᵀy/yᵀy) I`; backtracking until
+//! `Φ(ν_N + t d) ≤ Φ + 10⁻⁴ t ∇Φᵀd`). Every direction is a combination of projected
+//! gradients, so `ν_N` stays in the null space. When `‖∇Φ‖₂` falls below the inner
+//! tolerance `η · 2h‖ν‖₂` (η from 10⁻² down by ×0.1 per update), the multipliers take
+//! `λ ← λ̃`, and `ρ` grows ×10 when the violation fell by less than a factor of four.
+//! `ρ` starts where the penalty's curvature `ρ σ̄²(PGΞ) L_c` is [`PENALTY_RATIO`] times
+//! the objective's `2h`. A converged plan is a fixed point and is left alone (later
+//! iterations return at once) until [`Planner::restart_from`] moves its start.
 
 use crate::model::lifted::LiftedModel;
 use crate::model::redundancy::Decomposition;
 use crate::model::task::Task;
-use crate::plan::cost::ObstacleCost;
+use crate::plan::cost::{Objective, ObstacleCost};
 use nalgebra::{Point2, Vector2};
 
 /// Largest number of power iterations for `σ̄²(PGΞ)`.
@@ -83,6 +115,9 @@ pub struct Planner {
     last_change: f64,
     /// Set by [`Planner::with_restart`]: `ν_R*` as an affine map of the start state.
     restart: Option<Box<Restart>>,
+    /// Set by [`Planner::with_objective`] for [`Objective::Effort`]: the augmented
+    /// Lagrangian's multipliers and the L-BFGS working memory.
+    effort: Option<Box<Effort>>,
 }
 
 /// `ν_R*(z0) = base + Σ_i z0_i · basis_i` (eq. 21 is linear in `z_ref − ΦH z(0)`).
@@ -127,6 +162,7 @@ impl Planner {
             iterations: 0,
             last_change: f64::INFINITY,
             restart: None,
+            effort: None,
         };
         planner
             .model
@@ -185,6 +221,10 @@ impl Planner {
     /// One learning iteration (eq. 24): evaluates the cost of the current plan, steps
     /// `ν_N` along the projected negative gradient, and re-plans. Allocates nothing.
     pub fn iterate(&mut self) {
+        if self.effort.is_some() {
+            self.iterate_effort();
+            return;
+        }
         self.cost_value = self.cost.evaluate(&self.z, &mut self.grad_z);
         self.iterations += 1;
         if self.cost_value == 0.0 {
@@ -287,6 +327,12 @@ impl Planner {
         }
         self.z0 = z0;
         self.model.forward(&self.nu, &self.z0, &mut self.z);
+        if let Some(e) = &mut self.effort {
+            // The problem moved with its start: judge it afresh. The curvature pairs
+            // stay, since the objective's Hessian does not depend on the start.
+            e.converged = false;
+            e.value = f64::NAN;
+        }
         // The next iteration judges convergence, and the cost, on the moved plan.
         self.last_change = f64::INFINITY;
         self.cost_value = f64::NAN;
@@ -296,6 +342,9 @@ impl Planner {
     /// True once the last iteration found zero cost or moved no planned position by more
     /// than `tolerance` (m).
     pub fn is_converged(&self, tolerance: f64) -> bool {
+        if let Some(e) = &self.effort {
+            return e.converged;
+        }
         self.cost_value == 0.0 || self.last_change < tolerance
     }
 
@@ -362,5 +411,374 @@ impl Planner {
     /// The current plan `z_ff` for samples `1..=N` (layout of [`LiftedModel`]).
     pub fn plan(&self) -> &[f64] {
         &self.z
+    }
+}
+
+/// Curvature pairs the effort objective's L-BFGS keeps (count), allocated once.
+pub const LBFGS_MEMORY: usize = 16;
+
+/// An effort plan has converged when no constraint is violated by more than this, in m.
+pub const FEASIBILITY_TOLERANCE: f64 = 5e-6;
+
+/// … and the Lagrangian's gradient `‖∇_ν L‖₂` is at most this fraction of the
+/// objective's own `2h‖ν‖₂` (see [`Kkt::stationarity`]).
+pub const STATIONARITY_TOLERANCE: f64 = 1e-3;
+
+/// … and `Σ λ|c|` is at most this fraction of the effort, in m²/s³ per m²/s³.
+pub const COMPLEMENTARITY_TOLERANCE: f64 = 1e-4;
+
+/// Penalty weight `ρ` of the augmented Lagrangian relative to the objective: the
+/// penalty's largest curvature in `ν_N`, `ρ σ̄²(PGΞ) L_c`, starts at this multiple of
+/// the objective's `2h`.
+pub const PENALTY_RATIO: f64 = 1.0e5;
+
+/// First-order (KKT) residuals of an effort plan, with the multipliers the augmented
+/// Lagrangian would take next, `λ̃ = max(0, λ − ρc)` (so `λ̃ ≥ 0` always).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Kkt {
+    /// `‖2hν_N − Ξ Gᵀ Pᵀ Σ λ̃ ∇ₓc‖₂ / (2h‖ν‖₂)`: stationarity relative to the
+    /// objective's gradient scale.
+    pub stationarity: f64,
+    /// `max(0, −c)` over every constraint, in m.
+    pub violation: f64,
+    /// `Σ λ̃ |c|` relative to the effort `h·Σ|ν|²`.
+    pub complementarity: f64,
+}
+
+/// The effort objective's state: the augmented Lagrangian's multipliers and weight,
+/// the L-BFGS memory, and the buffers of one line-search trial, all allocated once.
+#[derive(Clone, Debug)]
+struct Effort {
+    lambda: Vec<f64>,
+    c: Vec<f64>,
+    c_trial: Vec<f64>,
+    rho: f64,
+    grad: Vec<f64>,
+    grad_trial: Vec<f64>,
+    dir: Vec<f64>,
+    nn_trial: Vec<f64>,
+    nu_trial: Vec<f64>,
+    z_trial: Vec<f64>,
+    s: Vec<Vec<f64>>,
+    y: Vec<Vec<f64>>,
+    sy: Vec<f64>,
+    alpha: Vec<f64>,
+    len: usize,
+    head: usize,
+    gamma0: f64,
+    value: f64,
+    value_trial: f64,
+    inner: f64,
+    last_violation: f64,
+    converged: bool,
+    kkt: Kkt,
+}
+
+/// `aᵀb` with eight independent partial sums (a sequential sum waits on every add's
+/// latency; this one lets the adds overlap), in a fixed order, so deterministic.
+fn dot(a: &[f64], b: &[f64]) -> f64 {
+    let mut acc = [0.0; 8];
+    let (ca, cb) = (a.chunks_exact(8), b.chunks_exact(8));
+    let tail: f64 = ca
+        .remainder()
+        .iter()
+        .zip(cb.remainder())
+        .map(|(x, y)| x * y)
+        .sum();
+    for (x, y) in ca.zip(cb) {
+        for k in 0..8 {
+            acc[k] += x[k] * y[k];
+        }
+    }
+    ((acc[0] + acc[1]) + (acc[2] + acc[3])) + ((acc[4] + acc[5]) + (acc[6] + acc[7])) + tail
+}
+
+impl Planner {
+    /// Sets what the planner optimises. [`Objective::Clear`] (as built) iterates eq. (24)
+    /// on the obstacle cost; [`Objective::Effort`] minimises the effort subject to the
+    /// clearance constraints with the augmented Lagrangian and L-BFGS of the module doc
+    /// (whole-arm cost only; the paper's potential keeps [`Objective::Clear`]).
+    /// Allocates the effort's working memory once.
+    pub fn with_objective(mut self, objective: Objective) -> Self {
+        if objective == Objective::Clear
+            || self.cost.kind() != crate::plan::cost::CostKind::WholeArm
+        {
+            self.effort = None;
+            return self;
+        }
+        let (n_in, n_out, n) = (
+            self.model.input_len(),
+            self.model.output_len(),
+            self.model.samples(),
+        );
+        let h = self.model.sample_time();
+        let penalty_curvature = self.sigma_max_sq * self.curvature;
+        let rho = PENALTY_RATIO * 2.0 * h / penalty_curvature;
+        self.effort = Some(Box::new(Effort {
+            lambda: vec![0.0; 2 * n],
+            c: vec![f64::INFINITY; 2 * n],
+            c_trial: vec![f64::INFINITY; 2 * n],
+            rho,
+            grad: vec![0.0; n_in],
+            grad_trial: vec![0.0; n_in],
+            dir: vec![0.0; n_in],
+            nn_trial: vec![0.0; n_in],
+            nu_trial: vec![0.0; n_in],
+            z_trial: vec![0.0; n_out],
+            s: vec![vec![0.0; n_in]; LBFGS_MEMORY],
+            y: vec![vec![0.0; n_in]; LBFGS_MEMORY],
+            sy: vec![0.0; LBFGS_MEMORY],
+            alpha: vec![0.0; LBFGS_MEMORY],
+            len: 0,
+            head: 0,
+            gamma0: 1.0 / (2.0 * h + rho * penalty_curvature),
+            value: f64::NAN,
+            value_trial: f64::NAN,
+            inner: 1e-2,
+            last_violation: f64::INFINITY,
+            converged: false,
+            kkt: Kkt {
+                stationarity: f64::INFINITY,
+                violation: f64::INFINITY,
+                complementarity: f64::INFINITY,
+            },
+        }));
+        self
+    }
+
+    /// The objective being optimised.
+    pub fn objective(&self) -> Objective {
+        if self.effort.is_some() {
+            Objective::Effort
+        } else {
+            Objective::Clear
+        }
+    }
+
+    /// The effort `h·Σ|ν(j)|²` of the current plan, in m²/s³.
+    pub fn effort(&self) -> f64 {
+        self.model.sample_time() * dot(&self.nu, &self.nu)
+    }
+
+    /// The KKT residuals at the last iteration of an effort plan (`None` for
+    /// [`Objective::Clear`]).
+    pub fn kkt(&self) -> Option<Kkt> {
+        self.effort.as_ref().map(|e| e.kkt)
+    }
+
+    /// The multipliers `λ̃ ≥ 0` of the constraints `c(j, i)` (sample `j = 1..N`, link
+    /// `i`, entry `2(j−1) + i`) at the current plan, in m/s³, written into `out`; false
+    /// (nothing written) for [`Objective::Clear`].
+    pub fn multipliers(&self, out: &mut [f64]) -> bool {
+        let Some(e) = &self.effort else {
+            return false;
+        };
+        for ((o, l), c) in out.iter_mut().zip(&e.lambda).zip(&e.c) {
+            *o = if c.is_finite() {
+                (l - e.rho * c).max(0.0)
+            } else {
+                0.0
+            };
+        }
+        true
+    }
+
+    /// The augmented Lagrangian at `ν_N + t·d` into the trial buffers: the plan, the
+    /// constraint values and `∇ₓψ` (its gradient in `ν_N` follows on demand,
+    /// [`Planner::effort_trial_gradient`]).
+    fn effort_trial(&mut self, e: &mut Effort, t: f64) {
+        let h = self.model.sample_time();
+        for ((((nn, nu), base), d), r) in e
+            .nn_trial
+            .iter_mut()
+            .zip(e.nu_trial.iter_mut())
+            .zip(&self.nu_n)
+            .zip(&e.dir)
+            .zip(&self.nu_r)
+        {
+            *nn = base + t * d;
+            *nu = r + *nn;
+        }
+        self.model.forward(&e.nu_trial, &self.z0, &mut e.z_trial);
+        let penalty = self.cost.augmented(
+            &e.z_trial,
+            &e.lambda,
+            e.rho,
+            &mut e.c_trial,
+            &mut self.grad_z,
+        );
+        e.value_trial = h * dot(&e.nn_trial, &e.nn_trial) + penalty;
+    }
+
+    /// The gradient of the last trial (the position gradient is still in `grad_z`).
+    fn effort_trial_gradient(&mut self, e: &mut Effort) {
+        let h = self.model.sample_time();
+        self.decomposition
+            .projected_adjoint(&self.grad_z, &mut e.grad_trial);
+        for (g, nn) in e.grad_trial.iter_mut().zip(&e.nn_trial) {
+            *g += 2.0 * h * nn;
+        }
+    }
+
+    /// Makes the trial the current plan.
+    fn effort_accept(&mut self, e: &mut Effort) {
+        let change = self
+            .z
+            .chunks_exact(4)
+            .zip(e.z_trial.chunks_exact(4))
+            .fold(0.0f64, |m, (a, b)| {
+                m.max((a[0] - b[0]).abs()).max((a[1] - b[1]).abs())
+            });
+        self.last_change = change;
+        std::mem::swap(&mut self.nu_n, &mut e.nn_trial);
+        std::mem::swap(&mut self.nu, &mut e.nu_trial);
+        std::mem::swap(&mut self.z, &mut e.z_trial);
+        std::mem::swap(&mut e.grad, &mut e.grad_trial);
+        std::mem::swap(&mut e.c, &mut e.c_trial);
+        e.value = e.value_trial;
+        self.cost_value = e.value;
+    }
+
+    /// The KKT residuals of the current plan (see [`Kkt`]).
+    fn effort_kkt(&self, e: &Effort) -> Kkt {
+        let h = self.model.sample_time();
+        let scale = 2.0 * h * dot(&self.nu, &self.nu).sqrt();
+        let mut violation: f64 = 0.0;
+        let mut complementarity = 0.0;
+        for (l, c) in e.lambda.iter().zip(&e.c) {
+            if c.is_finite() {
+                violation = violation.max(-c);
+                complementarity += (l - e.rho * c).max(0.0) * c.abs();
+            }
+        }
+        Kkt {
+            stationarity: dot(&e.grad, &e.grad).sqrt() / scale.max(f64::MIN_POSITIVE),
+            violation,
+            complementarity: complementarity / self.effort().max(f64::MIN_POSITIVE),
+        }
+    }
+
+    /// `d = −H g` by L-BFGS's two-loop recursion over the stored pairs.
+    fn effort_direction(e: &mut Effort) {
+        e.dir.copy_from_slice(&e.grad);
+        let m = LBFGS_MEMORY;
+        for k in 0..e.len {
+            let i = (e.head + m - 1 - k) % m;
+            let a = dot(&e.s[i], &e.dir) / e.sy[i];
+            e.alpha[i] = a;
+            e.dir.iter_mut().zip(&e.y[i]).for_each(|(d, y)| *d -= a * y);
+        }
+        let gamma = if e.len > 0 {
+            let i = (e.head + m - 1) % m;
+            e.sy[i] / dot(&e.y[i], &e.y[i])
+        } else {
+            e.gamma0
+        };
+        e.dir.iter_mut().for_each(|d| *d *= gamma);
+        for k in (0..e.len).rev() {
+            let i = (e.head + m - 1 - k) % m;
+            let b = dot(&e.y[i], &e.dir) / e.sy[i];
+            let a = e.alpha[i];
+            e.dir
+                .iter_mut()
+                .zip(&e.s[i])
+                .for_each(|(d, s)| *d += (a - b) * s);
+        }
+        e.dir.iter_mut().for_each(|d| *d = -*d);
+    }
+
+    /// One iteration of the effort objective (see the module doc): the KKT test, a
+    /// multiplier update when the inner problem is solved, then one L-BFGS step with a
+    /// backtracking (Armijo) line search. A converged plan is left alone. Allocates
+    /// nothing.
+    fn iterate_effort(&mut self) {
+        self.iterations += 1;
+        let Some(mut e) = self.effort.take() else {
+            return;
+        };
+        if e.converged {
+            self.last_change = 0.0;
+            self.effort = Some(e);
+            return;
+        }
+        if e.value.is_nan() {
+            self.effort_trial(&mut e, 0.0);
+            self.effort_trial_gradient(&mut e);
+            self.effort_accept(&mut e);
+        }
+        e.kkt = self.effort_kkt(&e);
+        if e.kkt.violation <= FEASIBILITY_TOLERANCE
+            && e.kkt.stationarity <= STATIONARITY_TOLERANCE
+            && e.kkt.complementarity <= COMPLEMENTARITY_TOLERANCE
+        {
+            e.converged = true;
+            self.last_change = 0.0;
+            self.effort = Some(e);
+            return;
+        }
+        if e.kkt.stationarity <= e.inner {
+            // The inner problem is solved to its tolerance: λ ← max(0, λ − ρc), and a
+            // larger ρ when the violation fell by less than a factor of four.
+            for (l, c) in e.lambda.iter_mut().zip(&e.c) {
+                *l = if c.is_finite() {
+                    (*l - e.rho * c).max(0.0)
+                } else {
+                    0.0
+                };
+            }
+            if e.kkt.violation > 0.25 * e.last_violation {
+                e.rho *= 10.0;
+                e.gamma0 /= 10.0;
+                e.len = 0;
+            }
+            e.last_violation = e.kkt.violation;
+            e.inner = (e.inner * 0.1).max(0.5 * STATIONARITY_TOLERANCE);
+            e.dir.iter_mut().for_each(|d| *d = 0.0);
+            self.effort_trial(&mut e, 0.0);
+            self.effort_trial_gradient(&mut e);
+            self.effort_accept(&mut e);
+        }
+        Self::effort_direction(&mut e);
+        let mut slope = dot(&e.grad, &e.dir);
+        if slope.is_nan() || slope >= 0.0 {
+            e.len = 0;
+            Self::effort_direction(&mut e);
+            slope = dot(&e.grad, &e.dir);
+        }
+        let mut t = 1.0;
+        let mut accepted = false;
+        for _ in 0..30 {
+            self.effort_trial(&mut e, t);
+            if e.value_trial <= e.value + 1e-4 * t * slope {
+                self.effort_trial_gradient(&mut e);
+                accepted = true;
+                break;
+            }
+            t *= 0.5;
+        }
+        if !accepted {
+            e.len = 0;
+            self.last_change = 0.0;
+            self.effort = Some(e);
+            return;
+        }
+        let m = LBFGS_MEMORY;
+        let i = e.head;
+        for ((s, y), (d, (g1, g0))) in e.s[i]
+            .iter_mut()
+            .zip(e.y[i].iter_mut())
+            .zip(e.dir.iter().zip(e.grad_trial.iter().zip(&e.grad)))
+        {
+            *s = t * d;
+            *y = g1 - g0;
+        }
+        let sy = dot(&e.s[i], &e.y[i]);
+        if sy > 1e-12 * dot(&e.y[i], &e.y[i]).sqrt() * dot(&e.s[i], &e.s[i]).sqrt() {
+            e.sy[i] = sy;
+            e.head = (e.head + 1) % m;
+            e.len = (e.len + 1).min(m);
+        }
+        self.effort_accept(&mut e);
+        self.effort = Some(e);
     }
 }

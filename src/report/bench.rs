@@ -18,12 +18,16 @@
 //!   structured timings of all sizes are taken in three rounds, so that a burst of load
 //!   on a shared machine touches every size alike.
 //! * **Growth exponents** `k` of `time ∝ N^k`, least squares on `ln t` against `ln N`.
-//! * **Obstacles**: one structured iteration at `N = 600` with 1, 2, 4, 8 and 16
-//!   obstacles ([`fig1c_with_obstacles`]: the extra ones clear of the arm, so only the
-//!   culling grows).
+//! * **Obstacles**: one structured iteration at `N = 600` with 1, 10, 30, 100, 300 and
+//!   1000 obstacles ([`fig1c_with_obstacles`]: the extra ones clear of the arm, so only
+//!   the culling grows; above [`crate::geometry::clearance::BVH_MIN_OBSTACLES`] it runs
+//!   through a bounding-volume hierarchy).
 //! * **Controller step** ([`crate::control::controller::Controller::step`] with `r = 1`, no
-//!   iterations before motion) at `N = 600`, in closed loop with the engine: median and
+//!   iterations before motion, the clear objective) at `N = 600`, in closed loop with the engine: median and
 //!   99th percentile over every step of several runs; the engine step's median too.
+//! * **Converged least-effort plans** of `fig1b`–`fig1e` ([`EffortPlan`]): set-up plus
+//!   iterations of the effort objective until its KKT test passes, against the least
+//!   effort IPOPT finds ([`REFERENCE_EFFORT`]).
 //! * **Converged plan before motion**: set-up of the planner plus iterations until the
 //!   update and the cost stall (no planned position moves by more than
 //!   [`STALL_UPDATE`] and `J₂` falls by less than [`STALL_COST`] in one iteration).
@@ -119,7 +123,18 @@ impl From<EpisodeError> for BenchError {
 }
 
 /// Obstacle counts at which one iteration is timed ([`fig1c_with_obstacles`]).
-pub const OBSTACLE_COUNTS: [usize; 5] = [1, 2, 4, 8, 16];
+pub const OBSTACLE_COUNTS: [usize; 6] = [1, 10, 30, 100, 300, 1000];
+
+/// Least effort `h·Σ|ν|²` (m²/s³) of `fig1b`–`fig1e` at the 1 cm margin, from issue 10:
+/// IPOPT (CasADi) on a direct transcription of the same problem (the exact ZOH double
+/// integrator, whole-arm clearance ≥ 1 cm at every sample through the same closed-form
+/// IK), started from trajred's own path so that both sit in the same homotopy class.
+pub const REFERENCE_EFFORT: [(&str, f64); 4] = [
+    ("fig1b", 6.57),
+    ("fig1c", 8.47),
+    ("fig1d", 6.16),
+    ("fig1e", 13.70),
+];
 
 /// Largest horizon the benchmark accepts (count).
 pub const MAX_SAMPLES: usize = 100_000;
@@ -245,6 +260,24 @@ pub struct ConvergedPlan {
     pub iterations: usize,
 }
 
+/// A converged least-effort plan ([`crate::plan::cost::Objective::Effort`]) of one
+/// built-in scenario, set-up included.
+#[derive(Clone, Debug, PartialEq)]
+pub struct EffortPlan {
+    /// Scenario name.
+    pub scenario: String,
+    /// Median wall time of set-up plus iterations until the KKT test passes, in s.
+    pub wall: f64,
+    /// Iterations until converged (count).
+    pub iterations: usize,
+    /// Whether the KKT test passed within the iterations allowed.
+    pub converged: bool,
+    /// Effort `h·Σ|ν|²` of the plan, in m²/s³.
+    pub effort: f64,
+    /// Smallest whole-arm clearance over the planned samples, in m.
+    pub min_clearance: f64,
+}
+
 /// Everything `trajred bench` measured in one run.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Report {
@@ -270,6 +303,8 @@ pub struct Report {
     pub engine_step: Timing,
     /// Time to a converged `fig1c` plan.
     pub converged: ConvergedPlan,
+    /// Converged least-effort plans of `fig1b`–`fig1e`.
+    pub converged_plans: Vec<EffortPlan>,
     /// The closed loop of every built-in scenario.
     pub loops: Vec<LoopResult>,
     /// `/proc/loadavg` (1, 5, 15 min) at the start and the end, where readable.
@@ -307,6 +342,14 @@ pub fn paper_schedule(s: &Scenario) -> Scenario {
         pre_iterations_max: 0,
         ..s.controller
     };
+    out
+}
+
+/// The scenario with the clear objective (learn until clear, as before the effort
+/// objective): the conditions of the iteration, step and first-clear-plan timings.
+pub fn clear_objective(s: &Scenario) -> Scenario {
+    let mut out = s.clone();
+    out.objective = crate::plan::cost::Objective::Clear;
     out
 }
 
@@ -504,18 +547,20 @@ fn structured_runs(base: &Planner, min_time: f64, marks: &[usize]) -> (Vec<f64>,
     (times, snapshots)
 }
 
-/// `fig1c` with `count − 1` more 5 cm balls in a row 0.45 m above the path, clear of
-/// the arm throughout the motion: the plan is `fig1c`'s, only the culling grows.
+/// `fig1c` (clear objective) with `count − 1` more balls of 2 cm above the path, on a
+/// grid of 6 cm pitch, 50 to a row, from 16 cm above the path up, 3 m wide: clear of the arm
+/// throughout the motion, so the plan is `fig1c`'s and only the culling grows.
 pub fn fig1c_with_obstacles(count: usize) -> Result<Scenario, BenchError> {
-    let mut s = built_in("fig1c")?;
+    let mut s = clear_objective(&built_in("fig1c")?);
     let Some(first) = s.obstacles.first().cloned() else {
         return Err(BenchError::Setting("fig1c has no obstacle".into()));
     };
     let c = first.center();
-    for k in 1..count {
+    for k in 0..count.saturating_sub(1) {
+        let (column, row) = ((k % 50) as f64, (k / 50) as f64);
         s.obstacles.push(crate::geometry::obstacle::Obstacle::Ball {
-            center: nalgebra::Point2::new(c.x - 1.0 + 0.1 * k as f64, c.y + 0.45),
-            radius: 0.05,
+            center: nalgebra::Point2::new(c.x - 1.5 + 0.06 * column, c.y + 0.16 + 0.06 * row),
+            radius: 0.02,
         });
     }
     Ok(s)
@@ -534,7 +579,7 @@ fn measure_sizes(
 ) -> Result<Vec<SizeResult>, BenchError> {
     let mut bases = Vec::new();
     for &n in &settings.sizes {
-        let scenario = fig1c(n, settings.duration)?;
+        let scenario = clear_objective(&fig1c(n, settings.duration)?);
         let (base, task) = planner_for(&scenario)?;
         bases.push((scenario, base, task));
     }
@@ -698,6 +743,45 @@ fn measure_converged(scenario: &Scenario, runs: usize) -> Result<ConvergedPlan, 
     })
 }
 
+/// Runs of each converged least-effort plan (at least; a few ms each), so that the
+/// median holds up on a loaded machine.
+pub const EFFORT_RUNS: usize = 25;
+
+/// Set-up plus iterations of the effort objective until its KKT test passes (at most
+/// `pre_iterations_max`), `runs` times (at least [`EFFORT_RUNS`]): the median wall
+/// time, and the plan.
+fn measure_effort(scenario: &Scenario, runs: usize) -> Result<EffortPlan, BenchError> {
+    let mut s = scenario.clone();
+    s.objective = crate::plan::cost::Objective::Effort;
+    let mut walls = Vec::new();
+    let mut last = None;
+    for _ in 0..runs.max(EFFORT_RUNS) {
+        let start = Instant::now();
+        let (mut p, _) = planner_for(&s)?;
+        let k = p.converge(
+            s.controller.pre_iterations_max.max(1),
+            s.controller.convergence,
+        );
+        walls.push(start.elapsed().as_secs_f64());
+        last = Some((p, k));
+    }
+    let Some((p, iterations)) = last else {
+        return Err(BenchError::Setting("no effort run".into()));
+    };
+    let clearance = p.cost().clearance();
+    let min_clearance = (0..=p.model().samples())
+        .map(|j| clearance.min_distance(&p.cost().planned_q(j)))
+        .fold(f64::INFINITY, f64::min);
+    Ok(EffortPlan {
+        scenario: s.name.clone(),
+        wall: median(&walls),
+        iterations,
+        converged: p.is_converged(s.controller.convergence),
+        effort: p.effort(),
+        min_clearance,
+    })
+}
+
 /// Runs every measurement; `progress` hears one line per phase.
 pub fn run(settings: &BenchSettings, progress: &mut dyn FnMut(&str)) -> Result<Report, BenchError> {
     settings.validate()?;
@@ -734,7 +818,7 @@ pub fn run(settings: &BenchSettings, progress: &mut dyn FnMut(&str)) -> Result<R
         .collect();
 
     progress("controller and engine steps (fig1c, N = 600, r = 1)");
-    let fig1c_default = built_in("fig1c")?;
+    let fig1c_default = clear_objective(&built_in("fig1c")?);
     let paper = paper_schedule(&fig1c_default);
     let (step, engine_step) = measure_steps(&paper, settings.step_runs)?;
 
@@ -743,6 +827,12 @@ pub fn run(settings: &BenchSettings, progress: &mut dyn FnMut(&str)) -> Result<R
 
     progress("converged fig1c plan before motion");
     let converged = measure_converged(&fig1c_default, settings.loop_runs)?;
+
+    let mut converged_plans = Vec::new();
+    for (name, _) in REFERENCE_EFFORT {
+        progress(&format!("converged least-effort plan: {name}"));
+        converged_plans.push(measure_effort(&built_in(name)?, settings.loop_runs)?);
+    }
 
     let mut loops = Vec::new();
     for (name, _) in BUILT_IN {
@@ -780,6 +870,7 @@ pub fn run(settings: &BenchSettings, progress: &mut dyn FnMut(&str)) -> Result<R
         hold_step,
         engine_step,
         converged,
+        converged_plans,
         loops,
         load: [load_start, load_average()],
         processors: std::thread::available_parallelism().map_or(1, |n| n.get()),
@@ -897,7 +988,7 @@ pub fn render_table(r: &Report) -> String {
         .collect();
     let _ = writeln!(
         out,
-        "obstacles (N = 600, fig1c plus balls clear of the arm), median iteration: {}",
+        "obstacles (N = 600, fig1c plus 2 cm balls clear of the arm, clear objective), median iteration: {}",
         per.join(", ")
     );
     if let (Some(a), Some(b)) = (r.obstacles.first(), r.obstacles.last()) {
@@ -948,6 +1039,7 @@ pub fn render_table(r: &Report) -> String {
         STALL_UPDATE * 1e6,
         STALL_COST
     );
+    render_effort(&mut out, r);
     let _ = writeln!(out);
     let _ = writeln!(
         out,
@@ -972,6 +1064,47 @@ pub fn render_table(r: &Report) -> String {
         );
     }
     out
+}
+
+/// The converged least-effort plans against the reference least effort.
+fn render_effort(out: &mut String, r: &Report) {
+    let _ = writeln!(
+        out,
+        "converged least-effort plans (objective = \"effort\", set-up included, median of {} runs; KKT: violation ≤ {:.0e} m, stationarity ≤ {:.0e}, complementarity ≤ {:.0e})",
+        r.settings.loop_runs.max(EFFORT_RUNS),
+        crate::plan::planner::FEASIBILITY_TOLERANCE,
+        crate::plan::planner::STATIONARITY_TOLERANCE,
+        crate::plan::planner::COMPLEMENTARITY_TOLERANCE
+    );
+    let _ = writeln!(
+        out,
+        "{:<10} {:>9} {:>11} {:>14} {:>14} {:>8} {:>16}",
+        "scenario", "wall ms", "iterations", "effort m²/s³", "IPOPT m²/s³", "diff", "clearance mm"
+    );
+    for e in &r.converged_plans {
+        let reference = REFERENCE_EFFORT
+            .iter()
+            .find(|(n, _)| *n == e.scenario)
+            .map(|(_, v)| *v);
+        let diff = reference.map_or("-".into(), |v| {
+            format!("{:+.2} %", 100.0 * (e.effort - v) / v)
+        });
+        let _ = writeln!(
+            out,
+            "{:<10} {:>9.3} {:>11} {:>14.4} {:>14} {:>8} {:>16.4}",
+            e.scenario,
+            e.wall * 1e3,
+            if e.converged {
+                e.iterations.to_string()
+            } else {
+                format!("{}!", e.iterations)
+            },
+            e.effort,
+            reference.map_or("-".into(), |v| format!("{v:.2}")),
+            diff,
+            e.min_clearance * 1e3
+        );
+    }
 }
 
 fn timing_json(t: &Timing) -> Json {
@@ -1048,6 +1181,21 @@ pub fn render_json(r: &Report) -> String {
                 .with("stall_update_m", STALL_UPDATE)
                 .with("stall_cost_m2", STALL_COST),
         )
+        .with(
+            "converged_plans",
+            r.converged_plans
+                .iter()
+                .map(|e| {
+                    Json::obj()
+                        .with("scenario", e.scenario.as_str())
+                        .with("wall_s", e.wall)
+                        .with("iterations", e.iterations)
+                        .with("converged", e.converged)
+                        .with("effort_m2ps3", e.effort)
+                        .with("min_clearance_m", e.min_clearance)
+                })
+                .collect::<Vec<_>>(),
+        )
         .with("closed_loop", loops)
         .with("load_average_start", load(&r.load[0]))
         .with("load_average_end", load(&r.load[1]))
@@ -1085,7 +1233,7 @@ mod tests {
     fn dense_iteration_equals_the_structured_one() {
         // The dense oracle and the structured planner take the same step from the same
         // state: reference values from the planner itself, at a small N.
-        let s = paper_schedule(&fig1c(60, 0.6).unwrap());
+        let s = clear_objective(&paper_schedule(&fig1c(60, 0.6).unwrap()));
         let (mut p, task) = planner_for(&s).unwrap();
         let mut d = DensePlanner::new(&p, &task);
         let scale = |v: &[f64]| v.iter().fold(0.0f64, |m, x| m.max(x.abs()));

@@ -10,7 +10,7 @@ use crate::geometry::clearance::ArmClearance;
 use crate::geometry::obstacle::{is_strictly_convex_ccw, Obstacle};
 use crate::model::arm::{ElbowBranch, Link, Robot};
 use crate::model::task::{Target, Task};
-use crate::plan::cost::CostKind;
+use crate::plan::cost::{CostKind, Objective};
 use crate::sim::stress::StressSettings;
 use nalgebra::{Point2, Vector2};
 use std::fmt;
@@ -34,6 +34,12 @@ pub const MAX_SEED: u64 = 1 << 53;
 /// learning iterations over the whole horizon (O(N) each), so a run costs O(N²): at this
 /// limit, minutes.
 pub const MAX_SAMPLES: usize = 100_000;
+
+/// The objective of the `default` preset (`controller.objective`): the least-effort
+/// plan at the margin. It keeps the clear plan's safety (every planned sample clears
+/// every obstacle by the margin, to 0.01 mm) and costs up to a quarter less effort
+/// (`fig1e`), in tens of iterations; the `paper` preset keeps [`Objective::Clear`].
+pub const DEFAULT_OBJECTIVE: Objective = Objective::Effort;
 
 /// A scenario file that cannot be used, with the file, key and what is allowed.
 #[derive(Clone, Debug, PartialEq)]
@@ -102,6 +108,9 @@ pub struct Scenario {
     pub controller: ControllerSettings,
     /// Obstacle cost.
     pub cost: CostKind,
+    /// What the planner optimises (`controller.objective`): the first clear plan, or
+    /// the least effort at the margin.
+    pub objective: Objective,
     /// Clearance margin of the whole-arm cost, in m.
     pub margin: f64,
     /// Edge width `σ` of the paper's potential, in m.
@@ -343,7 +352,7 @@ impl Scenario {
             }
         }
 
-        let (controller, cost, margin, paper_sigma, step_scale) =
+        let (controller, (cost, objective), margin, paper_sigma, step_scale) =
             cx.controller(root.get("controller"))?;
         let (mass_scale, inertia_scale) = match cx.table(&root, "estimate")? {
             Some(t) => {
@@ -401,6 +410,7 @@ impl Scenario {
             obstacles,
             controller,
             cost,
+            objective,
             margin,
             paper_sigma,
             step_scale,
@@ -817,7 +827,7 @@ impl Cx<'_> {
     fn controller(
         &self,
         v: Option<&Value>,
-    ) -> Result<(ControllerSettings, CostKind, f64, f64, f64), ScenarioError> {
+    ) -> Result<(ControllerSettings, (CostKind, Objective), f64, f64, f64), ScenarioError> {
         let empty = Table::new();
         let t = match v {
             None => &empty,
@@ -837,6 +847,7 @@ impl Cx<'_> {
                 "convergence_m",
                 "step_scale",
                 "cost",
+                "objective",
                 "margin_m",
                 "paper_sigma_m",
                 "safety_filter",
@@ -846,7 +857,8 @@ impl Cx<'_> {
                 "safety_k0_per_s2",
             ],
         )?;
-        let base = match self.string(t, p, "preset")?.as_deref() {
+        let preset = self.string(t, p, "preset")?;
+        let base = match preset.as_deref() {
             None | Some("default") => ControllerSettings::default(),
             Some("paper") => ControllerSettings::paper(),
             Some(other) => {
@@ -885,6 +897,22 @@ impl Cx<'_> {
                 ))
             }
         };
+        // The paper's preset keeps the paper's behaviour: learn until clear.
+        let preset_objective = match preset.as_deref() {
+            Some("paper") => Objective::Clear,
+            _ => DEFAULT_OBJECTIVE,
+        };
+        let objective = match self.string(t, p, "objective")?.as_deref() {
+            None => preset_objective,
+            Some("clear") => Objective::Clear,
+            Some("effort") => Objective::Effort,
+            Some(other) => {
+                return Err(self.err(
+                    "controller.objective",
+                    format!("\"{other}\" is not an objective; one of clear, effort"),
+                ))
+            }
+        };
         let margin = self.positive(t, p, "margin_m", 0.01)?;
         let sigma = self.positive(t, p, "paper_sigma_m", 0.02)?;
         let step_scale = self.positive(t, p, "step_scale", 1.0)?;
@@ -894,6 +922,6 @@ impl Cx<'_> {
                 format!("{step_scale} must be in (0, 2): eq. (25) bounds the step below 2/L"),
             ));
         }
-        Ok((settings, cost, margin, sigma, step_scale))
+        Ok((settings, (cost, objective), margin, sigma, step_scale))
     }
 }

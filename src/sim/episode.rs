@@ -183,6 +183,8 @@ pub struct Episode {
     pub plan_min_clearance: f64,
     /// The plan as it stood when motion started: positions of samples `0..=N`, in m.
     pub initial_plan: Vec<Point2<f64>>,
+    /// Effort `h·Σ|ν(j)|²` of the plan when motion started, in m²/s³.
+    pub plan_effort: f64,
     /// New motions the hold gave an arm that was short of its goal when a motion ended.
     pub replans: usize,
 }
@@ -272,6 +274,7 @@ fn planner_from(
     let v = estimate.jacobian(&q) * qd;
     let z0 = [x.x, x.y, v.x, v.y];
     Planner::new(model, task, cost, z0, scenario.step_scale)
+        .map(|p| p.with_objective(scenario.objective))
         .map_err(|e| EpisodeError::Setup(e.to_string()))
 }
 
@@ -345,6 +348,7 @@ pub fn run(scenario: &Scenario) -> Result<Episode, EpisodeError> {
     let mut engine = engine_for(scenario)?;
 
     let pre_iterations = controller.prepare();
+    let plan_effort = controller.planner().effort();
     let initial_plan = (0..=scenario.samples)
         .map(|j| controller.planner().state(j).0)
         .collect();
@@ -436,6 +440,7 @@ pub fn run(scenario: &Scenario) -> Result<Episode, EpisodeError> {
     );
     episode.filter_infeasible = infeasible;
     episode.replans = replans;
+    episode.plan_effort = plan_effort;
     Ok(episode)
 }
 
@@ -516,6 +521,7 @@ fn summarise(
         step_size: planner.step_size(),
         plan_min_clearance,
         initial_plan,
+        plan_effort: f64::NAN,
         replans: 0,
         scenario: scenario.clone(),
         rows,
