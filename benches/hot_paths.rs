@@ -1,7 +1,8 @@
 //! Criterion benches of the hot paths, on the `fig1c` geometry (one ball, whole-arm
-//! clearance, N = 600, h = 1 ms): one learning iteration (structured, and the dense
-//! implementation of the same algorithm for comparison), one controller step
-//! (`r = 1`), one engine step, and whole closed-loop episodes.
+//! clearance, N = 600, h = 1 ms): one learning iteration of the clear objective
+//! (structured, and the dense implementation of the same algorithm for comparison), a
+//! converged least-effort plan (set-up included), one controller step (`r = 1`, clear
+//! objective), one engine step, and whole closed-loop episodes.
 //!
 //! `cargo bench --bench hot_paths` (or `-- iteration` for one group). `trajred bench`
 //! gives the side-by-side table over N; these are the per-path numbers criterion can
@@ -25,12 +26,15 @@
 use criterion::{criterion_group, criterion_main, BatchSize, Criterion};
 use nalgebra::Vector2;
 use std::hint::black_box;
-use trajred::report::bench::{built_in, paper_schedule, planner_for, DensePlanner};
+use trajred::report::bench::{
+    built_in, clear_objective, paper_schedule, planner_for, DensePlanner,
+};
 use trajred::sim::engine::Engine;
 use trajred::sim::episode;
 
 fn iteration(c: &mut Criterion) {
-    let s = paper_schedule(&built_in("fig1c").unwrap());
+    // The clear objective's iteration (eq. 24), as the dense oracle implements it.
+    let s = clear_objective(&paper_schedule(&built_in("fig1c").unwrap()));
     let (start, task) = planner_for(&s).unwrap();
     let mut converged = start.clone();
     for _ in 0..s.samples {
@@ -57,7 +61,7 @@ fn iteration(c: &mut Criterion) {
 }
 
 fn controller_step(c: &mut Criterion) {
-    let s = paper_schedule(&built_in("fig1c").unwrap());
+    let s = clear_objective(&paper_schedule(&built_in("fig1c").unwrap()));
     let (mut controller, _, _) = episode::build_controller(&s).unwrap();
     let (q, qd) = (s.start_q, Vector2::new(0.1, -0.1));
     // Half-way through the motion: 300 steps (one learning iteration each) taken.
@@ -72,6 +76,20 @@ fn controller_step(c: &mut Criterion) {
             BatchSize::SmallInput,
         )
     });
+}
+
+fn effort(c: &mut Criterion) {
+    // The least-effort objective (the default): set-up plus iterations until the KKT
+    // test passes, from the scenario to a converged plan.
+    let s = built_in("fig1c").unwrap();
+    let mut g = c.benchmark_group("effort");
+    g.bench_function("fig1c_converged_plan", |b| {
+        b.iter(|| {
+            let (mut p, _) = planner_for(&s).unwrap();
+            p.converge(5000, 1e-7)
+        })
+    });
+    g.finish();
 }
 
 fn engine_step(c: &mut Criterion) {
@@ -106,6 +124,7 @@ fn closed_loop(c: &mut Criterion) {
 criterion_group!(
     hot_paths,
     iteration,
+    effort,
     controller_step,
     engine_step,
     closed_loop

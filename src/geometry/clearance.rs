@@ -25,7 +25,11 @@
 //! so the pair is skipped when `dist(c_k, [a, b])² > (R_k + r_i + within)²`: a few
 //! multiplications and no square root. Link 0 never leaves the disc of radius `l₁ + r₀`
 //! about the base, so an obstacle farther than that is skipped for it by one comparison
-//! with a bound computed once. Only the pairs that pass reach parry.
+//! with a bound computed once. Only the pairs that pass reach parry. Above
+//! [`BVH_MIN_OBSTACLES`] obstacles a bounding-volume hierarchy (parry's `Bvh` over the
+//! obstacles' bounding-disc boxes) hands link 1 only the obstacles near its grown axis
+//! box, and link 0 walks a list sorted by its bound, so a query no longer visits every
+//! obstacle.
 //!
 //! **Arm poses as points.** Every query here needs the arm only as three points: base,
 //! elbow and tip ([`ArmPoints`]). The planner's samples are tip positions, and

@@ -116,7 +116,14 @@ pub struct ObstacleCost {
     unreachable: usize,
     /// Scratch: the elbow of each planned sample `j = 1..N`, in m.
     elbows: Vec<[f64; 2]>,
+    /// See [`ObstacleCost::reach_violation`], in m.
+    reach_violation: f64,
 }
+
+/// The effort objective keeps every planned tip this far inside the arm's reach
+/// (the annulus `|l₁ − l₂| ≤ |x − base| ≤ l₁ + l₂`), in m: at its edge the arm is
+/// singular and no clearance gradient reaches the tip.
+pub const REACH_MARGIN: f64 = 1e-3;
 
 impl ObstacleCost {
     /// A cost for `samples` = N planned samples of an arm starting at `q0`.
@@ -148,6 +155,7 @@ impl ObstacleCost {
             tips: vec![start_tip; samples + 1],
             elbows: vec![[0.0; 2]; samples],
             unreachable: 0,
+            reach_violation: 0.0,
         }
     }
 
@@ -243,7 +251,9 @@ impl ObstacleCost {
     /// penalty weight. Every other obstacle within the margin of that link adds a
     /// pure penalty `ψ_ρ(d − δ, 0)`. Writes `c` into `c_out` (`+∞` where no obstacle is
     /// within `δ + λ/ρ`, so that the term is flat there) and `∂/∂x` of the sum of the
-    /// terms into `grad` (velocity entries zero). Returns the sum of the terms, with
+    /// terms into `grad` (velocity entries zero). A tip outside the arm's reach by more
+    /// than [`REACH_MARGIN`] adds the pure penalty `ρe²/2` of its excess `e`
+    /// ([`ObstacleCost::reach_violation`]). Returns the sum of the terms, with
     /// `−λ²/(2ρ)` for the flat ones. Allocates nothing.
     pub fn augmented(
         &mut self,
@@ -259,6 +269,9 @@ impl ObstacleCost {
         let delta = self.margin;
         let mut total = 0.0;
         self.unreachable = 0;
+        self.reach_violation = 0.0;
+        let [l1, l2] = [robot.links[0].length, robot.links[1].length];
+        let (reach_max, reach_min) = (l1 + l2, (l1 - l2).abs());
         ArmPoints::elbows_from_tips(&robot, self.branch, z, P, &mut self.elbows[..samples]);
         for j in 0..samples {
             let x = Point2::new(z[j * P], z[j * P + 1]);
@@ -275,6 +288,25 @@ impl ObstacleCost {
                     tip: x,
                 })
             };
+            // Reach: a tip outside the annulus the arm reaches (shrunk by REACH_MARGIN)
+            // has no clearance to constrain; a pure penalty ρe²/2 on its excess `e`
+            // pulls it back, so that no plan can dodge an obstacle out of reach.
+            let r = x - robot.base;
+            let radius = r.norm();
+            let excess = (radius - (reach_max - REACH_MARGIN))
+                .max(reach_min + REACH_MARGIN - radius)
+                .max(0.0);
+            if excess > 0.0 && radius > 0.0 {
+                self.reach_violation = self.reach_violation.max(excess);
+                total += 0.5 * rho * excess * excess;
+                let outward = if radius > reach_max - REACH_MARGIN {
+                    1.0
+                } else {
+                    -1.0
+                };
+                s[0] += rho * excess * outward * r.x / radius;
+                s[1] += rho * excess * outward * r.y / radius;
+            }
             let Some(arm) = arm else {
                 self.unreachable += 1;
                 for (i, l) in lam.iter().enumerate() {
@@ -319,11 +351,17 @@ impl ObstacleCost {
                 continue;
             }
             if let Some(g) = tip_gradient(&arm, &grad_q) {
-                s[0] = g.x;
-                s[1] = g.y;
+                s[0] += g.x;
+                s[1] += g.y;
             }
         }
         total
+    }
+
+    /// The largest distance, in m, by which a planned tip lay outside the arm's reach
+    /// (less [`REACH_MARGIN`]) in the last [`ObstacleCost::augmented`]; 0 when none did.
+    pub fn reach_violation(&self) -> f64 {
+        self.reach_violation
     }
 
     /// `∂c/∂x` of constraint `(j, i)` (sample `j ≥ 1`, link `i`) at the tip position `x`

@@ -439,7 +439,8 @@ pub struct Kkt {
     /// `‖2hν_N − Ξ Gᵀ Pᵀ Σ λ̃ ∇ₓc‖₂ / (2h‖ν‖₂)`: stationarity relative to the
     /// objective's gradient scale.
     pub stationarity: f64,
-    /// `max(0, −c)` over every constraint, in m.
+    /// `max(0, −c)` over every constraint, and how far any planned tip lies outside
+    /// the arm's reach ([`crate::plan::cost::REACH_MARGIN`]), in m.
     pub violation: f64,
     /// `Σ λ̃ |c|` relative to the effort `h·Σ|ν|²`.
     pub complementarity: f64,
@@ -497,11 +498,19 @@ impl Planner {
     /// Sets what the planner optimises. [`Objective::Clear`] (as built) iterates eq. (24)
     /// on the obstacle cost; [`Objective::Effort`] minimises the effort subject to the
     /// clearance constraints with the augmented Lagrangian and L-BFGS of the module doc
-    /// (whole-arm cost only; the paper's potential keeps [`Objective::Clear`]).
-    /// Allocates the effort's working memory once.
+    /// (whole-arm cost only; the paper's potential keeps [`Objective::Clear`], and so
+    /// does a plan whose start arm clears some obstacle by less than the margin, where
+    /// the constraints cannot hold at the first samples). Allocates the effort's
+    /// working memory once.
     pub fn with_objective(mut self, objective: Objective) -> Self {
+        // The constraints hold at every sample only if they can hold at the start: a
+        // start arm within the margin would make the first samples leap away at any
+        // effort, so such a plan is learned with the clear objective.
+        let q0 = self.cost.planned_q(0);
+        let start_clear = self.cost.clearance().min_distance(&q0) >= self.cost.margin();
         if objective == Objective::Clear
             || self.cost.kind() != crate::plan::cost::CostKind::WholeArm
+            || !start_clear
         {
             self.effort = None;
             return self;
@@ -653,7 +662,7 @@ impl Planner {
         }
         Kkt {
             stationarity: dot(&e.grad, &e.grad).sqrt() / scale.max(f64::MIN_POSITIVE),
-            violation,
+            violation: violation.max(self.cost.reach_violation()),
             complementarity: complementarity / self.effort().max(f64::MIN_POSITIVE),
         }
     }

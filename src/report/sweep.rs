@@ -220,6 +220,8 @@ impl Overrides {
                 safety: scenario.controller.safety,
                 ..ControllerSettings::paper()
             };
+            // The paper's behaviour, as the `paper` preset: learn until clear.
+            scenario.objective = crate::plan::cost::Objective::Clear;
         }
         if let Some(x) = positive("--mass-scale", self.mass_scale)? {
             scenario.mass_scale = x;
