@@ -40,10 +40,11 @@ use crate::model::lifted::LiftedModel;
 use crate::model::task::Task;
 use crate::plan::cost::ObstacleCost;
 use crate::plan::planner::Planner;
-use crate::report::output::json::Json;
+use crate::report::output::json::{extend, to_text};
 use crate::scenario::{Scenario, BUILT_IN};
 use crate::sim::episode::{self, EpisodeError};
 use nalgebra::{DMatrix, DVector};
+use serde_json::{json, Value};
 use std::fmt::{self, Write};
 use std::time::Instant;
 
@@ -974,87 +975,86 @@ pub fn render_table(r: &Report) -> String {
     out
 }
 
-fn timing_json(t: &Timing) -> Json {
-    Json::obj()
-        .with("median_s", t.median)
-        .with("p99_s", t.p99)
-        .with("max_s", t.max)
-        .with("count", t.count)
+fn timing_json(t: &Timing) -> Value {
+    json!({
+        "median_s": t.median,
+        "p99_s": t.p99,
+        "max_s": t.max,
+        "count": t.count,
+    })
 }
 
 /// The same numbers as [`render_table`], as JSON (SI units in every key's name).
 pub fn render_json(r: &Report) -> String {
-    let sizes: Vec<Json> = r
+    let sizes: Vec<Value> = r
         .sizes
         .iter()
         .map(|s| {
-            Json::obj()
-                .with("samples", s.samples)
-                .with("sample_time_s", s.sample_time)
-                .with("structured_median_s", s.structured)
-                .with("structured_count", s.structured_count)
-                .with("dense_median_s", s.dense)
-                .with("dense_count", s.dense_count)
-                .with("dense_bytes", s.dense_bytes)
-                .with("dense_skipped", s.dense.is_none())
-                .with("ratio", s.dense.map(|d| d / s.structured))
-                .with("agreement", s.agreement)
+            json!({
+                "samples": s.samples,
+                "sample_time_s": s.sample_time,
+                "structured_median_s": s.structured,
+                "structured_count": s.structured_count,
+                "dense_median_s": s.dense,
+                "dense_count": s.dense_count,
+                "dense_bytes": s.dense_bytes,
+                "dense_skipped": s.dense.is_none(),
+                "ratio": s.dense.map(|d| d / s.structured),
+                "agreement": s.agreement,
+            })
         })
         .collect();
-    let loops: Vec<Json> = r
+    let loops: Vec<Value> = r
         .loops
         .iter()
         .map(|l| {
-            Json::obj()
-                .with("scenario", l.scenario.as_str())
-                .with("simulated_s", l.simulated)
-                .with("paper_schedule_wall_s", l.paper_wall)
-                .with("paper_schedule_real_time_factor", l.paper_factor())
-                .with("default_wall_s", l.default_wall)
-                .with("default_real_time_factor", l.default_factor())
-                .with("default_pre_iterations", l.default_pre_iterations)
+            json!({
+                "scenario": l.scenario,
+                "simulated_s": l.simulated,
+                "paper_schedule_wall_s": l.paper_wall,
+                "paper_schedule_real_time_factor": l.paper_factor(),
+                "default_wall_s": l.default_wall,
+                "default_real_time_factor": l.default_factor(),
+                "default_pre_iterations": l.default_pre_iterations,
+            })
         })
         .collect();
-    let load = |l: &Option<[f64; 3]>| l.map(|a| a.to_vec());
-    Json::obj()
-        .with("geometry", "fig1c")
-        .with("duration_s", r.settings.duration)
-        .with("dense_budget_bytes", r.settings.dense_budget)
-        .with("iteration", sizes)
-        .with("structured_growth_exponent", r.structured_exponent)
-        .with("dense_growth_exponent", r.dense_exponent)
-        .with(
-            "obstacles",
-            r.obstacles
-                .iter()
-                .map(|(k, t)| Json::obj().with("count", *k).with("iteration_median_s", *t))
-                .collect::<Vec<_>>(),
-        )
-        .with(
-            "controller_step",
-            timing_json(&r.step).with("samples", r.step_samples),
-        )
-        .with("engine_step", timing_json(&r.engine_step))
-        .with(
-            "hold_step",
-            timing_json(&r.hold_step).with("iterations", REPLAN_ITERATIONS_PER_SAMPLE),
-        )
-        .with(
-            "converged_plan",
-            Json::obj()
-                .with("wall_s", r.converged.wall)
-                .with("set_up_s", r.converged.set_up)
-                .with("iterations", r.converged.iterations)
-                .with("stall_update_m", STALL_UPDATE)
-                .with("stall_cost_m2", STALL_COST),
-        )
-        .with("closed_loop", loops)
-        .with("load_average_start", load(&r.load[0]))
-        .with("load_average_end", load(&r.load[1]))
-        .with("processors", r.processors)
-        .with("optimized", r.optimized)
-        .render()
-        + "\n"
+    let obstacles: Vec<Value> = r
+        .obstacles
+        .iter()
+        .map(|(k, t)| json!({ "count": k, "iteration_median_s": t }))
+        .collect();
+    let mut step = timing_json(&r.step);
+    extend(&mut step, json!({ "samples": r.step_samples }));
+    let mut hold = timing_json(&r.hold_step);
+    extend(
+        &mut hold,
+        json!({ "iterations": REPLAN_ITERATIONS_PER_SAMPLE }),
+    );
+    to_text(&json!({
+        "geometry": "fig1c",
+        "duration_s": r.settings.duration,
+        "dense_budget_bytes": r.settings.dense_budget,
+        "iteration": sizes,
+        "structured_growth_exponent": r.structured_exponent,
+        "dense_growth_exponent": r.dense_exponent,
+        "obstacles": obstacles,
+        "controller_step": step,
+        "engine_step": timing_json(&r.engine_step),
+        "hold_step": hold,
+        "converged_plan": {
+            "wall_s": r.converged.wall,
+            "set_up_s": r.converged.set_up,
+            "iterations": r.converged.iterations,
+            "stall_update_m": STALL_UPDATE,
+            "stall_cost_m2": STALL_COST,
+        },
+        "closed_loop": loops,
+        "load_average_start": r.load[0],
+        "load_average_end": r.load[1],
+        "processors": r.processors,
+        "optimized": r.optimized,
+    }))
 }
 
 #[cfg(test)]

@@ -1,301 +1,398 @@
 //! `summary.json`: one object per scenario, SI units in every key's name.
 //!
-//! A small JSON value type keeps the project free of a serialisation dependency and the
-//! output byte-for-byte deterministic: keys keep the order they were inserted in and
-//! numbers print as their shortest round-trip decimal (non-finite numbers as `null`).
+//! The values are [`serde_json::Value`]s (with `preserve_order`, so keys keep the order
+//! they are written in, and non-finite numbers become `null`). [`Layout`] prints them
+//! the way trajred always has, byte for byte: two spaces of indent per level, an array
+//! of numbers on one line (`[0.1, 0.2]`), and every number as Rust's shortest
+//! round-trip decimal without an exponent (`0.000001`, not serde_json's `1e-6`).
 
 use crate::geometry::obstacle::Obstacle;
 use crate::sim::episode::Episode;
-use std::fmt::Write;
+use serde_json::ser::{CharEscape, Formatter};
+use serde_json::{json, Value};
+use std::io::{self, Write};
 
-/// A JSON value.
-#[derive(Clone, Debug, PartialEq)]
-pub enum Json {
-    /// `null`.
-    Null,
-    /// `true` or `false`.
-    Bool(bool),
-    /// A number; NaN and infinities print as `null`.
-    Num(f64),
-    /// A string.
-    Str(String),
-    /// An array.
-    Arr(Vec<Json>),
-    /// An object, keys in insertion order.
-    Obj(Vec<(String, Json)>),
+/// What kind of container is open, and how it is laid out.
+#[derive(Clone, Copy, Debug, PartialEq)]
+enum Kind {
+    /// An object.
+    Object,
+    /// An array before its first element.
+    Array,
+    /// An array of numbers (or `null`s), on one line.
+    Inline,
+    /// An array of anything else, one element per line.
+    Block,
 }
 
-impl Json {
-    /// An empty object.
-    pub fn obj() -> Self {
-        Json::Obj(Vec::new())
-    }
+/// One open container.
+#[derive(Clone, Copy, Debug)]
+struct Open {
+    kind: Kind,
+    /// An array element is due: `Some(first)` between `begin_array_value` and its value.
+    due: Option<bool>,
+    /// Whether it has had an item.
+    items: bool,
+}
 
-    /// Adds `key: value` to an object (no-op on other values) and returns it.
-    pub fn with(mut self, key: &str, value: impl Into<Json>) -> Self {
-        if let Json::Obj(items) = &mut self {
-            items.push((key.to_string(), value.into()));
+/// The [`Formatter`] of every JSON text trajred writes. Objects, and arrays whose first
+/// element is not a number or `null`, print one item per line, indented by two spaces
+/// per level; arrays of numbers print on one line, `[1, 2]`. Numbers print as Rust's
+/// `{}` does (shortest round-trip decimal, no exponent). trajred's arrays hold one type
+/// each, so the first element decides for all.
+#[derive(Debug, Default)]
+pub struct Layout {
+    open: Vec<Open>,
+}
+
+type Io = io::Result<()>;
+
+impl Layout {
+    fn indent<W: ?Sized + Write>(&self, w: &mut W) -> Io {
+        w.write_all(b"\n")?;
+        for _ in 0..self.open.len() {
+            w.write_all(b"  ")?;
         }
-        self
+        Ok(())
     }
 
-    /// The text, indented by two spaces per level, ending without a newline.
-    pub fn render(&self) -> String {
-        let mut out = String::new();
-        self.write(&mut out, 0);
-        out
-    }
-
-    fn write(&self, out: &mut String, depth: usize) {
-        let pad = |out: &mut String, d: usize| {
-            out.push('\n');
-            out.extend(std::iter::repeat_n("  ", d));
+    /// Called before every value (`number`: a number or `null`): writes the separator
+    /// that a due array element owes; the first element fixes the array's layout.
+    fn value<W: ?Sized + Write>(&mut self, w: &mut W, number: bool) -> Io {
+        let Some(top) = self.open.last_mut() else {
+            return Ok(());
         };
-        match self {
-            Json::Null => out.push_str("null"),
-            Json::Bool(b) => out.push_str(if *b { "true" } else { "false" }),
-            Json::Num(x) if x.is_finite() => {
-                let _ = write!(out, "{x}");
-            }
-            Json::Num(_) => out.push_str("null"),
-            Json::Str(s) => write_string(out, s),
-            Json::Arr(items) if items.iter().all(|i| matches!(i, Json::Num(_))) => {
-                out.push('[');
-                for (k, i) in items.iter().enumerate() {
-                    if k > 0 {
-                        out.push_str(", ");
-                    }
-                    i.write(out, depth);
-                }
-                out.push(']');
-            }
-            Json::Arr(items) => {
-                out.push('[');
-                for (k, i) in items.iter().enumerate() {
-                    if k > 0 {
-                        out.push(',');
-                    }
-                    pad(out, depth + 1);
-                    i.write(out, depth + 1);
-                }
-                if !items.is_empty() {
-                    pad(out, depth);
-                }
-                out.push(']');
-            }
-            Json::Obj(items) => {
-                out.push('{');
-                for (k, (key, v)) in items.iter().enumerate() {
-                    if k > 0 {
-                        out.push(',');
-                    }
-                    pad(out, depth + 1);
-                    write_string(out, key);
-                    out.push_str(": ");
-                    v.write(out, depth + 1);
-                }
-                if !items.is_empty() {
-                    pad(out, depth);
-                }
-                out.push('}');
+        let Some(first) = top.due.take() else {
+            return Ok(());
+        };
+        top.items = true;
+        if top.kind == Kind::Array {
+            top.kind = if number { Kind::Inline } else { Kind::Block };
+        }
+        match (top.kind, first) {
+            (Kind::Inline, true) => Ok(()),
+            (Kind::Inline, false) => w.write_all(b", "),
+            (_, true) => self.indent(w),
+            (_, false) => {
+                w.write_all(b",")?;
+                self.indent(w)
             }
         }
     }
-}
 
-fn write_string(out: &mut String, s: &str) {
-    out.push('"');
-    for c in s.chars() {
-        match c {
-            '"' => out.push_str("\\\""),
-            '\\' => out.push_str("\\\\"),
-            '\n' => out.push_str("\\n"),
-            '\r' => out.push_str("\\r"),
-            '\t' => out.push_str("\\t"),
-            c if (c as u32) < 0x20 => {
-                let _ = write!(out, "\\u{:04x}", c as u32);
-            }
-            c => out.push(c),
+    fn begin<W: ?Sized + Write>(&mut self, w: &mut W, kind: Kind, bracket: &[u8]) -> Io {
+        self.value(w, false)?;
+        self.open.push(Open {
+            kind,
+            due: None,
+            items: false,
+        });
+        w.write_all(bracket)
+    }
+
+    fn end<W: ?Sized + Write>(&mut self, w: &mut W, bracket: &[u8]) -> Io {
+        let top = self.open.pop();
+        if top.is_some_and(|o| o.items && o.kind != Kind::Inline) {
+            self.indent(w)?;
         }
-    }
-    out.push('"');
-}
-
-impl From<f64> for Json {
-    fn from(x: f64) -> Self {
-        Json::Num(x)
-    }
-}
-impl From<usize> for Json {
-    fn from(x: usize) -> Self {
-        Json::Num(x as f64)
-    }
-}
-impl From<bool> for Json {
-    fn from(x: bool) -> Self {
-        Json::Bool(x)
-    }
-}
-impl From<&str> for Json {
-    fn from(x: &str) -> Self {
-        Json::Str(x.to_string())
-    }
-}
-impl From<String> for Json {
-    fn from(x: String) -> Self {
-        Json::Str(x)
-    }
-}
-impl<T: Into<Json>> From<Vec<T>> for Json {
-    fn from(x: Vec<T>) -> Self {
-        Json::Arr(x.into_iter().map(Into::into).collect())
-    }
-}
-impl<T: Into<Json>> From<Option<T>> for Json {
-    fn from(x: Option<T>) -> Self {
-        x.map_or(Json::Null, Into::into)
+        w.write_all(bracket)
     }
 }
 
-fn xy(p: &nalgebra::Point2<f64>) -> Json {
-    Json::from(vec![p.x, p.y])
+macro_rules! numbers {
+    ($($name:ident: $t:ty),*) => {$(
+        fn $name<W: ?Sized + Write>(&mut self, w: &mut W, x: $t) -> Io {
+            self.value(w, true)?;
+            write!(w, "{x}")
+        }
+    )*};
+}
+
+impl Formatter for Layout {
+    numbers!(write_i8: i8, write_i16: i16, write_i32: i32, write_i64: i64, write_i128: i128);
+    numbers!(write_u8: u8, write_u16: u16, write_u32: u32, write_u64: u64, write_u128: u128);
+    numbers!(write_f32: f32, write_f64: f64, write_number_str: &str);
+
+    fn write_null<W: ?Sized + Write>(&mut self, w: &mut W) -> Io {
+        self.value(w, true)?;
+        w.write_all(b"null")
+    }
+
+    fn write_bool<W: ?Sized + Write>(&mut self, w: &mut W, b: bool) -> Io {
+        self.value(w, false)?;
+        w.write_all(if b { b"true" } else { b"false" })
+    }
+
+    fn begin_string<W: ?Sized + Write>(&mut self, w: &mut W) -> Io {
+        self.value(w, false)?;
+        w.write_all(b"\"")
+    }
+
+    /// As serde_json's, except backspace and form feed, which trajred spells `\u0008`
+    /// and `\u000c` as it does every other control character but `\n`, `\r` and `\t`.
+    fn write_char_escape<W: ?Sized + Write>(&mut self, w: &mut W, e: CharEscape) -> Io {
+        let text = match e {
+            CharEscape::Quote => "\\\"".to_string(),
+            CharEscape::ReverseSolidus => "\\\\".to_string(),
+            CharEscape::Solidus => "\\/".to_string(),
+            CharEscape::LineFeed => "\\n".to_string(),
+            CharEscape::CarriageReturn => "\\r".to_string(),
+            CharEscape::Tab => "\\t".to_string(),
+            CharEscape::Backspace => "\\u0008".to_string(),
+            CharEscape::FormFeed => "\\u000c".to_string(),
+            CharEscape::AsciiControl(b) => format!("\\u{b:04x}"),
+        };
+        w.write_all(text.as_bytes())
+    }
+
+    fn write_raw_fragment<W: ?Sized + Write>(&mut self, w: &mut W, fragment: &str) -> Io {
+        self.value(w, false)?;
+        w.write_all(fragment.as_bytes())
+    }
+
+    fn begin_array<W: ?Sized + Write>(&mut self, w: &mut W) -> Io {
+        self.begin(w, Kind::Array, b"[")
+    }
+
+    fn end_array<W: ?Sized + Write>(&mut self, w: &mut W) -> Io {
+        self.end(w, b"]")
+    }
+
+    fn begin_array_value<W: ?Sized + Write>(&mut self, _: &mut W, first: bool) -> Io {
+        if let Some(top) = self.open.last_mut() {
+            top.due = Some(first);
+        }
+        Ok(())
+    }
+
+    fn end_array_value<W: ?Sized + Write>(&mut self, _: &mut W) -> Io {
+        Ok(())
+    }
+
+    fn begin_object<W: ?Sized + Write>(&mut self, w: &mut W) -> Io {
+        self.begin(w, Kind::Object, b"{")
+    }
+
+    fn end_object<W: ?Sized + Write>(&mut self, w: &mut W) -> Io {
+        self.end(w, b"}")
+    }
+
+    fn begin_object_key<W: ?Sized + Write>(&mut self, w: &mut W, first: bool) -> Io {
+        if let Some(top) = self.open.last_mut() {
+            top.items = true;
+        }
+        if !first {
+            w.write_all(b",")?;
+        }
+        self.indent(w)
+    }
+
+    fn begin_object_value<W: ?Sized + Write>(&mut self, w: &mut W) -> Io {
+        w.write_all(b": ")
+    }
+
+    fn end_object_value<W: ?Sized + Write>(&mut self, _: &mut W) -> Io {
+        Ok(())
+    }
+}
+
+/// `value` as JSON text in trajred's [`Layout`], ending with a newline.
+pub fn to_text(value: &Value) -> String {
+    let mut bytes = Vec::new();
+    let mut ser = serde_json::Serializer::with_formatter(&mut bytes, Layout::default());
+    // Serialising a `Value` into memory cannot fail: its keys are strings.
+    if serde::Serialize::serialize(value, &mut ser).is_err() {
+        bytes.clear();
+    }
+    bytes.push(b'\n');
+    String::from_utf8(bytes).unwrap_or_default()
+}
+
+fn xy(p: &nalgebra::Point2<f64>) -> Value {
+    json!([p.x, p.y])
 }
 
 /// The JSON description of an obstacle, in world coordinates.
-pub fn obstacle(o: &Obstacle) -> Json {
-    let j = Json::obj()
-        .with("shape", o.kind())
-        .with("center_m", xy(&o.center()));
-    match o {
-        Obstacle::Ball { radius, .. } => j.with("radius_m", *radius),
+pub fn obstacle(o: &Obstacle) -> Value {
+    let mut j = json!({
+        "shape": o.kind(),
+        "center_m": xy(&o.center()),
+    });
+    let more = match o {
+        Obstacle::Ball { radius, .. } => json!({ "radius_m": radius }),
         Obstacle::Cuboid {
             half_extents,
             angle,
             ..
-        } => j
-            .with("half_extents_m", vec![half_extents.x, half_extents.y])
-            .with("angle_rad", *angle),
-        Obstacle::Capsule { a, b, radius } => j
-            .with("segment_m", Json::Arr(vec![xy(a), xy(b)]))
-            .with("radius_m", *radius),
+        } => json!({
+            "half_extents_m": [half_extents.x, half_extents.y],
+            "angle_rad": angle,
+        }),
+        Obstacle::Capsule { a, b, radius } => json!({
+            "segment_m": [xy(a), xy(b)],
+            "radius_m": radius,
+        }),
         Obstacle::Polygon { vertices } => {
-            j.with("vertices_m", Json::Arr(vertices.iter().map(xy).collect()))
+            json!({ "vertices_m": vertices.iter().map(xy).collect::<Vec<_>>() })
         }
+    };
+    extend(&mut j, more);
+    j
+}
+
+/// Appends the keys of the object `more` to the object `j`, in order.
+pub(crate) fn extend(j: &mut Value, more: Value) {
+    if let (Value::Object(j), Value::Object(more)) = (j, more) {
+        j.extend(more);
     }
 }
 
 /// The JSON description of an arm: `base_m` and, per link, `length_m`, `com_m`,
 /// `mass_kg`, `inertia_kgm2`, `radius_m`.
-pub fn robot(r: &crate::model::arm::Robot) -> Json {
-    let links: Vec<Json> = r
+pub fn robot(r: &crate::model::arm::Robot) -> Value {
+    let links: Vec<Value> = r
         .links
         .iter()
         .map(|l| {
-            Json::obj()
-                .with("length_m", l.length)
-                .with("com_m", l.com)
-                .with("mass_kg", l.mass)
-                .with("inertia_kgm2", l.inertia)
-                .with("radius_m", l.radius)
+            json!({
+                "length_m": l.length,
+                "com_m": l.com,
+                "mass_kg": l.mass,
+                "inertia_kgm2": l.inertia,
+                "radius_m": l.radius,
+            })
         })
         .collect();
-    Json::obj().with("base_m", xy(&r.base)).with("links", links)
+    json!({ "base_m": xy(&r.base), "links": links })
+}
+
+/// The results of one run: outcome, errors, clearances, filter and planner counts.
+fn results(e: &Episode) -> Value {
+    json!({
+        "outcome": e.outcome.name(),
+        "final_error_m": e.final_error,
+        "goal_error_m": e.goal_error,
+        "final_speed_mps": e.final_speed,
+        "min_clearance_m": e.min_clearance,
+        "contact_steps": e.contact_steps,
+        "filter_interventions": e.filter_interventions,
+        "filter_peak_dnu_mps2": e.filter_peak_dnu,
+        "filter_infeasible_steps": e.filter_infeasible,
+        "peak_torque_nm": e.peak_torque,
+        "peak_tracking_error_m": e.peak_tracking_error,
+        "plan_min_clearance_m": e.plan_min_clearance,
+        "pre_iterations": e.pre_iterations,
+        "iterations": e.iterations,
+        "step_size": e.step_size,
+    })
+}
+
+/// The run's set-up: times, samples, gravity, start, target and goal.
+fn set_up(e: &Episode, csv: &str) -> Value {
+    let s = &e.scenario;
+    json!({
+        "csv": csv,
+        "dt_s": s.dt,
+        "duration_s": s.duration,
+        "hold_s": s.hold,
+        "replans": e.replans,
+        "samples": s.samples,
+        "gravity_mps2": s.gravity,
+        "start_q_rad": [s.start_q[0], s.start_q[1]],
+        "start_m": xy(&s.start_position()),
+        "target_m": xy(&s.target),
+        "goal_m": xy(&e.goal),
+    })
+}
+
+/// Why a run stopped short, if it did: `blocked` and `stopped`.
+fn short(e: &Episode) -> Value {
+    json!({
+        "blocked": e.blocked.as_ref().map(|b| json!({
+            "obstacle": b.obstacle,
+            "clearance_at_target_m": b.clearance_at_target,
+            "stop_m": xy(&b.stop),
+        })),
+        "stopped": e.stopped.as_ref().map(|st| json!({
+            "obstacle": st.obstacle,
+            "link": st.link,
+            "final_clearance_m": st.final_clearance,
+            "goal_error_m": st.goal_error,
+        })),
+    })
+}
+
+/// The controller's estimate, gains and filter, the stress and the obstacles.
+fn settings(e: &Episode) -> Value {
+    let s = &e.scenario;
+    let c = &s.controller;
+    json!({
+        "robot": robot(&s.robot),
+        "estimate": {
+            "mass_scale": s.mass_scale,
+            "inertia_scale": s.inertia_scale,
+        },
+        "controller": {
+            "kp_per_s2": c.kp,
+            "kd_per_s": c.kd,
+            "iterations_per_sample": c.iterations_per_sample,
+            "pre_iterations_max": c.pre_iterations_max,
+            "convergence_m": c.convergence,
+            "step_scale": s.step_scale,
+            "cost": s.cost.name(),
+            "margin_m": s.margin,
+            "safety_filter": c.safety.enabled,
+            "safety_distance_m": c.safety.distance,
+            "safety_activation_m": c.safety.activation,
+            "safety_k1_per_s": c.safety.k1,
+            "safety_k0_per_s2": c.safety.k0,
+        },
+        "stress": {
+            "q_noise_rad": s.stress.q_noise,
+            "qd_noise_rad_per_s": s.stress.qd_noise,
+            "torque_noise_nm": s.stress.torque_noise,
+            "seed": s.stress.seed,
+        },
+        "obstacles": s.obstacles.iter().map(obstacle).collect::<Vec<_>>(),
+    })
 }
 
 /// The summary object of one run; `csv` is the name of its CSV file.
-pub fn episode(e: &Episode, csv: &str) -> Json {
-    let s = &e.scenario;
-    let c = &s.controller;
-    Json::obj()
-        .with("name", s.name.as_str())
-        .with("description", s.description.as_str())
-        .with("outcome", e.outcome.name())
-        .with("final_error_m", e.final_error)
-        .with("goal_error_m", e.goal_error)
-        .with("final_speed_mps", e.final_speed)
-        .with("min_clearance_m", e.min_clearance)
-        .with("contact_steps", e.contact_steps)
-        .with("filter_interventions", e.filter_interventions)
-        .with("filter_peak_dnu_mps2", e.filter_peak_dnu)
-        .with("filter_infeasible_steps", e.filter_infeasible)
-        .with("peak_torque_nm", e.peak_torque)
-        .with("peak_tracking_error_m", e.peak_tracking_error)
-        .with("plan_min_clearance_m", e.plan_min_clearance)
-        .with("pre_iterations", e.pre_iterations)
-        .with("iterations", e.iterations)
-        .with("step_size", e.step_size)
-        .with("csv", csv)
-        .with("dt_s", s.dt)
-        .with("duration_s", s.duration)
-        .with("hold_s", s.hold)
-        .with("replans", e.replans)
-        .with("samples", s.samples)
-        .with("gravity_mps2", s.gravity)
-        .with("start_q_rad", vec![s.start_q[0], s.start_q[1]])
-        .with("start_m", xy(&s.start_position()))
-        .with("target_m", xy(&s.target))
-        .with("goal_m", xy(&e.goal))
-        .with(
-            "blocked",
-            e.blocked.as_ref().map(|b| {
-                Json::obj()
-                    .with("obstacle", b.obstacle)
-                    .with("clearance_at_target_m", b.clearance_at_target)
-                    .with("stop_m", xy(&b.stop))
-            }),
-        )
-        .with(
-            "stopped",
-            e.stopped.as_ref().map(|st| {
-                Json::obj()
-                    .with("obstacle", st.obstacle)
-                    .with("link", st.link)
-                    .with("final_clearance_m", st.final_clearance)
-                    .with("goal_error_m", st.goal_error)
-            }),
-        )
-        .with("robot", robot(&s.robot))
-        .with(
-            "estimate",
-            Json::obj()
-                .with("mass_scale", s.mass_scale)
-                .with("inertia_scale", s.inertia_scale),
-        )
-        .with(
-            "controller",
-            Json::obj()
-                .with("kp_per_s2", c.kp)
-                .with("kd_per_s", c.kd)
-                .with("iterations_per_sample", c.iterations_per_sample)
-                .with("pre_iterations_max", c.pre_iterations_max)
-                .with("convergence_m", c.convergence)
-                .with("step_scale", s.step_scale)
-                .with("cost", s.cost.name())
-                .with("margin_m", s.margin)
-                .with("safety_filter", c.safety.enabled)
-                .with("safety_distance_m", c.safety.distance)
-                .with("safety_activation_m", c.safety.activation)
-                .with("safety_k1_per_s", c.safety.k1)
-                .with("safety_k0_per_s2", c.safety.k0),
-        )
-        .with(
-            "stress",
-            Json::obj()
-                .with("q_noise_rad", s.stress.q_noise)
-                .with("qd_noise_rad_per_s", s.stress.qd_noise)
-                .with("torque_noise_nm", s.stress.torque_noise)
-                .with("seed", s.stress.seed as f64),
-        )
-        .with(
-            "obstacles",
-            Json::Arr(s.obstacles.iter().map(obstacle).collect()),
-        )
+pub fn episode(e: &Episode, csv: &str) -> Value {
+    let mut j = json!({
+        "name": e.scenario.name,
+        "description": e.scenario.description,
+    });
+    extend(&mut j, results(e));
+    extend(&mut j, set_up(e, csv));
+    extend(&mut j, short(e));
+    extend(&mut j, settings(e));
+    j
 }
 
 /// The whole `summary.json` text for runs and their CSV file names.
 pub fn summary(runs: &[(&Episode, String)]) -> String {
-    let list = runs.iter().map(|(e, csv)| episode(e, csv)).collect();
-    let mut text = Json::obj().with("scenarios", Json::Arr(list)).render();
-    text.push('\n');
-    text
+    let list: Vec<Value> = runs.iter().map(|(e, csv)| episode(e, csv)).collect();
+    to_text(&json!({ "scenarios": list }))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The expected text is the layout of the hand-written writer that `Layout`
+    /// replaced (commit cc2b95b), which every JSON file of trajred had.
+    #[test]
+    fn layout_matches_trajreds_json() {
+        let v = json!({
+            "numbers": [1.5, f64::NAN, 1e-12, -0.0, 3],
+            "empty": [],
+            "none": {},
+            "nested": [[1.0, 2.0], []],
+            "objects": [{ "a": true, "b": null }],
+            "text": "tab\tquote\"\u{8}\u{c}\u{1f}",
+        });
+        let want = "{\n  \"numbers\": [1.5, null, 0.000000000001, -0, 3],\n  \"empty\": [],\n  \"none\": {},\n  \"nested\": [\n    [1, 2],\n    []\n  ],\n  \"objects\": [\n    {\n      \"a\": true,\n      \"b\": null\n    }\n  ],\n  \"text\": \"tab\\tquote\\\"\\u0008\\u000c\\u001f\"\n}\n";
+        assert_eq!(to_text(&v), want);
+    }
 }
