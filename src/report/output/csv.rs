@@ -10,50 +10,45 @@
 //! `‖ν − ν_cmd‖` (m/s², 0 when inactive; `ax_cmd,ay_cmd` are the command after it).
 //! Rows after `T` (the scenario's `hold_s`) hold the final planned state.
 
-use super::num;
+use super::{csv_text, num};
 use crate::sim::episode::Episode;
-use std::fmt::Write;
 
 /// The header line.
 pub const HEADER: &str = "t,q1,q2,dq1,dq2,tau1,tau2,x,y,vx,vy,x_plan,y_plan,vx_plan,vy_plan,ax_cmd,ay_cmd,clearance,contact,filter_active,filter_dnu";
 
 /// The CSV text of one run.
 pub fn render(episode: &Episode) -> String {
-    let mut out = String::with_capacity(256 * episode.rows.len());
-    out.push_str(HEADER);
-    out.push('\n');
-    for r in &episode.rows {
-        let fields = [
-            r.t,
-            r.q[0],
-            r.q[1],
-            r.qd[0],
-            r.qd[1],
-            r.tau[0],
-            r.tau[1],
-            r.x.x,
-            r.x.y,
-            r.v.x,
-            r.v.y,
-            r.x_plan.x,
-            r.x_plan.y,
-            r.v_plan.x,
-            r.v_plan.y,
-            r.a_cmd.x,
-            r.a_cmd.y,
-            r.clearance,
-        ];
-        for f in fields {
-            out.push_str(&num(f));
-            out.push(',');
+    csv_text(&mut ::csv::WriterBuilder::new(), |w| {
+        w.write_record(HEADER.split(','))?;
+        for r in &episode.rows {
+            let numbers = [
+                r.t,
+                r.q[0],
+                r.q[1],
+                r.qd[0],
+                r.qd[1],
+                r.tau[0],
+                r.tau[1],
+                r.x.x,
+                r.x.y,
+                r.v.x,
+                r.v.y,
+                r.x_plan.x,
+                r.x_plan.y,
+                r.v_plan.x,
+                r.v_plan.y,
+                r.a_cmd.x,
+                r.a_cmd.y,
+                r.clearance,
+            ];
+            for x in numbers {
+                w.write_field(num(x))?;
+            }
+            w.write_field(u8::from(r.contact).to_string())?;
+            w.write_field(u8::from(r.filter_active).to_string())?;
+            w.write_field(num(r.filter_dnu))?;
+            w.write_record(None::<&[u8]>)?;
         }
-        let _ = writeln!(
-            out,
-            "{},{},{}",
-            u8::from(r.contact),
-            u8::from(r.filter_active),
-            num(r.filter_dnu)
-        );
-    }
-    out
+        Ok(())
+    })
 }

@@ -35,6 +35,26 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
     result
 }
 
+/// The text of a CSV file written by `rows` into a [`::csv::Writer`] made by `builder`
+/// (records end with `\n`).
+///
+/// # Panics
+/// If a row has a field count other than the header's: a bug of the writer, caught by
+/// the tests, never by input.
+pub(crate) fn csv_text(
+    builder: &mut ::csv::WriterBuilder,
+    rows: impl FnOnce(&mut ::csv::Writer<Vec<u8>>) -> ::csv::Result<()>,
+) -> String {
+    let mut w = builder
+        .terminator(::csv::Terminator::Any(b'\n'))
+        .from_writer(Vec::new());
+    let bytes = rows(&mut w)
+        .map_err(|e| e.to_string())
+        .and_then(|()| w.into_inner().map_err(|e| e.to_string()))
+        .expect("every CSV row has the header's fields, and memory takes every write");
+    String::from_utf8(bytes).expect("CSV fields are UTF-8 strings")
+}
+
 /// Formats a float for CSV and JSON: shortest round-trip decimal; non-finite as `null`
 /// in JSON (see [`json`]) and as `inf`/`nan` spelled out in CSV.
 pub(crate) fn num(x: f64) -> String {

@@ -14,17 +14,23 @@
 //!
 //! `sweep_timing.csv` columns: `index`, `wall_s` (the run's wall time, s).
 
-use super::num;
+use super::{csv_text, num};
 use crate::report::sweep::{PathFrame, SweepOutcome, SweepRun, SweepSettings};
 use crate::sim::episode::Outcome;
+use ::csv::{QuoteStyle, WriterBuilder};
 use nalgebra::Point2;
 use std::fmt::Write;
 
 /// The header line of `sweep.csv`.
 pub const HEADER: &str = "index,radius_m,column,row,along_m,across_m,x_m,y_m,outcome,final_error_m,final_speed_mps,min_clearance_m,contact_steps,filter_interventions,filter_peak_dnu_mps2,replans,reason";
 
+/// `s` as a CSV field in quotes, `"` doubled: the `reason` column is always quoted.
 fn quoted(s: &str) -> String {
-    format!("\"{}\"", s.replace('"', "\"\""))
+    let mut line = csv_text(WriterBuilder::new().quote_style(QuoteStyle::Always), |w| {
+        w.write_record([s])
+    });
+    line.pop(); // the record's `\n`
+    line
 }
 
 fn opt(x: f64) -> String {
@@ -35,51 +41,57 @@ fn opt(x: f64) -> String {
     }
 }
 
-/// The text of `sweep.csv`.
+/// The fields of one row of `sweep.csv`.
+fn row(r: &SweepRun) -> [String; 17] {
+    let p = &r.placement;
+    let ran = !matches!(r.outcome, SweepOutcome::Rejected | SweepOutcome::Failed);
+    let count = |n: usize| if ran { n.to_string() } else { String::new() };
+    [
+        p.index.to_string(),
+        num(p.radius),
+        p.column.to_string(),
+        p.row.to_string(),
+        num(p.along),
+        num(p.across),
+        num(p.center.x),
+        num(p.center.y),
+        r.outcome.name().to_string(),
+        opt(r.final_error),
+        opt(r.final_speed),
+        opt(r.min_clearance),
+        count(r.contact_steps),
+        count(r.filter_interventions),
+        if ran {
+            num(r.filter_peak_dnu)
+        } else {
+            String::new()
+        },
+        count(r.replans),
+        quoted(&r.reason),
+    ]
+}
+
+/// The text of `sweep.csv`. Only `reason` can need quotes, and it has them already,
+/// so the writer adds none.
 pub fn csv(runs: &[SweepRun]) -> String {
-    let mut out = String::with_capacity(160 * (runs.len() + 1));
-    out.push_str(HEADER);
-    out.push('\n');
-    for r in runs {
-        let p = &r.placement;
-        let ran = !matches!(r.outcome, SweepOutcome::Rejected | SweepOutcome::Failed);
-        let count = |n: usize| if ran { n.to_string() } else { String::new() };
-        let _ = writeln!(
-            out,
-            "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}",
-            p.index,
-            num(p.radius),
-            p.column,
-            p.row,
-            num(p.along),
-            num(p.across),
-            num(p.center.x),
-            num(p.center.y),
-            r.outcome.name(),
-            opt(r.final_error),
-            opt(r.final_speed),
-            opt(r.min_clearance),
-            count(r.contact_steps),
-            count(r.filter_interventions),
-            if ran {
-                num(r.filter_peak_dnu)
-            } else {
-                String::new()
-            },
-            count(r.replans),
-            quoted(&r.reason)
-        );
-    }
-    out
+    csv_text(WriterBuilder::new().quote_style(QuoteStyle::Never), |w| {
+        w.write_record(HEADER.split(','))?;
+        for r in runs {
+            w.write_record(row(r))?;
+        }
+        Ok(())
+    })
 }
 
 /// The text of `sweep_timing.csv`.
 pub fn timing(runs: &[SweepRun]) -> String {
-    let mut out = String::from("index,wall_s\n");
-    for r in runs {
-        let _ = writeln!(out, "{},{}", r.placement.index, num(r.wall));
-    }
-    out
+    csv_text(&mut WriterBuilder::new(), |w| {
+        w.write_record(["index", "wall_s"])?;
+        for r in runs {
+            w.write_record([r.placement.index.to_string(), num(r.wall)])?;
+        }
+        Ok(())
+    })
 }
 
 fn f2(x: f64) -> String {
