@@ -225,7 +225,7 @@ fn run_built_in(args: &[String]) -> Result<(), Failure> {
         .collect::<Result<Vec<_>, _>>()
         .map_err(|e| Failure(e.to_string(), 1))?;
     for s in &mut scenarios {
-        overrides.apply(s).map_err(usage)?;
+        overrides.apply(s).map_err(|e| usage(e.to_string()))?;
     }
     run_and_write(&scenarios, &out, true)
 }
@@ -549,7 +549,7 @@ fn sweep(args: &[String]) -> Result<(), Failure> {
     } else {
         settings.hold
     });
-    settings.check().map_err(usage)?;
+    settings.check().map_err(|e| usage(e.to_string()))?;
     let scenario = match &file {
         Some(f) => {
             let text = read_scenario(f)?;
@@ -559,7 +559,8 @@ fn sweep(args: &[String]) -> Result<(), Failure> {
             .ok_or_else(|| Failure("the built-in scenario `free` is missing".into(), 1))?
             .map_err(|e| Failure(e.to_string(), 1))?,
     };
-    let base = sweeping::base(&scenario, &settings, &overrides).map_err(usage)?;
+    let base =
+        sweeping::base(&scenario, &settings, &overrides).map_err(|e| usage(e.to_string()))?;
 
     let total = settings.len();
     let bar = indicatif::ProgressBar::new(total as u64);

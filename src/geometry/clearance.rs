@@ -203,23 +203,12 @@ pub struct PairClearance {
 }
 
 /// Why the arm–obstacle geometry cannot be built.
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+#[error("obstacle {obstacle} is not a strictly convex, counter-clockwise polygon")]
 pub struct GeometryError {
     /// Index of the offending obstacle.
     pub obstacle: usize,
 }
-
-impl std::fmt::Display for GeometryError {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        write!(
-            f,
-            "obstacle {} is not a strictly convex, counter-clockwise polygon",
-            self.obstacle
-        )
-    }
-}
-
-impl std::error::Error for GeometryError {}
 
 /// An obstacle's parry shape as its concrete type, so that the exact query is the
 /// specialised parry function the generic dispatcher would pick, called directly.

@@ -11,8 +11,6 @@
 //! `w_{l+1} − w_l ≥ 2`, since each target sets a position and a velocity and one input
 //! sample can set only one of them. [`Task::new`] rejects tasks that break it.
 
-use std::fmt;
-
 /// One target of the task: the full state `z(w) = [x; ẋ]` wanted at sample `w`.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Target {
@@ -25,12 +23,14 @@ pub struct Target {
 }
 
 /// Why a task has no trajectory redundancy or is malformed.
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
 #[non_exhaustive]
 pub enum TaskError {
     /// The task has no target.
+    #[error("the task has no target")]
     NoTargets,
     /// A target's sample index lies outside `1..=N`.
+    #[error("target {index} is at sample {sample}, outside 1..={samples} of the horizon")]
     SampleOutOfRange {
         /// Position of the target in the list (0-based).
         index: usize,
@@ -41,6 +41,13 @@ pub enum TaskError {
     },
     /// Two targets are too close (or out of order) for both position and velocity to be
     /// set: `w_{l+1} − w_l ≥ 2` and `w_1 ≥ 2` are needed.
+    #[error(
+        "target {index} at sample {sample} is {} sample(s) after {} at sample \
+         {previous_sample}; trajectory redundancy needs at least 2 samples between \
+         targets to set both position and velocity",
+        sample.saturating_sub(*previous_sample),
+        before(*index, *previous_sample)
+    )]
     TooClose {
         /// Position of the later target in the list (0-based).
         index: usize,
@@ -50,6 +57,7 @@ pub enum TaskError {
         sample: usize,
     },
     /// A target's position or velocity has the wrong number of axes.
+    #[error("target {index} must give {axes} position and {axes} velocity values")]
     WrongAxes {
         /// Position of the target in the list (0-based).
         index: usize,
@@ -57,52 +65,21 @@ pub enum TaskError {
         axes: usize,
     },
     /// A target value is NaN or infinite.
+    #[error("target {index} has a value that is NaN or infinite")]
     NotFinite {
         /// Position of the target in the list (0-based).
         index: usize,
     },
 }
 
-impl fmt::Display for TaskError {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        match self {
-            TaskError::NoTargets => write!(f, "the task has no target"),
-            TaskError::SampleOutOfRange {
-                index,
-                sample,
-                samples,
-            } => write!(
-                f,
-                "target {index} is at sample {sample}, outside 1..={samples} of the horizon"
-            ),
-            TaskError::TooClose {
-                index,
-                previous_sample,
-                sample,
-            } => write!(
-                f,
-                "target {index} at sample {sample} is {} sample(s) after {} at sample \
-                 {previous_sample}; trajectory redundancy needs at least 2 samples between \
-                 targets to set both position and velocity",
-                sample.saturating_sub(*previous_sample),
-                if *previous_sample == 0 && *index == 0 {
-                    "the start".to_string()
-                } else {
-                    format!("target {}", index - 1)
-                }
-            ),
-            TaskError::WrongAxes { index, axes } => write!(
-                f,
-                "target {index} must give {axes} position and {axes} velocity values"
-            ),
-            TaskError::NotFinite { index } => {
-                write!(f, "target {index} has a value that is NaN or infinite")
-            }
-        }
+/// What comes before target `index` at `previous_sample`: the start or the target before.
+fn before(index: usize, previous_sample: usize) -> String {
+    if previous_sample == 0 && index == 0 {
+        "the start".to_string()
+    } else {
+        format!("target {}", index.saturating_sub(1))
     }
 }
-
-impl std::error::Error for TaskError {}
 
 /// A validated point-to-point task with trajectory redundancy.
 #[derive(Clone, Debug, PartialEq)]

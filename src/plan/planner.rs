@@ -40,25 +40,16 @@ const POWER_ITERATIONS: usize = 200;
 const POWER_TOLERANCE: f64 = 1e-12;
 
 /// Why a planner cannot be built.
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
 #[non_exhaustive]
 pub enum PlanError {
     /// The task and the lifted model disagree on the horizon or the axes.
+    #[error("the task does not fit the lifted model")]
     Mismatch,
     /// The Gram matrix `ΦG(ΦG)ᵀ` is not positive definite.
+    #[error("the task's Gram matrix is singular")]
     Singular,
 }
-
-impl std::fmt::Display for PlanError {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        match self {
-            PlanError::Mismatch => write!(f, "the task does not fit the lifted model"),
-            PlanError::Singular => write!(f, "the task's Gram matrix is singular"),
-        }
-    }
-}
-
-impl std::error::Error for PlanError {}
 
 /// The planner's state: the current null-space input, the plan it gives, and the
 /// working memory of one iteration.

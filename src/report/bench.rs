@@ -45,7 +45,7 @@ use crate::scenario::{Scenario, BUILT_IN};
 use crate::sim::episode::{self, EpisodeError};
 use nalgebra::{DMatrix, DVector};
 use serde_json::{json, Value};
-use std::fmt::{self, Write};
+use std::fmt::Write;
 use std::time::Instant;
 
 /// A plan has stalled when no planned position moves by more than this in one
@@ -93,30 +93,15 @@ impl Default for BenchSettings {
 }
 
 /// Why the benchmark cannot run.
-#[derive(Debug)]
+#[derive(Debug, thiserror::Error)]
 #[non_exhaustive]
 pub enum BenchError {
     /// A setting is out of range: which one and what is allowed.
+    #[error("{0}")]
     Setting(String),
     /// A scenario could not be set up.
-    Episode(EpisodeError),
-}
-
-impl fmt::Display for BenchError {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        match self {
-            BenchError::Setting(s) => write!(f, "{s}"),
-            BenchError::Episode(e) => write!(f, "{e}"),
-        }
-    }
-}
-
-impl std::error::Error for BenchError {}
-
-impl From<EpisodeError> for BenchError {
-    fn from(e: EpisodeError) -> Self {
-        BenchError::Episode(e)
-    }
+    #[error("{0}")]
+    Episode(#[from] EpisodeError),
 }
 
 /// Obstacle counts at which one iteration is timed ([`fig1c_with_obstacles`]).

@@ -86,7 +86,6 @@ use crate::sim::episode::{self, EpisodeError, Outcome};
 use crate::sim::stress::SplitMix64;
 use nalgebra::{Matrix2, Vector2};
 use std::f64::consts::{FRAC_PI_2, FRAC_PI_4, PI, TAU};
-use std::fmt;
 
 /// Standard gravity used when the scenario has none (m/s²): a passive swing needs some.
 pub const STANDARD_GRAVITY: f64 = 9.81;
@@ -267,10 +266,11 @@ impl DynamicsSettings {
 }
 
 /// Why the dynamics report could not be made.
-#[derive(Debug)]
+#[derive(Debug, thiserror::Error)]
 #[non_exhaustive]
 pub enum DynamicsError {
     /// A setting (the named one) is out of range; the message says what is allowed.
+    #[error("{name}: {message}")]
     Setting {
         /// Name of the setting.
         name: &'static str,
@@ -278,8 +278,10 @@ pub enum DynamicsError {
         message: String,
     },
     /// The engine could not be built for the arm.
+    #[error("engine: {0}")]
     Engine(EngineError),
     /// A scenario of the mismatch study could not be run.
+    #[error("{scenario}: {error}")]
     Episode {
         /// The scenario's name.
         scenario: String,
@@ -287,18 +289,6 @@ pub enum DynamicsError {
         error: EpisodeError,
     },
 }
-
-impl fmt::Display for DynamicsError {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        match self {
-            DynamicsError::Setting { name, message } => write!(f, "{name}: {message}"),
-            DynamicsError::Engine(e) => write!(f, "engine: {e}"),
-            DynamicsError::Episode { scenario, error } => write!(f, "{scenario}: {error}"),
-        }
-    }
-}
-
-impl std::error::Error for DynamicsError {}
 
 impl From<EngineError> for DynamicsError {
     fn from(e: EngineError) -> Self {

@@ -93,38 +93,63 @@ impl Default for SweepSettings {
     }
 }
 
+/// A sweep setting or stress mode out of range: the `trajred` flag that sets it, and
+/// what is allowed.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+#[error("{flag}: {message}")]
+pub struct FlagError {
+    /// The flag, e.g. `--grid`.
+    pub flag: &'static str,
+    /// The value given and what is allowed.
+    pub message: String,
+}
+
+/// A [`FlagError`] for `flag`.
+fn flag_error<T>(flag: &'static str, message: String) -> Result<T, FlagError> {
+    Err(FlagError { flag, message })
+}
+
 impl SweepSettings {
     /// Checks the settings; the error names the setting (as a `trajred sweep` flag)
     /// and what is allowed.
-    pub fn check(&self) -> Result<(), String> {
+    pub fn check(&self) -> Result<(), FlagError> {
         let points = self.columns.saturating_mul(self.rows);
         if self.columns == 0 || self.rows == 0 || points > 1_000_000 {
-            return Err(format!(
-                "--grid: {}x{} must be at least 1x1 and at most 1000000 points",
-                self.columns, self.rows
-            ));
+            return flag_error(
+                "--grid",
+                format!(
+                    "{}x{} must be at least 1x1 and at most 1000000 points",
+                    self.columns, self.rows
+                ),
+            );
         }
         let extent = |x: f64| x.is_finite() && x >= 0.0;
         if !(extent(self.along) && extent(self.across)) {
-            return Err(format!(
-                "--span: {} m x {} m must be two finite numbers ≥ 0",
-                self.along, self.across
-            ));
+            return flag_error(
+                "--span",
+                format!(
+                    "{} m x {} m must be two finite numbers ≥ 0",
+                    self.along, self.across
+                ),
+            );
         }
         if self.radii.is_empty() || self.radii.len() > 100 {
-            return Err("--radius: give from 1 to 100 radii".into());
+            return flag_error("--radius", "give from 1 to 100 radii".into());
         }
         if let Some(r) = self.radii.iter().find(|r| !(r.is_finite() && **r > 0.0)) {
-            return Err(format!("--radius: {r} must be a finite number of m > 0"));
+            return flag_error("--radius", format!("{r} must be a finite number of m > 0"));
         }
         if self.seed > MAX_SEED {
-            return Err(format!("--seed: {} must be at most {MAX_SEED}", self.seed));
+            return flag_error(
+                "--seed",
+                format!("{} must be at most {MAX_SEED}", self.seed),
+            );
         }
         if !(self.hold.is_finite() && self.hold >= 0.0) {
-            return Err(format!(
-                "--hold: {} s must be a finite number ≥ 0",
-                self.hold
-            ));
+            return flag_error(
+                "--hold",
+                format!("{} s must be a finite number ≥ 0", self.hold),
+            );
         }
         Ok(())
     }
@@ -202,16 +227,16 @@ impl Overrides {
 
     /// Applies the overrides to `scenario`. The error names the flag and what is
     /// allowed.
-    pub fn apply(&self, scenario: &mut Scenario) -> Result<(), String> {
-        let positive = |flag: &str, x: Option<f64>| match x {
+    pub fn apply(&self, scenario: &mut Scenario) -> Result<(), FlagError> {
+        let positive = |flag: &'static str, x: Option<f64>| match x {
             Some(v) if !(v.is_finite() && v > 0.0) => {
-                Err(format!("{flag}: {v} must be a finite number > 0"))
+                flag_error(flag, format!("{v} must be a finite number > 0"))
             }
             _ => Ok(x),
         };
-        let non_negative = |flag: &str, x: Option<f64>| match x {
+        let non_negative = |flag: &'static str, x: Option<f64>| match x {
             Some(v) if !(v.is_finite() && v >= 0.0) => {
-                Err(format!("{flag}: {v} must be a finite number ≥ 0"))
+                flag_error(flag, format!("{v} must be a finite number ≥ 0"))
             }
             _ => Ok(x),
         };
@@ -247,17 +272,20 @@ impl Overrides {
 }
 
 /// Sets the hold of `scenario` to `hold` s; the error names `--hold` and what is allowed.
-fn set_hold(s: &mut Scenario, hold: f64) -> Result<(), String> {
+fn set_hold(s: &mut Scenario, hold: f64) -> Result<(), FlagError> {
     let ratio = hold / s.dt;
     if !(hold.is_finite() && hold >= 0.0)
         || (ratio - ratio.round()).abs() > 1e-6 * ratio.max(1.0)
         || s.samples as f64 + ratio.round() > 1.0e6
     {
-        return Err(format!(
-            "--hold: {hold} s must be a finite number ≥ 0 and a whole multiple of the \
-             scenario's dt_s = {} s (at most 1000000 samples in all)",
-            s.dt
-        ));
+        return flag_error(
+            "--hold",
+            format!(
+                "{hold} s must be a finite number ≥ 0 and a whole multiple of the \
+                 scenario's dt_s = {} s (at most 1000000 samples in all)",
+                s.dt
+            ),
+        );
     }
     s.hold = hold;
     s.hold_samples = ratio.round() as usize;
@@ -270,7 +298,7 @@ pub fn base(
     scenario: &Scenario,
     settings: &SweepSettings,
     overrides: &Overrides,
-) -> Result<Scenario, String> {
+) -> Result<Scenario, FlagError> {
     settings.check()?;
     let mut s = scenario.clone();
     overrides.apply(&mut s)?;

@@ -13,7 +13,6 @@ use crate::model::task::{Target, Task};
 use crate::plan::cost::CostKind;
 use crate::sim::stress::StressSettings;
 use nalgebra::{Point2, Vector2};
-use std::fmt;
 use toml::{Table, Value};
 
 /// The built-in scenarios, compiled into the binary: `(name, TOML text)`.
@@ -36,7 +35,8 @@ pub const MAX_SEED: u64 = 1 << 53;
 pub const MAX_SAMPLES: usize = 100_000;
 
 /// A scenario file that cannot be used, with the file, key and what is allowed.
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+#[error("{file}: {}{message}", key_part(key))]
 pub struct ScenarioError {
     /// The file (or built-in scenario) name.
     pub file: String,
@@ -46,17 +46,14 @@ pub struct ScenarioError {
     pub message: String,
 }
 
-impl fmt::Display for ScenarioError {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        if self.key.is_empty() {
-            write!(f, "{}: {}", self.file, self.message)
-        } else {
-            write!(f, "{}: {}: {}", self.file, self.key, self.message)
-        }
+/// `key: `, or nothing for the whole file.
+fn key_part(key: &str) -> String {
+    if key.is_empty() {
+        String::new()
+    } else {
+        format!("{key}: ")
     }
 }
-
-impl std::error::Error for ScenarioError {}
 
 /// A via point of the task: the state wanted at a time before the end.
 #[derive(Clone, Debug, PartialEq)]

@@ -65,14 +65,17 @@ use crate::geometry::obstacle::Obstacle;
 use crate::model::arm::Robot;
 
 /// Why an [`Engine`] could not be built.
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
 pub enum EngineError {
     /// The control sample `dt` is not a finite positive number (s).
+    #[error("time step must be finite and positive, got {0} s")]
     InvalidTimeStep(f64),
     /// A scalar input (the named one) is not finite.
+    #[error("{0} must be finite")]
     NonFinite(&'static str),
     /// Link `index` has a non-finite or non-physical parameter (the named one): length,
     /// mass and inertia must be positive, the radius non-negative.
+    #[error("link {index} has an invalid {parameter}")]
     InvalidLink {
         /// Index of the link (0 or 1).
         index: usize,
@@ -81,33 +84,15 @@ pub enum EngineError {
     },
     /// Obstacle `index` has no parry shape (e.g. a polygon that is not strictly convex
     /// and counter-clockwise, which parry cannot build).
+    #[error("obstacle {index} cannot be turned into a parry shape")]
     InvalidObstacle {
         /// Index of the obstacle in the slice given to [`Engine::new`].
         index: usize,
     },
     /// Rapier refused to build the arm (the named step failed).
+    #[error("Rapier could not build the arm: {0}")]
     Build(&'static str),
 }
-
-impl std::fmt::Display for EngineError {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        match self {
-            EngineError::InvalidTimeStep(dt) => {
-                write!(f, "time step must be finite and positive, got {dt} s")
-            }
-            EngineError::NonFinite(what) => write!(f, "{what} must be finite"),
-            EngineError::InvalidLink { index, parameter } => {
-                write!(f, "link {index} has an invalid {parameter}")
-            }
-            EngineError::InvalidObstacle { index } => {
-                write!(f, "obstacle {index} cannot be turned into a parry shape")
-            }
-            EngineError::Build(step) => write!(f, "Rapier could not build the arm: {step}"),
-        }
-    }
-}
-
-impl std::error::Error for EngineError {}
 
 /// The two-link arm and its obstacles, simulated by Rapier (f64, reduced coordinates).
 ///

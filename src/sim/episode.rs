@@ -51,7 +51,6 @@ use crate::scenario::Scenario;
 use crate::sim::engine::{Engine, EngineError};
 use crate::sim::stress::Stress;
 use nalgebra::{Point2, Vector2};
-use std::fmt;
 
 /// How a run ended.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -188,25 +187,16 @@ pub struct Episode {
 }
 
 /// A run that could not be set up.
-#[derive(Debug)]
+#[derive(Debug, thiserror::Error)]
 #[non_exhaustive]
 pub enum EpisodeError {
     /// The engine could not be built.
+    #[error("engine: {0}")]
     Engine(EngineError),
     /// The geometry or task is unusable (already caught by scenario validation).
+    #[error("{0}")]
     Setup(String),
 }
-
-impl fmt::Display for EpisodeError {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        match self {
-            EpisodeError::Engine(e) => write!(f, "engine: {e}"),
-            EpisodeError::Setup(s) => write!(f, "{s}"),
-        }
-    }
-}
-
-impl std::error::Error for EpisodeError {}
 
 /// Finds whether the target is blocked and, if so, where to stop instead.
 pub fn blocked_target(scenario: &Scenario, clearance: &ArmClearance) -> Option<Blocked> {
