@@ -207,3 +207,43 @@ fn stress_flags_override_a_scenario_file_and_bad_values_write_nothing() {
         assert!(!dir.join("bad").exists(), "{args:?}: output written");
     }
 }
+
+/// clap's errors, mapped: every bad flag, value or argument of every command exits 2
+/// with one line naming what was wrong; the help exits 0.
+#[test]
+fn bad_flags_of_every_command_exit_2_with_one_line() {
+    let cases: [(&[&str], &str); 12] = [
+        (&["--out"], "--out"),
+        (&["--q-noise", "x"], "--q-noise"),
+        (&["--paper", "run", "a.toml"], "run"),
+        (&["list", "extra"], "extra"),
+        (&["show"], "NAME"),
+        (&["dynamics", "--state", "1,2,3"], "--state"),
+        (&["dynamics", "--gravity", "-1"], "--gravity"),
+        (&["dynamics", "--bogus"], "--bogus"),
+        (&["bench", "--sizes", "a,b"], "--sizes"),
+        (&["sweep", "--grid", "9y5"], "--grid"),
+        (&["sweep", "--threads", "0"], "--threads"),
+        (&["sweep", "--radius"], "--radius"),
+    ];
+    for (args, named) in cases {
+        let out = bin().args(args).output().unwrap();
+        assert_eq!(out.status.code(), Some(2), "{args:?}");
+        let err = String::from_utf8(out.stderr).unwrap();
+        assert_eq!(err.lines().count(), 1, "{args:?}: {err}");
+        assert!(err.contains(named), "{args:?}: {err}");
+        assert!(out.stdout.is_empty(), "{args:?}");
+    }
+    for args in [
+        &["help"][..],
+        &["--help"],
+        &["sweep", "--help"],
+        &["help", "run"],
+    ] {
+        let out = bin().args(args).output().unwrap();
+        assert_eq!(out.status.code(), Some(0), "{args:?}");
+        assert!(String::from_utf8(out.stdout)
+            .unwrap()
+            .contains("Usage: trajred"));
+    }
+}

@@ -1,0 +1,309 @@
+//! The commands and flags of `trajred`, as clap derive structs; their doc comments are
+//! the help text. Values are checked here as far as a flag alone can tell (a number is
+//! finite, a grid is `CxR`); ranges that depend on a scenario are checked by the
+//! settings they fill ([`SweepSettings::check`], [`Overrides::apply`]).
+
+use clap::{Args, Parser, Subcommand};
+use std::path::PathBuf;
+use trajred::report::sweep::{Overrides, SweepSettings};
+
+const AFTER_HELP: &str = "\
+Without a command, trajred runs every built-in scenario (the paper's Fig. 1 and a free
+path). Outputs (into DIR, default `out`): one CSV per scenario, summary.json, paths.svg (one
+panel per scenario) and, for the built-in run, fig1.svg (the paper's Fig. 1). `dynamics`
+prints its report (JSON with --json); with --out DIR it also writes dynamics.txt,
+dynamics.json and error_vs_dt.svg there. Bad input ends with one line on standard error
+and exit status 2; nothing is written for a run that fails.";
+
+/// trajred: trajectory redundancy on a Rapier-simulated two-link arm
+#[derive(Debug, Parser)]
+#[command(
+    name = "trajred",
+    version,
+    after_help = AFTER_HELP,
+    args_conflicts_with_subcommands = true
+)]
+pub struct Cli {
+    /// The command; none runs the built-in scenarios.
+    #[command(subcommand)]
+    pub command: Option<Command>,
+    /// The built-in run's flags.
+    #[command(flatten)]
+    pub run: RunArgs,
+}
+
+/// A `trajred` command.
+#[derive(Debug, Subcommand)]
+pub enum Command {
+    /// Run scenario files (TOML)
+    Run(FilesArgs),
+    /// List the built-in scenarios
+    List,
+    /// Print a built-in scenario file (a template)
+    Show {
+        /// The built-in scenario, as `trajred list` names it.
+        name: String,
+    },
+    /// The analytic model against the engine, or M, b, g and q̈ at one state
+    #[command(after_help = "\
+The report compares the analytic model with the engine: model terms, accelerations, order
+over the dt ladder, energy, model mismatch on the built-in scenarios. With --state: M, b,
+g, analytic and engine q̈ at one state (SI). The arm comes from the built-in `free`
+scenario or --scenario FILE.")]
+    Dynamics(DynamicsArgs),
+    /// Time the planner, controller and closed loop, structured against dense
+    #[command(after_help = "\
+Use a release build. Progress goes to standard error, the report to standard output.")]
+    Bench(BenchArgs),
+    /// A closed-loop run per obstacle placement on a grid
+    #[command(after_help = "\
+Defaults in parentheses. A sweep in which any run touched an obstacle ends with exit
+status 1.")]
+    Sweep(SweepArgs),
+}
+
+/// `--out DIR` and the stress flags: the built-in run's and `run`'s.
+#[derive(Debug, Args)]
+pub struct RunArgs {
+    /// The folder for the outputs.
+    #[arg(long, value_name = "DIR", default_value = "out")]
+    pub out: PathBuf,
+    /// Stress modes for every scenario run.
+    #[command(flatten)]
+    pub stress: StressArgs,
+}
+
+/// `trajred run FILE...`.
+#[derive(Debug, Args)]
+pub struct FilesArgs {
+    /// Scenario files (TOML); `trajred show NAME` prints a template.
+    #[arg(value_name = "FILE", required = true)]
+    pub files: Vec<String>,
+    /// The output folder and stress modes.
+    #[command(flatten)]
+    pub run: RunArgs,
+}
+
+/// The stress flags that the built-in run, `run` and `sweep` share. Each overrides every
+/// scenario run; a scenario file's own keys count otherwise.
+#[derive(Debug, Args)]
+#[command(next_help_heading = "Stress")]
+pub struct StressArgs {
+    /// The paper's schedule and gains (r = 1, no pre-iterations, K = 50).
+    #[arg(long)]
+    pub paper: bool,
+    /// The controller's estimated masses scaled by X.
+    #[arg(long, value_name = "X", value_parser = number, allow_negative_numbers = true)]
+    pub mass_scale: Option<f64>,
+    /// The controller's estimated inertias scaled by X.
+    #[arg(long, value_name = "X", value_parser = number, allow_negative_numbers = true)]
+    pub inertia_scale: Option<f64>,
+    /// Sensor noise on q, standard deviation in rad.
+    #[arg(long, value_name = "RAD", value_parser = number, allow_negative_numbers = true)]
+    pub q_noise: Option<f64>,
+    /// Sensor noise on dq, standard deviation in rad/s.
+    #[arg(long, value_name = "RADPS", value_parser = number, allow_negative_numbers = true)]
+    pub qd_noise: Option<f64>,
+    /// Torque disturbance, standard deviation in N·m.
+    #[arg(long, value_name = "NM", value_parser = number, allow_negative_numbers = true)]
+    pub torque_noise: Option<f64>,
+    /// Hold the goal S s after T before judging (default: run, the file's hold_s;
+    /// sweep, 0.5 or 5 with --paper, whose K = 50 loop settles in about 1 s)
+    #[arg(long, value_name = "S", value_parser = hold, allow_negative_numbers = true)]
+    pub hold: Option<f64>,
+    /// Turn the safety filter off.
+    #[arg(long)]
+    pub no_filter: bool,
+}
+
+impl StressArgs {
+    /// The flags as the overrides they stand for.
+    pub fn overrides(&self) -> Overrides {
+        Overrides {
+            paper: self.paper,
+            mass_scale: self.mass_scale,
+            inertia_scale: self.inertia_scale,
+            q_noise: self.q_noise,
+            qd_noise: self.qd_noise,
+            torque_noise: self.torque_noise,
+            filter: self.no_filter.then_some(false),
+            hold: self.hold,
+        }
+    }
+}
+
+/// `trajred dynamics`.
+#[derive(Debug, Args)]
+pub struct DynamicsArgs {
+    /// One state instead of the report: q1,q2,dq1,dq2 (rad, rad/s).
+    #[arg(long, value_name = "q1,q2,dq1,dq2", value_parser = state, allow_hyphen_values = true)]
+    pub state: Option<[f64; 4]>,
+    /// The torque at --state: t1,t2 (N·m; default 0,0).
+    #[arg(long, value_name = "t1,t2", value_parser = torque, allow_hyphen_values = true)]
+    pub torque: Option<[f64; 2]>,
+    /// The arm's scenario file (default: the built-in `free`).
+    #[arg(long, value_name = "FILE")]
+    pub scenario: Option<String>,
+    /// Gravity G in m/s², acting along −y (default: the scenario's).
+    #[arg(long, value_name = "G", value_parser = gravity, allow_negative_numbers = true)]
+    pub gravity: Option<f64>,
+    /// Print JSON instead of the table.
+    #[arg(long)]
+    pub json: bool,
+    /// Also write dynamics.txt, dynamics.json and error_vs_dt.svg into DIR.
+    #[arg(long, value_name = "DIR")]
+    pub out: Option<PathBuf>,
+}
+
+/// `trajred bench`: progress on standard error, the table (or JSON) on standard output.
+#[derive(Debug, Args)]
+pub struct BenchArgs {
+    /// Print JSON instead of the table.
+    #[arg(long)]
+    pub json: bool,
+    /// Horizons N to time the planner at, e.g. 150,600.
+    #[arg(long, value_name = "N,N,...", value_parser = sizes)]
+    pub sizes: Option<Sizes>,
+    /// The dense planner's memory budget in MiB; 0 skips dense.
+    #[arg(long, value_name = "M", value_parser = mib)]
+    pub dense_budget_mib: Option<usize>,
+}
+
+/// A comma-separated list of horizons.
+#[derive(Clone, Debug)]
+pub struct Sizes(pub Vec<usize>);
+
+/// `trajred sweep` (defaults in parentheses).
+#[derive(Debug, Args)]
+pub struct SweepArgs {
+    /// Base scenario; its own obstacles stay (the built-in `free`).
+    #[arg(long, value_name = "FILE")]
+    pub scenario: Option<String>,
+    /// Placements along x across the path (41x21).
+    #[arg(long, value_name = "CxR", value_parser = grid)]
+    pub grid: Option<(usize, usize)>,
+    /// Extent of the grid along x across the path, m (0.45x0.30).
+    #[arg(long, value_name = "AxB", value_parser = span)]
+    pub span: Option<(f64, f64)>,
+    /// Ball radius in m, repeatable (0.05).
+    #[arg(long, value_name = "R", value_parser = radius, allow_negative_numbers = true)]
+    pub radius: Vec<f64>,
+    /// Worker threads (rayon's default: one per core).
+    #[arg(long, value_name = "N", value_parser = threads)]
+    pub threads: Option<usize>,
+    /// Seed of the runs' noise (0).
+    #[arg(long, value_name = "N", value_parser = seed, allow_negative_numbers = true)]
+    pub seed: Option<u64>,
+    /// sweep.csv, sweep_timing.csv and sweep.svg go here.
+    #[arg(long, value_name = "DIR", default_value = "out")]
+    pub out: PathBuf,
+    /// Stress modes for every run.
+    #[command(flatten)]
+    pub stress: StressArgs,
+}
+
+impl SweepArgs {
+    /// The sweep's settings: the defaults of [`SweepSettings`] where a flag is not given.
+    /// The hold is `--hold`, else [`trajred::report::sweep::PAPER_HOLD_S`] with
+    /// `--paper`, else the default; it is not a stress override in a sweep.
+    pub fn settings(&self) -> (SweepSettings, Overrides) {
+        let mut s = SweepSettings::default();
+        if let Some((c, r)) = self.grid {
+            (s.columns, s.rows) = (c, r);
+        }
+        if let Some((a, b)) = self.span {
+            (s.along, s.across) = (a, b);
+        }
+        if !self.radius.is_empty() {
+            s.radii = self.radius.clone();
+        }
+        if let Some(seed) = self.seed {
+            s.seed = seed;
+        }
+        let mut overrides = self.stress.overrides();
+        s.hold = overrides.hold.take().unwrap_or(if overrides.paper {
+            trajred::report::sweep::PAPER_HOLD_S
+        } else {
+            s.hold
+        });
+        (s, overrides)
+    }
+}
+
+/// A finite number.
+fn finite(v: &str) -> Option<f64> {
+    v.parse::<f64>().ok().filter(|x| x.is_finite())
+}
+
+fn number(v: &str) -> Result<f64, String> {
+    finite(v).ok_or_else(|| format!("`{v}` is not a number; a number"))
+}
+
+fn hold(v: &str) -> Result<f64, String> {
+    finite(v).ok_or_else(|| format!("`{v}` is not a number; a time in s ≥ 0"))
+}
+
+fn radius(v: &str) -> Result<f64, String> {
+    finite(v).ok_or_else(|| format!("`{v}` is not a number; a radius in m > 0"))
+}
+
+fn gravity(v: &str) -> Result<f64, String> {
+    finite(v)
+        .filter(|g| *g >= 0.0)
+        .ok_or_else(|| format!("needs a finite number ≥ 0 (m/s², acting along −y), got `{v}`"))
+}
+
+/// `N` comma-separated finite numbers; `what` names them.
+fn numbers<const N: usize>(v: &str, what: &str) -> Result<[f64; N], String> {
+    let bad = || format!("needs {N} comma-separated finite numbers {what}, got `{v}`");
+    let parts: Option<Vec<f64>> = v.split(',').map(|w| finite(w.trim())).collect();
+    parts.ok_or_else(bad)?.try_into().map_err(|_| bad())
+}
+
+fn state(v: &str) -> Result<[f64; 4], String> {
+    numbers(v, "q1,q2,dq1,dq2 (rad, rad/s)")
+}
+
+fn torque(v: &str) -> Result<[f64; 2], String> {
+    numbers(v, "t1,t2 (N·m)")
+}
+
+fn sizes(v: &str) -> Result<Sizes, String> {
+    v.split(',')
+        .map(|w| w.trim().parse::<usize>())
+        .collect::<Result<_, _>>()
+        .map(Sizes)
+        .map_err(|_| format!("`{v}` is not a comma-separated list of whole numbers"))
+}
+
+fn mib(v: &str) -> Result<usize, String> {
+    v.parse()
+        .map_err(|_| format!("`{v}` is not a whole number of MiB (0 skips dense)"))
+}
+
+/// `AxB`; `what` says what A and B are.
+fn pair<T: std::str::FromStr>(v: &str, what: &str) -> Result<(T, T), String> {
+    let bad = || format!("`{v}` is not of the form AxB; {what}");
+    let (a, b) = v.split_once('x').ok_or_else(bad)?;
+    Ok((a.parse().map_err(|_| bad())?, b.parse().map_err(|_| bad())?))
+}
+
+fn grid(v: &str) -> Result<(usize, usize), String> {
+    pair(v, "whole numbers of placements, e.g. 41x21")
+}
+
+fn span(v: &str) -> Result<(f64, f64), String> {
+    pair(v, "extents in m, e.g. 0.45x0.30")
+}
+
+fn threads(v: &str) -> Result<usize, String> {
+    v.parse::<usize>()
+        .ok()
+        .filter(|n| *n >= 1)
+        .ok_or_else(|| format!("`{v}` is not a whole number of threads ≥ 1"))
+}
+
+fn seed(v: &str) -> Result<u64, String> {
+    v.parse::<u64>()
+        .map_err(|_| format!("`{v}` is not a whole number ≥ 0"))
+}

@@ -1,0 +1,87 @@
+//! The commands of the `trajred` binary: [`args`] declares them, one module per command
+//! carries one out. Every command returns a [`Failure`] for `main` to report.
+
+pub mod args;
+pub mod bench;
+pub mod dynamics;
+pub mod run;
+pub mod sweep;
+
+use std::path::Path;
+use trajred::report::output;
+use trajred::scenario::{Scenario, ScenarioError, BUILT_IN};
+
+/// A command-line failure: the message, and the exit status.
+#[derive(Debug)]
+pub struct Failure(pub String, pub u8);
+
+/// Bad input: exit status 2, and a pointer to the help.
+pub fn usage(msg: impl Into<String>) -> Failure {
+    Failure(format!("{} (see `trajred help`)", msg.into()), 2)
+}
+
+/// A failure with status `code` from any error.
+pub fn fail(e: impl std::fmt::Display, code: u8) -> Failure {
+    Failure(e.to_string(), code)
+}
+
+/// `trajred list`: the built-in scenarios and their descriptions.
+pub fn list() -> Result<(), Failure> {
+    for (name, text) in BUILT_IN {
+        let s = Scenario::from_toml(name, text).map_err(|e| fail(e, 1))?;
+        println!("{name:<8} {}", s.description);
+    }
+    Ok(())
+}
+
+/// `trajred show NAME`: the text of a built-in scenario.
+pub fn show(name: &str) -> Result<(), Failure> {
+    let (_, text) = BUILT_IN
+        .iter()
+        .find(|(n, _)| *n == name)
+        .ok_or_else(|| usage(format!("no built-in scenario `{name}`")))?;
+    print!("{text}");
+    Ok(())
+}
+
+/// Every built-in scenario, named `assets/NAME.toml` in errors.
+pub fn built_ins() -> Result<Vec<Scenario>, Failure> {
+    BUILT_IN
+        .iter()
+        .map(|(n, t)| Scenario::from_toml(&format!("assets/{n}.toml"), t))
+        .collect::<Result<Vec<_>, ScenarioError>>()
+        .map_err(|e| fail(e, 1))
+}
+
+/// The scenario in file `f`; a file that cannot be read, is not UTF-8 or not a valid
+/// scenario is bad input.
+pub fn read_scenario(f: &str) -> Result<Scenario, Failure> {
+    let text = std::fs::read_to_string(f).map_err(|e| {
+        let why = if e.kind() == std::io::ErrorKind::InvalidData {
+            "is not UTF-8 text; a scenario file is TOML in UTF-8".to_string()
+        } else {
+            format!("cannot read the file: {e}")
+        };
+        Failure(format!("{f}: {why}"), 2)
+    })?;
+    Scenario::from_toml(f, &text).map_err(|e| fail(e, 2))
+}
+
+/// Creates `dir` and writes each `(name, text)` into it, each file atomically.
+pub fn write_files<N: AsRef<str>, T: AsRef<str>>(
+    dir: &Path,
+    files: &[(N, T)],
+) -> Result<(), Failure> {
+    std::fs::create_dir_all(dir).map_err(|e| {
+        Failure(
+            format!("{}: cannot create the folder: {e}", dir.display()),
+            1,
+        )
+    })?;
+    for (name, text) in files {
+        let path = dir.join(name.as_ref());
+        output::write_atomic(&path, text.as_ref().as_bytes())
+            .map_err(|e| Failure(format!("{}: cannot write: {e}", path.display()), 1))?;
+    }
+    Ok(())
+}

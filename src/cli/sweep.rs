@@ -1,0 +1,100 @@
+//! `trajred sweep`: a closed-loop run per obstacle placement, with a progress bar; writes
+//! `sweep.csv`, `sweep_timing.csv` and `sweep.svg`, and prints the counts per radius.
+
+use super::args::SweepArgs;
+use super::{fail, read_scenario, usage, write_files, Failure};
+use std::time::Instant;
+use trajred::report::output;
+use trajred::report::sweep::{self as sweeping, Counts, SweepRun, SweepSettings};
+use trajred::scenario::Scenario;
+
+/// Runs the sweep; exit status 1 when any run touched an obstacle or failed.
+pub fn run(args: &SweepArgs) -> Result<(), Failure> {
+    let (settings, overrides) = args.settings();
+    settings.check().map_err(|e| usage(e.to_string()))?;
+    let scenario = match &args.scenario {
+        Some(f) => read_scenario(f)?,
+        None => Scenario::built_in("free")
+            .ok_or_else(|| fail("the built-in scenario `free` is missing", 1))?
+            .map_err(|e| fail(e, 1))?,
+    };
+    let base =
+        sweeping::base(&scenario, &settings, &overrides).map_err(|e| usage(e.to_string()))?;
+
+    let start = Instant::now();
+    let runs = run_with_progress(&base, &settings, args.threads)?;
+    let wall = start.elapsed().as_secs_f64();
+    let all = Counts::of(&runs);
+
+    let title = format!(
+        "Sweep of `{}`, {}: {} placements, judged {} s after T",
+        base.name,
+        overrides.describe(),
+        runs.len(),
+        settings.hold
+    );
+    let files = [
+        ("sweep.csv", output::sweep::csv(&runs)),
+        ("sweep_timing.csv", output::sweep::timing(&runs)),
+        (
+            "sweep.svg",
+            output::sweep::svg(&base, &settings, &runs, &title),
+        ),
+    ];
+    write_files(&args.out, &files)?;
+    for (k, r) in settings.radii.iter().enumerate() {
+        let c = Counts::of(runs.iter().filter(|x| x.placement.radius_index == k));
+        println!("radius {:>5.1} mm: {:>5} runs: {c}", r * 1e3, c.done);
+    }
+    println!(
+        "all:              {:>5} runs: {all}; {:.1} s wall",
+        all.done, wall
+    );
+    println!("wrote {} files to {}", files.len(), args.out.display());
+    if all.touched > 0 || all.failed > 0 {
+        return Err(Failure(
+            format!(
+                "{} run(s) touched an obstacle, {} failed",
+                all.touched, all.failed
+            ),
+            1,
+        ));
+    }
+    Ok(())
+}
+
+/// The runs of the sweep on `threads` workers (rayon's default without), with a
+/// progress bar on standard error.
+fn run_with_progress(
+    base: &Scenario,
+    settings: &SweepSettings,
+    threads: Option<usize>,
+) -> Result<Vec<SweepRun>, Failure> {
+    let bar = indicatif::ProgressBar::new(settings.len() as u64);
+    if let Ok(style) = indicatif::ProgressStyle::with_template(
+        "{bar:32} {pos}/{len} runs  {msg}  [{elapsed_precise}, {eta} left]",
+    ) {
+        bar.set_style(style);
+    }
+    let counts = std::sync::Mutex::new(Counts::default());
+    let progress = |r: &SweepRun| {
+        if let Ok(mut c) = counts.lock() {
+            c.add(r);
+            bar.set_message(format!(
+                "reached {}  blocked {}  stopped {}  missed {}  rejected {}  touched {}",
+                c.reached, c.blocked, c.stopped, c.missed, c.rejected, c.touched
+            ));
+        }
+        bar.inc(1);
+    };
+    let runs = match threads {
+        None => sweeping::run(base, settings, &progress),
+        Some(n) => rayon::ThreadPoolBuilder::new()
+            .num_threads(n)
+            .build()
+            .map_err(|e| Failure(format!("cannot start {n} threads: {e}"), 1))?
+            .install(|| sweeping::run(base, settings, &progress)),
+    };
+    bar.finish_and_clear();
+    Ok(runs)
+}
