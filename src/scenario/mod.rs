@@ -13,7 +13,9 @@ use crate::model::task::{Target, Task};
 use crate::plan::cost::CostKind;
 use crate::sim::stress::StressSettings;
 use nalgebra::{Point2, Vector2};
-use toml::{Table, Value};
+use raw::{Num, Pair, RawController, RawObstacle, RawRobot, RawScenario, Whole};
+
+mod raw;
 
 /// The built-in scenarios, compiled into the binary: `(name, TOML text)`.
 pub const BUILT_IN: [(&str, &str); 7] = [
@@ -148,55 +150,20 @@ impl Scenario {
         Task::new(self.samples, 2, targets)
     }
 
-    /// Parses and validates a scenario; `file` names it in errors.
+    /// Parses and validates a scenario; `file` names it in errors. serde reads the
+    /// file's shape (unknown keys, types, finite numbers, with key path, line and
+    /// column); the checks here give the defaults and check ranges, reachability and
+    /// geometry.
     pub fn from_toml(file: &str, text: &str) -> Result<Self, ScenarioError> {
         let cx = Cx { file };
-        let root: Table = text.parse::<Table>().map_err(|e| {
-            let line = e
-                .span()
-                .map(|s| text[..s.start.min(text.len())].matches('\n').count() + 1);
-            let msg = e.message().replace('\n', " ");
-            cx.err(
-                "",
-                match line {
-                    Some(l) => format!("TOML syntax error at line {l}: {msg}"),
-                    None => format!("TOML syntax error: {msg}"),
-                },
-            )
-        })?;
-        if root.is_empty() {
-            return Err(cx.err(
-                "",
-                "the file is empty; a scenario needs at least `[target]`",
-            ));
-        }
-        cx.keys(
-            &root,
-            "",
-            &[
-                "name",
-                "description",
-                "duration_s",
-                "dt_s",
-                "gravity_mps2",
-                "robot",
-                "start",
-                "target",
-                "via",
-                "obstacles",
-                "controller",
-                "estimate",
-                "outcome",
-                "stress",
-            ],
-        )?;
+        let raw = raw::parse(file, text)?;
         let stem = file
             .rsplit(['/', '\\'])
             .next()
             .unwrap_or(file)
             .trim_end_matches(".toml")
             .to_string();
-        let name = cx.string(&root, "", "name")?.unwrap_or(stem);
+        let name = raw.name.clone().unwrap_or(stem);
         if name.is_empty()
             || !name
                 .chars()
@@ -207,42 +174,13 @@ impl Scenario {
                 "must be non-empty ASCII letters, digits, '_' or '-'",
             ));
         }
-        let description = cx.string(&root, "", "description")?.unwrap_or_default();
-        let duration = cx.positive(&root, "", "duration_s", 0.6)?;
-        let dt = cx.positive(&root, "", "dt_s", 0.001)?;
-        let ratio = duration / dt;
-        let samples = ratio.round();
-        if (ratio - samples).abs() > 1e-6 * ratio.max(1.0) || samples < 1.0 {
-            return Err(cx.err(
-                "duration_s",
-                format!("{duration} s is not a whole multiple of dt_s = {dt} s"),
-            ));
-        }
-        if samples > MAX_SAMPLES as f64 {
-            return Err(cx.err(
-                "duration_s",
-                format!(
-                    "{samples} samples; at most {MAX_SAMPLES} (duration_s / dt_s) are allowed, \
-                     since every control sample runs learning iterations over the whole horizon"
-                ),
-            ));
-        }
-        let samples = samples as usize;
-        let gravity = cx.non_negative(&root, "", "gravity_mps2", 0.0)?;
-
-        let robot = cx.robot(root.get("robot"))?;
-        let start = cx.table(&root, "start")?;
-        let start_q = match start {
-            Some(t) => {
-                cx.keys(t, "start", &["q_rad"])?;
-                cx.vec2(t, "start", "q_rad")?
-            }
-            None => None,
-        }
-        .unwrap_or(Vector2::new(
-            std::f64::consts::FRAC_PI_4,
-            std::f64::consts::FRAC_PI_2,
-        ));
+        let (duration, dt, samples) = cx.horizon(&raw)?;
+        let gravity = cx.non_negative("gravity_mps2", raw.gravity_mps2, 0.0)?;
+        let robot = cx.robot(&raw.robot)?;
+        let start_q = raw.start.q_rad.map_or(
+            Vector2::new(std::f64::consts::FRAC_PI_4, std::f64::consts::FRAC_PI_2),
+            |Pair([a, b])| Vector2::new(a, b),
+        );
         if start_q[1].sin().abs() < 1e-3 {
             return Err(cx.err(
                 "start.q_rad",
@@ -250,141 +188,31 @@ impl Scenario {
                  control needs sin(q2) ≠ 0",
             ));
         }
-        let start_tip = robot.tip(&start_q);
-
-        let target_table = cx
-            .table(&root, "target")?
-            .ok_or_else(|| cx.err("target", "missing; give `offset_m` or `position_m`"))?;
-        cx.keys(target_table, "target", &["offset_m", "position_m"])?;
-        let target = match (
-            cx.vec2(target_table, "target", "offset_m")?,
-            cx.vec2(target_table, "target", "position_m")?,
-        ) {
-            (Some(o), None) => start_tip + o,
-            (None, Some(p)) => Point2::from(p),
-            (None, None) => return Err(cx.err("target", "give one of `offset_m` or `position_m`")),
-            (Some(_), Some(_)) => {
-                return Err(cx.err("target", "give `offset_m` or `position_m`, not both"))
-            }
-        };
-        let branch = ElbowBranch::of(&start_q);
-        let target_q = robot
-            .inverse_kinematics(&target, branch, start_q[0])
-            .ok_or_else(|| {
-                cx.err(
-                    "target",
-                    format!(
-                        "({}, {}) m is out of the arm's reach ({:.3} m to {:.3} m from the base)",
-                        target.x,
-                        target.y,
-                        (robot.links[0].length - robot.links[1].length).abs(),
-                        robot.reach()
-                    ),
-                )
-            })?;
-        if target_q[1].sin().abs() < 1e-3 {
-            return Err(cx.err(
-                "target",
-                "the target is at the edge of the workspace (a kinematic singularity)",
-            ));
-        }
-
-        let mut vias = Vec::new();
-        if let Some(v) = root.get("via") {
-            let list = v
-                .as_array()
-                .ok_or_else(|| cx.err("via", "must be an array of tables `[[via]]`"))?;
-            for (i, item) in list.iter().enumerate() {
-                let key = format!("via[{i}]");
-                let t = item
-                    .as_table()
-                    .ok_or_else(|| cx.err(&key, "must be a table"))?;
-                cx.keys(t, &key, &["time_s", "position_m", "velocity_mps"])?;
-                let time = cx.positive_required(t, &key, "time_s")?;
-                let position = cx
-                    .vec2(t, &key, "position_m")?
-                    .ok_or_else(|| cx.err(&format!("{key}.position_m"), "missing"))?;
-                let velocity = cx.vec2(t, &key, "velocity_mps")?.unwrap_or_default();
-                let ratio = time / dt;
-                if (ratio - ratio.round()).abs() > 1e-6 * ratio.max(1.0) || time >= duration {
-                    return Err(cx.err(
-                        &format!("{key}.time_s"),
-                        format!(
-                            "{time} s must be a multiple of dt_s = {dt} s and before duration_s"
-                        ),
-                    ));
-                }
-                if robot
-                    .inverse_kinematics(&Point2::from(position), branch, start_q[0])
-                    .is_none()
-                {
-                    return Err(cx.err(&format!("{key}.position_m"), "out of the arm's reach"));
-                }
-                vias.push(Via {
-                    time,
-                    position: Point2::from(position),
-                    velocity,
-                });
-            }
-            vias.sort_by(|a, b| a.time.total_cmp(&b.time));
-        }
-
-        let path = (start_tip, target);
-        let mut obstacles = Vec::new();
-        if let Some(v) = root.get("obstacles") {
-            let list = v
-                .as_array()
-                .ok_or_else(|| cx.err("obstacles", "must be an array of tables `[[obstacles]]`"))?;
-            for (i, item) in list.iter().enumerate() {
-                obstacles.push(cx.obstacle(i, item, path)?);
-            }
-        }
-
-        let (controller, cost, margin, paper_sigma, step_scale) =
-            cx.controller(root.get("controller"))?;
-        let (mass_scale, inertia_scale) = match cx.table(&root, "estimate")? {
-            Some(t) => {
-                cx.keys(t, "estimate", &["mass_scale", "inertia_scale"])?;
-                (
-                    cx.positive(t, "estimate", "mass_scale", 1.0)?,
-                    cx.positive(t, "estimate", "inertia_scale", 1.0)?,
-                )
-            }
-            None => (1.0, 1.0),
-        };
-        let (position_tolerance, speed_tolerance, hold) = match cx.table(&root, "outcome")? {
-            Some(t) => {
-                cx.keys(
-                    t,
-                    "outcome",
-                    &["position_tolerance_m", "speed_tolerance_mps", "hold_s"],
-                )?;
-                (
-                    cx.positive(t, "outcome", "position_tolerance_m", 1e-3)?,
-                    cx.positive(t, "outcome", "speed_tolerance_mps", 1e-2)?,
-                    cx.non_negative(t, "outcome", "hold_s", 0.0)?,
-                )
-            }
-            None => (1e-3, 1e-2, 0.0),
-        };
-        let hold_ratio = hold / dt;
-        if (hold_ratio - hold_ratio.round()).abs() > 1e-6 * hold_ratio.max(1.0)
-            || samples as f64 + hold_ratio.round() > 1.0e6
-        {
-            return Err(cx.err(
-                "outcome.hold_s",
-                format!(
-                    "{hold} s must be a whole multiple of dt_s = {dt} s, with at most 1000000 \
-                     samples in all (duration_s + hold_s)"
-                ),
-            ));
-        }
-        let hold_samples = hold_ratio.round() as usize;
-        let stress = cx.stress(root.get("stress"))?;
+        let target = cx.target(&raw, &robot, &start_q)?;
+        let vias = cx.vias(&raw, &robot, &start_q, dt, duration)?;
+        let path = (robot.tip(&start_q), target);
+        let obstacles = raw
+            .obstacles
+            .iter()
+            .enumerate()
+            .map(|(i, o)| cx.obstacle(i, o, path))
+            .collect::<Result<Vec<_>, _>>()?;
+        let (controller, cost, margin, paper_sigma, step_scale) = cx.controller(&raw.controller)?;
+        let e = &raw.estimate;
+        let mass_scale = cx.positive("estimate.mass_scale", e.mass_scale, 1.0)?;
+        let inertia_scale = cx.positive("estimate.inertia_scale", e.inertia_scale, 1.0)?;
+        let o = &raw.outcome;
+        let position_tolerance =
+            cx.positive("outcome.position_tolerance_m", o.position_tolerance_m, 1e-3)?;
+        let speed_tolerance =
+            cx.positive("outcome.speed_tolerance_mps", o.speed_tolerance_mps, 1e-2)?;
+        let hold = cx.non_negative("outcome.hold_s", o.hold_s, 0.0)?;
+        let hold_samples = cx.hold_samples(hold, dt, samples)?;
+        let stress = cx.stress(&raw)?;
 
         let scenario = Scenario {
             name,
-            description,
+            description: raw.description.unwrap_or_default(),
             duration,
             dt,
             samples,
@@ -468,14 +296,6 @@ struct Cx<'a> {
     file: &'a str,
 }
 
-fn join(prefix: &str, key: &str) -> String {
-    if prefix.is_empty() {
-        key.to_string()
-    } else {
-        format!("{prefix}.{key}")
-    }
-}
-
 impl Cx<'_> {
     fn err(&self, key: &str, message: impl Into<String>) -> ScenarioError {
         ScenarioError {
@@ -485,75 +305,177 @@ impl Cx<'_> {
         }
     }
 
-    fn keys(&self, t: &Table, prefix: &str, allowed: &[&str]) -> Result<(), ScenarioError> {
-        for k in t.keys() {
-            if !allowed.contains(&k.as_str()) {
+    /// `x` (default `d`), which must be > 0.
+    fn positive(&self, key: &str, x: Option<Num>, d: f64) -> Result<f64, ScenarioError> {
+        match x {
+            None => Ok(d),
+            Some(Num(x)) if x > 0.0 => Ok(x),
+            Some(Num(x)) => Err(self.err(key, format!("{x} must be > 0"))),
+        }
+    }
+
+    /// `x`, which must be given and > 0.
+    fn positive_required(&self, key: &str, x: Option<Num>) -> Result<f64, ScenarioError> {
+        match x {
+            None => Err(self.err(key, "missing; a number > 0 is required")),
+            Some(_) => self.positive(key, x, 0.0),
+        }
+    }
+
+    /// `x` (default `d`), which must be ≥ 0.
+    fn non_negative(&self, key: &str, x: Option<Num>, d: f64) -> Result<f64, ScenarioError> {
+        match x {
+            None => Ok(d),
+            Some(Num(x)) if x >= 0.0 => Ok(x),
+            Some(Num(x)) => Err(self.err(key, format!("{x} must be ≥ 0"))),
+        }
+    }
+
+    /// A count (default `d`) from 0 to 1000000.
+    fn count(&self, key: &str, x: Option<Whole>, d: usize) -> Result<usize, ScenarioError> {
+        match x {
+            None => Ok(d),
+            Some(Whole(i)) if (0..=1_000_000).contains(&i) => Ok(i as usize),
+            Some(_) => Err(self.err(key, "must be a whole number from 0 to 1000000")),
+        }
+    }
+
+    /// `duration_s`, `dt_s` and the horizon `N`, a whole number of samples.
+    fn horizon(&self, raw: &RawScenario) -> Result<(f64, f64, usize), ScenarioError> {
+        let duration = self.positive("duration_s", raw.duration_s, 0.6)?;
+        let dt = self.positive("dt_s", raw.dt_s, 0.001)?;
+        let ratio = duration / dt;
+        let samples = ratio.round();
+        if (ratio - samples).abs() > 1e-6 * ratio.max(1.0) || samples < 1.0 {
+            return Err(self.err(
+                "duration_s",
+                format!("{duration} s is not a whole multiple of dt_s = {dt} s"),
+            ));
+        }
+        if samples > MAX_SAMPLES as f64 {
+            return Err(self.err(
+                "duration_s",
+                format!(
+                    "{samples} samples; at most {MAX_SAMPLES} (duration_s / dt_s) are allowed, \
+                     since every control sample runs learning iterations over the whole horizon"
+                ),
+            ));
+        }
+        Ok((duration, dt, samples as usize))
+    }
+
+    /// The hold after `T` in samples: a whole multiple of `dt`, at most 1000000 samples
+    /// in all.
+    fn hold_samples(&self, hold: f64, dt: f64, samples: usize) -> Result<usize, ScenarioError> {
+        let hold_ratio = hold / dt;
+        if (hold_ratio - hold_ratio.round()).abs() > 1e-6 * hold_ratio.max(1.0)
+            || samples as f64 + hold_ratio.round() > 1.0e6
+        {
+            return Err(self.err(
+                "outcome.hold_s",
+                format!(
+                    "{hold} s must be a whole multiple of dt_s = {dt} s, with at most 1000000 \
+                     samples in all (duration_s + hold_s)"
+                ),
+            ));
+        }
+        Ok(hold_ratio.round() as usize)
+    }
+
+    /// The target: `offset_m` from the start tip or `position_m`, within reach and not
+    /// at a singularity.
+    fn target(
+        &self,
+        raw: &RawScenario,
+        robot: &Robot,
+        start_q: &Vector2<f64>,
+    ) -> Result<Point2<f64>, ScenarioError> {
+        let t = raw
+            .target
+            .as_ref()
+            .ok_or_else(|| self.err("target", "missing; give `offset_m` or `position_m`"))?;
+        let target = match (t.offset_m, t.position_m) {
+            (Some(Pair([x, y])), None) => robot.tip(start_q) + Vector2::new(x, y),
+            (None, Some(Pair([x, y]))) => Point2::new(x, y),
+            (None, None) => {
+                return Err(self.err("target", "give one of `offset_m` or `position_m`"))
+            }
+            (Some(_), Some(_)) => {
+                return Err(self.err("target", "give `offset_m` or `position_m`, not both"))
+            }
+        };
+        let target_q = robot
+            .inverse_kinematics(&target, ElbowBranch::of(start_q), start_q[0])
+            .ok_or_else(|| {
+                self.err(
+                    "target",
+                    format!(
+                        "({}, {}) m is out of the arm's reach ({:.3} m to {:.3} m from the base)",
+                        target.x,
+                        target.y,
+                        (robot.links[0].length - robot.links[1].length).abs(),
+                        robot.reach()
+                    ),
+                )
+            })?;
+        if target_q[1].sin().abs() < 1e-3 {
+            return Err(self.err(
+                "target",
+                "the target is at the edge of the workspace (a kinematic singularity)",
+            ));
+        }
+        Ok(target)
+    }
+
+    /// The via points, sorted by time: each before `T`, on a sample, within reach.
+    fn vias(
+        &self,
+        raw: &RawScenario,
+        robot: &Robot,
+        start_q: &Vector2<f64>,
+        dt: f64,
+        duration: f64,
+    ) -> Result<Vec<Via>, ScenarioError> {
+        let mut vias = Vec::with_capacity(raw.via.len());
+        for (i, v) in raw.via.iter().enumerate() {
+            let key = format!("via[{i}]");
+            let time = self.positive_required(&format!("{key}.time_s"), v.time_s)?;
+            let Pair([x, y]) = v
+                .position_m
+                .ok_or_else(|| self.err(&format!("{key}.position_m"), "missing"))?;
+            let velocity = v
+                .velocity_mps
+                .map_or(Vector2::zeros(), |Pair([a, b])| Vector2::new(a, b));
+            let ratio = time / dt;
+            if (ratio - ratio.round()).abs() > 1e-6 * ratio.max(1.0) || time >= duration {
                 return Err(self.err(
-                    &join(prefix, k),
-                    format!("unknown key; allowed here: {}", allowed.join(", ")),
+                    &format!("{key}.time_s"),
+                    format!("{time} s must be a multiple of dt_s = {dt} s and before duration_s"),
                 ));
             }
+            let position = Point2::new(x, y);
+            if robot
+                .inverse_kinematics(&position, ElbowBranch::of(start_q), start_q[0])
+                .is_none()
+            {
+                return Err(self.err(&format!("{key}.position_m"), "out of the arm's reach"));
+            }
+            vias.push(Via {
+                time,
+                position,
+                velocity,
+            });
         }
-        Ok(())
+        vias.sort_by(|a, b| a.time.total_cmp(&b.time));
+        Ok(vias)
     }
 
-    fn table<'t>(&self, t: &'t Table, key: &str) -> Result<Option<&'t Table>, ScenarioError> {
-        match t.get(key) {
-            None => Ok(None),
-            Some(Value::Table(x)) => Ok(Some(x)),
-            Some(_) => Err(self.err(key, "must be a table")),
-        }
-    }
-
-    fn string(&self, t: &Table, prefix: &str, key: &str) -> Result<Option<String>, ScenarioError> {
-        match t.get(key) {
-            None => Ok(None),
-            Some(Value::String(s)) => Ok(Some(s.clone())),
-            Some(_) => Err(self.err(&join(prefix, key), "must be a string")),
-        }
-    }
-
-    fn number(&self, v: &Value, key: &str) -> Result<f64, ScenarioError> {
-        let x = match v {
-            Value::Float(f) => *f,
-            Value::Integer(i) => *i as f64,
-            _ => return Err(self.err(key, "must be a number")),
-        };
-        if !x.is_finite() {
-            return Err(self.err(key, "must be a finite number (not nan or inf)"));
-        }
-        Ok(x)
-    }
-
-    fn boolean(&self, t: &Table, prefix: &str, key: &str, d: bool) -> Result<bool, ScenarioError> {
-        match t.get(key) {
-            None => Ok(d),
-            Some(Value::Boolean(b)) => Ok(*b),
-            Some(_) => Err(self.err(&join(prefix, key), "must be true or false")),
-        }
-    }
-
-    fn stress(&self, v: Option<&Value>) -> Result<StressSettings, ScenarioError> {
-        let empty = Table::new();
-        let t = match v {
-            None => &empty,
-            Some(Value::Table(t)) => t,
-            Some(_) => return Err(self.err("stress", "must be a table")),
-        };
-        let p = "stress";
-        self.keys(
-            t,
-            p,
-            &[
-                "q_noise_rad",
-                "qd_noise_rad_per_s",
-                "torque_noise_nm",
-                "seed",
-            ],
-        )?;
-        let seed = match t.get("seed") {
+    /// `[stress]`: noise levels ≥ 0 and a seed from 0 to [`MAX_SEED`].
+    fn stress(&self, raw: &RawScenario) -> Result<StressSettings, ScenarioError> {
+        let t = &raw.stress;
+        let seed = match t.seed {
             None => 0,
-            Some(Value::Integer(i)) if (0..=MAX_SEED as i64).contains(i) => *i as u64,
+            Some(Whole(i)) if (0..=MAX_SEED as i64).contains(&i) => i as u64,
             Some(_) => {
                 return Err(self.err(
                     "stress.seed",
@@ -562,169 +484,63 @@ impl Cx<'_> {
             }
         };
         Ok(StressSettings {
-            q_noise: self.non_negative(t, p, "q_noise_rad", 0.0)?,
-            qd_noise: self.non_negative(t, p, "qd_noise_rad_per_s", 0.0)?,
-            torque_noise: self.non_negative(t, p, "torque_noise_nm", 0.0)?,
+            q_noise: self.non_negative("stress.q_noise_rad", t.q_noise_rad, 0.0)?,
+            qd_noise: self.non_negative("stress.qd_noise_rad_per_s", t.qd_noise_rad_per_s, 0.0)?,
+            torque_noise: self.non_negative("stress.torque_noise_nm", t.torque_noise_nm, 0.0)?,
             seed,
         })
     }
 
-    fn float(&self, t: &Table, prefix: &str, key: &str) -> Result<Option<f64>, ScenarioError> {
-        t.get(key)
-            .map(|v| self.number(v, &join(prefix, key)))
-            .transpose()
-    }
-
-    fn positive(&self, t: &Table, prefix: &str, key: &str, d: f64) -> Result<f64, ScenarioError> {
-        match self.float(t, prefix, key)? {
-            None => Ok(d),
-            Some(x) if x > 0.0 => Ok(x),
-            Some(x) => Err(self.err(&join(prefix, key), format!("{x} must be > 0"))),
-        }
-    }
-
-    fn positive_required(&self, t: &Table, prefix: &str, key: &str) -> Result<f64, ScenarioError> {
-        match self.float(t, prefix, key)? {
-            None => Err(self.err(&join(prefix, key), "missing; a number > 0 is required")),
-            Some(x) if x > 0.0 => Ok(x),
-            Some(x) => Err(self.err(&join(prefix, key), format!("{x} must be > 0"))),
-        }
-    }
-
-    fn non_negative(
-        &self,
-        t: &Table,
-        prefix: &str,
-        key: &str,
-        d: f64,
-    ) -> Result<f64, ScenarioError> {
-        match self.float(t, prefix, key)? {
-            None => Ok(d),
-            Some(x) if x >= 0.0 => Ok(x),
-            Some(x) => Err(self.err(&join(prefix, key), format!("{x} must be ≥ 0"))),
-        }
-    }
-
-    fn count(&self, t: &Table, prefix: &str, key: &str, d: usize) -> Result<usize, ScenarioError> {
-        match t.get(key) {
-            None => Ok(d),
-            Some(Value::Integer(i)) if (0..=1_000_000).contains(i) => Ok(*i as usize),
-            Some(_) => Err(self.err(
-                &join(prefix, key),
-                "must be a whole number from 0 to 1000000",
-            )),
-        }
-    }
-
-    fn vec2(
-        &self,
-        t: &Table,
-        prefix: &str,
-        key: &str,
-    ) -> Result<Option<Vector2<f64>>, ScenarioError> {
-        let k = join(prefix, key);
-        match t.get(key) {
-            None => Ok(None),
-            Some(v) => self.pair(v, &k).map(Some),
-        }
-    }
-
-    fn pair(&self, v: &Value, k: &str) -> Result<Vector2<f64>, ScenarioError> {
-        match v.as_array() {
-            Some(a) if a.len() == 2 => {
-                Ok(Vector2::new(self.number(&a[0], k)?, self.number(&a[1], k)?))
-            }
-            _ => Err(self.err(k, "must be an array of two numbers [x, y]")),
-        }
-    }
-
-    fn robot(&self, v: Option<&Value>) -> Result<Robot, ScenarioError> {
+    /// `[robot]`: the default arm with the file's base and links.
+    fn robot(&self, t: &RawRobot) -> Result<Robot, ScenarioError> {
         let mut robot = Robot::default();
-        let Some(v) = v else { return Ok(robot) };
-        let t = v
-            .as_table()
-            .ok_or_else(|| self.err("robot", "must be a table"))?;
-        self.keys(t, "robot", &["base_m", "links"])?;
-        if let Some(b) = self.vec2(t, "robot", "base_m")? {
-            robot.base = Point2::from(b);
+        if let Some(Pair([x, y])) = t.base_m {
+            robot.base = Point2::new(x, y);
         }
-        if let Some(links) = t.get("links") {
-            let list = links.as_array().filter(|a| a.len() == 2).ok_or_else(|| {
-                self.err(
-                    "robot.links",
-                    "must be an array of exactly two tables `[[robot.links]]`",
-                )
-            })?;
-            for (i, item) in list.iter().enumerate() {
-                let key = format!("robot.links[{i}]");
-                let lt = item
-                    .as_table()
-                    .ok_or_else(|| self.err(&key, "must be a table"))?;
-                self.keys(
-                    lt,
-                    &key,
-                    &["length_m", "com_m", "mass_kg", "inertia_kgm2", "radius_m"],
-                )?;
-                let d = robot.links[i];
-                let link = Link {
-                    length: self.positive(lt, &key, "length_m", d.length)?,
-                    com: self.non_negative(lt, &key, "com_m", d.com)?,
-                    mass: self.positive(lt, &key, "mass_kg", d.mass)?,
-                    inertia: self.positive(lt, &key, "inertia_kgm2", d.inertia)?,
-                    radius: self.positive(lt, &key, "radius_m", d.radius)?,
-                };
-                if link.com > link.length {
-                    return Err(self.err(
-                        &format!("{key}.com_m"),
-                        format!(
-                            "{} m must lie on the link (≤ length_m = {} m)",
-                            link.com, link.length
-                        ),
-                    ));
-                }
-                robot.links[i] = link;
+        let Some(links) = &t.links else {
+            return Ok(robot);
+        };
+        if links.len() != 2 {
+            return Err(self.err(
+                "robot.links",
+                "must be an array of exactly two tables `[[robot.links]]`",
+            ));
+        }
+        for (i, lt) in links.iter().enumerate() {
+            let key = |k: &str| format!("robot.links[{i}].{k}");
+            let d = robot.links[i];
+            let link = Link {
+                length: self.positive(&key("length_m"), lt.length_m, d.length)?,
+                com: self.non_negative(&key("com_m"), lt.com_m, d.com)?,
+                mass: self.positive(&key("mass_kg"), lt.mass_kg, d.mass)?,
+                inertia: self.positive(&key("inertia_kgm2"), lt.inertia_kgm2, d.inertia)?,
+                radius: self.positive(&key("radius_m"), lt.radius_m, d.radius)?,
+            };
+            if link.com > link.length {
+                return Err(self.err(
+                    &key("com_m"),
+                    format!(
+                        "{} m must lie on the link (≤ length_m = {} m)",
+                        link.com, link.length
+                    ),
+                ));
             }
+            robot.links[i] = link;
         }
         Ok(robot)
     }
 
-    fn obstacle(
+    /// The centre of obstacle `key`: `center_m`, or `path_fraction` (and
+    /// `path_offset_m`) along the straight path from `start` to `target`.
+    fn center(
         &self,
-        i: usize,
-        item: &Value,
+        key: &str,
+        t: &RawObstacle,
         (start, target): (Point2<f64>, Point2<f64>),
-    ) -> Result<Obstacle, ScenarioError> {
-        let key = format!("obstacles[{i}]");
-        let t = item
-            .as_table()
-            .ok_or_else(|| self.err(&key, "must be a table"))?;
-        let shape = self.string(t, &key, "shape")?.ok_or_else(|| {
-            self.err(
-                &format!("{key}.shape"),
-                "missing; one of ball, cuboid, capsule, polygon",
-            )
-        })?;
-        let extra: &[&str] = match shape.as_str() {
-            "ball" => &["radius_m"],
-            "cuboid" => &["half_extents_m", "angle_rad"],
-            "capsule" => &["half_length_m", "radius_m", "angle_rad"],
-            "polygon" => &["vertices_m"],
-            _ => {
-                return Err(self.err(
-                    &format!("{key}.shape"),
-                    format!("\"{shape}\" is not a shape; one of ball, cuboid, capsule, polygon"),
-                ))
-            }
-        };
-        let mut allowed = vec!["shape", "center_m", "path_fraction", "path_offset_m"];
-        allowed.extend_from_slice(extra);
-        self.keys(t, &key, &allowed)?;
-        let center = match (
-            self.vec2(t, &key, "center_m")?,
-            self.float(t, &key, "path_fraction")?,
-        ) {
-            (Some(c), None) if !t.contains_key("path_offset_m") => Point2::from(c),
-            (None, Some(s)) => {
+    ) -> Result<Point2<f64>, ScenarioError> {
+        match (t.center_m, t.path_fraction) {
+            (Some(Pair([x, y])), None) if t.path_offset_m.is_none() => Ok(Point2::new(x, y)),
+            (None, Some(Num(s))) => {
                 let chord = target - start;
                 let len = chord.norm();
                 if len == 0.0 {
@@ -734,71 +550,92 @@ impl Cx<'_> {
                     ));
                 }
                 let left = Vector2::new(-chord.y, chord.x) / len;
-                let o = self.float(t, &key, "path_offset_m")?.unwrap_or(0.0);
-                start + s * chord + o * left
+                let o = t.path_offset_m.map_or(0.0, |Num(o)| o);
+                Ok(start + s * chord + o * left)
             }
-            (None, None) => return Err(self.err(
-                &key,
+            (None, None) => Err(self.err(
+                key,
                 "give its place: `center_m`, or `path_fraction` (with optional `path_offset_m`)",
             )),
-            _ => {
-                return Err(self.err(
-                    &key,
-                    "give `center_m` or `path_fraction`/`path_offset_m`, not both",
-                ))
-            }
-        };
-        let angle = self.float(t, &key, "angle_rad")?.unwrap_or(0.0);
-        let need = |k: &str| self.positive_required(t, &key, k);
-        Ok(match shape.as_str() {
+            _ => Err(self.err(
+                key,
+                "give `center_m` or `path_fraction`/`path_offset_m`, not both",
+            )),
+        }
+    }
+
+    /// Obstacle `i`: its shape, the keys that shape allows, its place and size.
+    fn obstacle(
+        &self,
+        i: usize,
+        t: &RawObstacle,
+        path: (Point2<f64>, Point2<f64>),
+    ) -> Result<Obstacle, ScenarioError> {
+        let key = format!("obstacles[{i}]");
+        let shape = t.shape.as_deref().ok_or_else(|| {
+            self.err(
+                &format!("{key}.shape"),
+                "missing; one of ball, cuboid, capsule, polygon",
+            )
+        })?;
+        let allowed = raw::obstacle_keys(shape).ok_or_else(|| {
+            self.err(
+                &format!("{key}.shape"),
+                format!("\"{shape}\" is not a shape; one of ball, cuboid, capsule, polygon"),
+            )
+        })?;
+        if let Some(k) = t.shape_keys().into_iter().find(|k| !allowed.contains(k)) {
+            return Err(self.err(
+                &format!("{key}.{k}"),
+                raw::not_for_shape(k, shape, &allowed),
+            ));
+        }
+        let center = self.center(&key, t, path)?;
+        let angle = t.angle_rad.map_or(0.0, |Num(a)| a);
+        Ok(match shape {
             "ball" => Obstacle::Ball {
                 center,
-                radius: need("radius_m")?,
+                radius: self.positive_required(&format!("{key}.radius_m"), t.radius_m)?,
             },
             "cuboid" => {
                 let k = format!("{key}.half_extents_m");
-                let h = self.vec2(t, &key, "half_extents_m")?.ok_or_else(|| {
+                let Pair([hx, hy]) = t.half_extents_m.ok_or_else(|| {
                     self.err(&k, "missing; [half width, half height] in m, both > 0")
                 })?;
-                if h.x <= 0.0 || h.y <= 0.0 {
+                if hx <= 0.0 || hy <= 0.0 {
                     return Err(self.err(&k, "both half extents must be > 0"));
                 }
                 Obstacle::Cuboid {
                     center,
-                    half_extents: h,
+                    half_extents: Vector2::new(hx, hy),
                     angle,
                 }
             }
             "capsule" => {
-                let half = self.non_negative(t, &key, "half_length_m", f64::NAN)?;
-                if half.is_nan() {
-                    return Err(self.err(
-                        &format!("{key}.half_length_m"),
-                        "missing; a number ≥ 0 in m",
-                    ));
+                let k = format!("{key}.half_length_m");
+                if t.half_length_m.is_none() {
+                    return Err(self.err(&k, "missing; a number ≥ 0 in m"));
                 }
+                let half = self.non_negative(&k, t.half_length_m, 0.0)?;
                 let axis = half * Vector2::new(angle.cos(), angle.sin());
                 Obstacle::Capsule {
                     a: center - axis,
                     b: center + axis,
-                    radius: need("radius_m")?,
+                    radius: self.positive_required(&format!("{key}.radius_m"), t.radius_m)?,
                 }
             }
             _ => {
                 let k = format!("{key}.vertices_m");
-                let list = t
-                    .get("vertices_m")
-                    .and_then(Value::as_array)
-                    .ok_or_else(|| {
-                        self.err(
-                            &k,
-                            "missing; an array of [x, y] offsets from the centre, in m",
-                        )
-                    })?;
-                let mut vertices = Vec::with_capacity(list.len());
-                for v in list {
-                    vertices.push(center + self.pair(v, &k)?);
-                }
+                let list = t.vertices_m.as_ref().ok_or_else(|| {
+                    self.err(
+                        &k,
+                        "missing; an array of [x, y] offsets from the centre, in m",
+                    )
+                })?;
+                let vertices: Vec<Point2<f64>> = list
+                    .iter()
+                    .map(|Pair([x, y])| center + Vector2::new(*x, *y))
+                    .collect();
                 if !is_strictly_convex_ccw(&vertices) {
                     return Err(self.err(
                         &k,
@@ -813,37 +650,10 @@ impl Cx<'_> {
     #[allow(clippy::type_complexity)]
     fn controller(
         &self,
-        v: Option<&Value>,
+        t: &RawController,
     ) -> Result<(ControllerSettings, CostKind, f64, f64, f64), ScenarioError> {
-        let empty = Table::new();
-        let t = match v {
-            None => &empty,
-            Some(Value::Table(t)) => t,
-            Some(_) => return Err(self.err("controller", "must be a table")),
-        };
-        let p = "controller";
-        self.keys(
-            t,
-            p,
-            &[
-                "preset",
-                "kp_per_s2",
-                "kd_per_s",
-                "iterations_per_sample",
-                "pre_iterations_max",
-                "convergence_m",
-                "step_scale",
-                "cost",
-                "margin_m",
-                "paper_sigma_m",
-                "safety_filter",
-                "safety_distance_m",
-                "safety_activation_m",
-                "safety_k1_per_s",
-                "safety_k0_per_s2",
-            ],
-        )?;
-        let base = match self.string(t, p, "preset")?.as_deref() {
+        let k = |key: &str| format!("controller.{key}");
+        let base = match t.preset.as_deref() {
             None | Some("default") => ControllerSettings::default(),
             Some("paper") => ControllerSettings::paper(),
             Some(other) => {
@@ -853,26 +663,38 @@ impl Cx<'_> {
                 ))
             }
         };
+        let b = &base.safety;
         let settings = ControllerSettings {
-            kp: self.non_negative(t, p, "kp_per_s2", base.kp)?,
-            kd: self.non_negative(t, p, "kd_per_s", base.kd)?,
+            kp: self.non_negative(&k("kp_per_s2"), t.kp_per_s2, base.kp)?,
+            kd: self.non_negative(&k("kd_per_s"), t.kd_per_s, base.kd)?,
             iterations_per_sample: self.count(
-                t,
-                p,
-                "iterations_per_sample",
+                &k("iterations_per_sample"),
+                t.iterations_per_sample,
                 base.iterations_per_sample,
             )?,
-            pre_iterations_max: self.count(t, p, "pre_iterations_max", base.pre_iterations_max)?,
-            convergence: self.positive(t, p, "convergence_m", base.convergence)?,
+            pre_iterations_max: self.count(
+                &k("pre_iterations_max"),
+                t.pre_iterations_max,
+                base.pre_iterations_max,
+            )?,
+            convergence: self.positive(&k("convergence_m"), t.convergence_m, base.convergence)?,
             safety: SafetySettings {
-                enabled: self.boolean(t, p, "safety_filter", base.safety.enabled)?,
-                distance: self.positive(t, p, "safety_distance_m", base.safety.distance)?,
-                activation: self.positive(t, p, "safety_activation_m", base.safety.activation)?,
-                k1: self.positive(t, p, "safety_k1_per_s", base.safety.k1)?,
-                k0: self.positive(t, p, "safety_k0_per_s2", base.safety.k0)?,
+                enabled: t.safety_filter.unwrap_or(b.enabled),
+                distance: self.positive(
+                    &k("safety_distance_m"),
+                    t.safety_distance_m,
+                    b.distance,
+                )?,
+                activation: self.positive(
+                    &k("safety_activation_m"),
+                    t.safety_activation_m,
+                    b.activation,
+                )?,
+                k1: self.positive(&k("safety_k1_per_s"), t.safety_k1_per_s, b.k1)?,
+                k0: self.positive(&k("safety_k0_per_s2"), t.safety_k0_per_s2, b.k0)?,
             },
         };
-        let cost = match self.string(t, p, "cost")?.as_deref() {
+        let cost = match t.cost.as_deref() {
             None | Some("whole_arm") => CostKind::WholeArm,
             Some("paper") => CostKind::Paper,
             Some(other) => {
@@ -882,9 +704,9 @@ impl Cx<'_> {
                 ))
             }
         };
-        let margin = self.positive(t, p, "margin_m", 0.01)?;
-        let sigma = self.positive(t, p, "paper_sigma_m", 0.02)?;
-        let step_scale = self.positive(t, p, "step_scale", 1.0)?;
+        let margin = self.positive(&k("margin_m"), t.margin_m, 0.01)?;
+        let sigma = self.positive(&k("paper_sigma_m"), t.paper_sigma_m, 0.02)?;
+        let step_scale = self.positive(&k("step_scale"), t.step_scale, 1.0)?;
         if step_scale >= 2.0 {
             return Err(self.err(
                 "controller.step_scale",
