@@ -49,11 +49,12 @@ use crate::model::task::Task;
 use crate::plan::cost::ObstacleCost;
 use crate::plan::planner::Planner;
 use crate::plan::route::{RouteGrid, RouteSettings, Waypoint};
-use crate::report::output::json::Json;
+use crate::report::output::json::{extend, to_text};
 use crate::scenario::{Scenario, BUILT_IN};
 use crate::sim::episode::{self, EpisodeError};
 use nalgebra::{DMatrix, DVector};
-use std::fmt::{self, Write};
+use serde_json::{json, Value};
+use std::fmt::Write;
 use std::time::Instant;
 
 /// A plan has stalled when no planned position moves by more than this in one
@@ -101,30 +102,15 @@ impl Default for BenchSettings {
 }
 
 /// Why the benchmark cannot run.
-#[derive(Debug)]
+#[derive(Debug, thiserror::Error)]
 #[non_exhaustive]
 pub enum BenchError {
     /// A setting is out of range: which one and what is allowed.
+    #[error("{0}")]
     Setting(String),
     /// A scenario could not be set up.
-    Episode(EpisodeError),
-}
-
-impl fmt::Display for BenchError {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        match self {
-            BenchError::Setting(s) => write!(f, "{s}"),
-            BenchError::Episode(e) => write!(f, "{e}"),
-        }
-    }
-}
-
-impl std::error::Error for BenchError {}
-
-impl From<EpisodeError> for BenchError {
-    fn from(e: EpisodeError) -> Self {
-        BenchError::Episode(e)
-    }
+    #[error("{0}")]
+    Episode(#[from] EpisodeError),
 }
 
 /// Obstacle counts at which one iteration is timed ([`fig1c_with_obstacles`]).
@@ -1218,124 +1204,121 @@ fn render_effort(out: &mut String, r: &Report) {
     }
 }
 
-fn timing_json(t: &Timing) -> Json {
-    Json::obj()
-        .with("median_s", t.median)
-        .with("p99_s", t.p99)
-        .with("max_s", t.max)
-        .with("count", t.count)
+fn timing_json(t: &Timing) -> Value {
+    json!({
+        "median_s": t.median,
+        "p99_s": t.p99,
+        "max_s": t.max,
+        "count": t.count,
+    })
 }
 
 /// The same numbers as [`render_table`], as JSON (SI units in every key's name).
 pub fn render_json(r: &Report) -> String {
-    let sizes: Vec<Json> = r
+    let sizes: Vec<Value> = r
         .sizes
         .iter()
         .map(|s| {
-            Json::obj()
-                .with("samples", s.samples)
-                .with("sample_time_s", s.sample_time)
-                .with("structured_median_s", s.structured)
-                .with("structured_count", s.structured_count)
-                .with("dense_median_s", s.dense)
-                .with("dense_count", s.dense_count)
-                .with("dense_bytes", s.dense_bytes)
-                .with("dense_skipped", s.dense.is_none())
-                .with("ratio", s.dense.map(|d| d / s.structured))
-                .with("agreement", s.agreement)
+            json!({
+                "samples": s.samples,
+                "sample_time_s": s.sample_time,
+                "structured_median_s": s.structured,
+                "structured_count": s.structured_count,
+                "dense_median_s": s.dense,
+                "dense_count": s.dense_count,
+                "dense_bytes": s.dense_bytes,
+                "dense_skipped": s.dense.is_none(),
+                "ratio": s.dense.map(|d| d / s.structured),
+                "agreement": s.agreement,
+            })
         })
         .collect();
-    let loops: Vec<Json> = r
+    let loops: Vec<Value> = r
         .loops
         .iter()
         .map(|l| {
-            Json::obj()
-                .with("scenario", l.scenario.as_str())
-                .with("simulated_s", l.simulated)
-                .with("paper_schedule_wall_s", l.paper_wall)
-                .with("paper_schedule_real_time_factor", l.paper_factor())
-                .with("default_wall_s", l.default_wall)
-                .with("default_real_time_factor", l.default_factor())
-                .with("default_pre_iterations", l.default_pre_iterations)
+            json!({
+                "scenario": l.scenario,
+                "simulated_s": l.simulated,
+                "paper_schedule_wall_s": l.paper_wall,
+                "paper_schedule_real_time_factor": l.paper_factor(),
+                "default_wall_s": l.default_wall,
+                "default_real_time_factor": l.default_factor(),
+                "default_pre_iterations": l.default_pre_iterations,
+            })
         })
         .collect();
-    let load = |l: &Option<[f64; 3]>| l.map(|a| a.to_vec());
-    Json::obj()
-        .with("geometry", "fig1c")
-        .with("duration_s", r.settings.duration)
-        .with("dense_budget_bytes", r.settings.dense_budget)
-        .with("iteration", sizes)
-        .with("structured_growth_exponent", r.structured_exponent)
-        .with("dense_growth_exponent", r.dense_exponent)
-        .with(
-            "obstacles",
-            r.obstacles
-                .iter()
-                .map(|(k, t)| Json::obj().with("count", *k).with("iteration_median_s", *t))
-                .collect::<Vec<_>>(),
-        )
-        .with(
-            "controller_step",
-            timing_json(&r.step).with("samples", r.step_samples),
-        )
-        .with(
-            "engine_step",
-            timing_json(&r.engine_step).with("substeps", r.engine_substeps),
-        )
-        .with(
-            "engine_step_one_substep",
-            timing_json(&r.engine_step_one_substep).with("substeps", 1usize),
-        )
-        .with(
-            "hold_step",
-            timing_json(&r.hold_step).with("iterations", REPLAN_ITERATIONS_PER_SAMPLE),
-        )
-        .with(
-            "converged_plan",
-            Json::obj()
-                .with("wall_s", r.converged.wall)
-                .with("set_up_s", r.converged.set_up)
-                .with("iterations", r.converged.iterations)
-                .with("stall_update_m", STALL_UPDATE)
-                .with("stall_cost_m2", STALL_COST),
-        )
-        .with(
-            "converged_plans",
-            r.converged_plans
-                .iter()
-                .map(|e| {
-                    Json::obj()
-                        .with("scenario", e.scenario.as_str())
-                        .with("wall_s", e.wall)
-                        .with("iterations", e.iterations)
-                        .with("converged", e.converged)
-                        .with("effort_m2ps3", e.effort)
-                        .with("min_clearance_m", e.min_clearance)
-                })
-                .collect::<Vec<_>>(),
-        )
-        .with("closed_loop", loops)
-        .with(
-            "route_search",
-            r.route
-                .iter()
-                .map(|g| {
-                    Json::obj()
-                        .with("cells_q1", g.cells.0)
-                        .with("cells_q2", g.cells.1)
-                        .with("half_cell_bound_m", g.resolution)
-                        .with("queries", g.queries)
-                        .with("median_s", g.median)
-                        .with("count", g.count)
-                })
-                .collect::<Vec<_>>(),
-        )
-        .with("load_average_start", load(&r.load[0]))
-        .with("load_average_end", load(&r.load[1]))
-        .with("processors", r.processors)
-        .with("optimized", r.optimized)
-        .render()
-        + "\n"
+    let obstacles: Vec<Value> = r
+        .obstacles
+        .iter()
+        .map(|(k, t)| json!({ "count": k, "iteration_median_s": t }))
+        .collect();
+    let mut step = timing_json(&r.step);
+    extend(&mut step, json!({ "samples": r.step_samples }));
+    let mut engine = timing_json(&r.engine_step);
+    extend(&mut engine, json!({ "substeps": r.engine_substeps }));
+    let mut engine_one = timing_json(&r.engine_step_one_substep);
+    extend(&mut engine_one, json!({ "substeps": 1 }));
+    let converged_plans: Vec<Value> = r
+        .converged_plans
+        .iter()
+        .map(|e| {
+            json!({
+                "scenario": e.scenario,
+                "wall_s": e.wall,
+                "iterations": e.iterations,
+                "converged": e.converged,
+                "effort_m2ps3": e.effort,
+                "min_clearance_m": e.min_clearance,
+            })
+        })
+        .collect();
+    let route: Vec<Value> = r
+        .route
+        .iter()
+        .map(|g| {
+            json!({
+                "cells_q1": g.cells.0,
+                "cells_q2": g.cells.1,
+                "half_cell_bound_m": g.resolution,
+                "queries": g.queries,
+                "median_s": g.median,
+                "count": g.count,
+            })
+        })
+        .collect();
+    let mut hold = timing_json(&r.hold_step);
+    extend(
+        &mut hold,
+        json!({ "iterations": REPLAN_ITERATIONS_PER_SAMPLE }),
+    );
+    to_text(&json!({
+        "geometry": "fig1c",
+        "duration_s": r.settings.duration,
+        "dense_budget_bytes": r.settings.dense_budget,
+        "iteration": sizes,
+        "structured_growth_exponent": r.structured_exponent,
+        "dense_growth_exponent": r.dense_exponent,
+        "obstacles": obstacles,
+        "controller_step": step,
+        "engine_step": engine,
+        "engine_step_one_substep": engine_one,
+        "hold_step": hold,
+        "converged_plan": {
+            "wall_s": r.converged.wall,
+            "set_up_s": r.converged.set_up,
+            "iterations": r.converged.iterations,
+            "stall_update_m": STALL_UPDATE,
+            "stall_cost_m2": STALL_COST,
+        },
+        "converged_plans": converged_plans,
+        "closed_loop": loops,
+        "route_search": route,
+        "load_average_start": r.load[0],
+        "load_average_end": r.load[1],
+        "processors": r.processors,
+        "optimized": r.optimized,
+    }))
 }
 
 #[cfg(test)]

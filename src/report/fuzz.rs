@@ -62,7 +62,6 @@ use nalgebra::{Point2, Vector2};
 use rayon::prelude::*;
 use std::f64::consts::{PI, TAU};
 use std::fmt::Write;
-use std::path::PathBuf;
 use std::time::Instant;
 
 /// The number of scenes `trajred fuzz` runs unless `--count` says otherwise.
@@ -617,67 +616,4 @@ pub fn counts<'a>(runs: impl IntoIterator<Item = &'a FuzzRun>) -> Counts {
         c.count(r.outcome, r.contact_steps, r.filter_interventions);
     }
     c
-}
-
-/// The command line of `trajred fuzz`, parsed.
-#[derive(Clone, Debug, PartialEq, Eq)]
-pub struct FuzzArgs {
-    /// The scenes.
-    pub settings: FuzzSettings,
-    /// Worker threads (`None`: one per core).
-    pub threads: Option<usize>,
-    /// Folder for `fuzz.csv`.
-    pub out: PathBuf,
-    /// `--show I`: print scene `I`'s file instead of running.
-    pub show: Option<usize>,
-}
-
-/// Parses `trajred fuzz [--count N] [--seed S] [--threads N] [--out DIR]` or
-/// `trajred fuzz --show I [--seed S]`; the error is one line naming the flag and what
-/// is allowed.
-pub fn parse_args(args: &[String]) -> Result<FuzzArgs, String> {
-    let mut a = FuzzArgs {
-        settings: FuzzSettings::default(),
-        threads: None,
-        out: PathBuf::from("out"),
-        show: None,
-    };
-    let mut it = args.iter();
-    while let Some(flag) = it.next() {
-        let mut value = |what: &str| {
-            it.next()
-                .cloned()
-                .ok_or_else(|| format!("`{flag}` needs {what}"))
-        };
-        let whole = |v: String, what: &str| {
-            v.parse::<u64>()
-                .map_err(|_| format!("{flag}: `{v}` is not {what}"))
-        };
-        match flag.as_str() {
-            "--count" => {
-                let what = "a whole number of scenes from 1 to 1000000";
-                a.settings.count = whole(value(what)?, what)?.try_into().unwrap_or(usize::MAX);
-            }
-            "--seed" => {
-                let what = "a whole number from 0 to 2^53";
-                a.settings.seed = whole(value(what)?, what)?;
-            }
-            "--threads" => {
-                let what = "a whole number of threads ≥ 1";
-                let n = whole(value(what)?, what)?;
-                if n == 0 || n > 4096 {
-                    return Err(format!("--threads: {n} must be from 1 to 4096"));
-                }
-                a.threads = Some(n as usize);
-            }
-            "--show" => {
-                let what = "a scene index (a whole number ≥ 0)";
-                a.show = Some(whole(value(what)?, what)?.try_into().unwrap_or(usize::MAX));
-            }
-            "--out" => a.out = PathBuf::from(value("a directory")?),
-            other => return Err(format!("unknown fuzz option `{other}`")),
-        }
-    }
-    a.settings.check()?;
-    Ok(a)
 }

@@ -19,9 +19,10 @@
 //! stopped or missed, or the parser's error). Numbers of a scene that was not run are
 //! empty.
 
-use super::num;
+use super::{csv_text, num};
 use crate::report::fuzz::{counts, FuzzRun, FuzzSettings};
 use crate::report::sweep::SweepOutcome;
+use ::csv::{QuoteStyle, WriterBuilder};
 use std::fmt::Write;
 
 /// The header line of `fuzz.csv`.
@@ -39,43 +40,47 @@ fn opt(x: f64) -> String {
     }
 }
 
-/// The text of `fuzz.csv`.
+/// One row of `fuzz.csv`, in the order of [`HEADER`].
+fn row(r: &FuzzRun) -> [String; 22] {
+    let s = &r.scene;
+    let ran = r.started();
+    let count = |n: usize| if ran { n.to_string() } else { String::new() };
+    [
+        s.index.to_string(),
+        s.seed.to_string(),
+        r.outcome.name().to_string(),
+        num(s.duration),
+        num(s.distance),
+        num(s.gravity),
+        (if s.via { "yes" } else { "no" }).to_string(),
+        s.shapes.len().to_string(),
+        s.shapes.join("+"),
+        opt(s.target_clearance),
+        opt(s.via_clearance),
+        opt(r.final_error),
+        opt(r.final_speed),
+        opt(r.min_clearance),
+        opt(r.plan_min_clearance),
+        count(r.contact_steps),
+        count(r.filter_interventions),
+        opt(r.peak_torque),
+        opt(r.peak_tracking_error),
+        count(r.replans),
+        opt(r.min_abs_sin_q2),
+        quoted(&r.reason),
+    ]
+}
+
+/// The text of `fuzz.csv`. Only `reason` can need quotes, and it has them already, so
+/// the writer adds none.
 pub fn csv(runs: &[FuzzRun]) -> String {
-    let mut out = String::with_capacity(200 * (runs.len() + 1));
-    out.push_str(HEADER);
-    out.push('\n');
-    for r in runs {
-        let s = &r.scene;
-        let ran = r.started();
-        let count = |n: usize| if ran { n.to_string() } else { String::new() };
-        let _ = writeln!(
-            out,
-            "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}",
-            s.index,
-            s.seed,
-            r.outcome.name(),
-            num(s.duration),
-            num(s.distance),
-            num(s.gravity),
-            if s.via { "yes" } else { "no" },
-            s.shapes.len(),
-            s.shapes.join("+"),
-            opt(s.target_clearance),
-            opt(s.via_clearance),
-            opt(r.final_error),
-            opt(r.final_speed),
-            opt(r.min_clearance),
-            opt(r.plan_min_clearance),
-            count(r.contact_steps),
-            count(r.filter_interventions),
-            opt(r.peak_torque),
-            opt(r.peak_tracking_error),
-            count(r.replans),
-            opt(r.min_abs_sin_q2),
-            quoted(&r.reason)
-        );
-    }
-    out
+    csv_text(WriterBuilder::new().quote_style(QuoteStyle::Never), |w| {
+        w.write_record(HEADER.split(','))?;
+        for r in runs {
+            w.write_record(row(r))?;
+        }
+        Ok(())
+    })
 }
 
 /// The kind of a reason: its words before the first `:`, without numbers

@@ -1,0 +1,51 @@
+//! `trajred fuzz`: random well-formed scenes ([`trajred::report::fuzz`]), in parallel
+//! with a progress bar; writes `fuzz.csv` and prints the table of outcomes, or prints
+//! one scene's file with `--show I`.
+
+use super::args::FuzzArgs;
+use super::{fail, usage, write_files, Failure};
+use std::time::Instant;
+use trajred::report::fuzz;
+use trajred::report::output;
+use trajred::report::sweep::Counts;
+
+/// Runs the fuzz; exit status 1 when any run touched an obstacle or failed.
+pub fn run(args: &FuzzArgs) -> Result<(), Failure> {
+    let settings = args.settings();
+    settings.check().map_err(usage)?;
+    if let Some(i) = args.show {
+        print!("{}", fuzz::scene(settings.seed, i).text);
+        return Ok(());
+    }
+    let bar = trajred::report::progress_bar(settings.count as u64);
+    let counts = std::sync::Mutex::new(Counts::default());
+    let progress = |r: &fuzz::FuzzRun| {
+        if let Ok(mut c) = counts.lock() {
+            c.count(r.outcome, r.contact_steps, r.filter_interventions);
+            bar.set_message(c.to_string());
+        }
+        bar.inc(1);
+    };
+    let start = Instant::now();
+    let runs =
+        fuzz::run_with_threads(&settings, args.threads, &progress).map_err(|e| fail(e, 1))?;
+    bar.finish_and_clear();
+    write_files(&args.out, &[("fuzz.csv", output::fuzz::csv(&runs))])?;
+    print!("{}", output::fuzz::table(&settings, &runs));
+    let all = fuzz::counts(&runs);
+    println!(
+        "{:.1} s wall; wrote fuzz.csv to {}",
+        start.elapsed().as_secs_f64(),
+        args.out.display()
+    );
+    if all.touched > 0 || all.failed > 0 {
+        return Err(Failure(
+            format!(
+                "{} run(s) touched an obstacle, {} failed",
+                all.touched, all.failed
+            ),
+            1,
+        ));
+    }
+    Ok(())
+}
