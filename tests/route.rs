@@ -105,11 +105,13 @@ fn a_via_point_met_is_reported_and_one_missed_is_not_reached() {
     let v = &e.vias[0];
     assert!(v.met && v.position_error <= 1e-3, "{v:?}");
     assert!((v.time - 0.3).abs() < 1e-12);
-    // Missed: the via point asks for 2 m/s straight at a ball 8.5 cm above it; the
-    // safety filter brakes the arm, so the via velocity is not met.
+    // Missed: the via point asks for 2 m/s straight at a ball 8.5 cm above it; a
+    // safety filter with a slower barrier (a double pole at 100 1/s, where the default
+    // is 300 1/s) brakes the arm before the via point, so its velocity is not met.
     let missed = "[target]\noffset_m = [0.25, 0.0]\n[[via]]\ntime_s = 0.3\n\
                   position_m = [0.415, 2.44]\nvelocity_mps = [0.0, 2.0]\n[[obstacles]]\n\
-                  shape = \"ball\"\ncenter_m = [0.415, 2.525]\nradius_m = 0.05\n";
+                  shape = \"ball\"\ncenter_m = [0.415, 2.525]\nradius_m = 0.05\n\
+                  [controller]\nsafety_k1_per_s = 200\nsafety_k0_per_s2 = 10000\n";
     let s = scenario("via_missed", missed);
     let e = episode::run(&s).unwrap();
     assert_ne!(e.outcome, Outcome::Reached);

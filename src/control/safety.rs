@@ -95,18 +95,33 @@
 //!
 //! # Default gains
 //!
-//! A double pole `p₁ = p₂ = 100 1/s` (`k₁ = 200 1/s`, `k₀ = 10⁴ 1/s²`): ten times
-//! slower than the 1 kHz sampling (`p·h = 0.1`, so holding `ν` over a sample barely
-//! changes the barrier's response; the check allows up to `0.5/h`) and five times
-//! faster than the default tracking loop (`√K_p = 20 rad/s`; the paper's `K = 50` pair
-//! has poles at 1 and 49 1/s), so the barrier wins when it acts. (B1) binds once
-//! `h < 2v/p` for a closing speed `v`. A faster barrier acts later and less often, but
-//! `k₀` multiplies the *measured* clearance: sensor noise of σ = 10⁻⁴ rad (about 0.3 mm
-//! at the tip) becomes `k₀ · 0.3 mm` = 3 m/s² of command noise at 100 1/s and 12 m/s²
-//! at 200 1/s, which kept an arm held against the barrier moving at over 1 cm/s. In a
-//! sweep of 1722 placements the double pole at 200 1/s intervened in 62 runs and the
-//! one at 100 1/s in 113 (mostly plans that clear by 1 cm but close fast and then turn
-//! away), with no contact and the same smallest clearance in either.
+//! A double pole `p₁ = p₂ = 300 1/s` (`k₁ = 600 1/s`, `k₀ = 9·10⁴ 1/s²`; at samples
+//! longer than 1 ms, `p = 0.3/h`): `p·h = 0.3` at
+//! the 1 kHz sampling (the check allows up to `0.5/h`; the engine runs 16 substeps per
+//! sample, so the arm follows the held command closely) and fifteen times faster than
+//! the default tracking loop (`√K_p = 20 rad/s`; the paper's `K = 50` pair has poles at
+//! 1 and 49 1/s), so the barrier wins when it acts.
+//!
+//! **Why so fast: a plan that keeps its margin must pass.** Along a planned pass with
+//! clearance `d = d_min + ½ a t²` near its closest point (`a = d̈ > 0`, `h₀ = d_min − d_s`),
+//! (B1) reads `a + k₁ a t + k₀ (h₀ + ½ a t²) ≥ 0`, least at `t = −k₁/k₀`, where it is
+//! `a (1 − k₁²/2k₀) + k₀ h₀ ≥ 0`. For a double pole (`k₁² = 4k₀`, the best ratio for a
+//! given `k₀`) that is `d̈ ≤ k₀ h₀ = p² h₀`. A plan at the 1 cm margin has `h₀ = 8 mm`:
+//! at 100 1/s, (B1) rejects passes curving faster than 80 m/s², at 300 1/s than
+//! 720 m/s². A link passing a corner at distance `r` with speed `v` has `d̈ ≈ v²/r`: at
+//! 1 cm that is 0.9 m/s against 2.7 m/s. Fast motions of random scenes (`trajred fuzz`:
+//! 0.3 s for 50 cm, past cuboid and polygon corners) reach 2–3 m/s, and with 100 1/s the
+//! filter braked plans that kept their margin (in 16 and 8 runs of `trajred fuzz
+//! --count 500` with seeds 1 and 2), so that 8 and 3 of them ended 1–5 mm short or
+//! missed a via point. At 300 1/s it acted in none, and none missed.
+//!
+//! **What it costs.** `k₀` multiplies the *measured* clearance: sensor noise of
+//! σ = 10⁻⁴ rad (about 0.3 mm at the tip) becomes `k₀ · 0.3 mm` = 27 m/s² of command
+//! noise while a pair is constrained (3 m/s² at 100 1/s). With plans that keep their
+//! margin (the global route and the least-effort objective) the filter rarely holds an
+//! arm, and the sweeps in every stress mode (nominal, noise σ_q = 10⁻⁴ rad and
+//! σ_q̇ = 10⁻³ rad/s, masses and inertias × 0.8, the paper's schedule) gave the same
+//! counts with either pole and no contact.
 //!
 //! `d_s = 2 mm`, below which the sampling, sensor noise and model error still leave a
 //! margin to contact; `d_a = 8 mm`, below the planner's 1 cm margin, so a plan that
@@ -139,16 +154,48 @@ pub struct SafetySettings {
     pub k0: f64,
 }
 
+/// The default barrier's double pole, in 1/s, at samples of 1 ms or shorter; see the
+/// module doc ("Default gains").
+pub const DEFAULT_POLE: f64 = 300.0;
+
+/// The largest `p·h` a default barrier pole takes (`DEFAULT_POLE` at `h` = 1 ms): at
+/// longer samples the default pole is `0.3/h`, inside the check's `0.5/h`.
+pub const DEFAULT_POLE_PER_SAMPLE: f64 = 0.3;
+
+impl SafetySettings {
+    /// The defaults for a control sample of `dt` seconds: a double pole at
+    /// `min(DEFAULT_POLE, DEFAULT_POLE_PER_SAMPLE/dt)` (300 1/s at 1 ms, 150 1/s at
+    /// 2 ms), so the defaults pass [`SafetySettings::check`] at every sample time.
+    ///
+    /// ```
+    /// use trajred::control::safety::SafetySettings;
+    /// let s = SafetySettings::for_sample(0.002);
+    /// assert_eq!((s.k1, s.k0), (300.0, 22500.0));
+    /// assert!(s.check(0.002).is_ok());
+    /// assert_eq!(SafetySettings::for_sample(0.001), SafetySettings::default());
+    /// ```
+    pub fn for_sample(dt: f64) -> Self {
+        let p = DEFAULT_POLE.min(DEFAULT_POLE_PER_SAMPLE / dt);
+        Self {
+            k1: 2.0 * p,
+            k0: p * p,
+            ..Self::default()
+        }
+    }
+}
+
 impl Default for SafetySettings {
-    /// On; `d_s` = 2 mm, `d_a` = 8 mm, a double pole at 100 1/s (`k₁` = 200 1/s,
-    /// `k₀` = 10⁴ 1/s²). See the module doc for why.
+    /// On; `d_s` = 2 mm, `d_a` = 8 mm, a double pole at [`DEFAULT_POLE`] = 300 1/s
+    /// (`k₁` = 600 1/s, `k₀` = 9·10⁴ 1/s²), for samples of 1 ms or shorter
+    /// ([`SafetySettings::for_sample`] gives the defaults at longer ones). See the
+    /// module doc for why.
     fn default() -> Self {
         Self {
             enabled: true,
             distance: 0.002,
             activation: 0.008,
-            k1: 200.0,
-            k0: 1.0e4,
+            k1: 2.0 * DEFAULT_POLE,
+            k0: DEFAULT_POLE * DEFAULT_POLE,
         }
     }
 }

@@ -214,7 +214,8 @@ impl Scenario {
             .enumerate()
             .map(|(i, o)| cx.obstacle(i, o, path))
             .collect::<Result<Vec<_>, _>>()?;
-        let (controller, cost, margin, paper_sigma, step_scale) = cx.controller(&raw.controller)?;
+        let (controller, cost, margin, paper_sigma, step_scale) =
+            cx.controller(&raw.controller, dt)?;
         let objective = cx.objective(&raw.controller)?;
         let e = &raw.estimate;
         let mass_scale = cx.positive("estimate.mass_scale", e.mass_scale, 1.0)?;
@@ -713,6 +714,7 @@ impl Cx<'_> {
     fn controller(
         &self,
         t: &RawController,
+        dt: f64,
     ) -> Result<(ControllerSettings, CostKind, f64, f64, f64), ScenarioError> {
         let k = |key: &str| format!("controller.{key}");
         let base = match t.preset.as_deref() {
@@ -725,7 +727,11 @@ impl Cx<'_> {
                 ))
             }
         };
-        let b = &base.safety;
+        // The barrier's default poles follow the sample time (p·h ≤ 0.3).
+        let b = &SafetySettings {
+            enabled: base.safety.enabled,
+            ..SafetySettings::for_sample(dt)
+        };
         let settings = ControllerSettings {
             kp: self.non_negative(&k("kp_per_s2"), t.kp_per_s2, base.kp)?,
             kd: self.non_negative(&k("kd_per_s"), t.kd_per_s, base.kd)?,
