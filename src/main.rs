@@ -38,6 +38,10 @@ fn dispatch(cli: Cli) -> Result<(), Failure> {
         Some(Command::Run(args)) => cli::run::files(&args),
         Some(Command::List) => cli::list(),
         Some(Command::Show { name }) => cli::show(&name),
+        Some(Command::Schema) => {
+            print!("{}", trajred::scenario::schema::schema_text());
+            Ok(())
+        }
         Some(Command::Dynamics(args)) => cli::dynamics::run(&args),
         Some(Command::Bench(args)) => cli::bench::run(&args),
         Some(Command::Sweep(args)) => cli::sweep::run(&args),

@@ -45,6 +45,11 @@ pub enum Command {
         /// The built-in scenario, as `trajred list` names it.
         name: String,
     },
+    /// Print the JSON Schema of scenario files (for editors)
+    #[command(after_help = "\
+Save it as trajred.schema.json and put `#:schema ./trajred.schema.json` at the top of a
+scenario file: VS Code with Even Better TOML then checks and completes its keys.")]
+    Schema,
     /// The analytic model against the engine, or M, b, g and q̈ at one state
     #[command(after_help = "\
 The report compares the analytic model with the engine: model terms, accelerations, order

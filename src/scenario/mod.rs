@@ -16,6 +16,7 @@ use nalgebra::{Point2, Vector2};
 use raw::{Num, Pair, RawController, RawObstacle, RawRobot, RawScenario, Whole};
 
 mod raw;
+pub mod schema;
 
 /// The built-in scenarios, compiled into the binary: `(name, TOML text)`.
 pub const BUILT_IN: [(&str, &str); 7] = [
