@@ -986,9 +986,20 @@ fn range(sizes: &[SizeResult], dense: bool) -> String {
     }
 }
 
-/// The console table of a report.
+/// The console table of a report: a header, then one block per measurement.
 pub fn render_table(r: &Report) -> String {
     let mut out = String::new();
+    render_header(&mut out, r);
+    render_iterations(&mut out, r);
+    render_steps(&mut out, r);
+    render_effort(&mut out, r);
+    render_loops(&mut out, r);
+    render_route(&mut out, r);
+    out
+}
+
+/// The settings, the build and the machine's load.
+fn render_header(out: &mut String, r: &Report) {
     let _ = writeln!(
         out,
         "trajred bench: fig1c geometry (one ball, whole-arm clearance), T = {} s, one thread",
@@ -1007,6 +1018,10 @@ pub fn render_table(r: &Report) -> String {
         load_text(&r.load[1]),
         r.processors
     );
+}
+
+/// One learning iteration, structured against dense, by horizon and by obstacle count.
+fn render_iterations(out: &mut String, r: &Report) {
     let _ = writeln!(out);
     let _ = writeln!(
         out,
@@ -1083,6 +1098,10 @@ pub fn render_table(r: &Report) -> String {
             );
         }
     }
+}
+
+/// The controller's, engine's and holding steps, and the converged plan.
+fn render_steps(out: &mut String, r: &Report) {
     let _ = writeln!(out);
     let _ = writeln!(
         out,
@@ -1119,7 +1138,10 @@ pub fn render_table(r: &Report) -> String {
         STALL_UPDATE * 1e6,
         STALL_COST
     );
-    render_effort(&mut out, r);
+}
+
+/// The closed loop's real-time factors.
+fn render_loops(out: &mut String, r: &Report) {
     let _ = writeln!(out);
     let _ = writeln!(
         out,
@@ -1143,6 +1165,10 @@ pub fn render_table(r: &Report) -> String {
             l.default_pre_iterations
         );
     }
+}
+
+/// The global route search.
+fn render_route(out: &mut String, r: &Report) {
     let _ = writeln!(out);
     let _ = writeln!(
         out,
@@ -1160,7 +1186,6 @@ pub fn render_table(r: &Report) -> String {
             g.count
         );
     }
-    out
 }
 
 /// The converged least-effort plans against the reference least effort.

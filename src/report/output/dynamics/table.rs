@@ -39,9 +39,21 @@ fn mm(x: f64) -> String {
     }
 }
 
-/// The console text of the whole report.
+/// The console text of the whole report: a header, then one section per part of
+/// the report.
 pub fn report(r: &Report) -> String {
     let mut out = String::new();
+    header(&mut out, r);
+    model_terms(&mut out, r);
+    accelerations(&mut out, r);
+    convergence(&mut out, r);
+    energy(&mut out, r);
+    mismatch(&mut out, r);
+    out
+}
+
+/// The settings and the arm.
+fn header(out: &mut String, r: &Report) {
     let s = &r.settings;
     let [l1, l2] = r.robot.links;
     let _ = writeln!(
@@ -54,7 +66,11 @@ pub fn report(r: &Report) -> String {
         "arm: lengths {} / {} m, masses {} / {} kg, inertias {} / {} kg·m², centres of mass {} / {} m",
         l1.length, l2.length, l1.mass, l2.mass, l1.inertia, l2.inertia, l1.com, l2.com
     );
+}
 
+/// Section 1: the model terms against the engine's step.
+fn model_terms(out: &mut String, r: &Report) {
+    let s = &r.settings;
     let m = &r.model_terms;
     let _ = writeln!(
         out,
@@ -69,31 +85,31 @@ pub fn report(r: &Report) -> String {
     );
     let _ = writeln!(out, "  {:<28} {:>10}", "term", "max rel.");
     term_line(
-        &mut out,
+        out,
         "M(q)",
         &m.mass_matrix,
         "Rapier's assembled mass matrix",
     );
     term_line(
-        &mut out,
+        out,
         "b(q, q̇)",
         &m.bias,
         "torque-free force of the step, gravity off",
     );
     term_line(
-        &mut out,
+        out,
         &format!("g(q), g = {} m/s²", m.gravity),
         &m.gravity_torque,
         "torque-free force of the step from rest",
     );
     term_line(
-        &mut out,
+        out,
         "C_R(q, q̇), implicit term",
         &m.coriolis_matrix,
         "(N − M)/h against ∂b/∂q̇ + m2 c2 (l1 − c1) sin q2 q̇2 [[1,0],[1,0]]",
     );
     term_line(
-        &mut out,
+        out,
         "b from one step, −M·q̈",
         &m.bias_single_step,
         &format!(
@@ -106,7 +122,10 @@ pub fn report(r: &Report) -> String {
         "  {:<28} {:>10.2e}   0 when the step is affine in the torque",
         "affinity residual", m.affinity_residual
     );
+}
 
+/// Section 2: accelerations after one step and over one control sample.
+fn accelerations(out: &mut String, r: &Report) {
     let a = &r.accelerations;
     let _ = writeln!(
         out,
@@ -115,13 +134,13 @@ pub fn report(r: &Report) -> String {
         a.gravity
     );
     term_line(
-        &mut out,
+        out,
         "from rest",
         &a.from_rest,
         "expected: round-off (C_R = 0 at q̇ = 0)",
     );
     term_line(
-        &mut out,
+        out,
         "in motion, vs textbook q̈",
         &a.in_motion,
         &format!(
@@ -130,7 +149,7 @@ pub fn report(r: &Report) -> String {
         ),
     );
     term_line(
-        &mut out,
+        out,
         "in motion, vs the scheme",
         &a.in_motion_residual,
         "against (M + h·C_R)⁻¹(Γ − b − g): the engine step to round-off",
@@ -142,7 +161,7 @@ pub fn report(r: &Report) -> String {
         a.substeps
     );
     term_line(
-        &mut out,
+        out,
         "sample vs the scheme",
         &a.sample_residual,
         &format!(
@@ -151,18 +170,22 @@ pub fn report(r: &Report) -> String {
         ),
     );
     term_line(
-        &mut out,
+        out,
         &format!("sample, {} substeps", a.substeps),
         &a.sample_error,
         "against the exact mean acceleration over the sample",
     );
     term_line(
-        &mut out,
+        out,
         "sample, 1 substep",
         &a.sample_error_one_substep,
         "the same with Rapier's plain step at h",
     );
+}
 
+/// Section 3: trajectory errors over the dt ladder and their orders.
+fn convergence(out: &mut String, r: &Report) {
+    let s = &r.settings;
     let _ = writeln!(
         out,
         "\n3. Trajectories against RK4 of the analytic model ({} s from q = {} rad at rest, same zero-order-hold torques),\n   {} substeps per sample (1 substep beside)",
@@ -215,7 +238,10 @@ pub fn report(r: &Report) -> String {
             reference
         );
     }
+}
 
+/// Section 3, continued: energy in free motion.
+fn energy(out: &mut String, r: &Report) {
     let e = &r.energy;
     let _ = writeln!(
         out,
@@ -249,7 +275,10 @@ pub fn report(r: &Report) -> String {
          The early gain is the O(δ) energy error of semi-implicit Euler with a q-dependent M;\n   \
          the implicit Coriolis term then dissipates, O(δ) per second.)"
     );
+}
 
+/// Section 4: the built-in scenarios under model mismatch.
+fn mismatch(out: &mut String, r: &Report) {
     let _ = writeln!(
         out,
         "\n4. Model mismatch: the controller's estimated masses and inertias × scale (engine unchanged)"
@@ -284,7 +313,6 @@ pub fn report(r: &Report) -> String {
         out,
         "  (final: distance to the target; goal: to the point the run aimed at, the stop point when blocked)"
     );
-    out
 }
 
 fn matrix(m: &Matrix2<f64>) -> String {
