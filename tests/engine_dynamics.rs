@@ -131,21 +131,10 @@ fn rk4_zoh(
     steps: usize,
     sub: usize,
 ) -> Vector2<f64> {
-    let f = |q: &Vector2<f64>, qd: &Vector2<f64>, tau: &Vector2<f64>| {
-        (*qd, robot.forward_dynamics(q, qd, tau, g))
-    };
-    let h = dt / sub as f64;
     let (mut q, mut qd) = (q0, Vector2::zeros());
     for k in 0..steps {
         let tau = torque_profile(k as f64 * dt);
-        for _ in 0..sub {
-            let (k1q, k1v) = f(&q, &qd, &tau);
-            let (k2q, k2v) = f(&(q + 0.5 * h * k1q), &(qd + 0.5 * h * k1v), &tau);
-            let (k3q, k3v) = f(&(q + 0.5 * h * k2q), &(qd + 0.5 * h * k2v), &tau);
-            let (k4q, k4v) = f(&(q + h * k3q), &(qd + h * k3v), &tau);
-            q += h / 6.0 * (k1q + 2.0 * k2q + 2.0 * k3q + k4q);
-            qd += h / 6.0 * (k1v + 2.0 * k2v + 2.0 * k3v + k4v);
-        }
+        (q, qd) = robot.rk4_hold(&q, &qd, &tau, g, dt, sub);
     }
     q
 }

@@ -10,6 +10,19 @@ use trajred::scenario::{Scenario, BUILT_IN};
 mod common;
 use common::Rng;
 
+/// The keys of an obstacle table, `shape` first.
+const OBSTACLE_KEYS: [&str; 9] = [
+    "shape",
+    "center_m",
+    "path_fraction",
+    "path_offset_m",
+    "radius_m",
+    "half_extents_m",
+    "angle_rad",
+    "half_length_m",
+    "vertices_m",
+];
+
 /// Checks one answer of the parser.
 fn check(file: &str, text: &str) -> bool {
     match Scenario::from_toml(file, text) {
@@ -238,21 +251,7 @@ fn document(rng: &mut Rng) -> Table {
         )
     };
     if rng.below(2) == 0 {
-        let o = list(
-            rng,
-            &[
-                "shape",
-                "center_m",
-                "path_fraction",
-                "path_offset_m",
-                "radius_m",
-                "half_extents_m",
-                "angle_rad",
-                "half_length_m",
-                "vertices_m",
-            ],
-            4,
-        );
+        let o = list(rng, &OBSTACLE_KEYS, 4);
         root.insert("obstacles".into(), o);
     }
     if rng.below(4) == 0 {
@@ -317,19 +316,7 @@ fn near_valid(rng: &mut Rng) -> Table {
         }
     }
     if rng.below(3) == 0 {
-        let mut o = table(
-            rng,
-            &[
-                "center_m",
-                "path_fraction",
-                "path_offset_m",
-                "radius_m",
-                "half_extents_m",
-                "angle_rad",
-                "half_length_m",
-                "vertices_m",
-            ],
-        );
+        let mut o = table(rng, &OBSTACLE_KEYS[1..]);
         o.insert("shape".into(), value_for(rng, "shape"));
         let list = doc
             .entry("obstacles")

@@ -38,14 +38,5 @@ pub fn run(args: &FuzzArgs) -> Result<(), Failure> {
         start.elapsed().as_secs_f64(),
         args.out.display()
     );
-    if all.touched > 0 || all.failed > 0 {
-        return Err(Failure(
-            format!(
-                "{} run(s) touched an obstacle, {} failed",
-                all.touched, all.failed
-            ),
-            1,
-        ));
-    }
-    Ok(())
+    super::touched_or_failed(all.touched, all.failed)
 }

@@ -26,6 +26,17 @@ pub fn fail(e: impl std::fmt::Display, code: u8) -> Failure {
     Failure(e.to_string(), code)
 }
 
+/// The end of a sweep or fuzz: exit status 1 when any run touched an obstacle or failed.
+pub fn touched_or_failed(touched: usize, failed: usize) -> Result<(), Failure> {
+    if touched > 0 || failed > 0 {
+        return Err(Failure(
+            format!("{touched} run(s) touched an obstacle, {failed} failed"),
+            1,
+        ));
+    }
+    Ok(())
+}
+
 /// `trajred list`: the built-in scenarios and their descriptions.
 pub fn list() -> Result<(), Failure> {
     for (name, text) in BUILT_IN {

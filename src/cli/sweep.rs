@@ -51,16 +51,7 @@ pub fn run(args: &SweepArgs) -> Result<(), Failure> {
         all.done, wall
     );
     println!("wrote {} files to {}", files.len(), args.out.display());
-    if all.touched > 0 || all.failed > 0 {
-        return Err(Failure(
-            format!(
-                "{} run(s) touched an obstacle, {} failed",
-                all.touched, all.failed
-            ),
-            1,
-        ));
-    }
-    Ok(())
+    super::touched_or_failed(all.touched, all.failed)
 }
 
 /// The runs of the sweep on `threads` workers (rayon's default without), with a

@@ -254,6 +254,32 @@ impl Robot {
         m.lu().solve(&rhs).unwrap_or_else(Vector2::zeros)
     }
 
+    /// Eq. (1) integrated over one sample of `h` (s) with the torque `tau` (N·m) held,
+    /// by `sub` classical Runge–Kutta (RK4) steps of `h/sub`, under gravity `g`
+    /// (m/s²): the state `(q, q̇)` at the end of the sample, in rad and rad/s. The
+    /// reference integrator of the engine checks (`trajred dynamics`, the tests).
+    pub fn rk4_hold(
+        &self,
+        q: &Vector2<f64>,
+        qd: &Vector2<f64>,
+        tau: &Vector2<f64>,
+        g: f64,
+        h: f64,
+        sub: usize,
+    ) -> (Vector2<f64>, Vector2<f64>) {
+        let f = |q: &Vector2<f64>, qd: &Vector2<f64>| (*qd, self.forward_dynamics(q, qd, tau, g));
+        let (mut q, mut qd, d) = (*q, *qd, h / sub as f64);
+        for _ in 0..sub {
+            let (k1q, k1v) = f(&q, &qd);
+            let (k2q, k2v) = f(&(q + 0.5 * d * k1q), &(qd + 0.5 * d * k1v));
+            let (k3q, k3v) = f(&(q + 0.5 * d * k2q), &(qd + 0.5 * d * k2v));
+            let (k4q, k4v) = f(&(q + d * k3q), &(qd + d * k3v));
+            q += d / 6.0 * (k1q + 2.0 * k2q + 2.0 * k3q + k4q);
+            qd += d / 6.0 * (k1v + 2.0 * k2v + 2.0 * k3v + k4v);
+        }
+        (q, qd)
+    }
+
     /// Kinetic plus potential energy at the state `(q, q̇)` under gravity `g`, in J.
     pub fn energy(&self, q: &Vector2<f64>, qd: &Vector2<f64>, g: f64) -> f64 {
         let [a, b] = self.links;
@@ -362,28 +388,6 @@ mod tests {
         assert!((acc - nu).norm() < 1e-10, "{acc} vs {nu}");
     }
 
-    /// RK4 of eq. (1) over one sample of `h` with the torque held, `sub` steps.
-    fn rk4_hold(
-        r: &Robot,
-        q: Vector2<f64>,
-        qd: Vector2<f64>,
-        tau: Vector2<f64>,
-        h: f64,
-        sub: usize,
-    ) -> (Vector2<f64>, Vector2<f64>) {
-        let f = |q: &Vector2<f64>, qd: &Vector2<f64>| (*qd, r.forward_dynamics(q, qd, &tau, 9.81));
-        let (mut q, mut qd, d) = (q, qd, h / sub as f64);
-        for _ in 0..sub {
-            let (k1q, k1v) = f(&q, &qd);
-            let (k2q, k2v) = f(&(q + 0.5 * d * k1q), &(qd + 0.5 * d * k1v));
-            let (k3q, k3v) = f(&(q + 0.5 * d * k2q), &(qd + 0.5 * d * k2v));
-            let (k4q, k4v) = f(&(q + d * k3q), &(qd + d * k3v));
-            q += d / 6.0 * (k1q + 2.0 * k2q + 2.0 * k3q + k4q);
-            qd += d / 6.0 * (k1v + 2.0 * k2v + 2.0 * k3v + k4v);
-        }
-        (q, qd)
-    }
-
     #[test]
     fn the_mid_sample_step_gives_the_zero_order_hold_tip_motion() {
         // Reference: the tip's zero-order-hold motion x⁺ = x + h ẋ + h²/2 ν, ẋ⁺ = ẋ + h ν
@@ -398,7 +402,7 @@ mod tests {
         let nu = Vector2::new(3.0, -20.0);
         let (x, v) = (r.tip(&q), r.jacobian(&q) * qd);
         let miss = |tau: Vector2<f64>, h: f64| {
-            let (q1, qd1) = rk4_hold(&r, q, qd, tau, h, 100);
+            let (q1, qd1) = r.rk4_hold(&q, &qd, &tau, 9.81, h, 100);
             (
                 (r.jacobian(&q1) * qd1 - (v + h * nu)).norm(),
                 (r.tip(&q1) - (x + h * v + 0.5 * h * h * nu)).norm(),

@@ -330,17 +330,10 @@ mod tests {
     use super::*;
     use crate::model::task::Target;
 
-    /// The crate's seeded SplitMix64: uniform numbers in [−1, 1).
-    struct Rng(crate::sim::stress::SplitMix64);
-    impl Rng {
-        fn next(&mut self) -> f64 {
-            self.0.uniform(-1.0, 1.0)
-        }
-    }
-
     #[test]
     fn projected_adjoint_equals_adjoint_then_projection() {
-        let mut rng = Rng(crate::sim::stress::SplitMix64::new(7));
+        // The crate's seeded SplitMix64, uniform numbers in [−1, 1).
+        let mut rng = crate::sim::stress::SplitMix64::new(7);
         for (n, m, windows) in [
             (40, 2, vec![40]),
             (40, 2, vec![3, 17, 30]),
@@ -353,13 +346,13 @@ mod tests {
                 .iter()
                 .map(|&w| Target {
                     sample: w,
-                    position: (0..m).map(|_| rng.next()).collect(),
-                    velocity: (0..m).map(|_| rng.next()).collect(),
+                    position: (0..m).map(|_| rng.uniform(-1.0, 1.0)).collect(),
+                    velocity: (0..m).map(|_| rng.uniform(-1.0, 1.0)).collect(),
                 })
                 .collect();
             let task = Task::new(n, m, targets).unwrap();
             let mut d = Decomposition::new(model, &task).unwrap();
-            let lambda: Vec<f64> = (0..2 * m * n).map(|_| rng.next()).collect();
+            let lambda: Vec<f64> = (0..2 * m * n).map(|_| rng.uniform(-1.0, 1.0)).collect();
             let mut want = vec![0.0; m * n];
             model.adjoint(&lambda, &mut want);
             d.project(&mut want);

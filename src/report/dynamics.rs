@@ -657,17 +657,7 @@ pub struct Accelerations {
 /// The exact `(q̇⁺ − q̇)/h` of a sample of `h` under a held torque: RK4 of eq. (1) with
 /// `sub` steps, in rad/s².
 fn exact_mean_acceleration(robot: &Robot, s: &State, g: f64, h: f64, sub: usize) -> Vector2<f64> {
-    let f = |q: &Vector2<f64>, qd: &Vector2<f64>| (*qd, robot.forward_dynamics(q, qd, &s.tau, g));
-    let d = h / sub as f64;
-    let (mut q, mut qd) = (s.q, s.qd);
-    for _ in 0..sub {
-        let (k1q, k1v) = f(&q, &qd);
-        let (k2q, k2v) = f(&(q + 0.5 * d * k1q), &(qd + 0.5 * d * k1v));
-        let (k3q, k3v) = f(&(q + 0.5 * d * k2q), &(qd + 0.5 * d * k2v));
-        let (k4q, k4v) = f(&(q + d * k3q), &(qd + d * k3v));
-        q += d / 6.0 * (k1q + 2.0 * k2q + 2.0 * k3q + k4q);
-        qd += d / 6.0 * (k1v + 2.0 * k2v + 2.0 * k3v + k4v);
-    }
+    let (_, qd) = robot.rk4_hold(&s.q, &s.qd, &s.tau, g, h, sub);
     (qd - s.qd) / h
 }
 
@@ -842,21 +832,10 @@ fn rk4_zoh(
     steps: usize,
     sub: usize,
 ) -> Vector2<f64> {
-    let f = |q: &Vector2<f64>, qd: &Vector2<f64>, tau: &Vector2<f64>| {
-        (*qd, robot.forward_dynamics(q, qd, tau, g))
-    };
-    let h = dt / sub as f64;
     let (mut q, mut qd) = (q0, Vector2::zeros());
     for k in 0..steps {
         let tau = profile.torque(k as f64 * dt);
-        for _ in 0..sub {
-            let (k1q, k1v) = f(&q, &qd, &tau);
-            let (k2q, k2v) = f(&(q + 0.5 * h * k1q), &(qd + 0.5 * h * k1v), &tau);
-            let (k3q, k3v) = f(&(q + 0.5 * h * k2q), &(qd + 0.5 * h * k2v), &tau);
-            let (k4q, k4v) = f(&(q + h * k3q), &(qd + h * k3v), &tau);
-            q += h / 6.0 * (k1q + 2.0 * k2q + 2.0 * k3q + k4q);
-            qd += h / 6.0 * (k1v + 2.0 * k2v + 2.0 * k3v + k4v);
-        }
+        (q, qd) = robot.rk4_hold(&q, &qd, &tau, g, dt, sub);
     }
     q
 }

@@ -543,11 +543,7 @@ pub fn run_scene(seed: u64, index: usize) -> FuzzRun {
     let file = format!("fuzz-{seed}-{index}.toml");
     match Scenario::from_toml(&file, &scene.text) {
         Err(e) => {
-            run.reason = if e.key.is_empty() {
-                e.message
-            } else {
-                format!("{}: {}", e.key, e.message)
-            };
+            run.reason = sweep::rejection(&e);
         }
         Ok(s) => match episode::run(&s) {
             Err(e) => {

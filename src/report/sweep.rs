@@ -494,11 +494,7 @@ pub fn run_placement(base: &Scenario, settings: &SweepSettings, placement: &Plac
     let scenario = match scenario_for(base, settings, placement) {
         Ok(s) => s,
         Err(e) => {
-            run.reason = if e.key.is_empty() {
-                e.message
-            } else {
-                format!("{}: {}", e.key, e.message)
-            };
+            run.reason = rejection(&e);
             run.wall = start.elapsed().as_secs_f64();
             return run;
         }
@@ -522,6 +518,16 @@ pub fn run_placement(base: &Scenario, settings: &SweepSettings, placement: &Plac
     }
     run.wall = start.elapsed().as_secs_f64();
     run
+}
+
+/// Why a scenario was rejected, in words: the key and what is allowed (without the
+/// file, which the CSV row names). `trajred sweep` and `trajred fuzz` write it.
+pub fn rejection(e: &crate::scenario::ScenarioError) -> String {
+    if e.key.is_empty() {
+        e.message.clone()
+    } else {
+        format!("{}: {}", e.key, e.message)
+    }
 }
 
 /// Why a run ended as it did, in words: the blocking obstacle and the stop point, the
