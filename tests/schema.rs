@@ -298,3 +298,17 @@ fn trajred_schema_prints_the_same_bytes_every_time() {
     let parsed: Value = serde_json::from_str(&first).unwrap();
     assert_eq!(parsed, schema());
 }
+
+#[test]
+fn the_editor_directive_is_a_comment_to_trajred() {
+    // The README's `#:schema` line: Even Better TOML reads it, trajred must not.
+    for (name, text) in BUILT_IN {
+        let with = format!("#:schema ./trajred.schema.json\n{text}");
+        assert_eq!(
+            Scenario::from_toml(name, &with).unwrap(),
+            Scenario::from_toml(name, text).unwrap(),
+            "{name}"
+        );
+        assert_eq!(validate(&with), None, "{name}");
+    }
+}
