@@ -10,7 +10,7 @@ use trajred::scenario::schema::{default_value, schema, schema_text, TABLES};
 use trajred::scenario::{Scenario, BUILT_IN};
 
 /// The keywords [`check`] implements; the schema may use no other.
-const KEYWORDS: [&str; 12] = [
+const KEYWORDS: [&str; 17] = [
     "$schema",
     "title",
     "description",
@@ -23,6 +23,11 @@ const KEYWORDS: [&str; 12] = [
     "minItems",
     "maxItems",
     "enum",
+    "const",
+    "allOf",
+    "if",
+    "then",
+    "propertyNames",
 ];
 
 /// Whether `v` has JSON Schema type `t` (an integer is also a number).
@@ -45,6 +50,35 @@ fn check(s: &Value, v: &Value, path: &str) -> Option<String> {
         assert!(KEYWORDS.contains(&k.as_str()), "keyword `{k}` not handled");
     }
     let fail = |what: String| Some(format!("{path}: {what}"));
+    if let Some(c) = s.get("const") {
+        if v != c {
+            return fail(format!("{v} is not {c}"));
+        }
+    }
+    for part in s
+        .get("allOf")
+        .and_then(Value::as_array)
+        .into_iter()
+        .flatten()
+    {
+        if let Some(e) = check(part, v, path) {
+            return Some(e);
+        }
+    }
+    if let (Some(cond), Some(then)) = (s.get("if"), s.get("then")) {
+        if check(cond, v, path).is_none() {
+            if let Some(e) = check(then, v, path) {
+                return Some(e);
+            }
+        }
+    }
+    if let (Some(names), Some(o)) = (s.get("propertyNames"), v.as_object()) {
+        for k in o.keys() {
+            if let Some(e) = check(names, &Value::String(k.clone()), &format!("{path}.{k}")) {
+                return Some(e);
+            }
+        }
+    }
     if let Some(t) = s.get("type").and_then(Value::as_str) {
         if !has_type(v, t) {
             return fail(format!("is not of type {t}"));
@@ -145,6 +179,14 @@ fn wrong_keys_and_shapes_fail_the_schema() {
         ("[controller]\nbogus_m = 1\n", ".controller.bogus_m"),
         ("[[obstacles]]\nshape = \"ball\"\nbogus_m = 1\n", "bogus_m"),
         ("[[obstacles]]\nshape = \"blob\"\n", ".obstacles[0].shape"),
+        (
+            "[[obstacles]]\nshape = \"cuboid\"\ncenter_m = [0, 1]\nradius_m = 0.1\n",
+            ".obstacles[0].radius_m",
+        ),
+        (
+            "[[obstacles]]\ncenter_m = [0, 1]\nradius_m = 0.1\n",
+            "required key \"shape\"",
+        ),
         ("[robot]\nbase_m = [0, 0, 0]\n", ".robot.base_m"),
         ("dt_s = \"fast\"\n", ".dt_s"),
         (
@@ -311,4 +353,33 @@ fn the_editor_directive_is_a_comment_to_trajred() {
         );
         assert_eq!(validate(&with), None, "{name}");
     }
+}
+
+#[test]
+fn each_shape_allows_the_keys_the_parser_allows_it() {
+    use trajred::scenario::schema::{Kind, SHAPES};
+    let obstacle = TABLES.iter().find(|t| t.path == "obstacles").unwrap();
+    let mut allowed = 0;
+    for shape in SHAPES {
+        for k in obstacle.keys.iter().filter(|k| k.name != "shape") {
+            let value = match k.kind {
+                Kind::Number => "0.1",
+                Kind::Pair => "[0.1, 0.1]",
+                Kind::Pairs => "[[0.0, 0.0], [0.1, 0.0], [0.0, 0.1]]",
+                other => panic!("an obstacle key of kind {other:?}"),
+            };
+            let text = format!(
+                "[target]\noffset_m = [0.25, 0.0]\n[[obstacles]]\nshape = \"{shape}\"\n{} = {value}\n",
+                k.name
+            );
+            let by_schema = validate(&text).is_none();
+            let by_parser = Scenario::from_toml("t.toml", &text)
+                .err()
+                .is_none_or(|e| !e.message.contains(&format!("unknown field `{}`", k.name)));
+            assert_eq!(by_schema, by_parser, "{shape} with {}", k.name);
+            allowed += usize::from(by_schema);
+        }
+    }
+    // Not vacuous: every shape allows at least the 3 placement keys and a size key.
+    assert!(allowed >= 4 * 3 + 4, "{allowed} keys allowed");
 }

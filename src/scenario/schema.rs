@@ -3,7 +3,8 @@
 //! schema` prints it; editors such as VS Code with Even Better TOML then check and
 //! complete scenario files.
 //!
-//! The schema checks shape (types, allowed keys, two-element pairs, the obstacle shapes);
+//! The schema checks shape (types, allowed keys, two-element pairs, the obstacle shapes
+//! and the keys each shape allows);
 //! [`super::Scenario::from_toml`] still checks meaning (ranges, reachability, geometry).
 //! `tests/schema.rs` holds it to the parser: the same keys in every table, the
 //! defaults it states are the ones the parser applies, and every built-in scenario passes.
@@ -284,10 +285,24 @@ fn table_schema(t: &Table) -> Value {
     let mut s = json!({"type": "object", "description": t.about});
     s["properties"] = Value::Object(props);
     s["additionalProperties"] = false.into();
+    if t.path == "obstacles" {
+        s["required"] = json!(["shape"]);
+        s["allOf"] = SHAPES.iter().map(|shape| shape_keys(shape)).collect();
+    }
     if t.path.is_empty() {
         s["required"] = json!(["target"]);
     }
     s
+}
+
+/// An obstacle of `shape` has only its own keys (those the parser allows it,
+/// `raw::obstacle_keys`).
+fn shape_keys(shape: &str) -> Value {
+    let keys = super::raw::obstacle_keys(shape).unwrap_or_default();
+    json!({
+        "if": {"properties": {"shape": {"const": shape}}, "required": ["shape"]},
+        "then": {"propertyNames": {"enum": keys}},
+    })
 }
 
 /// The tables directly below `path`.
