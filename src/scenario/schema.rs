@@ -181,8 +181,8 @@ pub const TABLES: &[Table] = &[
             key("safety_filter", Bool, "–", "true", "The safety filter between the learned command and the torque."),
             key("safety_distance_m", Number, "m", "0.002", "d_s: the clearance the filter keeps."),
             key("safety_activation_m", Number, "m", "0.008", "d_a: pairs closer than this (or closing fast) are constrained."),
-            key("safety_k1_per_s", Number, "1/s", "200", "Barrier gain k₁; k₁² ≥ 4k₀."),
-            key("safety_k0_per_s2", Number, "1/s²", "10000", "Barrier gain k₀; fastest pole ≤ 0.5/dt_s."),
+            key("safety_k1_per_s", Number, "1/s", "600", "Barrier gain k₁ (default: a double pole at 300 1/s, or 0.3/dt_s when dt_s > 1 ms); k₁² ≥ 4k₀."),
+            key("safety_k0_per_s2", Number, "1/s²", "90000", "Barrier gain k₀ (default: a double pole at 300 1/s, or 0.3/dt_s when dt_s > 1 ms); fastest pole ≤ 0.5/dt_s."),
         ],
     },
     Table {
