@@ -4,9 +4,10 @@
 //! writes the same `fuzz.csv` bytes on one thread and on two; `--show` prints a file
 //! that `trajred run` reproduces row for row; bad flags exit 2 with one line.
 //!
-//! Only what holds today is asserted: before the global route and the faithful engine
-//! of issue 9, some scenes still end `missed` or `stopped`, so the outcome shares are
-//! printed, not asserted.
+//! And the promise of issue 9 on scenes nobody wrote: of 300 random scenes, at most
+//! 1 % end `missed` or `stopped` (none did when this was written: 269 reached, 31
+//! blocked), every other run is `reached` or `blocked` with a reason, and no run comes
+//! within 1 mm of an obstacle.
 
 use std::path::PathBuf;
 use std::process::Command;
@@ -109,8 +110,7 @@ fn a_reduced_fuzz_never_touches_and_is_the_same_bytes_on_one_and_two_threads() {
     assert_eq!(counts.touched, 0, "{counts}");
     assert_eq!(counts.failed, 0, "{counts}");
     assert_eq!(counts.rejected, 0, "{counts}");
-    // Most scenes end decided today (reached or blocked); the rest are the issue's.
-    assert!(counts.reached + counts.blocked >= 18, "{counts}");
+    assert_eq!(counts.reached + counts.blocked, 24, "{counts}");
     for r in &one {
         assert!(
             r.min_clearance > 0.0,
@@ -127,6 +127,31 @@ fn a_reduced_fuzz_never_touches_and_is_the_same_bytes_on_one_and_two_threads() {
                 r.scene.index,
                 r.reason
             );
+        }
+    }
+}
+
+#[test]
+fn random_scenes_reach_or_are_blocked_with_a_reason_and_keep_a_millimetre_clear() {
+    let settings = FuzzSettings {
+        count: 300,
+        seed: 7,
+    };
+    let runs = fuzz::run_with_threads(&settings, None, &|_| {}).expect("thread pool");
+    print!("{}", output::fuzz::table(&settings, &runs));
+    let c = fuzz::counts(&runs);
+    assert_eq!((c.touched, c.failed, c.rejected), (0, 0, 0), "{c}");
+    // At most 1 % of the started runs missed or stopped (issue 9's acceptance).
+    assert!(100 * (c.missed + c.stopped) <= c.done, "{c}");
+    for r in &runs {
+        assert!(
+            r.min_clearance >= 1e-3,
+            "scene {}: {} m",
+            r.scene.index,
+            r.min_clearance
+        );
+        if r.outcome == SweepOutcome::Run(trajred::sim::episode::Outcome::Blocked) {
+            assert!(!r.reason.is_empty(), "scene {}: no reason", r.scene.index);
         }
     }
 }
