@@ -33,7 +33,9 @@ fn the_default_run_writes_every_output_and_is_deterministic() {
     let dir = scratch("cli-default");
     let out = dir.join("out");
     let table = succeeds_in(&dir, &["--out", "out"]);
-    for name in ["free", "fig1a", "fig1b", "fig1c", "fig1d", "fig1e", "fig1f"] {
+    for name in [
+        "free", "fig1a", "fig1b", "fig1c", "fig1d", "fig1e", "fig1f", "cross", "appear", "orbit",
+    ] {
         assert!(
             table.lines().any(|l| l.starts_with(name)),
             "{name} row missing"

@@ -208,6 +208,11 @@ fn with_filter(s: &Scenario, on: bool) -> Scenario {
 fn built_in_scenarios_run_bit_for_bit_as_without_the_filter() {
     for (name, text) in BUILT_IN {
         let s = Scenario::from_toml(name, text).unwrap();
+        // A moving obstacle may need the filter (tests/moving.rs); the static scenes
+        // never do.
+        if s.has_moving_obstacles() {
+            continue;
+        }
         let on = run(&s);
         assert_eq!(on.filter_interventions, 0, "{name}");
         let off = run(&with_filter(&s, false));

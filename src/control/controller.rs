@@ -19,7 +19,8 @@
 //! It leaves the command untouched while the measured arm is farther than the
 //! activation distance from every obstacle.
 
-use crate::control::safety::{FilterReport, SafetyFilter, SafetySettings};
+use crate::control::safety::{FilterReport, ObstacleKinematics, SafetyFilter, SafetySettings};
+use crate::geometry::motion::{ObstacleState, Prediction};
 use crate::model::arm::Robot;
 use crate::plan::planner::Planner;
 use nalgebra::{Point2, Vector2};
@@ -136,7 +137,10 @@ impl Controller {
     ) -> Self {
         let pairs = 2 * planner.cost().clearance().obstacle_count();
         let sample_time = planner.model().sample_time();
-        let filter = SafetyFilter::new(settings.safety, pairs, sample_time);
+        let mut filter = SafetyFilter::new(settings.safety, pairs, sample_time);
+        if planner.cost().scene().is_some() {
+            filter = filter.with_moving_obstacles(pairs / 2);
+        }
         Self {
             sample_time,
             planner,
@@ -155,6 +159,37 @@ impl Controller {
     pub fn replan(&mut self, planner: Planner) {
         self.earlier_iterations += self.planner.iterations();
         self.planner = planner;
+    }
+
+    /// Takes a measurement of the obstacles at `t` (s), the plan's sample 0 being at
+    /// `t_plan0` (s): the planner's cost sees them where the prediction puts them
+    /// ([`Planner::observe_obstacles`]) and the safety filter takes each one's measured
+    /// velocity, predicted acceleration and the bound on what the prediction leaves
+    /// out ([`crate::control::safety`], (B6)–(B8)). Does nothing for a static scene.
+    /// Allocates nothing.
+    pub fn observe(&mut self, t: f64, t_plan0: f64, states: &[ObstacleState]) {
+        self.planner.observe_obstacles(t, t_plan0, states);
+        let Some(scene) = self.planner.cost().scene() else {
+            return;
+        };
+        let mode = scene.mode();
+        for &k in scene.dynamic() {
+            let m = scene.measured(k);
+            let motion = scene.motion(k);
+            let kinematics = if m.present {
+                ObstacleKinematics {
+                    velocity: m.velocity,
+                    acceleration: motion.predicted_acceleration(mode, t),
+                    unpredicted: match mode {
+                        Prediction::Known => 0.0,
+                        _ => motion.motion.peak_acceleration(),
+                    },
+                }
+            } else {
+                ObstacleKinematics::default()
+            };
+            self.filter.set_motion(k, kinematics);
+        }
     }
 
     /// Learning iterations run so far, by every plan this controller followed.

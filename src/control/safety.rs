@@ -376,6 +376,30 @@ pub struct SafetyFilter {
     /// Difference step `ε` of (B4), in s.
     epsilon: f64,
     constraints: Vec<Constraint>,
+    /// Per obstacle, its motion as the filter assumes it (B6); empty while every
+    /// obstacle stands still.
+    motion: Vec<ObstacleKinematics>,
+    /// The largest obstacle speed in `motion`, in m/s.
+    fastest: f64,
+}
+
+/// An obstacle's motion as the filter uses it (module doc, (B6)–(B8)).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct ObstacleKinematics {
+    /// Measured velocity `w` of its centre, in m/s.
+    pub velocity: Vector2<f64>,
+    /// Predicted acceleration `α`, in m/s².
+    pub acceleration: Vector2<f64>,
+    /// Bound `ā` on the acceleration the prediction leaves out, in m/s².
+    pub unpredicted: f64,
+}
+
+impl ObstacleKinematics {
+    fn is_still(&self) -> bool {
+        self.velocity == Vector2::zeros()
+            && self.acceleration == Vector2::zeros()
+            && self.unpredicted == 0.0
+    }
 }
 
 impl SafetyFilter {
@@ -386,7 +410,34 @@ impl SafetyFilter {
             settings,
             epsilon,
             constraints: Vec::with_capacity(pairs),
+            motion: Vec::new(),
+            fastest: 0.0,
         }
+    }
+
+    /// Sizes the per-obstacle motion for `obstacles` obstacles (all still), once at
+    /// set-up, so that [`SafetyFilter::set_motion`] allocates nothing.
+    pub fn with_moving_obstacles(mut self, obstacles: usize) -> Self {
+        self.motion = vec![ObstacleKinematics::default(); obstacles];
+        self
+    }
+
+    /// Sets obstacle `k`'s motion as the filter should assume it from now on (ignored
+    /// unless [`SafetyFilter::with_moving_obstacles`] sized it). Allocates nothing.
+    pub fn set_motion(&mut self, k: usize, m: ObstacleKinematics) {
+        if let Some(slot) = self.motion.get_mut(k) {
+            *slot = m;
+        }
+        self.fastest = self
+            .motion
+            .iter()
+            .map(|m| m.velocity.norm())
+            .fold(0.0, f64::max);
+    }
+
+    /// Obstacle `k`'s motion as the filter assumes it (still when not set).
+    fn motion_of(&self, k: usize) -> ObstacleKinematics {
+        self.motion.get(k).copied().unwrap_or_default()
     }
 
     /// The settings in use.
@@ -413,6 +464,10 @@ impl SafetyFilter {
         let s = &self.settings;
         let j_inv = robot.jacobian(q).try_inverse()?;
         let a = j_inv.transpose() * grad;
+        let m = self.motion_of(pair.obstacle);
+        if !m.is_still() {
+            return self.moving_constraint(clearance, pair, grad, q, qd, &m, a);
+        }
         let d_dot = grad.dot(qd);
         // (B4): the quadratic term from the gradient at q ± ε q̇.
         let curvature = if qd.norm_squared() > 0.0 {
@@ -431,6 +486,50 @@ impl SafetyFilter {
             0.0
         };
         let c = curvature - a.dot(&robot.jacobian_dot_qdot(q, qd));
+        let b = -c - s.k1 * d_dot - s.k0 * (pair.distance - s.distance);
+        Some(Constraint {
+            a,
+            b,
+            link: pair.link,
+            obstacle: pair.obstacle,
+            distance: pair.distance,
+        })
+    }
+
+    /// [`SafetyFilter::constraint`] for a pair whose obstacle moves (B6)–(B8): `ḣ`
+    /// with the obstacle's velocity, `ḧ` with the quadratic term differenced along the
+    /// joint *and* obstacle motion, the predicted acceleration and the margin `ā`.
+    #[allow(clippy::too_many_arguments)]
+    fn moving_constraint(
+        &self,
+        clearance: &ArmClearance,
+        pair: &PairClearance,
+        grad: &Vector2<f64>,
+        q: &Vector2<f64>,
+        qd: &Vector2<f64>,
+        m: &ObstacleKinematics,
+        a: Vector2<f64>,
+    ) -> Option<Constraint> {
+        let robot: &Robot = clearance.robot();
+        let s = &self.settings;
+        let w = m.velocity;
+        let d_dot = grad.dot(qd) + pair.normal.dot(&w);
+        let e = self.epsilon;
+        // (B7): ∂/∂t of ∇d·q̇ + n·w along (q + t q̇, c + t w), by a central difference.
+        let at = |sign: f64| {
+            let qe = q + sign * e * qd;
+            let shift = sign * e * w;
+            clearance
+                .pair_shifted(pair.link, pair.obstacle, &qe, FAR, &shift)
+                .map(|p| clearance.gradient(&p, &qe).dot(qd) + p.normal.dot(&w))
+        };
+        let curvature = match (at(1.0), at(-1.0)) {
+            (Some(up), Some(down)) => (up - down) / (2.0 * e),
+            _ => 0.0,
+        };
+        let c = curvature - a.dot(&robot.jacobian_dot_qdot(q, qd))
+            + pair.normal.dot(&m.acceleration)
+            - m.unpredicted;
         let b = -c - s.k1 * d_dot - s.k0 * (pair.distance - s.distance);
         Some(Constraint {
             a,
@@ -473,10 +572,18 @@ impl SafetyFilter {
         }
         let mut list = std::mem::take(&mut self.constraints);
         let (p1, _) = self.settings.poles();
-        let range = self.settings.activation + Self::speed_bound(clearance.robot(), qd) / p1;
+        let range = self.settings.activation
+            + (Self::speed_bound(clearance.robot(), qd) + self.fastest) / p1;
         clearance.for_each_pair_within(q, range, |p| {
             let grad = clearance.gradient(p, q);
-            if self.is_active(p.distance, grad.dot(qd)) {
+            // (B8): the relative closing speed, with the obstacle's own velocity.
+            let w = self.motion_of(p.obstacle).velocity;
+            let d_dot = if w == Vector2::zeros() {
+                grad.dot(qd)
+            } else {
+                grad.dot(qd) + p.normal.dot(&w)
+            };
+            if self.is_active(p.distance, d_dot) {
                 if let Some(c) = self.constraint(clearance, p, &grad, q, qd) {
                     list.push(c);
                 }

@@ -243,6 +243,11 @@ impl Geometry {
 #[derive(Clone)]
 struct ObstacleShape {
     pose: Pose,
+    /// The pose and centre as built ([`ArmClearance::place`] moves from them).
+    base_pose: Pose,
+    base_center: Point2<f64>,
+    /// False while the obstacle does not exist: its pairs are never found.
+    present: bool,
     geometry: Geometry,
     center: Point2<f64>,
     bounding_radius: f64,
@@ -309,6 +314,9 @@ impl ArmClearance {
                 let (pose, shape) = o.parry_shape().ok_or(GeometryError { obstacle: k })?;
                 Ok(ObstacleShape {
                     pose,
+                    base_pose: pose,
+                    base_center: o.center(),
+                    present: true,
                     geometry: Geometry::of(&shape).ok_or(GeometryError { obstacle: k })?,
                     center: o.center(),
                     bounding_radius: o.bounding_radius(),
@@ -365,6 +373,62 @@ impl ArmClearance {
         let _ = self.support_map_contact(&pose, &disc, &Ball::new(1.0), FAR);
     }
 
+    /// Drops the bounding-volume hierarchy, so that obstacles may be moved by
+    /// [`ArmClearance::place`] (every query then scans the obstacles in order). Call once
+    /// at set-up: it frees memory.
+    pub fn make_movable(&mut self) {
+        self.bvh = None;
+    }
+
+    /// Moves obstacle `k` (translation only) so that its centre is `center` (m), and
+    /// sets whether it exists (`present`; an absent obstacle has no pairs). Allocates
+    /// nothing. Only for a clearance made movable ([`ArmClearance::make_movable`]): the
+    /// hierarchy, if any, would keep the old place.
+    #[inline]
+    pub fn place(&mut self, k: usize, center: Point2<f64>, present: bool) {
+        let robot = self.robot;
+        let o = &mut self.obstacles[k];
+        let offset = center - o.base_center;
+        o.pose = o.base_pose;
+        o.pose.translation += Vector::new(offset.x, offset.y);
+        o.center = center;
+        o.present = present;
+        o.link0_bound = (center - robot.base).norm()
+            - o.bounding_radius
+            - robot.links[0].length
+            - robot.links[0].radius;
+    }
+
+    /// The centre of obstacle `k` where it is now (m), and whether it exists.
+    pub fn center(&self, k: usize) -> (Point2<f64>, bool) {
+        let o = &self.obstacles[k];
+        (o.center, o.present)
+    }
+
+    /// [`ArmClearance::pair`] with obstacle `k` moved by `shift` (m) from where it is:
+    /// by translation invariance, the pair of the arm moved by `−shift` (the witness
+    /// point moved back). The gradient of the result ([`ArmClearance::gradient`] at
+    /// `q`) is that of the moved obstacle.
+    pub fn pair_shifted(
+        &self,
+        i: usize,
+        k: usize,
+        q: &nalgebra::Vector2<f64>,
+        within: f64,
+        shift: &Vector2<f64>,
+    ) -> Option<PairClearance> {
+        let arm = ArmPoints::at(&self.robot, q);
+        let moved = ArmPoints {
+            base: arm.base - shift,
+            elbow: arm.elbow - shift,
+            tip: arm.tip - shift,
+        };
+        self.pair_core(i, k, &moved, within).map(|mut p| {
+            p.link_point += shift;
+            p
+        })
+    }
+
     /// The arm whose links are measured.
     pub fn robot(&self) -> &Robot {
         &self.robot
@@ -406,6 +470,16 @@ impl ArmClearance {
     ) -> Option<PairClearance> {
         let o = &self.obstacles[k];
         if i == 0 && o.link0_bound > within {
+            return None;
+        }
+        self.pair_core(i, k, arm, within)
+    }
+
+    /// [`ArmClearance::pair_at`] without the link-0 bound (which assumes the arm's base).
+    #[inline]
+    fn pair_core(&self, i: usize, k: usize, arm: &ArmPoints, within: f64) -> Option<PairClearance> {
+        let o = &self.obstacles[k];
+        if !o.present {
             return None;
         }
         let (a, b) = arm.segment(i);

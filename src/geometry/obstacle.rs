@@ -87,6 +87,33 @@ impl Obstacle {
         }
     }
 
+    /// The same obstacle moved by `offset` (m), its angle kept.
+    pub fn translated(&self, offset: &Vector2<f64>) -> Obstacle {
+        match self {
+            Obstacle::Ball { center, radius } => Obstacle::Ball {
+                center: center + offset,
+                radius: *radius,
+            },
+            Obstacle::Cuboid {
+                center,
+                half_extents,
+                angle,
+            } => Obstacle::Cuboid {
+                center: center + offset,
+                half_extents: *half_extents,
+                angle: *angle,
+            },
+            Obstacle::Capsule { a, b, radius } => Obstacle::Capsule {
+                a: a + offset,
+                b: b + offset,
+                radius: *radius,
+            },
+            Obstacle::Polygon { vertices } => Obstacle::Polygon {
+                vertices: vertices.iter().map(|v| v + offset).collect(),
+            },
+        }
+    }
+
     /// The parry shape and its world pose. `None` for a polygon that is not strictly
     /// convex and counter-clockwise (scenario validation rejects those first).
     pub fn parry_shape(&self) -> Option<(Pose, SharedShape)> {

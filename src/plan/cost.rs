@@ -40,6 +40,7 @@
 //! printed `1/r` factor is dropped (it is singular at the centre).
 
 use crate::geometry::clearance::{ArmClearance, ArmPoints};
+use crate::geometry::motion::{MovingScene, ObstacleState};
 use crate::geometry::obstacle::Obstacle;
 use crate::model::arm::ElbowBranch;
 use nalgebra::{Point2, Vector2};
@@ -118,6 +119,9 @@ pub struct ObstacleCost {
     elbows: Vec<[f64; 2]>,
     /// See [`ObstacleCost::reach_violation`], in m.
     reach_violation: f64,
+    /// The moving obstacles as predicted ([`ObstacleCost::with_scene`]); `None` for a
+    /// static scene, whose evaluation is exactly as before.
+    scene: Option<Box<MovingScene>>,
 }
 
 /// The effort objective keeps every planned tip this far inside the arm's reach
@@ -156,6 +160,51 @@ impl ObstacleCost {
             elbows: vec![[0.0; 2]; samples],
             unreachable: 0,
             reach_violation: 0.0,
+            scene: None,
+        }
+    }
+
+    /// The cost of a scene whose obstacles move: each planned sample sees every
+    /// obstacle where `scene` predicts it at that sample's time (absent before the
+    /// measurement). `None` leaves the cost static. Makes the clearance movable.
+    pub fn with_scene(mut self, scene: Option<MovingScene>) -> Self {
+        if let Some(scene) = scene {
+            self.clearance.make_movable();
+            scene.place_measured(&mut self.clearance);
+            self.scene = Some(Box::new(scene));
+        }
+        self
+    }
+
+    /// The moving scene, if any.
+    pub fn scene(&self) -> Option<&MovingScene> {
+        self.scene.as_deref()
+    }
+
+    /// Takes a measurement of the obstacles at `t` (s) for a plan starting at
+    /// `t_plan0` (s) ([`MovingScene::observe`]); the clearance then holds them where
+    /// measured. False (nothing done) for a static scene. Allocates nothing.
+    pub fn observe(&mut self, t: f64, t_plan0: f64, states: &[ObstacleState]) -> bool {
+        let Some(scene) = self.scene.as_deref_mut() else {
+            return false;
+        };
+        scene.observe(t, t_plan0, states);
+        scene.place_measured(&mut self.clearance);
+        true
+    }
+
+    /// Places the moving obstacles for planned sample `j` (a no-op when static).
+    #[inline]
+    fn place(&mut self, j: usize) {
+        if let Some(scene) = self.scene.as_deref() {
+            scene.place(&mut self.clearance, j);
+        }
+    }
+
+    /// Puts the moving obstacles back where measured (a no-op when static).
+    fn place_measured(&mut self) {
+        if let Some(scene) = self.scene.as_deref() {
+            scene.place_measured(&mut self.clearance);
         }
     }
 
@@ -206,6 +255,7 @@ impl ObstacleCost {
             ArmPoints::elbows_from_tips(&robot, self.branch, z, P, &mut self.elbows[..samples]);
         }
         for j in 0..samples {
+            self.place(j + 1);
             let x = Point2::new(z[j * P], z[j * P + 1]);
             let (cost, g) = match self.kind {
                 CostKind::WholeArm => {
@@ -239,6 +289,7 @@ impl ObstacleCost {
             s[2] = 0.0;
             s[3] = 0.0;
         }
+        self.place_measured();
         total
     }
 
@@ -274,6 +325,7 @@ impl ObstacleCost {
         let (reach_max, reach_min) = (l1 + l2, (l1 - l2).abs());
         ArmPoints::elbows_from_tips(&robot, self.branch, z, P, &mut self.elbows[..samples]);
         for j in 0..samples {
+            self.place(j + 1);
             let x = Point2::new(z[j * P], z[j * P + 1]);
             let s = &mut grad[j * P..j * P + P];
             s.iter_mut().for_each(|v| *v = 0.0);
@@ -355,6 +407,7 @@ impl ObstacleCost {
                 s[1] += g.y;
             }
         }
+        self.place_measured();
         total
     }
 
@@ -411,7 +464,14 @@ impl ObstacleCost {
         let norm = 1.0 / (self.sigma * (2.0 * std::f64::consts::PI).sqrt());
         let mut cost = 0.0;
         let mut grad = Vector2::zeros();
-        for (mu, rho) in &self.centers {
+        for (k, (mu, rho)) in self.centers.iter().enumerate() {
+            let mu = match &self.scene {
+                None => *mu,
+                Some(_) => match self.clearance.center(k) {
+                    (c, true) => c,
+                    (_, false) => continue,
+                },
+            };
             let d = x - mu;
             let r = d.norm();
             let s = r / rho;

@@ -330,6 +330,28 @@ impl Planner {
         true
     }
 
+    /// Takes a measurement of the moving obstacles at `t` (s), the plan's sample 0 being
+    /// at `t_plan0` (s) ([`ObstacleCost::observe`]): the problem changed with the
+    /// scene, so a converged plan is judged afresh by the next iteration (the L-BFGS
+    /// pairs stay; a direction that is no longer one of descent resets them). Does
+    /// nothing for a static scene. O(obstacles); allocates nothing.
+    pub fn observe_obstacles(
+        &mut self,
+        t: f64,
+        t_plan0: f64,
+        states: &[crate::geometry::motion::ObstacleState],
+    ) {
+        if !self.cost.observe(t, t_plan0, states) {
+            return;
+        }
+        if let Some(e) = &mut self.effort {
+            e.converged = false;
+            e.value = f64::NAN;
+        }
+        self.last_change = f64::INFINITY;
+        self.cost_value = f64::NAN;
+    }
+
     /// Seeds the learning with a reference input `nu_ref` (m/s², layout of `ν`), e.g.
     /// the input that makes the plan follow a global route ([`crate::plan::route`]):
     /// `ν_N = Ξ (ν_ref − ν_R*)` (eq. 23), so that `ν = ν_R* + ν_N` (eq. 26) is the input

@@ -7,6 +7,7 @@
 use crate::control::controller::ControllerSettings;
 use crate::control::safety::SafetySettings;
 use crate::geometry::clearance::ArmClearance;
+use crate::geometry::motion::{Motion, MovingScene, ObstacleMotion, ObstacleState, Prediction};
 use crate::geometry::obstacle::{is_strictly_convex_ccw, Obstacle};
 use crate::model::arm::{ElbowBranch, Link, Robot};
 use crate::model::task::{Target, Task};
@@ -15,10 +16,12 @@ use crate::sim::stress::StressSettings;
 use nalgebra::{Point2, Vector2};
 use raw::{Num, Pair, RawController, RawObstacle, RawRobot, RawScenario, Whole};
 
+mod motion;
+
 mod raw;
 
 /// The built-in scenarios, compiled into the binary: `(name, TOML text)`.
-pub const BUILT_IN: [(&str, &str); 7] = [
+pub const BUILT_IN: [(&str, &str); 10] = [
     ("free", include_str!("../../assets/free.toml")),
     ("fig1a", include_str!("../../assets/fig1a.toml")),
     ("fig1b", include_str!("../../assets/fig1b.toml")),
@@ -26,6 +29,9 @@ pub const BUILT_IN: [(&str, &str); 7] = [
     ("fig1d", include_str!("../../assets/fig1d.toml")),
     ("fig1e", include_str!("../../assets/fig1e.toml")),
     ("fig1f", include_str!("../../assets/fig1f.toml")),
+    ("cross", include_str!("../../assets/cross.toml")),
+    ("appear", include_str!("../../assets/appear.toml")),
+    ("orbit", include_str!("../../assets/orbit.toml")),
 ];
 
 /// The largest seed a scenario may give (`2^53`: every seed prints exactly in JSON).
@@ -106,8 +112,14 @@ pub struct Scenario {
     pub target: Point2<f64>,
     /// Via points before `T`.
     pub vias: Vec<Via>,
-    /// Obstacles, in world coordinates.
+    /// Obstacles, in world coordinates, at their reference pose (the motion's `c₀`:
+    /// `center_m`, or the first waypoint).
     pub obstacles: Vec<Obstacle>,
+    /// Per obstacle, its motion and when it exists (`static`, always, by default).
+    pub motions: Vec<ObstacleMotion>,
+    /// What the planner and the filter assume about the obstacles' future
+    /// (`[controller] obstacle_prediction`).
+    pub obstacle_prediction: Prediction,
     /// Controller gains and schedule.
     pub controller: ControllerSettings,
     /// Obstacle cost.
@@ -208,12 +220,19 @@ impl Scenario {
         let target = cx.target(&raw, &robot, &start_q)?;
         let vias = cx.vias(&raw, &robot, &start_q, dt, duration)?;
         let path = (robot.tip(&start_q), target);
-        let obstacles = raw
+        let (obstacles, motions): (Vec<Obstacle>, Vec<ObstacleMotion>) = raw
             .obstacles
             .iter()
             .enumerate()
-            .map(|(i, o)| cx.obstacle(i, o, path))
-            .collect::<Result<Vec<_>, _>>()?;
+            .map(|(i, o)| {
+                let motion = cx.motion(i, o)?;
+                let obstacle = cx.obstacle(i, o, path, &motion)?;
+                Ok((obstacle, motion))
+            })
+            .collect::<Result<Vec<_>, ScenarioError>>()?
+            .into_iter()
+            .unzip();
+        let obstacle_prediction = cx.prediction(&raw.controller)?;
         let (controller, cost, margin, paper_sigma, step_scale) = cx.controller(&raw.controller)?;
         let objective = cx.objective(&raw.controller)?;
         let e = &raw.estimate;
@@ -244,6 +263,8 @@ impl Scenario {
             target,
             vias,
             obstacles,
+            motions,
+            obstacle_prediction,
             controller,
             cost,
             objective,
@@ -274,7 +295,7 @@ impl Scenario {
             .safety
             .check(self.dt)
             .map_err(|e| cx.err(&format!("controller.{}", e.key), e.message))?;
-        let clearance = ArmClearance::new(&scenario.robot, &scenario.obstacles).map_err(|e| {
+        let clearance = self.clearance_at(&scenario.robot, 0.0).map_err(|e| {
             cx.err(
                 &format!("obstacles[{}].vertices_m", e.obstacle),
                 e.to_string(),
@@ -302,6 +323,60 @@ impl Scenario {
             cx.err(key, format!("no trajectory redundancy: {e}"))
         })?;
         Ok(())
+    }
+
+    /// True when some obstacle moves, appears or vanishes.
+    pub fn has_moving_obstacles(&self) -> bool {
+        self.motions.iter().any(ObstacleMotion::is_dynamic)
+    }
+
+    /// The true state of every obstacle at `t` (s).
+    pub fn obstacle_states(&self, t: f64) -> Vec<ObstacleState> {
+        self.obstacles
+            .iter()
+            .enumerate()
+            .map(|(k, o)| self.motion_of(k).state(&o.center(), t))
+            .collect()
+    }
+
+    /// Obstacle `k`'s motion (static for an obstacle added in code without one).
+    pub fn motion_of(&self, k: usize) -> ObstacleMotion {
+        self.motions.get(k).cloned().unwrap_or_default()
+    }
+
+    /// Obstacle `k` where it is at `t` (s), whether or not it exists then.
+    pub fn obstacle_at(&self, k: usize, t: f64) -> Obstacle {
+        self.obstacles[k].translated(&self.motion_of(k).motion.offset(t))
+    }
+
+    /// The clearance queries of `robot` against the obstacles as they are at `t` (s):
+    /// the moving ones placed, those that do not exist then absent (static scenes: the
+    /// obstacles as given, exactly).
+    pub fn clearance_at(
+        &self,
+        robot: &Robot,
+        t: f64,
+    ) -> Result<ArmClearance, crate::geometry::clearance::GeometryError> {
+        let mut clearance = ArmClearance::new(robot, &self.obstacles)?;
+        if self.has_moving_obstacles() {
+            clearance.make_movable();
+            for (k, s) in self.obstacle_states(t).iter().enumerate() {
+                if self.motion_of(k).is_dynamic() {
+                    clearance.place(k, s.center, s.present);
+                }
+            }
+        }
+        Ok(clearance)
+    }
+
+    /// The moving scene the controller plans against, `None` for a static scene.
+    pub fn moving_scene(&self) -> Option<MovingScene> {
+        MovingScene::new(
+            &self.obstacles,
+            &self.motions,
+            self.obstacle_prediction,
+            self.dt,
+        )
     }
 
     /// The built-in scenario called `name`.
@@ -632,6 +707,7 @@ impl Cx<'_> {
         i: usize,
         t: &RawObstacle,
         path: (Point2<f64>, Point2<f64>),
+        motion: &ObstacleMotion,
     ) -> Result<Obstacle, ScenarioError> {
         let key = format!("obstacles[{i}]");
         let shape = t.shape.as_deref().ok_or_else(|| {
@@ -652,7 +728,12 @@ impl Cx<'_> {
                 raw::not_for_shape(k, shape, &allowed),
             ));
         }
-        let center = self.center(&key, t, path)?;
+        let center = match (&motion.motion, t.waypoints.as_deref()) {
+            (Motion::Waypoints { .. }, Some([first, ..])) => first
+                .center_m
+                .map_or(Point2::origin(), |Pair([x, y])| Point2::new(x, y)),
+            _ => self.center(&key, t, path)?,
+        };
         let angle = t.angle_rad.map_or(0.0, |Num(a)| a);
         Ok(match shape {
             "ball" => Obstacle::Ball {

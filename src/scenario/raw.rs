@@ -181,10 +181,51 @@ pub struct RawObstacle {
     pub angle_rad: Option<Num>,
     pub half_length_m: Option<Num>,
     pub vertices_m: Option<Vec<Pair>>,
+    pub motion: Option<String>,
+    pub velocity_mps: Option<Pair>,
+    pub amplitude_m: Option<Pair>,
+    pub period_s: Option<Num>,
+    pub phase_rad: Option<Num>,
+    pub waypoints: Option<Vec<RawWaypoint>>,
+    pub appear_s: Option<Num>,
+    pub vanish_s: Option<Num>,
+}
+
+/// `[[obstacles.waypoints]]`.
+#[derive(Debug, Default, Deserialize)]
+#[serde(deny_unknown_fields, default, expecting = "a table")]
+pub struct RawWaypoint {
+    pub time_s: Option<Num>,
+    pub center_m: Option<Pair>,
 }
 
 /// The keys every obstacle may have.
 const PLACE_KEYS: [&str; 4] = ["shape", "center_m", "path_fraction", "path_offset_m"];
+
+/// The motion keys any obstacle may have (which of them a motion allows:
+/// [`motion_keys`]).
+pub const MOTION_KEYS: [&str; 8] = [
+    "motion",
+    "velocity_mps",
+    "amplitude_m",
+    "period_s",
+    "phase_rad",
+    "waypoints",
+    "appear_s",
+    "vanish_s",
+];
+
+/// The keys of `motion` (besides `motion`, `appear_s` and `vanish_s`); `None` for an
+/// unknown motion.
+pub fn motion_keys(motion: &str) -> Option<&'static [&'static str]> {
+    Some(match motion {
+        "static" => &[],
+        "constant_velocity" => &["velocity_mps"],
+        "sinusoid" => &["amplitude_m", "period_s", "phase_rad"],
+        "waypoints" => &["waypoints"],
+        _ => return None,
+    })
+}
 
 /// The keys an obstacle of `shape` may have; `None` for an unknown shape.
 pub fn obstacle_keys(shape: &str) -> Option<Vec<&'static str>> {
@@ -201,8 +242,9 @@ pub fn obstacle_keys(shape: &str) -> Option<Vec<&'static str>> {
 /// The error for key `key` that an obstacle of `shape` does not have.
 pub fn not_for_shape(key: &str, shape: &str, allowed: &[&str]) -> String {
     format!(
-        "unknown field `{key}`; a {shape} has {}",
-        allowed.join(", ")
+        "unknown field `{key}`; a {shape} has {}, and the motion keys {}",
+        allowed.join(", "),
+        MOTION_KEYS.join(", ")
     )
 }
 
@@ -215,6 +257,20 @@ impl RawObstacle {
             ("angle_rad", self.angle_rad.is_some()),
             ("half_length_m", self.half_length_m.is_some()),
             ("vertices_m", self.vertices_m.is_some()),
+        ]
+        .into_iter()
+        .filter_map(|(k, given)| given.then_some(k))
+        .collect()
+    }
+
+    /// The motion-specific keys given, in file-format order.
+    pub fn motion_given(&self) -> Vec<&'static str> {
+        [
+            ("velocity_mps", self.velocity_mps.is_some()),
+            ("amplitude_m", self.amplitude_m.is_some()),
+            ("period_s", self.period_s.is_some()),
+            ("phase_rad", self.phase_rad.is_some()),
+            ("waypoints", self.waypoints.is_some()),
         ]
         .into_iter()
         .filter_map(|(k, given)| given.then_some(k))
@@ -242,6 +298,7 @@ pub struct RawController {
     pub safety_activation_m: Option<Num>,
     pub safety_k1_per_s: Option<Num>,
     pub safety_k0_per_s2: Option<Num>,
+    pub obstacle_prediction: Option<String>,
 }
 
 /// `[estimate]`.
@@ -277,6 +334,7 @@ fn shape_aware(root: &toml::Table, key: &str, message: &str) -> String {
     let unknown = key
         .strip_prefix("obstacles[")
         .and_then(|rest| rest.split_once("]."))
+        .filter(|(_, field)| !field.contains(['.', '[']))
         .filter(|_| message.starts_with("unknown field"));
     let found = unknown.and_then(|(index, field)| {
         let obstacle = root

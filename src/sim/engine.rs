@@ -21,6 +21,9 @@
 //!   adjacent capsules overlap at the elbow.
 //! * Obstacles are fixed colliders with no parent body, with the world pose and shape
 //!   of [`Obstacle::parry_shape`](crate::geometry::obstacle::Obstacle::parry_shape).
+//!   A moving obstacle ([`Engine::with_moving_obstacles`]) is the same collider on a
+//!   kinematic position-based body whose translation is the obstacle's offset from
+//!   that pose (translation only: the shape keeps its angle).
 //! * The link bodies can never sleep and CCD is off (globally, `max_ccd_substeps = 0`).
 //!
 //! # How torques enter
@@ -65,8 +68,24 @@
 //! distance) overlap. Manifold points can be predictive (`dist > 0`, not yet touching);
 //! [`Engine::in_contact`] only counts points with `dist <= 0`, i.e. touching or
 //! penetrating. Contact recycling is turned off so that `dist` is always freshly
-//! computed rather than reused from an earlier step. Contacts with obstacles are also
-//! solved by Rapier (the arm is pushed back), as in any Rapier scene.
+//! computed rather than reused from an earlier step. Contacts with obstacles are detected
+//! but never resolved: the arm's colliders and the obstacles' are in solver groups that
+//! match nothing of the other side ([`InteractionGroups`]), so the solver cannot push the
+//! arm out silently; a run counts the contacts and records the deepest penetration
+//! ([`Engine::deepest_penetration`]). (The built-in scenarios have no contact, so their
+//! outputs are byte-identical with and without the groups.)
+//!
+//! # Moving obstacles
+//!
+//! A moving obstacle is driven once per control sample: [`Engine::drive_obstacle`] sets
+//! the next kinematic translation to its centre at the *end* of the coming step, and
+//! Rapier moves the body at the constant velocity that reaches it over the step's
+//! substeps. Once per sample rather than per substep because the narrow phase runs
+//! once per pipeline step (at the poses the step starts from, see *Contact detection*):
+//! intermediate poses would never be tested for contact, and the solver does not
+//! resolve arm–obstacle contacts, so the obstacle's path inside a step changes nothing
+//! the run reports. An obstacle that does not exist at the step's start has its
+//! collider disabled (no contacts).
 
 use nalgebra::{Matrix2, Point2, Vector2};
 use rapier2d::prelude::*;
@@ -138,8 +157,13 @@ pub struct Engine {
     joints: [MultibodyJointHandle; 2],
     /// The link capsules, from the base outwards.
     link_colliders: [ColliderHandle; 2],
-    /// The obstacles' fixed colliders, in the order given to [`Engine::new`].
+    /// The obstacles' colliders, in the order given to [`Engine::new`].
     obstacle_colliders: Vec<ColliderHandle>,
+    /// Per obstacle, its kinematic body when it moves.
+    obstacle_bodies: Vec<Option<RigidBodyHandle>>,
+    /// Per obstacle, its centre as given (a moving body's translation is the offset
+    /// from it), in m.
+    obstacle_centers: Vec<Point2<f64>>,
     /// Joint accelerations of the last step, rad/s².
     last_acceleration: Vector2<f64>,
 }
@@ -171,6 +195,151 @@ fn check_link(robot: &Robot, index: usize) -> Result<(), EngineError> {
     Ok(())
 }
 
+/// What [`build_arm`] makes: the body and collider sets with the arm in them.
+struct Arm {
+    bodies: RigidBodySet,
+    colliders: ColliderSet,
+    multibody_joints: MultibodyJointSet,
+    links: [RigidBodyHandle; 2],
+    joints: [MultibodyJointHandle; 2],
+    link_colliders: [ColliderHandle; 2],
+}
+
+/// Solver groups of the arm's colliders and the obstacles': they match nothing of the
+/// other side, so arm–obstacle contacts are detected by the narrow phase but never
+/// resolved (the solver does not push the arm out; see the module doc).
+const ARM_SOLVER: InteractionGroups =
+    InteractionGroups::new(Group::GROUP_1, Group::GROUP_1, InteractionTestMode::And);
+/// See [`ARM_SOLVER`].
+const OBSTACLE_SOLVER: InteractionGroups =
+    InteractionGroups::new(Group::GROUP_2, Group::GROUP_2, InteractionTestMode::And);
+
+/// Checks the scalar inputs of [`Engine::new`].
+fn check_inputs(
+    robot: &Robot,
+    q0: &Vector2<f64>,
+    dt: f64,
+    gravity: f64,
+) -> Result<(), EngineError> {
+    if !(dt.is_finite() && dt > 0.0) {
+        return Err(EngineError::InvalidTimeStep(dt));
+    }
+    if !gravity.is_finite() {
+        return Err(EngineError::NonFinite("gravity"));
+    }
+    if !(q0[0].is_finite() && q0[1].is_finite()) {
+        return Err(EngineError::NonFinite("initial joint angles"));
+    }
+    if !(robot.base.x.is_finite() && robot.base.y.is_finite()) {
+        return Err(EngineError::NonFinite("base position"));
+    }
+    check_link(robot, 0)?;
+    check_link(robot, 1)
+}
+
+/// The fixed root, the two link bodies with their capsules and the two revolute
+/// multibody joints (see [`Engine::new`]).
+fn build_arm(robot: &Robot, q0: &Vector2<f64>) -> Result<Arm, EngineError> {
+    let mut bodies = RigidBodySet::new();
+    let mut colliders = ColliderSet::new();
+    let mut multibody_joints = MultibodyJointSet::new();
+
+    let base = bodies.insert(RigidBodyBuilder::fixed().translation(to_vec(&robot.base)));
+
+    // Initial body poses consistent with q0 (the multibody overrides them anyway).
+    let elbow = robot.elbow(q0);
+    let initial_poses = [
+        Pose::new(to_vec(&robot.base), robot.link_angle(0, q0)),
+        Pose::new(to_vec(&elbow), robot.link_angle(1, q0)),
+    ];
+    let mut links = [RigidBodyHandle::invalid(); 2];
+    let mut link_colliders = [ColliderHandle::invalid(); 2];
+    for (i, link) in robot.links.iter().enumerate() {
+        let mprops = MassProperties::new(Vector::new(link.com, 0.0), link.mass, link.inertia);
+        let body = RigidBodyBuilder::dynamic()
+            .pose(initial_poses[i])
+            .additional_mass_properties(mprops)
+            .can_sleep(false)
+            .ccd_enabled(false)
+            .build();
+        links[i] = bodies.insert(body);
+        let capsule = ColliderBuilder::capsule_from_endpoints(
+            Vector::ZERO,
+            Vector::new(link.length, 0.0),
+            link.radius,
+        )
+        .density(0.0)
+        .solver_groups(ARM_SOLVER)
+        .build();
+        link_colliders[i] = colliders.insert_with_parent(capsule, links[i], &mut bodies);
+    }
+
+    let joint1 = RevoluteJointBuilder::new()
+        .local_anchor1(Vector::ZERO)
+        .local_anchor2(Vector::ZERO)
+        .contacts_enabled(false);
+    let joint2 = RevoluteJointBuilder::new()
+        .local_anchor1(Vector::new(robot.links[0].length, 0.0))
+        .local_anchor2(Vector::ZERO)
+        .contacts_enabled(false);
+    let j1 = multibody_joints
+        .insert(base, links[0], joint1, true)
+        .ok_or(EngineError::Build("inserting the shoulder joint"))?;
+    let j2 = multibody_joints
+        .insert(links[0], links[1], joint2, true)
+        .ok_or(EngineError::Build("inserting the elbow joint"))?;
+    Ok(Arm {
+        bodies,
+        colliders,
+        multibody_joints,
+        links,
+        joints: [j1, j2],
+        link_colliders,
+    })
+}
+
+/// Adds the obstacles to `arm`'s sets: fixed colliders, or for `moving[k]` a collider
+/// on a kinematic position-based body at the origin (its translation is the obstacle's
+/// offset from the pose given). Returns the colliders and the moving bodies.
+#[allow(clippy::type_complexity)]
+fn add_obstacles(
+    arm: &mut Arm,
+    obstacles: &[Obstacle],
+    moving: &[bool],
+) -> Result<(Vec<ColliderHandle>, Vec<Option<RigidBodyHandle>>), EngineError> {
+    // Build every obstacle shape first so a bad one fails before any Rapier work.
+    let shapes = obstacles
+        .iter()
+        .enumerate()
+        .map(|(index, o)| {
+            o.parry_shape()
+                .ok_or(EngineError::InvalidObstacle { index })
+        })
+        .collect::<Result<Vec<_>, _>>()?;
+    let mut handles = Vec::with_capacity(shapes.len());
+    let mut bodies = Vec::with_capacity(shapes.len());
+    for (k, (pose, shape)) in shapes.into_iter().enumerate() {
+        let collider = ColliderBuilder::new(shape)
+            .position(pose)
+            .solver_groups(OBSTACLE_SOLVER)
+            .build();
+        if moving.get(k).copied().unwrap_or(false) {
+            let body = arm
+                .bodies
+                .insert(RigidBodyBuilder::kinematic_position_based().can_sleep(false));
+            handles.push(
+                arm.colliders
+                    .insert_with_parent(collider, body, &mut arm.bodies),
+            );
+            bodies.push(Some(body));
+        } else {
+            handles.push(arm.colliders.insert(collider));
+            bodies.push(None);
+        }
+    }
+    Ok((handles, bodies))
+}
+
 impl Engine {
     /// Build the arm (fixed base at `robot.base`, two revolute multibody joints, link
     /// capsules of `robot.links[i].radius` from joint to next joint along the link's
@@ -192,83 +361,31 @@ impl Engine {
         dt: f64,
         gravity: f64,
     ) -> Result<Engine, EngineError> {
-        if !(dt.is_finite() && dt > 0.0) {
-            return Err(EngineError::InvalidTimeStep(dt));
-        }
-        if !gravity.is_finite() {
-            return Err(EngineError::NonFinite("gravity"));
-        }
-        if !(q0[0].is_finite() && q0[1].is_finite()) {
-            return Err(EngineError::NonFinite("initial joint angles"));
-        }
-        if !(robot.base.x.is_finite() && robot.base.y.is_finite()) {
-            return Err(EngineError::NonFinite("base position"));
-        }
-        check_link(robot, 0)?;
-        check_link(robot, 1)?;
-        // Build every obstacle shape first so a bad one fails before any Rapier work.
-        let shapes = obstacles
-            .iter()
-            .enumerate()
-            .map(|(index, o)| {
-                o.parry_shape()
-                    .ok_or(EngineError::InvalidObstacle { index })
-            })
-            .collect::<Result<Vec<_>, _>>()?;
+        Self::with_moving_obstacles(robot, obstacles, &[], q0, dt, gravity)
+    }
 
-        let mut bodies = RigidBodySet::new();
-        let mut colliders = ColliderSet::new();
-        let mut multibody_joints = MultibodyJointSet::new();
-
-        let base = bodies.insert(RigidBodyBuilder::fixed().translation(to_vec(&robot.base)));
-
-        // Initial body poses consistent with q0 (the multibody overrides them anyway).
-        let elbow = robot.elbow(&q0);
-        let initial_poses = [
-            Pose::new(to_vec(&robot.base), robot.link_angle(0, &q0)),
-            Pose::new(to_vec(&elbow), robot.link_angle(1, &q0)),
-        ];
-        let mut links = [RigidBodyHandle::invalid(); 2];
-        let mut link_colliders = [ColliderHandle::invalid(); 2];
-        for (i, link) in robot.links.iter().enumerate() {
-            let mprops = MassProperties::new(Vector::new(link.com, 0.0), link.mass, link.inertia);
-            let body = RigidBodyBuilder::dynamic()
-                .pose(initial_poses[i])
-                .additional_mass_properties(mprops)
-                .can_sleep(false)
-                .ccd_enabled(false)
-                .build();
-            links[i] = bodies.insert(body);
-            let capsule = ColliderBuilder::capsule_from_endpoints(
-                Vector::ZERO,
-                Vector::new(link.length, 0.0),
-                link.radius,
-            )
-            .density(0.0)
-            .build();
-            link_colliders[i] = colliders.insert_with_parent(capsule, links[i], &mut bodies);
-        }
-
-        let joint1 = RevoluteJointBuilder::new()
-            .local_anchor1(Vector::ZERO)
-            .local_anchor2(Vector::ZERO)
-            .contacts_enabled(false);
-        let joint2 = RevoluteJointBuilder::new()
-            .local_anchor1(Vector::new(robot.links[0].length, 0.0))
-            .local_anchor2(Vector::ZERO)
-            .contacts_enabled(false);
-        let j1 = multibody_joints
-            .insert(base, links[0], joint1, true)
-            .ok_or(EngineError::Build("inserting the shoulder joint"))?;
-        let j2 = multibody_joints
-            .insert(links[0], links[1], joint2, true)
-            .ok_or(EngineError::Build("inserting the elbow joint"))?;
-
-        let mut obstacle_colliders = Vec::with_capacity(shapes.len());
-        for (pose, shape) in shapes {
-            let collider = ColliderBuilder::new(shape).position(pose).build();
-            obstacle_colliders.push(colliders.insert(collider));
-        }
+    /// [`Engine::new`] with obstacle `k` on a kinematic position-based body where
+    /// `moving[k]` (missing entries: fixed), to be moved by [`Engine::set_obstacle`]
+    /// and [`Engine::drive_obstacle`].
+    pub fn with_moving_obstacles(
+        robot: &Robot,
+        obstacles: &[Obstacle],
+        moving: &[bool],
+        q0: Vector2<f64>,
+        dt: f64,
+        gravity: f64,
+    ) -> Result<Engine, EngineError> {
+        check_inputs(robot, &q0, dt, gravity)?;
+        let mut arm = build_arm(robot, &q0)?;
+        let (obstacle_colliders, obstacle_bodies) = add_obstacles(&mut arm, obstacles, moving)?;
+        let Arm {
+            mut bodies,
+            colliders,
+            multibody_joints,
+            links,
+            joints,
+            link_colliders,
+        } = arm;
 
         // Mass properties are otherwise only computed inside the first step; the
         // multibody's forward kinematics below needs each link's local centre of mass.
@@ -303,28 +420,81 @@ impl Engine {
             soft_bodies: SoftBodySet::new(),
             ccd_solver: CCDSolver::new(),
             links,
-            joints: [j1, j2],
+            joints,
             link_colliders,
             obstacle_colliders,
+            obstacle_bodies,
+            obstacle_centers: obstacles.iter().map(Obstacle::center).collect(),
             last_acceleration: Vector2::zeros(),
         };
-
-        {
-            let (mb, _) = engine
-                .multibody_joints
-                .get_mut(j1)
-                .ok_or(EngineError::Build("finding the arm's multibody"))?;
-            // Collapse the root (it starts as a free joint) so the DoFs are the two
-            // revolute angles only, then drop the default joint damping.
-            mb.forward_kinematics(&engine.bodies, true);
-            mb.set_self_contacts_enabled(false);
-            mb.damping_mut().fill(0.0);
-        }
-        if engine.dof_layout().is_none() {
-            return Err(EngineError::Build("the arm is not a two-DoF chain"));
-        }
+        engine.collapse_root()?;
         engine.set_state(&q0, &Vector2::zeros());
         Ok(engine)
+    }
+
+    /// Collapses the multibody's root (it starts as a free joint) so the DoFs are the
+    /// two revolute angles only, drops the default joint damping, and checks the layout.
+    fn collapse_root(&mut self) -> Result<(), EngineError> {
+        let (mb, _) = self
+            .multibody_joints
+            .get_mut(self.joints[0])
+            .ok_or(EngineError::Build("finding the arm's multibody"))?;
+        mb.forward_kinematics(&self.bodies, true);
+        mb.set_self_contacts_enabled(false);
+        mb.damping_mut().fill(0.0);
+        if self.dof_layout().is_none() {
+            return Err(EngineError::Build("the arm is not a two-DoF chain"));
+        }
+        Ok(())
+    }
+
+    /// Puts moving obstacle `k` with its centre at `center` (m) at once (no motion over
+    /// a step), and enables its collider when `present`. Does nothing for a fixed
+    /// obstacle or an index out of range. The narrow phase sees it from the next step.
+    pub fn set_obstacle(&mut self, k: usize, center: &Point2<f64>, present: bool) {
+        let Some(offset) = self.obstacle_offset(k, center) else {
+            return;
+        };
+        if let Some(Some(h)) = self.obstacle_bodies.get(k) {
+            if let Some(rb) = self.bodies.get_mut(*h) {
+                rb.set_translation(offset, false);
+                rb.set_next_kinematic_translation(offset);
+            }
+        }
+        self.enable_obstacle(k, present);
+    }
+
+    /// Moving obstacle `k` goes to centre `center` (m) over the next step (Rapier's
+    /// kinematic position-based motion: the body takes the velocity that reaches it at
+    /// the step's end); its collider is enabled for that step's narrow phase when
+    /// `present`. Call once per control sample, before [`Engine::step`] (module doc).
+    pub fn drive_obstacle(&mut self, k: usize, center: &Point2<f64>, present: bool) {
+        let Some(offset) = self.obstacle_offset(k, center) else {
+            return;
+        };
+        if let Some(Some(h)) = self.obstacle_bodies.get(k) {
+            if let Some(rb) = self.bodies.get_mut(*h) {
+                rb.set_next_kinematic_translation(offset);
+            }
+        }
+        self.enable_obstacle(k, present);
+    }
+
+    /// The body translation that puts moving obstacle `k`'s centre at `center`.
+    fn obstacle_offset(&self, k: usize, center: &Point2<f64>) -> Option<Vector> {
+        let c0 = self.obstacle_centers.get(k)?;
+        Some(Vector::new(center.x - c0.x, center.y - c0.y))
+    }
+
+    /// Enables or disables obstacle `k`'s collider (a disabled one has no contacts).
+    fn enable_obstacle(&mut self, k: usize, present: bool) {
+        if let Some(&h) = self.obstacle_colliders.get(k) {
+            if let Some(c) = self.colliders.get_mut(h) {
+                if c.is_enabled() != present {
+                    c.set_enabled(present);
+                }
+            }
+        }
     }
 
     /// The same engine with `substeps` solver substeps per control sample (each of
@@ -490,6 +660,25 @@ impl Engine {
                 })
             })
         })
+    }
+
+    /// The deepest penetration, in m (≥ 0; 0 without contact), of any contact point
+    /// Rapier's narrow phase holds between an arm collider and an enabled obstacle
+    /// collider: `max(0, −dist)` over the points. Same timing as [`Engine::in_contact`].
+    pub fn deepest_penetration(&self) -> f64 {
+        let mut deepest: f64 = 0.0;
+        for &a in &self.link_colliders {
+            for &b in &self.obstacle_colliders {
+                if let Some(pair) = self.narrow_phase.contact_pair(a, b) {
+                    for m in pair.manifolds() {
+                        for p in &m.points {
+                            deepest = deepest.max(-p.dist);
+                        }
+                    }
+                }
+            }
+        }
+        deepest
     }
 
     /// Rapier's own joint-space mass matrix `M(q)` (kg·m²) at the current state.

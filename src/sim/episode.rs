@@ -120,6 +120,8 @@ pub struct Row {
     pub clearance: f64,
     /// Rapier's narrow phase held an arm–obstacle contact point with distance ≤ 0.
     pub contact: bool,
+    /// The deepest penetration of those contact points, in m (0 without contact).
+    pub penetration: f64,
     /// The safety filter changed the learned command at this sample.
     pub filter_active: bool,
     /// `‖ν − ν_cmd‖`, the safety filter's change of the command, in m/s².
@@ -290,6 +292,8 @@ pub struct Episode {
     pub min_clearance: f64,
     /// Number of rows with an engine contact.
     pub contact_steps: usize,
+    /// The deepest arm–obstacle penetration Rapier's narrow phase saw, in m (0: none).
+    pub max_penetration: f64,
     /// Number of rows where the safety filter changed the command.
     pub filter_interventions: usize,
     /// Largest change of the command by the safety filter, in m/s².
@@ -441,7 +445,8 @@ fn planner_from(
         &scenario.obstacles,
         q,
         samples,
-    );
+    )
+    .with_scene(scenario.moving_scene());
     let x = estimate.tip(&q);
     let v = estimate.jacobian(&q) * qd;
     let z0 = [x.x, x.y, v.x, v.y];
@@ -457,7 +462,8 @@ pub fn build_controller(
     scenario: &Scenario,
 ) -> Result<(Controller, Option<Blocked>, Point2<f64>), EpisodeError> {
     let estimate = scenario.estimate();
-    let clearance = ArmClearance::new(&estimate, &scenario.obstacles)
+    let clearance = scenario
+        .clearance_at(&estimate, 0.0)
         .map_err(|e| EpisodeError::Setup(e.to_string()))?;
     let blocked =
         blocked_target(scenario, &clearance).or_else(|| blocked_via(scenario, &clearance));
@@ -690,7 +696,8 @@ fn blocked_by_no_route(
     route: RouteUse,
 ) -> Result<Prepared, EpisodeError> {
     let estimate = scenario.estimate();
-    let clearance = ArmClearance::new(&estimate, &scenario.obstacles)
+    let clearance = scenario
+        .clearance_at(&estimate, 0.0)
         .map_err(|e| EpisodeError::Setup(e.to_string()))?;
     let all: Vec<usize> = (0..scenario.obstacles.len()).collect();
     let stop = stop_point(scenario, &clearance, &all);
@@ -738,23 +745,38 @@ pub fn new_motion_planner(
         return Ok(None);
     };
     let estimate = scenario.estimate();
-    let clearance = ArmClearance::new(&estimate, &scenario.obstacles)
+    let clearance = scenario
+        .clearance_at(&estimate, 0.0)
         .map_err(|e| EpisodeError::Setup(e.to_string()))?;
     planner_from(scenario, &estimate, clearance, state, &task).map(|p| Some(p.with_restart(&task)))
 }
 
-/// The engine of a scenario: its true arm at its start pose, its obstacles, `dt` and
-/// gravity.
+/// The engine of a scenario: its true arm at its start pose, its obstacles (the moving
+/// ones on kinematic bodies, placed where they are at `t = 0`), `dt` and gravity.
 pub fn engine_for(scenario: &Scenario) -> Result<Engine, EpisodeError> {
-    Engine::new(
+    let moving: Vec<bool> = (0..scenario.obstacles.len())
+        .map(|k| scenario.motion_of(k).is_dynamic())
+        .collect();
+    let mut engine = Engine::with_moving_obstacles(
         &scenario.robot,
         &scenario.obstacles,
+        &moving,
         scenario.start_q,
         scenario.dt,
         scenario.gravity,
     )
     .and_then(|engine| engine.with_substeps(scenario.engine_substeps))
-    .map_err(EpisodeError::Engine)
+    .map_err(EpisodeError::Engine)?;
+    if moving.contains(&true) {
+        for (k, s) in scenario.obstacle_states(0.0).iter().enumerate() {
+            if moving[k] {
+                engine.set_obstacle(k, &s.center, s.present);
+            }
+        }
+        // Apply the placement (and refresh the narrow phase) without advancing time.
+        engine.set_state(&scenario.start_q, &Vector2::zeros());
+    }
+    Ok(engine)
 }
 
 /// Runs a scenario in the engine, end to end.
@@ -767,7 +789,8 @@ pub fn run(scenario: &Scenario) -> Result<Episode, EpisodeError> {
         route,
     } = prepare(scenario)?;
     let truth: Robot = scenario.robot;
-    let geometry = ArmClearance::new(&truth, &scenario.obstacles)
+    let mut geometry = scenario
+        .clearance_at(&truth, 0.0)
         .map_err(|e| EpisodeError::Setup(e.to_string()))?;
     let mut engine = engine_for(scenario)?;
 
@@ -790,7 +813,26 @@ pub fn run(scenario: &Scenario) -> Result<Episode, EpisodeError> {
     let mut pending: Option<(Planner, Point2<f64>)> = None;
     let settings = &scenario.controller;
     let replan_max = settings.pre_iterations_max.max(REPLAN_ITERATIONS_MAX);
+    let scene = scenario.moving_scene();
+    let mut states = scenario.obstacle_states(0.0);
+    let mut next = states.clone();
     for j in 0..=last {
+        let t = j as f64 * scenario.dt;
+        if let Some(scene) = &scene {
+            // The obstacles' true state now: measured (exactly) by the controller,
+            // placed in the true geometry, and driven in the engine to where they are
+            // at the step's end.
+            scene.truth(t, &mut states);
+            scene.truth(t + scenario.dt, &mut next);
+            for &k in scene.dynamic() {
+                geometry.place(k, states[k].center, states[k].present);
+                engine.drive_obstacle(k, &next[k].center, states[k].present);
+            }
+            controller.observe(t, offset as f64 * scenario.dt, &states);
+            if let Some((planner, _)) = &mut pending {
+                planner.observe_obstacles(t, t, &states);
+            }
+        }
         let (q, qd) = (engine.q(), engine.qd());
         let (qm, qdm) = stress.measure(&q, &qd);
         let estimate = controller.estimate();
@@ -831,7 +873,7 @@ pub fn run(scenario: &Scenario) -> Result<Episode, EpisodeError> {
             infeasible += usize::from(cmd.filter.infeasible);
         }
         rows.push(Row {
-            t: j as f64 * scenario.dt,
+            t,
             q,
             qd,
             tau,
@@ -842,6 +884,7 @@ pub fn run(scenario: &Scenario) -> Result<Episode, EpisodeError> {
             a_cmd: cmd.acceleration,
             clearance: geometry.min_distance(&q),
             contact: false,
+            penetration: 0.0,
             filter_active: cmd.filter.active,
             filter_dnu: cmd.filter.change,
         });
@@ -850,6 +893,7 @@ pub fn run(scenario: &Scenario) -> Result<Episode, EpisodeError> {
         // after the last row only serves that check.
         engine.step(&tau);
         rows[j].contact = engine.in_contact();
+        rows[j].penetration = engine.deepest_penetration();
     }
     let mut episode = summarise(
         scenario,
@@ -934,6 +978,7 @@ fn summarise(
             .map(|r| r.clearance)
             .fold(f64::INFINITY, f64::min),
         contact_steps: rows.iter().filter(|r| r.contact).count(),
+        max_penetration: rows.iter().map(|r| r.penetration).fold(0.0, f64::max),
         filter_interventions,
         filter_peak_dnu: rows.iter().map(|r| r.filter_dnu).fold(0.0, f64::max),
         filter_infeasible: 0,

@@ -8,18 +8,33 @@
 //! held an arm–obstacle contact point with distance ≤ 0; `filter_active` 1 when the
 //! safety filter changed the learned command at this sample, and `filter_dnu` how much,
 //! `‖ν − ν_cmd‖` (m/s², 0 when inactive; `ax_cmd,ay_cmd` are the command after it).
-//! Rows after `T` (the scenario's `hold_s`) hold the final planned state.
+//! Rows after `T` (the scenario's `hold_s`) hold the final planned state. Then, for every
+//! obstacle `i` (0-based, in file order, static ones too): `o{i}_x,o{i}_y` its centre at
+//! the row's time (m) and `o{i}_present` 1 while it exists, else 0.
 
 use super::{csv_text, num};
 use crate::sim::episode::Episode;
 
-/// The header line.
+/// The header line of the columns every run has (the obstacle columns follow,
+/// [`header`]).
 pub const HEADER: &str = "t,q1,q2,dq1,dq2,tau1,tau2,x,y,vx,vy,x_plan,y_plan,vx_plan,vy_plan,ax_cmd,ay_cmd,clearance,contact,filter_active,filter_dnu";
+
+/// The whole header of a run with `obstacles` obstacles: [`HEADER`], then
+/// `o{i}_x,o{i}_y,o{i}_present` per obstacle.
+pub fn header(obstacles: usize) -> String {
+    let mut h = HEADER.to_string();
+    for i in 0..obstacles {
+        h.push_str(&format!(",o{i}_x,o{i}_y,o{i}_present"));
+    }
+    h
+}
 
 /// The CSV text of one run.
 pub fn render(episode: &Episode) -> String {
+    let scenario = &episode.scenario;
+    let count = scenario.obstacles.len();
     csv_text(&mut ::csv::WriterBuilder::new(), |w| {
-        w.write_record(HEADER.split(','))?;
+        w.write_record(header(count).split(','))?;
         for r in &episode.rows {
             let numbers = [
                 r.t,
@@ -47,6 +62,11 @@ pub fn render(episode: &Episode) -> String {
             w.write_field(u8::from(r.contact).to_string())?;
             w.write_field(u8::from(r.filter_active).to_string())?;
             w.write_field(num(r.filter_dnu))?;
+            for o in scenario.obstacle_states(r.t) {
+                w.write_field(num(o.center.x))?;
+                w.write_field(num(o.center.y))?;
+                w.write_field(u8::from(o.present).to_string())?;
+            }
             w.write_record(None::<&[u8]>)?;
         }
         Ok(())

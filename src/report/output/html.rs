@@ -16,8 +16,8 @@
 //!   `filter_active` (0 or 1);
 //! - `obstacle_tracks`: one entry per obstacle, `null` for a fixed one, or
 //!   `{"t_s": [...], "center_m": [[x, y], ...]}` for one that moves (its shape is then
-//!   drawn translated by `center(t) − center_m`, linearly interpolated). Every obstacle
-//!   is fixed today.
+//!   drawn translated by `center(t) − center_m`, linearly interpolated), sampled every
+//!   10 ms and at the last row.
 //!
 //! For tests, the page reads a time from its address (`NAME.html#t=0.3`) and shows that
 //! sample paused; the drawn pose is in the DOM: the link capsules `#link1`, `#link2` are
@@ -64,8 +64,40 @@ fn data(e: &Episode, csv: &str) -> Value {
             "clearance_m": column(|r| r.clearance),
             "filter_active": column(|r| f64::from(u8::from(r.filter_active))),
         },
-        "obstacle_tracks": vec![Value::Null; e.scenario.obstacles.len()],
+        "obstacle_tracks": tracks(e),
     })
+}
+
+/// Per obstacle, `null` when it is static, else its track (module doc).
+fn tracks(e: &Episode) -> Value {
+    let s = &e.scenario;
+    let every = ((0.01 / s.dt).round() as usize).max(1);
+    let last = e.rows.len().saturating_sub(1);
+    let times: Vec<f64> = e
+        .rows
+        .iter()
+        .enumerate()
+        .filter(|(j, _)| j % every == 0 || *j == last)
+        .map(|(_, r)| r.t)
+        .collect();
+    (0..s.obstacles.len())
+        .map(|k| {
+            let m = s.motion_of(k);
+            if !m.motion.moves() {
+                return Value::Null;
+            }
+            let c0 = s.obstacles[k].center();
+            let centers: Vec<[f64; 2]> = times
+                .iter()
+                .map(|t| {
+                    let c = c0 + m.motion.offset(*t);
+                    [c.x, c.y]
+                })
+                .collect();
+            json!({ "t_s": times, "center_m": centers })
+        })
+        .collect::<Vec<_>>()
+        .into()
 }
 
 /// The page of `e`, whose CSV is named `csv`.

@@ -398,8 +398,56 @@ fn settings(e: &Episode) -> Value {
             "torque_noise_nm": s.stress.torque_noise,
             "seed": s.stress.seed,
         },
-        "obstacles": s.obstacles.iter().map(obstacle).collect::<Vec<_>>(),
+        "obstacles": s
+            .obstacles
+            .iter()
+            .enumerate()
+            .map(|(k, o)| {
+                let mut j = obstacle(o);
+                extend(&mut j, motion(&s.motion_of(k)));
+                j
+            })
+            .collect::<Vec<_>>(),
+        "obstacle_prediction": s.obstacle_prediction.name(),
     })
+}
+
+/// The JSON description of an obstacle's motion: `motion` and its keys (as in scenario
+/// files; `center_m` is the reference centre `c₀`, for waypoints the first one's),
+/// `appear_s` and `vanish_s` (`null`: never).
+pub fn motion(m: &crate::geometry::motion::ObstacleMotion) -> Value {
+    use crate::geometry::motion::Motion;
+    let mut j = json!({ "motion": m.motion.name() });
+    let more = match &m.motion {
+        Motion::Static => json!({}),
+        Motion::ConstantVelocity { velocity } => {
+            json!({ "velocity_mps": [velocity.x, velocity.y] })
+        }
+        Motion::Sinusoid {
+            amplitude,
+            period,
+            phase,
+        } => json!({
+            "amplitude_m": [amplitude.x, amplitude.y],
+            "period_s": period,
+            "phase_rad": phase,
+        }),
+        Motion::Waypoints { points } => json!({
+            "waypoints_offset_m": points
+                .iter()
+                .map(|(t, c)| json!({ "time_s": t, "offset_m": [c.x, c.y] }))
+                .collect::<Vec<_>>(),
+        }),
+    };
+    extend(&mut j, more);
+    extend(
+        &mut j,
+        json!({
+            "appear_s": m.appear,
+            "vanish_s": if m.vanish.is_finite() { json!(m.vanish) } else { Value::Null },
+        }),
+    );
+    j
 }
 
 /// The summary object of one run; `csv` is the name of its CSV file.
