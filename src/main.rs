@@ -42,6 +42,7 @@ fn dispatch(cli: Cli) -> Result<(), Failure> {
         Some(Command::Bench(args)) => cli::bench::run(&args),
         Some(Command::Sweep(args)) => cli::sweep::run(&args),
         Some(Command::Fuzz(args)) => cli::fuzz::run(&args),
+        Some(Command::Compare(args)) => cli::compare::run(&args),
     }
 }
 

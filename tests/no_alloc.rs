@@ -251,3 +251,32 @@ fn overlapping_queries_allocate_nothing_once_built() {
         assert_eq!(ops, 0, "round {round}: {ops} heap operations");
     }
 }
+
+#[test]
+fn controller_step_with_moving_obstacles_allocates_nothing_after_set_up() {
+    // Each sample measures the obstacles (the planner's predicted scene, the filter's
+    // obstacle velocities) and steps, as a run does.
+    for name in ["cross", "appear", "orbit"] {
+        let scenario = built_in(name);
+        let scene = scenario.moving_scene().expect("a moving scene");
+        let mut states = scenario.obstacle_states(0.0);
+        let (mut controller, _, _) = build_controller(&scenario).unwrap();
+        controller.prepare();
+        let robot = scenario.robot;
+        let (mut q, mut qd) = (scenario.start_q, Vector2::zeros());
+        let mut operations = 0;
+        for j in 0..=scenario.samples {
+            let t = j as f64 * scenario.dt;
+            let (cmd, ops) = heap_operations(|| {
+                scene.truth(t, &mut states);
+                controller.observe(t, 0.0, &states);
+                controller.step(j, &q, &qd)
+            });
+            operations += ops;
+            let qdd = robot.forward_dynamics(&q, &qd, &cmd.torque, scenario.gravity);
+            qd += scenario.dt * qdd;
+            q += scenario.dt * qd;
+        }
+        assert_eq!(operations, 0, "{name}: {operations} heap operations");
+    }
+}

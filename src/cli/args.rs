@@ -67,6 +67,23 @@ Each scene's file follows from the seed and its index: `trajred fuzz --show I --
 prints it, `trajred run FILE` runs it. A fuzz in which any run touched an obstacle ends
 with exit status 1.")]
     Fuzz(FuzzArgs),
+    /// A ball crossing the path: plan-only against online learning, per prediction
+    #[command(after_help = "\
+Modes: (a) the plan converged at t = 0, filter only; (b)-(d) learning during the motion
+with the frozen, constant_velocity and known predictions. A comparison in which any run
+touched the ball ends with exit status 1.")]
+    Compare(CompareArgs),
+}
+
+/// `trajred compare`.
+#[derive(Debug, Args)]
+pub struct CompareArgs {
+    /// Three speeds at one crossing time instead of the full grid (6 x 3).
+    #[arg(long)]
+    pub quick: bool,
+    /// compare.csv goes here.
+    #[arg(long, value_name = "DIR", default_value = "out")]
+    pub out: PathBuf,
 }
 
 /// `--out DIR` and the stress flags: the built-in run's and `run`'s.

@@ -3,6 +3,7 @@
 
 pub mod args;
 pub mod bench;
+pub mod compare;
 pub mod dynamics;
 pub mod fuzz;
 pub mod run;

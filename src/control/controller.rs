@@ -112,6 +112,12 @@ pub const REPLAN_ITERATIONS_MAX: usize = 5000;
 /// N = 600 (`trajred bench`), so 5000 iterations take at most 0.625 s of holding.
 pub const REPLAN_ITERATIONS_PER_SAMPLE: usize = 8;
 
+/// Line-search trials per learning iteration during the motion when obstacles move
+/// ([`Planner::limit_line_search`]): the problem changes every sample, so an iteration
+/// that would need many halvings is better skipped than allowed to take a sample's
+/// time. Static scenes keep [`crate::plan::planner::LINE_SEARCH_TRIALS`].
+pub const ONLINE_LINE_SEARCH_TRIALS: usize = 3;
+
 /// The online point-to-point learning controller.
 #[derive(Clone, Debug)]
 pub struct Controller {
@@ -214,6 +220,9 @@ impl Controller {
     pub fn step(&mut self, j: usize, q: &Vector2<f64>, qd: &Vector2<f64>) -> Command {
         let n = self.planner.model().samples();
         let feed_forward = if j < n {
+            if self.planner.cost().scene().is_some() {
+                self.planner.limit_line_search(ONLINE_LINE_SEARCH_TRIALS);
+            }
             for _ in 0..self.settings.iterations_per_sample {
                 self.planner.iterate();
             }

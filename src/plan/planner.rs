@@ -510,7 +510,14 @@ struct Effort {
     last_violation: f64,
     converged: bool,
     kkt: Kkt,
+    /// Most line-search trials per iteration ([`LINE_SEARCH_TRIALS`] unless
+    /// [`Planner::limit_line_search`] set fewer).
+    trials: usize,
 }
+
+/// Line-search trials per effort iteration (halving the step each time) unless
+/// [`Planner::limit_line_search`] sets fewer.
+pub const LINE_SEARCH_TRIALS: usize = 30;
 
 /// `aᵀb` with eight independent partial sums (a sequential sum waits on every add's
 /// latency; this one lets the adds overlap), in a fixed order, so deterministic.
@@ -588,8 +595,20 @@ impl Planner {
                 violation: f64::INFINITY,
                 complementarity: f64::INFINITY,
             },
+            trials: LINE_SEARCH_TRIALS,
         }));
         self
+    }
+
+    /// Caps the effort objective's line search at `trials` trials per iteration (at
+    /// least one; at most [`LINE_SEARCH_TRIALS`]): an iteration whose step would need
+    /// more halvings takes none, and the next starts again from the gradient. Bounds
+    /// the worst case of an iteration during the motion against a moving obstacle,
+    /// where the problem changes every sample. No effect on [`Objective::Clear`].
+    pub fn limit_line_search(&mut self, trials: usize) {
+        if let Some(e) = &mut self.effort {
+            e.trials = trials.clamp(1, LINE_SEARCH_TRIALS);
+        }
     }
 
     /// The objective being optimised.
@@ -793,7 +812,7 @@ impl Planner {
         }
         let mut t = 1.0;
         let mut accepted = false;
-        for _ in 0..30 {
+        for _ in 0..e.trials {
             self.effort_trial(&mut e, t);
             if e.value_trial <= e.value + 1e-4 * t * slope {
                 self.effort_trial_gradient(&mut e);

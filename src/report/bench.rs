@@ -287,6 +287,10 @@ pub struct Report {
     pub step_samples: usize,
     /// One controller step (`r = 1`, no iterations before motion).
     pub step: Timing,
+    /// One controller step with one moving obstacle: the built-in `cross` (default
+    /// schedule, `r = 1`, the plan converged before motion), the measurement of the
+    /// ball (planner and filter) included.
+    pub moving_step: Timing,
     /// One sample that holds the arm still while a new motion is planned (its start
     /// moved, [`REPLAN_ITERATIONS_PER_SAMPLE`] iterations, the hold command).
     pub hold_step: Timing,
@@ -743,6 +747,38 @@ fn measure_steps(scenario: &Scenario, runs: usize) -> Result<(Timing, Timing, Ti
     ))
 }
 
+/// Controller steps of a scenario with moving obstacles, each with the obstacles'
+/// measurement ([`crate::control::controller::Controller::observe`]) as a run makes it,
+/// `runs` times from a plan converged before motion.
+fn measure_moving_steps(scenario: &Scenario, runs: usize) -> Result<Timing, BenchError> {
+    let mut times = Vec::new();
+    let scene = scenario.moving_scene();
+    let mut states = scenario.obstacle_states(0.0);
+    for _ in 0..runs {
+        let prepared = episode::prepare(scenario)?;
+        let mut controller = prepared.controller;
+        let mut engine = episode::engine_for(scenario)?;
+        for j in 0..=scenario.samples {
+            let t_j = j as f64 * scenario.dt;
+            if let Some(scene) = &scene {
+                scene.truth(t_j, &mut states);
+                let mut next = states.clone();
+                scene.truth(t_j + scenario.dt, &mut next);
+                for &k in scene.dynamic() {
+                    engine.drive_obstacle(k, &next[k].center, states[k].present);
+                }
+            }
+            let (q, qd) = (engine.q(), engine.qd());
+            let t = Instant::now();
+            controller.observe(t_j, 0.0, &states);
+            let cmd = controller.step(j, &q, &qd);
+            times.push(t.elapsed().as_secs_f64());
+            engine.step(&cmd.torque);
+        }
+    }
+    Ok(Timing::of(&times))
+}
+
 /// Samples that hold the arm still while a new motion is planned (as a long hold does,
 /// [`episode`]): `runs` times, the arm is driven half-way along `scenario`'s motion, and
 /// then each of the next `N/2` samples moves the new plan's start to the measured state,
@@ -894,6 +930,9 @@ pub fn run(settings: &BenchSettings, progress: &mut dyn FnMut(&str)) -> Result<R
     let paper = paper_schedule(&fig1c_default);
     let (step, engine_step, engine_step_one_substep) = measure_steps(&paper, settings.step_runs)?;
 
+    progress("controller step with one moving obstacle (cross, N = 600, r = 1)");
+    let moving_step = measure_moving_steps(&built_in("cross")?, settings.step_runs)?;
+
     progress("holding still while a new motion is planned (fig1c, N = 600)");
     let hold_step = measure_hold(&paper, settings.step_runs)?;
 
@@ -942,6 +981,7 @@ pub fn run(settings: &BenchSettings, progress: &mut dyn FnMut(&str)) -> Result<R
         obstacles,
         step_samples: paper.samples,
         step,
+        moving_step,
         hold_step,
         engine_step,
         engine_substeps: paper.engine_substeps,
@@ -1092,6 +1132,15 @@ pub fn render_table(r: &Report) -> String {
         us(r.step.median),
         us(r.step.p99),
         us(r.step.max)
+    );
+    let _ = writeln!(
+        out,
+        "controller step with one moving obstacle (cross, N = {}, r = 1, plan converged before motion, {} steps): median {} µs, p99 {} µs, max {} µs",
+        r.step_samples,
+        r.moving_step.count,
+        us(r.moving_step.median),
+        us(r.moving_step.p99),
+        us(r.moving_step.max)
     );
     let _ = writeln!(
         out,
@@ -1301,6 +1350,7 @@ pub fn render_json(r: &Report) -> String {
         "dense_growth_exponent": r.dense_exponent,
         "obstacles": obstacles,
         "controller_step": step,
+        "moving_controller_step": timing_json(&r.moving_step),
         "engine_step": engine,
         "engine_step_one_substep": engine_one,
         "hold_step": hold,

@@ -2,6 +2,7 @@
 //! random scenes (`trajred fuzz`) and the output writers.
 
 pub mod bench;
+pub mod compare;
 pub mod dynamics;
 pub mod fuzz;
 pub mod output;

@@ -781,6 +781,16 @@ pub fn engine_for(scenario: &Scenario) -> Result<Engine, EpisodeError> {
 
 /// Runs a scenario in the engine, end to end.
 pub fn run(scenario: &Scenario) -> Result<Episode, EpisodeError> {
+    run_timed(scenario, None)
+}
+
+/// [`run`], and when `step_times` is given, the wall-clock time of each control
+/// sample's controller work (the obstacle measurement, the learning iterations, the
+/// filter and the torque), in s, pushed into it (for `trajred compare`; never in tests).
+pub fn run_timed(
+    scenario: &Scenario,
+    mut step_times: Option<&mut Vec<f64>>,
+) -> Result<Episode, EpisodeError> {
     let Prepared {
         mut controller,
         blocked,
@@ -818,6 +828,7 @@ pub fn run(scenario: &Scenario) -> Result<Episode, EpisodeError> {
     let mut next = states.clone();
     for j in 0..=last {
         let t = j as f64 * scenario.dt;
+        let mut started = None;
         if let Some(scene) = &scene {
             // The obstacles' true state now: measured (exactly) by the controller,
             // placed in the true geometry, and driven in the engine to where they are
@@ -828,6 +839,7 @@ pub fn run(scenario: &Scenario) -> Result<Episode, EpisodeError> {
                 geometry.place(k, states[k].center, states[k].present);
                 engine.drive_obstacle(k, &next[k].center, states[k].present);
             }
+            started = step_times.as_ref().map(|_| std::time::Instant::now());
             controller.observe(t, offset as f64 * scenario.dt, &states);
             if let Some((planner, _)) = &mut pending {
                 planner.observe_obstacles(t, t, &states);
@@ -835,6 +847,9 @@ pub fn run(scenario: &Scenario) -> Result<Episode, EpisodeError> {
         }
         let (q, qd) = (engine.q(), engine.qd());
         let (qm, qdm) = stress.measure(&q, &qd);
+        if started.is_none() {
+            started = step_times.as_ref().map(|_| std::time::Instant::now());
+        }
         let estimate = controller.estimate();
         let (xm, vm) = (estimate.tip(&qm), estimate.jacobian(&qm) * qdm);
         if pending.is_none() && j == offset + n && last - j >= 2 * n {
@@ -867,6 +882,9 @@ pub fn run(scenario: &Scenario) -> Result<Episode, EpisodeError> {
             }
             None => controller.step(j - offset, &qm, &qdm),
         };
+        if let (Some(times), Some(started)) = (step_times.as_deref_mut(), started) {
+            times.push(started.elapsed().as_secs_f64());
+        }
         let tau = stress.disturb(&cmd.torque);
         if cmd.filter.active {
             last_pair = cmd.filter.pair.or(last_pair);
