@@ -93,6 +93,47 @@
 //! `h = 8 mm` (the tip's peak speed in the built-in scenarios is about 0.6 m/s, mostly
 //! along the path, not towards an obstacle).
 //!
+//! # Moving obstacles: a time-varying barrier
+//!
+//! When obstacle `k` moves, its clearance is `d(q, c)` with `c(t)` the obstacle's
+//! centre (translation only). Moving the obstacle along the unit normal `n` (from the
+//! link towards the obstacle) opens the gap one for one, so `∂d/∂c = nᵀ`, and along the
+//! motion, with the obstacle's velocity `w = ċ` and acceleration `α = c̈`,
+//!
+//! ```text
+//! ḣ = ∇d · q̇ + n · w,                                                          (B6)
+//! ḧ = aᵀν − aᵀJ̇q̇ + D² + n · α,
+//! D² = d/dτ [∇d(q + τq̇, c + τw) · q̇ + n(q + τq̇, c + τw) · w] at τ = 0
+//!    ≈ [(∇d⁺·q̇ + n⁺·w) − (∇d⁻·q̇ + n⁻·w)] / (2ε),                               (B7)
+//! ```
+//!
+//! `⁺`/`⁻` at `(q ± εq̇, c ± εw)`: the quadratic term of (B4) differenced along the joint
+//! *and* the obstacle motion, which adds the cross term `2q̇ᵀ∂²d/∂q∂c w` and
+//! `wᵀ∂²d/∂c² w` (the normal turning as the obstacle slides past) to `q̇ᵀ∇²d q̇`. The
+//! shifted pair is the pair of the arm shifted by `∓εw` (translation invariance,
+//! [`ArmClearance::pair_shifted`]).
+//!
+//! The controller knows `w` by measurement and `α` only as the prediction has it
+//! ([`crate::geometry::motion::Prediction`]: the true one when `known`, 0 otherwise).
+//! The rest, `n · (α − α_pred) ≥ −ā`, is the **margin**: with a bound `ā` on the
+//! acceleration the prediction leaves out (for `frozen` and `constant_velocity`, the
+//! motion model's peak acceleration, `A(2π/T)²` for a sinusoid, 0 for a constant
+//! velocity; 0 for `known`), the filter asks (B1) of the worst case:
+//!
+//! ```text
+//! aᵀν ≥ b,   b = −(D² − aᵀJ̇q̇ + n·α_pred − ā) − k₁ ḣ − k₀ h.                        (B8)
+//! ```
+//!
+//! Then the true `ḧ` is at least what (B1) needs, and the invariance argument above
+//! holds as for a still obstacle. **Activation** (B5) takes the relative closing speed
+//! `−ḣ` of (B6), so an arm at rest is protected from an obstacle approaching it (its
+//! `∇d · q̇` is zero; `n · w` is not), and the pairs are looked for within
+//! `d_a + (v̄ + max |w|)/p₁`. What (B8) does not cover: an obstacle that *appears* (or
+//! jumps, a velocity step at a waypoint) already inside `h ≤ h_a + |ḣ|/p₁`: no bounded
+//! command can undo a closing speed the sampling never saw coming; such runs count
+//! their contacts (`tests/moving.rs`). A still obstacle (`w = α = 0`, `ā = 0`) takes
+//! exactly the static path, bit for bit.
+//!
 //! # Default gains
 //!
 //! A double pole `p₁ = p₂ = 100 1/s` (`k₁ = 200 1/s`, `k₀ = 10⁴ 1/s²`): ten times

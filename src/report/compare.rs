@@ -73,10 +73,10 @@ impl Mode {
     /// The name in the table and CSV.
     pub fn name(&self) -> &'static str {
         match self {
-            Mode::Plan => "(a) plan at t=0, filter only",
-            Mode::Online(Prediction::Frozen) => "(b) online, frozen",
-            Mode::Online(Prediction::ConstantVelocity) => "(c) online, constant_velocity",
-            Mode::Online(Prediction::Known) => "(d) online, known",
+            Mode::Plan => "(a) plan at t=0 + filter only",
+            Mode::Online(Prediction::Frozen) => "(b) online frozen",
+            Mode::Online(Prediction::ConstantVelocity) => "(c) online constant_velocity",
+            Mode::Online(Prediction::Known) => "(d) online known",
         }
     }
 

@@ -37,7 +37,38 @@ fn polyline(out: &mut Svg, v: &View, pts: &[Point2<f64>], style: &str) {
 }
 
 fn obstacle(out: &mut Svg, v: &View, o: &Obstacle) {
-    let style = r##"fill="#555" fill-opacity="0.85" stroke="#222""##;
+    obstacle_faded(out, v, o, "0.85");
+}
+
+/// A moving obstacle: its track (the centre over the run, dashed) and the obstacle
+/// faded at a few instants (`t = 0`, T/3, 2T/3, T, where it exists), later darker.
+fn moving_obstacle(out: &mut Svg, v: &View, e: &Episode, k: usize) {
+    let s = &e.scenario;
+    let motion = s.motion_of(k);
+    if motion.motion.moves() {
+        let track: Vec<Point2<f64>> = e
+            .rows
+            .iter()
+            .step_by(5)
+            .map(|r| s.obstacles[k].center() + motion.motion.offset(r.t))
+            .collect();
+        polyline(
+            out,
+            v,
+            &track,
+            r##"stroke="#555" stroke-width="1" stroke-dasharray="2,3""##,
+        );
+    }
+    for (i, opacity) in ["0.15", "0.3", "0.45", "0.6"].iter().enumerate() {
+        let t = s.duration * i as f64 / 3.0;
+        if motion.present(t) {
+            obstacle_faded(out, v, &s.obstacle_at(k, t), opacity);
+        }
+    }
+}
+
+fn obstacle_faded(out: &mut Svg, v: &View, o: &Obstacle, opacity: &str) {
+    let style = format!(r##"fill="#555" fill-opacity="{opacity}" stroke="#222""##);
     match o {
         Obstacle::Ball { center, radius } => {
             let (x, y) = v.p(center);
@@ -52,7 +83,7 @@ fn obstacle(out: &mut Svg, v: &View, o: &Obstacle) {
             let (x1, y1) = v.p(a);
             let (x2, y2) = v.p(b);
             out.put(format_args!(
-                r##"<line x1="{}" y1="{}" x2="{}" y2="{}" stroke="#555" stroke-opacity="0.85" stroke-width="{}" stroke-linecap="round"/>"##,
+                r##"<line x1="{}" y1="{}" x2="{}" y2="{}" stroke="#555" stroke-opacity="{opacity}" stroke-width="{}" stroke-linecap="round"/>"##,
                 r(x1),
                 r(y1),
                 r(x2),
@@ -72,9 +103,9 @@ fn obstacle(out: &mut Svg, v: &View, o: &Obstacle) {
                     center + rot * nalgebra::Vector2::new(sx * half_extents.x, sy * half_extents.y)
                 })
                 .collect();
-            polygon(out, v, &corners, style);
+            polygon(out, v, &corners, &style);
         }
-        Obstacle::Polygon { vertices } => polygon(out, v, vertices, style),
+        Obstacle::Polygon { vertices } => polygon(out, v, vertices, &style),
     }
 }
 
@@ -151,8 +182,12 @@ fn panel(out: &mut Svg, e: &Episode, index: usize, ox: f64, oy: f64) {
         arm(out, &view, e, &first.q, "#1f77b4");
         arm(out, &view, e, &last.q, "#d62728");
     }
-    for o in &s.obstacles {
-        obstacle(out, &view, o);
+    for (k, o) in s.obstacles.iter().enumerate() {
+        if s.motion_of(k).is_dynamic() {
+            moving_obstacle(out, &view, e, k);
+        } else {
+            obstacle(out, &view, o);
+        }
     }
     let (tx, ty) = view.p(&s.target);
     out.put(format_args!(
