@@ -301,7 +301,7 @@ fn model_mismatch_up_to_20_percent_never_touches() {
     // blocked, ≤ 1 mm from its stop point.
     let scenarios = built_ins();
     let rows = dynamics::mismatch(&scenarios, &[0.8, 0.9, 1.1, 1.2]).expect("mismatch runs");
-    assert_eq!(rows.len(), 7 * 4);
+    assert_eq!(rows.len(), scenarios.len() * 4);
     for r in &rows {
         println!(
             "{:<6} × {:.1}: {:<8} final {:.3} mm, goal {:.3} mm, peak tracking {:.3} mm, clearance {:.2} mm, contact {}",

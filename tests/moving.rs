@@ -164,3 +164,45 @@ fn an_obstacle_that_appears_on_the_arm_is_the_hazard_not_bad_input() {
     // Before it appears there is nothing to touch.
     assert!(e.rows[..300].iter().all(|r| !r.contact));
 }
+
+#[test]
+fn an_arm_at_rest_is_protected_from_an_obstacle_approaching_it() {
+    use trajred::control::safety::{ObstacleKinematics, SafetyFilter, SafetySettings};
+    use trajred::geometry::clearance::ArmClearance;
+    let s = built_in("free");
+    let robot = s.robot;
+    let q = s.start_q;
+    let (elbow, tip) = (robot.elbow(&q), robot.tip(&q));
+    let u = (tip - elbow).normalize();
+    // A 2 cm ball 10 mm beyond the tip along link 2, closing at 0.5 m/s.
+    let radius = 0.02;
+    let center = tip + u * (robot.links[1].radius + radius + 0.010);
+    let clearance = ArmClearance::new(&robot, &[Obstacle::Ball { center, radius }]).unwrap();
+    assert!((clearance.min_distance(&q) - 0.010).abs() < 1e-9);
+    let settings = SafetySettings::default();
+    let mut filter = SafetyFilter::new(settings, 2, s.dt).with_moving_obstacles(1);
+    let at_rest = Vector2::zeros();
+    let nu_cmd = Vector2::zeros();
+    // Standing still, 10 mm is beyond the 8 mm activation distance: nothing to do.
+    let (nu, report) = filter.filter(&clearance, &q, &at_rest, &nu_cmd);
+    assert!(!report.active && nu == nu_cmd);
+    // Approaching: the relative closing speed activates the pair (h = 8 mm ≤ 6 mm +
+    // 0.5/100 m, (B5) with (B6)), and (B1) asks for −ḧ ≥ k₁·0.5 − k₀·0.008 = 20 m/s²
+    // away: the command moves the tip back from the ball.
+    filter.set_motion(
+        0,
+        ObstacleKinematics {
+            velocity: -0.5 * u,
+            ..ObstacleKinematics::default()
+        },
+    );
+    let (nu, report) = filter.filter(&clearance, &q, &at_rest, &nu_cmd);
+    assert!(
+        report.active,
+        "an approaching obstacle must activate the barrier"
+    );
+    assert!(
+        nu.dot(&u) < -10.0,
+        "the tip must be pushed away: ν = {nu:?}"
+    );
+}

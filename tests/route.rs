@@ -60,6 +60,11 @@ fn a_local_minimum_of_the_learning_is_left_by_the_route_and_the_run_reaches() {
 fn built_in_scenarios_never_search_a_route() {
     for (name, _) in BUILT_IN {
         let s = Scenario::built_in(name).unwrap().unwrap();
+        // `orbit`'s ball stands on the path at t = 0, where the plan before motion is
+        // judged: it searches the route (and reaches, tests/moving.rs).
+        if s.has_moving_obstacles() {
+            continue;
+        }
         let e = episode::run(&s).unwrap();
         assert!(!e.route.searched, "{name}");
     }

@@ -17,7 +17,8 @@
 //! - `obstacle_tracks`: one entry per obstacle, `null` for a fixed one, or
 //!   `{"t_s": [...], "center_m": [[x, y], ...]}` for one that moves (its shape is then
 //!   drawn translated by `center(t) − center_m`, linearly interpolated), sampled every
-//!   10 ms and at the last row.
+//!   10 ms and at the last row. An obstacle is hidden outside `appear_s ≤ t ≤ vanish_s`
+//!   (its `summary` entry).
 //!
 //! For tests, the page reads a time from its address (`NAME.html#t=0.3`) and shows that
 //! sample paused; the drawn pose is in the DOM: the link capsules `#link1`, `#link2` are

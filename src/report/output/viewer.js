@@ -226,6 +226,10 @@ function draw(j) {
   obstacleGroups.forEach(function (g, i) {
     var d = trackOffset(i, t);
     g.setAttribute("transform", "translate(" + d[0] + "," + d[1] + ")");
+    // An obstacle exists for appear_s <= t <= vanish_s (summary.json; null: never vanishes).
+    var ob = s.obstacles[i];
+    var on = !(ob.appear_s > t) && !(ob.vanish_s != null && t > ob.vanish_s);
+    g.setAttribute("visibility", on ? "visible" : "hidden");
   });
   if (cursor) {
     var x = figX(t);
