@@ -34,7 +34,7 @@ fn every_built_in_scenario_tracks_its_plan_within_0_02_mm() {
     for (name, _) in BUILT_IN {
         let s = Scenario::built_in(name).expect("built in").expect("valid");
         // Among moving obstacles the plan itself moves under the arm (re-learned each
-        // sample, its current sample too): `appear`'s jumps 112 mm when the ball
+        // sample, its current sample too): `appear`'s arm ends 54 mm off it when the ball
         // appears. The claim is the static scenes' (README, "Moving obstacles").
         if s.has_moving_obstacles() {
             continue;

@@ -122,6 +122,10 @@ pub struct ObstacleCost {
     /// The moving obstacles as predicted ([`ObstacleCost::with_scene`]); `None` for a
     /// static scene, whose evaluation is exactly as before.
     scene: Option<Box<MovingScene>>,
+    /// Planned positions of the samples already executed, `[x, y]` per sample `1..=N`
+    /// (allocated with a scene), and how many of them are pinned ([`ObstacleCost::pin`]).
+    anchors: Vec<[f64; 2]>,
+    pinned: usize,
 }
 
 /// The effort objective keeps every planned tip this far inside the arm's reach
@@ -161,6 +165,8 @@ impl ObstacleCost {
             unreachable: 0,
             reach_violation: 0.0,
             scene: None,
+            anchors: Vec::new(),
+            pinned: 0,
         }
     }
 
@@ -172,8 +178,25 @@ impl ObstacleCost {
             self.clearance.make_movable();
             scene.place_measured(&mut self.clearance);
             self.scene = Some(Box::new(scene));
+            self.anchors = vec![[f64::NAN; 2]; self.elbows.len()];
         }
         self
+    }
+
+    /// Pins the planned positions of samples `1..=upto` (m; layout of
+    /// [`ObstacleCost::evaluate`], from `z`) where they are: the samples already
+    /// executed. The augmented Lagrangian then holds each pinned sample there with the
+    /// penalty `ρ|x − x_pinned|²/2`, so that learning during the motion re-plans the
+    /// rest and does not move the part already run (or the current sample) away from
+    /// the arm. Only with a moving scene; samples pinned before stay as they were.
+    /// Allocates nothing.
+    pub fn pin(&mut self, z: &[f64], upto: usize) {
+        const P: usize = 4;
+        let upto = upto.min(self.anchors.len());
+        for s in self.pinned..upto {
+            self.anchors[s] = [z[s * P], z[s * P + 1]];
+        }
+        self.pinned = self.pinned.max(upto);
     }
 
     /// The moving scene, if any.
@@ -358,6 +381,13 @@ impl ObstacleCost {
                 };
                 s[0] += rho * excess * outward * r.x / radius;
                 s[1] += rho * excess * outward * r.y / radius;
+            }
+            if j < self.pinned {
+                let [ax, ay] = self.anchors[j];
+                let (dx, dy) = (x.x - ax, x.y - ay);
+                total += 0.5 * rho * (dx * dx + dy * dy);
+                s[0] += rho * dx;
+                s[1] += rho * dy;
             }
             let Some(arm) = arm else {
                 self.unreachable += 1;

@@ -333,8 +333,9 @@ impl Planner {
     /// Takes a measurement of the moving obstacles at `t` (s), the plan's sample 0 being
     /// at `t_plan0` (s) ([`ObstacleCost::observe`]): the problem changed with the
     /// scene, so a converged plan is judged afresh by the next iteration (the L-BFGS
-    /// pairs stay; a direction that is no longer one of descent resets them). Does
-    /// nothing for a static scene. O(obstacles); allocates nothing.
+    /// pairs stay; a direction that is no longer one of descent resets them). The
+    /// samples before the current one were executed: the effort objective pins them
+    /// ([`ObstacleCost::pin`]). Does nothing for a static scene. Allocates nothing.
     pub fn observe_obstacles(
         &mut self,
         t: f64,
@@ -344,6 +345,11 @@ impl Planner {
         if !self.cost.observe(t, t_plan0, states) {
             return;
         }
+        // Samples before the current one were executed: pin them (planned sample `s`
+        // is `z` entry `s − 1`).
+        let h = self.model.sample_time();
+        let now = ((t - t_plan0) / h).round().max(0.0) as usize;
+        self.cost.pin(&self.z, now.saturating_sub(1));
         if let Some(e) = &mut self.effort {
             e.converged = false;
             e.value = f64::NAN;
