@@ -210,7 +210,13 @@ fn wrong_keys_and_shapes_fail_the_schema() {
 fn parser_keys(path: &str) -> BTreeSet<String> {
     let text = match TABLES.iter().find(|t| t.path == path) {
         Some(t) if t.path.is_empty() => "zz_unknown = 1\n".to_string(),
-        Some(t) if t.many => format!("[[{path}]]\nzz_unknown = 1\n"),
+        // An array of tables inside one (`obstacles.waypoints`) needs its parent first.
+        Some(t) if t.many => match path.rsplit_once('.') {
+            Some((parent, _)) if TABLES.iter().any(|p| p.path == parent && p.many) => {
+                format!("[[{parent}]]\n[[{path}]]\nzz_unknown = 1\n")
+            }
+            _ => format!("[[{path}]]\nzz_unknown = 1\n"),
+        },
         _ => format!("[{path}]\nzz_unknown = 1\n"),
     };
     let e = Scenario::from_toml("t.toml", &text).expect_err("an unknown key");
@@ -366,6 +372,7 @@ fn each_shape_allows_the_keys_the_parser_allows_it() {
                 Kind::Number => "0.1",
                 Kind::Pair => "[0.1, 0.1]",
                 Kind::Pairs => "[[0.0, 0.0], [0.1, 0.0], [0.0, 0.1]]",
+                Kind::Choice(options) => &format!("\"{}\"", options[0]),
                 other => panic!("an obstacle key of kind {other:?}"),
             };
             let text = format!(

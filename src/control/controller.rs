@@ -19,7 +19,8 @@
 //! It leaves the command untouched while the measured arm is farther than the
 //! activation distance from every obstacle.
 
-use crate::control::safety::{FilterReport, SafetyFilter, SafetySettings};
+use crate::control::safety::{FilterReport, ObstacleKinematics, SafetyFilter, SafetySettings};
+use crate::geometry::motion::{ObstacleState, Prediction};
 use crate::model::arm::Robot;
 use crate::plan::planner::Planner;
 use nalgebra::{Point2, Vector2};
@@ -111,6 +112,12 @@ pub const REPLAN_ITERATIONS_MAX: usize = 5000;
 /// N = 600 (`trajred bench`), so 5000 iterations take at most 0.625 s of holding.
 pub const REPLAN_ITERATIONS_PER_SAMPLE: usize = 8;
 
+/// Line-search trials per learning iteration during the motion when obstacles move
+/// ([`Planner::limit_line_search`]): the problem changes every sample, so an iteration
+/// that would need many halvings is better skipped than allowed to take a sample's
+/// time. Static scenes keep [`crate::plan::planner::LINE_SEARCH_TRIALS`].
+pub const ONLINE_LINE_SEARCH_TRIALS: usize = 3;
+
 /// The online point-to-point learning controller.
 #[derive(Clone, Debug)]
 pub struct Controller {
@@ -136,7 +143,10 @@ impl Controller {
     ) -> Self {
         let pairs = 2 * planner.cost().clearance().obstacle_count();
         let sample_time = planner.model().sample_time();
-        let filter = SafetyFilter::new(settings.safety, pairs, sample_time);
+        let mut filter = SafetyFilter::new(settings.safety, pairs, sample_time);
+        if planner.cost().scene().is_some() {
+            filter = filter.with_moving_obstacles(pairs / 2);
+        }
         Self {
             sample_time,
             planner,
@@ -155,6 +165,37 @@ impl Controller {
     pub fn replan(&mut self, planner: Planner) {
         self.earlier_iterations += self.planner.iterations();
         self.planner = planner;
+    }
+
+    /// Takes a measurement of the obstacles at `t` (s), the plan's sample 0 being at
+    /// `t_plan0` (s): the planner's cost sees them where the prediction puts them
+    /// ([`Planner::observe_obstacles`]) and the safety filter takes each one's measured
+    /// velocity, predicted acceleration and the bound on what the prediction leaves
+    /// out ([`crate::control::safety`], (B6)–(B8)). Does nothing for a static scene.
+    /// Allocates nothing.
+    pub fn observe(&mut self, t: f64, t_plan0: f64, states: &[ObstacleState]) {
+        self.planner.observe_obstacles(t, t_plan0, states);
+        let Some(scene) = self.planner.cost().scene() else {
+            return;
+        };
+        let mode = scene.mode();
+        for &k in scene.dynamic() {
+            let m = scene.measured(k);
+            let motion = scene.motion(k);
+            let kinematics = if m.present {
+                ObstacleKinematics {
+                    velocity: m.velocity,
+                    acceleration: motion.predicted_acceleration(mode, t),
+                    unpredicted: match mode {
+                        Prediction::Known => 0.0,
+                        _ => motion.motion.peak_acceleration(),
+                    },
+                }
+            } else {
+                ObstacleKinematics::default()
+            };
+            self.filter.set_motion(k, kinematics);
+        }
     }
 
     /// Learning iterations run so far, by every plan this controller followed.
@@ -179,6 +220,9 @@ impl Controller {
     pub fn step(&mut self, j: usize, q: &Vector2<f64>, qd: &Vector2<f64>) -> Command {
         let n = self.planner.model().samples();
         let feed_forward = if j < n {
+            if self.planner.cost().scene().is_some() {
+                self.planner.limit_line_search(ONLINE_LINE_SEARCH_TRIALS);
+            }
             for _ in 0..self.settings.iterations_per_sample {
                 self.planner.iterate();
             }

@@ -93,6 +93,47 @@
 //! `h = 8 mm` (the tip's peak speed in the built-in scenarios is about 0.6 m/s, mostly
 //! along the path, not towards an obstacle).
 //!
+//! # Moving obstacles: a time-varying barrier
+//!
+//! When obstacle `k` moves, its clearance is `d(q, c)` with `c(t)` the obstacle's
+//! centre (translation only). Moving the obstacle along the unit normal `n` (from the
+//! link towards the obstacle) opens the gap one for one, so `∂d/∂c = nᵀ`, and along the
+//! motion, with the obstacle's velocity `w = ċ` and acceleration `α = c̈`,
+//!
+//! ```text
+//! ḣ = ∇d · q̇ + n · w,                                                          (B6)
+//! ḧ = aᵀν − aᵀJ̇q̇ + D² + n · α,
+//! D² = d/dτ [∇d(q + τq̇, c + τw) · q̇ + n(q + τq̇, c + τw) · w] at τ = 0
+//!    ≈ [(∇d⁺·q̇ + n⁺·w) − (∇d⁻·q̇ + n⁻·w)] / (2ε),                               (B7)
+//! ```
+//!
+//! `⁺`/`⁻` at `(q ± εq̇, c ± εw)`: the quadratic term of (B4) differenced along the joint
+//! *and* the obstacle motion, which adds the cross term `2q̇ᵀ∂²d/∂q∂c w` and
+//! `wᵀ∂²d/∂c² w` (the normal turning as the obstacle slides past) to `q̇ᵀ∇²d q̇`. The
+//! shifted pair is the pair of the arm shifted by `∓εw` (translation invariance,
+//! [`ArmClearance::pair_shifted`]).
+//!
+//! The controller knows `w` by measurement and `α` only as the prediction has it
+//! ([`crate::geometry::motion::Prediction`]: the true one when `known`, 0 otherwise).
+//! The rest, `n · (α − α_pred) ≥ −ā`, is the **margin**: with a bound `ā` on the
+//! acceleration the prediction leaves out (for `frozen` and `constant_velocity`, the
+//! motion model's peak acceleration, `A(2π/T)²` for a sinusoid, 0 for a constant
+//! velocity; 0 for `known`), the filter asks (B1) of the worst case:
+//!
+//! ```text
+//! aᵀν ≥ b,   b = −(D² − aᵀJ̇q̇ + n·α_pred − ā) − k₁ ḣ − k₀ h.                        (B8)
+//! ```
+//!
+//! Then the true `ḧ` is at least what (B1) needs, and the invariance argument above
+//! holds as for a still obstacle. **Activation** (B5) takes the relative closing speed
+//! `−ḣ` of (B6), so an arm at rest is protected from an obstacle approaching it (its
+//! `∇d · q̇` is zero; `n · w` is not), and the pairs are looked for within
+//! `d_a + (v̄ + max |w|)/p₁`. What (B8) does not cover: an obstacle that *appears* (or
+//! jumps, a velocity step at a waypoint) already inside `h ≤ h_a + |ḣ|/p₁`: no bounded
+//! command can undo a closing speed the sampling never saw coming; such runs count
+//! their contacts (`tests/moving.rs`). A still obstacle (`w = α = 0`, `ā = 0`) takes
+//! exactly the static path, bit for bit.
+//!
 //! # Default gains
 //!
 //! A double pole `p₁ = p₂ = 300 1/s` (`k₁ = 600 1/s`, `k₀ = 9·10⁴ 1/s²`; at samples
@@ -423,6 +464,30 @@ pub struct SafetyFilter {
     /// Difference step `ε` of (B4), in s.
     epsilon: f64,
     constraints: Vec<Constraint>,
+    /// Per obstacle, its motion as the filter assumes it (B6); empty while every
+    /// obstacle stands still.
+    motion: Vec<ObstacleKinematics>,
+    /// The largest obstacle speed in `motion`, in m/s.
+    fastest: f64,
+}
+
+/// An obstacle's motion as the filter uses it (module doc, (B6)–(B8)).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct ObstacleKinematics {
+    /// Measured velocity `w` of its centre, in m/s.
+    pub velocity: Vector2<f64>,
+    /// Predicted acceleration `α`, in m/s².
+    pub acceleration: Vector2<f64>,
+    /// Bound `ā` on the acceleration the prediction leaves out, in m/s².
+    pub unpredicted: f64,
+}
+
+impl ObstacleKinematics {
+    fn is_still(&self) -> bool {
+        self.velocity == Vector2::zeros()
+            && self.acceleration == Vector2::zeros()
+            && self.unpredicted == 0.0
+    }
 }
 
 impl SafetyFilter {
@@ -433,7 +498,34 @@ impl SafetyFilter {
             settings,
             epsilon,
             constraints: Vec::with_capacity(pairs),
+            motion: Vec::new(),
+            fastest: 0.0,
         }
+    }
+
+    /// Sizes the per-obstacle motion for `obstacles` obstacles (all still), once at
+    /// set-up, so that [`SafetyFilter::set_motion`] allocates nothing.
+    pub fn with_moving_obstacles(mut self, obstacles: usize) -> Self {
+        self.motion = vec![ObstacleKinematics::default(); obstacles];
+        self
+    }
+
+    /// Sets obstacle `k`'s motion as the filter should assume it from now on (ignored
+    /// unless [`SafetyFilter::with_moving_obstacles`] sized it). Allocates nothing.
+    pub fn set_motion(&mut self, k: usize, m: ObstacleKinematics) {
+        if let Some(slot) = self.motion.get_mut(k) {
+            *slot = m;
+        }
+        self.fastest = self
+            .motion
+            .iter()
+            .map(|m| m.velocity.norm())
+            .fold(0.0, f64::max);
+    }
+
+    /// Obstacle `k`'s motion as the filter assumes it (still when not set).
+    fn motion_of(&self, k: usize) -> ObstacleKinematics {
+        self.motion.get(k).copied().unwrap_or_default()
     }
 
     /// The settings in use.
@@ -460,6 +552,10 @@ impl SafetyFilter {
         let s = &self.settings;
         let j_inv = robot.jacobian(q).try_inverse()?;
         let a = j_inv.transpose() * grad;
+        let m = self.motion_of(pair.obstacle);
+        if !m.is_still() {
+            return self.moving_constraint(clearance, pair, grad, q, qd, &m, a);
+        }
         let d_dot = grad.dot(qd);
         // (B4): the quadratic term from the gradient at q ± ε q̇.
         let curvature = if qd.norm_squared() > 0.0 {
@@ -478,6 +574,50 @@ impl SafetyFilter {
             0.0
         };
         let c = curvature - a.dot(&robot.jacobian_dot_qdot(q, qd));
+        let b = -c - s.k1 * d_dot - s.k0 * (pair.distance - s.distance);
+        Some(Constraint {
+            a,
+            b,
+            link: pair.link,
+            obstacle: pair.obstacle,
+            distance: pair.distance,
+        })
+    }
+
+    /// [`SafetyFilter::constraint`] for a pair whose obstacle moves (B6)–(B8): `ḣ`
+    /// with the obstacle's velocity, `ḧ` with the quadratic term differenced along the
+    /// joint *and* obstacle motion, the predicted acceleration and the margin `ā`.
+    #[allow(clippy::too_many_arguments)]
+    fn moving_constraint(
+        &self,
+        clearance: &ArmClearance,
+        pair: &PairClearance,
+        grad: &Vector2<f64>,
+        q: &Vector2<f64>,
+        qd: &Vector2<f64>,
+        m: &ObstacleKinematics,
+        a: Vector2<f64>,
+    ) -> Option<Constraint> {
+        let robot: &Robot = clearance.robot();
+        let s = &self.settings;
+        let w = m.velocity;
+        let d_dot = grad.dot(qd) + pair.normal.dot(&w);
+        let e = self.epsilon;
+        // (B7): ∂/∂t of ∇d·q̇ + n·w along (q + t q̇, c + t w), by a central difference.
+        let at = |sign: f64| {
+            let qe = q + sign * e * qd;
+            let shift = sign * e * w;
+            clearance
+                .pair_shifted(pair.link, pair.obstacle, &qe, FAR, &shift)
+                .map(|p| clearance.gradient(&p, &qe).dot(qd) + p.normal.dot(&w))
+        };
+        let curvature = match (at(1.0), at(-1.0)) {
+            (Some(up), Some(down)) => (up - down) / (2.0 * e),
+            _ => 0.0,
+        };
+        let c = curvature - a.dot(&robot.jacobian_dot_qdot(q, qd))
+            + pair.normal.dot(&m.acceleration)
+            - m.unpredicted;
         let b = -c - s.k1 * d_dot - s.k0 * (pair.distance - s.distance);
         Some(Constraint {
             a,
@@ -520,10 +660,18 @@ impl SafetyFilter {
         }
         let mut list = std::mem::take(&mut self.constraints);
         let (p1, _) = self.settings.poles();
-        let range = self.settings.activation + Self::speed_bound(clearance.robot(), qd) / p1;
+        let range = self.settings.activation
+            + (Self::speed_bound(clearance.robot(), qd) + self.fastest) / p1;
         clearance.for_each_pair_within(q, range, |p| {
             let grad = clearance.gradient(p, q);
-            if self.is_active(p.distance, grad.dot(qd)) {
+            // (B8): the relative closing speed, with the obstacle's own velocity.
+            let w = self.motion_of(p.obstacle).velocity;
+            let d_dot = if w == Vector2::zeros() {
+                grad.dot(qd)
+            } else {
+                grad.dot(qd) + p.normal.dot(&w)
+            };
+            if self.is_active(p.distance, d_dot) {
                 if let Some(c) = self.constraint(clearance, p, &grad, q, qd) {
                     list.push(c);
                 }

@@ -40,6 +40,7 @@
 //! printed `1/r` factor is dropped (it is singular at the centre).
 
 use crate::geometry::clearance::{ArmClearance, ArmPoints};
+use crate::geometry::motion::{MovingScene, ObstacleState};
 use crate::geometry::obstacle::Obstacle;
 use crate::model::arm::ElbowBranch;
 use nalgebra::{Point2, Vector2};
@@ -118,6 +119,13 @@ pub struct ObstacleCost {
     elbows: Vec<[f64; 2]>,
     /// See [`ObstacleCost::reach_violation`], in m.
     reach_violation: f64,
+    /// The moving obstacles as predicted ([`ObstacleCost::with_scene`]); `None` for a
+    /// static scene, whose evaluation is exactly as before.
+    scene: Option<Box<MovingScene>>,
+    /// Planned positions of the samples already executed, `[x, y]` per sample `1..=N`
+    /// (allocated with a scene), and how many of them are pinned ([`ObstacleCost::pin`]).
+    anchors: Vec<[f64; 2]>,
+    pinned: usize,
 }
 
 /// The effort objective keeps every planned tip this far inside the arm's reach
@@ -156,6 +164,70 @@ impl ObstacleCost {
             elbows: vec![[0.0; 2]; samples],
             unreachable: 0,
             reach_violation: 0.0,
+            scene: None,
+            anchors: Vec::new(),
+            pinned: 0,
+        }
+    }
+
+    /// The cost of a scene whose obstacles move: each planned sample sees every
+    /// obstacle where `scene` predicts it at that sample's time (absent before the
+    /// measurement). `None` leaves the cost static. Makes the clearance movable.
+    pub fn with_scene(mut self, scene: Option<MovingScene>) -> Self {
+        if let Some(scene) = scene {
+            self.clearance.make_movable();
+            scene.place_measured(&mut self.clearance);
+            self.scene = Some(Box::new(scene));
+            self.anchors = vec![[f64::NAN; 2]; self.elbows.len()];
+        }
+        self
+    }
+
+    /// Pins the planned positions of samples `1..=upto` (m; layout of
+    /// [`ObstacleCost::evaluate`], from `z`) where they are: the samples already
+    /// executed. The augmented Lagrangian then holds each pinned sample there with the
+    /// penalty `ρ|x − x_pinned|²/2`, so that learning during the motion re-plans the
+    /// rest and does not move the part already run (or the current sample) away from
+    /// the arm. Only with a moving scene; samples pinned before stay as they were.
+    /// Allocates nothing.
+    pub fn pin(&mut self, z: &[f64], upto: usize) {
+        const P: usize = 4;
+        let upto = upto.min(self.anchors.len());
+        for s in self.pinned..upto {
+            self.anchors[s] = [z[s * P], z[s * P + 1]];
+        }
+        self.pinned = self.pinned.max(upto);
+    }
+
+    /// The moving scene, if any.
+    pub fn scene(&self) -> Option<&MovingScene> {
+        self.scene.as_deref()
+    }
+
+    /// Takes a measurement of the obstacles at `t` (s) for a plan starting at
+    /// `t_plan0` (s) ([`MovingScene::observe`]); the clearance then holds them where
+    /// measured. False (nothing done) for a static scene. Allocates nothing.
+    pub fn observe(&mut self, t: f64, t_plan0: f64, states: &[ObstacleState]) -> bool {
+        let Some(scene) = self.scene.as_deref_mut() else {
+            return false;
+        };
+        scene.observe(t, t_plan0, states);
+        scene.place_measured(&mut self.clearance);
+        true
+    }
+
+    /// Places the moving obstacles for planned sample `j` (a no-op when static).
+    #[inline]
+    fn place(&mut self, j: usize) {
+        if let Some(scene) = self.scene.as_deref() {
+            scene.place(&mut self.clearance, j);
+        }
+    }
+
+    /// Puts the moving obstacles back where measured (a no-op when static).
+    fn place_measured(&mut self) {
+        if let Some(scene) = self.scene.as_deref() {
+            scene.place_measured(&mut self.clearance);
         }
     }
 
@@ -206,6 +278,7 @@ impl ObstacleCost {
             ArmPoints::elbows_from_tips(&robot, self.branch, z, P, &mut self.elbows[..samples]);
         }
         for j in 0..samples {
+            self.place(j + 1);
             let x = Point2::new(z[j * P], z[j * P + 1]);
             let (cost, g) = match self.kind {
                 CostKind::WholeArm => {
@@ -239,6 +312,7 @@ impl ObstacleCost {
             s[2] = 0.0;
             s[3] = 0.0;
         }
+        self.place_measured();
         total
     }
 
@@ -274,6 +348,7 @@ impl ObstacleCost {
         let (reach_max, reach_min) = (l1 + l2, (l1 - l2).abs());
         ArmPoints::elbows_from_tips(&robot, self.branch, z, P, &mut self.elbows[..samples]);
         for j in 0..samples {
+            self.place(j + 1);
             let x = Point2::new(z[j * P], z[j * P + 1]);
             let s = &mut grad[j * P..j * P + P];
             s.iter_mut().for_each(|v| *v = 0.0);
@@ -306,6 +381,13 @@ impl ObstacleCost {
                 };
                 s[0] += rho * excess * outward * r.x / radius;
                 s[1] += rho * excess * outward * r.y / radius;
+            }
+            if j < self.pinned {
+                let [ax, ay] = self.anchors[j];
+                let (dx, dy) = (x.x - ax, x.y - ay);
+                total += 0.5 * rho * (dx * dx + dy * dy);
+                s[0] += rho * dx;
+                s[1] += rho * dy;
             }
             let Some(arm) = arm else {
                 self.unreachable += 1;
@@ -355,6 +437,7 @@ impl ObstacleCost {
                 s[1] += g.y;
             }
         }
+        self.place_measured();
         total
     }
 
@@ -411,7 +494,14 @@ impl ObstacleCost {
         let norm = 1.0 / (self.sigma * (2.0 * std::f64::consts::PI).sqrt());
         let mut cost = 0.0;
         let mut grad = Vector2::zeros();
-        for (mu, rho) in &self.centers {
+        for (k, (mu, rho)) in self.centers.iter().enumerate() {
+            let mu = match &self.scene {
+                None => *mu,
+                Some(_) => match self.clearance.center(k) {
+                    (c, true) => c,
+                    (_, false) => continue,
+                },
+            };
             let d = x - mu;
             let r = d.norm();
             let s = r / rho;

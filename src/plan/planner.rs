@@ -330,6 +330,34 @@ impl Planner {
         true
     }
 
+    /// Takes a measurement of the moving obstacles at `t` (s), the plan's sample 0 being
+    /// at `t_plan0` (s) ([`ObstacleCost::observe`]): the problem changed with the
+    /// scene, so a converged plan is judged afresh by the next iteration (the L-BFGS
+    /// pairs stay; a direction that is no longer one of descent resets them). The
+    /// samples before the current one were executed: the effort objective pins them
+    /// ([`ObstacleCost::pin`]). Does nothing for a static scene. Allocates nothing.
+    pub fn observe_obstacles(
+        &mut self,
+        t: f64,
+        t_plan0: f64,
+        states: &[crate::geometry::motion::ObstacleState],
+    ) {
+        if !self.cost.observe(t, t_plan0, states) {
+            return;
+        }
+        // Samples before the current one were executed: pin them (planned sample `s`
+        // is `z` entry `s − 1`).
+        let h = self.model.sample_time();
+        let now = ((t - t_plan0) / h).round().max(0.0) as usize;
+        self.cost.pin(&self.z, now.saturating_sub(1));
+        if let Some(e) = &mut self.effort {
+            e.converged = false;
+            e.value = f64::NAN;
+        }
+        self.last_change = f64::INFINITY;
+        self.cost_value = f64::NAN;
+    }
+
     /// Seeds the learning with a reference input `nu_ref` (m/s², layout of `ν`), e.g.
     /// the input that makes the plan follow a global route ([`crate::plan::route`]):
     /// `ν_N = Ξ (ν_ref − ν_R*)` (eq. 23), so that `ν = ν_R* + ν_N` (eq. 26) is the input
@@ -488,7 +516,14 @@ struct Effort {
     last_violation: f64,
     converged: bool,
     kkt: Kkt,
+    /// Most line-search trials per iteration ([`LINE_SEARCH_TRIALS`] unless
+    /// [`Planner::limit_line_search`] set fewer).
+    trials: usize,
 }
+
+/// Line-search trials per effort iteration (halving the step each time) unless
+/// [`Planner::limit_line_search`] sets fewer.
+pub const LINE_SEARCH_TRIALS: usize = 30;
 
 /// `aᵀb` with eight independent partial sums (a sequential sum waits on every add's
 /// latency; this one lets the adds overlap), in a fixed order, so deterministic.
@@ -566,8 +601,20 @@ impl Planner {
                 violation: f64::INFINITY,
                 complementarity: f64::INFINITY,
             },
+            trials: LINE_SEARCH_TRIALS,
         }));
         self
+    }
+
+    /// Caps the effort objective's line search at `trials` trials per iteration (at
+    /// least one; at most [`LINE_SEARCH_TRIALS`]): an iteration whose step would need
+    /// more halvings takes none, and the next starts again from the gradient. Bounds
+    /// the worst case of an iteration during the motion against a moving obstacle,
+    /// where the problem changes every sample. No effect on [`Objective::Clear`].
+    pub fn limit_line_search(&mut self, trials: usize) {
+        if let Some(e) = &mut self.effort {
+            e.trials = trials.clamp(1, LINE_SEARCH_TRIALS);
+        }
     }
 
     /// The objective being optimised.
@@ -771,7 +818,7 @@ impl Planner {
         }
         let mut t = 1.0;
         let mut accepted = false;
-        for _ in 0..30 {
+        for _ in 0..e.trials {
             self.effort_trial(&mut e, t);
             if e.value_trial <= e.value + 1e-4 * t * slope {
                 self.effort_trial_gradient(&mut e);

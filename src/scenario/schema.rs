@@ -160,6 +160,22 @@ pub const TABLES: &[Table] = &[
             key("angle_rad", Number, "rad", "0", "cuboid, capsule: rotation counter-clockwise about the centre."),
             key("half_length_m", Number, "m", "", "capsule: half the length of its axis."),
             key("vertices_m", Pairs, "m", "", "polygon: offsets from the centre, strictly convex, counter-clockwise."),
+            key("motion", Choice(&["static", "constant_velocity", "sinusoid", "waypoints"]), "–", "\"static\"", "How the centre moves (translation only; the shape keeps its angle)."),
+            key("velocity_mps", Pair, "m/s", "", "constant_velocity: the centre's velocity; center_m (or the path placement) is the centre at t = 0."),
+            key("amplitude_m", Pair, "m", "", "sinusoid: c(t) = center + amplitude · sin(2πt/period_s + phase_rad)."),
+            key("period_s", Number, "s", "", "sinusoid: the period, > 0."),
+            key("phase_rad", Number, "rad", "0", "sinusoid: the phase at t = 0."),
+            key("appear_s", Number, "s", "0", "The obstacle exists from this time on (≥ 0)."),
+            key("vanish_s", Number, "s", "never", "The obstacle does not exist after this time."),
+        ],
+    },
+    Table {
+        path: "obstacles.waypoints",
+        many: true,
+        about: "motion = \"waypoints\": the centre moves piecewise-linearly between these, holding the first before its time and the last after; no center_m on the obstacle.",
+        keys: &[
+            key("time_s", Number, "s", "", "When the centre is here; strictly increasing, the first ≥ 0."),
+            key("center_m", Pair, "m", "", "The centre at time_s."),
         ],
     },
     Table {
@@ -183,6 +199,7 @@ pub const TABLES: &[Table] = &[
             key("safety_activation_m", Number, "m", "0.008", "d_a: pairs closer than this (or closing fast) are constrained."),
             key("safety_k1_per_s", Number, "1/s", "600", "Barrier gain k₁ (default: a double pole at 300 1/s, or 0.3/dt_s when dt_s > 1 ms); k₁² ≥ 4k₀."),
             key("safety_k0_per_s2", Number, "1/s²", "90000", "Barrier gain k₀ (default: a double pole at 300 1/s, or 0.3/dt_s when dt_s > 1 ms); fastest pole ≤ 0.5/dt_s."),
+            key("obstacle_prediction", Choice(&["constant_velocity", "frozen", "known"]), "–", "\"constant_velocity\"", "What the planner and filter assume of a moving obstacle's future, from its measured pose and velocity: constant velocity, frozen where it is, or its true motion (an upper bound for comparison)."),
         ],
     },
     Table {
@@ -298,7 +315,8 @@ fn table_schema(t: &Table) -> Value {
 /// An obstacle of `shape` has only its own keys (those the parser allows it,
 /// `raw::obstacle_keys`).
 fn shape_keys(shape: &str) -> Value {
-    let keys = super::raw::obstacle_keys(shape).unwrap_or_default();
+    let mut keys = super::raw::obstacle_keys(shape).unwrap_or_default();
+    keys.extend(super::raw::MOTION_KEYS);
     json!({
         "if": {"properties": {"shape": {"const": shape}}, "required": ["shape"]},
         "then": {"propertyNames": {"enum": keys}},
