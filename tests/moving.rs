@@ -186,13 +186,14 @@ fn an_arm_at_rest_is_protected_from_an_obstacle_approaching_it() {
     // Standing still, 10 mm is beyond the 8 mm activation distance: nothing to do.
     let (nu, report) = filter.filter(&clearance, &q, &at_rest, &nu_cmd);
     assert!(!report.active && nu == nu_cmd);
-    // Approaching: the relative closing speed activates the pair (h = 8 mm ≤ 6 mm +
-    // 0.5/100 m, (B5) with (B6)), and (B1) asks for −ḧ ≥ k₁·0.5 − k₀·0.008 = 20 m/s²
-    // away: the command moves the tip back from the ball.
+    // Approaching at 2 m/s: the relative closing speed activates the pair (with the
+    // default double pole at 300 1/s, h = 8 mm ≤ 6 mm + 2/300 m, (B5) with (B6)), and
+    // (B1) asks for −ḧ ≥ k₁·2 − k₀·0.008 = 1200 − 720 = 480 m/s² away: the command
+    // moves the tip back from the ball.
     filter.set_motion(
         0,
         ObstacleKinematics {
-            velocity: -0.5 * u,
+            velocity: -2.0 * u,
             ..ObstacleKinematics::default()
         },
     );

@@ -29,8 +29,10 @@
 //! Pure feedback would drag such an arm along the barrier towards the goal through the
 //! obstacle; a new plan learns a way around it.
 //!
-//! **Stopped.** When the arm ends at rest short of its goal and the safety filter was
-//! still changing the command in the last 100 ms, the outcome is [`Outcome::Stopped`]:
+//! **Stopped.** When the arm ends at rest short of its goal (at rest at the last sample,
+//! or on average over the last 100 ms: an arm held against the barrier jitters with the
+//! sensor noise) and the safety filter was still changing the command in the last
+//! 100 ms, the outcome is [`Outcome::Stopped`]:
 //! the learned command kept asking for motion into an obstacle and the filter held the
 //! arm instead. (An arm that the filter let go of and that is still on its way is
 //! `missed`.)
@@ -75,7 +77,8 @@ pub enum Outcome {
     /// margin), or no route joins them ([`BlockReason`]); the arm stopped short.
     Blocked,
     /// The safety filter held the arm: the arm ended at rest (within the speed
-    /// tolerance) short of its goal, with the filter still changing the learned command
+    /// tolerance at the last sample, or on average over the last 100 ms) short of its
+    /// goal, with the filter still changing the learned command
     /// in the last 100 ms (the command kept asking for motion into an obstacle).
     Stopped,
     /// None of these: the final error or speed is above its tolerance.
@@ -953,11 +956,19 @@ fn summarise(
     // Held: the filter changed the command within the last 100 ms of the run.
     let recent = ((0.1 / scenario.dt).round() as usize).max(1);
     let held = rows.iter().rev().take(recent).any(|r| r.filter_active);
+    // Stopped where it is: its mean speed over those 100 ms within the speed tolerance.
+    // (An arm the barrier holds jitters with the sensor noise, which `k₀` turns into
+    // command noise; it goes nowhere, though its speed at the last sample may exceed
+    // the tolerance.)
+    let window = rows.len().min(recent + 1);
+    let first = rows[rows.len() - window];
+    let span = (window - 1).max(1) as f64 * scenario.dt;
+    let stays = at_rest || (last.x - first.x).norm() / span <= scenario.speed_tolerance;
     let stopped = match last_pair {
         Some((link, obstacle))
             if blocked.is_none()
                 && !reached
-                && at_rest
+                && stays
                 && held
                 && goal_error > scenario.position_tolerance =>
         {
