@@ -42,7 +42,7 @@
 use crate::geometry::clearance::{ArmClearance, ArmPoints};
 use crate::geometry::motion::{MovingScene, ObstacleState};
 use crate::geometry::obstacle::Obstacle;
-use crate::model::arm::ElbowBranch;
+use crate::model::arm::{ElbowBranch, Robot};
 use nalgebra::{Point2, Vector2};
 
 /// Which obstacle cost the planner minimises.
@@ -282,16 +282,7 @@ impl ObstacleCost {
             let x = Point2::new(z[j * P], z[j * P + 1]);
             let (cost, g) = match self.kind {
                 CostKind::WholeArm => {
-                    let [ex, ey] = self.elbows[j];
-                    let arm = if ex.is_nan() {
-                        ArmPoints::from_tip(&robot, &x, self.branch)
-                    } else {
-                        Some(ArmPoints {
-                            base: robot.base,
-                            elbow: Point2::new(ex, ey),
-                            tip: x,
-                        })
-                    };
+                    let arm = arm_at(&robot, self.elbows[j], x, self.branch);
                     match arm {
                         Some(arm) => {
                             self.tips[j + 1] = x;
@@ -353,16 +344,7 @@ impl ObstacleCost {
             let s = &mut grad[j * P..j * P + P];
             s.iter_mut().for_each(|v| *v = 0.0);
             let lam = [lambda[2 * j], lambda[2 * j + 1]];
-            let [ex, ey] = self.elbows[j];
-            let arm = if ex.is_nan() {
-                ArmPoints::from_tip(&robot, &x, self.branch)
-            } else {
-                Some(ArmPoints {
-                    base: robot.base,
-                    elbow: Point2::new(ex, ey),
-                    tip: x,
-                })
-            };
+            let arm = arm_at(&robot, self.elbows[j], x, self.branch);
             // Reach: a tip outside the annulus the arm reaches (shrunk by REACH_MARGIN)
             // has no clearance to constrain; a pure penalty ρe²/2 on its excess `e`
             // pulls it back, so that no plan can dodge an obstacle out of reach.
@@ -579,4 +561,25 @@ fn tip_gradient(arm: &ArmPoints, grad_q: &Vector2<f64>) -> Option<Vector2<f64>> 
             j[(0, 0)] * grad_q.y - j[(0, 1)] * grad_q.x,
         ) / det,
     )
+}
+
+/// The planned arm with its tip at `tip`: the elbow found in closed form for the whole
+/// plan (`elbow`), or, where that gave NaN, by inverse kinematics on `branch`; `None`
+/// where the tip is out of reach.
+fn arm_at(
+    robot: &Robot,
+    elbow: [f64; 2],
+    tip: Point2<f64>,
+    branch: ElbowBranch,
+) -> Option<ArmPoints> {
+    let [ex, ey] = elbow;
+    if ex.is_nan() {
+        ArmPoints::from_tip(robot, &tip, branch)
+    } else {
+        Some(ArmPoints {
+            base: robot.base,
+            elbow: Point2::new(ex, ey),
+            tip,
+        })
+    }
 }

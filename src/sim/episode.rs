@@ -55,7 +55,9 @@
 //! reported ([`ViaResult`]); [`Outcome::Reached`] needs every via point met as well as
 //! the target.
 
-use crate::control::controller::{Controller, REPLAN_ITERATIONS_MAX, REPLAN_ITERATIONS_PER_SAMPLE};
+use crate::control::controller::{
+    Command, Controller, REPLAN_ITERATIONS_MAX, REPLAN_ITERATIONS_PER_SAMPLE,
+};
 use crate::geometry::clearance::{ArmClearance, ArmPoints};
 use crate::model::arm::{ElbowBranch, Robot};
 use crate::model::lifted::LiftedModel;
@@ -817,15 +819,12 @@ pub fn run_timed(
     let mut rows = Vec::with_capacity(last + 1);
     let mut last_pair = None;
     let mut infeasible = 0;
-    let n = scenario.samples;
-    let mut offset = 0;
-    let mut replans = 0;
-    // A new motion being planned while the arm holds still: its planner (its start
-    // moved to each measured state; a fresh planner, so its iterations are the ones run
-    // for it) and the point held.
-    let mut pending: Option<(Planner, Point2<f64>)> = None;
-    let settings = &scenario.controller;
-    let replan_max = settings.pre_iterations_max.max(REPLAN_ITERATIONS_MAX);
+    let mut motions = Motions {
+        offset: 0,
+        replans: 0,
+        pending: None,
+        last,
+    };
     let scene = scenario.moving_scene();
     let mut states = scenario.obstacle_states(0.0);
     let mut next = states.clone();
@@ -843,8 +842,8 @@ pub fn run_timed(
                 engine.drive_obstacle(k, &next[k].center, states[k].present);
             }
             started = step_times.as_ref().map(|_| std::time::Instant::now());
-            controller.observe(t, offset as f64 * scenario.dt, &states);
-            if let Some((planner, _)) = &mut pending {
+            controller.observe(t, motions.offset as f64 * scenario.dt, &states);
+            if let Some((planner, _)) = &mut motions.pending {
                 planner.observe_obstacles(t, t, &states);
             }
         }
@@ -853,38 +852,7 @@ pub fn run_timed(
         if started.is_none() {
             started = step_times.as_ref().map(|_| std::time::Instant::now());
         }
-        let estimate = controller.estimate();
-        let (xm, vm) = (estimate.tip(&qm), estimate.jacobian(&qm) * qdm);
-        if pending.is_none() && j == offset + n && last - j >= 2 * n {
-            // A motion ends with at least 2T of the run left: an arm short of its goal
-            // holds still while a new motion to the goal is planned.
-            let off = (xm - goal).norm() > scenario.position_tolerance
-                || vm.norm() > scenario.speed_tolerance;
-            if off {
-                pending = new_motion_planner(scenario, (qm, qdm), &goal, n)?.map(|p| (p, xm));
-            }
-        }
-        let cmd = match pending.take() {
-            Some((mut planner, hold)) => {
-                planner.restart_from([xm.x, xm.y, vm.x, vm.y]);
-                planner.converge(REPLAN_ITERATIONS_PER_SAMPLE, settings.convergence);
-                // Start once converged, out of iterations, or when only 2T is left.
-                if planner.is_converged(settings.convergence)
-                    || planner.iterations() >= replan_max
-                    || last - j <= 2 * n
-                {
-                    controller.replan(planner);
-                    offset = j;
-                    replans += 1;
-                    controller.step(0, &qm, &qdm)
-                } else {
-                    let cmd = controller.hold(&hold, &qm, &qdm);
-                    pending = Some((planner, hold));
-                    cmd
-                }
-            }
-            None => controller.step(j - offset, &qm, &qdm),
-        };
+        let cmd = motions.command(scenario, &mut controller, &goal, j, (&qm, &qdm))?;
         if let (Some(times), Some(started)) = (step_times.as_deref_mut(), started) {
             times.push(started.elapsed().as_secs_f64());
         }
@@ -927,10 +895,75 @@ pub fn run_timed(
         last_pair,
     );
     episode.filter_infeasible = infeasible;
-    episode.replans = replans;
+    episode.replans = motions.replans;
     episode.route = route;
     episode.plan_effort = plan_effort;
     Ok(episode)
+}
+
+/// The motions of a run: the sample the current one started at, the new motions a long
+/// hold gave, and the one being planned while the arm holds still.
+struct Motions {
+    /// The sample at which the motion being followed started.
+    offset: usize,
+    /// New motions given so far.
+    replans: usize,
+    /// A new motion being planned while the arm holds still: its planner (its start
+    /// moved to each measured state; a fresh planner, so its iterations are the ones run
+    /// for it) and the point held.
+    pending: Option<(Planner, Point2<f64>)>,
+    /// The last sample of the run.
+    last: usize,
+}
+
+impl Motions {
+    /// The command at sample `j` for the measured joint state `(q, q̇)`: the current
+    /// motion's, or, in a long hold, the hold's while a new motion is planned (see the
+    /// module doc).
+    fn command(
+        &mut self,
+        scenario: &Scenario,
+        controller: &mut Controller,
+        goal: &Point2<f64>,
+        j: usize,
+        (qm, qdm): (&Vector2<f64>, &Vector2<f64>),
+    ) -> Result<Command, EpisodeError> {
+        let n = scenario.samples;
+        let settings = &scenario.controller;
+        let estimate = controller.estimate();
+        let (xm, vm) = (estimate.tip(qm), estimate.jacobian(qm) * qdm);
+        if self.pending.is_none() && j == self.offset + n && self.last - j >= 2 * n {
+            // A motion ends with at least 2T of the run left: an arm short of its goal
+            // holds still while a new motion to the goal is planned.
+            let off = (xm - goal).norm() > scenario.position_tolerance
+                || vm.norm() > scenario.speed_tolerance;
+            if off {
+                self.pending = new_motion_planner(scenario, (*qm, *qdm), goal, n)?.map(|p| (p, xm));
+            }
+        }
+        let replan_max = settings.pre_iterations_max.max(REPLAN_ITERATIONS_MAX);
+        Ok(match self.pending.take() {
+            Some((mut planner, hold)) => {
+                planner.restart_from([xm.x, xm.y, vm.x, vm.y]);
+                planner.converge(REPLAN_ITERATIONS_PER_SAMPLE, settings.convergence);
+                // Start once converged, out of iterations, or when only 2T is left.
+                if planner.is_converged(settings.convergence)
+                    || planner.iterations() >= replan_max
+                    || self.last - j <= 2 * n
+                {
+                    controller.replan(planner);
+                    self.offset = j;
+                    self.replans += 1;
+                    controller.step(0, qm, qdm)
+                } else {
+                    let cmd = controller.hold(&hold, qm, qdm);
+                    self.pending = Some((planner, hold));
+                    cmd
+                }
+            }
+            None => controller.step(j - self.offset, qm, qdm),
+        })
+    }
 }
 
 #[allow(clippy::too_many_arguments)]
