@@ -303,22 +303,31 @@ pub fn table(summaries: &[ModeSummary]) -> String {
 /// The per-run CSV: `speed_mps,crossing_s,mode,outcome,contact_steps,min_clearance_m,
 /// filter_share,filter_energy_m2ps3,effort_m2ps3`.
 pub fn csv(runs: &[CompareRun]) -> String {
-    let mut t = String::from(
-        "speed_mps,crossing_s,mode,outcome,contact_steps,min_clearance_m,filter_share,filter_energy_m2ps3,effort_m2ps3\n",
-    );
-    for r in runs {
-        t.push_str(&format!(
-            "{},{},\"{}\",{},{},{},{},{},{}\n",
-            r.speed,
-            r.time,
-            r.mode.name(),
-            r.outcome.name(),
-            r.contact_steps,
-            r.min_clearance,
-            r.filter_share,
-            r.filter_energy,
-            r.effort
-        ));
-    }
-    t
+    crate::report::output::csv_text(&mut ::csv::WriterBuilder::new(), |w| {
+        w.write_record([
+            "speed_mps",
+            "crossing_s",
+            "mode",
+            "outcome",
+            "contact_steps",
+            "min_clearance_m",
+            "filter_share",
+            "filter_energy_m2ps3",
+            "effort_m2ps3",
+        ])?;
+        for r in runs {
+            w.write_record([
+                r.speed.to_string(),
+                r.time.to_string(),
+                r.mode.name().to_string(),
+                r.outcome.name().to_string(),
+                r.contact_steps.to_string(),
+                r.min_clearance.to_string(),
+                r.filter_share.to_string(),
+                r.filter_energy.to_string(),
+                r.effort.to_string(),
+            ])?;
+        }
+        Ok(())
+    })
 }
