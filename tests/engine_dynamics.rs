@@ -1,10 +1,11 @@
 //! Integration tests of the Rapier engine adapter (`trajred::sim::engine`) against the
 //! analytic two-link model (`trajred::model::arm::Robot`), through the crate's public API only.
 //!
-//! Reference values come from the closed-form model in `src/arm.rs` (eq. 1 of the
-//! paper: `M(q)`, `b(q, q̇)`, `g(q)`, forward dynamics, energy, forward kinematics) and,
-//! for trajectories, from a fine fourth-order Runge–Kutta integration of that model
-//! written in this file. Randomness comes from the seeded SplitMix64 of `tests/common`.
+//! Reference values come from the closed-form model in `src/model/arm.rs` (eq. 1 of
+//! the paper: `M(q)`, `b(q, q̇)`, `g(q)`, forward dynamics, energy, forward kinematics)
+//! and, for trajectories, from a fine fourth-order Runge–Kutta integration of that
+//! model (`Robot::rk4_hold`, through `report::dynamics::rk4_zoh`). Randomness comes
+//! from the seeded SplitMix64 of `tests/common`.
 //!
 //! Run with `cargo test --release --test engine_dynamics -- --nocapture` to see the
 //! measured numbers.
@@ -13,6 +14,7 @@ use nalgebra::{Point2, Vector2};
 use std::f64::consts::{PI, TAU};
 use trajred::geometry::obstacle::Obstacle;
 use trajred::model::arm::Robot;
+use trajred::report::dynamics::rk4_zoh;
 use trajred::sim::engine::{Engine, DEFAULT_SUBSTEPS, MAX_SUBSTEPS};
 
 mod common;
@@ -120,25 +122,6 @@ fn torque_profile(t: f64) -> Vector2<f64> {
     Vector2::new(0.3 * (TAU * t).sin(), 0.1 * (3.0 * t).cos())
 }
 
-/// Fine RK4 of Robot::forward_dynamics over `steps` control samples of `dt`, with the
-/// torque sampled at each sample's start and held over it (the same zero-order hold the
-/// engine sees), `sub` RK4 steps per sample. Returns q at the end.
-fn rk4_zoh(
-    robot: &Robot,
-    q0: Vector2<f64>,
-    g: f64,
-    dt: f64,
-    steps: usize,
-    sub: usize,
-) -> Vector2<f64> {
-    let (mut q, mut qd) = (q0, Vector2::zeros());
-    for k in 0..steps {
-        let tau = torque_profile(k as f64 * dt);
-        (q, qd) = robot.rk4_hold(&q, &qd, &tau, g, dt, sub);
-    }
-    q
-}
-
 #[test]
 fn engine_converges_to_rk4_at_first_order() {
     // Reference: RK4 with h_ref = 1e-5 s of the analytic model, same zero-order-hold
@@ -156,7 +139,7 @@ fn engine_converges_to_rk4_at_first_order() {
             engine.step(&torque_profile(k as f64 * dt));
         }
         let sub = (dt / h_ref).round() as usize;
-        let q_ref = rk4_zoh(&robot, q0, g, dt, steps, sub);
+        let q_ref = rk4_zoh(&robot, torque_profile, q0, g, dt, steps, sub);
         let err = (engine.q() - q_ref).norm();
         println!(
             "dt = {:.1} ms: |dq| at 1 s = {err:.3e} (q_engine = {:?}, q_rk4 = {:?}, moved {:.3} rad)",
@@ -214,7 +197,7 @@ fn substeps_divide_the_first_order_error() {
     let q0 = Vector2::new(PI / 4.0, PI / 2.0);
     let dt = 1e-3;
     let steps = 1000;
-    let q_ref = rk4_zoh(&robot, q0, 0.0, dt, steps, 100);
+    let q_ref = rk4_zoh(&robot, torque_profile, q0, 0.0, dt, steps, 100);
     let error = |k: usize| {
         let mut engine = engine_with(q0, dt, 0.0, &[], k);
         for n in 0..steps {

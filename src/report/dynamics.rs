@@ -821,11 +821,13 @@ pub struct Convergence {
     pub moved: f64,
 }
 
-/// RK4 of the analytic model over `steps` samples of `dt` (s), the torque of `profile`
-/// held over each sample, `sub` RK4 steps per sample; `q(T)` in rad.
-fn rk4_zoh(
+/// RK4 of the analytic model from rest at `q0` over `steps` control samples of `dt`
+/// (s), the torque `torque(t)` (N·m) sampled at each sample's start and held over it
+/// (the zero-order hold the engine sees), `sub` RK4 steps per sample
+/// ([`Robot::rk4_hold`]); `q(T)` in rad.
+pub fn rk4_zoh(
     robot: &Robot,
-    profile: Profile,
+    torque: impl Fn(f64) -> Vector2<f64>,
     q0: Vector2<f64>,
     g: f64,
     dt: f64,
@@ -834,7 +836,7 @@ fn rk4_zoh(
 ) -> Vector2<f64> {
     let (mut q, mut qd) = (q0, Vector2::zeros());
     for k in 0..steps {
-        let tau = profile.torque(k as f64 * dt);
+        let tau = torque(k as f64 * dt);
         (q, qd) = robot.rk4_hold(&q, &qd, &tau, g, dt, sub);
     }
     q
@@ -882,8 +884,9 @@ pub fn convergence(
             plain.step(&profile.torque(k as f64 * dt));
         }
         let sub = (dt / settings.reference_step).ceil().max(1.0) as usize;
-        let reference = rk4_zoh(robot, profile, q0, g, dt, steps, sub);
-        let finer = rk4_zoh(robot, profile, q0, g, dt, steps, 2 * sub);
+        let torque = |t| profile.torque(t);
+        let reference = rk4_zoh(robot, torque, q0, g, dt, steps, sub);
+        let finer = rk4_zoh(robot, torque, q0, g, dt, steps, 2 * sub);
         out.errors.push((engine.q() - reference).norm());
         out.errors_one_substep.push((plain.q() - reference).norm());
         out.reference_errors.push((reference - finer).norm());
