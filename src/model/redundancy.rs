@@ -325,6 +325,77 @@ impl Decomposition {
     }
 }
 
+/// `Σ_{k<p} (A − k)(B − k)` for `p = min(n, s)`, `A = n − ½`, `B = s − ½`: the free
+/// double integrator's `[P G₁ G₁ᵀ Pᵀ](n, s) / h⁴` (a position at sample `n` reached by
+/// `h²(n − k − ½)` per unit input `k`, eq. 6 summed).
+fn free_position(n: usize, s: usize) -> f64 {
+    let p = n.min(s) as f64;
+    let (a, b) = (n as f64 - 0.5, s as f64 - 0.5);
+    p * a * b - (a + b) * p * (p - 1.0) / 2.0 + (p - 1.0) * p * (2.0 * p - 1.0) / 6.0
+}
+
+/// `Σ_{k<p} (s − k − ½)` for `p = min(w, s)`: the velocity at `w` against the position
+/// at `s`, `[Φ_v G₁ G₁ᵀ Pᵀ](w, s) / h³`.
+fn free_velocity(w: usize, s: usize) -> f64 {
+    let p = w.min(s) as f64;
+    p * (s as f64 - 0.5) - p * (p - 1.0) / 2.0
+}
+
+/// The position kernel of the null space for one task axis,
+///
+/// ```text
+/// k_Ξ(n, s) = [P G₁ Ξ G₁ᵀ Pᵀ](n, s) = k(n, s) − u(n)ᵀ S⁻¹ u(s),
+/// k(n, s) = h⁴ Σ_{k<min(n,s)} (n − k − ½)(s − k − ½),   u(n) = ΦG₁ G₁ᵀ Pᵀ e_n,
+/// ```
+///
+/// in closed form (eqs. 6, 22–23): how far the planned position at sample `n` moves
+/// per unit of the null-space input `Ξ Gᵀ Pᵀ e_s` pushed at sample `s`. Both axes share
+/// it (`G = G₁ ⊗ I_m`). Each entry costs O(L); the table of `u` and `S⁻¹u` is built
+/// once, O(N·L²).
+#[derive(Clone, Debug)]
+pub struct NullSpaceKernel {
+    h4: f64,
+    width: usize,
+    u: Vec<f64>,
+    s_u: Vec<f64>,
+}
+
+impl NullSpaceKernel {
+    /// `k_Ξ(n, s)` for samples `1 ≤ n, s ≤ N`, in m per (m/s²) · s⁴ (that is, s⁴).
+    pub fn at(&self, n: usize, s: usize) -> f64 {
+        let w = self.width;
+        let (un, us) = (&self.u[(n - 1) * w..n * w], &self.s_u[(s - 1) * w..s * w]);
+        let correction: f64 = un.iter().zip(us).map(|(a, b)| a * b).sum();
+        self.h4 * free_position(n, s) - correction
+    }
+}
+
+impl Decomposition {
+    /// The null space's position kernel ([`NullSpaceKernel`]) of this task. Allocates
+    /// its table (`2·N·2L` entries).
+    pub fn null_space_kernel(&self) -> NullSpaceKernel {
+        let n = self.model.samples();
+        let h = self.model.sample_time();
+        let width = 2 * self.samples.len();
+        let mut u = vec![0.0; n * width];
+        let mut s_u = vec![0.0; n * width];
+        let (h3, h4) = (h * h * h, h * h * h * h);
+        for s in 1..=n {
+            let row = &mut u[(s - 1) * width..s * width];
+            for (l, &w) in self.samples.iter().enumerate() {
+                row[2 * l] = h4 * free_position(w, s);
+                row[2 * l + 1] = h3 * free_velocity(w, s);
+            }
+            for r in 0..width {
+                s_u[(s - 1) * width + r] = (0..width)
+                    .map(|c| self.gram_inv[(r, c)] * u[(s - 1) * width + c])
+                    .sum();
+            }
+        }
+        NullSpaceKernel { h4, width, u, s_u }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -364,6 +435,48 @@ mod tests {
                     (a - b).abs() <= 1e-12 * scale,
                     "n={n} m={m} {windows:?} entry {i}: {a} vs {b}"
                 );
+            }
+        }
+    }
+
+    #[test]
+    fn null_space_kernel_equals_the_dense_product() {
+        // Oracle: the dense G (eq. 13) and Ξ (eq. 23) of `crate::model::dense`.
+        use crate::model::dense;
+        let mut rng = crate::sim::stress::SplitMix64::new(11);
+        for (n, windows) in [(40, vec![40]), (36, vec![5, 20, 36]), (30, vec![12, 29])] {
+            let model = LiftedModel::new(0.02, n, 2);
+            let targets = windows
+                .iter()
+                .map(|&w| Target {
+                    sample: w,
+                    position: vec![rng.uniform(-1.0, 1.0), rng.uniform(-1.0, 1.0)],
+                    velocity: vec![rng.uniform(-1.0, 1.0), rng.uniform(-1.0, 1.0)],
+                })
+                .collect();
+            let task = Task::new(n, 2, targets).unwrap();
+            let d = Decomposition::new(model, &task).unwrap();
+            let kernel = d.null_space_kernel();
+            let g = dense::lifted_g(&model);
+            let phi = dense::selection(&model, &task);
+            let xi = dense::null_projector(&(&phi * &g));
+            let full = &g * &xi * g.transpose();
+            let scale = full.amax();
+            for a in 1..=n {
+                for b in 1..=n {
+                    // Row of the x position of sample a, column of sample b; both axes
+                    // alike, and no coupling between them.
+                    let want = full[(4 * (a - 1), 4 * (b - 1))];
+                    let got = kernel.at(a, b);
+                    assert!(
+                        (got - want).abs() <= 1e-9 * scale,
+                        "n={n} {windows:?} ({a}, {b}): {got} vs {want}"
+                    );
+                    assert!(
+                        (full[(4 * (a - 1) + 1, 4 * (b - 1) + 1)] - want).abs() <= 1e-9 * scale
+                    );
+                    assert!(full[(4 * (a - 1), 4 * (b - 1) + 1)].abs() <= 1e-9 * scale);
+                }
             }
         }
     }

@@ -56,10 +56,34 @@
 //! `ρ` starts where the penalty's curvature `ρ σ̄²(PGΞ) L_c` is [`PENALTY_RATIO`] times
 //! the objective's `2h`. A converged plan is a fixed point and is left alone (later
 //! iterations return at once) until [`Planner::restart_from`] moves its start.
+//!
+//! **SQP finish** ([`crate::plan::active_set`]): the augmented Lagrangian finds the
+//! neighbourhood of the solution in a few iterations but creeps through its last digits,
+//! its penalty being stiff (`ρ`'s curvature is 10⁵ times the objective's). So once its
+//! plan violates no constraint by more than [`SQP_ENTRY`] and some constraint carries a
+//! multiplier, each iteration is instead an SQP step on the constraints within the
+//! margin `W` (static scenes): with the constraints linearised,
+//!
+//! ```text
+//! ν_N' = (2h)⁻¹ Ξ Gᵀ Pᵀ Σ_{a∈W} μ_a e_{j_a} ∇ₓc_a,     μ = argmin_{μ≥0} ½μᵀMμ − bᵀμ,
+//! M_ab = k_Ξ(j_a, j_b) ∇ₓc_aᵀ∇ₓc_b / (2h),               b_a = ∇ₓc_aᵀ (PGν_N)(j_a) − c_a,
+//! ```
+//!
+//! `k_Ξ` being the null space's position kernel in closed form
+//! ([`crate::model::redundancy::NullSpaceKernel`]), so the step is a small dense QP in
+//! the multipliers plus one backward sweep, and it stays in the null space. The step is
+//! halved (at most [`SQP_BACKTRACKS`] times) until no constraint is violated by more
+//! than [`SQP_ENTRY`]. After an SQP step the multipliers are the QP's `μ` and the KKT
+//! test reads `‖2hν_N − ΞGᵀPᵀ Σ μ_a ∇ₓc_a(x')‖` at the new plan `x'`. Two to ten steps
+//! finish `fig1b`–`fig1e`; a step that fails (the working set over
+//! [`crate::plan::active_set::WORKING_SET_CAPACITY`], or no halving near feasible) hands
+//! the plan back to the augmented Lagrangian, warm-started with `μ`, for at most
+//! [`SQP_STEPS`] attempts per problem.
 
 use crate::model::lifted::LiftedModel;
 use crate::model::redundancy::Decomposition;
 use crate::model::task::Task;
+use crate::plan::active_set::{Member, WorkingSet};
 use crate::plan::cost::{Objective, ObstacleCost};
 use nalgebra::{Point2, Vector2};
 
@@ -519,6 +543,46 @@ struct Effort {
     /// Most line-search trials per iteration ([`LINE_SEARCH_TRIALS`] unless
     /// [`Planner::limit_line_search`] set fewer).
     trials: usize,
+    /// The active-set SQP's working set (static scenes only; `None` with a moving one).
+    working: Option<Box<WorkingSet>>,
+    /// The multipliers of an SQP trial (layout of `lambda`).
+    lambda_trial: Vec<f64>,
+    /// The last step was an SQP step: `lambda` holds the QP's multipliers `μ` (not the
+    /// augmented Lagrangian's), and `grad` the Lagrangian's gradient at them.
+    exact: bool,
+    /// SQP steps since the problem last changed, and whether they were given up.
+    sqp_steps: usize,
+    sqp_off: bool,
+}
+
+/// SQP steps are taken once the augmented Lagrangian's plan violates no constraint by
+/// more than this (m) and some constraint is active: near enough for the linearised
+/// constraints to pick the right working set.
+pub const SQP_ENTRY: f64 = 1e-3;
+
+/// A working-set constraint keeps its gradient while its link is within the margin
+/// plus this (m) of the obstacle; beyond, its multiplier has no gradient to act on.
+const SQP_GRADIENT_REACH: f64 = 3e-3;
+
+/// Trials along an SQP direction (halving the step each time) before it is given up.
+pub const SQP_BACKTRACKS: usize = 4;
+
+/// Most SQP steps per problem (count) before the augmented Lagrangian takes over
+/// again, warm-started with the SQP's multipliers.
+pub const SQP_STEPS: usize = 12;
+
+impl Effort {
+    /// The multiplier of a constraint with value `c` whose stored multiplier is `l`:
+    /// `l` itself after an SQP step, else the augmented Lagrangian's `max(0, l − ρc)`.
+    fn multiplier(&self, l: f64, c: f64) -> f64 {
+        if !c.is_finite() {
+            0.0
+        } else if self.exact {
+            l
+        } else {
+            (l - self.rho * c).max(0.0)
+        }
+    }
 }
 
 /// Line-search trials per effort iteration (halving the step each time) unless
@@ -602,6 +666,15 @@ impl Planner {
                 complementarity: f64::INFINITY,
             },
             trials: LINE_SEARCH_TRIALS,
+            working: self
+                .cost
+                .scene()
+                .is_none()
+                .then(|| Box::new(WorkingSet::new(self.decomposition.null_space_kernel()))),
+            lambda_trial: vec![0.0; 2 * n],
+            exact: false,
+            sqp_steps: 0,
+            sqp_off: false,
         }));
         self
     }
@@ -645,11 +718,7 @@ impl Planner {
             return false;
         };
         for ((o, l), c) in out.iter_mut().zip(&e.lambda).zip(&e.c) {
-            *o = if c.is_finite() {
-                (l - e.rho * c).max(0.0)
-            } else {
-                0.0
-            };
+            *o = e.multiplier(*l, *c);
         }
         true
     }
@@ -719,7 +788,7 @@ impl Planner {
         for (l, c) in e.lambda.iter().zip(&e.c) {
             if c.is_finite() {
                 violation = violation.max(-c);
-                complementarity += (l - e.rho * c).max(0.0) * c.abs();
+                complementarity += e.multiplier(*l, *c) * c.abs();
             }
         }
         Kkt {
@@ -727,6 +796,158 @@ impl Planner {
             violation: violation.max(self.cost.reach_violation()),
             complementarity: complementarity / self.effort().max(f64::MIN_POSITIVE),
         }
+    }
+
+    /// Whether the next effort iteration is an SQP step ([`crate::plan::active_set`]):
+    /// a static scene, every tip in reach, the plan within [`SQP_ENTRY`] of feasible
+    /// with some constraint active, and SQP steps left.
+    fn sqp_ready(&self, e: &Effort) -> bool {
+        if e.working.is_none()
+            || e.sqp_off
+            || e.sqp_steps >= SQP_STEPS
+            || self.cost.reach_violation() > 0.0
+            || e.kkt.violation > SQP_ENTRY
+        {
+            return false;
+        }
+        e.exact
+            || e.kkt.violation > 0.0
+            || e.lambda
+                .iter()
+                .zip(&e.c)
+                .any(|(l, c)| e.multiplier(*l, *c) > 0.0)
+    }
+
+    /// One SQP step (see [`crate::plan::active_set`]): the working set at the current
+    /// plan, its dual QP, and the plan `ν_N' = (2h)⁻¹ ΞGᵀPᵀ Σ μ_a g_a` — or the first of
+    /// `ν_N + t(ν_N' − ν_N)`, `t = 1, ½, …` ([`SQP_BACKTRACKS`] trials), that violates
+    /// no constraint by more than [`SQP_ENTRY`] — made current, with the Lagrangian's
+    /// gradient at `μ` as its gradient. False (nothing changed) when the working set
+    /// overflows, the dual does not solve, or no trial is near enough to feasible.
+    fn sqp_step(&mut self, e: &mut Effort) -> bool {
+        let Some(mut ws) = e.working.take() else {
+            return false;
+        };
+        let accepted = self.sqp_direction(e, &mut ws) && {
+            std::mem::swap(&mut e.lambda, &mut e.lambda_trial);
+            let mut t = 1.0;
+            let mut found = false;
+            for _ in 0..SQP_BACKTRACKS {
+                self.effort_trial(e, t);
+                let violation = e
+                    .c_trial
+                    .iter()
+                    .filter(|c| c.is_finite())
+                    .fold(self.cost.reach_violation(), |m, c| m.max(-c));
+                if violation <= SQP_ENTRY {
+                    found = true;
+                    break;
+                }
+                t *= 0.5;
+            }
+            if !found {
+                std::mem::swap(&mut e.lambda, &mut e.lambda_trial);
+            }
+            found
+        };
+        if accepted {
+            self.sqp_residual(e, &ws);
+            self.effort_accept(e);
+            e.exact = true;
+            e.len = 0;
+            e.sqp_steps += 1;
+        }
+        e.working = Some(ws);
+        accepted
+    }
+
+    /// The SQP direction `ν_N' − ν_N` into `dir` and `μ` into `lambda_trial`. False
+    /// when the working set overflows or its dual does not solve.
+    fn sqp_direction(&mut self, e: &mut Effort, ws: &mut WorkingSet) -> bool {
+        const P: usize = 4;
+        let h = self.model.sample_time();
+        let within = self.cost.margin() + SQP_GRADIENT_REACH;
+        ws.members.clear();
+        // The working set: every constraint the last evaluation found within the margin
+        // (`c` finite where `c < λ/ρ`: violated, or carrying a multiplier).
+        for (entry, &c) in e.c.iter().enumerate() {
+            if !c.is_finite() {
+                continue;
+            }
+            let (sample, link) = (entry / 2 + 1, entry % 2);
+            let row = (sample - 1) * P;
+            let x = Point2::new(self.z[row], self.z[row + 1]);
+            let Some((c, g)) = self.cost.constraint_gradient(&x, link, within) else {
+                continue;
+            };
+            if ws.members.len() == crate::plan::active_set::WORKING_SET_CAPACITY {
+                return false;
+            }
+            ws.mu[ws.members.len()] = e.multiplier(e.lambda[entry], e.c[entry]);
+            ws.members.push(Member { sample, link, c, g });
+        }
+        // (P G ν_N)(j): the plan's motion due to ν_N alone, from a zero start.
+        self.model.forward(&self.nu_n, &[0.0; 4], &mut e.z_trial);
+        let free = &e.z_trial;
+        ws.assemble(h, |j| {
+            Vector2::new(free[(j - 1) * P], free[(j - 1) * P + 1])
+        });
+        if !ws.solve() {
+            return false;
+        }
+        // ν_N' = (2h)⁻¹ ΞGᵀPᵀ Σ μ_a g_a.
+        self.grad_z.iter_mut().for_each(|v| *v = 0.0);
+        e.lambda_trial.iter_mut().for_each(|l| *l = 0.0);
+        for (a, mu) in ws.members.iter().zip(&ws.mu) {
+            let row = (a.sample - 1) * P;
+            self.grad_z[row] += mu * a.g.x / (2.0 * h);
+            self.grad_z[row + 1] += mu * a.g.y / (2.0 * h);
+            e.lambda_trial[2 * (a.sample - 1) + a.link] = *mu;
+        }
+        self.decomposition
+            .projected_adjoint(&self.grad_z, &mut e.dir);
+        for (d, nn) in e.dir.iter_mut().zip(&self.nu_n) {
+            *d -= nn;
+        }
+        true
+    }
+
+    /// The Lagrangian's gradient `2hν_N − ΞGᵀPᵀ Σ μ_a ∇ₓc_a` at the trial plan, into
+    /// `grad_trial` (`μ` in `lambda`).
+    fn sqp_residual(&mut self, e: &mut Effort, ws: &WorkingSet) {
+        const P: usize = 4;
+        let h = self.model.sample_time();
+        let within = self.cost.margin() + SQP_GRADIENT_REACH;
+        self.grad_z.iter_mut().for_each(|v| *v = 0.0);
+        for a in &ws.members {
+            let mu = e.lambda[2 * (a.sample - 1) + a.link];
+            if mu == 0.0 {
+                continue;
+            }
+            let row = (a.sample - 1) * P;
+            let x = Point2::new(e.z_trial[row], e.z_trial[row + 1]);
+            if let Some((_, g)) = self.cost.constraint_gradient(&x, a.link, within) {
+                self.grad_z[row] += mu * g.x;
+                self.grad_z[row + 1] += mu * g.y;
+            }
+        }
+        self.decomposition
+            .projected_adjoint(&self.grad_z, &mut e.grad_trial);
+        for (g, nn) in e.grad_trial.iter_mut().zip(&e.nn_trial) {
+            *g = 2.0 * h * nn - *g;
+        }
+    }
+
+    /// Hands the plan back to the augmented Lagrangian: its value and gradient at the
+    /// current plan with the SQP's multipliers as `λ`, and a fresh L-BFGS memory.
+    fn leave_sqp(&mut self, e: &mut Effort) {
+        e.exact = false;
+        e.len = 0;
+        e.dir.iter_mut().for_each(|d| *d = 0.0);
+        self.effort_trial(e, 0.0);
+        self.effort_trial_gradient(e);
+        self.effort_accept(e);
+        e.kkt = self.effort_kkt(e);
     }
 
     /// `d = −H g` by L-BFGS's two-loop recursion over the stored pairs.
@@ -773,6 +994,9 @@ impl Planner {
             return;
         }
         if e.value.is_nan() {
+            e.exact = false;
+            e.sqp_steps = 0;
+            e.sqp_off = false;
             self.effort_trial(&mut e, 0.0);
             self.effort_trial_gradient(&mut e);
             self.effort_accept(&mut e);
@@ -786,6 +1010,19 @@ impl Planner {
             self.last_change = 0.0;
             self.effort = Some(e);
             return;
+        }
+        if self.sqp_ready(&e) {
+            if self.sqp_step(&mut e) {
+                self.effort = Some(e);
+                return;
+            }
+            // A failed step still counts against the budget; the augmented Lagrangian
+            // moves the plan on, and a later iteration may try again.
+            e.sqp_steps += 1;
+        }
+        if e.exact {
+            // Back to the augmented Lagrangian, its multipliers the SQP's.
+            self.leave_sqp(&mut e);
         }
         if e.kkt.stationarity <= e.inner {
             // The inner problem is solved to its tolerance: λ ← max(0, λ − ρc), and a

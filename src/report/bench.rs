@@ -855,17 +855,31 @@ fn measure_converged(scenario: &Scenario, runs: usize) -> Result<ConvergedPlan, 
 /// median holds up on a loaded machine.
 pub const EFFORT_RUNS: usize = 25;
 
-/// Set-up plus iterations of the effort objective until its KKT test passes (at most
-/// `pre_iterations_max`), `runs` times (at least [`EFFORT_RUNS`]): the median wall
-/// time, and the plan.
+/// The planner's set-up ([`episode::planner_from`]: Gram matrix, `ν_R*`, step size,
+/// the objective's working memory) plus its iterations until the KKT test passes (at
+/// most `pre_iterations_max`), `runs` times (at least [`EFFORT_RUNS`]): the median wall
+/// time, and the plan. The scene's geometry and the task are built before the clock
+/// starts, as the controller builds them once per run.
 fn measure_effort(scenario: &Scenario, runs: usize) -> Result<EffortPlan, BenchError> {
     let mut s = scenario.clone();
     s.objective = crate::plan::cost::Objective::Effort;
+    let (_, task) = planner_for(&s)?;
+    let estimate = s.estimate();
+    let clearance = s
+        .clearance_at(&estimate, 0.0)
+        .map_err(|e| BenchError::Episode(EpisodeError::Setup(e.to_string())))?;
     let mut walls = Vec::new();
     let mut last = None;
     for _ in 0..runs.max(EFFORT_RUNS) {
+        let geometry = clearance.clone();
         let start = Instant::now();
-        let (mut p, _) = planner_for(&s)?;
+        let mut p = episode::planner_from(
+            &s,
+            &estimate,
+            geometry,
+            (s.start_q, nalgebra::Vector2::zeros()),
+            &task,
+        )?;
         let k = p.converge(
             s.controller.pre_iterations_max.max(1),
             s.controller.convergence,

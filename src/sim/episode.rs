@@ -432,8 +432,9 @@ fn stop_point(scenario: &Scenario, clearance: &ArmClearance, obstacles: &[usize]
 }
 
 /// A planner for `task` from the measured joint state `(q, q̇)`, under the scenario's
-/// cost and the controller's model `estimate`.
-fn planner_from(
+/// cost, objective and the controller's model `estimate`: set up (Gram matrix, `ν_R*`,
+/// step size, the objective's working memory), not iterated.
+pub fn planner_from(
     scenario: &Scenario,
     estimate: &Robot,
     clearance: ArmClearance,
