@@ -8,6 +8,7 @@ use trajred::model::redundancy::Decomposition;
 use trajred::plan::cost::{Objective, ObstacleCost};
 use trajred::plan::planner::Planner;
 use trajred::report::bench::{clear_objective, fig1c, REFERENCE_EFFORT};
+use trajred::report::fuzz;
 use trajred::scenario::Scenario;
 use trajred::sim::episode::build_controller;
 
@@ -74,39 +75,57 @@ fn norm(v: &[f64]) -> f64 {
     v.iter().map(|x| x * x).sum::<f64>().sqrt()
 }
 
+/// The first-order residuals of a converged plan, recomputed here: stationarity
+/// `‖2hν_N − ΞGᵀPᵀΣλ∇c‖₂ / 2h‖ν‖₂`, the same without the multipliers, complementarity
+/// `Σλ|c| / E`, and the smallest clearance of any planned sample. Asserts `λ ≥ 0`.
+fn residuals(p: &Planner, task: &trajred::model::task::Task, name: &str) -> [f64; 4] {
+    let h = p.model().sample_time();
+    let n = p.model().samples();
+    let mut lambda = vec![0.0; 2 * n];
+    assert!(p.multipliers(&mut lambda));
+    assert!(
+        lambda.iter().all(|l| *l >= 0.0),
+        "{name}: negative multiplier"
+    );
+    // Stationarity: 2hν_N = ΞGᵀPᵀΣλ∇c (∇c of the clearance, so the sign is +).
+    let (pulled, complementarity) = lagrangian_terms(p, task, &lambda);
+    let residual: Vec<f64> = p
+        .null_space_input()
+        .iter()
+        .zip(&pulled)
+        .map(|(nn, a)| 2.0 * h * nn - a)
+        .collect();
+    let scale = 2.0
+        * h
+        * norm(
+            &(0..n)
+                .flat_map(|j| p.input(j).data.0[0])
+                .collect::<Vec<_>>(),
+        );
+    let clearance = p.cost().clearance();
+    let closest = (0..=n)
+        .map(|j| clearance.min_distance(&p.cost().planned_q(j)))
+        .fold(f64::INFINITY, f64::min);
+    [
+        norm(&residual) / scale,
+        2.0 * h * norm(p.null_space_input()) / scale,
+        complementarity / p.effort(),
+        closest,
+    ]
+}
+
 #[test]
 fn converged_effort_plans_meet_the_kkt_conditions() {
     for (name, reference) in REFERENCE_EFFORT {
         let s = Scenario::built_in(name).unwrap().unwrap();
         let (p, task) = converged(&s);
-        let h = p.model().sample_time();
         let n = s.samples;
+        // Some constraint is active (the obstacle shapes the plan).
         let mut lambda = vec![0.0; 2 * n];
         assert!(p.multipliers(&mut lambda));
-        // λ ≥ 0, and some constraint is active (the obstacle shapes the plan).
-        assert!(
-            lambda.iter().all(|l| *l >= 0.0),
-            "{name}: negative multiplier"
-        );
         let active = lambda.iter().filter(|l| **l > 0.0).count();
         assert!(active > 0, "{name}: no active constraint");
-        // Stationarity: 2hν_N = ΞGᵀPᵀΣλ∇c (∇c of the clearance, so the sign is +).
-        let (pulled, complementarity) = lagrangian_terms(&p, &task, &lambda);
-        let residual: Vec<f64> = p
-            .null_space_input()
-            .iter()
-            .zip(&pulled)
-            .map(|(nn, a)| 2.0 * h * nn - a)
-            .collect();
-        let scale = 2.0
-            * h
-            * norm(
-                &(0..n)
-                    .flat_map(|j| p.input(j).data.0[0])
-                    .collect::<Vec<_>>(),
-            );
-        let objective_only = 2.0 * h * norm(p.null_space_input()) / scale;
-        let stationarity = norm(&residual) / scale;
+        let [stationarity, objective_only, complementarity, closest] = residuals(&p, &task, name);
         assert!(
             stationarity <= STATIONARITY,
             "{name}: stationarity {stationarity:e}"
@@ -117,17 +136,13 @@ fn converged_effort_plans_meet_the_kkt_conditions() {
             "{name}: {objective_only}"
         );
         // Complementarity and feasibility.
-        let effort = p.effort();
         assert!(
-            complementarity <= COMPLEMENTARITY * effort,
-            "{name}: Σλ|c| = {complementarity:e}"
+            complementarity <= COMPLEMENTARITY,
+            "{name}: Σλ|c| / E = {complementarity:e}"
         );
-        let clearance = p.cost().clearance();
-        for j in 0..=n {
-            let d = clearance.min_distance(&p.cost().planned_q(j));
-            assert!(d >= s.margin - FEASIBILITY, "{name}: sample {j}: {d}");
-        }
+        assert!(closest >= s.margin - FEASIBILITY, "{name}: {closest}");
         // Within 1 % of IPOPT's least effort at the same margin (issue 10).
+        let effort = p.effort();
         assert!(
             (effort - reference).abs() <= 0.01 * reference,
             "{name}: effort {effort} against {reference}"
@@ -136,6 +151,77 @@ fn converged_effort_plans_meet_the_kkt_conditions() {
         let (x, v) = p.state(n);
         assert!((x - s.target).norm() < 1e-9 && v.norm() < 1e-9, "{name}");
     }
+}
+
+/// Scenes nobody here wrote: the fuzz generator's (seed 11). Every scene whose plan
+/// takes the effort objective (not blocked, start arm clear by the margin) but one in
+/// thirty converges within 5000 iterations, and every converged plan is a KKT point by
+/// the checks above
+/// (but for a plan held at the edge of the arm's reach, which these checks do not
+/// cover: at most two).
+#[test]
+fn random_scenes_converge_to_kkt_points() {
+    let (mut eligible, mut shaped) = (0, 0);
+    let mut iterations = Vec::new();
+    let mut unconverged = Vec::new();
+    let mut at_reach = Vec::new();
+    for i in 0..120 {
+        let scene = fuzz::scene(11, i);
+        let s = Scenario::from_toml("fuzz scene", &scene.text).unwrap();
+        let (controller, blocked, goal) = build_controller(&s).unwrap();
+        let mut p = controller.planner().clone();
+        if blocked.is_some() || p.objective() != Objective::Effort {
+            continue;
+        }
+        eligible += 1;
+        let k = p.converge(5000, s.controller.convergence);
+        if !p.is_converged(0.0) {
+            unconverged.push(i);
+            continue;
+        }
+        iterations.push(k);
+        if p.cost().reach_violation() > 0.0 {
+            // A tip held at the edge of the arm's reach by the reach penalty, whose
+            // multiplier `multipliers` does not report: not checked here.
+            at_reach.push(i);
+            continue;
+        }
+        let task = s.task_to(&goal).unwrap();
+        let name = format!("scene {i}");
+        let [stationarity, objective_only, complementarity, closest] = residuals(&p, &task, &name);
+        assert!(
+            stationarity <= STATIONARITY,
+            "{name}: stationarity {stationarity:e}"
+        );
+        assert!(
+            complementarity <= COMPLEMENTARITY,
+            "{name}: Σλ|c| / E = {complementarity:e}"
+        );
+        assert!(closest >= s.margin - FEASIBILITY, "{name}: {closest}");
+        if objective_only > 100.0 * STATIONARITY {
+            shaped += 1;
+        }
+    }
+    iterations.sort_unstable();
+    let at = |q: f64| iterations[((iterations.len() - 1) as f64 * q) as usize];
+    println!(
+        "{eligible} effort plans of 120 scenes, {} converged ({shaped} shaped by an obstacle); \
+         iterations median {}, p90 {}, max {}; not converged: {unconverged:?}; \
+         at the reach limit: {at_reach:?}",
+        iterations.len(),
+        at(0.5),
+        at(0.9),
+        at(1.0)
+    );
+    assert!(eligible >= 60, "{eligible} effort plans");
+    assert!(shaped >= 20, "{shaped} plans shaped by an obstacle");
+    // A few plans may still need more than 5000 iterations (nonsmooth whole-arm
+    // clearance against polygons' corners); the online loop goes on learning them.
+    assert!(
+        unconverged.len() * 30 <= eligible,
+        "not converged: {unconverged:?}"
+    );
+    assert!(at_reach.len() <= 2, "at the reach limit: {at_reach:?}");
 }
 
 /// An independent solver: the exterior penalty `h|ν_N|² + μ/2 Σ min(0, c)²` in dense

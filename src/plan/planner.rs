@@ -547,6 +547,9 @@ struct Effort {
     working: Option<Box<WorkingSet>>,
     /// The multipliers of an SQP trial (layout of `lambda`).
     lambda_trial: Vec<f64>,
+    /// Constraints an SQP step added to its working set because its full step
+    /// violated them (layout of `lambda`).
+    added: Vec<bool>,
     /// The last step was an SQP step: `lambda` holds the QP's multipliers `μ` (not the
     /// augmented Lagrangian's), and `grad` the Lagrangian's gradient at them.
     exact: bool,
@@ -564,12 +567,16 @@ pub const SQP_ENTRY: f64 = 1e-3;
 /// plus this (m) of the obstacle; beyond, its multiplier has no gradient to act on.
 const SQP_GRADIENT_REACH: f64 = 3e-3;
 
+/// Working-set rounds per SQP step (count): the constraints the full step violated
+/// join the working set and the QP is solved again.
+pub const SQP_ROUNDS: usize = 3;
+
 /// Trials along an SQP direction (halving the step each time) before it is given up.
 pub const SQP_BACKTRACKS: usize = 4;
 
 /// Most SQP steps per problem (count) before the augmented Lagrangian takes over
 /// again, warm-started with the SQP's multipliers.
-pub const SQP_STEPS: usize = 12;
+pub const SQP_STEPS: usize = 48;
 
 impl Effort {
     /// The multiplier of a constraint with value `c` whose stored multiplier is `l`:
@@ -672,6 +679,7 @@ impl Planner {
                 .is_none()
                 .then(|| Box::new(WorkingSet::new(self.decomposition.null_space_kernel()))),
             lambda_trial: vec![0.0; 2 * n],
+            added: vec![false; 2 * n],
             exact: false,
             sqp_steps: 0,
             sqp_off: false,
@@ -828,11 +836,19 @@ impl Planner {
         let Some(mut ws) = e.working.take() else {
             return false;
         };
-        let accepted = self.sqp_direction(e, &mut ws) && {
+        e.added.iter_mut().for_each(|a| *a = false);
+        let mut accepted = false;
+        for _ in 0..SQP_ROUNDS {
+            let mut grew = false;
+            if !self.sqp_direction(e, &mut ws) {
+                break;
+            }
             std::mem::swap(&mut e.lambda, &mut e.lambda_trial);
+            // The step, halved until near feasible; when no halving is, the constraints
+            // the full step violated outside the working set join it and the QP is
+            // solved again (an active-set method's growing working set).
             let mut t = 1.0;
-            let mut found = false;
-            for _ in 0..SQP_BACKTRACKS {
+            for trial in 0..SQP_BACKTRACKS {
                 self.effort_trial(e, t);
                 let violation = e
                     .c_trial
@@ -840,16 +856,28 @@ impl Planner {
                     .filter(|c| c.is_finite())
                     .fold(self.cost.reach_violation(), |m, c| m.max(-c));
                 if violation <= SQP_ENTRY {
-                    found = true;
+                    accepted = true;
                     break;
+                }
+                if trial == 0 {
+                    // Remember what the full step violated outside the working set.
+                    for ((added, c), c_now) in e.added.iter_mut().zip(&e.c_trial).zip(&e.c) {
+                        if *c < 0.0 && !c_now.is_finite() && !*added {
+                            *added = true;
+                            grew = true;
+                        }
+                    }
                 }
                 t *= 0.5;
             }
-            if !found {
-                std::mem::swap(&mut e.lambda, &mut e.lambda_trial);
+            if accepted {
+                break;
             }
-            found
-        };
+            std::mem::swap(&mut e.lambda, &mut e.lambda_trial);
+            if !grew {
+                break;
+            }
+        }
         if accepted {
             self.sqp_residual(e, &ws);
             self.effort_accept(e);
@@ -871,13 +899,19 @@ impl Planner {
         // The working set: every constraint the last evaluation found within the margin
         // (`c` finite where `c < λ/ρ`: violated, or carrying a multiplier).
         for (entry, &c) in e.c.iter().enumerate() {
-            if !c.is_finite() {
+            if !c.is_finite() && !e.added[entry] {
                 continue;
             }
             let (sample, link) = (entry / 2 + 1, entry % 2);
             let row = (sample - 1) * P;
             let x = Point2::new(self.z[row], self.z[row + 1]);
-            let Some((c, g)) = self.cost.constraint_gradient(&x, link, within) else {
+            // An added constraint is linearised where it stands now, however far.
+            let reach = if e.added[entry] {
+                f64::INFINITY
+            } else {
+                within
+            };
+            let Some((c, g)) = self.cost.constraint_gradient(&x, link, reach) else {
                 continue;
             };
             if ws.members.len() == crate::plan::active_set::WORKING_SET_CAPACITY {
