@@ -73,12 +73,13 @@
 //! ([`crate::model::redundancy::NullSpaceKernel`]), so the step is a small dense QP in
 //! the multipliers plus one backward sweep, and it stays in the null space. The step is
 //! halved (at most [`SQP_BACKTRACKS`] times) until no constraint is violated by more
-//! than [`SQP_ENTRY`]. After an SQP step the multipliers are the QP's `μ` and the KKT
-//! test reads `‖2hν_N − ΞGᵀPᵀ Σ μ_a ∇ₓc_a(x')‖` at the new plan `x'`. Two to ten steps
-//! finish `fig1b`–`fig1e`; a step that fails (the working set over
-//! [`crate::plan::active_set::WORKING_SET_CAPACITY`], or no halving near feasible) hands
-//! the plan back to the augmented Lagrangian, warm-started with `μ`, for at most
-//! [`SQP_STEPS`] attempts per problem.
+//! than [`SQP_ENTRY`]; when no halving is, the constraints the full step violated join
+//! `W` and the QP is solved again (at most [`SQP_ROUNDS`] rounds). After an SQP step the
+//! multipliers are the QP's `μ` and the KKT test reads `‖2hν_N − ΞGᵀPᵀ Σ μ_a ∇ₓc_a(x')‖`
+//! at the new plan `x'`. Two to ten steps finish `fig1b`–`fig1e`. A step that fails
+//! (the working set over [`crate::plan::active_set::WORKING_SET_CAPACITY`], or no round
+//! near feasible) hands the plan back to the augmented Lagrangian, warm-started with
+//! `μ`; a problem gets at most [`SQP_STEPS`] attempts.
 
 use crate::model::lifted::LiftedModel;
 use crate::model::redundancy::Decomposition;
@@ -553,9 +554,8 @@ struct Effort {
     /// The last step was an SQP step: `lambda` holds the QP's multipliers `μ` (not the
     /// augmented Lagrangian's), and `grad` the Lagrangian's gradient at them.
     exact: bool,
-    /// SQP steps since the problem last changed, and whether they were given up.
+    /// SQP attempts since the problem last changed (count).
     sqp_steps: usize,
-    sqp_off: bool,
 }
 
 /// SQP steps are taken once the augmented Lagrangian's plan violates no constraint by
@@ -682,7 +682,6 @@ impl Planner {
             added: vec![false; 2 * n],
             exact: false,
             sqp_steps: 0,
-            sqp_off: false,
         }));
         self
     }
@@ -811,7 +810,6 @@ impl Planner {
     /// with some constraint active, and SQP steps left.
     fn sqp_ready(&self, e: &Effort) -> bool {
         if e.working.is_none()
-            || e.sqp_off
             || e.sqp_steps >= SQP_STEPS
             || self.cost.reach_violation() > 0.0
             || e.kkt.violation > SQP_ENTRY
@@ -894,7 +892,7 @@ impl Planner {
     fn sqp_direction(&mut self, e: &mut Effort, ws: &mut WorkingSet) -> bool {
         const P: usize = 4;
         let h = self.model.sample_time();
-        let within = self.cost.margin() + SQP_GRADIENT_REACH;
+        let within = self.sqp_gradient_reach();
         ws.members.clear();
         // The working set: every constraint the last evaluation found within the margin
         // (`c` finite where `c < λ/ρ`: violated, or carrying a multiplier).
@@ -951,7 +949,7 @@ impl Planner {
     fn sqp_residual(&mut self, e: &mut Effort, ws: &WorkingSet) {
         const P: usize = 4;
         let h = self.model.sample_time();
-        let within = self.cost.margin() + SQP_GRADIENT_REACH;
+        let within = self.sqp_gradient_reach();
         self.grad_z.iter_mut().for_each(|v| *v = 0.0);
         for a in &ws.members {
             let mu = e.lambda[2 * (a.sample - 1) + a.link];
@@ -970,6 +968,11 @@ impl Planner {
         for (g, nn) in e.grad_trial.iter_mut().zip(&e.nn_trial) {
             *g = 2.0 * h * nn - *g;
         }
+    }
+
+    /// The distance (m) within which a working-set constraint's link keeps a gradient.
+    fn sqp_gradient_reach(&self) -> f64 {
+        self.cost.margin() + SQP_GRADIENT_REACH
     }
 
     /// Hands the plan back to the augmented Lagrangian: its value and gradient at the
@@ -1030,7 +1033,6 @@ impl Planner {
         if e.value.is_nan() {
             e.exact = false;
             e.sqp_steps = 0;
-            e.sqp_off = false;
             self.effort_trial(&mut e, 0.0);
             self.effort_trial_gradient(&mut e);
             self.effort_accept(&mut e);
