@@ -168,7 +168,7 @@ impl WorkingSet {
                 break;
             }
             self.back_solve();
-            if self.free.iter().enumerate().all(|(k, _)| self.s[k] > 0.0) {
+            if self.s[..self.free.len()].iter().all(|v| *v > 0.0) {
                 for (k, &i) in self.free.iter().enumerate() {
                     self.mu[i] = self.s[k];
                 }
@@ -263,13 +263,7 @@ impl WorkingSet {
     /// Cholesky factor of `M + ridge·I` on the free set, from scratch.
     fn factor(&mut self, ridge: f64) -> bool {
         let k = self.free.len();
-        for r in 0..k {
-            if !self.factor_row(r, ridge) {
-                return false;
-            }
-        }
-        debug_assert_eq!(k, self.free.len());
-        true
+        (0..k).all(|r| self.factor_row(r, ridge))
     }
 
     /// Appends the last free member's row to the factor (O(k²)).
