@@ -1,7 +1,8 @@
-//! The JSON Schema of scenario files (`trajred schema`) against the parser and the
-//! README: the same keys in every table, the defaults it states are the parser's, every
-//! built-in scenario passes it and a wrong key or shape fails it. The validator below
-//! knows exactly the keywords the schema uses, and refuses a schema with any other.
+//! The JSON Schema of scenario files (`trajred schema`) against the parser and the key
+//! table of `docs/scenarios.md`: the same keys in every table, the defaults it states
+//! are the parser's, every built-in scenario passes it and a wrong key or shape fails it.
+//! The validator below knows exactly the keywords the schema uses, and refuses a schema
+//! with any other.
 
 use serde_json::Value;
 use std::collections::BTreeSet;
@@ -242,13 +243,13 @@ fn the_schema_has_the_keys_of_the_parser_in_every_table() {
     }
 }
 
-/// The `(table, key)` pairs of the README's scenario-file table: a row's first cell
+/// The `(table, key)` pairs of the key table of `docs/scenarios.md`: a row's first cell
 /// names its keys in backticks, each after the `[table]` or `[[table]]` that the row
 /// or an earlier row named (none: the top level).
 fn readme_keys() -> Vec<(String, String)> {
-    let readme = include_str!("../README.md");
+    let readme = include_str!("../docs/scenarios.md");
     let section = readme
-        .split("\n## Scenario files")
+        .split("\n## Keys")
         .nth(1)
         .expect("the section");
     let section = section.split("\n## ").next().unwrap_or_default();
@@ -276,12 +277,12 @@ fn readme_keys() -> Vec<(String, String)> {
 #[test]
 fn every_key_of_the_readme_is_in_the_schema() {
     let keys = readme_keys();
-    assert!(keys.len() >= 45, "{} keys read from the README", keys.len());
+    assert!(keys.len() >= 45, "{} keys read from docs/scenarios.md", keys.len());
     for (table, key) in keys {
         let s = object_at(&table);
         assert!(
             s["properties"].get(&key).is_some(),
-            "README `[{table}] {key}`"
+            "docs/scenarios.md `[{table}] {key}`"
         );
     }
 }
@@ -349,7 +350,7 @@ fn trajred_schema_prints_the_same_bytes_every_time() {
 
 #[test]
 fn the_editor_directive_is_a_comment_to_trajred() {
-    // The README's `#:schema` line: Even Better TOML reads it, trajred must not.
+    // The `#:schema` line of docs/scenarios.md: Even Better TOML reads it, trajred must not.
     for (name, text) in BUILT_IN {
         let with = format!("#:schema ./trajred.schema.json\n{text}");
         assert_eq!(
