@@ -105,6 +105,7 @@ fn anchors(text: &str) -> BTreeSet<String> {
 fn broken_links(file: &Path) -> Vec<String> {
     let text = read(file);
     let dir = file.parent().unwrap();
+    let shown = file.strip_prefix(root()).unwrap_or(file).display();
     let mut broken = Vec::new();
     for target in link_targets(&text).into_iter().filter(|t| is_relative(t)) {
         let (path, fragment) = match target.split_once('#') {
@@ -117,13 +118,13 @@ fn broken_links(file: &Path) -> Vec<String> {
             dir.join(path)
         };
         if !linked.exists() {
-            broken.push(format!("{}: `{target}`: no such file", file.display()));
+            broken.push(format!("{shown}: `{target}`: no such file"));
             continue;
         }
         let markdown = linked.extension().is_some_and(|x| x == "md");
         if let (Some(fragment), true) = (fragment, markdown) {
             if !anchors(&read(&linked)).contains(fragment) {
-                broken.push(format!("{}: `{target}`: no such heading", file.display()));
+                broken.push(format!("{shown}: `{target}`: no such heading"));
             }
         }
     }
@@ -144,7 +145,13 @@ fn the_readme_links_every_page_of_docs() {
     let readme = read(&root().join("README.md"));
     let linked: BTreeSet<String> = link_targets(&readme)
         .into_iter()
-        .map(|t| t.split('#').next().unwrap().trim_start_matches("./").to_string())
+        .map(|t| {
+            t.split('#')
+                .next()
+                .unwrap()
+                .trim_start_matches("./")
+                .to_string()
+        })
         .collect();
     let pages = doc_pages();
     assert!(!pages.is_empty(), "docs/ has no pages");
@@ -164,7 +171,8 @@ fn every_relative_link_points_to_a_file_that_exists() {
 
 #[test]
 fn the_link_reader_finds_links_and_skips_code() {
-    let text = "see [a](docs/a.md#x) and ![p](img.png \"t\")\n`[no](code.md)`\n```\n[no](f.md)\n```\n";
+    let text =
+        "see [a](docs/a.md#x) and ![p](img.png \"t\")\n`[no](code.md)`\n```\n[no](f.md)\n```\n";
     assert_eq!(link_targets(text), ["docs/a.md#x", "img.png"]);
     assert_eq!(
         anchor(" Scenes nobody wrote: `trajred fuzz`"),

@@ -248,10 +248,7 @@ fn the_schema_has_the_keys_of_the_parser_in_every_table() {
 /// or an earlier row named (none: the top level).
 fn readme_keys() -> Vec<(String, String)> {
     let readme = include_str!("../docs/scenarios.md");
-    let section = readme
-        .split("\n## Keys")
-        .nth(1)
-        .expect("the section");
+    let section = readme.split("\n## Keys").nth(1).expect("the section");
     let section = section.split("\n## ").next().unwrap_or_default();
     let mut table = String::new();
     let mut keys = Vec::new();
@@ -277,7 +274,11 @@ fn readme_keys() -> Vec<(String, String)> {
 #[test]
 fn every_key_of_the_readme_is_in_the_schema() {
     let keys = readme_keys();
-    assert!(keys.len() >= 45, "{} keys read from docs/scenarios.md", keys.len());
+    assert!(
+        keys.len() >= 45,
+        "{} keys read from docs/scenarios.md",
+        keys.len()
+    );
     for (table, key) in keys {
         let s = object_at(&table);
         assert!(
