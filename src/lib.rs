@@ -13,6 +13,9 @@
 //! - [`scenario`]: the TOML scenario files;
 //! - [`report`]: benchmarks, the dynamics report, sweeps and output writers.
 //!
+//! Below them all, [`rng`] holds the crate's seeded random numbers (SplitMix64), used
+//! by every layer.
+//!
 //! [`prelude`] re-exports the types most programs need.
 #![warn(missing_docs)]
 
@@ -21,6 +24,7 @@ pub mod geometry;
 pub mod model;
 pub mod plan;
 pub mod report;
+pub mod rng;
 pub mod scenario;
 pub mod sim;
 

@@ -716,7 +716,7 @@ mod tests {
     use super::*;
 
     /// The crate's seeded SplitMix64: uniform numbers in [−1, 1).
-    struct Rng(crate::sim::stress::SplitMix64);
+    struct Rng(crate::rng::SplitMix64);
     impl Rng {
         fn next(&mut self) -> f64 {
             self.0.uniform(-1.0, 1.0)
@@ -772,7 +772,7 @@ mod tests {
         let clearance = ArmClearance::new(&robot, &obs).unwrap();
         let shapes: Vec<(Pose, SharedShape)> =
             obs.iter().map(|o| o.parry_shape().unwrap()).collect();
-        let mut rng = Rng(crate::sim::stress::SplitMix64::new(3));
+        let mut rng = Rng(crate::rng::SplitMix64::new(3));
         let mut compared = [0usize; 2];
         for q in near_configurations(&mut rng, &robot, 3000) {
             for (k, (pose2, shape)) in shapes.iter().enumerate() {
@@ -844,7 +844,7 @@ mod tests {
     fn cull_never_skips_a_pair_within_range() {
         let robot = Robot::default();
         let clearance = ArmClearance::new(&robot, &obstacles()).unwrap();
-        let mut rng = Rng(crate::sim::stress::SplitMix64::new(11));
+        let mut rng = Rng(crate::rng::SplitMix64::new(11));
         for q in near_configurations(&mut rng, &robot, 2000) {
             let arm = ArmPoints::at(&robot, &q);
             for k in 0..clearance.obstacle_count() {
@@ -870,7 +870,7 @@ mod tests {
         // 400 seeded balls and boxes around the arm's workspace: through the BVH, the
         // same pairs as testing every obstacle (as a set: the order differs).
         let robot = Robot::default();
-        let mut rng = Rng(crate::sim::stress::SplitMix64::new(17));
+        let mut rng = Rng(crate::rng::SplitMix64::new(17));
         let obs: Vec<Obstacle> = (0..400)
             .map(|k| {
                 let center = Point2::new(0.6 + 0.8 * rng.next(), 2.2 + 0.6 * rng.next());
@@ -917,7 +917,7 @@ mod tests {
     #[test]
     fn arm_points_from_the_tip_match_forward_kinematics() {
         let robot = Robot::default();
-        let mut rng = Rng(crate::sim::stress::SplitMix64::new(5));
+        let mut rng = Rng(crate::rng::SplitMix64::new(5));
         for _ in 0..1000 {
             let q = Vector2::new(3.0 * rng.next(), 3.0 * rng.next());
             let tip = robot.tip(&q);

@@ -404,7 +404,7 @@ mod tests {
     #[test]
     fn projected_adjoint_equals_adjoint_then_projection() {
         // The crate's seeded SplitMix64, uniform numbers in [−1, 1).
-        let mut rng = crate::sim::stress::SplitMix64::new(7);
+        let mut rng = crate::rng::SplitMix64::new(7);
         for (n, m, windows) in [
             (40, 2, vec![40]),
             (40, 2, vec![3, 17, 30]),
@@ -443,7 +443,7 @@ mod tests {
     fn null_space_kernel_equals_the_dense_product() {
         // Oracle: the dense G (eq. 13) and Ξ (eq. 23) of `crate::model::dense`.
         use crate::model::dense;
-        let mut rng = crate::sim::stress::SplitMix64::new(11);
+        let mut rng = crate::rng::SplitMix64::new(11);
         for (n, windows) in [(40, vec![40]), (36, vec![5, 20, 36]), (30, vec![12, 29])] {
             let model = LiftedModel::new(0.02, n, 2);
             let targets = windows

@@ -322,7 +322,7 @@ mod tests {
     /// where `μ > 0`.
     #[test]
     fn dual_solution_meets_its_optimality_conditions() {
-        let mut rng = crate::sim::stress::SplitMix64::new(5);
+        let mut rng = crate::rng::SplitMix64::new(5);
         let model = crate::model::lifted::LiftedModel::new(0.01, 10, 2);
         let task = crate::model::task::Task::new(
             10,

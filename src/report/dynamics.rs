@@ -95,10 +95,10 @@
 //! file's), the engine's arm unchanged.
 
 use crate::model::arm::Robot;
+use crate::rng::SplitMix64;
 use crate::scenario::Scenario;
 use crate::sim::engine::{Engine, EngineError, DEFAULT_SUBSTEPS, MAX_SUBSTEPS};
 use crate::sim::episode::{self, EpisodeError, Outcome};
-use crate::sim::stress::SplitMix64;
 use nalgebra::{Matrix2, Vector2};
 use std::f64::consts::{FRAC_PI_2, FRAC_PI_4, PI, TAU};
 

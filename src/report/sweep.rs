@@ -33,16 +33,16 @@
 //! # Determinism
 //!
 //! Each run depends only on its placement and its seed, `mix(seed ⊕ mix(index))`
-//! (SplitMix64's mixer, [`crate::sim::stress::mix`], cut to 53 bits), never on the thread
+//! (SplitMix64's mixer, [`crate::rng::mix`], cut to 53 bits), never on the thread
 //! that ran it or the order in which runs finished, and the results are collected in
 //! placement order. So everything written from them except the wall times is the same,
 //! byte for byte, between runs and between thread counts.
 
 use crate::control::controller::ControllerSettings;
 use crate::geometry::obstacle::Obstacle;
+use crate::rng::mix;
 use crate::scenario::{Scenario, MAX_SEED};
 use crate::sim::episode::{self, Outcome};
-use crate::sim::stress::mix;
 use nalgebra::{Point2, Vector2};
 use rayon::prelude::*;
 use std::time::Instant;

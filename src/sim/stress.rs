@@ -5,11 +5,13 @@
 //! Every sample `j` the controller sees `q̃ = q + σ_q ξ` and `q̇̃ = q̇ + σ_q̇ ξ'`, and the
 //! engine gets `Γ + σ_τ ξ''`, held over the sample, with `ξ, ξ', ξ''` independent
 //! standard normal pairs (one per joint). Each of the three sources draws from its own
-//! stream, so turning one on does not change the others. The streams are SplitMix64
+//! stream, so turning one on does not change the others. The streams are [`SplitMix64`]
 //! generators seeded from the scenario's seed; normals come from the Box–Muller
 //! transform. A source whose σ is zero draws nothing and changes nothing, bit for bit.
 
 use nalgebra::Vector2;
+
+use crate::rng::{mix, SplitMix64};
 
 /// The stress settings of a scenario (all zero: none).
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
@@ -30,48 +32,6 @@ impl StressSettings {
     pub fn is_quiet(&self) -> bool {
         self.q_noise == 0.0 && self.qd_noise == 0.0 && self.torque_noise == 0.0
     }
-}
-
-/// SplitMix64 (Steele, Lea, Flood 2014): a small, fast, seedable generator.
-#[derive(Clone, Debug)]
-pub struct SplitMix64(u64);
-
-impl SplitMix64 {
-    /// A generator from `seed`.
-    pub fn new(seed: u64) -> Self {
-        Self(seed)
-    }
-
-    /// The next 64 random bits.
-    pub fn next_u64(&mut self) -> u64 {
-        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
-        mix(self.0)
-    }
-
-    /// Uniform on `[lo, hi)`.
-    pub fn uniform(&mut self, lo: f64, hi: f64) -> f64 {
-        let unit = (self.next_u64() >> 11) as f64 / (1u64 << 53) as f64;
-        lo + (hi - lo) * unit
-    }
-
-    /// Uniform on `(0, 1]`.
-    pub fn unit(&mut self) -> f64 {
-        ((self.next_u64() >> 11) as f64 + 1.0) / (1u64 << 53) as f64
-    }
-
-    /// A pair of independent standard normals (Box–Muller).
-    pub fn normal_pair(&mut self) -> Vector2<f64> {
-        let r = (-2.0 * self.unit().ln()).sqrt();
-        let t = std::f64::consts::TAU * self.unit();
-        Vector2::new(r * t.cos(), r * t.sin())
-    }
-}
-
-/// SplitMix64's output function: a bijective mix of 64 bits.
-pub fn mix(mut z: u64) -> u64 {
-    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-    z ^ (z >> 31)
 }
 
 /// The noise and disturbance of one run, sample by sample.
@@ -118,23 +78,6 @@ impl Stress {
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    #[test]
-    fn normals_have_unit_variance_and_zero_mean() {
-        let mut g = SplitMix64::new(7);
-        let n = 200_000;
-        let (mut sum, mut sq) = (0.0, 0.0);
-        for _ in 0..n / 2 {
-            let p = g.normal_pair();
-            sum += p.x + p.y;
-            sq += p.x * p.x + p.y * p.y;
-        }
-        let mean = sum / n as f64;
-        let var = sq / n as f64 - mean * mean;
-        // Standard errors: 1/√n ≈ 2.2e-3 for the mean, √(2/n) ≈ 3.2e-3 for the variance.
-        assert!(mean.abs() < 0.012, "mean {mean}");
-        assert!((var - 1.0).abs() < 0.016, "variance {var}");
-    }
 
     #[test]
     fn quiet_stress_changes_nothing() {

@@ -2,11 +2,11 @@
 //! built-in scenario. Each test crate uses the part it needs.
 #![allow(dead_code)]
 
+use trajred::rng::SplitMix64;
 use trajred::scenario::{Scenario, BUILT_IN};
-use trajred::sim::stress::SplitMix64;
 
 /// The tests' only source of randomness: the crate's seeded SplitMix64
-/// (`trajred::sim::stress`), so every run tests the same draws.
+/// (`trajred::rng`), so every run tests the same draws.
 pub struct Rng(SplitMix64);
 
 impl Rng {
