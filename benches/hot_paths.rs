@@ -29,8 +29,8 @@ use std::hint::black_box;
 use trajred::report::bench::{
     built_in, clear_objective, paper_schedule, planner_for, DensePlanner,
 };
+use trajred::run as episode;
 use trajred::sim::engine::Engine;
-use trajred::sim::episode;
 
 fn iteration(c: &mut Criterion) {
     // The clear objective's iteration (eq. 24), as the dense oracle implements it.

@@ -14,8 +14,8 @@ use std::process::Command;
 use trajred::model::arm::Robot;
 use trajred::report::dynamics::{self, DynamicsSettings, Profile, State};
 use trajred::report::output;
+use trajred::run::Outcome;
 use trajred::sim::engine::{Engine, DEFAULT_SUBSTEPS};
-use trajred::sim::episode::Outcome;
 
 mod common;
 use common::built_ins;

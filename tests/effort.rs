@@ -9,8 +9,8 @@ use trajred::plan::cost::{Objective, ObstacleCost};
 use trajred::plan::planner::Planner;
 use trajred::report::bench::{clear_objective, fig1c, REFERENCE_EFFORT};
 use trajred::report::fuzz;
+use trajred::run::build_controller;
 use trajred::scenario::Scenario;
-use trajred::sim::episode::build_controller;
 
 /// Stationarity tolerance of the test: `‖2hν_N − ΞGᵀPᵀΣλ∇c‖₂ ≤ 2e-3 · 2h‖ν‖₂` (the
 /// planner stops at 1e-3).

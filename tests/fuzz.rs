@@ -150,7 +150,7 @@ fn random_scenes_reach_or_are_blocked_with_a_reason_and_keep_a_millimetre_clear(
             r.scene.index,
             r.min_clearance
         );
-        if r.outcome == SweepOutcome::Run(trajred::sim::episode::Outcome::Blocked) {
+        if r.outcome == SweepOutcome::Run(trajred::run::Outcome::Blocked) {
             assert!(!r.reason.is_empty(), "scene {}: no reason", r.scene.index);
         }
     }

@@ -10,8 +10,8 @@ use nalgebra::{Point2, Vector2};
 use trajred::geometry::obstacle::Obstacle;
 use trajred::report::compare::{self, CompareSettings, Mode};
 use trajred::report::output;
+use trajred::run::{self as episode, Episode, Outcome};
 use trajred::scenario::Scenario;
-use trajred::sim::episode::{self, Episode, Outcome};
 
 mod common;
 use common::built_in;

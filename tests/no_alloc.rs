@@ -13,8 +13,8 @@ use trajred::geometry::clearance::{ArmClearance, ArmPoints};
 use trajred::geometry::obstacle::Obstacle;
 use trajred::model::arm::{ElbowBranch, Robot};
 use trajred::report::bench::paper_schedule;
+use trajred::run::build_controller;
 use trajred::scenario::{Scenario, BUILT_IN};
-use trajred::sim::episode::build_controller;
 
 mod common;
 use common::{built_in, Rng};
@@ -159,7 +159,7 @@ fn controller_step_allocates_nothing_through_obstacles_of_every_shape() {
 
 #[test]
 fn holding_still_while_a_new_motion_is_planned_allocates_nothing() {
-    // What a long hold does between motions (`trajred::sim::episode`): each sample moves the
+    // What a long hold does between motions (`trajred::run`): each sample moves the
     // new plan's start to the measured state, runs its iterations, and commands the arm
     // to hold still.
     let s = paper_schedule(&built_in("fig1c"));

@@ -1,8 +1,8 @@
 //! The null-space learning planner: descent, targets kept, convergence.
 
 use trajred::plan::cost::Objective;
+use trajred::run::build_controller;
 use trajred::scenario::Scenario;
-use trajred::sim::episode::build_controller;
 
 mod common;
 use common::built_in;

@@ -8,8 +8,8 @@ use trajred::geometry::clearance::ArmClearance;
 use trajred::geometry::obstacle::Obstacle;
 use trajred::model::arm::{ElbowBranch, Robot};
 use trajred::plan::route::{RouteGrid, RouteSettings, Waypoint};
+use trajred::run::{self as episode, build_controller, plan_clearance, BlockReason, Outcome};
 use trajred::scenario::{Scenario, BUILT_IN};
-use trajred::sim::episode::{self, build_controller, plan_clearance, BlockReason, Outcome};
 
 fn scenario(name: &str, text: &str) -> Scenario {
     Scenario::from_toml(&format!("{name}.toml"), text).expect("valid scenario")

@@ -13,8 +13,8 @@ use trajred::control::safety::{project, Constraint, SafetyFilter, SafetySettings
 use trajred::geometry::clearance::ArmClearance;
 use trajred::geometry::obstacle::Obstacle;
 use trajred::model::arm::Robot;
+use trajred::run::{self as episode, Episode, Outcome};
 use trajred::scenario::{Scenario, BUILT_IN};
-use trajred::sim::episode::{self, Episode, Outcome};
 
 mod common;
 use common::Rng;

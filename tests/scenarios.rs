@@ -1,7 +1,7 @@
 //! The built-in scenarios end to end in the engine: the acceptance of the core issue.
 
+use trajred::run::{self as episode, Episode, Outcome};
 use trajred::scenario::{Scenario, BUILT_IN};
-use trajred::sim::episode::{self, Episode, Outcome};
 
 mod common;
 use common::built_in;

@@ -10,8 +10,8 @@ use trajred::geometry::clearance::ArmClearance;
 use trajred::model::arm::ElbowBranch;
 use trajred::report::output;
 use trajred::report::sweep::{self, Counts, Overrides, SweepOutcome, SweepRun, SweepSettings};
+use trajred::run::{self as episode, Outcome};
 use trajred::scenario::Scenario;
-use trajred::sim::episode::{self, Outcome};
 
 mod common;
 use common::built_in;
@@ -156,7 +156,7 @@ fn reduced_sweep_paper_schedule_and_gains() {
     };
     // K = 50 on both gains leaves a slow mode (poles at 1.02 and 49 1/s): the runs are
     // judged after the sweep's hold for that schedule, five time constants, in which an
-    // arm the filter held back gets new motions (`trajred::sim::episode`).
+    // arm the filter held back gets new motions (`trajred::run`).
     let s = reduced(sweep::PAPER_HOLD_S);
     let (base, runs) = sweep_in("paper", &o, &s);
     assert_safe_and_decided("paper", &base, &s, &runs);

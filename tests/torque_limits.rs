@@ -4,8 +4,8 @@
 //! and whether it was exceeded. A run with limits moves exactly as without them.
 
 use trajred::report::output;
+use trajred::run as episode;
 use trajred::scenario::Scenario;
-use trajred::sim::episode;
 
 /// The built-in `fig1c` (peak 4.18 N·m, on joint 1, on today's engine: README table) with the
 /// given `[[robot.links]]` limits, in N·m.

@@ -7,8 +7,8 @@
 //! for a 0.3 s, 50 cm motion under gravity); the measured numbers in comments come from
 //! `cargo test --release --test tracking -- --nocapture`.
 
+use trajred::run::{self as episode, Outcome};
 use trajred::scenario::{Scenario, BUILT_IN};
-use trajred::sim::episode::{self, Outcome};
 
 /// A 0.3 s motion of the tip by `offset` (m) from the default start, under gravity,
 /// with `substeps` engine substeps per sample (the default when `None`).

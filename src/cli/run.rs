@@ -6,8 +6,8 @@ use super::{built_ins, fail, read_scenario, usage, write_files, Failure};
 use std::path::Path;
 use std::time::Instant;
 use trajred::report::output;
+use trajred::run::{self as episode, Episode};
 use trajred::scenario::Scenario;
-use trajred::sim::episode::{self, Episode};
 
 /// `trajred [STRESS] [--out DIR]`: every built-in scenario.
 pub fn built_in(args: &RunArgs) -> Result<(), Failure> {

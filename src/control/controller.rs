@@ -101,8 +101,8 @@ pub struct Command {
     pub planned_velocity: Vector2<f64>,
 }
 
-/// Learning iterations a new motion in a long hold may run before it starts
-/// ([`crate::sim::episode`]): the larger of this and the schedule's `pre_iterations_max`,
+/// Learning iterations a new motion in a run's long hold may run before it starts: the
+/// larger of this and the schedule's `pre_iterations_max`,
 /// so the paper's schedule (none before motion) plans a new motion like the default
 /// schedule plans its first.
 pub const REPLAN_ITERATIONS_MAX: usize = 5000;

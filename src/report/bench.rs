@@ -35,7 +35,7 @@
 //!   update and the cost stall (no planned position moves by more than
 //!   [`STALL_UPDATE`] and `J₂` falls by less than [`STALL_COST`] in one iteration).
 //! * **Closed loop**: the real-time factor (simulated time / wall time of
-//!   [`crate::sim::episode::run`], set-up included) of every built-in scenario with the
+//!   [`crate::run::run`], set-up included) of every built-in scenario with the
 //!   paper's schedule (`r = 1`, no iterations before motion) and with the default
 //!   settings (`r = 1` after up to 5000 iterations before motion).
 //!
@@ -50,8 +50,8 @@ use crate::plan::cost::ObstacleCost;
 use crate::plan::planner::Planner;
 use crate::plan::route::{RouteGrid, RouteSettings, Waypoint};
 use crate::report::output::json::{extend, to_text};
+use crate::run::{self as episode, EpisodeError};
 use crate::scenario::{Scenario, BUILT_IN};
-use crate::sim::episode::{self, EpisodeError};
 use nalgebra::{DMatrix, DVector};
 use serde_json::{json, Value};
 use std::fmt::Write;
@@ -416,7 +416,7 @@ pub fn clear_objective(s: &Scenario) -> Scenario {
     out
 }
 
-/// The planner of a scenario as [`crate::sim::episode::run`] builds it (set up, not iterated),
+/// The planner of a scenario as [`crate::run::run`] builds it (set up, not iterated),
 /// and the task it plans for.
 pub fn planner_for(s: &Scenario) -> Result<(Planner, Task), BenchError> {
     let (controller, _, goal) = episode::build_controller(s)?;

@@ -19,8 +19,8 @@
 
 use crate::geometry::motion::{Motion, ObstacleMotion, Prediction};
 use crate::geometry::obstacle::Obstacle;
+use crate::run::{self as episode, Episode, Outcome};
 use crate::scenario::Scenario;
-use crate::sim::episode::{self, Episode, Outcome};
 use nalgebra::{Point2, Vector2};
 
 /// The comparison's grid and settings.

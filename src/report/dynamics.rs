@@ -96,9 +96,9 @@
 
 use crate::model::arm::Robot;
 use crate::rng::SplitMix64;
+use crate::run::{self as episode, EpisodeError, Outcome};
 use crate::scenario::Scenario;
 use crate::sim::engine::{Engine, EngineError, DEFAULT_SUBSTEPS, MAX_SUBSTEPS};
-use crate::sim::episode::{self, EpisodeError, Outcome};
 use nalgebra::{Matrix2, Vector2};
 use std::f64::consts::{FRAC_PI_2, FRAC_PI_4, PI, TAU};
 

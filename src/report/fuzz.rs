@@ -8,7 +8,7 @@
 //! written as the text of a scenario file ([`scene`]), so `trajred fuzz --show i --seed S`
 //! prints it again, byte for byte, and `trajred run` runs it. The text is parsed by
 //! [`Scenario::from_toml`], the same entry point as any user's file, and run by
-//! [`crate::sim::episode::run`]. A scene that the parser rejects is counted `rejected`
+//! [`crate::run::run`]. A scene that the parser rejects is counted `rejected`
 //! with the parser's one-line reason: the generator aims to write only well-formed
 //! scenes, so a rejection is a bug of the generator (or of the parser).
 //!
@@ -56,8 +56,8 @@ use crate::geometry::obstacle::{is_strictly_convex_ccw, Obstacle};
 use crate::model::arm::{ElbowBranch, Robot};
 use crate::report::sweep::{self, Counts, SweepOutcome};
 use crate::rng::SplitMix64;
+use crate::run as episode;
 use crate::scenario::{Scenario, MAX_SEED};
-use crate::sim::episode;
 use nalgebra::{Point2, Vector2};
 use rayon::prelude::*;
 use std::f64::consts::{PI, TAU};

@@ -27,7 +27,7 @@
 //! The scenario with the ball is checked as a scenario file would be
 //! ([`Scenario::check`]); a placement it rejects (the ball overlaps the arm at its
 //! start pose) is counted as *rejected as bad input* and not run. Otherwise it runs
-//! end to end in the engine ([`crate::sim::episode::run`]) and the run's outcome, final
+//! end to end in the engine ([`crate::run::run`]) and the run's outcome, final
 //! error, minimum clearance, contact steps and safety-filter interventions are kept.
 //!
 //! # Determinism
@@ -41,8 +41,8 @@
 use crate::control::controller::ControllerSettings;
 use crate::geometry::obstacle::Obstacle;
 use crate::rng::mix;
+use crate::run::{self as episode, Outcome};
 use crate::scenario::{Scenario, MAX_SEED};
-use crate::sim::episode::{self, Outcome};
 use nalgebra::{Point2, Vector2};
 use rayon::prelude::*;
 use std::time::Instant;
@@ -52,7 +52,7 @@ use std::time::Instant;
 /// tracking loop's poles at the roots of `s² + 50 s + 50`, `−48.98` and `−1.021` 1/s: a
 /// position error decays with a 0.98 s time constant, so an arm a few millimetres off
 /// at `T` needs seconds to come within 1 mm. Five seconds are five time constants, and
-/// long enough for new motions ([`crate::sim::episode`]).
+/// long enough for new motions ([`crate::run`]).
 pub const PAPER_HOLD_S: f64 = 5.0;
 
 /// The grid and the radii of a sweep.
@@ -469,7 +469,7 @@ pub struct SweepRun {
     pub filter_interventions: usize,
     /// Largest change of the command by the filter, in m/s².
     pub filter_peak_dnu: f64,
-    /// New motions the hold gave the arm ([`crate::sim::episode`]).
+    /// New motions the hold gave the arm ([`crate::run`]).
     pub replans: usize,
     /// Wall time of the run, in s (not deterministic; kept out of `sweep.csv`).
     pub wall: f64,
@@ -533,7 +533,7 @@ pub fn rejection(e: &crate::scenario::ScenarioError) -> String {
 /// Why a run ended as it did, in words: the blocking obstacle and the stop point, the
 /// obstacle the safety filter held the arm off, or the final error of a miss (empty
 /// for a reached target). `trajred sweep` and `trajred fuzz` write it in their CSVs.
-pub fn reason(scenario: &Scenario, e: &crate::sim::episode::Episode) -> String {
+pub fn reason(scenario: &Scenario, e: &crate::run::Episode) -> String {
     match (&e.outcome, &e.blocked, &e.stopped) {
         (Outcome::Blocked, Some(b), _) => b.describe(scenario.margin, &scenario.target),
         (Outcome::Stopped, _, Some(s)) => format!(

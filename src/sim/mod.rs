@@ -1,6 +1,5 @@
-//! Simulation: the Rapier engine adapter (the only module that imports Rapier), the
-//! stress on a run, and one closed-loop episode.
+//! Simulation: the Rapier engine adapter (the only module that imports Rapier) and the
+//! stress on a run (the closed-loop episode that drives them is the `run` layer above).
 
 pub mod engine;
-pub mod episode;
 pub mod stress;

@@ -13,7 +13,7 @@
 //! the row's time (m) and `o{i}_present` 1 while it exists, else 0.
 
 use super::{csv_text, num};
-use crate::sim::episode::Episode;
+use crate::run::Episode;
 
 /// The header line of the columns every run has (the obstacle columns follow,
 /// [`header`]).

@@ -186,10 +186,7 @@ pub fn table(settings: &FuzzSettings, runs: &[FuzzRun]) -> String {
     };
     row("reached", c.reached, true);
     row("blocked", c.blocked, true);
-    for (kind, k) in kinds(
-        runs,
-        SweepOutcome::Run(crate::sim::episode::Outcome::Blocked),
-    ) {
+    for (kind, k) in kinds(runs, SweepOutcome::Run(crate::run::Outcome::Blocked)) {
         row(&format!("  {kind}"), k, true);
     }
     row("stopped", c.stopped, true);
@@ -207,8 +204,8 @@ pub fn table(settings: &FuzzSettings, runs: &[FuzzRun]) -> String {
     let bad = |r: &&FuzzRun| {
         matches!(
             r.outcome,
-            SweepOutcome::Run(crate::sim::episode::Outcome::Missed)
-                | SweepOutcome::Run(crate::sim::episode::Outcome::Stopped)
+            SweepOutcome::Run(crate::run::Outcome::Missed)
+                | SweepOutcome::Run(crate::run::Outcome::Stopped)
         )
     };
     let _ = writeln!(out, "missed or stopped, by kind of started scene:");

@@ -27,7 +27,7 @@
 //! triples in m). `window.trajred.pose()` returns the same joints.
 
 use super::{json, series};
-use crate::sim::episode::Episode;
+use crate::run::Episode;
 use serde_json::{json, Value};
 
 const SCRIPT: &str = include_str!("viewer.js");
@@ -46,7 +46,7 @@ fn data(e: &Episode, csv: &str) -> Value {
         .ok()
         .and_then(|mut v| v.get_mut("scenarios")?.get_mut(0).map(Value::take))
         .unwrap_or(Value::Null);
-    let column = |f: fn(&crate::sim::episode::Row) -> f64| -> Value {
+    let column = |f: fn(&crate::run::Row) -> f64| -> Value {
         e.rows.iter().map(f).collect::<Vec<f64>>().into()
     };
     let plan: Vec<[f64; 2]> = e.initial_plan.iter().map(|p| [p.x, p.y]).collect();

@@ -7,7 +7,7 @@
 //! round-trip decimal without an exponent (`0.000001`, not serde_json's `1e-6`).
 
 use crate::geometry::obstacle::Obstacle;
-use crate::sim::episode::Episode;
+use crate::run::Episode;
 use serde_json::ser::{CharEscape, Formatter};
 use serde_json::{json, Value};
 use std::io::{self, Write};
@@ -325,7 +325,7 @@ fn link_torques(e: &Episode) -> Value {
 
 /// A via point's result: `time_s`, `position_m`, `position_error_m`,
 /// `velocity_error_mps` (at its time) and `met`.
-fn via(v: &crate::sim::episode::ViaResult) -> Value {
+fn via(v: &crate::run::ViaResult) -> Value {
     json!({
         "time_s": v.time,
         "position_m": xy(&v.position),
@@ -346,7 +346,7 @@ fn short(e: &Episode) -> Value {
             "obstacle": b.obstacle,
             "obstacles": b.obstacles,
             "via_index": match b.reason {
-                crate::sim::episode::BlockReason::ViaInObstacle { via } => Some(via),
+                crate::run::BlockReason::ViaInObstacle { via } => Some(via),
                 _ => None,
             },
             "clearance_at_target_m": b.clearance_at_target,

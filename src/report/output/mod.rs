@@ -1,7 +1,7 @@
 //! Writers for the run's outputs, one per format: CSV rows, `summary.json`, the console
 //! table and the SVG figure, the sweep's CSV and map ([`sweep`]) and the fuzz's CSV
 //! and table ([`fuzz`]). Each turns
-//! [`crate::sim::episode::Episode`]s (or sweep runs) into text; writing files (atomically,
+//! [`crate::run::Episode`]s (or sweep runs) into text; writing files (atomically,
 //! through a temporary name) is [`write_atomic`]'s job. The writers of the
 //! `trajred dynamics` report are in [`dynamics`]. Beside each run's CSV go its
 //! time-series figure ([`series`]) and its viewer page ([`html`]): [`viewer_files`].
@@ -44,7 +44,7 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
 
 /// The files that go beside a run's CSV `csv`: `NAME_series.svg` (the run against
 /// time) and `NAME.html` (the page that animates it), as (file name, text).
-pub fn viewer_files(episode: &crate::sim::episode::Episode, csv: &str) -> [(String, String); 2] {
+pub fn viewer_files(episode: &crate::run::Episode, csv: &str) -> [(String, String); 2] {
     let name = &episode.scenario.name;
     [
         (format!("{name}_series.svg"), series::figure(episode)),

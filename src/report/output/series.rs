@@ -9,7 +9,7 @@
 //! ([`super::html`]) can draw a time cursor over it.
 
 use super::plot::{f2, finite_range, linear_ticks, Axes, Frame, Margins, Plot, Scale, Svg};
-use crate::sim::episode::{Episode, Row};
+use crate::run::{Episode, Row};
 
 const WIDTH: f64 = 560.0;
 /// Around the stack of panels; each panel is `PANEL` high, `GAP` apart, px.

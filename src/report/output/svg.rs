@@ -7,7 +7,7 @@
 
 use super::plot::{f2 as r, Svg};
 use crate::geometry::obstacle::Obstacle;
-use crate::sim::episode::Episode;
+use crate::run::Episode;
 use nalgebra::Point2;
 
 const PANEL: f64 = 300.0;

@@ -17,7 +17,7 @@
 use super::plot::{f2, linear_ticks, Axes, Frame, Margins, Plot, Scale, Svg};
 use super::{csv_text, num};
 use crate::report::sweep::{PathFrame, SweepOutcome, SweepRun, SweepSettings};
-use crate::sim::episode::Outcome;
+use crate::run::Outcome;
 use ::csv::{QuoteStyle, WriterBuilder};
 use nalgebra::Point2;
 

@@ -6,7 +6,7 @@
 //! Below it, one line per via point (its errors at its time, met or missed) and one per
 //! blocked run (why).
 
-use crate::sim::episode::Episode;
+use crate::run::Episode;
 use std::fmt::Write;
 
 /// The peak torque of one joint over a run, against the limit its link gives.
@@ -121,7 +121,7 @@ fn via_lines(out: &mut String, e: &Episode) {
         );
     }
     if let Some(b) = &e.blocked {
-        if !matches!(b.reason, crate::sim::episode::BlockReason::TargetInObstacle) {
+        if !matches!(b.reason, crate::run::BlockReason::TargetInObstacle) {
             let _ = writeln!(
                 out,
                 "{name}: {}",

@@ -1,0 +1,101 @@
+//! The blocked-target and blocked-via checks, and the stop point a blocked run comes to
+//! rest at (the paper's Fig. 1f).
+
+use super::outcome::{BlockReason, Blocked};
+use crate::geometry::clearance::ArmClearance;
+use crate::model::arm::ElbowBranch;
+use crate::scenario::Scenario;
+use nalgebra::{Point2, Vector2};
+
+/// Finds whether the target is blocked and, if so, where to stop instead.
+pub fn blocked_target(scenario: &Scenario, clearance: &ArmClearance) -> Option<Blocked> {
+    let robot = clearance.robot();
+    let branch = ElbowBranch::of(&scenario.start_q);
+    let qt = robot.inverse_kinematics(&scenario.target, branch, scenario.start_q[0])?;
+    let (obstacle, clearance_at_target, obstacles) =
+        within_margin(clearance, &qt, scenario.margin)?;
+    // The walk stops short of every obstacle on the line, not only the blocking one:
+    // the plan to the stop point then starts clear.
+    let all: Vec<usize> = (0..clearance.obstacle_count()).collect();
+    Some(Blocked {
+        reason: BlockReason::TargetInObstacle,
+        stop: stop_point(scenario, clearance, &all),
+        obstacle,
+        obstacles,
+        clearance_at_target,
+    })
+}
+
+/// The closest obstacle within `margin` of the arm at `q`, its clearance, and every
+/// obstacle within the margin.
+fn within_margin(
+    clearance: &ArmClearance,
+    q: &Vector2<f64>,
+    margin: f64,
+) -> Option<(usize, f64, Vec<usize>)> {
+    let mut blocking: Option<(usize, f64)> = None;
+    let mut all = Vec::new();
+    clearance.for_each_pair_within(q, margin, |p| {
+        if blocking.is_none_or(|(_, d)| p.distance < d) {
+            blocking = Some((p.obstacle, p.distance));
+        }
+        if !all.contains(&p.obstacle) {
+            all.push(p.obstacle);
+        }
+    });
+    blocking.map(|(k, d)| (k, d, all))
+}
+
+/// Finds the first via point whose arm pose (on the start's elbow branch, like the
+/// route) clears some obstacle by less than the margin.
+pub fn blocked_via(scenario: &Scenario, clearance: &ArmClearance) -> Option<Blocked> {
+    let robot = clearance.robot();
+    let branch = ElbowBranch::of(&scenario.start_q);
+    scenario.vias.iter().enumerate().find_map(|(via, v)| {
+        let q = robot.inverse_kinematics(&v.position, branch, scenario.start_q[0])?;
+        let (obstacle, d, obstacles) = within_margin(clearance, &q, scenario.margin)?;
+        Some(Blocked {
+            reason: BlockReason::ViaInObstacle { via },
+            stop: stop_point(
+                scenario,
+                clearance,
+                &(0..clearance.obstacle_count()).collect::<Vec<_>>(),
+            ),
+            obstacle,
+            obstacles,
+            clearance_at_target: d,
+        })
+    })
+}
+
+/// The last point of the straight start–target line, walked from the start in 0.5 mm
+/// steps, before the first point where one of `obstacles` comes within twice the
+/// margin of the arm (the paper's Fig. 1f).
+pub(super) fn stop_point(
+    scenario: &Scenario,
+    clearance: &ArmClearance,
+    obstacles: &[usize],
+) -> Point2<f64> {
+    let robot = clearance.robot();
+    let branch = ElbowBranch::of(&scenario.start_q);
+    let start = scenario.start_position();
+    let q_at = |x: &Point2<f64>| robot.inverse_kinematics(x, branch, scenario.start_q[0]);
+    let chord = scenario.target - start;
+    let steps = (chord.norm() / 5e-4).ceil().max(1.0) as usize;
+    let mut stop = start;
+    for k in 1..=steps {
+        let x = start + chord * (k as f64 / steps as f64);
+        let close = q_at(&x).is_some_and(|q| {
+            obstacles.iter().any(|&o| {
+                [0, 1]
+                    .iter()
+                    .any(|&i| clearance.pair(i, o, &q, 2.0 * scenario.margin).is_some())
+            })
+        });
+        if close {
+            break;
+        }
+        stop = x;
+    }
+    stop
+}

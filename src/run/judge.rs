@@ -1,0 +1,196 @@
+//! Judging a run: one [`Record`] of what the loop saw in, one complete [`Episode`] out
+//! (the outcome, the stop reason, the via points' errors and the run's figures).
+
+use super::outcome::{
+    Blocked, Episode, Outcome, RouteUse, Row, Stopped, ViaResult, VIA_VELOCITY_TOLERANCE_MPS,
+};
+use crate::control::controller::Controller;
+use crate::plan::planner::Planner;
+use crate::scenario::Scenario;
+use nalgebra::Point2;
+
+/// What the sample loop recorded and set-up decided: everything [`judge`] needs.
+pub(super) struct Record<'a> {
+    /// The scenario run.
+    pub scenario: &'a Scenario,
+    /// One row per control sample.
+    pub rows: Vec<Row>,
+    /// Set when the run is blocked.
+    pub blocked: Option<Blocked>,
+    /// Where the arm aimed to be at rest, in m.
+    pub goal: Point2<f64>,
+    /// The controller at the end of the run (the last plan followed).
+    pub controller: &'a Controller,
+    /// Learning iterations before motion (count).
+    pub pre_iterations: usize,
+    /// The plan as it stood when motion started, in m.
+    pub initial_plan: Vec<Point2<f64>>,
+    /// Effort of the plan when motion started, in m²/s³.
+    pub plan_effort: f64,
+    /// The (link, obstacle) pair of the safety filter's last intervention.
+    pub last_pair: Option<(usize, usize)>,
+    /// Samples where no command met every barrier constraint (count).
+    pub filter_infeasible: usize,
+    /// New motions the hold gave (count).
+    pub replans: usize,
+    /// What the global route did.
+    pub route: RouteUse,
+}
+
+/// Judges a run: its outcome and the figures of its [`Episode`], complete.
+pub(super) fn judge(record: Record) -> Episode {
+    let Record {
+        scenario,
+        rows,
+        blocked,
+        goal,
+        controller,
+        pre_iterations,
+        initial_plan,
+        plan_effort,
+        last_pair,
+        filter_infeasible,
+        replans,
+        route,
+    } = record;
+    let last = rows[rows.len() - 1];
+    let end = End {
+        error: (last.x - scenario.target).norm(),
+        goal_error: (last.x - goal).norm(),
+        speed: last.v.norm(),
+    };
+    let vias = via_results(scenario, &rows);
+    let (outcome, stopped) = outcome_of(scenario, &rows, blocked.as_ref(), &end, &vias, last_pair);
+    let planner = controller.planner();
+    Episode {
+        outcome,
+        final_error: end.error,
+        goal_error: end.goal_error,
+        final_speed: end.speed,
+        min_clearance: rows
+            .iter()
+            .map(|r| r.clearance)
+            .fold(f64::INFINITY, f64::min),
+        contact_steps: rows.iter().filter(|r| r.contact).count(),
+        max_penetration: rows.iter().map(|r| r.penetration).fold(0.0, f64::max),
+        filter_interventions: rows.iter().filter(|r| r.filter_active).count(),
+        filter_peak_dnu: rows.iter().map(|r| r.filter_dnu).fold(0.0, f64::max),
+        filter_infeasible,
+        peak_torque: rows.iter().map(|r| r.tau.amax()).fold(0.0, f64::max),
+        peak_tracking_error: rows
+            .iter()
+            .map(|r| (r.x - r.x_plan).norm())
+            .fold(0.0, f64::max),
+        pre_iterations,
+        iterations: controller.iterations(),
+        step_size: planner.step_size(),
+        plan_min_clearance: planned_min_clearance(planner),
+        initial_plan,
+        plan_effort,
+        replans,
+        vias,
+        route,
+        scenario: scenario.clone(),
+        rows,
+        blocked,
+        stopped,
+        goal,
+    }
+}
+
+/// Where a run ended, against its target and its goal.
+struct End {
+    /// Distance from the final position to the target, in m.
+    error: f64,
+    /// Distance from the final position to the goal, in m.
+    goal_error: f64,
+    /// Final end-effector speed, in m/s.
+    speed: f64,
+}
+
+/// The outcome of a run from its rows, and why the filter stopped the arm when it did
+/// (see [`crate::run`]).
+fn outcome_of(
+    scenario: &Scenario,
+    rows: &[Row],
+    blocked: Option<&Blocked>,
+    end: &End,
+    vias: &[ViaResult],
+    last_pair: Option<(usize, usize)>,
+) -> (Outcome, Option<Stopped>) {
+    let last = rows[rows.len() - 1];
+    let goal_error = end.goal_error;
+    let at_rest = end.speed <= scenario.speed_tolerance;
+    let reached = end.error <= scenario.position_tolerance && at_rest && vias.iter().all(|v| v.met);
+    // Held: the filter changed the command within the last 100 ms of the run.
+    let recent = ((0.1 / scenario.dt).round() as usize).max(1);
+    let held = rows.iter().rev().take(recent).any(|r| r.filter_active);
+    // Stopped where it is: its mean speed over those 100 ms within the speed tolerance.
+    // (An arm the barrier holds jitters with the sensor noise, which `k₀` turns into
+    // command noise; it goes nowhere, though its speed at the last sample may exceed
+    // the tolerance.)
+    let window = rows.len().min(recent + 1);
+    let first = rows[rows.len() - window];
+    let span = (window - 1).max(1) as f64 * scenario.dt;
+    let stays = at_rest || (last.x - first.x).norm() / span <= scenario.speed_tolerance;
+    let stopped = match last_pair {
+        Some((link, obstacle))
+            if blocked.is_none()
+                && !reached
+                && stays
+                && held
+                && goal_error > scenario.position_tolerance =>
+        {
+            Some(Stopped {
+                obstacle,
+                link,
+                final_clearance: last.clearance,
+                goal_error,
+            })
+        }
+        _ => None,
+    };
+    let outcome = if blocked.is_some() {
+        Outcome::Blocked
+    } else if reached {
+        Outcome::Reached
+    } else if stopped.is_some() {
+        Outcome::Stopped
+    } else {
+        Outcome::Missed
+    };
+    (outcome, stopped)
+}
+
+/// Smallest whole-arm clearance of the last plan followed (the hold's new motion when
+/// there was one), over its planned joint states, in m.
+fn planned_min_clearance(planner: &Planner) -> f64 {
+    let clearance = planner.cost().clearance();
+    (0..=planner.model().samples())
+        .map(|j| planner.cost().planned_q(j))
+        .map(|q| clearance.min_distance(&q))
+        .fold(f64::INFINITY, f64::min)
+}
+
+/// Each via point's errors at its time (the row of its sample).
+fn via_results(scenario: &Scenario, rows: &[Row]) -> Vec<ViaResult> {
+    scenario
+        .vias
+        .iter()
+        .map(|v| {
+            let j = ((v.time / scenario.dt).round() as usize).min(rows.len() - 1);
+            let (position_error, velocity_error) = (
+                (rows[j].x - v.position).norm(),
+                (rows[j].v - v.velocity).norm(),
+            );
+            ViaResult {
+                time: v.time,
+                position: v.position,
+                position_error,
+                velocity_error,
+                met: position_error <= scenario.position_tolerance
+                    && velocity_error <= VIA_VELOCITY_TOLERANCE_MPS,
+            }
+        })
+        .collect()
+}

@@ -1,0 +1,287 @@
+//! Learning the plan before motion ([`prepare`]), with the global route as the fallback
+//! of a plan that stays stuck near an obstacle, and the run blocked when no route exists.
+
+use super::blocked::stop_point;
+use super::build::{build_controller, controller_to};
+use super::outcome::{BlockReason, Blocked, EpisodeError, RouteUse};
+use crate::control::controller::Controller;
+use crate::geometry::clearance::ArmPoints;
+use crate::model::arm::ElbowBranch;
+use crate::plan::planner::Planner;
+use crate::plan::route::{NoRoute, RouteGrid, RouteSettings, Waypoint};
+use crate::scenario::Scenario;
+use nalgebra::{Point2, Vector2};
+
+/// Learning iterations before motion after which a plan that still clears some obstacle
+/// by less than half the margin (see [`prepare`]) is judged stuck and the global route is searched
+/// ([`crate::plan::route`]; see [`crate::run`]).
+pub const ROUTE_AFTER_ITERATIONS: usize = 500;
+
+/// A controller ready for motion: its plan learned before motion, the blocked decision,
+/// the goal, and the learning iterations run.
+pub struct Prepared {
+    /// The controller.
+    pub controller: Controller,
+    /// Set when the run is blocked.
+    pub blocked: Option<Blocked>,
+    /// Where the arm aims to be at rest at `T`, in m.
+    pub goal: Point2<f64>,
+    /// Learning iterations before motion, of every plan tried.
+    pub pre_iterations: usize,
+    /// What the route did.
+    pub route: RouteUse,
+}
+
+/// Smallest whole-arm clearance of a planner's current plan, over samples `0..=N`
+/// (the arm on the start's branch), in m; `−∞` when a sample is out of reach.
+pub fn plan_clearance(planner: &Planner) -> f64 {
+    let clearance = planner.cost().clearance();
+    let robot = clearance.robot();
+    let branch = ElbowBranch::of(&planner.cost().planned_q(0));
+    (0..=planner.model().samples())
+        .map(|j| {
+            let x = planner.state(j).0;
+            ArmPoints::from_tip(robot, &x, branch).map_or(f64::NEG_INFINITY, |arm| {
+                let mut d = f64::INFINITY;
+                clearance.for_each_pair_within_at(&arm, 1.0, |p| d = d.min(p.distance));
+                d
+            })
+        })
+        .fold(f64::INFINITY, f64::min)
+}
+
+/// Builds the controller and learns its plan before motion (see [`crate::run`]; a
+/// blocked run's plan, to its stop point, learns the same way):
+/// [`ROUTE_AFTER_ITERATIONS`] iterations (or the schedule's `pre_iterations_max`, when
+/// smaller) from the least-norm plan; a plan that still clears some obstacle by less
+/// than half the margin (or 90 % of the start pose's clearance, when that is smaller)
+/// then has the global route searched. No route makes the run
+/// `blocked`. With a route and iterations left, a second planner is seeded from it
+/// and learns with the rest of the budget; it is kept when it clears half the margin,
+/// else the first one learns its rest too and the plan that clears more is kept.
+pub fn prepare(scenario: &Scenario) -> Result<Prepared, EpisodeError> {
+    let (mut controller, blocked, goal) = build_controller(scenario)?;
+    let settings = *controller.settings();
+    let (max, tol) = (settings.pre_iterations_max, settings.convergence);
+    if scenario.obstacles.is_empty() {
+        let pre_iterations = controller.prepare();
+        return Ok(Prepared {
+            controller,
+            blocked,
+            goal,
+            pre_iterations,
+            route: RouteUse::default(),
+        });
+    }
+    let fresh = controller.planner().clone();
+    let mut plan = fresh.clone();
+    let run = plan.converge(ROUTE_AFTER_ITERATIONS.min(max), tol);
+    // A start pose closer than the margin bounds every plan's clearance: judge the
+    // plan against 90 % of it then.
+    let start_clearance = fresh.cost().clearance().min_distance(&scenario.start_q);
+    let enough = (0.5 * scenario.margin).min(0.9 * start_clearance);
+    let clear = plan_clearance(&plan) >= enough;
+    let first = FirstPlan {
+        controller,
+        blocked,
+        goal,
+        fresh,
+        plan,
+        run,
+        max,
+        tol,
+        enough,
+    };
+    if clear {
+        return Ok(first.alone(RouteUse::default()));
+    }
+    with_route(scenario, first)
+}
+
+/// What [`prepare`] has learned when it judges whether the route is needed.
+struct FirstPlan {
+    /// The controller (its planner not yet replaced).
+    controller: Controller,
+    /// Set when the run is blocked.
+    blocked: Option<Blocked>,
+    /// Where the arm aims to be at rest at `T`, in m.
+    goal: Point2<f64>,
+    /// The planner as built, before any iteration.
+    fresh: Planner,
+    /// The first plan, after its first learning iterations.
+    plan: Planner,
+    /// The iterations run on it (count).
+    run: usize,
+    /// The budget of learning iterations before motion (count).
+    max: usize,
+    /// The convergence tolerance of the schedule.
+    tol: f64,
+    /// The clearance a plan keeps to be judged not stuck, in m.
+    enough: f64,
+}
+
+impl FirstPlan {
+    /// The first plan goes on alone: it learns the rest of the budget (unless it has
+    /// converged) and is followed.
+    fn alone(self, route: RouteUse) -> Prepared {
+        let FirstPlan {
+            mut controller,
+            blocked,
+            goal,
+            mut plan,
+            run,
+            max,
+            tol,
+            ..
+        } = self;
+        if !plan.is_converged(tol) {
+            plan.converge(max - run, tol);
+        }
+        let pre_iterations = plan.iterations();
+        controller.replan(plan);
+        Prepared {
+            controller,
+            blocked,
+            goal,
+            pre_iterations,
+            route,
+        }
+    }
+
+    /// A second planner seeded with the route's null-space input `nu` learns the rest
+    /// of the budget; it is kept when it clears [`FirstPlan::enough`], else the first
+    /// plan learns its rest too and the plan that clears more is kept.
+    fn seeded(self, nu: &[f64], mut route: RouteUse) -> Prepared {
+        let FirstPlan {
+            mut controller,
+            blocked,
+            goal,
+            fresh,
+            plan: mut a,
+            run,
+            max,
+            tol,
+            enough,
+        } = self;
+        let mut b = fresh;
+        b.seed_null_space(nu);
+        b.converge(max - run, tol);
+        let seeded_clear = plan_clearance(&b);
+        let (keep, other, seeded) = if seeded_clear >= enough {
+            (b, a, true)
+        } else {
+            if !a.is_converged(tol) {
+                a.converge(max - run, tol);
+            }
+            if seeded_clear > plan_clearance(&a) {
+                (b, a, true)
+            } else {
+                (a, b, false)
+            }
+        };
+        route.seeded = seeded;
+        let pre_iterations = keep.iterations() + other.iterations();
+        controller.replan(other);
+        controller.replan(keep);
+        Prepared {
+            controller,
+            blocked,
+            goal,
+            pre_iterations,
+            route,
+        }
+    }
+}
+
+/// The route fallback of a stuck first plan: the global route is searched; no route
+/// makes the run `blocked`; with a route and iterations left, a second planner is
+/// seeded from it ([`FirstPlan::seeded`]); otherwise (no iterations left, the paper's
+/// schedule, or a blocked run's stop point without a route) the first plan goes on alone.
+fn with_route(scenario: &Scenario, first: FirstPlan) -> Result<Prepared, EpisodeError> {
+    let mut route = RouteUse {
+        searched: true,
+        ..RouteUse::default()
+    };
+    let clearance = first.fresh.cost().clearance();
+    let mut grid = RouteGrid::new(
+        clearance,
+        scenario.margin,
+        &scenario.start_q,
+        &RouteSettings::default(),
+    );
+    // A blocked run's plan goes to its stop point, without the via points.
+    let with_vias = first.blocked.is_none();
+    let waypoints = waypoints_for(scenario, &first.goal, with_vias);
+    let found = grid.search(clearance, &scenario.start_q, &waypoints);
+    route.queries = grid.queries;
+    match (found, &first.blocked) {
+        (Ok(r), _) if first.run < first.max => {
+            let nu = r.reference_input(
+                first.controller.estimate(),
+                scenario.dt,
+                Vector2::zeros(),
+                &waypoints,
+            );
+            Ok(first.seeded(&nu, route))
+        }
+        (Err(no), None) => blocked_by_no_route(scenario, no, route),
+        _ => Ok(first.alone(route)),
+    }
+}
+
+/// The via points (when `with_vias`) and the goal as the route's waypoints.
+fn waypoints_for(scenario: &Scenario, goal: &Point2<f64>, with_vias: bool) -> Vec<Waypoint> {
+    let vias = if with_vias { &scenario.vias[..] } else { &[] };
+    let mut out: Vec<Waypoint> = vias
+        .iter()
+        .map(|v| Waypoint {
+            sample: (v.time / scenario.dt).round() as usize,
+            position: v.position,
+            velocity: v.velocity,
+        })
+        .collect();
+    out.push(Waypoint {
+        sample: scenario.samples,
+        position: *goal,
+        velocity: Vector2::zeros(),
+    });
+    out
+}
+
+/// A run blocked because no route exists: the arm comes to rest on the straight line
+/// short of the first obstacle that closes the way (all of them when none is on it).
+fn blocked_by_no_route(
+    scenario: &Scenario,
+    no: NoRoute,
+    route: RouteUse,
+) -> Result<Prepared, EpisodeError> {
+    let estimate = scenario.estimate();
+    let clearance = scenario
+        .clearance_at(&estimate, 0.0)
+        .map_err(|e| EpisodeError::Setup(e.to_string()))?;
+    let all: Vec<usize> = (0..scenario.obstacles.len()).collect();
+    let stop = stop_point(scenario, &clearance, &all);
+    let branch = ElbowBranch::of(&scenario.start_q);
+    let at_target = estimate
+        .inverse_kinematics(&scenario.target, branch, scenario.start_q[0])
+        .map_or(f64::NAN, |q| clearance.min_distance(&q));
+    let blocked = Blocked {
+        reason: BlockReason::NoRoute {
+            leg: no.leg,
+            workspace_edge: no.workspace_edge,
+        },
+        obstacle: no.obstacles.first().copied().unwrap_or(0),
+        obstacles: no.obstacles,
+        clearance_at_target: at_target,
+        stop,
+    };
+    let mut controller = controller_to(scenario, clearance, &stop, false)?;
+    let pre_iterations = controller.prepare();
+    Ok(Prepared {
+        controller,
+        blocked: Some(blocked),
+        goal: stop,
+        pre_iterations,
+        route,
+    })
+}

@@ -1,0 +1,263 @@
+//! The sample loop of a run: measure, command, record, step, sample by sample, with
+//! the new motions a long hold gives ([`Motions`]).
+
+use super::build::{engine_for, new_motion_planner};
+use super::judge::{judge, Record};
+use super::outcome::{Episode, EpisodeError, Row};
+use super::prepare::{prepare, Prepared};
+use crate::control::controller::{
+    Command, Controller, REPLAN_ITERATIONS_MAX, REPLAN_ITERATIONS_PER_SAMPLE,
+};
+use crate::geometry::clearance::ArmClearance;
+use crate::geometry::motion::{MovingScene, ObstacleState};
+use crate::model::arm::Robot;
+use crate::plan::planner::Planner;
+use crate::scenario::Scenario;
+use crate::sim::engine::Engine;
+use crate::sim::stress::Stress;
+use nalgebra::{Point2, Vector2};
+use std::time::Instant;
+
+/// Runs a scenario in the engine, end to end.
+pub fn run(scenario: &Scenario) -> Result<Episode, EpisodeError> {
+    run_timed(scenario, None)
+}
+
+/// [`run`], and when `step_times` is given, the wall-clock time of each control
+/// sample's controller work (the obstacle measurement, the learning iterations, the
+/// filter and the torque), in s, pushed into it (for `trajred compare`; never in tests).
+pub fn run_timed(
+    scenario: &Scenario,
+    mut step_times: Option<&mut Vec<f64>>,
+) -> Result<Episode, EpisodeError> {
+    let Prepared {
+        controller,
+        blocked,
+        goal,
+        pre_iterations,
+        route,
+    } = prepare(scenario)?;
+    let truth: Robot = scenario.robot;
+    let geometry = scenario
+        .clearance_at(&truth, 0.0)
+        .map_err(|e| EpisodeError::Setup(e.to_string()))?;
+    let engine = engine_for(scenario)?;
+
+    let plan_effort = controller.planner().effort();
+    let initial_plan = (0..=scenario.samples)
+        .map(|j| controller.planner().state(j).0)
+        .collect();
+
+    let last = scenario.samples + scenario.hold_samples;
+    let states = scenario.obstacle_states(0.0);
+    let mut run = SampleLoop {
+        scenario,
+        truth,
+        controller,
+        goal,
+        geometry,
+        engine,
+        stress: Stress::new(scenario.stress),
+        motions: Motions {
+            offset: 0,
+            replans: 0,
+            pending: None,
+            last,
+        },
+        scene: scenario.moving_scene(),
+        next: states.clone(),
+        states,
+        rows: Vec::with_capacity(last + 1),
+        last_pair: None,
+        infeasible: 0,
+    };
+    for j in 0..=last {
+        run.sample(j, step_times.as_deref_mut())?;
+    }
+    Ok(judge(Record {
+        scenario,
+        rows: run.rows,
+        blocked,
+        goal,
+        controller: &run.controller,
+        pre_iterations,
+        initial_plan,
+        plan_effort,
+        last_pair: run.last_pair,
+        filter_infeasible: run.infeasible,
+        replans: run.motions.replans,
+        route,
+    }))
+}
+
+/// The state of a run's sample loop.
+struct SampleLoop<'a> {
+    /// The scenario run.
+    scenario: &'a Scenario,
+    /// The true arm (the engine's), for the recorded task-space state.
+    truth: Robot,
+    /// The controller, its plan learned before motion.
+    controller: Controller,
+    /// Where the arm aims to be at rest, in m.
+    goal: Point2<f64>,
+    /// The true geometry (moving obstacles placed where they are), for the recorded
+    /// clearance.
+    geometry: ArmClearance,
+    /// The engine.
+    engine: Engine,
+    /// The sensor noise and torque disturbance.
+    stress: Stress,
+    /// The motions followed and the one being planned.
+    motions: Motions,
+    /// The moving obstacles, when any.
+    scene: Option<MovingScene>,
+    /// The obstacles' true state at the sample.
+    states: Vec<ObstacleState>,
+    /// The obstacles' true state at the step's end.
+    next: Vec<ObstacleState>,
+    /// The rows recorded so far.
+    rows: Vec<Row>,
+    /// The (link, obstacle) pair of the safety filter's last intervention.
+    last_pair: Option<(usize, usize)>,
+    /// Samples where no command met every barrier constraint (count).
+    infeasible: usize,
+}
+
+impl SampleLoop<'_> {
+    /// Sample `j`: measure the engine state (with the sensor noise), ask for the
+    /// command, record its row, and step the engine with the disturbed torque; the
+    /// controller work's wall-clock time, in s, pushed into `times` when given.
+    fn sample(&mut self, j: usize, times: Option<&mut Vec<f64>>) -> Result<(), EpisodeError> {
+        let scenario = self.scenario;
+        let t = j as f64 * scenario.dt;
+        let timing = times.is_some();
+        let mut started = self.observe_obstacles(t, timing);
+        let (q, qd) = (self.engine.q(), self.engine.qd());
+        let (qm, qdm) = self.stress.measure(&q, &qd);
+        if started.is_none() {
+            started = timing.then(Instant::now);
+        }
+        let cmd =
+            self.motions
+                .command(scenario, &mut self.controller, &self.goal, j, (&qm, &qdm))?;
+        if let (Some(times), Some(started)) = (times, started) {
+            times.push(started.elapsed().as_secs_f64());
+        }
+        let tau = self.stress.disturb(&cmd.torque);
+        if cmd.filter.active {
+            self.last_pair = cmd.filter.pair.or(self.last_pair);
+            self.infeasible += usize::from(cmd.filter.infeasible);
+        }
+        self.rows.push(Row {
+            t,
+            q,
+            qd,
+            tau,
+            x: self.truth.tip(&q),
+            v: self.truth.jacobian(&q) * qd,
+            x_plan: cmd.planned_position,
+            v_plan: cmd.planned_velocity,
+            a_cmd: cmd.acceleration,
+            clearance: self.geometry.min_distance(&q),
+            contact: false,
+            penetration: 0.0,
+            filter_active: cmd.filter.active,
+            filter_dnu: cmd.filter.change,
+        });
+        // Rapier's narrow phase runs at the start of a step on the poses it starts from,
+        // so the contact state of row j is known after the step that leaves it. The step
+        // after the last row only serves that check.
+        self.engine.step(&tau);
+        self.rows[j].contact = self.engine.in_contact();
+        self.rows[j].penetration = self.engine.deepest_penetration();
+        Ok(())
+    }
+
+    /// The obstacles' true state at `t` (s), when some move: measured (exactly) by the
+    /// controller, placed in the true geometry, and driven in the engine to where they
+    /// are at the step's end. Returns when the controller work started, when `timing`.
+    fn observe_obstacles(&mut self, t: f64, timing: bool) -> Option<Instant> {
+        let scene = self.scene.as_ref()?;
+        let dt = self.scenario.dt;
+        scene.truth(t, &mut self.states);
+        scene.truth(t + dt, &mut self.next);
+        for &k in scene.dynamic() {
+            let s = &self.states[k];
+            self.geometry.place(k, s.center, s.present);
+            self.engine
+                .drive_obstacle(k, &self.next[k].center, s.present);
+        }
+        let started = timing.then(Instant::now);
+        let offset = self.motions.offset as f64 * dt;
+        self.controller.observe(t, offset, &self.states);
+        if let Some((planner, _)) = &mut self.motions.pending {
+            planner.observe_obstacles(t, t, &self.states);
+        }
+        started
+    }
+}
+
+/// The motions of a run: the sample the current one started at, the new motions a long
+/// hold gave, and the one being planned while the arm holds still.
+struct Motions {
+    /// The sample at which the motion being followed started.
+    offset: usize,
+    /// New motions given so far.
+    replans: usize,
+    /// A new motion being planned while the arm holds still: its planner (its start
+    /// moved to each measured state; a fresh planner, so its iterations are the ones run
+    /// for it) and the point held.
+    pending: Option<(Planner, Point2<f64>)>,
+    /// The last sample of the run.
+    last: usize,
+}
+
+impl Motions {
+    /// The command at sample `j` for the measured joint state `(q, q̇)`: the current
+    /// motion's, or, in a long hold, the hold's while a new motion is planned (see
+    /// [`crate::run`]).
+    fn command(
+        &mut self,
+        scenario: &Scenario,
+        controller: &mut Controller,
+        goal: &Point2<f64>,
+        j: usize,
+        (qm, qdm): (&Vector2<f64>, &Vector2<f64>),
+    ) -> Result<Command, EpisodeError> {
+        let n = scenario.samples;
+        let settings = &scenario.controller;
+        let estimate = controller.estimate();
+        let (xm, vm) = (estimate.tip(qm), estimate.jacobian(qm) * qdm);
+        if self.pending.is_none() && j == self.offset + n && self.last - j >= 2 * n {
+            // A motion ends with at least 2T of the run left: an arm short of its goal
+            // holds still while a new motion to the goal is planned.
+            let off = (xm - goal).norm() > scenario.position_tolerance
+                || vm.norm() > scenario.speed_tolerance;
+            if off {
+                self.pending = new_motion_planner(scenario, (*qm, *qdm), goal, n)?.map(|p| (p, xm));
+            }
+        }
+        let replan_max = settings.pre_iterations_max.max(REPLAN_ITERATIONS_MAX);
+        Ok(match self.pending.take() {
+            Some((mut planner, hold)) => {
+                planner.restart_from([xm.x, xm.y, vm.x, vm.y]);
+                planner.converge(REPLAN_ITERATIONS_PER_SAMPLE, settings.convergence);
+                // Start once converged, out of iterations, or when only 2T is left.
+                if planner.is_converged(settings.convergence)
+                    || planner.iterations() >= replan_max
+                    || self.last - j <= 2 * n
+                {
+                    controller.replan(planner);
+                    self.offset = j;
+                    self.replans += 1;
+                    controller.step(0, qm, qdm)
+                } else {
+                    let cmd = controller.hold(&hold, qm, qdm);
+                    self.pending = Some((planner, hold));
+                    cmd
+                }
+            }
+            None => controller.step(j - self.offset, qm, qdm),
+        })
+    }
+}
