@@ -420,9 +420,7 @@ pub fn clear_objective(s: &Scenario) -> Scenario {
 /// and the task it plans for.
 pub fn planner_for(s: &Scenario) -> Result<(Planner, Task), BenchError> {
     let (controller, _, goal) = episode::build_controller(s)?;
-    let task = s
-        .task_to(&goal)
-        .map_err(|e| BenchError::Episode(EpisodeError::Setup(e.to_string())))?;
+    let task = s.task_to(&goal).map_err(EpisodeError::from)?;
     Ok((controller.planner().clone(), task))
 }
 
@@ -799,9 +797,9 @@ fn measure_hold(scenario: &Scenario, runs: usize) -> Result<Timing, BenchError> 
         let Some(mut planner) =
             episode::new_motion_planner(scenario, state, &goal, scenario.samples)?
         else {
-            return Err(BenchError::Episode(EpisodeError::Setup(
+            return Err(BenchError::Setting(
                 "no new motion from half-way along fig1c".into(),
-            )));
+            ));
         };
         let x_hold = controller.estimate().tip(&state.0);
         for _ in 0..half {
@@ -865,9 +863,7 @@ fn measure_effort(scenario: &Scenario, runs: usize) -> Result<EffortPlan, BenchE
     s.objective = crate::plan::cost::Objective::Effort;
     let (_, task) = planner_for(&s)?;
     let estimate = s.estimate();
-    let clearance = s
-        .clearance_at(&estimate, 0.0)
-        .map_err(|e| BenchError::Episode(EpisodeError::Setup(e.to_string())))?;
+    let clearance = s.clearance_at(&estimate, 0.0).map_err(EpisodeError::from)?;
     let mut walls = Vec::new();
     let mut last = None;
     for _ in 0..runs.max(EFFORT_RUNS) {

@@ -40,7 +40,7 @@ pub fn planner_from(
     let z0 = [x.x, x.y, v.x, v.y];
     Planner::new(model, task, cost, z0, scenario.step_scale)
         .map(|p| p.with_objective(scenario.objective))
-        .map_err(|e| EpisodeError::Setup(e.to_string()))
+        .map_err(EpisodeError::from)
 }
 
 /// Builds the controller of a scenario (planner set up, no iteration run yet), and the
@@ -50,9 +50,7 @@ pub fn build_controller(
     scenario: &Scenario,
 ) -> Result<(Controller, Option<Blocked>, Point2<f64>), EpisodeError> {
     let estimate = scenario.estimate();
-    let clearance = scenario
-        .clearance_at(&estimate, 0.0)
-        .map_err(|e| EpisodeError::Setup(e.to_string()))?;
+    let clearance = scenario.clearance_at(&estimate, 0.0)?;
     let blocked =
         blocked_target(scenario, &clearance).or_else(|| blocked_via(scenario, &clearance));
     let goal = blocked.as_ref().map_or(scenario.target, |b| b.stop);
@@ -83,8 +81,7 @@ pub(super) fn controller_to(
                 velocity: vec![0.0, 0.0],
             }],
         )
-    }
-    .map_err(|e| EpisodeError::Setup(e.to_string()))?;
+    }?;
     let planner = planner_from(
         scenario,
         &estimate,
@@ -119,9 +116,7 @@ pub fn new_motion_planner(
         return Ok(None);
     };
     let estimate = scenario.estimate();
-    let clearance = scenario
-        .clearance_at(&estimate, 0.0)
-        .map_err(|e| EpisodeError::Setup(e.to_string()))?;
+    let clearance = scenario.clearance_at(&estimate, 0.0)?;
     planner_from(scenario, &estimate, clearance, state, &task).map(|p| Some(p.with_restart(&task)))
 }
 
@@ -139,8 +134,7 @@ pub fn engine_for(scenario: &Scenario) -> Result<Engine, EpisodeError> {
         scenario.dt,
         scenario.gravity,
     )
-    .and_then(|engine| engine.with_substeps(scenario.engine_substeps))
-    .map_err(EpisodeError::Engine)?;
+    .and_then(|engine| engine.with_substeps(scenario.engine_substeps))?;
     if moving.contains(&true) {
         for (k, s) in scenario.obstacle_states(0.0).iter().enumerate() {
             if moving[k] {

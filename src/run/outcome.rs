@@ -1,6 +1,9 @@
 //! What a run gives: its [`Episode`] (the rows, the outcome and the figures judged from
 //! them), the outcome types, and why a run could not be set up ([`EpisodeError`]).
 
+use crate::geometry::clearance::GeometryError;
+use crate::model::task::TaskError;
+use crate::plan::planner::PlanError;
 use crate::scenario::Scenario;
 use crate::sim::engine::EngineError;
 use nalgebra::{Point2, Vector2};
@@ -272,14 +275,21 @@ pub struct Episode {
     pub route: RouteUse,
 }
 
-/// A run that could not be set up.
+/// A run that could not be set up: the error of the layer that refused (each already
+/// caught by scenario validation, except the engine's).
 #[derive(Debug, thiserror::Error)]
 #[non_exhaustive]
 pub enum EpisodeError {
     /// The engine could not be built.
     #[error("engine: {0}")]
-    Engine(EngineError),
-    /// The geometry or task is unusable (already caught by scenario validation).
+    Engine(#[from] EngineError),
+    /// An obstacle has no exact clearance geometry.
     #[error("{0}")]
-    Setup(String),
+    Geometry(#[from] GeometryError),
+    /// The task (target and via points) has no trajectory redundancy.
+    #[error("{0}")]
+    Task(#[from] TaskError),
+    /// The planner cannot be built for the task.
+    #[error("{0}")]
+    Plan(#[from] PlanError),
 }

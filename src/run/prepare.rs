@@ -256,9 +256,7 @@ fn blocked_by_no_route(
     route: RouteUse,
 ) -> Result<Prepared, EpisodeError> {
     let estimate = scenario.estimate();
-    let clearance = scenario
-        .clearance_at(&estimate, 0.0)
-        .map_err(|e| EpisodeError::Setup(e.to_string()))?;
+    let clearance = scenario.clearance_at(&estimate, 0.0)?;
     let all: Vec<usize> = (0..scenario.obstacles.len()).collect();
     let stop = stop_point(scenario, &clearance, &all);
     let branch = ElbowBranch::of(&scenario.start_q);

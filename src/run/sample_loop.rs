@@ -38,9 +38,7 @@ pub fn run_timed(
         route,
     } = prepare(scenario)?;
     let truth: Robot = scenario.robot;
-    let geometry = scenario
-        .clearance_at(&truth, 0.0)
-        .map_err(|e| EpisodeError::Setup(e.to_string()))?;
+    let geometry = scenario.clearance_at(&truth, 0.0)?;
     let engine = engine_for(scenario)?;
 
     let plan_effort = controller.planner().effort();
