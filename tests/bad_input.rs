@@ -4,9 +4,9 @@
 //! expected key and phrase of each file are listed in `tests/bad_input/expected.txt`.
 
 use std::path::{Path, PathBuf};
-use std::process::Command;
 
-const BIN: &str = env!("CARGO_BIN_EXE_trajred");
+mod common;
+use common::{bin, scratch};
 
 fn dir() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/bad_input")
@@ -23,14 +23,6 @@ fn expected() -> Vec<(String, String, String)> {
             (parts[0].into(), parts[1].into(), parts[2].into())
         })
         .collect()
-}
-
-/// A fresh, empty output folder for one test case.
-fn scratch(tag: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("trajred-bad-{}-{tag}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).expect("scratch folder");
-    d
 }
 
 #[test]
@@ -54,7 +46,7 @@ fn every_bad_file_exits_2_with_one_line_and_writes_nothing() {
         let out = scratch(&file);
         let missing = out.join("never-created");
         for target in [&out, &missing] {
-            let o = Command::new(BIN)
+            let o = bin()
                 .current_dir(dir())
                 .args(["run", &file, "--out"])
                 .arg(target)
@@ -87,7 +79,7 @@ fn a_bad_file_among_good_ones_stops_the_whole_run_before_anything_is_written() {
     let out = scratch("mixed");
     let good = out.join("good.toml");
     std::fs::write(&good, "[target]\noffset_m = [0.25, 0.0]\n").expect("write");
-    let o = Command::new(BIN)
+    let o = bin()
         .args(["run"])
         .arg(&good)
         .arg(dir().join("negative_radius.toml"))
@@ -114,7 +106,7 @@ fn bad_sweep_flags_exit_2_with_the_flag_named() {
         (&["--frobnicate"][..], "--frobnicate"),
     ] {
         let out = scratch("flags");
-        let o = Command::new(BIN)
+        let o = bin()
             .arg("sweep")
             .args(args)
             .arg("--out")

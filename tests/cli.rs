@@ -1,12 +1,10 @@
 //! The command line: the default run writes its files; bad input exits 2 with one line
 //! and writes nothing.
 
-use std::path::{Path, PathBuf};
-use std::process::Command;
+use std::path::Path;
 
-fn bin() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_trajred"))
-}
+mod common;
+use common::{bin, scratch};
 
 /// Runs `trajred ARGS` in `dir`, asserts that it succeeded, and returns its standard
 /// output.
@@ -18,14 +16,6 @@ fn succeeds_in(dir: &Path, args: &[&str]) -> String {
         String::from_utf8_lossy(&out.stderr)
     );
     String::from_utf8(out.stdout).unwrap()
-}
-
-/// A fresh, empty scratch folder under the target directory.
-fn scratch(name: &str) -> PathBuf {
-    let dir = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join(name);
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
 }
 
 #[test]

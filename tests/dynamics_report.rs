@@ -10,7 +10,6 @@
 //! Run with `cargo test --release --test dynamics_report -- --nocapture` to see them.
 
 use nalgebra::{Matrix2, Vector2};
-use std::process::Command;
 use trajred::model::arm::Robot;
 use trajred::report::dynamics::{self, DynamicsSettings, Profile, State};
 use trajred::report::output;
@@ -397,10 +396,7 @@ fn report_is_deterministic_and_every_writer_renders_it() {
 }
 
 fn trajred(args: &[&str]) -> std::process::Output {
-    Command::new(env!("CARGO_BIN_EXE_trajred"))
-        .args(args)
-        .output()
-        .expect("the binary runs")
+    common::bin().args(args).output().expect("the binary runs")
 }
 
 /// The two numbers of `"key": [a, b]` in a JSON text.
@@ -487,8 +483,7 @@ fn cli_rejects_bad_arguments_with_status_2() {
 
 #[test]
 fn cli_report_writes_its_files() {
-    let dir = std::env::temp_dir().join(format!("trajred-dynamics-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
+    let dir = common::scratch("cli");
     let out = trajred(&[
         "dynamics",
         "--json",

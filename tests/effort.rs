@@ -12,6 +12,8 @@ use trajred::report::fuzz;
 use trajred::run::build_controller;
 use trajred::scenario::Scenario;
 
+mod common;
+
 /// Stationarity tolerance of the test: `‖2hν_N − ΞGᵀPᵀΣλ∇c‖₂ ≤ 2e-3 · 2h‖ν‖₂` (the
 /// planner stops at 1e-3).
 const STATIONARITY: f64 = 2e-3;
@@ -117,7 +119,7 @@ fn residuals(p: &Planner, task: &trajred::model::task::Task, name: &str) -> [f64
 #[test]
 fn converged_effort_plans_meet_the_kkt_conditions() {
     for (name, reference) in REFERENCE_EFFORT {
-        let s = Scenario::built_in(name).unwrap().unwrap();
+        let s = common::built_in(name);
         let (p, task) = converged(&s);
         let n = s.samples;
         // Some constraint is active (the obstacle shapes the plan).
@@ -167,7 +169,7 @@ fn random_scenes_converge_to_kkt_points() {
     let mut at_reach = Vec::new();
     for i in 0..120 {
         let scene = fuzz::scene(11, i);
-        let s = Scenario::from_toml("fuzz scene", &scene.text).unwrap();
+        let s = common::parse("fuzz scene", &scene.text);
         let (controller, blocked, goal) = build_controller(&s).unwrap();
         let mut p = controller.planner().clone();
         if blocked.is_some() || p.objective() != Objective::Effort {

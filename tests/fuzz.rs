@@ -9,23 +9,14 @@
 //! blocked), every other run is `reached` or `blocked` with a reason, and no run comes
 //! within 1 mm of an obstacle.
 
-use std::path::PathBuf;
-use std::process::Command;
 use trajred::geometry::clearance::ArmClearance;
 use trajred::report::fuzz::{self, FuzzRun, FuzzSettings, START_CLEARANCE_M};
 use trajred::report::output;
 use trajred::report::sweep::SweepOutcome;
 use trajred::scenario::Scenario;
 
-const BIN: &str = env!("CARGO_BIN_EXE_trajred");
-
-/// A fresh, empty folder for one test.
-fn scratch(tag: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("trajred-fuzz-{}-{tag}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).expect("scratch folder");
-    d
-}
+mod common;
+use common::{bin, scratch};
 
 /// The reduced fuzz of these tests: 24 scenes of seed 7, on a pool of `threads`.
 fn reduced(threads: usize) -> Vec<FuzzRun> {
@@ -171,7 +162,7 @@ fn row(csv: &str, i: usize) -> Vec<String> {
 #[test]
 fn show_prints_a_file_that_run_reproduces_row_for_row() {
     let dir = scratch("show");
-    let o = Command::new(BIN)
+    let o = bin()
         .args([
             "fuzz",
             "--count",
@@ -204,7 +195,7 @@ fn show_prints_a_file_that_run_reproduces_row_for_row() {
     let i = (0..6)
         .find(|&i| row(&csv, i)[col("outcome")] != "reached")
         .unwrap_or(0);
-    let shown = Command::new(BIN)
+    let shown = bin()
         .args(["fuzz", "--show", &i.to_string(), "--seed", "11"])
         .output()
         .expect("trajred fuzz --show");
@@ -213,7 +204,7 @@ fn show_prints_a_file_that_run_reproduces_row_for_row() {
     assert_eq!(text, fuzz::scene(11, i).text);
     let file = dir.join("scene.toml");
     std::fs::write(&file, &text).expect("write scene");
-    let run = Command::new(BIN)
+    let run = bin()
         .arg("run")
         .arg(&file)
         .arg("--out")
@@ -261,7 +252,7 @@ fn bad_fuzz_flags_exit_2_with_one_line_and_write_nothing() {
         vec!["--show"],
         vec!["--bogus"],
     ] {
-        let o = Command::new(BIN)
+        let o = bin()
             .arg("fuzz")
             .args(&args)
             .arg("--out")

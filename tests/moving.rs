@@ -11,7 +11,6 @@ use trajred::geometry::obstacle::Obstacle;
 use trajred::report::compare::{self, CompareSettings, Mode};
 use trajred::report::output;
 use trajred::run::{self as episode, Episode, Outcome};
-use trajred::scenario::Scenario;
 
 mod common;
 use common::built_in;
@@ -154,7 +153,7 @@ fn an_obstacle_that_appears_on_the_arm_is_the_hazard_not_bad_input() {
          center_m = [{}, {}]\nradius_m = 0.02\nappear_s = 0.3\n",
         tip.x, tip.y
     );
-    let s = Scenario::from_toml("drop.toml", &text).expect("not bad input");
+    let s = common::parse("drop.toml", &text);
     let e = episode::run(&s).unwrap();
     assert!(
         e.contact_steps > 0,

@@ -2,7 +2,6 @@
 
 use trajred::plan::cost::Objective;
 use trajred::run::build_controller;
-use trajred::scenario::Scenario;
 
 mod common;
 use common::built_in;
@@ -59,11 +58,10 @@ fn the_step_size_follows_the_bound_of_eq_25() {
     assert!((p.step_size() * l - s.step_scale).abs() < 1e-12);
     assert!(p.step_size() * l < 2.0);
     // σ̄²(PGΞ) from power iteration against the dense oracle, at a small horizon.
-    let small = Scenario::from_toml(
+    let small = common::parse(
         "small.toml",
         "duration_s = 0.04\ndt_s = 0.001\n[target]\noffset_m = [0.01, 0.0]\n",
-    )
-    .unwrap();
+    );
     let (controller, _, _) = build_controller(&small).unwrap();
     let model = *controller.planner().model();
     let task = small.task_to(&small.target).unwrap();

@@ -11,8 +11,11 @@ use trajred::plan::route::{RouteGrid, RouteSettings, Waypoint};
 use trajred::run::{self as episode, build_controller, plan_clearance, BlockReason, Outcome};
 use trajred::scenario::{Scenario, BUILT_IN};
 
+mod common;
+use common::Rng;
+
 fn scenario(name: &str, text: &str) -> Scenario {
-    Scenario::from_toml(&format!("{name}.toml"), text).expect("valid scenario")
+    common::parse(&format!("{name}.toml"), text)
 }
 
 /// Found by a seeded hunt over random scenes (start on either branch, target 5–60 cm
@@ -59,7 +62,7 @@ fn a_local_minimum_of_the_learning_is_left_by_the_route_and_the_run_reaches() {
 #[test]
 fn built_in_scenarios_never_search_a_route() {
     for (name, _) in BUILT_IN {
-        let s = Scenario::built_in(name).unwrap().unwrap();
+        let s = common::built_in(name);
         // `orbit`'s ball stands on the path at t = 0, where the plan before motion is
         // judged: it searches the route (and reaches, tests/moving.rs).
         if s.has_moving_obstacles() {
@@ -185,21 +188,6 @@ fn a_wall_of_obstacles_closing_the_way_is_blocked_with_no_route_naming_them() {
     assert!(grid.search(&clearance, &one.start_q, &[target]).is_ok());
 }
 
-/// The crate's seeded SplitMix64, uniform in [0, 1).
-struct Rng(u64);
-impl Rng {
-    fn next(&mut self) -> f64 {
-        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-        ((z ^ (z >> 31)) >> 11) as f64 / (1u64 << 53) as f64
-    }
-    fn range(&mut self, a: f64, b: f64) -> f64 {
-        a + (b - a) * self.next()
-    }
-}
-
 /// The brute-force oracle: a grid `k` times finer on the same strip, a cell free when
 /// the exact clearance at its centre clears the margin, 8-connected breadth-first
 /// search with wrap-around in `q1`.
@@ -275,18 +263,18 @@ fn the_grid_verdict_agrees_with_a_brute_force_search_on_random_scenes() {
         singular_band_rad: 0.02,
     };
     let margin = 0.01;
-    let mut rng = Rng(9);
+    let mut rng = Rng::new(9);
     let (mut none, mut certain, mut checked) = (0, 0, 0);
     for _ in 0..400 {
-        let sign = if rng.next() < 0.5 { 1.0 } else { -1.0 };
-        let q_of = |rng: &mut Rng| Vector2::new(rng.range(-PI, PI), sign * rng.range(0.3, 2.8));
+        let sign = if rng.unit() < 0.5 { 1.0 } else { -1.0 };
+        let q_of = |rng: &mut Rng| Vector2::new(rng.uniform(-PI, PI), sign * rng.uniform(0.3, 2.8));
         let (qs, qg) = (q_of(&mut rng), q_of(&mut rng));
-        let obstacles: Vec<Obstacle> = (0..1 + (rng.next() * 4.0) as usize)
+        let obstacles: Vec<Obstacle> = (0..1 + (rng.unit() * 4.0) as usize)
             .map(|_| {
-                let (r, a) = (rng.range(0.6, 3.3), rng.range(-PI, PI));
+                let (r, a) = (rng.uniform(0.6, 3.3), rng.uniform(-PI, PI));
                 Obstacle::Ball {
                     center: nalgebra::Point2::new(r * a.cos(), r * a.sin()),
-                    radius: rng.range(0.1, 0.6),
+                    radius: rng.uniform(0.1, 0.6),
                 }
             })
             .collect();

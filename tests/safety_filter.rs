@@ -207,7 +207,7 @@ fn with_filter(s: &Scenario, on: bool) -> Scenario {
 #[test]
 fn built_in_scenarios_run_bit_for_bit_as_without_the_filter() {
     for (name, text) in BUILT_IN {
-        let s = Scenario::from_toml(name, text).unwrap();
+        let s = common::parse(name, text);
         // A moving obstacle may need the filter (tests/moving.rs); the static scenes
         // never do.
         if s.has_moving_obstacles() {
@@ -231,7 +231,7 @@ fn built_in_scenarios_run_bit_for_bit_as_without_the_filter() {
 
 fn scenario(extra: &str) -> Scenario {
     let text = format!("name = \"t\"\n[target]\noffset_m = [0.25, 0.0]\n{extra}");
-    Scenario::from_toml("t.toml", &text).unwrap()
+    common::parse("t.toml", &text)
 }
 
 const BALL_ON_PATH: &str =

@@ -1,7 +1,7 @@
 //! The built-in scenarios end to end in the engine: the acceptance of the core issue.
 
 use trajred::run::{self as episode, Episode, Outcome};
-use trajred::scenario::{Scenario, BUILT_IN};
+use trajred::scenario::BUILT_IN;
 
 mod common;
 use common::built_in;
@@ -108,9 +108,9 @@ fn the_paper_schedule_still_meets_the_target_state() {
     // The null-space update cannot disturb the target (ΦGΞ = 0): with the paper's
     // schedule (r = 1, no iterations before motion, K = 50) the plan still ends at the
     // target at rest, whatever the obstacle made of the path.
-    let text = BUILT_IN.iter().find(|(n, _)| *n == "fig1d").unwrap().1;
+    let text = common::built_in_text("fig1d");
     let text = format!("{text}\n[controller]\npreset = \"paper\"\n");
-    let s = Scenario::from_toml("fig1d-paper.toml", &text).unwrap();
+    let s = common::parse("fig1d-paper.toml", &text);
     assert_eq!(s.controller.pre_iterations_max, 0);
     let e = episode::run(&s).unwrap();
     assert_eq!(e.pre_iterations, 0);

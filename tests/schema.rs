@@ -5,9 +5,10 @@
 
 use serde_json::Value;
 use std::collections::BTreeSet;
-use std::process::Command;
 use trajred::scenario::schema::{default_value, schema, schema_text, TABLES};
 use trajred::scenario::{Scenario, BUILT_IN};
+
+mod common;
 
 /// The keywords [`check`] implements; the schema may use no other.
 const KEYWORDS: [&str; 17] = [
@@ -291,7 +292,7 @@ fn the_defaults_of_the_schema_are_the_parsers() {
     let mut tried = 0;
     for (name, text) in BUILT_IN {
         let doc: toml::Table = text.parse().unwrap();
-        let plain = Scenario::from_toml(name, text).unwrap();
+        let plain = common::parse(name, text);
         let paper = doc
             .get("controller")
             .and_then(|c| c.get("preset"))
@@ -333,10 +334,7 @@ fn the_defaults_of_the_schema_are_the_parsers() {
 #[test]
 fn trajred_schema_prints_the_same_bytes_every_time() {
     let run = || {
-        let out = Command::new(env!("CARGO_BIN_EXE_trajred"))
-            .arg("schema")
-            .output()
-            .unwrap();
+        let out = common::bin().arg("schema").output().unwrap();
         assert!(out.status.success());
         String::from_utf8(out.stdout).unwrap()
     };
@@ -353,8 +351,8 @@ fn the_editor_directive_is_a_comment_to_trajred() {
     for (name, text) in BUILT_IN {
         let with = format!("#:schema ./trajred.schema.json\n{text}");
         assert_eq!(
-            Scenario::from_toml(name, &with).unwrap(),
-            Scenario::from_toml(name, text).unwrap(),
+            common::parse(name, &with),
+            common::parse(name, text),
             "{name}"
         );
         assert_eq!(validate(&with), None, "{name}");

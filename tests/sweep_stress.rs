@@ -265,11 +265,10 @@ fn where_the_straight_path_is_clear_the_filter_changes_nothing() {
 
 #[test]
 fn the_sweep_command_writes_the_same_files_for_any_thread_count() {
-    let dir = std::env::temp_dir().join(format!("trajred-sweep-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
+    let dir = common::scratch("threads");
     let run = |threads: &str| {
         let out = dir.join(threads);
-        let o = std::process::Command::new(env!("CARGO_BIN_EXE_trajred"))
+        let o = common::bin()
             .args([
                 "sweep", "--grid", "4x2", "--radius", "0.05", "--radius", "0.02",
             ])

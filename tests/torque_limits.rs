@@ -7,21 +7,19 @@ use trajred::report::output;
 use trajred::run as episode;
 use trajred::scenario::Scenario;
 
+mod common;
+
 /// The built-in `fig1c` (peak 4.18 N·m, on joint 1, on today's engine: README table) with the
 /// given `[[robot.links]]` limits, in N·m.
 fn fig1c_with(limits: [Option<f64>; 2]) -> Scenario {
-    let (_, base) = trajred::scenario::BUILT_IN
-        .iter()
-        .find(|(n, _)| *n == "fig1c")
-        .expect("fig1c");
-    let mut text = base.to_string();
+    let mut text = common::built_in_text("fig1c").to_string();
     for l in limits {
         text.push_str("\n[[robot.links]]\n");
         if let Some(x) = l {
             text.push_str(&format!("torque_limit_nm = {x}\n"));
         }
     }
-    Scenario::from_toml("fig1c.toml", &text).expect("valid")
+    common::parse("fig1c.toml", &text)
 }
 
 #[test]

@@ -10,6 +10,8 @@
 use trajred::run::{self as episode, Outcome};
 use trajred::scenario::{Scenario, BUILT_IN};
 
+mod common;
+
 /// A 0.3 s motion of the tip by `offset` (m) from the default start, under gravity,
 /// with `substeps` engine substeps per sample (the default when `None`).
 fn fast_motion(offset: [f64; 2], substeps: Option<usize>) -> Scenario {
@@ -21,7 +23,7 @@ fn fast_motion(offset: [f64; 2], substeps: Option<usize>) -> Scenario {
          [target]\noffset_m = [{}, {}]\n{engine}",
         offset[0], offset[1]
     );
-    Scenario::from_toml("fast.toml", &text).expect("valid scenario")
+    common::parse("fast.toml", &text)
 }
 
 /// 50 cm in four directions.
@@ -32,7 +34,7 @@ fn every_built_in_scenario_tracks_its_plan_within_0_02_mm() {
     // Measured: 0.010 (free, fig1a) to 0.018 mm (fig1e); 0.16–0.28 mm with one substep
     // and the plain operational space step.
     for (name, _) in BUILT_IN {
-        let s = Scenario::built_in(name).expect("built in").expect("valid");
+        let s = common::built_in(name);
         // Among moving obstacles the plan itself moves under the arm (re-learned each
         // sample, its current sample too): `appear`'s arm ends 54 mm off it when the ball
         // appears. The claim is the static scenes' (README, "Moving obstacles").

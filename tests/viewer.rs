@@ -9,18 +9,12 @@
 //! t = 0.3 s there (the README's picture was made that way).
 
 use nalgebra::{Point2, Vector2};
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::process::{Command, Output, Stdio};
 use std::time::{Duration, Instant};
-use trajred::prelude::Scenario;
 
-/// A fresh, empty scratch folder under the target directory.
-fn scratch(name: &str) -> PathBuf {
-    let dir = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join(name);
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
-}
+mod common;
+use common::{bin, scratch};
 
 /// The first browser that answers `--version`.
 fn chromium() -> Option<String> {
@@ -134,7 +128,7 @@ fn the_page_draws_the_csv_pose_at_the_chosen_time() {
         return;
     };
     let dir = scratch("viewer");
-    let run = Command::new(env!("CARGO_BIN_EXE_trajred"))
+    let run = bin()
         .current_dir(&dir)
         .args(["--out", "out"])
         .output()
@@ -157,7 +151,7 @@ fn the_page_draws_the_csv_pose_at_the_chosen_time() {
         column("x"),
         column("y"),
     );
-    let robot = Scenario::built_in("fig1c").unwrap().unwrap().robot;
+    let robot = common::built_in("fig1c").robot;
 
     // Times between samples too (the page shows the nearest sample), and the last one.
     for time in [0.0, 0.1234, 0.3, 0.4567, 0.6] {

@@ -1,69 +1,12 @@
-//! Fixtures shared by the integration tests: one seeded generator and one way to load a
-//! built-in scenario. Each test crate uses the part it needs.
-#![allow(dead_code)]
+//! Fixtures shared by the integration tests: one seeded generator, scenarios (built-in
+//! or parsed from text), the `trajred` binary and scratch folders. Each test crate uses
+//! the part it needs.
+#![allow(dead_code, unused_imports)]
 
-use trajred::rng::SplitMix64;
-use trajred::scenario::{Scenario, BUILT_IN};
+mod cli;
+mod rng;
+mod scenarios;
 
-/// The tests' only source of randomness: the crate's seeded SplitMix64
-/// (`trajred::rng`), so every run tests the same draws.
-pub struct Rng(SplitMix64);
-
-impl Rng {
-    /// A generator from `seed`.
-    pub fn new(seed: u64) -> Self {
-        Self(SplitMix64::new(seed))
-    }
-
-    /// The next 64 random bits.
-    pub fn next_u64(&mut self) -> u64 {
-        self.0.next_u64()
-    }
-
-    /// Uniform on `[lo, hi)`.
-    pub fn uniform(&mut self, lo: f64, hi: f64) -> f64 {
-        self.0.uniform(lo, hi)
-    }
-
-    /// Uniform on `[-1, 1)`.
-    pub fn signed(&mut self) -> f64 {
-        self.uniform(-1.0, 1.0)
-    }
-
-    /// `n` draws uniform on `[-1, 1)`.
-    pub fn vec(&mut self, n: usize) -> Vec<f64> {
-        (0..n).map(|_| self.signed()).collect()
-    }
-
-    /// Uniform on `0..n`.
-    pub fn below(&mut self, n: usize) -> usize {
-        (self.next_u64() % n as u64) as usize
-    }
-
-    /// Uniform on `[0, 1)`.
-    pub fn unit(&mut self) -> f64 {
-        self.uniform(0.0, 1.0)
-    }
-
-    /// One of `items`, uniformly.
-    pub fn pick<'a, T>(&mut self, items: &'a [T]) -> &'a T {
-        &items[self.below(items.len())]
-    }
-}
-
-/// The built-in scenario `name`, parsed (panics if there is none: a test bug).
-pub fn built_in(name: &str) -> Scenario {
-    Scenario::built_in(name)
-        .unwrap_or_else(|| panic!("no built-in scenario `{name}`"))
-        .unwrap_or_else(|e| panic!("built-in `{name}` does not parse: {e}"))
-}
-
-/// Every built-in scenario, parsed, in the order of [`BUILT_IN`].
-pub fn built_ins() -> Vec<Scenario> {
-    BUILT_IN.iter().map(|(name, _)| built_in(name)).collect()
-}
-
-/// The names of the built-in scenarios.
-pub fn built_in_names() -> impl Iterator<Item = &'static str> {
-    BUILT_IN.iter().map(|(name, _)| *name)
-}
+pub use cli::{bin, scratch, BIN};
+pub use rng::Rng;
+pub use scenarios::{built_in, built_in_names, built_in_text, built_ins, parse};

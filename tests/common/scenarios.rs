@@ -1,0 +1,35 @@
+//! Scenarios for the tests: the built-ins, and scenarios parsed from text.
+
+use trajred::scenario::{Scenario, BUILT_IN};
+
+/// The built-in scenario `name`, parsed (panics if there is none: a test bug).
+pub fn built_in(name: &str) -> Scenario {
+    Scenario::built_in(name)
+        .unwrap_or_else(|| panic!("no built-in scenario `{name}`"))
+        .unwrap_or_else(|e| panic!("built-in `{name}` does not parse: {e}"))
+}
+
+/// The text of the built-in scenario `name` (panics if there is none: a test bug).
+pub fn built_in_text(name: &str) -> &'static str {
+    BUILT_IN
+        .iter()
+        .find(|(n, _)| *n == name)
+        .unwrap_or_else(|| panic!("no built-in scenario `{name}`"))
+        .1
+}
+
+/// Every built-in scenario, parsed, in the order of [`BUILT_IN`].
+pub fn built_ins() -> Vec<Scenario> {
+    BUILT_IN.iter().map(|(name, _)| built_in(name)).collect()
+}
+
+/// The names of the built-in scenarios.
+pub fn built_in_names() -> impl Iterator<Item = &'static str> {
+    BUILT_IN.iter().map(|(name, _)| *name)
+}
+
+/// The scenario in `text`, parsed as the file `file` (its stem names the scenario);
+/// panics with the parser's message when it does not parse: a test bug.
+pub fn parse(file: &str, text: &str) -> Scenario {
+    Scenario::from_toml(file, text).unwrap_or_else(|e| panic!("`{file}` does not parse: {e}"))
+}
