@@ -10,8 +10,8 @@ use trajred::geometry::clearance::ArmClearance;
 use trajred::model::arm::ElbowBranch;
 use trajred::report::output;
 use trajred::report::sweep::{self, Counts, Overrides, SweepOutcome, SweepRun, SweepSettings};
+use trajred::run::{self as episode, Outcome};
 use trajred::scenario::Scenario;
-use trajred::sim::episode::{self, Outcome};
 
 mod common;
 use common::built_in;
@@ -156,7 +156,7 @@ fn reduced_sweep_paper_schedule_and_gains() {
     };
     // K = 50 on both gains leaves a slow mode (poles at 1.02 and 49 1/s): the runs are
     // judged after the sweep's hold for that schedule, five time constants, in which an
-    // arm the filter held back gets new motions (`trajred::sim::episode`).
+    // arm the filter held back gets new motions (`trajred::run`).
     let s = reduced(sweep::PAPER_HOLD_S);
     let (base, runs) = sweep_in("paper", &o, &s);
     assert_safe_and_decided("paper", &base, &s, &runs);
@@ -265,11 +265,10 @@ fn where_the_straight_path_is_clear_the_filter_changes_nothing() {
 
 #[test]
 fn the_sweep_command_writes_the_same_files_for_any_thread_count() {
-    let dir = std::env::temp_dir().join(format!("trajred-sweep-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
+    let dir = common::scratch("threads");
     let run = |threads: &str| {
         let out = dir.join(threads);
-        let o = std::process::Command::new(env!("CARGO_BIN_EXE_trajred"))
+        let o = common::bin()
             .args([
                 "sweep", "--grid", "4x2", "--radius", "0.05", "--radius", "0.02",
             ])

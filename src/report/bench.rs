@@ -35,7 +35,7 @@
 //!   update and the cost stall (no planned position moves by more than
 //!   [`STALL_UPDATE`] and `J₂` falls by less than [`STALL_COST`] in one iteration).
 //! * **Closed loop**: the real-time factor (simulated time / wall time of
-//!   [`crate::sim::episode::run`], set-up included) of every built-in scenario with the
+//!   [`crate::run::run`], set-up included) of every built-in scenario with the
 //!   paper's schedule (`r = 1`, no iterations before motion) and with the default
 //!   settings (`r = 1` after up to 5000 iterations before motion).
 //!
@@ -50,8 +50,8 @@ use crate::plan::cost::ObstacleCost;
 use crate::plan::planner::Planner;
 use crate::plan::route::{RouteGrid, RouteSettings, Waypoint};
 use crate::report::output::json::{extend, to_text};
+use crate::run::{self as episode, EpisodeError};
 use crate::scenario::{Scenario, BUILT_IN};
-use crate::sim::episode::{self, EpisodeError};
 use nalgebra::{DMatrix, DVector};
 use serde_json::{json, Value};
 use std::fmt::Write;
@@ -416,13 +416,11 @@ pub fn clear_objective(s: &Scenario) -> Scenario {
     out
 }
 
-/// The planner of a scenario as [`crate::sim::episode::run`] builds it (set up, not iterated),
+/// The planner of a scenario as [`crate::run::run`] builds it (set up, not iterated),
 /// and the task it plans for.
 pub fn planner_for(s: &Scenario) -> Result<(Planner, Task), BenchError> {
     let (controller, _, goal) = episode::build_controller(s)?;
-    let task = s
-        .task_to(&goal)
-        .map_err(|e| BenchError::Episode(EpisodeError::Setup(e.to_string())))?;
+    let task = s.task_to(&goal).map_err(EpisodeError::from)?;
     Ok((controller.planner().clone(), task))
 }
 
@@ -799,9 +797,9 @@ fn measure_hold(scenario: &Scenario, runs: usize) -> Result<Timing, BenchError> 
         let Some(mut planner) =
             episode::new_motion_planner(scenario, state, &goal, scenario.samples)?
         else {
-            return Err(BenchError::Episode(EpisodeError::Setup(
+            return Err(BenchError::Setting(
                 "no new motion from half-way along fig1c".into(),
-            )));
+            ));
         };
         let x_hold = controller.estimate().tip(&state.0);
         for _ in 0..half {
@@ -865,9 +863,7 @@ fn measure_effort(scenario: &Scenario, runs: usize) -> Result<EffortPlan, BenchE
     s.objective = crate::plan::cost::Objective::Effort;
     let (_, task) = planner_for(&s)?;
     let estimate = s.estimate();
-    let clearance = s
-        .clearance_at(&estimate, 0.0)
-        .map_err(|e| BenchError::Episode(EpisodeError::Setup(e.to_string())))?;
+    let clearance = s.clearance_at(&estimate, 0.0).map_err(EpisodeError::from)?;
     let mut walls = Vec::new();
     let mut last = None;
     for _ in 0..runs.max(EFFORT_RUNS) {
