@@ -79,13 +79,19 @@ fn interventions(rows: &[Row]) -> Vec<(f64, f64)> {
     bands
 }
 
-/// Draws panel `k` of `e` and its legend.
-fn panel(svg: &mut Svg, e: &Episode, k: usize, p: &Panel, time: Scale, dt: f64) {
-    let frame = Frame {
-        y: MARGINS.top + k as f64 * (PANEL + GAP),
-        h: PANEL,
-        ..MARGINS.frame(WIDTH, height())
-    };
+/// What panel `k` shows, in its unit.
+struct Span {
+    /// Lowest and highest finite value, widened to `extra`; `None` when none is finite.
+    range: Option<(f64, f64)>,
+    /// The safety distance drawn on the clearance panel when the filter is on, in mm.
+    extra: Option<f64>,
+    /// The axis' ends: the range (or 0 to 1 without one; from at most 0 on the
+    /// clearance and tracking panels) padded by 6 % of its length.
+    axis: (f64, f64),
+}
+
+/// The span of panel `k` (`p`) of `e`.
+fn span(e: &Episode, k: usize, p: &Panel) -> Span {
     let values = p
         .curves
         .iter()
@@ -97,12 +103,18 @@ fn panel(svg: &mut Svg, e: &Episode, k: usize, p: &Panel, time: Scale, dt: f64) 
     let (lo, hi) = range.unwrap_or((0.0, 1.0));
     let lo = if k <= 1 { lo.min(0.0) } else { lo };
     let pad = 0.06 * (hi - lo).max(1e-9);
-    let plot = Plot {
-        frame,
-        x: time,
-        y: Scale::linear(lo - pad, hi + pad),
-    };
-    for (t0, t1) in interventions(&e.rows) {
+    Span {
+        range,
+        extra,
+        axis: (lo - pad, hi + pad),
+    }
+}
+
+/// Bands over the runs of samples where the safety filter acted, each widened by half
+/// a sample `dt` (s) on both sides and at least 2 px wide.
+fn draw_interventions(svg: &mut Svg, rows: &[Row], plot: &Plot, dt: f64) {
+    let frame = plot.frame;
+    for (t0, t1) in interventions(rows) {
         let (x0, x1) = (plot.px(t0 - 0.5 * dt), plot.px(t1 + 0.5 * dt));
         svg.put(format_args!(
             r##"<rect x="{}" y="{}" width="{}" height="{}" fill="#ff7f0e" fill-opacity="0.35"/>"##,
@@ -112,20 +124,13 @@ fn panel(svg: &mut Svg, e: &Episode, k: usize, p: &Panel, time: Scale, dt: f64) 
             f2(frame.h)
         ));
     }
-    let (t_lo, t_hi) = (
-        e.rows.first().map_or(0.0, |r| r.t),
-        e.rows.last().map_or(1.0, |r| r.t),
-    );
-    plot.axes(
-        svg,
-        &Axes {
-            x_ticks: &linear_ticks(t_lo, t_hi, 6, 1.0),
-            y_ticks: &linear_ticks(lo - pad, hi + pad, 4, 1.0),
-            x_title: (k == 3).then_some("time t (s)"),
-            y_title: p.title,
-        },
-    );
-    if range.is_none() {
+}
+
+/// The marks over a panel: the note of a clearance panel without obstacles, the safety
+/// distance (dashed) and the end of the motion `T` (dotted).
+fn draw_marks(svg: &mut Svg, e: &Episode, plot: &Plot, span: &Span) {
+    let frame = plot.frame;
+    if span.range.is_none() {
         svg.text(
             frame.x + frame.w / 2.0,
             frame.y + frame.h / 2.0,
@@ -134,7 +139,7 @@ fn panel(svg: &mut Svg, e: &Episode, k: usize, p: &Panel, time: Scale, dt: f64) 
             "no obstacles: clearance is infinite",
         );
     }
-    if let (Some(d), Some(_)) = (extra, range) {
+    if let (Some(d), Some(_)) = (span.extra, span.range) {
         let y = plot.py(d);
         svg.line(
             (frame.x, y),
@@ -148,6 +153,11 @@ fn panel(svg: &mut Svg, e: &Episode, k: usize, p: &Panel, time: Scale, dt: f64) 
         (tx, frame.y + frame.h),
         r##"stroke="#555" stroke-dasharray="1,3""##,
     );
+}
+
+/// The curves of panel `p` of `e`, each with its legend entry above the panel.
+fn draw_curves(svg: &mut Svg, e: &Episode, plot: &Plot, p: &Panel) {
+    let frame = plot.frame;
     for (i, (name, f)) in p.curves.iter().enumerate() {
         let color = COLORS[i % COLORS.len()];
         let pts = e
@@ -166,6 +176,38 @@ fn panel(svg: &mut Svg, e: &Episode, k: usize, p: &Panel, time: Scale, dt: f64) 
             &format!("— {name}"),
         );
     }
+}
+
+/// Draws panel `k` of `e` and its legend.
+fn panel(svg: &mut Svg, e: &Episode, k: usize, p: &Panel, time: Scale, dt: f64) {
+    let frame = Frame {
+        y: MARGINS.top + k as f64 * (PANEL + GAP),
+        h: PANEL,
+        ..MARGINS.frame(WIDTH, height())
+    };
+    let span = span(e, k, p);
+    let (y_lo, y_hi) = span.axis;
+    let plot = Plot {
+        frame,
+        x: time,
+        y: Scale::linear(y_lo, y_hi),
+    };
+    draw_interventions(svg, &e.rows, &plot, dt);
+    let (t_lo, t_hi) = (
+        e.rows.first().map_or(0.0, |r| r.t),
+        e.rows.last().map_or(1.0, |r| r.t),
+    );
+    plot.axes(
+        svg,
+        &Axes {
+            x_ticks: &linear_ticks(t_lo, t_hi, 6, 1.0),
+            y_ticks: &linear_ticks(y_lo, y_hi, 4, 1.0),
+            x_title: (k == 3).then_some("time t (s)"),
+            y_title: p.title,
+        },
+    );
+    draw_marks(svg, e, &plot, &span);
+    draw_curves(svg, e, &plot, p);
 }
 
 /// The SVG text of the time-series figure of `e`.
