@@ -3,6 +3,7 @@
 
 pub mod active_set;
 pub mod cost;
+mod lbfgs;
 pub mod planner;
 pub mod route;
 
