@@ -152,8 +152,28 @@ impl WorkingSet {
             return true;
         }
         let ridge = RIDGE * (0..n).map(|i| self.m[i * n + i]).fold(0.0f64, f64::max);
-        // Warm start: the free set of the known multipliers, with negative solutions
-        // dropped until the rest solve positive.
+        self.warm_start(n, ridge);
+        let tolerance = 1e-12 * self.b[..n].iter().fold(0.0f64, |m, v| m.max(v.abs()));
+        for _ in 0..3 * n + 10 {
+            let Some(entering) = self.most_violated(n, tolerance) else {
+                return true;
+            };
+            self.free.push(entering);
+            self.is_free[entering] = true;
+            if !self.extend(ridge) {
+                self.free.pop();
+                self.is_free[entering] = false;
+                return false;
+            }
+            self.descend_free(n, ridge);
+        }
+        false
+    }
+
+    /// Warm start: the free set of the known multipliers (`mu > 0`), with negative
+    /// solutions dropped until the rest solve positive; `mu` then holds that solution
+    /// (zero off the free set).
+    fn warm_start(&mut self, n: usize, ridge: f64) {
         self.free.clear();
         for i in 0..n {
             self.is_free[i] = self.mu[i] > 0.0;
@@ -185,72 +205,68 @@ impl WorkingSet {
                 }
             }
         }
-        let tolerance = 1e-12 * self.b[..n].iter().fold(0.0f64, |m, v| m.max(v.abs()));
-        for _ in 0..3 * n + 10 {
-            // The most violated dual condition among the bound multipliers:
-            // (b − Mμ)_i > 0 means raising μ_i lowers the dual objective.
-            let mut best = None;
-            let mut best_w = tolerance;
-            for i in (0..n).filter(|&i| !self.is_free[i]) {
-                let w = self.b[i] - (0..n).map(|k| self.m[i * n + k] * self.mu[k]).sum::<f64>();
-                if w > best_w {
-                    best_w = w;
-                    best = Some(i);
-                }
-            }
-            let Some(entering) = best else {
-                return true;
-            };
-            self.free.push(entering);
-            self.is_free[entering] = true;
-            if !self.extend(ridge) {
-                self.free.pop();
-                self.is_free[entering] = false;
-                return false;
-            }
-            for _ in 0..=n {
-                self.back_solve();
-                // The first free multiplier to reach zero on the way from μ to s.
-                let mut alpha = 1.0f64;
-                let mut blocking = None;
-                for (k, &i) in self.free.iter().enumerate() {
-                    if self.s[k] <= 0.0 {
-                        let mu = self.mu[i];
-                        let ratio = if mu > 0.0 { mu / (mu - self.s[k]) } else { 0.0 };
-                        if blocking.is_none() || ratio < alpha {
-                            alpha = ratio.min(1.0);
-                            blocking = Some(i);
-                        }
-                    }
-                }
-                let Some(blocked) = blocking else {
-                    for (k, &i) in self.free.iter().enumerate() {
-                        self.mu[i] = self.s[k];
-                    }
-                    break;
-                };
-                for (k, &i) in self.free.iter().enumerate() {
-                    self.mu[i] += alpha * (self.s[k] - self.mu[i]);
-                }
-                // Exactly zero where the step stopped, whatever the rounding.
-                self.mu[blocked] = 0.0;
-                let mut k = 0;
-                while k < self.free.len() {
-                    let i = self.free[k];
-                    if self.mu[i] <= 0.0 {
-                        self.mu[i] = 0.0;
-                        self.is_free[i] = false;
-                        self.free.remove(k);
-                    } else {
-                        k += 1;
-                    }
-                }
-                if self.free.is_empty() || !self.factor(ridge) {
-                    break;
-                }
+    }
+
+    /// The most violated dual condition among the bound multipliers, above
+    /// `tolerance`: `(b − Mμ)_i > 0` means raising `μ_i` lowers the dual objective.
+    fn most_violated(&self, n: usize, tolerance: f64) -> Option<usize> {
+        let mut best = None;
+        let mut best_w = tolerance;
+        for i in (0..n).filter(|&i| !self.is_free[i]) {
+            let w = self.b[i] - (0..n).map(|k| self.m[i * n + k] * self.mu[k]).sum::<f64>();
+            if w > best_w {
+                best_w = w;
+                best = Some(i);
             }
         }
-        false
+        best
+    }
+
+    /// Moves `mu` toward the free set's solution `s`: all the way when every free `s`
+    /// is positive, else to the first free multiplier that reaches zero, which leaves
+    /// the free set; at most `n + 1` such steps.
+    fn descend_free(&mut self, n: usize, ridge: f64) {
+        for _ in 0..=n {
+            self.back_solve();
+            // The first free multiplier to reach zero on the way from μ to s.
+            let mut alpha = 1.0f64;
+            let mut blocking = None;
+            for (k, &i) in self.free.iter().enumerate() {
+                if self.s[k] <= 0.0 {
+                    let mu = self.mu[i];
+                    let ratio = if mu > 0.0 { mu / (mu - self.s[k]) } else { 0.0 };
+                    if blocking.is_none() || ratio < alpha {
+                        alpha = ratio.min(1.0);
+                        blocking = Some(i);
+                    }
+                }
+            }
+            let Some(blocked) = blocking else {
+                for (k, &i) in self.free.iter().enumerate() {
+                    self.mu[i] = self.s[k];
+                }
+                break;
+            };
+            for (k, &i) in self.free.iter().enumerate() {
+                self.mu[i] += alpha * (self.s[k] - self.mu[i]);
+            }
+            // Exactly zero where the step stopped, whatever the rounding.
+            self.mu[blocked] = 0.0;
+            let mut k = 0;
+            while k < self.free.len() {
+                let i = self.free[k];
+                if self.mu[i] <= 0.0 {
+                    self.mu[i] = 0.0;
+                    self.is_free[i] = false;
+                    self.free.remove(k);
+                } else {
+                    k += 1;
+                }
+            }
+            if self.free.is_empty() || !self.factor(ridge) {
+                break;
+            }
+        }
     }
 
     fn clear_free(&mut self) {

@@ -331,12 +331,11 @@ impl ObstacleCost {
         const P: usize = 4;
         let robot = *self.clearance.robot();
         let samples = z.len() / P;
-        let delta = self.margin;
         let mut total = 0.0;
         self.unreachable = 0;
         self.reach_violation = 0.0;
         let [l1, l2] = [robot.links[0].length, robot.links[1].length];
-        let (reach_max, reach_min) = (l1 + l2, (l1 - l2).abs());
+        let reach = (l1 + l2, (l1 - l2).abs());
         ArmPoints::elbows_from_tips(&robot, self.branch, z, P, &mut self.elbows[..samples]);
         for j in 0..samples {
             self.place(j + 1);
@@ -345,25 +344,7 @@ impl ObstacleCost {
             s.iter_mut().for_each(|v| *v = 0.0);
             let lam = [lambda[2 * j], lambda[2 * j + 1]];
             let arm = arm_at(&robot, self.elbows[j], x, self.branch);
-            // Reach: a tip outside the annulus the arm reaches (shrunk by REACH_MARGIN)
-            // has no clearance to constrain; a pure penalty ρe²/2 on its excess `e`
-            // pulls it back, so that no plan can dodge an obstacle out of reach.
-            let r = x - robot.base;
-            let radius = r.norm();
-            let excess = (radius - (reach_max - REACH_MARGIN))
-                .max(reach_min + REACH_MARGIN - radius)
-                .max(0.0);
-            if excess > 0.0 && radius > 0.0 {
-                self.reach_violation = self.reach_violation.max(excess);
-                total += 0.5 * rho * excess * excess;
-                let outward = if radius > reach_max - REACH_MARGIN {
-                    1.0
-                } else {
-                    -1.0
-                };
-                s[0] += rho * excess * outward * r.x / radius;
-                s[1] += rho * excess * outward * r.y / radius;
-            }
+            self.reach_penalty(&robot, x, reach, rho, s, &mut total);
             if j < self.pinned {
                 let [ax, ay] = self.anchors[j];
                 let (dx, dy) = (x.x - ax, x.y - ay);
@@ -380,47 +361,97 @@ impl ObstacleCost {
                 continue;
             };
             self.tips[j + 1] = x;
-            let within = delta + lam[0].max(lam[1]).max(0.0) / rho;
-            // Per link: the closest pair (its distance and ∂d/∂q), and the pure
-            // penalty of every pair within the margin.
-            let mut closest = [(f64::INFINITY, Vector2::zeros()); 2];
-            let mut grad_q = Vector2::zeros();
-            self.clearance.for_each_pair_within_at(&arm, within, |p| {
-                let dq = ArmClearance::gradient_at(p, &arm);
-                let c = p.distance - delta;
-                if c < 0.0 {
-                    total += 0.5 * rho * c * c;
-                    grad_q += rho * c * dq;
-                }
-                if p.distance < closest[p.link].0 {
-                    closest[p.link] = (p.distance, dq);
-                }
-            });
-            for i in 0..2 {
-                let (d, dq) = closest[i];
-                let c = d - delta;
-                c_out[2 * j + i] = c;
-                if c.is_finite() && c < 0.0 {
-                    // Replace the pure penalty of the closest pair by its full term.
-                    total -= 0.5 * rho * c * c;
-                    grad_q -= rho * c * dq;
-                }
-                let (value, slope) = augmented_term(c, lam[i], rho);
-                total += value;
-                if slope != 0.0 {
-                    grad_q += slope * dq;
-                }
-            }
-            if grad_q == Vector2::zeros() {
-                continue;
-            }
-            if let Some(g) = tip_gradient(&arm, &grad_q) {
-                s[0] += g.x;
-                s[1] += g.y;
-            }
+            let c = &mut c_out[2 * j..2 * j + 2];
+            self.constraint_terms(&arm, lam, rho, c, s, &mut total);
         }
         self.place_measured();
         total
+    }
+
+    /// Reach, in [`ObstacleCost::augmented`]: a tip `x` outside the annulus the arm
+    /// reaches (`reach = (l₁ + l₂, |l₁ − l₂|)`, in m, shrunk by [`REACH_MARGIN`]) has no
+    /// clearance to constrain; a pure penalty `ρe²/2` on its excess `e`, added to
+    /// `total` and its gradient to `s`, pulls it back, so that no plan can dodge an
+    /// obstacle out of reach.
+    fn reach_penalty(
+        &mut self,
+        robot: &Robot,
+        x: Point2<f64>,
+        (reach_max, reach_min): (f64, f64),
+        rho: f64,
+        s: &mut [f64],
+        total: &mut f64,
+    ) {
+        let r = x - robot.base;
+        let radius = r.norm();
+        let excess = (radius - (reach_max - REACH_MARGIN))
+            .max(reach_min + REACH_MARGIN - radius)
+            .max(0.0);
+        if excess > 0.0 && radius > 0.0 {
+            self.reach_violation = self.reach_violation.max(excess);
+            *total += 0.5 * rho * excess * excess;
+            let outward = if radius > reach_max - REACH_MARGIN {
+                1.0
+            } else {
+                -1.0
+            };
+            s[0] += rho * excess * outward * r.x / radius;
+            s[1] += rho * excess * outward * r.y / radius;
+        }
+    }
+
+    /// The clearance terms of one sample's `arm`, in [`ObstacleCost::augmented`]: per
+    /// link, the constraint `c = min_k d − δ` (into `c_out[i]`) with its multiplier
+    /// `lam[i]`, and the pure penalty of every other pair within the margin; their sum
+    /// is added to `total` and their tip gradient to `s`.
+    fn constraint_terms(
+        &self,
+        arm: &ArmPoints,
+        lam: [f64; 2],
+        rho: f64,
+        c_out: &mut [f64],
+        s: &mut [f64],
+        total: &mut f64,
+    ) {
+        let delta = self.margin;
+        let within = delta + lam[0].max(lam[1]).max(0.0) / rho;
+        // Per link: the closest pair (its distance and ∂d/∂q), and the pure
+        // penalty of every pair within the margin.
+        let mut closest = [(f64::INFINITY, Vector2::zeros()); 2];
+        let mut grad_q = Vector2::zeros();
+        self.clearance.for_each_pair_within_at(arm, within, |p| {
+            let dq = ArmClearance::gradient_at(p, arm);
+            let c = p.distance - delta;
+            if c < 0.0 {
+                *total += 0.5 * rho * c * c;
+                grad_q += rho * c * dq;
+            }
+            if p.distance < closest[p.link].0 {
+                closest[p.link] = (p.distance, dq);
+            }
+        });
+        for i in 0..2 {
+            let (d, dq) = closest[i];
+            let c = d - delta;
+            c_out[i] = c;
+            if c.is_finite() && c < 0.0 {
+                // Replace the pure penalty of the closest pair by its full term.
+                *total -= 0.5 * rho * c * c;
+                grad_q -= rho * c * dq;
+            }
+            let (value, slope) = augmented_term(c, lam[i], rho);
+            *total += value;
+            if slope != 0.0 {
+                grad_q += slope * dq;
+            }
+        }
+        if grad_q == Vector2::zeros() {
+            return;
+        }
+        if let Some(g) = tip_gradient(arm, &grad_q) {
+            s[0] += g.x;
+            s[1] += g.y;
+        }
     }
 
     /// The largest distance, in m, by which a planned tip lay outside the arm's reach
