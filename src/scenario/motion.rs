@@ -72,6 +72,18 @@ impl Cx<'_> {
             }
             _ => self.waypoints(i, t)?,
         };
+        let (appear, vanish) = self.lifetime(i, t)?;
+        Ok(ObstacleMotion {
+            motion,
+            appear,
+            vanish,
+        })
+    }
+
+    /// Obstacle `i`'s `appear_s` (default 0) and `vanish_s` (default never), in s: the
+    /// interval it exists in.
+    fn lifetime(&self, i: usize, t: &RawObstacle) -> Result<(f64, f64), ScenarioError> {
+        let key = |k: &str| format!("obstacles[{i}].{k}");
         let appear = match t.appear_s {
             None => 0.0,
             Some(Num(a)) if a >= 0.0 => a,
@@ -92,11 +104,7 @@ impl Cx<'_> {
                 ))
             }
         };
-        Ok(ObstacleMotion {
-            motion,
-            appear,
-            vanish,
-        })
+        Ok((appear, vanish))
     }
 
     /// `[[obstacles.waypoints]]`: times strictly increasing from ≥ 0, each with a
