@@ -273,13 +273,11 @@ impl Overrides {
     }
 }
 
-/// Sets the hold of `scenario` to `hold` s; the error names `--hold` and what is allowed.
+/// Sets the hold of `scenario` to `hold` s ([`Scenario::set_hold`]); the error names
+/// `--hold` and what is allowed.
 fn set_hold(s: &mut Scenario, hold: f64) -> Result<(), FlagError> {
-    let ratio = hold / s.dt;
-    if !(hold.is_finite() && hold >= 0.0)
-        || (ratio - ratio.round()).abs() > 1e-6 * ratio.max(1.0)
-        || s.samples as f64 + ratio.round() > 1.0e6
-    {
+    let name = s.name.clone();
+    if s.set_hold(&name, hold).is_err() {
         return flag_error(
             "--hold",
             format!(
@@ -289,8 +287,6 @@ fn set_hold(s: &mut Scenario, hold: f64) -> Result<(), FlagError> {
             ),
         );
     }
-    s.hold = hold;
-    s.hold_samples = ratio.round() as usize;
     Ok(())
 }
 

@@ -207,8 +207,7 @@ impl Scenario {
             cx.positive("outcome.position_tolerance_m", o.position_tolerance_m, 1e-3)?;
         let speed_tolerance =
             cx.positive("outcome.speed_tolerance_mps", o.speed_tolerance_mps, 1e-2)?;
-        let hold = cx.non_negative("outcome.hold_s", o.hold_s, 0.0)?;
-        let hold_samples = cx.hold_samples(hold, dt, samples)?;
+        let (hold, hold_samples) = cx.hold(o.hold_s, dt, samples)?;
         let stress = cx.stress(&raw)?;
         let engine_substeps = cx.engine_substeps(raw.engine.substeps_per_sample)?;
 

@@ -59,6 +59,16 @@ impl Scenario {
         })?;
         Ok(())
     }
+
+    /// Sets the hold after `T` (`outcome.hold_s`) to `hold` s: a number ≥ 0 and a
+    /// whole multiple of `dt`, with at most 1000000 samples in all (`duration_s +
+    /// hold_s`), the same check as the file's key. `file` names the scenario in errors;
+    /// on an error nothing changes.
+    pub fn set_hold(&mut self, file: &str, hold: f64) -> Result<(), ScenarioError> {
+        let cx = Cx { file };
+        (self.hold, self.hold_samples) = cx.hold(Some(Num(hold)), self.dt, self.samples)?;
+        Ok(())
+    }
 }
 
 /// Parsing context: the file name for errors, and typed getters.
@@ -212,14 +222,23 @@ impl Cx<'_> {
         Ok((duration, dt, samples as usize))
     }
 
-    /// The hold after `T` in samples: a whole multiple of `dt`, at most 1000000 samples
-    /// in all.
-    pub(super) fn hold_samples(
+    /// `outcome.hold_s` (default 0), in s, and its number of samples: ≥ 0 and a whole
+    /// multiple of `dt`, with at most 1000000 samples in all. The file reader and
+    /// [`Scenario::set_hold`] check the hold here.
+    pub(super) fn hold(
         &self,
-        hold: f64,
+        x: Option<Num>,
         dt: f64,
         samples: usize,
-    ) -> Result<usize, ScenarioError> {
+    ) -> Result<(f64, usize), ScenarioError> {
+        let hold = self.non_negative("outcome.hold_s", x, 0.0)?;
+        let hold_samples = self.hold_samples(hold, dt, samples)?;
+        Ok((hold, hold_samples))
+    }
+
+    /// The hold after `T` in samples: a whole multiple of `dt`, at most 1000000 samples
+    /// in all.
+    fn hold_samples(&self, hold: f64, dt: f64, samples: usize) -> Result<usize, ScenarioError> {
         let hold_ratio = hold / dt;
         if (hold_ratio - hold_ratio.round()).abs() > 1e-6 * hold_ratio.max(1.0)
             || samples as f64 + hold_ratio.round() > 1.0e6
@@ -629,5 +648,31 @@ impl Cx<'_> {
             ));
         }
         Ok((settings, cost, margin, sigma, step_scale))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// `set_hold` takes what `outcome.hold_s` takes, with the same message, and changes
+    /// nothing when it refuses.
+    #[test]
+    fn set_hold_checks_as_the_file_does() {
+        let mut s = Scenario::built_in("fig1b").unwrap().unwrap();
+        s.set_hold("fig1b.toml", 0.25).unwrap();
+        assert_eq!((s.hold, s.hold_samples), (0.25, 250));
+        for bad in [0.0005, -1.0, f64::NAN, f64::INFINITY, 1.0e4] {
+            assert!(s.set_hold("fig1b.toml", bad).is_err(), "{bad}");
+            assert_eq!((s.hold, s.hold_samples), (0.25, 250));
+        }
+        let text = include_str!("../../assets/fig1b.toml");
+        let file = Scenario::from_toml("x.toml", &format!("{text}\n[outcome]\nhold_s = 0.0005\n"));
+        let set = s.set_hold("x.toml", 0.0005);
+        if let (Err(file), Err(set)) = (file, set) {
+            assert_eq!(file, set);
+        } else {
+            panic!("0.0005 s on a 1 ms sample must be refused");
+        }
     }
 }
