@@ -50,6 +50,7 @@ use crate::plan::cost::ObstacleCost;
 use crate::plan::planner::Planner;
 use crate::plan::route::{RouteGrid, RouteSettings, Waypoint};
 use crate::report::output::json::{extend, to_text};
+use crate::report::stats::{growth_exponent, median, quantile};
 use crate::scenario::{Scenario, BUILT_IN};
 use crate::sim::episode::{self, EpisodeError};
 use nalgebra::{DMatrix, DVector};
@@ -189,7 +190,7 @@ pub struct SizeResult {
 /// Median and tail of a timed quantity.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Timing {
-    /// Median, in s.
+    /// Median (nearest rank, [`quantile`] at 0.5), in s.
     pub median: f64,
     /// 99th percentile (nearest rank), in s.
     pub p99: f64,
@@ -205,8 +206,8 @@ impl Timing {
         let mut t = times.to_vec();
         t.sort_by(f64::total_cmp);
         Self {
-            median: percentile(&t, 50.0),
-            p99: percentile(&t, 99.0),
+            median: quantile(&t, 0.5).unwrap_or(0.0),
+            p99: quantile(&t, 0.99).unwrap_or(0.0),
             max: t.last().copied().unwrap_or(0.0),
             count: t.len(),
         }
@@ -528,48 +529,6 @@ impl DensePlanner {
     pub fn cost_value(&self) -> f64 {
         self.cost_value
     }
-}
-
-/// The value at percentile `q` (0–100, nearest rank) of sorted `t`; 0 when empty.
-pub fn percentile(t: &[f64], q: f64) -> f64 {
-    if t.is_empty() {
-        return 0.0;
-    }
-    let rank = ((q / 100.0) * t.len() as f64).ceil() as usize;
-    t[rank.clamp(1, t.len()) - 1]
-}
-
-/// The median of `t` (any order); 0 when empty.
-pub fn median(t: &[f64]) -> f64 {
-    let mut s = t.to_vec();
-    s.sort_by(f64::total_cmp);
-    match s.len() {
-        0 => 0.0,
-        n if n % 2 == 1 => s[n / 2],
-        n => 0.5 * (s[n / 2 - 1] + s[n / 2]),
-    }
-}
-
-/// The least-squares slope `k` of `ln t` against `ln n` (time ∝ Nᵏ); `None` with fewer
-/// than two distinct sizes.
-///
-/// ```
-/// use trajred::report::bench::growth_exponent;
-/// let points = [(100.0, 3.0e-4), (200.0, 1.2e-3), (400.0, 4.8e-3)];
-/// assert!((growth_exponent(&points).unwrap() - 2.0).abs() < 1e-12);
-/// ```
-pub fn growth_exponent(points: &[(f64, f64)]) -> Option<f64> {
-    let pts: Vec<(f64, f64)> = points
-        .iter()
-        .filter(|(n, t)| *n > 0.0 && *t > 0.0)
-        .map(|(n, t)| (n.ln(), t.ln()))
-        .collect();
-    let count = pts.len() as f64;
-    let mx = pts.iter().map(|p| p.0).sum::<f64>() / count;
-    let my = pts.iter().map(|p| p.1).sum::<f64>() / count;
-    let sxx: f64 = pts.iter().map(|p| (p.0 - mx).powi(2)).sum();
-    let sxy: f64 = pts.iter().map(|p| (p.0 - mx) * (p.1 - my)).sum();
-    (pts.len() >= 2 && sxx > 0.0).then(|| sxy / sxx)
 }
 
 fn load_average() -> Option<[f64; 3]> {
@@ -1413,26 +1372,6 @@ pub fn render_json(r: &Report) -> String {
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    #[test]
-    fn percentile_is_nearest_rank() {
-        let t: Vec<f64> = (1..=100).map(f64::from).collect();
-        assert_eq!(percentile(&t, 50.0), 50.0);
-        assert_eq!(percentile(&t, 99.0), 99.0);
-        assert_eq!(percentile(&t, 100.0), 100.0);
-        assert_eq!(percentile(&[3.0], 99.0), 3.0);
-        assert_eq!(median(&[4.0, 1.0, 3.0, 2.0]), 2.5);
-    }
-
-    #[test]
-    fn growth_exponent_of_a_line_and_of_too_few_points() {
-        let pts: Vec<(f64, f64)> = [150.0, 300.0, 600.0, 1200.0]
-            .iter()
-            .map(|&n| (n, 2.0e-8 * n))
-            .collect();
-        assert!((growth_exponent(&pts).unwrap() - 1.0).abs() < 1e-12);
-        assert_eq!(growth_exponent(&pts[..1]), None);
-    }
 
     #[test]
     fn dense_iteration_equals_the_structured_one() {

@@ -19,6 +19,7 @@
 
 use crate::geometry::motion::{Motion, ObstacleMotion, Prediction};
 use crate::geometry::obstacle::Obstacle;
+use crate::report::stats::quantile;
 use crate::scenario::Scenario;
 use crate::sim::episode::{self, Episode, Outcome};
 use nalgebra::{Point2, Vector2};
@@ -235,15 +236,6 @@ pub struct ModeSummary {
     pub step_p99: f64,
 }
 
-/// The `q`-quantile (0..1) of `sorted`, nearest rank; NaN when empty.
-fn quantile(sorted: &[f64], q: f64) -> f64 {
-    if sorted.is_empty() {
-        return f64::NAN;
-    }
-    let k = ((q * sorted.len() as f64).ceil() as usize).clamp(1, sorted.len());
-    sorted[k - 1]
-}
-
 /// The summary of `runs` for `mode`.
 pub fn summarise(runs: &[CompareRun], mode: Mode) -> ModeSummary {
     let of: Vec<&CompareRun> = runs.iter().filter(|r| r.mode == mode).collect();
@@ -269,8 +261,8 @@ pub fn summarise(runs: &[CompareRun], mode: Mode) -> ModeSummary {
         filter_share: mean(|r| r.filter_share),
         filter_energy: mean(|r| r.filter_energy),
         effort: mean(|r| r.effort),
-        step_median: quantile(&times, 0.5),
-        step_p99: quantile(&times, 0.99),
+        step_median: quantile(&times, 0.5).unwrap_or(f64::NAN),
+        step_p99: quantile(&times, 0.99).unwrap_or(f64::NAN),
     }
 }
 

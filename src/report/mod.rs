@@ -6,6 +6,7 @@ pub mod compare;
 pub mod dynamics;
 pub mod fuzz;
 pub mod output;
+pub mod stats;
 pub mod sweep;
 
 /// A progress bar over `len` runs in the style of `trajred sweep` and `trajred fuzz`
