@@ -2,8 +2,9 @@
 //!
 //! These form `G` (eq. 13), `H`, `Φ` (eq. 15), `(ΦG)†` (eq. 21) and `Ξ(ΦG)` (eq. 23) as
 //! full matrices. They exist as the oracle that tests check the structured O(N) code
-//! against at small N, and as the dense baseline of `trajred bench`. Nothing on the
-//! controller's path uses them: their cost is O(N²) memory and O(N²)–O(N³) time.
+//! against at small N, and as the operators of the dense baseline of `trajred bench`
+//! ([`crate::plan::DensePlanner`]). Nothing on the controller's path uses them: their
+//! cost is O(N²) memory and O(N²)–O(N³) time.
 
 use crate::model::lifted::LiftedModel;
 use crate::model::task::Task;
@@ -76,6 +77,16 @@ pub fn phi_g_pinv(phi_g: &DMatrix<f64>) -> DMatrix<f64> {
 
 /// Dense null-space projector `Ξ(ΦG) = I − (ΦG)† ΦG` (eq. 23).
 pub fn null_projector(phi_g: &DMatrix<f64>) -> DMatrix<f64> {
-    let n = phi_g.ncols();
-    DMatrix::identity(n, n) - phi_g_pinv(phi_g) * phi_g
+    null_projector_with(&phi_g_pinv(phi_g), phi_g)
+}
+
+/// Dense `Ξ(ΦG) = I − (ΦG)† ΦG` (eq. 23) from a pseudo-inverse `pinv` = `(ΦG)†` already
+/// formed, built in place so that only one `mN × mN` matrix is allocated.
+pub fn null_projector_with(pinv: &DMatrix<f64>, phi_g: &DMatrix<f64>) -> DMatrix<f64> {
+    let mut xi = pinv * phi_g;
+    xi.neg_mut();
+    for i in 0..xi.nrows() {
+        xi[(i, i)] += 1.0;
+    }
+    xi
 }

@@ -39,21 +39,19 @@
 //!   paper's schedule (`r = 1`, no iterations before motion) and with the default
 //!   settings (`r = 1` after up to 5000 iterations before motion).
 //!
-//! The dense matrices live here only: nothing on the controller's path uses them.
+//! The dense matrices live in [`DensePlanner`] only: nothing on the controller's path
+//! uses them.
 
 use crate::control::controller::{ControllerSettings, REPLAN_ITERATIONS_PER_SAMPLE};
 use crate::geometry::clearance::ArmClearance;
-use crate::model::dense;
-use crate::model::lifted::LiftedModel;
 use crate::model::task::Task;
-use crate::plan::cost::ObstacleCost;
 use crate::plan::planner::Planner;
 use crate::plan::route::{RouteGrid, RouteSettings, Waypoint};
+use crate::plan::DensePlanner;
 use crate::report::output::json::{extend, to_text};
 use crate::report::stats::{growth_exponent, median, quantile};
 use crate::scenario::{Scenario, BUILT_IN};
 use crate::sim::episode::{self, EpisodeError};
-use nalgebra::{DMatrix, DVector};
 use serde_json::{json, Value};
 use std::fmt::Write;
 use std::time::Instant;
@@ -425,110 +423,6 @@ pub fn planner_for(s: &Scenario) -> Result<(Planner, Task), BenchError> {
         .task_to(&goal)
         .map_err(|e| BenchError::Episode(EpisodeError::Setup(e.to_string())))?;
     Ok((controller.planner().clone(), task))
-}
-
-/// The dense implementation of the planner's iteration, the form most research code
-/// takes: `z = G ν + H z(0)`, `∇_ν = Gᵀ ∇_z`, `g = Ξ ∇_ν` as dense matrix–vector
-/// products (eqs. 13, 23, 24), with the same cost, step and update as [`Planner`].
-/// O(N²) memory and time per iteration; for `trajred bench` only.
-#[derive(Clone, Debug)]
-pub struct DensePlanner {
-    g: DMatrix<f64>,
-    xi: DMatrix<f64>,
-    h_z0: DVector<f64>,
-    nu_r: DVector<f64>,
-    nu_n: DVector<f64>,
-    nu: DVector<f64>,
-    z: DVector<f64>,
-    grad_z: DVector<f64>,
-    grad_nu: DVector<f64>,
-    projected: DVector<f64>,
-    cost: ObstacleCost,
-    step: f64,
-    cost_value: f64,
-}
-
-impl DensePlanner {
-    /// Memory of the dense `G` (`pN × mN`) and `Ξ` (`mN × mN`) for `model`, in bytes.
-    pub fn bytes(model: &LiftedModel) -> usize {
-        let (n_in, n_out) = (model.input_len(), model.output_len());
-        (n_out * n_in + n_in * n_in) * std::mem::size_of::<f64>()
-    }
-
-    /// The dense counterpart of `planner` (at its least-norm plan) for `task`: dense
-    /// `G`, `H`, `Φ`, `(ΦG)†` and `Ξ` from [`crate::model::dense`], `ν_R*` from the dense
-    /// pseudo-inverse (eq. 21); the step size and the cost are the planner's.
-    pub fn new(planner: &Planner, task: &Task) -> Self {
-        let model = *planner.model();
-        let g = dense::lifted_g(&model);
-        let phi = dense::selection(&model, task);
-        let phi_g = &phi * &g;
-        let pinv = dense::phi_g_pinv(&phi_g);
-        // Ξ = I − (ΦG)†ΦG (eq. 23), formed in place to keep one N²-sized matrix.
-        let mut xi = &pinv * &phi_g;
-        xi.neg_mut();
-        for i in 0..xi.nrows() {
-            xi[(i, i)] += 1.0;
-        }
-        let (x0, v0) = planner.state(0);
-        let z0 = DVector::from_vec(vec![x0.x, x0.y, v0.x, v0.y]);
-        let h_z0 = dense::lifted_h(&model) * &z0;
-        let z_ref = DVector::from_vec(task.reference());
-        let nu_r = &pinv * (z_ref - &phi * &h_z0);
-        let (n_in, n_out) = (model.input_len(), model.output_len());
-        Self {
-            g,
-            xi,
-            h_z0,
-            nu: nu_r.clone(),
-            nu_r,
-            nu_n: DVector::zeros(n_in),
-            z: DVector::zeros(n_out),
-            grad_z: DVector::zeros(n_out),
-            grad_nu: DVector::zeros(n_in),
-            projected: DVector::zeros(n_in),
-            cost: planner.cost().clone(),
-            step: planner.step_size(),
-            cost_value: f64::NAN,
-        }
-    }
-
-    /// Sets the null-space input `ν_N` (the state one iteration starts from).
-    pub fn set_null_space_input(&mut self, nu_n: &[f64]) {
-        self.nu_n.copy_from_slice(nu_n);
-    }
-
-    /// One learning iteration (eq. 24) from the current `ν_N`, all in dense products.
-    pub fn iterate(&mut self) {
-        self.nu.copy_from(&self.nu_r);
-        self.nu += &self.nu_n;
-        self.g.mul_to(&self.nu, &mut self.z);
-        self.z += &self.h_z0;
-        self.cost_value = self
-            .cost
-            .evaluate(self.z.as_slice(), self.grad_z.as_mut_slice());
-        if self.cost_value == 0.0 {
-            return;
-        }
-        self.g.tr_mul_to(&self.grad_z, &mut self.grad_nu);
-        self.xi.mul_to(&self.grad_nu, &mut self.projected);
-        self.nu_n.axpy(-self.step, &self.projected, 1.0);
-    }
-
-    /// The current null-space input `ν_N`.
-    pub fn null_space_input(&self) -> &[f64] {
-        self.nu_n.as_slice()
-    }
-
-    /// The least-norm tracking input `ν_R*` (eq. 21), from the dense pseudo-inverse.
-    pub fn tracking_input(&self) -> &[f64] {
-        self.nu_r.as_slice()
-    }
-
-    /// The cost `J₂` at the start of the last iteration.
-    pub fn cost_value(&self) -> f64 {
-        self.cost_value
-    }
 }
 
 fn load_average() -> Option<[f64; 3]> {
