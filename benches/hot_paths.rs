@@ -27,7 +27,8 @@ use criterion::{criterion_group, criterion_main, BatchSize, Criterion};
 use nalgebra::Vector2;
 use std::hint::black_box;
 use trajred::plan::DensePlanner;
-use trajred::report::bench::{built_in, clear_objective, paper_schedule, planner_for};
+use trajred::report::planner_for;
+use trajred::scenario::presets::{built_in, clear_objective, paper_schedule};
 use trajred::sim::engine::Engine;
 use trajred::sim::episode;
 

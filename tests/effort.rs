@@ -7,8 +7,9 @@ use trajred::model::dense;
 use trajred::model::redundancy::Decomposition;
 use trajred::plan::cost::{Objective, ObstacleCost};
 use trajred::plan::planner::Planner;
-use trajred::report::bench::{clear_objective, fig1c, REFERENCE_EFFORT};
 use trajred::report::fuzz;
+use trajred::report::REFERENCE_EFFORT;
+use trajred::scenario::presets::{clear_objective, fig1c};
 use trajred::scenario::Scenario;
 use trajred::sim::episode::build_controller;
 

@@ -12,7 +12,7 @@ use std::cell::Cell;
 use trajred::geometry::clearance::{ArmClearance, ArmPoints};
 use trajred::geometry::obstacle::Obstacle;
 use trajred::model::arm::{ElbowBranch, Robot};
-use trajred::report::bench::paper_schedule;
+use trajred::scenario::presets::paper_schedule;
 use trajred::scenario::{Scenario, BUILT_IN};
 use trajred::sim::episode::build_controller;
 

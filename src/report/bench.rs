@@ -42,7 +42,7 @@
 //! The dense matrices live in [`DensePlanner`] only: nothing on the controller's path
 //! uses them.
 
-use crate::control::controller::{ControllerSettings, REPLAN_ITERATIONS_PER_SAMPLE};
+use crate::control::controller::REPLAN_ITERATIONS_PER_SAMPLE;
 use crate::geometry::clearance::ArmClearance;
 use crate::model::task::Task;
 use crate::plan::planner::Planner;
@@ -50,7 +50,10 @@ use crate::plan::route::{RouteGrid, RouteSettings, Waypoint};
 use crate::plan::DensePlanner;
 use crate::report::output::json::{extend, to_text};
 use crate::report::stats::{growth_exponent, median, quantile};
-use crate::scenario::{Scenario, BUILT_IN};
+use crate::scenario::presets::{
+    built_in, clear_objective, fig1c, fig1c_with_obstacles, paper_schedule,
+};
+use crate::scenario::{Scenario, ScenarioError, BUILT_IN};
 use crate::sim::episode::{self, EpisodeError};
 use serde_json::{json, Value};
 use std::fmt::Write;
@@ -107,6 +110,9 @@ pub enum BenchError {
     /// A setting is out of range: which one and what is allowed.
     #[error("{0}")]
     Setting(String),
+    /// A built-in scenario could not be read.
+    #[error("{0}")]
+    Scenario(#[from] ScenarioError),
     /// A scenario could not be set up.
     #[error("{0}")]
     Episode(#[from] EpisodeError),
@@ -377,44 +383,6 @@ fn measure_route(runs: usize) -> Result<Vec<RouteTiming>, BenchError> {
     Ok(out)
 }
 
-/// The built-in scenario `name`, parsed.
-pub fn built_in(name: &str) -> Result<Scenario, BenchError> {
-    let (_, text) = BUILT_IN
-        .iter()
-        .find(|(n, _)| *n == name)
-        .ok_or_else(|| BenchError::Setting(format!("no built-in scenario `{name}`")))?;
-    Scenario::from_toml(name, text).map_err(|e| BenchError::Setting(e.to_string()))
-}
-
-/// `fig1c` with `samples` = N samples over `duration` seconds (`h = duration/N`).
-pub fn fig1c(samples: usize, duration: f64) -> Result<Scenario, BenchError> {
-    let mut s = built_in("fig1c")?;
-    s.duration = duration;
-    s.samples = samples;
-    s.dt = duration / samples as f64;
-    Ok(s)
-}
-
-/// The paper's schedule (eq. 31): one iteration per sample, none before motion; the
-/// scenario's gains are kept.
-pub fn paper_schedule(s: &Scenario) -> Scenario {
-    let mut out = s.clone();
-    out.controller = ControllerSettings {
-        iterations_per_sample: 1,
-        pre_iterations_max: 0,
-        ..s.controller
-    };
-    out
-}
-
-/// The scenario with the clear objective (learn until clear, as before the effort
-/// objective): the conditions of the iteration, step and first-clear-plan timings.
-pub fn clear_objective(s: &Scenario) -> Scenario {
-    let mut out = s.clone();
-    out.objective = crate::plan::cost::Objective::Clear;
-    out
-}
-
 /// The planner of a scenario as [`crate::sim::episode::run`] builds it (set up, not iterated),
 /// and the task it plans for.
 pub fn planner_for(s: &Scenario) -> Result<(Planner, Task), BenchError> {
@@ -461,25 +429,6 @@ fn structured_runs(base: &Planner, min_time: f64, marks: &[usize]) -> (Vec<f64>,
         runs += 1;
     }
     (times, snapshots)
-}
-
-/// `fig1c` (clear objective) with `count − 1` more balls of 2 cm above the path, on a
-/// grid of 6 cm pitch, 50 to a row, from 16 cm above the path up, 3 m wide: clear of the arm
-/// throughout the motion, so the plan is `fig1c`'s and only the culling grows.
-pub fn fig1c_with_obstacles(count: usize) -> Result<Scenario, BenchError> {
-    let mut s = clear_objective(&built_in("fig1c")?);
-    let Some(first) = s.obstacles.first().cloned() else {
-        return Err(BenchError::Setting("fig1c has no obstacle".into()));
-    };
-    let c = first.center();
-    for k in 0..count.saturating_sub(1) {
-        let (column, row) = ((k % 50) as f64, (k / 50) as f64);
-        s.obstacles.push(crate::geometry::obstacle::Obstacle::Ball {
-            center: nalgebra::Point2::new(c.x - 1.5 + 0.06 * column, c.y + 0.16 + 0.06 * row),
-            radius: 0.02,
-        });
-    }
-    Ok(s)
 }
 
 /// Structured passes over all sizes: each size gets `structured_time / ROUNDS` per

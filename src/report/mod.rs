@@ -9,6 +9,8 @@ pub mod output;
 pub mod stats;
 pub mod sweep;
 
+pub use bench::{planner_for, BenchError, BenchSettings, REFERENCE_EFFORT};
+
 /// A progress bar over `len` runs in the style of `trajred sweep` and `trajred fuzz`
 /// (bar, count, a message, elapsed and remaining time), drawn on standard error.
 pub fn progress_bar(len: u64) -> indicatif::ProgressBar {

@@ -18,6 +18,7 @@ use raw::{Num, Pair, RawController, RawObstacle, RawRobot, RawScenario, Whole};
 
 mod motion;
 
+pub mod presets;
 mod raw;
 pub mod schema;
 
