@@ -8,8 +8,8 @@
 
 use nalgebra::{Point2, Vector2};
 use trajred::geometry::obstacle::Obstacle;
-use trajred::report::compare::{self, CompareSettings, Mode};
 use trajred::report::output;
+use trajred::report::{compare, CompareSettings, Mode};
 use trajred::scenario::Scenario;
 use trajred::sim::episode::{self, Episode, Outcome};
 

@@ -3,7 +3,8 @@
 
 use super::args::BenchArgs;
 use super::{fail, usage, Failure};
-use trajred::report::bench::{self, BenchSettings};
+use trajred::report::output;
+use trajred::report::{bench, BenchSettings};
 
 /// Runs the benchmark and prints its report.
 pub fn run(args: &BenchArgs) -> Result<(), Failure> {
@@ -20,9 +21,9 @@ pub fn run(args: &BenchArgs) -> Result<(), Failure> {
     let report = bench::run(&settings, &mut |line| eprintln!("trajred bench: {line}"))
         .map_err(|e| fail(e, 1))?;
     if args.json {
-        print!("{}", bench::render_json(&report));
+        print!("{}", output::bench::json(&report));
     } else {
-        print!("{}", bench::render_table(&report));
+        print!("{}", output::bench::table(&report));
     }
     Ok(())
 }

@@ -3,7 +3,8 @@
 
 use super::args::CompareArgs;
 use super::{fail, write_files, Failure};
-use trajred::report::compare::{self, CompareSettings, Mode};
+use trajred::report::output;
+use trajred::report::{compare, CompareSettings, Mode};
 
 /// Runs the comparison; exit status 1 when any run touched the ball.
 pub fn run(args: &CompareArgs) -> Result<(), Failure> {
@@ -28,14 +29,14 @@ pub fn run(args: &CompareArgs) -> Result<(), Failure> {
         .iter()
         .map(|m| compare::summarise(&runs, *m))
         .collect();
-    print!("{}", compare::table(&summaries));
+    print!("{}", output::compare::table(&summaries));
     println!(
         "{} placements ({} speeds x {} crossing times), {skipped} skipped (ball on the start arm)",
         scenarios.len(),
         settings.speeds.len(),
         settings.times.len()
     );
-    write_files(&args.out, &[("compare.csv", compare::csv(&runs))])?;
+    write_files(&args.out, &[("compare.csv", output::compare::csv(&runs))])?;
     if summaries.iter().any(|s| s.contacts > 0) {
         return Err(fail("a run touched the ball", 1));
     }

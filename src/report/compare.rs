@@ -15,7 +15,8 @@
 //!   (`r` iterations per sample, as the scenario's schedule), with that prediction.
 //!
 //! The outcome is judged [`CompareSettings::hold`] after `T` (the arm holding its goal
-//! by feedback, the filter on).
+//! by feedback, the filter on). The table and the CSV are written by
+//! [`crate::report::output::compare`].
 
 use crate::geometry::motion::{Motion, ObstacleMotion, Prediction};
 use crate::geometry::obstacle::Obstacle;
@@ -264,62 +265,4 @@ pub fn summarise(runs: &[CompareRun], mode: Mode) -> ModeSummary {
         step_median: quantile(&times, 0.5).unwrap_or(f64::NAN),
         step_p99: quantile(&times, 0.99).unwrap_or(f64::NAN),
     }
-}
-
-/// The table of the summaries, in Markdown.
-pub fn table(summaries: &[ModeSummary]) -> String {
-    let mut t = String::from(
-        "| mode | runs | contacts | reached | stopped | missed | min clearance mm | filter share % | ∫\\|ν−ν_cmd\\|² dt m²/s³ | effort m²/s³ | step median µs | step p99 µs |\n\
-         |---|---|---|---|---|---|---|---|---|---|---|---|\n",
-    );
-    for s in summaries {
-        t.push_str(&format!(
-            "| {} | {} | {} | {} | {} | {} | {:.2} | {:.2} | {:.4} | {:.4} | {:.1} | {:.1} |\n",
-            s.mode.name(),
-            s.runs,
-            s.contacts,
-            s.reached,
-            s.stopped,
-            s.missed,
-            s.min_clearance * 1e3,
-            s.filter_share * 100.0,
-            s.filter_energy,
-            s.effort,
-            s.step_median * 1e6,
-            s.step_p99 * 1e6,
-        ));
-    }
-    t
-}
-
-/// The per-run CSV: `speed_mps,crossing_s,mode,outcome,contact_steps,min_clearance_m,
-/// filter_share,filter_energy_m2ps3,effort_m2ps3`.
-pub fn csv(runs: &[CompareRun]) -> String {
-    crate::report::output::csv_text(&mut ::csv::WriterBuilder::new(), |w| {
-        w.write_record([
-            "speed_mps",
-            "crossing_s",
-            "mode",
-            "outcome",
-            "contact_steps",
-            "min_clearance_m",
-            "filter_share",
-            "filter_energy_m2ps3",
-            "effort_m2ps3",
-        ])?;
-        for r in runs {
-            w.write_record([
-                r.speed.to_string(),
-                r.time.to_string(),
-                r.mode.name().to_string(),
-                r.outcome.name().to_string(),
-                r.contact_steps.to_string(),
-                r.min_clearance.to_string(),
-                r.filter_share.to_string(),
-                r.filter_energy.to_string(),
-                r.effort.to_string(),
-            ])?;
-        }
-        Ok(())
-    })
 }

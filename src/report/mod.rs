@@ -10,6 +10,7 @@ pub mod stats;
 pub mod sweep;
 
 pub use bench::{planner_for, BenchError, BenchSettings, REFERENCE_EFFORT};
+pub use compare::{CompareRun, CompareSettings, Mode, ModeSummary};
 
 /// A progress bar over `len` runs in the style of `trajred sweep` and `trajred fuzz`
 /// (bar, count, a message, elapsed and remaining time), drawn on standard error.

@@ -1,12 +1,15 @@
 //! Writers for the run's outputs, one per format: CSV rows, `summary.json`, the console
-//! table and the SVG figure, the sweep's CSV and map ([`sweep`]) and the fuzz's CSV
-//! and table ([`fuzz`]). Each turns
+//! table and the SVG figure, the sweep's CSV and map ([`sweep`]), the fuzz's CSV
+//! and table ([`fuzz`]), the benchmark's table and JSON ([`bench`]) and the
+//! comparison's table and CSV ([`compare`]). Each turns
 //! [`crate::sim::episode::Episode`]s (or sweep runs) into text; writing files (atomically,
 //! through a temporary name) is [`write_atomic`]'s job. The writers of the
 //! `trajred dynamics` report are in [`dynamics`]. Beside each run's CSV go its
 //! time-series figure ([`series`]) and its viewer page ([`html`]): [`viewer_files`].
 //! Every SVG writer draws through [`plot`].
 
+pub mod bench;
+pub mod compare;
 pub mod csv;
 pub mod dynamics;
 pub mod fuzz;
