@@ -30,6 +30,16 @@ fn us(s: f64) -> String {
     format!("{:.1}", s * 1e6)
 }
 
+/// A timing's median, 99th percentile and largest value, in µs.
+fn spread(t: &Timing) -> String {
+    format!(
+        "median {} µs, p99 {} µs, max {} µs",
+        us(t.median),
+        us(t.p99),
+        us(t.max)
+    )
+}
+
 /// A load average's three numbers, or `unknown`.
 fn load_text(l: &Option<[f64; 3]>) -> String {
     l.map_or("unknown".into(), |[a, b, c]| {
@@ -169,21 +179,17 @@ fn render_steps(out: &mut String, r: &Report) {
     let _ = writeln!(out);
     let _ = writeln!(
         out,
-        "controller step, N = {}, r = 1, no iterations before motion ({} steps): median {} µs, p99 {} µs, max {} µs",
+        "controller step, N = {}, r = 1, no iterations before motion ({} steps): {}",
         r.step_samples,
         r.step.count,
-        us(r.step.median),
-        us(r.step.p99),
-        us(r.step.max)
+        spread(&r.step)
     );
     let _ = writeln!(
         out,
-        "controller step with one moving obstacle (cross, N = {}, r = 1, plan converged before motion, {} steps): median {} µs, p99 {} µs, max {} µs",
+        "controller step with one moving obstacle (cross, N = {}, r = 1, plan converged before motion, {} steps): {}",
         r.step_samples,
         r.moving_step.count,
-        us(r.moving_step.median),
-        us(r.moving_step.p99),
-        us(r.moving_step.max)
+        spread(&r.moving_step)
     );
     let _ = writeln!(
         out,
@@ -196,11 +202,9 @@ fn render_steps(out: &mut String, r: &Report) {
     );
     let _ = writeln!(
         out,
-        "holding still while a new motion is planned ({REPLAN_ITERATIONS_PER_SAMPLE} iterations per sample, {} samples): median {} µs, p99 {} µs, max {} µs",
+        "holding still while a new motion is planned ({REPLAN_ITERATIONS_PER_SAMPLE} iterations per sample, {} samples): {}",
         r.hold_step.count,
-        us(r.hold_step.median),
-        us(r.hold_step.p99),
-        us(r.hold_step.max)
+        spread(&r.hold_step)
     );
     let _ = writeln!(
         out,
