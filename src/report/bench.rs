@@ -327,7 +327,8 @@ pub struct Report {
 pub struct RouteTiming {
     /// Cells along `q1` and `q2` (count).
     pub cells: (usize, usize),
-    /// The cells' Lipschitz bound over half a cell ([`RouteGrid::resolution_m`]), in m.
+    /// The cells' Lipschitz bound over half a cell
+    /// ([`crate::plan::RouteGrid::resolution_m`]), in m.
     pub resolution: f64,
     /// Clearance queries of one search (count).
     pub queries: usize,

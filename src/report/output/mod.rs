@@ -1,6 +1,6 @@
 //! Writers for the run's outputs, one per format: CSV rows, `summary.json`, the console
 //! table and the SVG figure, the sweep's CSV and map ([`sweep`]), the fuzz's CSV
-//! and table ([`fuzz`]), the benchmark's table and JSON ([`bench`]) and the
+//! and table ([`fuzz`]), the benchmark's table and JSON ([`mod@bench`]) and the
 //! comparison's table and CSV ([`compare`]). Each turns
 //! [`crate::sim::episode::Episode`]s (or sweep runs) into text; writing files (atomically,
 //! through a temporary name) is [`write_atomic`]'s job. The writers of the
