@@ -17,6 +17,7 @@ use validate::Cx;
 
 mod motion;
 
+pub mod presets;
 mod raw;
 pub mod schema;
 mod validate;
