@@ -3,6 +3,7 @@
 
 use super::{rk4_zoh, DynamicsError, DynamicsSettings};
 use crate::model::arm::Robot;
+use crate::report::stats::log_log_slope;
 use crate::sim::engine::Engine;
 use nalgebra::Vector2;
 use std::f64::consts::TAU;
@@ -78,17 +79,6 @@ pub struct Convergence {
     pub order: f64,
     /// `‖q_rk4(T) − q(0)‖` at the finest step: how far the arm moved, in rad.
     pub moved: f64,
-}
-
-/// Least-squares slope of `log y` against `log x`.
-fn log_log_slope(x: &[f64], y: &[f64]) -> f64 {
-    let lx: Vec<f64> = x.iter().map(|v| v.ln()).collect();
-    let ly: Vec<f64> = y.iter().map(|v| v.ln()).collect();
-    let n = lx.len() as f64;
-    let (mx, my) = (lx.iter().sum::<f64>() / n, ly.iter().sum::<f64>() / n);
-    let sxy: f64 = lx.iter().zip(&ly).map(|(a, b)| (a - mx) * (b - my)).sum();
-    let sxx: f64 = lx.iter().map(|a| (a - mx) * (a - mx)).sum();
-    sxy / sxx
 }
 
 /// Section 3: integrates `profile` over the ladder in the engine and by RK4.
