@@ -1,0 +1,584 @@
+//! `trajred._trajred`: the native half of the `trajred` Python package (PyO3).
+//!
+//! Every call into the `trajred` crate is in this file, so a move inside the crate is
+//! fixed here alone. The Python half (`trajred/__init__.py`, `trajred/campaign.py`)
+//! shapes what this returns into result types, rows and DataFrames.
+//!
+//! Rules that hold for every function here:
+//! - the GIL is released while Rust runs ([`detached`]), so Python threads run beside it;
+//! - bad input raises `ValueError` with the one-line message the `trajred` binary
+//!   prints after `trajred: error: ` (the binary adds ` (see `trajred help`)` to flag
+//!   errors; the messages here name the same flags);
+//! - a panic inside Rust raises `RuntimeError` with the panic's message on one line;
+//! - every text returned (CSV, JSON) comes from the crate's own writers, so it equals
+//!   the file the binary writes byte for byte.
+
+use numpy::ndarray::Array2;
+use numpy::IntoPyArray;
+use pyo3::exceptions::{PyRuntimeError, PyTypeError, PyValueError};
+use pyo3::prelude::*;
+use pyo3::types::PyDict;
+use std::panic::{catch_unwind, AssertUnwindSafe};
+use std::path::PathBuf;
+
+use trajred::report::dynamics::{self as dynamics_report, DynamicsError};
+use trajred::report::fuzz::{self as fuzzing, FuzzSettings};
+use trajred::report::output;
+use trajred::report::sweep::{self as sweeping, Overrides, SweepSettings};
+use trajred::scenario::{Scenario as Core, BUILT_IN};
+use trajred::sim::episode;
+
+/// Runs `f` with the GIL released; a panic becomes `RuntimeError` with one line.
+fn detached<T: Send>(py: Python<'_>, f: impl FnOnce() -> PyResult<T> + Send) -> PyResult<T> {
+    py.detach(|| catch_unwind(AssertUnwindSafe(f)))
+        .unwrap_or_else(|payload| {
+            let text = payload
+                .downcast_ref::<&str>()
+                .map(|s| s.to_string())
+                .or_else(|| payload.downcast_ref::<String>().cloned())
+                .unwrap_or_else(|| "a panic without a message".to_string());
+            let line: Vec<&str> = text.split_whitespace().collect();
+            Err(PyRuntimeError::new_err(format!(
+                "trajred panicked: {}",
+                line.join(" ")
+            )))
+        })
+}
+
+fn value_error(e: impl std::fmt::Display) -> PyErr {
+    PyValueError::new_err(e.to_string())
+}
+
+/// Runs `f` on a rayon pool of `threads` workers (`None`: rayon's global pool, one
+/// worker per core).
+fn in_pool<T: Send>(threads: Option<usize>, f: impl FnOnce() -> T + Send) -> PyResult<T> {
+    match threads {
+        None => Ok(f()),
+        Some(0) => Err(PyValueError::new_err(
+            "threads: 0 is not a whole number of threads ≥ 1",
+        )),
+        Some(n) => rayon::ThreadPoolBuilder::new()
+            .num_threads(n)
+            .build()
+            .map(|pool| pool.install(f))
+            .map_err(|e| PyRuntimeError::new_err(format!("cannot start {n} threads: {e}"))),
+    }
+}
+
+/// A validated scenario and the text it was read from.
+///
+/// The crate has no writer of scenario files, so `to_toml()` returns the source text
+/// (built-ins: the text `trajred show NAME` prints).
+#[pyclass(module = "trajred", name = "Scenario", frozen)]
+#[derive(Clone)]
+struct Scenario {
+    core: Core,
+    /// The name errors give the file: the path, `NAME.toml` or `<string>`.
+    file: String,
+    text: String,
+}
+
+impl Scenario {
+    fn parse(file: &str, text: &str) -> PyResult<Self> {
+        Core::from_toml(file, text)
+            .map(|core| Self {
+                core,
+                file: file.to_string(),
+                text: text.to_string(),
+            })
+            .map_err(value_error)
+    }
+}
+
+#[pymethods]
+impl Scenario {
+    /// The built-in scenario `name` (`Scenario.builtins()` lists them).
+    #[staticmethod]
+    fn builtin(name: &str) -> PyResult<Self> {
+        let (n, text) = BUILT_IN.iter().find(|(n, _)| *n == name).ok_or_else(|| {
+            let names: Vec<&str> = BUILT_IN.iter().map(|(n, _)| *n).collect();
+            PyValueError::new_err(format!(
+                "no built-in scenario `{name}`; the built-ins: {}",
+                names.join(", ")
+            ))
+        })?;
+        Self::parse(&format!("{n}.toml"), text)
+    }
+
+    /// The names of the built-in scenarios, in `trajred list`'s order.
+    #[staticmethod]
+    fn builtins() -> Vec<&'static str> {
+        BUILT_IN.iter().map(|(n, _)| *n).collect()
+    }
+
+    /// The scenario file at `path`; errors name it as given, as `trajred run` does.
+    #[staticmethod]
+    fn from_file(path: PathBuf) -> PyResult<Self> {
+        let f = path.to_string_lossy().into_owned();
+        // The same words as the binary's `read_scenario` (src/cli/mod.rs).
+        let text = std::fs::read_to_string(&path).map_err(|e| {
+            let why = if e.kind() == std::io::ErrorKind::InvalidData {
+                "is not UTF-8 text; a scenario file is TOML in UTF-8".to_string()
+            } else {
+                format!("cannot read the file: {e}")
+            };
+            PyValueError::new_err(format!("{f}: {why}"))
+        })?;
+        Self::parse(&f, &text)
+    }
+
+    /// A scenario from TOML text; errors name the file `<string>`.
+    #[staticmethod]
+    fn from_toml(text: &str) -> PyResult<Self> {
+        Self::parse("<string>", text)
+    }
+
+    /// Rebuilds a pickled scenario.
+    #[staticmethod]
+    fn _restore(file: &str, text: &str) -> PyResult<Self> {
+        Self::parse(file, text)
+    }
+
+    fn __reduce__<'py>(slf: &Bound<'py, Self>) -> PyResult<(Bound<'py, PyAny>, (String, String))> {
+        let me = slf.get();
+        Ok((
+            slf.get_type().getattr("_restore")?,
+            (me.file.clone(), me.text.clone()),
+        ))
+    }
+
+    /// The TOML text the scenario was read from.
+    fn to_toml(&self) -> String {
+        self.text.clone()
+    }
+
+    /// The scenario's name (it names the output files).
+    #[getter]
+    fn name(&self) -> String {
+        self.core.name.clone()
+    }
+
+    /// One line on what the scenario shows.
+    #[getter]
+    fn description(&self) -> String {
+        self.core.description.clone()
+    }
+
+    /// The name errors give the file (a path, `NAME.toml` or `<string>`).
+    #[getter]
+    fn file(&self) -> String {
+        self.file.clone()
+    }
+
+    /// `T`, in s.
+    #[getter]
+    fn duration_s(&self) -> f64 {
+        self.core.duration
+    }
+
+    /// The control sample `h`, in s.
+    #[getter]
+    fn dt_s(&self) -> f64 {
+        self.core.dt
+    }
+
+    /// `N = T/h`.
+    #[getter]
+    fn samples(&self) -> usize {
+        self.core.samples
+    }
+
+    fn __repr__(&self) -> String {
+        format!("Scenario(name={:?}, file={:?})", self.core.name, self.file)
+    }
+}
+
+/// The stress keywords, as the binary's stress flags (`StressArgs::overrides` in
+/// src/cli/args.rs): `paper`, `mass_scale`, `inertia_scale`, `q_noise`, `qd_noise`,
+/// `torque_noise`, `no_filter`, `hold`.
+fn overrides(stress: Option<&Bound<'_, PyDict>>) -> PyResult<Overrides> {
+    let mut o = Overrides::default();
+    let Some(stress) = stress else {
+        return Ok(o);
+    };
+    for (key, value) in stress.iter() {
+        let key: String = key.extract()?;
+        let number = || -> PyResult<Option<f64>> {
+            value.extract::<Option<f64>>().map_err(|_| {
+                PyTypeError::new_err(format!("{key}: a number (or None), got {value}"))
+            })
+        };
+        let flag = || -> PyResult<bool> {
+            value
+                .extract::<bool>()
+                .map_err(|_| PyTypeError::new_err(format!("{key}: True or False, got {value}")))
+        };
+        match key.as_str() {
+            "paper" => o.paper = flag()?,
+            "mass_scale" => o.mass_scale = number()?,
+            "inertia_scale" => o.inertia_scale = number()?,
+            "q_noise" => o.q_noise = number()?,
+            "qd_noise" => o.qd_noise = number()?,
+            "torque_noise" => o.torque_noise = number()?,
+            "no_filter" => o.filter = flag()?.then_some(false),
+            "hold" => o.hold = number()?,
+            _ => {
+                return Err(PyTypeError::new_err(format!(
+                    "unknown stress keyword `{key}`; the keywords: paper, mass_scale, \
+                     inertia_scale, q_noise, qd_noise, torque_noise, no_filter, hold"
+                )))
+            }
+        }
+    }
+    Ok(o)
+}
+
+/// `scenario` with the stress applied (errors as `trajred run FILE --FLAG`'s).
+fn stressed(scenario: &Scenario, stress: Option<&Bound<'_, PyDict>>) -> PyResult<Core> {
+    let mut s = scenario.core.clone();
+    overrides(stress)?
+        .apply(&mut s)
+        .map_err(|e| PyValueError::new_err(format!("{}: {e}", scenario.file)))?;
+    Ok(s)
+}
+
+/// The columns of a per-scenario CSV text, each parsed with Rust's exact `f64` parse
+/// (the writer prints shortest round-trip decimals, so the values are the run's, bit for
+/// bit).
+fn columns(csv: &str) -> Result<Vec<(String, Vec<f64>)>, String> {
+    let mut lines = csv.lines();
+    let header = lines.next().ok_or("the CSV has no header")?;
+    let mut cols: Vec<(String, Vec<f64>)> = header
+        .split(',')
+        .map(|h| (h.to_string(), Vec::new()))
+        .collect();
+    for (k, line) in lines.enumerate() {
+        let fields: Vec<&str> = line.split(',').collect();
+        if fields.len() != cols.len() {
+            return Err(format!("CSV row {k} has {} fields", fields.len()));
+        }
+        for (field, (name, col)) in fields.iter().zip(cols.iter_mut()) {
+            col.push(
+                field
+                    .parse::<f64>()
+                    .map_err(|_| format!("CSV row {k}, {name}: `{field}` is not a number"))?,
+            );
+        }
+    }
+    Ok(cols)
+}
+
+/// One closed-loop run: `{"outcome", "summary_json", "csv", "samples"}`; `summary_json`
+/// is the run's `summary.json` entry, `csv` its `NAME.csv`, `samples` one array a
+/// column.
+#[pyfunction]
+#[pyo3(signature = (scenario, **stress))]
+fn run<'py>(
+    py: Python<'py>,
+    scenario: &Scenario,
+    stress: Option<&Bound<'py, PyDict>>,
+) -> PyResult<Bound<'py, PyDict>> {
+    let s = stressed(scenario, stress)?;
+    let (outcome, summary, csv, cols) = detached(py, || {
+        let e =
+            episode::run(&s).map_err(|e| PyRuntimeError::new_err(format!("{}: {e}", s.name)))?;
+        let csv_name = format!("{}.csv", s.name);
+        let summary = output::json::to_text(&output::json::episode(&e, &csv_name));
+        let csv = output::csv::render(&e);
+        let cols = columns(&csv).map_err(PyRuntimeError::new_err)?;
+        Ok((e.outcome.name(), summary, csv, cols))
+    })?;
+    let samples = PyDict::new(py);
+    for (name, values) in cols {
+        samples.set_item(name, values.into_pyarray(py))?;
+    }
+    let out = PyDict::new(py);
+    out.set_item("outcome", outcome)?;
+    out.set_item("summary_json", summary)?;
+    out.set_item("csv", csv)?;
+    out.set_item("samples", samples)?;
+    Ok(out)
+}
+
+/// `rows` 2-vectors as an `(rows, 2)` array.
+fn pairs(py: Python<'_>, v: Vec<[f64; 2]>) -> PyResult<Bound<'_, PyAny>> {
+    let n = v.len();
+    let flat: Vec<f64> = v.into_iter().flatten().collect();
+    Array2::from_shape_vec((n, 2), flat)
+        .map(|a| a.into_pyarray(py).into_any())
+        .map_err(|e| PyRuntimeError::new_err(e.to_string()))
+}
+
+/// The plan learned before motion (what the closed loop starts from), without the
+/// closed loop.
+#[pyfunction]
+#[pyo3(signature = (scenario, **stress))]
+fn plan<'py>(
+    py: Python<'py>,
+    scenario: &Scenario,
+    stress: Option<&Bound<'py, PyDict>>,
+) -> PyResult<Bound<'py, PyDict>> {
+    let s = stressed(scenario, stress)?;
+    let out = detached(py, || {
+        let p = episode::prepare(&s)
+            .map_err(|e| PyRuntimeError::new_err(format!("{}: {e}", s.name)))?;
+        let planner = p.controller.planner();
+        let n = planner.model().samples();
+        let nu: Vec<[f64; 2]> = (0..n).map(|j| planner.input(j).into()).collect();
+        let states: Vec<_> = (0..=n).map(|j| planner.state(j)).collect();
+        let blocked = p
+            .blocked
+            .as_ref()
+            .map(|b| (b.reason.name(), b.describe(s.margin, &s.target)));
+        Ok((
+            nu,
+            states.iter().map(|(x, _)| [x.x, x.y]).collect::<Vec<_>>(),
+            states.iter().map(|(_, v)| [v.x, v.y]).collect::<Vec<_>>(),
+            planner.effort(),
+            episode::plan_clearance(planner),
+            p.pre_iterations,
+            planner.is_converged(p.controller.settings().convergence),
+            [p.goal.x, p.goal.y],
+            blocked,
+        ))
+    })?;
+    let (nu, positions, velocities, effort, clearance, iterations, converged, goal, blocked) = out;
+    let d = PyDict::new(py);
+    d.set_item("nu", pairs(py, nu)?)?;
+    d.set_item("positions", pairs(py, positions)?)?;
+    d.set_item("velocities", pairs(py, velocities)?)?;
+    d.set_item("effort", effort)?;
+    d.set_item("clearance", clearance)?;
+    d.set_item("iterations", iterations)?;
+    d.set_item("converged", converged)?;
+    d.set_item("goal", goal.to_vec().into_pyarray(py))?;
+    d.set_item("blocked", blocked)?;
+    Ok(d)
+}
+
+/// M, b, g and q̈ at one state of the scenario's arm, as `trajred dynamics --json
+/// --state q1,q2,dq1,dq2 --torque t1,t2 [--scenario FILE] [--gravity G]`.
+#[pyfunction]
+#[pyo3(signature = (scenario, q, dq, tau=None, gravity=None))]
+fn dynamics<'py>(
+    py: Python<'py>,
+    scenario: &Scenario,
+    q: [f64; 2],
+    dq: [f64; 2],
+    tau: Option<[f64; 2]>,
+    gravity: Option<f64>,
+) -> PyResult<Bound<'py, PyDict>> {
+    let s = &scenario.core;
+    let tau = tau.unwrap_or([0.0, 0.0]);
+    let g = gravity.unwrap_or(s.gravity);
+    if !(g.is_finite() && g >= 0.0) {
+        return Err(PyValueError::new_err(format!(
+            "--gravity: needs a finite number ≥ 0 (m/s², acting along −y), got `{g}`"
+        )));
+    }
+    let state = dynamics_report::State {
+        q: q.into(),
+        qd: dq.into(),
+        tau: tau.into(),
+    };
+    let one = detached(py, || {
+        dynamics_report::single_state(&s.robot, &state, g, s.dt).map_err(|e| match e {
+            DynamicsError::Setting { .. } => value_error(e),
+            _ => PyRuntimeError::new_err(e.to_string()),
+        })
+    })?;
+    let m = &one.mass_matrix;
+    let d = PyDict::new(py);
+    let mass = Array2::from_shape_vec((2, 2), vec![m[(0, 0)], m[(0, 1)], m[(1, 0)], m[(1, 1)]])
+        .map_err(|e| PyRuntimeError::new_err(e.to_string()))?;
+    d.set_item("M", mass.into_pyarray(py))?;
+    let v = |x: &nalgebra::Vector2<f64>| vec![x[0], x[1]].into_pyarray(py);
+    d.set_item("b", v(&one.bias))?;
+    d.set_item("g", v(&one.gravity_torque))?;
+    d.set_item("qdd_analytic", v(&one.qdd_analytic))?;
+    d.set_item("qdd_engine", v(&one.qdd_engine))?;
+    d.set_item("qdd_scheme", v(&one.qdd_scheme))?;
+    d.set_item("gravity_mps2", one.gravity)?;
+    d.set_item("dt_s", one.dt)?;
+    d.set_item("json", output::dynamics::json::single_state(&one))?;
+    Ok(d)
+}
+
+/// `fuzz.csv` of scenes `0..count` of a fuzz seeded with `seed`, on `threads` workers.
+#[pyfunction]
+#[pyo3(signature = (count, seed, threads=None, progress=true))]
+fn fuzz(
+    py: Python<'_>,
+    count: usize,
+    seed: u64,
+    threads: Option<usize>,
+    progress: bool,
+) -> PyResult<String> {
+    let settings = FuzzSettings { count, seed };
+    settings.check().map_err(value_error)?;
+    detached(py, || {
+        let bar = progress.then(|| trajred::report::progress_bar(count as u64));
+        let tick = |_: &fuzzing::FuzzRun| {
+            if let Some(b) = &bar {
+                b.inc(1);
+            }
+        };
+        let runs = in_pool(threads, || fuzzing::run(&settings, &tick))?;
+        if let Some(b) = &bar {
+            b.finish_and_clear();
+        }
+        Ok(output::fuzz::csv(&runs))
+    })
+}
+
+/// Checks a fuzz's count and seed; the error names the flag, as `trajred fuzz`'s.
+#[pyfunction]
+fn fuzz_check(count: usize, seed: u64) -> PyResult<()> {
+    FuzzSettings { count, seed }.check().map_err(value_error)
+}
+
+/// `fuzz.csv` (header and rows) of scenes `start..stop` of a fuzz seeded with `seed`,
+/// one after the other on this thread: a chunk of a campaign.
+#[pyfunction]
+fn fuzz_range(py: Python<'_>, seed: u64, start: usize, stop: usize) -> PyResult<String> {
+    FuzzSettings {
+        count: stop.max(1),
+        seed,
+    }
+    .check()
+    .map_err(value_error)?;
+    detached(py, || {
+        let runs: Vec<_> = (start..stop).map(|i| fuzzing::run_scene(seed, i)).collect();
+        Ok(output::fuzz::csv(&runs))
+    })
+}
+
+/// The TOML text of scene `index` of a fuzz seeded with `seed` (`trajred fuzz --show`).
+#[pyfunction]
+fn fuzz_scene(seed: u64, index: usize) -> String {
+    fuzzing::scene(seed, index).text
+}
+
+/// The sweep's settings from `spec` (`grid`, `span`, `radii`, `seed`, each optional,
+/// defaults of [`SweepSettings`]) and the stress; the hold is `hold`, else 5 s with
+/// `paper`, else the sweep's default (as `SweepArgs::settings` in src/cli/args.rs).
+fn sweep_settings(
+    spec: &Bound<'_, PyDict>,
+    stress: Option<&Bound<'_, PyDict>>,
+) -> PyResult<(SweepSettings, Overrides)> {
+    let mut s = SweepSettings::default();
+    for (key, value) in spec.iter() {
+        let key: String = key.extract()?;
+        if value.is_none() {
+            continue;
+        }
+        let bad = |what: &str| PyTypeError::new_err(format!("{key}: {what}, got {value}"));
+        match key.as_str() {
+            "grid" => {
+                (s.columns, s.rows) = value
+                    .extract::<(usize, usize)>()
+                    .map_err(|_| bad("(columns, rows), whole numbers"))?
+            }
+            "span" => {
+                (s.along, s.across) = value
+                    .extract::<(f64, f64)>()
+                    .map_err(|_| bad("(along, across) in m"))?
+            }
+            "radii" => s.radii = value.extract().map_err(|_| bad("a list of radii in m"))?,
+            "seed" => s.seed = value.extract().map_err(|_| bad("a whole number ≥ 0"))?,
+            _ => {
+                return Err(PyTypeError::new_err(format!(
+                    "unknown sweep setting `{key}`; the settings: grid, span, radii, seed"
+                )))
+            }
+        }
+    }
+    let mut o = overrides(stress)?;
+    s.hold = o.hold.take().unwrap_or(if o.paper {
+        sweeping::PAPER_HOLD_S
+    } else {
+        s.hold
+    });
+    Ok((s, o))
+}
+
+/// The number of placements of a sweep with `spec`.
+#[pyfunction]
+#[pyo3(signature = (spec, **stress))]
+fn sweep_size(spec: &Bound<'_, PyDict>, stress: Option<&Bound<'_, PyDict>>) -> PyResult<usize> {
+    let (settings, _) = sweep_settings(spec, stress)?;
+    settings.check().map_err(value_error)?;
+    Ok(settings.len())
+}
+
+/// `sweep.csv` of a sweep over `scenario`: every placement on `threads` workers, or,
+/// with `range = (start, stop)`, placements `start..stop` one after the other (a chunk
+/// of a campaign).
+#[pyfunction]
+#[pyo3(signature = (scenario, spec, range=None, threads=None, progress=true, **stress))]
+fn sweep(
+    py: Python<'_>,
+    scenario: &Scenario,
+    spec: &Bound<'_, PyDict>,
+    range: Option<(usize, usize)>,
+    threads: Option<usize>,
+    progress: bool,
+    stress: Option<&Bound<'_, PyDict>>,
+) -> PyResult<String> {
+    let (settings, o) = sweep_settings(spec, stress)?;
+    let base = sweeping::base(&scenario.core, &settings, &o).map_err(value_error)?;
+    detached(py, || {
+        let runs = match range {
+            Some((start, stop)) => {
+                let all = sweeping::placements(&base, &settings);
+                let part = all.get(start..stop).ok_or_else(|| {
+                    PyValueError::new_err(format!(
+                        "range: {start}..{stop} is not within the {} placements",
+                        all.len()
+                    ))
+                })?;
+                part.iter()
+                    .map(|p| sweeping::run_placement(&base, &settings, p))
+                    .collect()
+            }
+            None => {
+                let bar = progress.then(|| trajred::report::progress_bar(settings.len() as u64));
+                let tick = |_: &sweeping::SweepRun| {
+                    if let Some(b) = &bar {
+                        b.inc(1);
+                    }
+                };
+                let runs = in_pool(threads, || sweeping::run(&base, &settings, &tick))?;
+                if let Some(b) = &bar {
+                    b.finish_and_clear();
+                }
+                runs
+            }
+        };
+        Ok(output::sweep::csv(&runs))
+    })
+}
+
+/// Panics with `message`: the test of how a panic reaches Python.
+#[pyfunction]
+fn _panic(py: Python<'_>, message: String) -> PyResult<()> {
+    detached(py, || panic!("{message}"))
+}
+
+/// The native module.
+#[pymodule]
+fn _trajred(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add("__version__", env!("CARGO_PKG_VERSION"))?;
+    m.add_class::<Scenario>()?;
+    m.add_function(wrap_pyfunction!(run, m)?)?;
+    m.add_function(wrap_pyfunction!(plan, m)?)?;
+    m.add_function(wrap_pyfunction!(dynamics, m)?)?;
+    m.add_function(wrap_pyfunction!(fuzz, m)?)?;
+    m.add_function(wrap_pyfunction!(fuzz_check, m)?)?;
+    m.add_function(wrap_pyfunction!(fuzz_range, m)?)?;
+    m.add_function(wrap_pyfunction!(fuzz_scene, m)?)?;
+    m.add_function(wrap_pyfunction!(sweep, m)?)?;
+    m.add_function(wrap_pyfunction!(sweep_size, m)?)?;
+    m.add_function(wrap_pyfunction!(_panic, m)?)?;
+    Ok(())
+}
