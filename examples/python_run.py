@@ -41,29 +41,40 @@ def arm(q1: float, q2: float) -> np.ndarray:
     return np.array([base, elbow, tip])
 
 
-# %% Plot.
-fig, (ax_c, ax_a) = plt.subplots(1, 2, figsize=(11, 4.5))
+# %% Plot: the clearance, the whole arm, and the motion up close.
+fig, (ax_c, ax_a, ax_z) = plt.subplots(1, 3, figsize=(15, 4.8))
 ax_c.plot(s["t"], s["clearance"] * 1e3, label="clearance")
 ax_c.axhline(summary["controller"]["margin_m"] * 1e3, ls="--", c="grey", label="margin")
 ax_c.set_xlabel("t (s)")
 ax_c.set_ylabel("arm–obstacle clearance (mm)")
 ax_c.legend()
 
-for o in summary["obstacles"]:
-    if o["shape"] == "ball":
-        ax_a.add_patch(plt.Circle(o["center_m"], o["radius_m"], color="tab:red", alpha=0.4))
-    else:
-        ax_a.plot(*o["center_m"], "x", c="tab:red")
-for k in np.linspace(0, len(s["t"]) - 1, 5).astype(int):
-    pts = arm(s["q1"][k], s["q2"][k])
-    ax_a.plot(pts[:, 0], pts[:, 1], "-o", c="0.3", alpha=0.3 + 0.7 * k / len(s["t"]), ms=3)
-ax_a.plot(plan.positions[:, 0], plan.positions[:, 1], "--", c="tab:blue", label="plan")
-ax_a.plot(s["x"], s["y"], c="tab:orange", label="executed")
-ax_a.plot(*summary["target_m"], "*", c="k", ms=10, label="target")
-ax_a.set_aspect("equal")
-ax_a.set_xlabel("x (m)")
-ax_a.set_ylabel("y (m)")
-ax_a.legend(loc="lower left")
+
+def draw(ax: plt.Axes) -> None:
+    for o in summary["obstacles"]:
+        if o["shape"] == "ball":
+            ax.add_patch(plt.Circle(o["center_m"], o["radius_m"], color="tab:red", alpha=0.4))
+        else:
+            ax.plot(*o["center_m"], "x", c="tab:red")
+    for k in np.linspace(0, len(s["t"]) - 1, 5).astype(int):
+        pts = arm(s["q1"][k], s["q2"][k])
+        ax.plot(pts[:, 0], pts[:, 1], "-o", c="0.3", alpha=0.25 + 0.75 * k / len(s["t"]), ms=3)
+    ax.plot(plan.positions[:, 0], plan.positions[:, 1], "--", c="tab:blue", label="plan")
+    ax.plot(s["x"], s["y"], c="tab:orange", label="executed")
+    ax.plot(*summary["target_m"], "*", c="k", ms=10, label="target")
+    ax.set_aspect("equal")
+    ax.set_xlabel("x (m)")
+    ax.set_ylabel("y (m)")
+
+
+draw(ax_a)
+ax_a.set_title("the arm at five instants")
+draw(ax_z)
+pad = 0.12
+ax_z.set_xlim(s["x"].min() - pad, s["x"].max() + pad)
+ax_z.set_ylim(s["y"].min() - pad, s["y"].max() + pad)
+ax_z.set_title("the motion up close")
+ax_z.legend(loc="lower left")
 fig.suptitle(f"{scenario.name}: {result.outcome}")
 fig.tight_layout()
 fig.savefig(png, dpi=120)

@@ -28,10 +28,11 @@ start = time.perf_counter()
 cpu = time.process_time()
 single = trajred.fuzz(args.count, args.seed, threads=1, progress=False)
 one_thread = time.perf_counter() - start
-per_scene = one_thread / args.count
+# CPU time, not wall time: on a shared machine the wall time counts other processes too.
+per_scene = (time.process_time() - cpu) / args.count
 print(f"trajred.fuzz({args.count}, {args.seed}, threads=1): {one_thread:.2f} s wall, "
-      f"{time.process_time() - cpu:.2f} s CPU, {per_scene * 1e3:.1f} ms a scene; "
-      f"load average {os.getloadavg()[0]:.1f}")
+      f"{per_scene * args.count:.2f} s CPU, {per_scene * 1e3:.1f} ms CPU a scene; "
+      f"load average {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores")
 
 times = {}
 for w in (int(x) for x in args.workers.split(",")):
@@ -48,5 +49,5 @@ for w in (int(x) for x in args.workers.split(",")):
 if 1 in times and 2 in times:
     print(f"2 workers / 1 worker: {times[2] / times[1]:.2f}x the time")
 hours = per_scene * 1e6 / 3600
-print(f"10^6 scenes at {per_scene * 1e3:.1f} ms a scene: {hours:.1f} core-hours "
+print(f"10^6 scenes at {per_scene * 1e3:.1f} ms CPU a scene: {hours:.1f} core-hours "
       f"({hours / 64:.2f} h on 64 cores)")
