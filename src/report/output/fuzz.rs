@@ -165,16 +165,26 @@ fn causes(missed: &[&&FuzzRun]) -> [(&'static str, usize); 4] {
 /// and gravity and by likely cause, the closest approach over all runs and the largest
 /// torque.
 pub fn table(settings: &FuzzSettings, runs: &[FuzzRun]) -> String {
-    let c = counts(runs);
-    let all = runs.len();
     let started: Vec<&FuzzRun> = runs.iter().filter(|r| r.started()).collect();
-    let n = started.len();
     let mut out = String::new();
     let _ = writeln!(
         out,
-        "trajred fuzz --seed {}: {all} scenes, {n} started (run in the engine)",
-        settings.seed
+        "trajred fuzz --seed {}: {} scenes, {} started (run in the engine)",
+        settings.seed,
+        runs.len(),
+        started.len()
     );
+    outcome_rows(&mut out, runs, started.len());
+    misses(&mut out, &started);
+    extremes(&mut out, runs);
+    out
+}
+
+/// The outcome rows of [`table`]: each outcome's count and its share of all scenes
+/// and of the `n` started ones, blocked and rejected scenes by kind of reason.
+fn outcome_rows(out: &mut String, runs: &[FuzzRun], n: usize) {
+    let c = counts(runs);
+    let all = runs.len();
     let _ = writeln!(
         out,
         "{:<34} {:>7} {:>8} {:>11}",
@@ -204,6 +214,12 @@ pub fn table(settings: &FuzzSettings, runs: &[FuzzRun]) -> String {
     row("touched (any contact)", c.touched, true);
     row("safety filter acted", c.filtered, true);
     row("missed or stopped", c.missed + c.stopped, true);
+}
+
+/// The misses of [`table`]: missed or stopped runs among the `started` ones by kind of
+/// scene, then by likely cause.
+fn misses(out: &mut String, started: &[&FuzzRun]) {
+    let n = started.len();
     let bad = |r: &&FuzzRun| {
         matches!(
             r.outcome,
@@ -244,6 +260,11 @@ pub fn table(settings: &FuzzSettings, runs: &[FuzzRun]) -> String {
     for (name, k) in causes(&missed) {
         let _ = writeln!(out, "  {name:<46} {k:>5} {:>8}", pct(k, n));
     }
+}
+
+/// The last lines of [`table`]: the closest approach over all runs and the largest
+/// peak torque.
+fn extremes(out: &mut String, runs: &[FuzzRun]) {
     match least(runs, |r| r.min_clearance) {
         Some((d, i)) => {
             let under = |x: f64| runs.iter().filter(|r| r.min_clearance < x).count();
@@ -271,5 +292,4 @@ pub fn table(settings: &FuzzSettings, runs: &[FuzzRun]) -> String {
             over(1000.0)
         );
     }
-    out
 }
