@@ -51,7 +51,7 @@
 use crate::geometry::clearance::{ArmClearance, ArmPoints};
 use crate::model::arm::{ElbowBranch, Robot};
 use nalgebra::{Point2, Vector2};
-use std::f64::consts::PI;
+use std::f64::consts::{PI, TAU};
 
 /// Cells around an endpoint (each way) that may be made passable for it.
 pub const ENDPOINT_BOX_CELLS: usize = 12;
@@ -62,9 +62,10 @@ pub const SMOOTHING_S: f64 = 0.03;
 /// The grid of a search.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct RouteSettings {
-    /// Cells along `q1` over the full turn (count; a multiple of `block_cells`).
+    /// Cells along `q1` over the full turn (count; rounded up to a multiple of
+    /// `block_cells`, at least one block).
     pub cells_q1: usize,
-    /// Cells along `q2` over the branch (count; a multiple of `block_cells`).
+    /// Cells along `q2` over the branch (count; rounded up likewise).
     pub cells_q2: usize,
     /// Cells per side of a block classified at once (count).
     pub block_cells: usize,
@@ -184,8 +185,9 @@ impl RouteGrid {
             ElbowBranch::Negative => -PI + band,
         };
         let b = settings.block_cells.max(1);
-        let n1 = settings.cells_q1.div_ceil(b) * b;
-        let n2 = settings.cells_q2.div_ceil(b) * b;
+        // At least one block each way: an empty grid has no cell to search.
+        let n1 = settings.cells_q1.max(1).div_ceil(b) * b;
+        let n2 = settings.cells_q2.max(1).div_ceil(b) * b;
         let mut grid = Self {
             robot: *clearance.robot(),
             margin,
@@ -298,6 +300,7 @@ impl RouteGrid {
 
     /// The cell of joint angles `q` on this grid's branch, or `None` off the strip.
     fn cell_of(&self, q: &Vector2<f64>) -> Option<(usize, usize)> {
+        let q = &on_strip(q);
         let u = (q[0] - self.q1_origin) / self.c1;
         let i = u.floor().rem_euclid(self.n1 as f64) as usize % self.n1;
         let v = ((q[1] - self.q2_low) / self.c2).floor();
@@ -348,7 +351,7 @@ impl RouteGrid {
         start_q: &Vector2<f64>,
         waypoints: &[Waypoint],
     ) -> Result<Route, NoRoute> {
-        let mut ends = vec![*start_q];
+        let mut ends = vec![on_strip(start_q)];
         for w in waypoints {
             let q = self
                 .robot
@@ -377,7 +380,7 @@ impl RouteGrid {
             }
             let path = self.path(&parent, from, to);
             cells += path.len();
-            certain &= path[1..path.len().saturating_sub(1)]
+            certain &= interior(&path)
                 .iter()
                 .all(|&(i, j)| self.class[i * self.n2 + j] >= CERTAIN);
             let start = legs
@@ -512,46 +515,42 @@ impl RouteGrid {
         out
     }
 
-    /// The joint-space polyline of a path: `start`, the centres of the cells a
-    /// shortening keeps, then `end`; `q1` unwrapped from `start`.
+    /// The joint-space polyline of a path: `start`, the centres of the path's interior
+    /// cells (none when the leg's ends share a cell or lie in adjacent ones), then
+    /// `end`; `q1` unwrapped from `start`, `end` to the turn of the path's last cell.
+    /// Each point carries its cell's class for the shortening (`start` and `end` those
+    /// of the first and last cells, one cell for both ends of a one-cell path).
     fn polyline(
         &self,
         path: &[(usize, usize)],
         start: Vector2<f64>,
         end: &Vector2<f64>,
     ) -> Vec<Vector2<f64>> {
-        // Unwrapped centres of the cells.
-        let mut pts = Vec::with_capacity(path.len());
+        let class = |&(i, j): &(usize, usize)| self.class[i * self.n2 + j];
+        let (first, last) = match (path.first(), path.last()) {
+            (Some(f), Some(l)) => (*f, *l),
+            _ => return vec![start, *end],
+        };
+        let mut pts = Vec::with_capacity(path.len() + 1);
+        let mut floor = Vec::with_capacity(path.len() + 1);
+        pts.push(start);
+        floor.push(class(&first));
         let mut q1 = start[0];
-        let mut last_i = path[0].0 as isize;
-        for (k, &(i, j)) in path.iter().enumerate() {
-            if k == 0 {
-                pts.push(start);
-                continue;
-            }
-            let mut di = i as isize - last_i;
-            let n1 = self.n1 as isize;
-            if di > n1 / 2 {
-                di -= n1;
-            } else if di < -n1 / 2 {
-                di += n1;
-            }
-            last_i = i as isize;
+        let n1 = self.n1 as isize;
+        for (k, pair) in path.windows(2).enumerate() {
+            // The nearest turn of the step between 8-adjacent cells (wrapping in q1).
+            let di = (pair[1].0 as isize - pair[0].0 as isize + n1 / 2).rem_euclid(n1) - n1 / 2;
             q1 += di as f64 * self.c1;
-            let c = self.centre(i as f64, j as f64);
-            pts.push(Vector2::new(q1, c[1]));
+            if k + 2 < path.len() {
+                let (i, j) = pair[1];
+                pts.push(Vector2::new(q1, self.centre(i as f64, j as f64)[1]));
+                floor.push(class(&pair[1]));
+            }
         }
-        let tau = 2.0 * PI;
         let mut e = *end;
-        e[0] -= tau * ((e[0] - q1) / tau).round();
-        if pts.len() > 1 {
-            pts.pop();
-        }
+        e[0] -= TAU * ((e[0] - q1) / TAU).round();
         pts.push(e);
-        let floor: Vec<u8> = path
-            .iter()
-            .map(|&(i, j)| self.class[i * self.n2 + j])
-            .collect();
+        floor.push(class(&last));
         self.shorten(&pts, &floor)
     }
 
@@ -664,16 +663,23 @@ impl Route {
                 }
             }
             pts.push(robot.tip(leg.last().expect("a leg has points")));
+            if pts.len() == 1 {
+                // A leg of one point stays there: a segment of no length.
+                pts.push(pts[0]);
+            }
             let mut arc = vec![0.0];
             for p in pts.windows(2) {
                 arc.push(arc.last().copied().unwrap_or(0.0) + (p[1] - p[0]).norm());
             }
             let total = arc.last().copied().unwrap_or(0.0);
-            let tau = (w.sample - s0) as f64 * h;
+            // A waypoint at the previous one's sample (or before it) gives a leg of no
+            // time: it is at its end at once.
+            let steps = w.sample.saturating_sub(s0);
+            let tau = steps as f64 * h;
             let start = if r.is_empty() { 0 } else { 1 };
             let mut cursor = 0;
-            for j in start..=(w.sample - s0) {
-                let u = j as f64 * h / tau;
+            for j in start..=steps {
+                let u = if steps == 0 { 1.0 } else { j as f64 * h / tau };
                 let s = u * u * u * (10.0 - 15.0 * u + 6.0 * u * u) * total;
                 while cursor + 2 < arc.len() && arc[cursor + 1] < s {
                     cursor += 1;
@@ -685,7 +691,7 @@ impl Route {
                 let h11 = u * u * u - u * u;
                 r.push(p + tau * (va * h10 + w.velocity * h11));
             }
-            s0 = w.sample;
+            s0 = s0.max(w.sample);
             va = w.velocity;
         }
         smooth(&r, ((SMOOTHING_S / h).round() as usize).max(1))
@@ -745,4 +751,23 @@ fn smooth(r: &[Point2<f64>], w: usize) -> Vec<Point2<f64>> {
     out[0] = r[0];
     out[n - 1] = r[n - 1];
     out
+}
+
+/// The cells of a leg's path strictly between its ends: none when the ends share a cell
+/// (a one-cell path) or lie in adjacent cells.
+fn interior(path: &[(usize, usize)]) -> &[(usize, usize)] {
+    path.get(1..path.len().saturating_sub(1)).unwrap_or(&[])
+}
+
+/// `q` with `q2` taken into `(−π, π]` (the strip's range; the same arm pose), unchanged
+/// when it is there already.
+fn on_strip(q: &Vector2<f64>) -> Vector2<f64> {
+    let mut q = *q;
+    if q[1] <= -PI || q[1] > PI {
+        q[1] = q[1].rem_euclid(TAU);
+        if q[1] > PI {
+            q[1] -= TAU;
+        }
+    }
+    q
 }
