@@ -2,18 +2,38 @@
 //!
 //! Bad input ends with one line on standard error and exit status 2; nothing is written
 //! for a run that fails, and every file is written under a temporary name and renamed
-//! when complete.
+//! when complete. A panic (an internal error) is caught here and ends with one line,
+//! `trajred: internal error: PLACE: MESSAGE (scenario NAME)`, and exit status 70: no
+//! panic prints its own message or a backtrace ([`trajred::report::panics::quiet`]).
 
 mod cli;
 
 use clap::error::{ContextKind, ContextValue, ErrorKind};
 use clap::Parser;
 use cli::args::{Cli, Command};
-use cli::{usage, Failure};
+use cli::{internal_error, usage, Failure, INTERNAL_ERROR};
 use std::process::ExitCode;
+use trajred::report::panics;
 
 fn main() -> ExitCode {
-    let result = match Cli::try_parse() {
+    panics::quiet();
+    let result = panics::catch(parse_and_dispatch).unwrap_or_else(|p| Err(internal_error(&p)));
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(Failure(msg, code)) => {
+            let kind = if code == INTERNAL_ERROR {
+                "internal error"
+            } else {
+                "error"
+            };
+            eprintln!("trajred: {kind}: {msg}");
+            ExitCode::from(code)
+        }
+    }
+}
+
+fn parse_and_dispatch() -> Result<(), Failure> {
+    match Cli::try_parse() {
         Ok(cli) => dispatch(cli),
         Err(e) => match e.kind() {
             ErrorKind::DisplayHelp | ErrorKind::DisplayVersion => {
@@ -22,13 +42,6 @@ fn main() -> ExitCode {
             }
             _ => Err(usage(one_line(&e))),
         },
-    };
-    match result {
-        Ok(()) => ExitCode::SUCCESS,
-        Err(Failure(msg, code)) => {
-            eprintln!("trajred: error: {msg}");
-            ExitCode::from(code)
-        }
     }
 }
 

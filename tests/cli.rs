@@ -261,3 +261,44 @@ fn bad_flags_of_every_command_exit_2_with_one_line() {
             .contains("Usage: trajred"));
     }
 }
+
+#[test]
+fn a_panic_is_one_line_and_exit_status_70_never_a_backtrace() {
+    // TRAJRED_TEST_PANIC (test-only, undocumented) panics where a command notes the
+    // scenario it runs: the run of files, the default run, a sweep, a fuzz scene shown.
+    let dir = scratch("cli-panic");
+    let mv34 = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/scenes/mv34.toml");
+    for (args, name) in [
+        (&["run", mv34][..], "mv34"),
+        (&[], "free"),
+        (
+            &["sweep", "--grid", "2x2"],
+            "free, a placement of the sweep",
+        ),
+        (&["fuzz", "--show", "3", "--seed", "5"], "fuzz-5-3"),
+    ] {
+        let out = bin()
+            .current_dir(&dir)
+            .args(args)
+            .env("TRAJRED_TEST_PANIC", "1")
+            .env("RUST_BACKTRACE", "1")
+            .output()
+            .unwrap();
+        let stderr = String::from_utf8(out.stderr).unwrap();
+        assert_eq!(out.status.code(), Some(70), "{args:?}: {stderr}");
+        assert_eq!(stderr.lines().count(), 1, "{args:?}: {stderr}");
+        assert!(
+            stderr.starts_with("trajred: internal error: src/cli/mod.rs:")
+                && stderr.ends_with(&format!(": TRAJRED_TEST_PANIC is set (scenario {name})\n")),
+            "{args:?}: {stderr}"
+        );
+        assert!(out.stdout.is_empty(), "{args:?}");
+    }
+    // Nothing was written, and without the variable the same commands succeed.
+    assert_eq!(std::fs::read_dir(&dir).unwrap().count(), 0);
+    let out = bin()
+        .args(["fuzz", "--show", "3", "--seed", "5"])
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(0));
+}

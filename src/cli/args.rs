@@ -14,7 +14,11 @@ path). Outputs (into DIR, default `out`): one CSV per scenario, summary.json, pa
 panel per scenario) and, for the built-in run, fig1.svg (the paper's Fig. 1). `dynamics`
 prints its report (JSON with --json); with --out DIR it also writes dynamics.txt,
 dynamics.json and error_vs_dt.svg there. Bad input ends with one line on standard error
-and exit status 2; nothing is written for a run that fails.";
+and exit status 2; nothing is written for a run that fails.
+
+Exit status: 0 every run ended without contact or internal error (reached, blocked,
+stopped and missed are outcomes); 1 a run touched an obstacle or its state broke down;
+2 bad input or usage; 70 an internal error (a panic), reported as one line.";
 
 /// trajred: trajectory redundancy on a Rapier-simulated two-link arm
 #[derive(Debug, Parser)]

@@ -14,6 +14,7 @@ pub fn run(args: &FuzzArgs) -> Result<(), Failure> {
     let settings = args.settings();
     settings.check().map_err(usage)?;
     if let Some(i) = args.show {
+        super::running(Some(&format!("fuzz-{}-{i}", settings.seed)));
         print!("{}", fuzz::scene(settings.seed, i).text);
         return Ok(());
     }

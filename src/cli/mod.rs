@@ -10,6 +10,7 @@ pub mod run;
 pub mod sweep;
 
 use std::path::Path;
+use std::sync::Mutex;
 use trajred::report::output;
 use trajred::scenario::{Scenario, ScenarioError, BUILT_IN};
 
@@ -25,6 +26,37 @@ pub fn usage(msg: impl Into<String>) -> Failure {
 /// A failure with status `code` from any error.
 pub fn fail(e: impl std::fmt::Display, code: u8) -> Failure {
     Failure(e.to_string(), code)
+}
+
+/// The exit status of an internal error: a panic (BSD's `EX_SOFTWARE`).
+pub const INTERNAL_ERROR: u8 = 70;
+
+/// The scenario the command is running, for the line of an internal error.
+static RUNNING: Mutex<Option<String>> = Mutex::new(None);
+
+/// Notes that the command now runs the scenario `name` (`None`: none), so that a panic
+/// names it. Commands call it on the main thread, before they run a scenario or a
+/// campaign of its variants.
+pub fn running(name: Option<&str>) {
+    if let Ok(mut r) = RUNNING.lock() {
+        *r = name.map(String::from);
+    }
+    // Test-only and undocumented: a panic where one would name a scenario, so that
+    // tests/cli.rs sees what a user would (one line, exit status 70).
+    if name.is_some() && std::env::var_os("TRAJRED_TEST_PANIC").is_some() {
+        panic!("TRAJRED_TEST_PANIC is set");
+    }
+}
+
+/// The failure for a panic that escaped a command: its place and message, and the
+/// scenario that was running when there was one; exit status 70.
+pub fn internal_error(p: &trajred::report::panics::Panic) -> Failure {
+    let running = RUNNING.lock().ok().and_then(|r| r.clone());
+    let message = match running {
+        Some(name) => format!("{} (scenario {name})", p.message),
+        None => p.message.clone(),
+    };
+    Failure(message, INTERNAL_ERROR)
 }
 
 /// The end of a sweep or fuzz: exit status 1 when any run touched an obstacle or failed.

@@ -48,21 +48,25 @@ pub fn files(args: &FilesArgs) -> Result<(), Failure> {
 fn run_and_write(scenarios: &[Scenario], out: &Path, built_in: bool) -> Result<(), Failure> {
     let mut runs: Vec<(Episode, f64)> = Vec::with_capacity(scenarios.len());
     for s in scenarios {
+        super::running(Some(&s.name));
         let start = Instant::now();
         let e = episode::run(s).map_err(|e| fail(format!("{}: {e}", s.name), 1))?;
         runs.push((e, start.elapsed().as_secs_f64()));
     }
+    super::running(None);
     print!("{}", output::table::render(&runs));
 
     // Render everything first, then write: a failure leaves no partial set of files.
     let mut files: Vec<(String, String)> = Vec::new();
     let mut listed = Vec::new();
     for (e, _) in &runs {
+        super::running(Some(&e.scenario.name));
         let csv = format!("{}.csv", e.scenario.name);
         files.push((csv.clone(), output::csv::render(e)));
         files.extend(output::viewer_files(e, &csv));
         listed.push((e, csv));
     }
+    super::running(None);
     files.push(("summary.json".into(), output::json::summary(&listed)));
     let episodes: Vec<&Episode> = runs.iter().map(|(e, _)| e).collect();
     files.push(("paths.svg".into(), output::svg::figure(&episodes, None)));

@@ -22,7 +22,10 @@ pub fn run(args: &SweepArgs) -> Result<(), Failure> {
         sweeping::base(&scenario, &settings, &overrides).map_err(|e| usage(e.to_string()))?;
 
     let start = Instant::now();
+    // A panic in any placement names the swept scenario.
+    super::running(Some(&format!("{}, a placement of the sweep", base.name)));
     let runs = run_with_progress(&base, &settings, args.threads)?;
+    super::running(None);
     let wall = start.elapsed().as_secs_f64();
     let all = Counts::of(&runs);
 

@@ -1,11 +1,12 @@
 //! What the commands measure and write: benchmarks, the dynamics report, sweeps,
-//! random scenes (`trajred fuzz`) and the output writers.
+//! random scenes (`trajred fuzz`), the output writers, and runs isolated from panics.
 
 pub mod bench;
 pub mod compare;
 pub mod dynamics;
 pub mod fuzz;
 pub mod output;
+pub mod panics;
 pub mod sweep;
 
 /// A progress bar over `len` runs in the style of `trajred sweep` and `trajred fuzz`
