@@ -109,6 +109,12 @@ fn a_reduced_fuzz_never_touches_and_is_the_same_bytes_on_one_and_two_threads() {
     assert_eq!(counts.done, 24);
     assert_eq!(counts.touched, 0, "{counts}");
     assert_eq!(counts.failed, 0, "{counts}");
+    assert_eq!(
+        counts.panicked,
+        0,
+        "{}",
+        output::fuzz::table(&settings, &one)
+    );
     assert_eq!(counts.rejected, 0, "{counts}");
     assert_eq!(counts.reached + counts.blocked, 24, "{counts}");
     for r in &one {
@@ -141,6 +147,7 @@ fn random_scenes_reach_or_are_blocked_with_a_reason_and_keep_a_millimetre_clear(
     print!("{}", output::fuzz::table(&settings, &runs));
     let c = fuzz::counts(&runs);
     assert_eq!((c.touched, c.failed, c.rejected), (0, 0, 0), "{c}");
+    assert_eq!(c.panicked, 0, "{}", output::fuzz::table(&settings, &runs));
     // At most 1 % of the started runs missed or stopped (issue 9's acceptance).
     assert!(100 * (c.missed + c.stopped) <= c.done, "{c}");
     for r in &runs {

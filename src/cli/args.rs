@@ -74,7 +74,7 @@ status 1.")]
     #[command(after_help = "\
 Each scene's file follows from the seed and its index: `trajred fuzz --show I --seed S`
 prints it, `trajred run FILE` runs it. A fuzz in which any run touched an obstacle ends
-with exit status 1.")]
+with exit status 1; one in which a scene panicked (counted `panicked`) with 70.")]
     Fuzz(FuzzArgs),
     /// A ball crossing the path: plan-only against online learning, per prediction
     #[command(after_help = "\

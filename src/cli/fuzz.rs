@@ -7,9 +7,10 @@ use super::{fail, usage, write_files, Failure};
 use std::time::Instant;
 use trajred::report::fuzz;
 use trajred::report::output;
-use trajred::report::sweep::Counts;
+use trajred::report::sweep::{Counts, SweepOutcome};
 
-/// Runs the fuzz; exit status 1 when any run touched an obstacle or failed.
+/// Runs the fuzz; exit status 70 when any scene panicked (each is caught and listed),
+/// else 1 when any run touched an obstacle or failed.
 pub fn run(args: &FuzzArgs) -> Result<(), Failure> {
     let settings = args.settings();
     settings.check().map_err(usage)?;
@@ -39,5 +40,14 @@ pub fn run(args: &FuzzArgs) -> Result<(), Failure> {
         start.elapsed().as_secs_f64(),
         args.out.display()
     );
+    if let Some(first) = runs.iter().find(|r| r.outcome == SweepOutcome::Panicked) {
+        return Err(Failure(
+            format!(
+                "{} (scenario fuzz-{}-{}; {} of {} scenes panicked, listed above and in fuzz.csv)",
+                first.reason, settings.seed, first.scene.index, all.panicked, all.done
+            ),
+            super::INTERNAL_ERROR,
+        ));
+    }
     super::touched_or_failed(all.touched, all.failed)
 }

@@ -10,7 +10,10 @@
 //! [`Scenario::from_toml`], the same entry point as any user's file, and run by
 //! [`crate::sim::episode::run`]. A scene that the parser rejects is counted `rejected`
 //! with the parser's one-line reason: the generator aims to write only well-formed
-//! scenes, so a rejection is a bug of the generator (or of the parser).
+//! scenes, so a rejection is a bug of the generator (or of the parser). A scene whose
+//! generation or run panics is counted `panicked`, with the panic's place and message
+//! as its reason ([`crate::report::panics::catch`]): an internal error, which the other
+//! scenes outlive.
 //!
 //! The arm is the default (Table I, link capsules of 1.5 cm), the controller the
 //! default. With `U(a, b)` uniform, every draw redrawn until it meets the conditions in
@@ -54,6 +57,7 @@
 use crate::geometry::clearance::ArmClearance;
 use crate::geometry::obstacle::{is_strictly_convex_ccw, Obstacle};
 use crate::model::arm::{ElbowBranch, Robot};
+use crate::report::panics::catch;
 use crate::report::sweep::{self, Counts, SweepOutcome};
 use crate::scenario::{Scenario, MAX_SEED};
 use crate::sim::episode;
@@ -518,28 +522,56 @@ impl FuzzRun {
     pub fn started(&self) -> bool {
         matches!(self.outcome, SweepOutcome::Run(_))
     }
+
+    /// A run of the scene `scene` that ended as `outcome` before any number was
+    /// measured.
+    pub(crate) fn not_run(scene: SceneInfo, outcome: SweepOutcome, reason: String) -> Self {
+        Self {
+            scene,
+            outcome,
+            reason,
+            final_error: f64::NAN,
+            final_speed: f64::NAN,
+            min_clearance: f64::NAN,
+            plan_min_clearance: f64::NAN,
+            contact_steps: 0,
+            filter_interventions: 0,
+            peak_torque: f64::NAN,
+            peak_tracking_error: f64::NAN,
+            replans: 0,
+            min_abs_sin_q2: f64::NAN,
+            wall: 0.0,
+        }
+    }
 }
 
-/// Generates, parses and runs scene `index` of a fuzz seeded with `seed`.
+/// Generates, parses and runs scene `index` of a fuzz seeded with `seed`; a panic in
+/// any of it ends the scene as `panicked`.
 pub fn run_scene(seed: u64, index: usize) -> FuzzRun {
     let clock = Instant::now();
+    let mut run = catch(|| run_scene_unguarded(seed, index)).unwrap_or_else(|p| {
+        // What the scene holds, when its generation did not panic too.
+        let info = catch(|| scene(seed, index).info).unwrap_or_else(|_| SceneInfo {
+            index,
+            seed: scene_seed(seed, index),
+            duration: f64::NAN,
+            distance: f64::NAN,
+            gravity: f64::NAN,
+            via: false,
+            shapes: Vec::new(),
+            target_clearance: f64::NAN,
+            via_clearance: f64::NAN,
+        });
+        FuzzRun::not_run(info, SweepOutcome::Panicked, p.message)
+    });
+    run.wall = clock.elapsed().as_secs_f64();
+    run
+}
+
+/// [`run_scene`] without the catch (and without the wall time).
+fn run_scene_unguarded(seed: u64, index: usize) -> FuzzRun {
     let scene = scene(seed, index);
-    let mut run = FuzzRun {
-        scene: scene.info,
-        outcome: SweepOutcome::Rejected,
-        reason: String::new(),
-        final_error: f64::NAN,
-        final_speed: f64::NAN,
-        min_clearance: f64::NAN,
-        plan_min_clearance: f64::NAN,
-        contact_steps: 0,
-        filter_interventions: 0,
-        peak_torque: f64::NAN,
-        peak_tracking_error: f64::NAN,
-        replans: 0,
-        min_abs_sin_q2: f64::NAN,
-        wall: 0.0,
-    };
+    let mut run = FuzzRun::not_run(scene.info, SweepOutcome::Rejected, String::new());
     let file = format!("fuzz-{seed}-{index}.toml");
     match Scenario::from_toml(&file, &scene.text) {
         Err(e) => {
@@ -570,7 +602,6 @@ pub fn run_scene(seed: u64, index: usize) -> FuzzRun {
             }
         },
     }
-    run.wall = clock.elapsed().as_secs_f64();
     run
 }
 

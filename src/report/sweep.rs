@@ -435,15 +435,20 @@ pub enum SweepOutcome {
     Rejected,
     /// The run could not be set up (not expected after the scenario check).
     Failed,
+    /// The run panicked, an internal error (`trajred fuzz` catches it,
+    /// [`crate::report::panics`]).
+    Panicked,
 }
 
 impl SweepOutcome {
-    /// The word in `sweep.csv`: a run outcome's name, `rejected` or `failed`.
+    /// The word in `sweep.csv` and `fuzz.csv`: a run outcome's name, `rejected`,
+    /// `failed` or `panicked`.
     pub fn name(&self) -> &'static str {
         match self {
             SweepOutcome::Run(o) => o.name(),
             SweepOutcome::Rejected => "rejected",
             SweepOutcome::Failed => "failed",
+            SweepOutcome::Panicked => "panicked",
         }
     }
 }
@@ -588,6 +593,8 @@ pub struct Counts {
     pub rejected: usize,
     /// Runs that could not be set up.
     pub failed: usize,
+    /// Runs that panicked (an internal error).
+    pub panicked: usize,
     /// Runs with at least one contact step.
     pub touched: usize,
     /// Runs in which the safety filter intervened at least once.
@@ -617,6 +624,7 @@ impl Counts {
             SweepOutcome::Run(Outcome::Missed) => self.missed += 1,
             SweepOutcome::Rejected => self.rejected += 1,
             SweepOutcome::Failed => self.failed += 1,
+            SweepOutcome::Panicked => self.panicked += 1,
         }
         self.touched += usize::from(contact_steps > 0);
         self.filtered += usize::from(filter_interventions > 0);
@@ -647,6 +655,9 @@ impl std::fmt::Display for Counts {
         )?;
         if self.failed > 0 {
             write!(f, ", failed {}", self.failed)?;
+        }
+        if self.panicked > 0 {
+            write!(f, ", panicked {}", self.panicked)?;
         }
         Ok(())
     }

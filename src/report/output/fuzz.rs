@@ -3,8 +3,8 @@
 //!
 //! `fuzz.csv` columns: `index` (the scene's index `i`); `seed` (its own seed `s_i`;
 //! `trajred fuzz --show i --seed S` prints its file); `outcome` (`reached`, `blocked`,
-//! `stopped`, `missed`, `rejected` or `failed`); `duration_s` (`T`, s); `distance_m`
-//! (start tip to target, m); `gravity_mps2` (m/s²); `via` (`yes` or `no`);
+//! `stopped`, `missed`, `rejected`, `failed` or `panicked`); `duration_s` (`T`, s);
+//! `distance_m` (start tip to target, m); `gravity_mps2` (m/s²); `via` (`yes` or `no`);
 //! `obstacles` (count); `shapes` (their shapes in file order, joined by `+`);
 //! `target_clearance_m`, `via_clearance_m` (the arm's clearance from every obstacle at
 //! the target and at the via point, on the start's elbow branch, m; empty without a
@@ -16,8 +16,8 @@
 //! joint, N·m); `peak_tracking_error_m` (largest plan-to-arm distance, m); `replans`
 //! (new motions in the hold, count); `min_abs_sin_q2` (smallest `|sin q2|` over the
 //! run; 0 is the elbow singularity); `reason` (quoted text: why it was blocked,
-//! stopped or missed, or the parser's error). Numbers of a scene that was not run are
-//! empty.
+//! stopped or missed, the parser's error, or where a panic happened and what it said).
+//! Numbers of a scene that was not run are empty.
 
 use super::{csv_text, num};
 use crate::report::fuzz::{counts, FuzzRun, FuzzSettings};
@@ -49,9 +49,9 @@ fn row(r: &FuzzRun) -> [String; 22] {
         s.index.to_string(),
         s.seed.to_string(),
         r.outcome.name().to_string(),
-        num(s.duration),
-        num(s.distance),
-        num(s.gravity),
+        opt(s.duration),
+        opt(s.distance),
+        opt(s.gravity),
         (if s.via { "yes" } else { "no" }).to_string(),
         s.shapes.len().to_string(),
         s.shapes.join("+"),
@@ -174,15 +174,16 @@ pub fn table(settings: &FuzzSettings, runs: &[FuzzRun]) -> String {
         runs.len(),
         started.len()
     );
-    outcome_rows(&mut out, runs, started.len());
+    outcome_rows(&mut out, settings, runs, started.len());
     misses(&mut out, &started);
     extremes(&mut out, runs);
     out
 }
 
 /// The outcome rows of [`table`]: each outcome's count and its share of all scenes
-/// and of the `n` started ones, blocked and rejected scenes by kind of reason.
-fn outcome_rows(out: &mut String, runs: &[FuzzRun], n: usize) {
+/// and of the `n` started ones, blocked and rejected scenes by kind of reason, the
+/// scenes that panicked (only when any did) one by one.
+fn outcome_rows(out: &mut String, settings: &FuzzSettings, runs: &[FuzzRun], n: usize) {
     let c = counts(runs);
     let all = runs.len();
     let _ = writeln!(
@@ -190,30 +191,57 @@ fn outcome_rows(out: &mut String, runs: &[FuzzRun], n: usize) {
         "{:<34} {:>7} {:>8} {:>11}",
         "outcome", "scenes", "of all", "of started"
     );
-    let mut row = |name: &str, k: usize, of_started: bool| {
+    let row = |out: &mut String, name: &str, k: usize, of_started: bool| {
         let s = if of_started { pct(k, n) } else { String::new() };
         let _ = writeln!(out, "{name:<34} {k:>7} {:>8} {s:>11}", pct(k, all));
     };
-    row("reached", c.reached, true);
-    row("blocked", c.blocked, true);
+    row(out, "reached", c.reached, true);
+    row(out, "blocked", c.blocked, true);
     for (kind, k) in kinds(
         runs,
         SweepOutcome::Run(crate::sim::episode::Outcome::Blocked),
     ) {
-        row(&format!("  {kind}"), k, true);
+        row(out, &format!("  {kind}"), k, true);
     }
-    row("stopped", c.stopped, true);
-    row("missed", c.missed, true);
-    row("rejected (the parser refused it)", c.rejected, false);
+    row(out, "stopped", c.stopped, true);
+    row(out, "missed", c.missed, true);
+    row(out, "rejected (the parser refused it)", c.rejected, false);
     for (kind, k) in kinds(runs, SweepOutcome::Rejected) {
-        row(&format!("  {kind}"), k, false);
+        row(out, &format!("  {kind}"), k, false);
     }
     if c.failed > 0 {
-        row("failed (set-up error)", c.failed, false);
+        row(out, "failed (set-up error)", c.failed, false);
     }
-    row("touched (any contact)", c.touched, true);
-    row("safety filter acted", c.filtered, true);
-    row("missed or stopped", c.missed + c.stopped, true);
+    if c.panicked > 0 {
+        row(out, "panicked (internal error)", c.panicked, false);
+        panicked_scenes(out, settings, runs);
+    }
+    row(out, "touched (any contact)", c.touched, true);
+    row(out, "safety filter acted", c.filtered, true);
+    row(out, "missed or stopped", c.missed + c.stopped, true);
+}
+
+/// Most scenes that panicked listed in the table; the rest are in `fuzz.csv`.
+const PANICS_LISTED: usize = 10;
+
+/// A line per scene that panicked (the first [`PANICS_LISTED`]): its index, the
+/// command that prints its file, and the panic.
+fn panicked_scenes(out: &mut String, settings: &FuzzSettings, runs: &[FuzzRun]) {
+    let all: Vec<&FuzzRun> = runs
+        .iter()
+        .filter(|r| r.outcome == SweepOutcome::Panicked)
+        .collect();
+    for r in all.iter().take(PANICS_LISTED) {
+        let i = r.scene.index;
+        let _ = writeln!(
+            out,
+            "  scene {i} (`trajred fuzz --show {i} --seed {}`): {}",
+            settings.seed, r.reason
+        );
+    }
+    if all.len() > PANICS_LISTED {
+        let _ = writeln!(out, "  and {} more (fuzz.csv)", all.len() - PANICS_LISTED);
+    }
 }
 
 /// The misses of [`table`]: missed or stopped runs among the `started` ones by kind of
@@ -290,6 +318,49 @@ fn extremes(out: &mut String, runs: &[FuzzRun]) {
             -t,
             over(100.0),
             over(1000.0)
+        );
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::report::fuzz::run_scene;
+
+    #[test]
+    fn a_scene_that_panicked_has_its_row_its_command_and_no_numbers() {
+        let settings = FuzzSettings { count: 2, seed: 1 };
+        let ran = run_scene(1, 0);
+        // Scene 1 as run_scene records a panic in it.
+        let broke = FuzzRun::not_run(
+            run_scene(1, 1).scene,
+            SweepOutcome::Panicked,
+            "src/plan/route.rs:380:28: slice index starts at 1 but ends at 0".into(),
+        );
+        let table = table(&settings, &[ran.clone(), broke.clone()]);
+        assert!(
+            table.contains("\npanicked (internal error)                1   50.0 %"),
+            "{table}"
+        );
+        assert!(
+            table.contains(
+                "\n  scene 1 (`trajred fuzz --show 1 --seed 1`): src/plan/route.rs:380:28: slice"
+            ),
+            "{table}"
+        );
+        // Without a panic, no such row.
+        assert!(!super::table(&settings, std::slice::from_ref(&ran)).contains("panicked"));
+        let csv = csv(&[ran, broke]);
+        let row = csv.lines().nth(2).unwrap();
+        assert!(row.starts_with(&format!(
+            "1,{},panicked,",
+            crate::report::fuzz::scene_seed(1, 1)
+        )));
+        assert!(
+            row.ends_with(
+                ",,,,,,,,,,,\"src/plan/route.rs:380:28: slice index starts at 1 but ends at 0\""
+            ),
+            "{row}"
         );
     }
 }

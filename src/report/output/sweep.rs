@@ -44,7 +44,10 @@ fn opt(x: f64) -> String {
 /// The fields of one row of `sweep.csv`.
 fn row(r: &SweepRun) -> [String; 17] {
     let p = &r.placement;
-    let ran = !matches!(r.outcome, SweepOutcome::Rejected | SweepOutcome::Failed);
+    let ran = !matches!(
+        r.outcome,
+        SweepOutcome::Rejected | SweepOutcome::Failed | SweepOutcome::Panicked
+    );
     let count = |n: usize| if ran { n.to_string() } else { String::new() };
     [
         p.index.to_string(),
@@ -101,7 +104,7 @@ fn hue(o: SweepOutcome) -> Option<(u32, u32)> {
         SweepOutcome::Run(Outcome::Blocked) => Some((215, 60)),
         SweepOutcome::Run(Outcome::Stopped) => Some((32, 90)),
         SweepOutcome::Run(Outcome::Missed) => Some((0, 75)),
-        SweepOutcome::Failed => Some((300, 70)),
+        SweepOutcome::Failed | SweepOutcome::Panicked => Some((300, 70)),
         SweepOutcome::Rejected => None,
     }
 }
