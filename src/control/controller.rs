@@ -261,10 +261,18 @@ impl Controller {
         let (nu, filter) = self
             .filter
             .filter(self.planner.cost().clearance(), q, qd, &learned);
-        let torque = self
-            .estimate
-            .operational_space_torque_over_sample(q, qd, &nu, self.gravity, self.sample_time)
-            .unwrap_or_else(|| self.estimate.bias(q, qd) + self.estimate.gravity(q, self.gravity));
+        let torque = if filter.active {
+            self.joint_space_torque(q, qd, &nu)
+        } else {
+            self.estimate.operational_space_torque_over_sample(
+                q,
+                qd,
+                &nu,
+                self.gravity,
+                self.sample_time,
+            )
+        }
+        .unwrap_or_else(|| self.estimate.bias(q, qd) + self.estimate.gravity(q, self.gravity));
         Command {
             torque,
             acceleration: nu,
@@ -273,6 +281,28 @@ impl Controller {
             planned_position: x_ff,
             planned_velocity: v_ff,
         }
+    }
+
+    /// The torque (N·m) of the filter's command `ν` (m/s²) as the filter models it:
+    /// the joint accelerations `q̈ = J⁻¹(ν − J̇q̇)` at the measured state, held over
+    /// the sample, `Γ = M q̈ + b + g` at the predicted mid-sample state (eq. 1). Near a
+    /// singularity operational space control at the mid-sample pose gives other joint
+    /// accelerations than those the filter's barrier was written for. `None` at a
+    /// singular pose.
+    fn joint_space_torque(
+        &self,
+        q: &Vector2<f64>,
+        qd: &Vector2<f64>,
+        nu: &Vector2<f64>,
+    ) -> Option<Vector2<f64>> {
+        let r = &self.estimate;
+        let h = self.sample_time;
+        let qdd = r.jacobian(q).try_inverse()? * (nu - r.jacobian_dot_qdot(q, qd));
+        let q_mid = q + 0.5 * h * qd + 0.125 * h * h * qdd;
+        let qd_mid = qd + 0.5 * h * qdd;
+        Some(
+            r.mass_matrix(&q_mid) * qdd + r.bias(&q_mid, &qd_mid) + r.gravity(&q_mid, self.gravity),
+        )
     }
 
     /// The planner behind the controller.

@@ -842,6 +842,11 @@ impl Cx<'_> {
                 )?,
                 k1: self.positive(&k("safety_k1_per_s"), t.safety_k1_per_s, b.k1)?,
                 k0: self.positive(&k("safety_k0_per_s2"), t.safety_k0_per_s2, b.k0)?,
+                joint_accel_max: self.positive(
+                    &k("safety_joint_accel_max_radps2"),
+                    t.safety_joint_accel_max_radps2,
+                    b.joint_accel_max,
+                )?,
             },
         };
         let cost = match t.cost.as_deref() {

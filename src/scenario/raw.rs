@@ -298,6 +298,7 @@ pub struct RawController {
     pub safety_activation_m: Option<Num>,
     pub safety_k1_per_s: Option<Num>,
     pub safety_k0_per_s2: Option<Num>,
+    pub safety_joint_accel_max_radps2: Option<Num>,
     pub obstacle_prediction: Option<String>,
 }
 

@@ -199,6 +199,7 @@ pub const TABLES: &[Table] = &[
             key("safety_activation_m", Number, "m", "0.008", "d_a: pairs closer than this (or closing fast) are constrained."),
             key("safety_k1_per_s", Number, "1/s", "600", "Barrier gain k₁ (default: a double pole at 300 1/s, or 0.3/dt_s when dt_s > 1 ms); k₁² ≥ 4k₀."),
             key("safety_k0_per_s2", Number, "1/s²", "90000", "Barrier gain k₀ (default: a double pole at 300 1/s, or 0.3/dt_s when dt_s > 1 ms); fastest pole ≤ 0.5/dt_s."),
+            key("safety_joint_accel_max_radps2", Number, "rad/s²", "1000", "q̈̄: bound on each joint's acceleration of the filter's command when it acts; its sampled-data barrier counts on braking with half of it."),
             key("obstacle_prediction", Choice(&["constant_velocity", "frozen", "known"]), "–", "\"constant_velocity\"", "What the planner and filter assume of a moving obstacle's future, from its measured pose and velocity: constant velocity, frozen where it is, or its true motion (an upper bound for comparison)."),
         ],
     },

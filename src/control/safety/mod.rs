@@ -173,10 +173,15 @@
 
 use crate::geometry::clearance::{ArmClearance, PairClearance};
 use crate::model::arm::Robot;
-use nalgebra::Vector2;
+use nalgebra::{Matrix2, Vector2};
 
 mod qp;
+mod step;
 pub use qp::{project, Constraint, Projection};
+pub use step::{least_push, JointMap, BRAKING_SHARE};
+
+/// The command bound's half-planes at the head of the constraint list.
+const BOUND: usize = 4;
 
 /// Distance range asked of parry for the differenced gradients of (B4), in m: any pair
 /// near enough to be constrained is well within it.
@@ -196,7 +201,17 @@ pub struct SafetySettings {
     pub k1: f64,
     /// Position gain `k₀` of (B1), in 1/s².
     pub k0: f64,
+    /// Bound `q̈̄` on each joint's acceleration under the command the filter puts out
+    /// when it acts, `|q̈₁|, |q̈₂| ≤ q̈̄` with `q̈ = J⁻¹(ν − J̇q̇)` of the controller's
+    /// model, in rad/s² (scenario key `safety_joint_accel_max_radps2`); the
+    /// sampled-data barrier counts on the clearance deceleration [`BRAKING_SHARE`]` ·
+    /// q̈̄ ‖∇d‖₁` after the next sample (module doc, *The step actually taken*).
+    pub joint_accel_max: f64,
 }
+
+/// The default joint-acceleration bound `q̈̄` of the filter's command, in rad/s²
+/// (module doc, *The step actually taken*).
+pub const DEFAULT_JOINT_ACCEL_MAX: f64 = 1000.0;
 
 /// The default barrier's double pole, in 1/s, at samples of 1 ms or shorter; see the
 /// module doc ("Default gains").
@@ -240,6 +255,7 @@ impl Default for SafetySettings {
             activation: 0.008,
             k1: 2.0 * DEFAULT_POLE,
             k0: DEFAULT_POLE * DEFAULT_POLE,
+            joint_accel_max: DEFAULT_JOINT_ACCEL_MAX,
         }
     }
 }
@@ -261,7 +277,7 @@ impl SafetySettings {
         (0.5 * (self.k1 - disc), 0.5 * (self.k1 + disc))
     }
 
-    /// Checks the settings for a control sample `dt` (s): `0 < d_s < d_a`, `k₁, k₀ > 0`,
+    /// Checks the settings for a control sample `dt` (s): `0 < d_s < d_a`, `k₁, k₀, ν̄ > 0`,
     /// real poles (`k₁² ≥ 4k₀`) and a fastest pole `p₂ ≤ 0.5/dt` (a barrier faster than
     /// that is not resolved by the sampling).
     ///
@@ -294,6 +310,12 @@ impl SafetySettings {
         }
         if !finite_pos(self.k0) {
             return err("safety_k0_per_s2", format!("{} must be > 0", self.k0));
+        }
+        if !finite_pos(self.joint_accel_max) {
+            return err(
+                "safety_joint_accel_max_radps2",
+                format!("{} must be > 0", self.joint_accel_max),
+            );
         }
         if self.k1 * self.k1 < 4.0 * self.k0 {
             return err(
@@ -342,7 +364,14 @@ pub struct SafetyFilter {
     settings: SafetySettings,
     /// Difference step `ε` of (B4), in s.
     epsilon: f64,
+    /// The bound's four half-planes, the sampled-data barriers, then (B1)'s.
     constraints: Vec<Constraint>,
+    /// The sampled-data barriers in `constraints`.
+    sampled: usize,
+    /// The controller's model of `q̈` at the last call.
+    map: JointMap,
+    /// (B1)'s half-planes while they are gathered.
+    smooth: Vec<Constraint>,
     /// Per obstacle, its motion as the filter assumes it (B6); empty while every
     /// obstacle stands still.
     motion: Vec<ObstacleKinematics>,
@@ -376,7 +405,14 @@ impl SafetyFilter {
         Self {
             settings,
             epsilon,
-            constraints: Vec::with_capacity(pairs),
+            constraints: Vec::with_capacity(BOUND + 2 * pairs),
+            sampled: 0,
+            map: JointMap {
+                j: Matrix2::identity(),
+                j_inv: Matrix2::identity(),
+                jdqd: Vector2::zeros(),
+            },
+            smooth: Vec::with_capacity(pairs),
             motion: Vec::new(),
             fastest: 0.0,
         }
@@ -412,9 +448,10 @@ impl SafetyFilter {
         &self.settings
     }
 
-    /// The constraints of the last call to [`SafetyFilter::filter`].
+    /// The barrier constraints of the last call to [`SafetyFilter::filter`]: the
+    /// sampled-data ones (S1)–(S4), then (B1)'s.
     pub fn constraints(&self) -> &[Constraint] {
-        &self.constraints
+        &self.constraints[BOUND.min(self.constraints.len())..]
     }
 
     /// The half-plane of (B1) for one pair at `(q, q̇)` whose gradient `∇d` is `grad`
@@ -522,10 +559,11 @@ impl SafetyFilter {
         qd[0].abs() * (robot.reach() + r) + qd[1].abs() * (robot.links[1].length + r)
     }
 
-    /// The least change of `nu_cmd` (m/s²) that meets (B1) for every active pair at the
-    /// measured `(q, q̇)`, and what was done. Returns `nu_cmd` unchanged (bit for bit)
-    /// when no pair is active, when every constraint is already met, or when the
-    /// filter is off. Allocates nothing.
+    /// The least change of `nu_cmd` (m/s²) that meets (B1) and the sampled-data
+    /// barrier (S1)–(S4) for every pair in range at the measured `(q, q̇)`, within the
+    /// command bound `ν̄` (module doc, *The filter*), and what was done. Returns
+    /// `nu_cmd` unchanged (bit for bit) when no pair is in range, when every barrier is
+    /// already met, or when the filter is off. Allocates nothing.
     pub fn filter(
         &mut self,
         clearance: &ArmClearance,
@@ -534,15 +572,77 @@ impl SafetyFilter {
         nu_cmd: &Vector2<f64>,
     ) -> (Vector2<f64>, FilterReport) {
         self.constraints.clear();
+        self.smooth.clear();
         if !self.settings.enabled {
             return (*nu_cmd, FilterReport::default());
         }
+        self.gather(clearance, q, qd);
+        let barriers = &self.constraints[BOUND.min(self.constraints.len())..];
+        let mut report = FilterReport {
+            constraints: barriers.len(),
+            ..FilterReport::default()
+        };
+        if barriers.is_empty() || qp::meets(nu_cmd, barriers) {
+            return (*nu_cmd, report);
+        }
+        // Everything; else the hard part (bound and sampled barrier); else brake.
+        let all = project(nu_cmd, &self.constraints);
+        let nu = if all.feasible {
+            all.nu
+        } else {
+            let hard = &self.constraints[..BOUND + self.sampled];
+            let p = project(nu_cmd, hard);
+            if p.feasible {
+                p.nu
+            } else {
+                report.infeasible = true;
+                step::brake(
+                    &p.nu,
+                    &self.map,
+                    self.settings.joint_accel_max,
+                    &hard[BOUND..],
+                )
+            }
+        };
+        report.active = nu != *nu_cmd;
+        report.change = (nu - nu_cmd).norm();
+        report.pair = self.constraints[BOUND..]
+            .iter()
+            .min_by(|x, y| x.slack(&nu).total_cmp(&y.slack(&nu)))
+            .map(|c| (c.link, c.obstacle));
+        (nu, report)
+    }
+
+    /// Fills the constraint list for `(q, q̇)`: the bound's four half-planes, then the
+    /// sampled-data barrier of every pair (S1)–(S4), then (B1) of every active pair
+    /// (B5). Nothing where the end-effector Jacobian is singular. Allocates nothing.
+    fn gather(&mut self, clearance: &ArmClearance, q: &Vector2<f64>, qd: &Vector2<f64>) {
+        let robot = clearance.robot();
+        let j = robot.jacobian(q);
+        let Some(j_inv) = j.try_inverse() else {
+            return;
+        };
+        self.map = JointMap {
+            j,
+            j_inv,
+            jdqd: robot.jacobian_dot_qdot(q, qd),
+        };
         let mut list = std::mem::take(&mut self.constraints);
+        let mut smooth = std::mem::take(&mut self.smooth);
+        list.extend_from_slice(&step::bound(&self.map, self.settings.joint_accel_max));
         let (p1, _) = self.settings.poles();
-        let range = self.settings.activation
-            + (Self::speed_bound(clearance.robot(), qd) + self.fastest) / p1;
-        clearance.for_each_pair_within(q, range, |p| {
+        let speed = Self::speed_bound(robot, qd);
+        let range_b1 = self.settings.activation + (speed + self.fastest) / p1;
+        // Every pair gets the sampled-data barrier: its braking distance has no useful
+        // bound at any speed (a pair's braking scales with its gradient).
+        clearance.for_each_pair_within(q, FAR, |p| {
             let grad = clearance.gradient(p, q);
+            if let Some(c) = self.step_constraint(clearance, p, q, qd, &self.map) {
+                list.push(c);
+            }
+            if p.distance > range_b1 {
+                return;
+            }
             // (B8): the relative closing speed, with the obstacle's own velocity.
             let w = self.motion_of(p.obstacle).velocity;
             let d_dot = if w == Vector2::zeros() {
@@ -552,29 +652,13 @@ impl SafetyFilter {
             };
             if self.is_active(p.distance, d_dot) {
                 if let Some(c) = self.constraint(clearance, p, &grad, q, qd) {
-                    list.push(c);
+                    smooth.push(c);
                 }
             }
         });
+        self.sampled = list.len() - BOUND;
+        list.extend_from_slice(&smooth);
         self.constraints = list;
-        let mut report = FilterReport {
-            constraints: self.constraints.len(),
-            ..FilterReport::default()
-        };
-        if self.constraints.is_empty() {
-            return (*nu_cmd, report);
-        }
-        let p = project(nu_cmd, &self.constraints);
-        if p.nu != *nu_cmd {
-            report.active = true;
-            report.change = (p.nu - nu_cmd).norm();
-            report.infeasible = !p.feasible;
-            report.pair = self
-                .constraints
-                .iter()
-                .min_by(|x, y| x.slack(&p.nu).total_cmp(&y.slack(&p.nu)))
-                .map(|c| (c.link, c.obstacle));
-        }
-        (p.nu, report)
+        self.smooth = smooth;
     }
 }

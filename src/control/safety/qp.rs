@@ -24,6 +24,26 @@ impl Constraint {
     }
 }
 
+/// The round-off tolerance of [`project`]'s feasibility test from `nu_cmd`, in m/s².
+fn tolerance(nu_cmd: &Vector2<f64>, constraints: &[Constraint]) -> f64 {
+    let scale = constraints
+        .iter()
+        .map(|c| c.b.abs())
+        .fold(nu_cmd.norm(), f64::max)
+        .max(1.0);
+    1e-12 * scale
+}
+
+fn within(nu: &Vector2<f64>, constraints: &[Constraint], tol: f64) -> bool {
+    constraints.iter().all(|c| c.slack(nu) >= -tol)
+}
+
+/// True when `nu` meets every half-plane to [`project`]'s tolerance: then
+/// `project(nu, constraints)` returns `nu` itself.
+pub(super) fn meets(nu: &Vector2<f64>, constraints: &[Constraint]) -> bool {
+    within(nu, constraints, tolerance(nu, constraints))
+}
+
 /// The solution of [`project`].
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Projection {
@@ -48,12 +68,7 @@ pub struct Projection {
 /// assert!(p.feasible && (p.nu - Vector2::new(1.0, 2.0)).norm() < 1e-12);
 /// ```
 pub fn project(nu_cmd: &Vector2<f64>, constraints: &[Constraint]) -> Projection {
-    let scale = constraints
-        .iter()
-        .map(|c| c.b.abs())
-        .fold(nu_cmd.norm(), f64::max)
-        .max(1.0);
-    let tol = 1e-12 * scale;
+    let tol = tolerance(nu_cmd, constraints);
     // Worst normalised violation of a candidate (≤ tol·… means feasible).
     let worst = |nu: &Vector2<f64>| -> f64 {
         constraints
@@ -70,7 +85,7 @@ pub fn project(nu_cmd: &Vector2<f64>, constraints: &[Constraint]) -> Projection 
                     .fold(f64::NEG_INFINITY, f64::max),
             )
     };
-    let feasible = |nu: &Vector2<f64>| constraints.iter().all(|c| c.slack(nu) >= -tol);
+    let feasible = |nu: &Vector2<f64>| within(nu, constraints, tol);
     if feasible(nu_cmd) {
         return Projection {
             nu: *nu_cmd,
