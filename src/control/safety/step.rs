@@ -91,7 +91,10 @@ impl SafetyFilter {
             clearance.pair_shifted(pair.link, pair.obstacle, &q_f, FAR, &shift)?
         };
         let g_f = clearance.gradient(&drift, &q_f);
-        let gap = drift.distance - s.distance - 0.5 * h * h * m.unpredicted;
+        // An arm already inside the safety distance is asked not to get closer (the
+        // way back out is (B1)'s): the gap is counted from where it is.
+        let deficit = (pair.distance - s.distance).min(0.0);
+        let gap = drift.distance - s.distance - deficit - 0.5 * h * h * m.unpredicted;
         let w = drift.normal.dot(&(m.velocity + h * m.acceleration)) - h * m.unpredicted;
         // (S2): the stop after the sample runs every joint down at `BRAKING_SHARE · q̈̄`
         // along `−q̇⁺`, in `‖q̇⁺‖∞ / (BRAKING_SHARE · q̈̄)`; `‖q̇⁺‖∞ ≤ ‖q̇‖∞ + h q̈̄`.
