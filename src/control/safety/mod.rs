@@ -93,6 +93,42 @@
 //! `h = 8 mm` (the tip's peak speed in the built-in scenarios is about 0.6 m/s, mostly
 //! along the path, not towards an obstacle).
 //!
+//! # The step actually taken: a sampled-data barrier
+//!
+//! (B1) is a continuous-time condition on the task-space double integrator; the arm
+//! is sampled (the command is held for `h`) and its joints map to the tip nonlinearly.
+//! At high joint speed the two differ by more than the margin (fuzz scene 542 of seed
+//! 101: elbow at 35 rad/s, the filter changed `ν` by 28,000 m/s², 34.7 kN·m, and link
+//! 2 went 6 mm into the ball). So every pair also gets a condition on the sample that
+//! is integrated, in joint space, with the controller's model `q̈ = J⁻¹(ν − J̇q̇)`:
+//!
+//! ```text
+//! q_f = q + h q̇,  d⁺ ≈ d(q_f) + ½h² ∇d(q_f)·q̈,  ḋ⁺ ≈ ∇d(q_f)·(q̇ + h q̈)          (S1)
+//! d⁺ − d_s + k · min(0, ḋ⁺) ≥ min(0, d − d_s),  k = ‖q̇⁺‖∞ / (2 β q̈̄)             (S2)
+//! ```
+//!
+//! (S2) asks that after the sample the arm can still **stop**: every joint run down
+//! along `−q̇⁺` at `β q̈̄` ([`BRAKING_SHARE`] `β` of the bound) loses `k·|ḋ⁺|` of every
+//! clearance, the same stop for every pair, so the pairs never count on the same
+//! joint in opposite directions (with a per-pair braking budget, scene 542 was pinched
+//! between links 1 and 2). Its closing term grows with the closing speed and with the
+//! fastest joint (`‖q̇⁺‖∞ ≤ ‖q̇‖∞ + h q̈̄`), which is the activation growing with speed;
+//! every pair is checked. An arm already inside `d_s` is asked not to get closer; the
+//! way back out is (B1)'s. The left side is increasing and piecewise linear in
+//! `u = ∇d(q_f)·q̈`, so (S2) is `u ≥ u_min` ([`least_push`]), one half-plane in `ν`
+//! (S3); a moving obstacle enters with its predicted displacement, its closing speed
+//! over the stop's time and its margin `ā` (S4).
+//!
+//! **The bound.** When the filter acts its command keeps `|q̈₁|, |q̈₂| ≤ q̈̄`
+//! ([`SafetySettings::joint_accel_max`], default [`DEFAULT_JOINT_ACCEL_MAX`] =
+//! 1000 rad/s², about 2.5 kN·m on the default arm), four more half-planes in `ν`, and
+//! the controller turns it into `Γ = M q̈ + b + g` at the mid-sample state (the joint
+//! accelerations the barrier was written for; operational space control at the
+//! mid-sample pose gives others near a singularity). The filter projects `ν_cmd` on
+//! (B1) ∩ (S3) ∩ bound; if that is empty, on (S3) ∩ bound; if that is empty too it
+//! brakes at the bound's corner that opens the tightest pair most and reports the
+//! sample infeasible (`filter_infeasible_steps`).
+//!
 //! # Moving obstacles: a time-varying barrier
 //!
 //! When obstacle `k` moves, its clearance is `d(q, c)` with `c(t)` the obstacle's
