@@ -93,6 +93,42 @@
 //! `h = 8 mm` (the tip's peak speed in the built-in scenarios is about 0.6 m/s, mostly
 //! along the path, not towards an obstacle).
 //!
+//! # The step actually taken: a sampled-data barrier
+//!
+//! (B1) is a continuous-time condition on the task-space double integrator; the arm
+//! is sampled (the command is held for `h`) and its joints map to the tip nonlinearly.
+//! At high joint speed the two differ by more than the margin (fuzz scene 542 of seed
+//! 101: elbow at 35 rad/s, the filter changed `ν` by 28,000 m/s², 34.7 kN·m, and link
+//! 2 went 6 mm into the ball). So every pair also gets a condition on the sample that
+//! is integrated, in joint space, with the controller's model `q̈ = J⁻¹(ν − J̇q̇)`:
+//!
+//! ```text
+//! q_f = q + h q̇,  d⁺ ≈ d(q_f) + ½h² ∇d(q_f)·q̈,  ḋ⁺ ≈ ∇d(q_f)·(q̇ + h q̈)          (S1)
+//! d⁺ − d_s + k · min(0, ḋ⁺) ≥ min(0, d − d_s),  k = ‖q̇⁺‖∞ / (2 β q̈̄)             (S2)
+//! ```
+//!
+//! (S2) asks that after the sample the arm can still **stop**: every joint run down
+//! along `−q̇⁺` at `β q̈̄` ([`BRAKING_SHARE`] `β` of the bound) loses `k·|ḋ⁺|` of every
+//! clearance, the same stop for every pair, so the pairs never count on the same
+//! joint in opposite directions (with a per-pair braking budget, scene 542 was pinched
+//! between links 1 and 2). Its closing term grows with the closing speed and with the
+//! fastest joint (`‖q̇⁺‖∞ ≤ ‖q̇‖∞ + h q̈̄`), which is the activation growing with speed;
+//! every pair is checked. An arm already inside `d_s` is asked not to get closer; the
+//! way back out is (B1)'s. The left side is increasing and piecewise linear in
+//! `u = ∇d(q_f)·q̈`, so (S2) is `u ≥ u_min` ([`least_push`]), one half-plane in `ν`
+//! (S3); a moving obstacle enters with its predicted displacement, its closing speed
+//! over the stop's time and its margin `ā` (S4).
+//!
+//! **The bound.** When the filter acts its command keeps `|q̈₁|, |q̈₂| ≤ q̈̄`
+//! ([`SafetySettings::joint_accel_max`], default [`DEFAULT_JOINT_ACCEL_MAX`] =
+//! 1000 rad/s², about 2.5 kN·m on the default arm), four more half-planes in `ν`, and
+//! the controller turns it into `Γ = M q̈ + b + g` at the mid-sample state (the joint
+//! accelerations the barrier was written for; operational space control at the
+//! mid-sample pose gives others near a singularity). The filter projects `ν_cmd` on
+//! (B1) ∩ (S3) ∩ bound; if that is empty, on (S3) ∩ bound; if that is empty too it
+//! brakes at the bound's corner that opens the tightest pair most and reports the
+//! sample infeasible (`filter_infeasible_steps`).
+//!
 //! # Moving obstacles: a time-varying barrier
 //!
 //! When obstacle `k` moves, its clearance is `d(q, c)` with `c(t)` the obstacle's
@@ -175,6 +211,14 @@ use crate::geometry::clearance::{ArmClearance, PairClearance};
 use crate::model::arm::Robot;
 use nalgebra::{Matrix2, Vector2};
 
+mod qp;
+mod step;
+pub use qp::{project, Constraint, Projection};
+pub use step::{least_push, JointMap, BRAKING_SHARE};
+
+/// The command bound's half-planes at the head of the constraint list.
+const BOUND: usize = 4;
+
 /// Distance range asked of parry for the differenced gradients of (B4), in m: any pair
 /// near enough to be constrained is well within it.
 const FAR: f64 = 1.0e3;
@@ -193,7 +237,17 @@ pub struct SafetySettings {
     pub k1: f64,
     /// Position gain `k₀` of (B1), in 1/s².
     pub k0: f64,
+    /// Bound `q̈̄` on each joint's acceleration under the command the filter puts out
+    /// when it acts, `|q̈₁|, |q̈₂| ≤ q̈̄` with `q̈ = J⁻¹(ν − J̇q̇)` of the controller's
+    /// model, in rad/s² (scenario key `safety_joint_accel_max_radps2`); the
+    /// sampled-data barrier counts on the clearance deceleration [`BRAKING_SHARE`]` ·
+    /// q̈̄ ‖∇d‖₁` after the next sample (module doc, *The step actually taken*).
+    pub joint_accel_max: f64,
 }
+
+/// The default joint-acceleration bound `q̈̄` of the filter's command, in rad/s²
+/// (module doc, *The step actually taken*).
+pub const DEFAULT_JOINT_ACCEL_MAX: f64 = 1000.0;
 
 /// The default barrier's double pole, in 1/s, at samples of 1 ms or shorter; see the
 /// module doc ("Default gains").
@@ -237,6 +291,7 @@ impl Default for SafetySettings {
             activation: 0.008,
             k1: 2.0 * DEFAULT_POLE,
             k0: DEFAULT_POLE * DEFAULT_POLE,
+            joint_accel_max: DEFAULT_JOINT_ACCEL_MAX,
         }
     }
 }
@@ -258,7 +313,7 @@ impl SafetySettings {
         (0.5 * (self.k1 - disc), 0.5 * (self.k1 + disc))
     }
 
-    /// Checks the settings for a control sample `dt` (s): `0 < d_s < d_a`, `k₁, k₀ > 0`,
+    /// Checks the settings for a control sample `dt` (s): `0 < d_s < d_a`, `k₁, k₀, ν̄ > 0`,
     /// real poles (`k₁² ≥ 4k₀`) and a fastest pole `p₂ ≤ 0.5/dt` (a barrier faster than
     /// that is not resolved by the sampling).
     ///
@@ -292,6 +347,12 @@ impl SafetySettings {
         if !finite_pos(self.k0) {
             return err("safety_k0_per_s2", format!("{} must be > 0", self.k0));
         }
+        if !finite_pos(self.joint_accel_max) {
+            return err(
+                "safety_joint_accel_max_radps2",
+                format!("{} must be > 0", self.joint_accel_max),
+            );
+        }
         if self.k1 * self.k1 < 4.0 * self.k0 {
             return err(
                 "safety_k0_per_s2",
@@ -318,27 +379,6 @@ impl SafetySettings {
     }
 }
 
-/// One half-plane `aᵀν ≥ b` of the filter, with the pair it came from.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Constraint {
-    /// `a = J⁻ᵀ ∇d` (dimensionless: m of clearance per m of tip motion).
-    pub a: Vector2<f64>,
-    /// `b`, in m/s².
-    pub b: f64,
-    /// The link (0 or 1) of the pair.
-    pub link: usize,
-    /// The obstacle of the pair.
-    pub obstacle: usize,
-    /// The pair's clearance, in m.
-    pub distance: f64,
-}
-
-impl Constraint {
-    fn slack(&self, nu: &Vector2<f64>) -> f64 {
-        self.a.dot(nu) - self.b
-    }
-}
-
 /// What the filter did at one sample.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct FilterReport {
@@ -354,116 +394,20 @@ pub struct FilterReport {
     pub pair: Option<(usize, usize)>,
 }
 
-/// The solution of [`project`].
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Projection {
-    /// The command chosen, in m/s².
-    pub nu: Vector2<f64>,
-    /// Every constraint is met (to round-off).
-    pub feasible: bool,
-}
-
-/// The point closest to `nu_cmd` that meets every half-plane `aᵢᵀν ≥ bᵢ`, found
-/// exactly by enumeration (module doc). Without a feasible point, the candidate with
-/// the smallest worst violation `max (bᵢ − aᵢᵀν)/‖aᵢ‖` (ties: closest to `nu_cmd`).
-/// Allocates nothing.
-///
-/// ```
-/// use nalgebra::Vector2;
-/// use trajred::control::safety::{project, Constraint};
-/// let c = |ax: f64, ay: f64, b: f64| Constraint {
-///     a: Vector2::new(ax, ay), b, link: 0, obstacle: 0, distance: 0.0 };
-/// // ν_x ≥ 1 and ν_y ≥ 2 from the origin: the corner (1, 2).
-/// let p = project(&Vector2::zeros(), &[c(1.0, 0.0, 1.0), c(0.0, 1.0, 2.0)]);
-/// assert!(p.feasible && (p.nu - Vector2::new(1.0, 2.0)).norm() < 1e-12);
-/// ```
-pub fn project(nu_cmd: &Vector2<f64>, constraints: &[Constraint]) -> Projection {
-    let scale = constraints
-        .iter()
-        .map(|c| c.b.abs())
-        .fold(nu_cmd.norm(), f64::max)
-        .max(1.0);
-    let tol = 1e-12 * scale;
-    // Worst normalised violation of a candidate (≤ tol·… means feasible).
-    let worst = |nu: &Vector2<f64>| -> f64 {
-        constraints
-            .iter()
-            .filter(|c| c.a.norm_squared() > 0.0)
-            .map(|c| -c.slack(nu) / c.a.norm())
-            .fold(f64::NEG_INFINITY, f64::max)
-            .max(
-                // A constraint with a = 0 is met by every ν, or by none.
-                constraints
-                    .iter()
-                    .filter(|c| c.a.norm_squared() == 0.0 && c.b > 0.0)
-                    .map(|c| c.b)
-                    .fold(f64::NEG_INFINITY, f64::max),
-            )
-    };
-    let feasible = |nu: &Vector2<f64>| constraints.iter().all(|c| c.slack(nu) >= -tol);
-    if feasible(nu_cmd) {
-        return Projection {
-            nu: *nu_cmd,
-            feasible: true,
-        };
-    }
-    let mut best: Option<(f64, Vector2<f64>)> = None;
-    let mut fallback: Option<(f64, f64, Vector2<f64>)> = None;
-    let mut consider = |nu: Vector2<f64>| {
-        if !(nu.x.is_finite() && nu.y.is_finite()) {
-            return;
-        }
-        let change = (nu - nu_cmd).norm_squared();
-        if feasible(&nu) {
-            if best.is_none_or(|(c, _)| change < c) {
-                best = Some((change, nu));
-            }
-        } else {
-            let w = worst(&nu);
-            if fallback.is_none_or(|(fw, fc, _)| w < fw || (w == fw && change < fc)) {
-                fallback = Some((w, change, nu));
-            }
-        }
-    };
-    consider(*nu_cmd);
-    for (i, ci) in constraints.iter().enumerate() {
-        let n2 = ci.a.norm_squared();
-        if n2 == 0.0 {
-            continue;
-        }
-        // Projection on the line aᵢᵀν = bᵢ.
-        consider(nu_cmd + ci.a * ((ci.b - ci.a.dot(nu_cmd)) / n2));
-        for cj in &constraints[i + 1..] {
-            let m = Matrix2::new(ci.a.x, ci.a.y, cj.a.x, cj.a.y);
-            let det = m.determinant();
-            if det.abs() <= 1e-12 * ci.a.norm() * cj.a.norm() {
-                continue;
-            }
-            if let Some(inv) = m.try_inverse() {
-                consider(inv * Vector2::new(ci.b, cj.b));
-            }
-        }
-    }
-    match (best, fallback) {
-        (Some((_, nu)), _) => Projection { nu, feasible: true },
-        (None, Some((_, _, nu))) => Projection {
-            nu,
-            feasible: false,
-        },
-        (None, None) => Projection {
-            nu: *nu_cmd,
-            feasible: false,
-        },
-    }
-}
-
 /// The safety filter's working memory (one per controller).
 #[derive(Clone, Debug)]
 pub struct SafetyFilter {
     settings: SafetySettings,
     /// Difference step `ε` of (B4), in s.
     epsilon: f64,
+    /// The bound's four half-planes, the sampled-data barriers, then (B1)'s.
     constraints: Vec<Constraint>,
+    /// The sampled-data barriers in `constraints`.
+    sampled: usize,
+    /// The controller's model of `q̈` at the last call.
+    map: JointMap,
+    /// (B1)'s half-planes while they are gathered.
+    smooth: Vec<Constraint>,
     /// Per obstacle, its motion as the filter assumes it (B6); empty while every
     /// obstacle stands still.
     motion: Vec<ObstacleKinematics>,
@@ -497,7 +441,14 @@ impl SafetyFilter {
         Self {
             settings,
             epsilon,
-            constraints: Vec::with_capacity(pairs),
+            constraints: Vec::with_capacity(BOUND + 2 * pairs),
+            sampled: 0,
+            map: JointMap {
+                j: Matrix2::identity(),
+                j_inv: Matrix2::identity(),
+                jdqd: Vector2::zeros(),
+            },
+            smooth: Vec::with_capacity(pairs),
             motion: Vec::new(),
             fastest: 0.0,
         }
@@ -533,9 +484,10 @@ impl SafetyFilter {
         &self.settings
     }
 
-    /// The constraints of the last call to [`SafetyFilter::filter`].
+    /// The barrier constraints of the last call to [`SafetyFilter::filter`]: the
+    /// sampled-data ones (S1)–(S4), then (B1)'s.
     pub fn constraints(&self) -> &[Constraint] {
-        &self.constraints
+        &self.constraints[BOUND.min(self.constraints.len())..]
     }
 
     /// The half-plane of (B1) for one pair at `(q, q̇)` whose gradient `∇d` is `grad`
@@ -643,10 +595,11 @@ impl SafetyFilter {
         qd[0].abs() * (robot.reach() + r) + qd[1].abs() * (robot.links[1].length + r)
     }
 
-    /// The least change of `nu_cmd` (m/s²) that meets (B1) for every active pair at the
-    /// measured `(q, q̇)`, and what was done. Returns `nu_cmd` unchanged (bit for bit)
-    /// when no pair is active, when every constraint is already met, or when the
-    /// filter is off. Allocates nothing.
+    /// The least change of `nu_cmd` (m/s²) that meets (B1) and the sampled-data
+    /// barrier (S1)–(S4) for every pair in range at the measured `(q, q̇)`, within the
+    /// command bound `ν̄` (module doc, *The filter*), and what was done. Returns
+    /// `nu_cmd` unchanged (bit for bit) when no pair is in range, when every barrier is
+    /// already met, or when the filter is off. Allocates nothing.
     pub fn filter(
         &mut self,
         clearance: &ArmClearance,
@@ -655,15 +608,77 @@ impl SafetyFilter {
         nu_cmd: &Vector2<f64>,
     ) -> (Vector2<f64>, FilterReport) {
         self.constraints.clear();
+        self.smooth.clear();
         if !self.settings.enabled {
             return (*nu_cmd, FilterReport::default());
         }
+        self.gather(clearance, q, qd);
+        let barriers = &self.constraints[BOUND.min(self.constraints.len())..];
+        let mut report = FilterReport {
+            constraints: barriers.len(),
+            ..FilterReport::default()
+        };
+        if barriers.is_empty() || qp::meets(nu_cmd, barriers) {
+            return (*nu_cmd, report);
+        }
+        // Everything; else the hard part (bound and sampled barrier); else brake.
+        let all = project(nu_cmd, &self.constraints);
+        let nu = if all.feasible {
+            all.nu
+        } else {
+            let hard = &self.constraints[..BOUND + self.sampled];
+            let p = project(nu_cmd, hard);
+            if p.feasible {
+                p.nu
+            } else {
+                report.infeasible = true;
+                step::brake(
+                    &p.nu,
+                    &self.map,
+                    self.settings.joint_accel_max,
+                    &hard[BOUND..],
+                )
+            }
+        };
+        report.active = nu != *nu_cmd;
+        report.change = (nu - nu_cmd).norm();
+        report.pair = self.constraints[BOUND..]
+            .iter()
+            .min_by(|x, y| x.slack(&nu).total_cmp(&y.slack(&nu)))
+            .map(|c| (c.link, c.obstacle));
+        (nu, report)
+    }
+
+    /// Fills the constraint list for `(q, q̇)`: the bound's four half-planes, then the
+    /// sampled-data barrier of every pair (S1)–(S4), then (B1) of every active pair
+    /// (B5). Nothing where the end-effector Jacobian is singular. Allocates nothing.
+    fn gather(&mut self, clearance: &ArmClearance, q: &Vector2<f64>, qd: &Vector2<f64>) {
+        let robot = clearance.robot();
+        let j = robot.jacobian(q);
+        let Some(j_inv) = j.try_inverse() else {
+            return;
+        };
+        self.map = JointMap {
+            j,
+            j_inv,
+            jdqd: robot.jacobian_dot_qdot(q, qd),
+        };
         let mut list = std::mem::take(&mut self.constraints);
+        let mut smooth = std::mem::take(&mut self.smooth);
+        list.extend_from_slice(&step::bound(&self.map, self.settings.joint_accel_max));
         let (p1, _) = self.settings.poles();
-        let range = self.settings.activation
-            + (Self::speed_bound(clearance.robot(), qd) + self.fastest) / p1;
-        clearance.for_each_pair_within(q, range, |p| {
+        let speed = Self::speed_bound(robot, qd);
+        let range_b1 = self.settings.activation + (speed + self.fastest) / p1;
+        // Every pair gets the sampled-data barrier: its braking distance has no useful
+        // bound at any speed (a pair's braking scales with its gradient).
+        clearance.for_each_pair_within(q, FAR, |p| {
             let grad = clearance.gradient(p, q);
+            if let Some(c) = self.step_constraint(clearance, p, q, qd, &self.map) {
+                list.push(c);
+            }
+            if p.distance > range_b1 {
+                return;
+            }
             // (B8): the relative closing speed, with the obstacle's own velocity.
             let w = self.motion_of(p.obstacle).velocity;
             let d_dot = if w == Vector2::zeros() {
@@ -673,29 +688,13 @@ impl SafetyFilter {
             };
             if self.is_active(p.distance, d_dot) {
                 if let Some(c) = self.constraint(clearance, p, &grad, q, qd) {
-                    list.push(c);
+                    smooth.push(c);
                 }
             }
         });
+        self.sampled = list.len() - BOUND;
+        list.extend_from_slice(&smooth);
         self.constraints = list;
-        let mut report = FilterReport {
-            constraints: self.constraints.len(),
-            ..FilterReport::default()
-        };
-        if self.constraints.is_empty() {
-            return (*nu_cmd, report);
-        }
-        let p = project(nu_cmd, &self.constraints);
-        if p.nu != *nu_cmd {
-            report.active = true;
-            report.change = (p.nu - nu_cmd).norm();
-            report.infeasible = !p.feasible;
-            report.pair = self
-                .constraints
-                .iter()
-                .min_by(|x, y| x.slack(&p.nu).total_cmp(&y.slack(&p.nu)))
-                .map(|c| (c.link, c.obstacle));
-        }
-        (p.nu, report)
+        self.smooth = smooth;
     }
 }
