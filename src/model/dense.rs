@@ -3,7 +3,7 @@
 //! These form `G` (eq. 13), `H`, `Φ` (eq. 15), `(ΦG)†` (eq. 21) and `Ξ(ΦG)` (eq. 23) as
 //! full matrices. They exist as the oracle that tests check the structured O(N) code
 //! against at small N, and as the operators of the dense baseline of `trajred bench`
-//! ([`crate::plan::DensePlanner`]). Nothing on the controller's path uses them: their
+//! (`plan::DensePlanner`). Nothing on the controller's path uses them: their
 //! cost is O(N²) memory and O(N²)–O(N³) time.
 
 use crate::model::lifted::LiftedModel;
