@@ -9,8 +9,8 @@
 
 use rayon::prelude::*;
 use trajred::report::fuzz;
-use trajred::scenario::Scenario;
 use trajred::run::{self as episode, Episode};
+use trajred::scenario::Scenario;
 
 /// The seed of the slice (not one of the campaign's seeds 101, 202, …, 1010).
 const SEED: u64 = 4243;
