@@ -116,8 +116,25 @@
 //! every pair is checked. An arm already inside `d_s` is asked not to get closer; the
 //! way back out is (B1)'s. The left side is increasing and piecewise linear in
 //! `u = ∇d(q_f)·q̈`, so (S2) is `u ≥ u_min` ([`least_push`]), one half-plane in `ν`
-//! (S3); a moving obstacle enters with its predicted displacement, its closing speed
-//! over the stop's time and its margin `ā` (S4).
+//! (S3). A moving obstacle enters with its predicted displacement over the sample,
+//! `h w + ½h²α`, less the margin `½h²ā` (S4), and with nothing after the sample:
+//!
+//! ```text
+//! d⁺ = d(q_f, c + h w + ½h²α) − ½h²ā,    the stop's term k·min(0, ∇d(q_f)·q̇⁺) only.   (S4)
+//! ```
+//!
+//! **Why not the obstacle's closing over the stop.** The stop is a certificate against
+//! what the *arm* does: a stopped arm is safe from a still obstacle. It is none
+//! against one that keeps coming — after the stop the obstacle closes on, so counting
+//! its closing `2k·n·w` over the stop's `2k` (2–10 ms for joints at 0–4 rad/s) proved
+//! nothing and asked the arm to make up, *within one sample*, a gap the obstacle would
+//! close only later (a half-plane `u ≥ −2H/h²` once `H < 2k|n·w|`, hundreds of m/s²).
+//! That is what it did: `trajred compare --quick` (b) missed 1 of 3 and the filter's
+//! energy in (a) rose from 7.5k to 35.5k m²/s³; the stress run's `orbit` missed by
+//! 1.03 mm with 175 N·m instead of reaching with 22.8 N·m. The obstacle's closing after
+//! the sample is (B8)'s, whose activation (B5) grows with the *relative* closing speed,
+//! so the pair is taken on at `h ≤ h_a + |ḣ|/p₁` and decelerated at the barrier's own
+//! rate, not in one sample.
 //!
 //! **The bound.** When the filter acts its command keeps `|q̈₁|, |q̈₂| ≤ q̈̄`
 //! ([`SafetySettings::joint_accel_max`], default [`DEFAULT_JOINT_ACCEL_MAX`] =

@@ -12,27 +12,28 @@ pub const BRAKING_SHARE: f64 = 0.5;
 
 /// The least rate `u = ∇d(q_f)·q̈` (m/s², the part of the clearance's acceleration
 /// that the joint accelerations make) over the coming sample of `h` s for which the
-/// predicted gap `H + ½h²u` above the safety distance (m) covers what the arm's stop
-/// after the sample costs (S2)–(S3): closing at `−(v + h u)` (m/s) for the stop's
+/// predicted gap `H + ½h²u` above the safety distance (m, with an obstacle's predicted
+/// motion over the sample already in it) covers what the arm's stop after the sample
+/// costs (S2)–(S3): the arm's own closing at `−(v + h u)` (m/s) for the stop's
 /// half-time `k` (s; the stop runs every joint down at one rate, so every pair loses
-/// `rate · k`) and the obstacle's own closing `−w` (m/s) for the stop's time `2k`:
+/// `rate · k`):
 ///
 /// ```text
-/// H + ½h²u + k·min(0, v + h u) + 2k·min(0, w) ≥ 0.
+/// H + ½h²u + k·min(0, v + h u) ≥ 0.
 /// ```
 ///
-/// The left side is increasing and piecewise linear in `u`.
+/// The left side is increasing and piecewise linear in `u`. An obstacle's own closing
+/// after the sample is not in it (module doc, (S4)): it is (B8)'s.
 ///
 /// ```
 /// use trajred::control::safety::least_push;
 /// let h = 1e-3;
 /// // At rest 1 mm above the safety distance: any gentle push towards it.
-/// assert!(least_push(1e-3, 0.0, 0.0, h, 0.01) < -1.0e3);
+/// assert!(least_push(1e-3, 0.0, h, 0.01) < -1.0e3);
 /// // Closing at 1 m/s with 0.5 mm to go and a 10 ms stop (5 mm): brake.
-/// assert!(least_push(0.5e-3, -1.0, 0.0, h, 5e-3) > 0.0);
+/// assert!(least_push(0.5e-3, -1.0, h, 5e-3) > 0.0);
 /// ```
-pub fn least_push(gap: f64, rate: f64, w: f64, h: f64, k: f64) -> f64 {
-    let gap = gap + 2.0 * k * w.min(0.0);
+pub fn least_push(gap: f64, rate: f64, h: f64, k: f64) -> f64 {
     let linear = -2.0 * gap / (h * h);
     if rate + h * linear >= 0.0 {
         return linear;
@@ -95,12 +96,11 @@ impl SafetyFilter {
         // way back out is (B1)'s): the gap is counted from where it is.
         let deficit = (pair.distance - s.distance).min(0.0);
         let gap = drift.distance - s.distance - deficit - 0.5 * h * h * m.unpredicted;
-        let w = drift.normal.dot(&(m.velocity + h * m.acceleration)) - h * m.unpredicted;
         // (S2): the stop after the sample runs every joint down at `BRAKING_SHARE · q̈̄`
         // along `−q̇⁺`, in `‖q̇⁺‖∞ / (BRAKING_SHARE · q̈̄)`; `‖q̇⁺‖∞ ≤ ‖q̇‖∞ + h q̈̄`.
         let fastest_joint = qd.x.abs().max(qd.y.abs()) + h * s.joint_accel_max;
         let k = 0.5 * fastest_joint / (BRAKING_SHARE * s.joint_accel_max);
-        let u = least_push(gap, g_f.dot(qd), w, h, k);
+        let u = least_push(gap, g_f.dot(qd), h, k);
         let (a, b) = map.half_plane(&g_f, u);
         Some(Constraint {
             a,
