@@ -391,6 +391,7 @@ fn settings(e: &Episode) -> Value {
             "safety_activation_m": c.safety.activation,
             "safety_k1_per_s": c.safety.k1,
             "safety_k0_per_s2": c.safety.k0,
+            "safety_joint_accel_max_radps2": c.safety.joint_accel_max,
         },
         "stress": {
             "q_noise_rad": s.stress.q_noise,
