@@ -20,7 +20,11 @@ use common::{bin, scratch};
 
 /// The reduced fuzz of these tests: 24 scenes of seed 7, on a pool of `threads`.
 fn reduced(threads: usize) -> Vec<FuzzRun> {
-    let settings = FuzzSettings { count: 24, seed: 7 };
+    let settings = FuzzSettings {
+        count: 24,
+        seed: 7,
+        ..FuzzSettings::default()
+    };
     fuzz::run_with_threads(&settings, Some(threads), &|_| {}).expect("thread pool")
 }
 
@@ -87,7 +91,11 @@ fn every_generated_scene_parses_and_has_the_drawn_properties() {
 fn a_reduced_fuzz_never_touches_and_is_the_same_bytes_on_one_and_two_threads() {
     let one = reduced(1);
     let two = reduced(2);
-    let settings = FuzzSettings { count: 24, seed: 7 };
+    let settings = FuzzSettings {
+        count: 24,
+        seed: 7,
+        ..FuzzSettings::default()
+    };
     print!("{}", output::fuzz::table(&settings, &two));
     let csv = output::fuzz::csv(&one);
     assert_eq!(
@@ -133,6 +141,7 @@ fn random_scenes_reach_or_are_blocked_with_a_reason_and_keep_a_millimetre_clear(
     let settings = FuzzSettings {
         count: 300,
         seed: 7,
+        ..FuzzSettings::default()
     };
     let runs = fuzz::run_with_threads(&settings, None, &|_| {}).expect("thread pool");
     print!("{}", output::fuzz::table(&settings, &runs));

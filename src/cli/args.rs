@@ -281,6 +281,9 @@ pub struct FuzzArgs {
     /// fuzz.csv goes here.
     #[arg(long, value_name = "DIR", default_value = "out")]
     pub out: PathBuf,
+    /// Turn the safety filter off in every scene.
+    #[arg(long)]
+    pub no_filter: bool,
 }
 
 impl FuzzArgs {
@@ -290,6 +293,7 @@ impl FuzzArgs {
         FuzzSettings {
             count: self.count.unwrap_or(d.count),
             seed: self.seed.unwrap_or(d.seed),
+            filter: !self.no_filter,
         }
     }
 }

@@ -100,6 +100,9 @@ pub struct FuzzSettings {
     pub count: usize,
     /// Seed from which every scene's seed is derived (0 to 2⁵³).
     pub seed: u64,
+    /// Whether the safety filter runs (`--no-filter` turns it off in every scene, so
+    /// the filter-vs-no-filter property can be measured on the same scenes).
+    pub filter: bool,
 }
 
 impl Default for FuzzSettings {
@@ -108,6 +111,7 @@ impl Default for FuzzSettings {
         Self {
             count: DEFAULT_COUNT,
             seed: 0,
+            filter: true,
         }
     }
 }
@@ -548,8 +552,13 @@ impl FuzzRun {
 /// Generates, parses and runs scene `index` of a fuzz seeded with `seed`; a panic in
 /// any of it ends the scene as `panicked`.
 pub fn run_scene(seed: u64, index: usize) -> FuzzRun {
+    run_scene_with(seed, index, true)
+}
+
+/// [`run_scene`] with the safety filter on or off (`filter`).
+pub fn run_scene_with(seed: u64, index: usize, filter: bool) -> FuzzRun {
     let clock = Instant::now();
-    let mut run = catch(|| run_scene_unguarded(seed, index)).unwrap_or_else(|p| {
+    let mut run = catch(|| run_scene_unguarded(seed, index, filter)).unwrap_or_else(|p| {
         // What the scene holds, when its generation did not panic too.
         let info = catch(|| scene(seed, index).info).unwrap_or_else(|_| SceneInfo {
             index,
@@ -569,11 +578,14 @@ pub fn run_scene(seed: u64, index: usize) -> FuzzRun {
 }
 
 /// [`run_scene`] without the catch (and without the wall time).
-fn run_scene_unguarded(seed: u64, index: usize) -> FuzzRun {
+fn run_scene_unguarded(seed: u64, index: usize, filter: bool) -> FuzzRun {
     let scene = scene(seed, index);
     let mut run = FuzzRun::not_run(scene.info, SweepOutcome::Rejected, String::new());
     let file = format!("fuzz-{seed}-{index}.toml");
-    match Scenario::from_toml(&file, &scene.text) {
+    match Scenario::from_toml(&file, &scene.text).map(|mut s| {
+        s.controller.safety.enabled &= filter;
+        s
+    }) {
         Err(e) => {
             run.reason = sweep::rejection(&e);
         }
@@ -612,7 +624,7 @@ pub fn run(settings: &FuzzSettings, progress: &(dyn Fn(&FuzzRun) + Sync)) -> Vec
     (0..settings.count)
         .into_par_iter()
         .map(|i| {
-            let r = run_scene(settings.seed, i);
+            let r = run_scene_with(settings.seed, i, settings.filter);
             progress(&r);
             r
         })

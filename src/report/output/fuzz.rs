@@ -169,8 +169,9 @@ pub fn table(settings: &FuzzSettings, runs: &[FuzzRun]) -> String {
     let mut out = String::new();
     let _ = writeln!(
         out,
-        "trajred fuzz --seed {}: {} scenes, {} started (run in the engine)",
+        "trajred fuzz --seed {}{}: {} scenes, {} started (run in the engine)",
         settings.seed,
+        if settings.filter { "" } else { " --no-filter" },
         runs.len(),
         started.len()
     );
@@ -326,7 +327,11 @@ mod tests {
 
     #[test]
     fn a_scene_that_panicked_has_its_row_its_command_and_no_numbers() {
-        let settings = FuzzSettings { count: 2, seed: 1 };
+        let settings = FuzzSettings {
+            count: 2,
+            seed: 1,
+            ..FuzzSettings::default()
+        };
         let ran = run_scene(1, 0);
         // Scene 1 as run_scene records a panic in it.
         let broke = FuzzRun::not_run(
