@@ -9,8 +9,8 @@
 
 use rayon::prelude::*;
 use trajred::report::fuzz;
-use trajred::scenario::Scenario;
 use trajred::run::{self as episode, Episode};
+use trajred::scenario::Scenario;
 
 /// The seed of the slice (not one of the campaign's seeds 101, 202, …, 1010).
 const SEED: u64 = 4243;
@@ -25,6 +25,10 @@ fn run(s: &Scenario, filter: bool) -> Episode {
 
 #[test]
 fn on_random_static_scenes_the_filter_never_touches() {
+    // Each scene runs once, with the filter: the assertion (no contact at all) needs no
+    // run without it, and a scene the filter never acts in runs bit for bit as it
+    // would without it (the filter passes the command through). The run without the
+    // filter is only made for a failing scene's message.
     let results: Vec<(usize, usize, usize, f64)> = (0..COUNT)
         .into_par_iter()
         .filter_map(|i| {
@@ -34,8 +38,12 @@ fn on_random_static_scenes_the_filter_never_touches() {
                 return None;
             }
             let on = run(&s, true);
-            let off = run(&s, false);
-            Some((i, off.contact_steps, on.contact_steps, on.min_clearance))
+            let off = if on.contact_steps > 0 {
+                run(&s, false).contact_steps
+            } else {
+                0
+            };
+            Some((i, off, on.contact_steps, on.min_clearance))
         })
         .collect();
     assert!(results.len() > COUNT / 2, "{} scenes ran", results.len());
