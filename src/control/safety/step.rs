@@ -28,8 +28,9 @@ pub const BRAKING_SHARE: f64 = 0.5;
 /// ```
 /// use trajred::control::safety::least_push;
 /// let h = 1e-3;
-/// // At rest 1 mm above the safety distance: any gentle push towards it.
-/// assert!(least_push(1e-3, 0.0, h, 0.01) < -1.0e3);
+/// // At rest 1 mm above the safety distance with a 20 ms stop: a push towards it of
+/// // up to 1 mm / (½h² + kh) = 95 m/s² still leaves the stop.
+/// assert!((least_push(1e-3, 0.0, h, 0.01) + 95.238).abs() < 1e-3);
 /// // Closing at 1 m/s with 0.5 mm to go and a 10 ms stop (5 mm): brake.
 /// assert!(least_push(0.5e-3, -1.0, h, 5e-3) > 0.0);
 /// ```
