@@ -37,7 +37,7 @@ fn dispatch(cli: Cli) -> Result<(), Failure> {
         None => cli::run::built_in(&cli.run),
         Some(Command::Run(args)) => cli::run::files(&args),
         Some(Command::List) => cli::list(),
-        Some(Command::Show { name }) => cli::show(&name),
+        Some(Command::Show { name, full }) => cli::show(&name, full),
         Some(Command::Schema) => {
             print!("{}", trajred::scenario::schema::schema_text());
             Ok(())

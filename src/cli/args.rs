@@ -10,8 +10,10 @@ use trajred::report::sweep::{Overrides, SweepSettings};
 
 const AFTER_HELP: &str = "\
 Without a command, trajred runs every built-in scenario (the paper's Fig. 1 and a free
-path). Outputs (into DIR, default `out`): one CSV per scenario, summary.json, paths.svg (one
-panel per scenario) and, for the built-in run, fig1.svg (the paper's Fig. 1). `dynamics`
+path). Outputs (into DIR, default `out`): per scenario NAME.csv (one row per sample),
+NAME_series.svg (its time series) and NAME.html (a viewer page to replay it); then
+summary.json, paths.svg (one panel per scenario) and, for the built-in run, fig1.svg (the
+paper's Fig. 1). `dynamics`
 prints its report (JSON with --json); with --out DIR it also writes dynamics.txt,
 dynamics.json and error_vs_dt.svg there. Bad input ends with one line on standard error
 and exit status 2; nothing is written for a run that fails.";
@@ -44,6 +46,10 @@ pub enum Command {
     Show {
         /// The built-in scenario, as `trajred list` names it.
         name: String,
+        /// Every key of the format, with its unit and default as a comment: the
+        /// scenario's keys set, every other key commented out at its default.
+        #[arg(long)]
+        full: bool,
     },
     /// Print the JSON Schema of scenario files (for editors)
     #[command(after_help = "\

@@ -2,12 +2,13 @@
 //! modes ([`trajred::report::compare`]); prints the table and writes `compare.csv`.
 
 use super::args::CompareArgs;
-use super::{fail, write_files, Failure};
+use super::{check_out, fail, write_files, Failure};
 use trajred::report::output;
 use trajred::report::{compare, CompareSettings, Mode};
 
 /// Runs the comparison; exit status 1 when any run touched the ball.
 pub fn run(args: &CompareArgs) -> Result<(), Failure> {
+    check_out(&args.out)?;
     let mut settings = CompareSettings::default();
     if args.quick {
         settings.speeds = vec![0.1, 0.4, 1.0];

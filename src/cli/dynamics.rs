@@ -2,7 +2,7 @@
 //! single state with `--state`.
 
 use super::args::DynamicsArgs;
-use super::{built_ins, fail, read_scenario, usage, write_files, Failure};
+use super::{built_ins, check_out, fail, read_scenario, usage, write_files, Failure};
 use nalgebra::Vector2;
 use std::path::Path;
 use trajred::report::dynamics::{self, DynamicsError, DynamicsSettings};
@@ -28,6 +28,9 @@ pub fn run(args: &DynamicsArgs) -> Result<(), Failure> {
     }
     if args.torque.is_some() {
         return Err(usage("`--torque` goes with `--state`"));
+    }
+    if let Some(dir) = &args.out {
+        check_out(dir)?;
     }
     report(args, scenario)
 }

@@ -3,7 +3,7 @@
 //! one scene's file with `--show I`.
 
 use super::args::FuzzArgs;
-use super::{fail, usage, write_files, Failure};
+use super::{check_out, fail, usage, write_files, Failure};
 use std::time::Instant;
 use trajred::report::fuzz;
 use trajred::report::output;
@@ -17,14 +17,17 @@ pub fn run(args: &FuzzArgs) -> Result<(), Failure> {
         print!("{}", fuzz::scene(settings.seed, i).text);
         return Ok(());
     }
+    check_out(&args.out)?;
     let bar = trajred::report::progress_bar(settings.count as u64);
     let counts = std::sync::Mutex::new(Counts::default());
     let progress = |r: &fuzz::FuzzRun| {
+        // The position moves with the counts, under one lock: it was incremented after
+        // the lock was released, so the message counted runs the position did not yet.
         if let Ok(mut c) = counts.lock() {
             c.count(r.outcome, r.contact_steps, r.filter_interventions);
+            bar.set_position(c.done as u64);
             bar.set_message(c.to_string());
         }
-        bar.inc(1);
     };
     let start = Instant::now();
     let runs =

@@ -47,13 +47,21 @@ pub fn list() -> Result<(), Failure> {
     Ok(())
 }
 
-/// `trajred show NAME`: the text of a built-in scenario.
-pub fn show(name: &str) -> Result<(), Failure> {
-    let (_, text) = BUILT_IN
-        .iter()
-        .find(|(n, _)| *n == name)
-        .ok_or_else(|| usage(format!("no built-in scenario `{name}`")))?;
-    print!("{text}");
+/// `trajred show NAME [--full]`: the text of a built-in scenario, or with `full` its
+/// complete template ([`trajred::scenario::template::full`]).
+pub fn show(name: &str, full: bool) -> Result<(), Failure> {
+    let (_, text) = BUILT_IN.iter().find(|(n, _)| *n == name).ok_or_else(|| {
+        Failure(
+            format!("no built-in scenario `{name}`; `trajred list` names them"),
+            2,
+        )
+    })?;
+    if full {
+        let full = trajred::scenario::template::full(text).map_err(|e| fail(e, 1))?;
+        print!("{full}");
+    } else {
+        print!("{text}");
+    }
     Ok(())
 }
 
@@ -78,6 +86,44 @@ pub fn read_scenario(f: &str) -> Result<Scenario, Failure> {
         Failure(format!("{f}: {why}"), 2)
     })?;
     Scenario::from_toml(f, &text).map_err(|e| fail(e, 2))
+}
+
+/// Checks, before anything runs, that the output folder `dir` can be written: the
+/// folder, or the nearest of its parents that exists, is a folder in which a file can be
+/// created (a probe file, removed at once). Nothing is created otherwise. Bad input (exit
+/// status 2) if not, in one line naming the folder and why.
+pub fn check_out(dir: &Path) -> Result<(), Failure> {
+    let refuse = |why: String| Failure(format!("--out {}: {why}", dir.display()), 2);
+    let mut existing = dir;
+    while !existing.as_os_str().is_empty() && std::fs::symlink_metadata(existing).is_err() {
+        existing = existing.parent().unwrap_or(Path::new(""));
+    }
+    let existing = if existing.as_os_str().is_empty() {
+        Path::new(".")
+    } else {
+        existing
+    };
+    if !existing.is_dir() {
+        return Err(refuse(format!(
+            "{} is not a folder, so the outputs cannot go there",
+            existing.display()
+        )));
+    }
+    let probe = existing.join(format!(".trajred-probe-{}", std::process::id()));
+    match std::fs::OpenOptions::new()
+        .write(true)
+        .create_new(true)
+        .open(&probe)
+    {
+        Ok(_) => {
+            let _ = std::fs::remove_file(&probe);
+            Ok(())
+        }
+        Err(e) => Err(refuse(format!(
+            "cannot write in {}: {e}",
+            existing.display()
+        ))),
+    }
 }
 
 /// Creates `dir` and writes each `(name, text)` into it, each file atomically.

@@ -1,8 +1,10 @@
 //! The built-in run and `trajred run FILE...`: run each scenario, print the table, write
-//! the CSVs, `summary.json`, `paths.svg` and (built-in run) `fig1.svg`.
+//! the CSVs, `summary.json`, `paths.svg` and (built-in run) `fig1.svg`. A run that
+//! touched an obstacle ends with exit status 1 after the files are written.
 
 use super::args::{FilesArgs, RunArgs};
-use super::{built_ins, fail, read_scenario, usage, write_files, Failure};
+use super::{built_ins, check_out, fail, read_scenario, usage, write_files, Failure};
+use std::io::IsTerminal;
 use std::path::Path;
 use std::time::Instant;
 use trajred::report::output;
@@ -11,6 +13,7 @@ use trajred::scenario::Scenario;
 
 /// `trajred [STRESS] [--out DIR]`: every built-in scenario.
 pub fn built_in(args: &RunArgs) -> Result<(), Failure> {
+    check_out(&args.out)?;
     let overrides = args.stress.overrides();
     let mut scenarios = built_ins()?;
     for s in &mut scenarios {
@@ -21,6 +24,7 @@ pub fn built_in(args: &RunArgs) -> Result<(), Failure> {
 
 /// `trajred run FILE... [STRESS] [--out DIR]`: scenario files, whose names must differ.
 pub fn files(args: &FilesArgs) -> Result<(), Failure> {
+    check_out(&args.run.out)?;
     let overrides = args.run.stress.overrides();
     let files = &args.files;
     let mut scenarios = Vec::new();
@@ -47,11 +51,15 @@ pub fn files(args: &FilesArgs) -> Result<(), Failure> {
 
 fn run_and_write(scenarios: &[Scenario], out: &Path, built_in: bool) -> Result<(), Failure> {
     let mut runs: Vec<(Episode, f64)> = Vec::with_capacity(scenarios.len());
+    let bar = progress(scenarios.len());
     for s in scenarios {
+        bar.set_message(s.name.clone());
         let start = Instant::now();
         let e = episode::run(s).map_err(|e| fail(format!("{}: {e}", s.name), 1))?;
         runs.push((e, start.elapsed().as_secs_f64()));
+        bar.inc(1);
     }
+    bar.finish_and_clear();
     print!("{}", output::table::render(&runs));
 
     // Render everything first, then write: a failure leaves no partial set of files.
@@ -79,5 +87,32 @@ fn run_and_write(scenarios: &[Scenario], out: &Path, built_in: bool) -> Result<(
     }
     write_files(out, &files)?;
     println!("wrote {} files to {}", files.len(), out.display());
-    Ok(())
+    touched(&episodes)
+}
+
+/// A bar over the scenarios on standard error, ticking while a run lasts, when standard
+/// error is a terminal; hidden otherwise (logs and pipes stay clean).
+fn progress(len: usize) -> indicatif::ProgressBar {
+    if !std::io::stderr().is_terminal() {
+        return indicatif::ProgressBar::hidden();
+    }
+    let bar = trajred::report::progress_bar(len as u64);
+    bar.enable_steady_tick(std::time::Duration::from_millis(200));
+    bar
+}
+
+/// Exit status 1 when a run touched an obstacle, with one line on standard error per
+/// such scenario: its name, contact steps and smallest clearance.
+fn touched(episodes: &[&Episode]) -> Result<(), Failure> {
+    let mut count = 0;
+    for e in episodes.iter().filter(|e| e.contact_steps > 0) {
+        count += 1;
+        eprintln!(
+            "trajred: {}: touched an obstacle: {} contact step(s), smallest clearance {:.1} mm",
+            e.scenario.name,
+            e.contact_steps,
+            e.min_clearance * 1e3
+        );
+    }
+    super::touched_or_failed(count, 0)
 }

@@ -2,7 +2,7 @@
 //! `sweep.csv`, `sweep_timing.csv` and `sweep.svg`, and prints the counts per radius.
 
 use super::args::SweepArgs;
-use super::{fail, read_scenario, usage, write_files, Failure};
+use super::{check_out, fail, read_scenario, usage, write_files, Failure};
 use std::time::Instant;
 use trajred::report::output;
 use trajred::report::sweep::{self as sweeping, Counts, SweepRun, SweepSettings};
@@ -12,6 +12,7 @@ use trajred::scenario::Scenario;
 pub fn run(args: &SweepArgs) -> Result<(), Failure> {
     let (settings, overrides) = args.settings();
     settings.check().map_err(|e| usage(e.to_string()))?;
+    check_out(&args.out)?;
     let scenario = match &args.scenario {
         Some(f) => read_scenario(f)?,
         None => Scenario::built_in("free")
@@ -64,14 +65,16 @@ fn run_with_progress(
     let bar = trajred::report::progress_bar(settings.len() as u64);
     let counts = std::sync::Mutex::new(Counts::default());
     let progress = |r: &SweepRun| {
+        // The position moves with the counts, under one lock: the bar never shows counts
+        // of runs it has not yet counted.
         if let Ok(mut c) = counts.lock() {
             c.add(r);
+            bar.set_position(c.done as u64);
             bar.set_message(format!(
                 "reached {}  blocked {}  stopped {}  missed {}  rejected {}  touched {}",
                 c.reached, c.blocked, c.stopped, c.missed, c.rejected, c.touched
             ));
         }
-        bar.inc(1);
     };
     let runs = match threads {
         None => sweeping::run(base, settings, &progress),

@@ -20,6 +20,7 @@ mod motion;
 pub mod presets;
 mod raw;
 pub mod schema;
+pub mod template;
 mod validate;
 
 /// The built-in scenarios, compiled into the binary: `(name, TOML text)`.

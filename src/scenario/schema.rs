@@ -324,7 +324,7 @@ fn shape_keys(shape: &str) -> Value {
 }
 
 /// The tables directly below `path`.
-fn children(path: &'static str) -> impl Iterator<Item = &'static Table> {
+pub(super) fn children(path: &'static str) -> impl Iterator<Item = &'static Table> {
     TABLES.iter().filter(move |t| {
         let parent = t.path.rsplit_once('.').map_or("", |(p, _)| p);
         !t.path.is_empty() && parent == path
