@@ -165,3 +165,23 @@ fn show_full_parses_back_to_the_same_scenario_and_names_every_key() {
         }
     }
 }
+
+#[test]
+fn library_setting_errors_name_the_setting_and_the_cli_names_the_flag() {
+    use trajred::report::fuzz::FuzzSettings;
+    use trajred::report::sweep::{Setting, SweepSettings};
+    let e = FuzzSettings { count: 0, seed: 0 }.check().unwrap_err();
+    assert_eq!(e.setting, Setting::Count);
+    assert!(e.to_string().starts_with("count: 0 must be"), "{e}");
+    let bad = SweepSettings {
+        columns: 0,
+        ..SweepSettings::default()
+    };
+    let e = bad.check().unwrap_err();
+    assert_eq!(e.setting, Setting::Grid);
+    assert!(!e.to_string().contains("--"), "{e}");
+    // The command line keeps its words.
+    let o = run_in(&scratch("flags"), &["fuzz", "--count", "0"]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(stderr(&o).starts_with("trajred: error: --count: 0 must be from 1 to "));
+}

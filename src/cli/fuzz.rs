@@ -12,7 +12,9 @@ use trajred::report::sweep::Counts;
 /// Runs the fuzz; exit status 1 when any run touched an obstacle or failed.
 pub fn run(args: &FuzzArgs) -> Result<(), Failure> {
     let settings = args.settings();
-    settings.check().map_err(usage)?;
+    settings
+        .check()
+        .map_err(|e| usage(super::flag_message(&e)))?;
     if let Some(i) = args.show {
         print!("{}", fuzz::scene(settings.seed, i).text);
         return Ok(());

@@ -11,6 +11,7 @@ pub mod sweep;
 
 use std::path::Path;
 use trajred::report::output;
+use trajred::report::sweep::{Setting, SettingError};
 use trajred::scenario::{Scenario, ScenarioError, BUILT_IN};
 
 /// A command-line failure: the message, and the exit status.
@@ -20,6 +21,28 @@ pub struct Failure(pub String, pub u8);
 /// Bad input: exit status 2, and a pointer to the help.
 pub fn usage(msg: impl Into<String>) -> Failure {
     Failure(format!("{} (see `trajred help`)", msg.into()), 2)
+}
+
+/// The `trajred` flag that sets `setting`.
+pub fn flag(setting: Setting) -> &'static str {
+    match setting {
+        Setting::Grid => "--grid",
+        Setting::Span => "--span",
+        Setting::Radii => "--radius",
+        Setting::Seed => "--seed",
+        Setting::Hold => "--hold",
+        Setting::MassScale => "--mass-scale",
+        Setting::InertiaScale => "--inertia-scale",
+        Setting::QNoise => "--q-noise",
+        Setting::QdNoise => "--qd-noise",
+        Setting::TorqueNoise => "--torque-noise",
+        Setting::Count => "--count",
+    }
+}
+
+/// A setting out of range, in the words of the command line: `--FLAG: message`.
+pub fn flag_message(e: &SettingError) -> String {
+    format!("{}: {}", flag(e.setting), e.message)
 }
 
 /// A failure with status `code` from any error.

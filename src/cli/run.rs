@@ -17,7 +17,9 @@ pub fn built_in(args: &RunArgs) -> Result<(), Failure> {
     let overrides = args.stress.overrides();
     let mut scenarios = built_ins()?;
     for s in &mut scenarios {
-        overrides.apply(s).map_err(|e| usage(e.to_string()))?;
+        overrides
+            .apply(s)
+            .map_err(|e| usage(super::flag_message(&e)))?;
     }
     run_and_write(&scenarios, &args.out, true)
 }
@@ -32,7 +34,7 @@ pub fn files(args: &FilesArgs) -> Result<(), Failure> {
         let mut s = read_scenario(f)?;
         overrides
             .apply(&mut s)
-            .map_err(|e| usage(format!("{f}: {e}")))?;
+            .map_err(|e| usage(format!("{f}: {}", super::flag_message(&e))))?;
         scenarios.push(s);
     }
     for (i, s) in scenarios.iter().enumerate() {

@@ -2,7 +2,7 @@
 //! `sweep.csv`, `sweep_timing.csv` and `sweep.svg`, and prints the counts per radius.
 
 use super::args::SweepArgs;
-use super::{check_out, fail, read_scenario, usage, write_files, Failure};
+use super::{check_out, fail, flag_message, read_scenario, usage, write_files, Failure};
 use std::time::Instant;
 use trajred::report::output;
 use trajred::report::sweep::{self as sweeping, Counts, SweepRun, SweepSettings};
@@ -11,7 +11,7 @@ use trajred::scenario::Scenario;
 /// Runs the sweep; exit status 1 when any run touched an obstacle or failed.
 pub fn run(args: &SweepArgs) -> Result<(), Failure> {
     let (settings, overrides) = args.settings();
-    settings.check().map_err(|e| usage(e.to_string()))?;
+    settings.check().map_err(|e| usage(flag_message(&e)))?;
     check_out(&args.out)?;
     let scenario = match &args.scenario {
         Some(f) => read_scenario(f)?,
@@ -20,7 +20,7 @@ pub fn run(args: &SweepArgs) -> Result<(), Failure> {
             .map_err(|e| fail(e, 1))?,
     };
     let base =
-        sweeping::base(&scenario, &settings, &overrides).map_err(|e| usage(e.to_string()))?;
+        sweeping::base(&scenario, &settings, &overrides).map_err(|e| usage(flag_message(&e)))?;
 
     let start = Instant::now();
     let runs = run_with_progress(&base, &settings, args.threads)?;

@@ -54,7 +54,7 @@
 use crate::geometry::clearance::ArmClearance;
 use crate::geometry::obstacle::{is_strictly_convex_ccw, Obstacle};
 use crate::model::arm::{ElbowBranch, Robot};
-use crate::report::sweep::{self, Counts, SweepOutcome};
+use crate::report::sweep::{self, Counts, Setting, SettingError, SweepOutcome};
 use crate::rng::SplitMix64;
 use crate::run as episode;
 use crate::scenario::{Scenario, MAX_SEED};
@@ -109,16 +109,15 @@ impl Default for FuzzSettings {
 }
 
 impl FuzzSettings {
-    /// Checks the settings; the error names the flag and what is allowed.
-    pub fn check(&self) -> Result<(), String> {
+    /// Checks the settings; the error names the setting and what is allowed.
+    pub fn check(&self) -> Result<(), SettingError> {
         if self.count == 0 || self.count > MAX_COUNT {
-            return Err(format!(
-                "--count: {} must be from 1 to {MAX_COUNT}",
-                self.count
-            ));
+            let why = format!("{} must be from 1 to {MAX_COUNT}", self.count);
+            return sweep::setting_error(Setting::Count, why);
         }
         if self.seed > MAX_SEED {
-            return Err(format!("--seed: {} must be at most {MAX_SEED}", self.seed));
+            let why = format!("{} must be at most {MAX_SEED}", self.seed);
+            return sweep::setting_error(Setting::Seed, why);
         }
         Ok(())
     }

@@ -93,30 +93,76 @@ impl Default for SweepSettings {
     }
 }
 
-/// A sweep setting or stress mode out of range: the `trajred` flag that sets it, and
-/// what is allowed.
+/// A setting of a sweep or a fuzz, or a stress override, that a [`SettingError`] names.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Setting {
+    /// [`SweepSettings::columns`] and [`SweepSettings::rows`].
+    Grid,
+    /// [`SweepSettings::along`] and [`SweepSettings::across`].
+    Span,
+    /// [`SweepSettings::radii`].
+    Radii,
+    /// The seed of a sweep's noise or of a fuzz.
+    Seed,
+    /// The hold after `T`, [`SweepSettings::hold`] or [`Overrides::hold`].
+    Hold,
+    /// [`Overrides::mass_scale`].
+    MassScale,
+    /// [`Overrides::inertia_scale`].
+    InertiaScale,
+    /// [`Overrides::q_noise`].
+    QNoise,
+    /// [`Overrides::qd_noise`].
+    QdNoise,
+    /// [`Overrides::torque_noise`].
+    TorqueNoise,
+    /// The number of fuzz scenes.
+    Count,
+}
+
+impl Setting {
+    /// The setting's field name, e.g. `columns, rows`.
+    pub fn field(&self) -> &'static str {
+        match self {
+            Setting::Grid => "columns, rows",
+            Setting::Span => "along, across",
+            Setting::Radii => "radii",
+            Setting::Seed => "seed",
+            Setting::Hold => "hold",
+            Setting::MassScale => "mass_scale",
+            Setting::InertiaScale => "inertia_scale",
+            Setting::QNoise => "q_noise",
+            Setting::QdNoise => "qd_noise",
+            Setting::TorqueNoise => "torque_noise",
+            Setting::Count => "count",
+        }
+    }
+}
+
+/// A sweep or fuzz setting or a stress override out of range: which setting, and the
+/// value given with what is allowed. (The command line names the flag that sets it.)
 #[derive(Clone, Debug, PartialEq, thiserror::Error)]
-#[error("{flag}: {message}")]
-pub struct FlagError {
-    /// The flag, e.g. `--grid`.
-    pub flag: &'static str,
+#[error("{}: {message}", setting.field())]
+pub struct SettingError {
+    /// The setting.
+    pub setting: Setting,
     /// The value given and what is allowed.
     pub message: String,
 }
 
-/// A [`FlagError`] for `flag`.
-fn flag_error<T>(flag: &'static str, message: String) -> Result<T, FlagError> {
-    Err(FlagError { flag, message })
+/// A [`SettingError`] for `setting`.
+pub fn setting_error<T>(setting: Setting, message: String) -> Result<T, SettingError> {
+    Err(SettingError { setting, message })
 }
 
 impl SweepSettings {
-    /// Checks the settings; the error names the setting (as a `trajred sweep` flag)
+    /// Checks the settings; the error names the setting
     /// and what is allowed.
-    pub fn check(&self) -> Result<(), FlagError> {
+    pub fn check(&self) -> Result<(), SettingError> {
         let points = self.columns.saturating_mul(self.rows);
         if self.columns == 0 || self.rows == 0 || points > 1_000_000 {
-            return flag_error(
-                "--grid",
+            return setting_error(
+                Setting::Grid,
                 format!(
                     "{}x{} must be at least 1x1 and at most 1000000 points",
                     self.columns, self.rows
@@ -125,8 +171,8 @@ impl SweepSettings {
         }
         let extent = |x: f64| x.is_finite() && x >= 0.0;
         if !(extent(self.along) && extent(self.across)) {
-            return flag_error(
-                "--span",
+            return setting_error(
+                Setting::Span,
                 format!(
                     "{} m x {} m must be two finite numbers ≥ 0",
                     self.along, self.across
@@ -134,20 +180,23 @@ impl SweepSettings {
             );
         }
         if self.radii.is_empty() || self.radii.len() > 100 {
-            return flag_error("--radius", "give from 1 to 100 radii".into());
+            return setting_error(Setting::Radii, "give from 1 to 100 radii".into());
         }
         if let Some(r) = self.radii.iter().find(|r| !(r.is_finite() && **r > 0.0)) {
-            return flag_error("--radius", format!("{r} must be a finite number of m > 0"));
+            return setting_error(
+                Setting::Radii,
+                format!("{r} must be a finite number of m > 0"),
+            );
         }
         if self.seed > MAX_SEED {
-            return flag_error(
-                "--seed",
+            return setting_error(
+                Setting::Seed,
                 format!("{} must be at most {MAX_SEED}", self.seed),
             );
         }
         if !(self.hold.is_finite() && self.hold >= 0.0) {
-            return flag_error(
-                "--hold",
+            return setting_error(
+                Setting::Hold,
                 format!("{} s must be a finite number ≥ 0", self.hold),
             );
         }
@@ -225,18 +274,18 @@ impl Overrides {
         }
     }
 
-    /// Applies the overrides to `scenario`. The error names the flag and what is
-    /// allowed.
-    pub fn apply(&self, scenario: &mut Scenario) -> Result<(), FlagError> {
-        let positive = |flag: &'static str, x: Option<f64>| match x {
+    /// Applies the overrides to `scenario`. The error names the setting and what
+    /// is allowed.
+    pub fn apply(&self, scenario: &mut Scenario) -> Result<(), SettingError> {
+        let positive = |setting: Setting, x: Option<f64>| match x {
             Some(v) if !(v.is_finite() && v > 0.0) => {
-                flag_error(flag, format!("{v} must be a finite number > 0"))
+                setting_error(setting, format!("{v} must be a finite number > 0"))
             }
             _ => Ok(x),
         };
-        let non_negative = |flag: &'static str, x: Option<f64>| match x {
+        let non_negative = |setting: Setting, x: Option<f64>| match x {
             Some(v) if !(v.is_finite() && v >= 0.0) => {
-                flag_error(flag, format!("{v} must be a finite number ≥ 0"))
+                setting_error(setting, format!("{v} must be a finite number ≥ 0"))
             }
             _ => Ok(x),
         };
@@ -248,19 +297,19 @@ impl Overrides {
             // The paper's behaviour, as the `paper` preset: learn until clear.
             scenario.objective = crate::plan::cost::Objective::Clear;
         }
-        if let Some(x) = positive("--mass-scale", self.mass_scale)? {
+        if let Some(x) = positive(Setting::MassScale, self.mass_scale)? {
             scenario.mass_scale = x;
         }
-        if let Some(x) = positive("--inertia-scale", self.inertia_scale)? {
+        if let Some(x) = positive(Setting::InertiaScale, self.inertia_scale)? {
             scenario.inertia_scale = x;
         }
-        if let Some(x) = non_negative("--q-noise", self.q_noise)? {
+        if let Some(x) = non_negative(Setting::QNoise, self.q_noise)? {
             scenario.stress.q_noise = x;
         }
-        if let Some(x) = non_negative("--qd-noise", self.qd_noise)? {
+        if let Some(x) = non_negative(Setting::QdNoise, self.qd_noise)? {
             scenario.stress.qd_noise = x;
         }
-        if let Some(x) = non_negative("--torque-noise", self.torque_noise)? {
+        if let Some(x) = non_negative(Setting::TorqueNoise, self.torque_noise)? {
             scenario.stress.torque_noise = x;
         }
         if let Some(on) = self.filter {
@@ -274,12 +323,12 @@ impl Overrides {
 }
 
 /// Sets the hold of `scenario` to `hold` s ([`Scenario::set_hold`]); the error names
-/// `--hold` and what is allowed.
-fn set_hold(s: &mut Scenario, hold: f64) -> Result<(), FlagError> {
+/// the hold and what is allowed.
+fn set_hold(s: &mut Scenario, hold: f64) -> Result<(), SettingError> {
     let name = s.name.clone();
     if s.set_hold(&name, hold).is_err() {
-        return flag_error(
-            "--hold",
+        return setting_error(
+            Setting::Hold,
             format!(
                 "{hold} s must be a finite number ≥ 0 and a whole multiple of the \
                  scenario's dt_s = {} s (at most 1000000 samples in all)",
@@ -291,12 +340,12 @@ fn set_hold(s: &mut Scenario, hold: f64) -> Result<(), FlagError> {
 }
 
 /// The base scenario of a sweep: `scenario` with the stress `overrides` and the sweep's
-/// hold applied. The error names the flag and what is allowed.
+/// hold applied. The error names the setting and what is allowed.
 pub fn base(
     scenario: &Scenario,
     settings: &SweepSettings,
     overrides: &Overrides,
-) -> Result<Scenario, FlagError> {
+) -> Result<Scenario, SettingError> {
     settings.check()?;
     let mut s = scenario.clone();
     overrides.apply(&mut s)?;
