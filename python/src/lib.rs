@@ -414,7 +414,11 @@ fn fuzz(
     threads: Option<usize>,
     progress: bool,
 ) -> PyResult<String> {
-    let settings = FuzzSettings { count, seed };
+    let settings = FuzzSettings {
+        count,
+        seed,
+        ..FuzzSettings::default()
+    };
     settings.check().map_err(value_error)?;
     detached(py, || {
         let bar = progress.then(|| trajred::report::progress_bar(count as u64));
@@ -431,10 +435,17 @@ fn fuzz(
     })
 }
 
-/// Checks a fuzz's count and seed; the error names the flag, as `trajred fuzz`'s.
+/// Checks a fuzz's count and seed; the error names the setting (`count`, `seed`), as
+/// the keyword arguments do (the command line names its flag instead).
 #[pyfunction]
 fn fuzz_check(count: usize, seed: u64) -> PyResult<()> {
-    FuzzSettings { count, seed }.check().map_err(value_error)
+    FuzzSettings {
+        count,
+        seed,
+        ..FuzzSettings::default()
+    }
+    .check()
+    .map_err(value_error)
 }
 
 /// `fuzz.csv` (header and rows) of scenes `start..stop` of a fuzz seeded with `seed`,
@@ -444,6 +455,7 @@ fn fuzz_range(py: Python<'_>, seed: u64, start: usize, stop: usize) -> PyResult<
     FuzzSettings {
         count: stop.max(1),
         seed,
+        ..FuzzSettings::default()
     }
     .check()
     .map_err(value_error)?;

@@ -58,8 +58,10 @@ def test_bad_stress(cli, tmp_path: Path) -> None:
     message = cli.error(["run", str(path), "--mass-scale", "-1", "--out", str(tmp_path / "out")])
     with pytest.raises(ValueError) as e:
         trajred.run(Scenario.from_file(path), mass_scale=-1)
-    # The binary adds a pointer to its help after the same words.
-    assert message == f"{e.value} (see `trajred help`)"
+    # The library names the setting (the keyword), the binary its flag, and adds a
+    # pointer to its help after the same words.
+    assert str(e.value).startswith("mass_scale: ")
+    assert message == f"--mass-scale: {str(e.value)[len('mass_scale: '):]} (see `trajred help`)"
     with pytest.raises(TypeError, match="unknown stress keyword `mass`"):
         trajred.run(Scenario.builtin("free"), mass=2.0)
 
@@ -68,7 +70,8 @@ def test_bad_fuzz_settings(cli, tmp_path: Path) -> None:
     message = cli.error(["fuzz", "--count", "0", "--out", str(tmp_path)])
     with pytest.raises(ValueError) as e:
         trajred.fuzz(0, 1)
-    assert message == f"{e.value} (see `trajred help`)"
+    assert str(e.value).startswith("count: ")
+    assert message == f"--count: {str(e.value)[len('count: '):]} (see `trajred help`)"
 
 
 def test_panic_is_runtime_error() -> None:
