@@ -314,6 +314,15 @@ fn model_mismatch_up_to_20_percent_never_touches() {
             r.contact_steps
         );
         assert_eq!(r.contact_steps, 0, "{r:?}");
+        // A missed row says what failed, and only a missed row.
+        assert_eq!(
+            r.outcome == Outcome::Missed,
+            !r.missed_by.is_empty(),
+            "{r:?}"
+        );
+        if r.outcome == Outcome::Missed && r.final_error <= 1e-3 {
+            assert!(r.missed_by.starts_with("speed "), "{r:?}");
+        }
         assert!(r.min_clearance > 0.0, "{r:?}");
         assert!(r.goal_error < 5e-3, "{r:?}");
         if r.scenario == "fig1f" {

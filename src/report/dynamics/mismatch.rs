@@ -1,7 +1,7 @@
 //! Section 4: the scenarios run with a wrong estimated model.
 
 use super::DynamicsError;
-use crate::run::{self as episode, Outcome};
+use crate::run::{self as episode, Episode, Outcome};
 use crate::scenario::Scenario;
 
 /// Section 4: one scenario run with a wrong estimated model.
@@ -25,6 +25,42 @@ pub struct MismatchRow {
     pub min_clearance: f64,
     /// Number of control samples with an engine contact.
     pub contact_steps: usize,
+    /// For a `missed` run, the quantities that failed against their tolerance
+    /// ([`missed_by`]); empty otherwise.
+    pub missed_by: String,
+}
+
+/// What a run that ended `missed` failed, against the scenario's tolerances: the final
+/// error (`error 1.234 mm > 1 mm`), the final speed (`speed 10.006 mm/s > 10 mm/s`) and
+/// the via points not met (`via 0 missed`), joined by `, `; empty for other outcomes.
+pub fn missed_by(e: &Episode) -> String {
+    if e.outcome != Outcome::Missed {
+        return String::new();
+    }
+    let s = &e.scenario;
+    let mut failed = Vec::new();
+    if e.final_error > s.position_tolerance {
+        failed.push(format!(
+            "error {:.3} mm > {} mm",
+            e.final_error * 1e3,
+            s.position_tolerance * 1e3
+        ));
+    }
+    if e.final_speed > s.speed_tolerance {
+        failed.push(format!(
+            "speed {:.3} mm/s > {} mm/s",
+            e.final_speed * 1e3,
+            s.speed_tolerance * 1e3
+        ));
+    }
+    failed.extend(
+        e.vias
+            .iter()
+            .enumerate()
+            .filter(|(_, v)| !v.met)
+            .map(|(k, _)| format!("via {k} missed")),
+    );
+    failed.join(", ")
 }
 
 /// Section 4: runs every scenario with every scale of the estimated model.
@@ -55,6 +91,7 @@ pub fn mismatch(scenarios: &[Scenario], scales: &[f64]) -> Result<Vec<MismatchRo
                 peak_tracking_error: e.peak_tracking_error,
                 min_clearance: e.min_clearance,
                 contact_steps: e.contact_steps,
+                missed_by: missed_by(&e),
             });
         }
     }

@@ -113,7 +113,7 @@ mod terms;
 pub use accelerations::{accelerations, Accelerations};
 pub use convergence::{convergence, Convergence, Profile};
 pub use energy::{energy_drift, EnergyDrift, EnergyRow};
-pub use mismatch::{mismatch, MismatchRow};
+pub use mismatch::{mismatch, missed_by, MismatchRow};
 pub use probe::{engine_acceleration, engine_step_model, StepModel};
 pub use reference::rk4_zoh;
 pub use scheme::{

@@ -4,7 +4,7 @@
 //! peak joint torque exceeded a link's `torque_limit_nm`; a footnote under the table
 //! names the link, its peak and its limit.
 //! Below it, one line per via point (its errors at its time, met or missed) and one per
-//! blocked run (why).
+//! blocked run (why: the target, a via point or the route).
 
 use crate::run::Episode;
 use std::fmt::Write;
@@ -120,13 +120,12 @@ fn via_lines(out: &mut String, e: &Episode) {
             if v.met { "met" } else { "missed" }
         );
     }
+    // Every blocked run says why: the target, a via point or the route.
     if let Some(b) = &e.blocked {
-        if !matches!(b.reason, crate::run::BlockReason::TargetInObstacle) {
-            let _ = writeln!(
-                out,
-                "{name}: {}",
-                b.describe(e.scenario.margin, &e.scenario.target)
-            );
-        }
+        let _ = writeln!(
+            out,
+            "{name}: {}",
+            b.describe(e.scenario.margin, &e.scenario.target)
+        );
     }
 }

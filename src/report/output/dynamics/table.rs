@@ -285,7 +285,7 @@ fn mismatch(out: &mut String, r: &Report) {
     );
     let _ = writeln!(
         out,
-        "  {:<10} {:>6} {:<8} {:>10} {:>9} {:>12} {:>14} {:>8}",
+        "  {:<10} {:>6} {:<8} {:>10} {:>9} {:>12} {:>14} {:>8}  missed by",
         "scenario",
         "scale",
         "outcome",
@@ -298,7 +298,7 @@ fn mismatch(out: &mut String, r: &Report) {
     for row in &r.mismatch {
         let _ = writeln!(
             out,
-            "  {:<10} {:>6.2} {:<8} {:>10} {:>9} {:>12} {:>14} {:>8}",
+            "  {:<10} {:>6.2} {:<8} {:>10} {:>9} {:>12} {:>14} {:>8}  {}",
             row.scenario,
             row.scale,
             row.outcome.name(),
@@ -306,12 +306,13 @@ fn mismatch(out: &mut String, r: &Report) {
             mm(row.goal_error),
             mm(row.peak_tracking_error),
             mm(row.min_clearance),
-            row.contact_steps
+            row.contact_steps,
+            row.missed_by
         );
     }
     let _ = writeln!(
         out,
-        "  (final: distance to the target; goal: to the point the run aimed at, the stop point when blocked)"
+        "  (final: distance to the target; goal: to the point the run aimed at, the stop point when blocked;\n   missed by: the quantities of a missed run outside their tolerance)"
     );
 }
 
