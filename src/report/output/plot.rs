@@ -287,24 +287,33 @@ impl Plot {
     }
 }
 
-/// About `count` evenly spaced ticks at 1, 2 or 5 × 10ᵏ covering `[lo, hi]`, labelled
-/// with `factor × value` (e.g. 1000 to label metres in mm) to just the digits the step
-/// needs.
+/// About `count` evenly spaced ticks at 1, 2 or 5 × 10ᵏ covering `[lo, hi]`, and never
+/// fewer than 3 (the step shrinks along 5, 2, 1 × 10ᵏ until 3 fit: an interval of length
+/// `L` holds at least `⌊L / step⌋` multiples of the step), labelled with
+/// `factor × value` (e.g. 1000 to label metres in mm) to just the digits the step needs.
 pub fn linear_ticks(lo: f64, hi: f64, count: usize, factor: f64) -> Vec<Tick> {
     if !(lo.is_finite() && hi.is_finite()) || hi <= lo {
         return Vec::new();
     }
     let raw = (hi - lo) / count.max(1) as f64;
     let magnitude = 10f64.powf(raw.log10().floor());
-    let step = [1.0, 2.0, 5.0, 10.0]
+    let mut step = [1.0, 2.0, 5.0, 10.0]
         .iter()
         .map(|m| m * magnitude)
         .find(|s| *s >= raw)
         .unwrap_or(10.0 * magnitude);
-    let decimals = (-(step * factor).log10().floor()).max(0.0) as usize;
     // A tick that misses an end by rounding only still counts.
-    let first = (lo / step - 1e-9).ceil() as i64;
-    let last = (hi / step + 1e-9).floor() as i64;
+    let ends = |step: f64| {
+        (
+            (lo / step - 1e-9).ceil() as i64,
+            (hi / step + 1e-9).floor() as i64,
+        )
+    };
+    while ends(step).1 - ends(step).0 + 1 < 3 {
+        step = smaller_step(step);
+    }
+    let (first, last) = ends(step);
+    let decimals = (-(step * factor).log10().floor()).max(0.0) as usize;
     (first..=last)
         .map(|k| {
             let value = k as f64 * step;
@@ -321,6 +330,19 @@ pub fn linear_ticks(lo: f64, hi: f64, count: usize, factor: f64) -> Vec<Tick> {
             }
         })
         .collect()
+}
+
+/// The next smaller step of the 1, 2, 5 × 10ᵏ sequence below `step`.
+fn smaller_step(step: f64) -> f64 {
+    let magnitude = 10f64.powf(step.log10().floor());
+    let mantissa = (step / magnitude).round();
+    if mantissa >= 5.0 {
+        2.0 * magnitude
+    } else if mantissa >= 2.0 {
+        magnitude
+    } else {
+        0.5 * magnitude
+    }
 }
 
 /// Ticks at each power of ten from `10^lo_exp` to `10^hi_exp`, labelled `1e-3`.
@@ -357,6 +379,48 @@ mod tests {
         let labels: Vec<&str> = t.iter().map(|t| t.label.as_str()).collect();
         assert_eq!(labels, ["0.0", "0.1", "0.2", "0.3", "0.4", "0.5", "0.6"]);
         assert!(linear_ticks(1.0, 1.0, 5, 1.0).is_empty());
+    }
+
+    /// Random ranges (seeded), wide and tiny, symmetric and lopsided, far from 0 and
+    /// across it: at least 3 ticks inside, increasing, with distinct labels.
+    #[test]
+    fn every_range_gets_at_least_three_distinct_labelled_ticks() {
+        let mut rng = crate::rng::SplitMix64::new(16);
+        let mut ranges = vec![
+            (-0.06, 1.0),
+            (-1e-12, 3e-13),
+            (1.0, 1.0 + 1e-9),
+            (-2000.0, 5.0),
+            (0.999, 1.001),
+            (-3.2e5, -3.1e5),
+        ];
+        for _ in 0..2000 {
+            let centre = (rng.unit() - 0.5) * 10f64.powf(rng.unit() * 12.0 - 6.0);
+            let width = 10f64
+                .powf(rng.unit() * 16.0 - 10.0)
+                .max(1e-9 * centre.abs());
+            let left = rng.unit();
+            ranges.push((centre - left * width, centre + (1.0 - left) * width));
+        }
+        for (lo, hi) in ranges {
+            if hi <= lo {
+                continue;
+            }
+            for count in [4, 6] {
+                let t = linear_ticks(lo, hi, count, 1.0);
+                let inside: Vec<&Tick> = t
+                    .iter()
+                    .filter(|t| {
+                        t.value >= lo - 1e-9 * (hi - lo) && t.value <= hi + 1e-9 * (hi - lo)
+                    })
+                    .collect();
+                assert!(inside.len() >= 3, "[{lo:e}, {hi:e}] count {count}: {t:?}");
+                assert!(t.windows(2).all(|w| w[0].value < w[1].value), "{t:?}");
+                let mut labels: Vec<&str> = t.iter().map(|t| t.label.as_str()).collect();
+                labels.dedup();
+                assert_eq!(labels.len(), t.len(), "[{lo:e}, {hi:e}]: labels {labels:?}");
+            }
+        }
     }
 
     #[test]

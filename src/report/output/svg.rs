@@ -1,9 +1,15 @@
 //! The paths figure, in the manner of the paper's Fig. 1: one panel per run, zoomed on
 //! the motion, with the obstacles (filled), the target (open circle), the plan at the
 //! start of motion (dashed), the executed end-effector path (solid) and the arm's
-//! outline at the start and at the end (light capsules, clipped to the panel). A scale
-//! bar in each panel's lower left corner gives the length (the panels have no axes, as in
-//! the paper).
+//! outline at the start and at the end (light capsules, clipped to the panel), and the
+//! via points (purple dots, each labelled with its time). A scale bar in each panel's
+//! lower left corner gives the length (the panels have no axes, as in the paper).
+//!
+//! A via point is a `<g class="via" data-time-s="…" transform="matrix(…)">` holding a
+//! circle at the via point's world position in m: the group's transform maps world
+//! metres onto the figure's px. The legend under the panels wraps onto as many lines
+//! as the figure's width needs, and the figure is at least as wide as its widest entry
+//! (each `<text class="legend">` line, 12 px, at most [`CHAR_PX`] px per character).
 
 use super::plot::{f2 as r, Svg};
 use crate::geometry::obstacle::Obstacle;
@@ -14,6 +20,12 @@ const PANEL: f64 = 300.0;
 const GAP: f64 = 16.0;
 const TITLE: f64 = 22.0;
 const COLUMNS: usize = 3;
+/// The widest a character of the 12 px legend is taken to be, px (sans-serif glyphs
+/// average about 0.55 em; 0.65 em leaves room for wide ones).
+pub const CHAR_PX: f64 = 7.8;
+/// One legend line's height, px.
+const LINE: f64 = 16.0;
+const VIA_COLOR: &str = "#9467bd";
 
 struct View {
     ox: f64,
@@ -146,6 +158,7 @@ fn panel(out: &mut Svg, e: &Episode, index: usize, ox: f64, oy: f64) {
     let mut pts: Vec<Point2<f64>> = vec![s.start_position(), s.target];
     pts.extend(e.rows.iter().map(|r| r.x));
     pts.extend(e.initial_plan.iter().copied());
+    pts.extend(s.vias.iter().map(|v| v.position));
     let (mut lo, mut hi) = (pts[0], pts[0]);
     for p in &pts {
         lo = lo.inf(p);
@@ -209,8 +222,40 @@ fn panel(out: &mut Svg, e: &Episode, index: usize, ox: f64, oy: f64) {
         &path,
         r##"stroke="#d62728" stroke-width="1.5""##,
     );
+    vias(out, &view, e);
     out.raw("</g>\n");
     scale_bar(out, &view);
+}
+
+/// The via points of `e`: a dot at each (in world m, inside a group whose transform
+/// maps them onto px) and its time beside it.
+fn vias(out: &mut Svg, v: &View, e: &Episode) {
+    let (tx, ty) = (
+        v.ox + PANEL / 2.0 - v.cx * v.scale,
+        v.oy + PANEL / 2.0 + v.cy * v.scale,
+    );
+    for (k, via) in e.scenario.vias.iter().enumerate() {
+        let p = via.position;
+        out.put(format_args!(
+            r##"<g class="via" data-index="{k}" data-time-s="{}" transform="matrix({:.6} 0 0 {:.6} {:.6} {:.6})"><circle cx="{:.6}" cy="{:.6}" r="{:.6}" fill="{VIA_COLOR}" stroke="white" stroke-width="1" vector-effect="non-scaling-stroke"/></g>"##,
+            via.time,
+            v.scale,
+            -v.scale,
+            tx,
+            ty,
+            p.x,
+            p.y,
+            4.0 / v.scale
+        ));
+        let (x, y) = v.p(&p);
+        out.text(
+            x + 7.0,
+            y - 6.0,
+            11.0,
+            &format!(r#" fill="{VIA_COLOR}""#),
+            &format!("via {k}: {} s", via.time),
+        );
+    }
 }
 
 /// A bar of a round length (1, 2 or 5 × 10ᵏ m, about a quarter of the panel) in the
@@ -239,13 +284,57 @@ fn scale_bar(out: &mut Svg, v: &View) {
     );
 }
 
+/// The legend's entries (colour, text); the via point's only when a run has one.
+fn legend_entries(runs: &[&Episode]) -> Vec<(&'static str, &'static str)> {
+    let mut entries = vec![
+        ("#1f77b4", "- - plan at start of motion, arm at start"),
+        ("#d62728", "— executed path, arm at end"),
+        ("#2ca02c", "○ target"),
+        ("#555", "● obstacle"),
+    ];
+    if runs.iter().any(|e| !e.scenario.vias.is_empty()) {
+        entries.push((VIA_COLOR, "● via point, its time"));
+    }
+    entries
+}
+
+/// The width of `text` in the 12 px legend at most, px.
+fn text_px(text: &str) -> f64 {
+    text.chars().count() as f64 * CHAR_PX
+}
+
+/// The legend's entries laid out in lines that fit `width` px (one entry a line at
+/// least), entries 3 characters apart.
+fn legend_lines(entries: &[(&'static str, &'static str)], width: f64) -> Vec<Vec<usize>> {
+    let room = width - 2.0 * GAP;
+    let mut lines: Vec<Vec<usize>> = Vec::new();
+    let mut used = 0.0;
+    for (k, (_, text)) in entries.iter().enumerate() {
+        let w = text_px(text);
+        match lines.last_mut() {
+            Some(line) if used + 3.0 * CHAR_PX + w <= room => {
+                line.push(k);
+                used += 3.0 * CHAR_PX + w;
+            }
+            _ => {
+                lines.push(vec![k]);
+                used = w;
+            }
+        }
+    }
+    lines
+}
+
 /// The SVG text of the figure for `runs`, with an optional title line.
 pub fn figure(runs: &[&Episode], title: Option<&str>) -> String {
     let cols = COLUMNS.min(runs.len()).max(1);
     let rows = runs.len().div_ceil(cols).max(1);
     let head = 28.0;
-    let legend = 24.0;
-    let width = GAP + cols as f64 * (PANEL + GAP);
+    let entries = legend_entries(runs);
+    let widest = entries.iter().map(|(_, t)| text_px(t)).fold(0.0, f64::max);
+    let width = (GAP + cols as f64 * (PANEL + GAP)).max(widest + 2.0 * GAP);
+    let lines = legend_lines(&entries, width);
+    let legend = 8.0 + LINE * lines.len() as f64;
     let height = head + rows as f64 * (PANEL + TITLE + GAP) + legend;
     let mut out = Svg::new(width, height, "");
     out.put(format_args!(
@@ -257,10 +346,17 @@ pub fn figure(runs: &[&Episode], title: Option<&str>) -> String {
         let oy = head + (k / cols) as f64 * (PANEL + TITLE + GAP);
         panel(&mut out, e, k, ox, oy);
     }
-    let y = height - 8.0;
-    out.put(format_args!(
-        r##"<text x="{GAP}" y="{}" font-size="12"><tspan fill="#1f77b4">- - plan at start of motion, arm at start</tspan>   <tspan fill="#d62728">— executed path, arm at end</tspan>   <tspan fill="#2ca02c">○ target</tspan>   <tspan fill="#555">● obstacle</tspan></text>"##,
-        r(y)
-    ));
+    for (i, line) in lines.iter().enumerate() {
+        let y = height - legend + LINE * (i + 1) as f64;
+        let spans: Vec<String> = line
+            .iter()
+            .map(|&k| format!(r#"<tspan fill="{}">{}</tspan>"#, entries[k].0, entries[k].1))
+            .collect();
+        out.put(format_args!(
+            r#"<text class="legend" x="{GAP}" y="{}" font-size="12" xml:space="preserve">{}</text>"#,
+            r(y),
+            spans.join("   ")
+        ));
+    }
     out.finish()
 }
