@@ -5,6 +5,12 @@
 //!
 //! Without a Chromium (`chromium`, `chromium-browser`, `google-chrome`, or the program
 //! named by `TRAJRED_CHROMIUM`), the test says why and passes; `.ci/run` installs one.
+//!
+//! The layout at a 900 px wide window: no sideways scroll, and the whole-arm inset at
+//! least 160 px wide (measured by a script the test appends to a copy of the page).
+//! A scene with a via point: the page draws it at the scenario's position, and the
+//! arm's tip at its time where the CSV has it.
+//!
 //! With `TRAJRED_SCREENSHOT=FILE.png` set, it also saves a screenshot of the page at
 //! t = 0.3 s there (the README's picture was made that way).
 
@@ -195,10 +201,103 @@ fn the_page_draws_the_csv_pose_at_the_chosen_time() {
             &dir.join("profile"),
             &[
                 format!("--screenshot={png}"),
-                "--window-size=1120,700".into(),
+                "--window-size=1120,800".into(),
                 url,
             ],
         );
         assert!(out.status.success() && Path::new(&png).exists(), "{png}");
     }
+}
+
+/// The via scene of tests/route.rs (met): a via point at (0.415, 2.30) m at 0.3 s.
+const VIA_SCENE: &str = "name = \"via_scene\"\n[target]\noffset_m = [0.25, 0.0]\n\
+[[via]]\ntime_s = 0.3\nposition_m = [0.415, 2.30]\nvelocity_mps = [0.5, 0.0]\n\
+[[obstacles]]\nshape = \"ball\"\npath_fraction = 0.5\npath_offset_m = 0.0\nradius_m = 0.05\n";
+
+/// A script appended to a copy of the page: it writes the layout's sizes, in px, into
+/// `<pre id="layout">` for `--dump-dom` to show.
+const MEASURE: &str = r#"<script type="module">
+var d = document.documentElement, o = document.getElementById("overview").getBoundingClientRect();
+var w = document.getElementById("world").getBoundingClientRect();
+var pre = document.createElement("pre"); pre.id = "layout";
+pre.textContent = [d.scrollWidth, d.clientWidth, o.width, o.height, w.width].join(" ");
+document.body.appendChild(pre);
+</script>"#;
+
+#[test]
+fn the_page_fits_900_px_and_draws_the_via_points_at_their_times() {
+    let Some(browser) = chromium() else {
+        println!("skipped: no Chromium found");
+        return;
+    };
+    let dir = scratch("via");
+    std::fs::write(dir.join("via_scene.toml"), VIA_SCENE).unwrap();
+    let run = bin()
+        .current_dir(&dir)
+        .args(["run", "via_scene.toml", "--out", "out"])
+        .output()
+        .unwrap();
+    assert!(run.status.success(), "{run:?}");
+    let page = dir.join("out").join("via_scene.html");
+    let html = std::fs::read_to_string(&page).unwrap();
+    let measured = dir.join("out").join("measured.html");
+    std::fs::write(
+        &measured,
+        html.replace("</body>", &format!("{MEASURE}\n</body>")),
+    )
+    .unwrap();
+    let out = headless(
+        &browser,
+        &dir.join("profile"),
+        &[
+            "--window-size=900,800".into(),
+            "--dump-dom".into(),
+            format!("file://{}#t=0.6", measured.display()),
+        ],
+    );
+    let dom = String::from_utf8_lossy(&out.stdout);
+    let at = dom
+        .find(r#"<pre id="layout">"#)
+        .expect("the layout script ran")
+        + 17;
+    let sizes: Vec<f64> = dom[at..at + dom[at..].find('<').unwrap()]
+        .split(' ')
+        .map(|v| v.parse().unwrap())
+        .collect();
+    let [scroll, client, inset_w, inset_h, world_w] = sizes[..] else {
+        panic!("{sizes:?}")
+    };
+    assert!(
+        scroll <= client,
+        "sideways scroll at 900 px: {scroll} > {client} px"
+    );
+    assert!(
+        inset_w >= 160.0 && inset_h >= 160.0,
+        "inset {inset_w} × {inset_h} px"
+    );
+    assert!(world_w >= 400.0, "world view {world_w} px");
+
+    // The via point where the scenario has it, its time beside it, and the tip at that
+    // time where the CSV has it (shown: t = 0.6 s is past it).
+    let via = r#"<circle class="via" data-index="0""#;
+    assert_eq!(number(&dom, via, "data-time-s"), 0.3);
+    let p = Point2::new(number(&dom, via, "cx"), number(&dom, via, "cy"));
+    assert!(
+        (p - Point2::new(0.415, 2.30)).norm() < 1e-12,
+        "via drawn at {p}"
+    );
+    assert!(dom.contains("via 0: t = 0.300 s"), "no via time label");
+    let text = std::fs::read_to_string(dir.join("out").join("via_scene.csv")).unwrap();
+    let (rows, column) = csv(&text);
+    let (t, x, y) = (column("t"), column("x"), column("y"));
+    let actual = r#"<circle class="via-actual" data-index="0""#;
+    let j: usize = attribute(&dom, actual, "data-sample").parse().unwrap();
+    assert!(
+        (rows[j][t] - 0.3).abs() < 1e-9,
+        "sample {j} at {} s",
+        rows[j][t]
+    );
+    let drawn = Point2::new(number(&dom, actual, "cx"), number(&dom, actual, "cy"));
+    assert!((drawn - Point2::new(rows[j][x], rows[j][y])).norm() < 1e-9);
+    assert_eq!(attribute(&dom, actual, "visibility"), "visible");
 }

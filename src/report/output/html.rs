@@ -20,6 +20,14 @@
 //!   10 ms and at the last row. An obstacle is hidden outside `appear_s ≤ t ≤ vanish_s`
 //!   (its `summary` entry).
 //!
+//! - `vias`: the scenario's via points, `{"time_s": …, "position_m": [x, y]}` each; the
+//!   page draws each at its position with its time (`circle.via`, world m), and the
+//!   executed end-effector at that time (`circle.via-actual`, shown once passed).
+//!
+//! The layout is responsive: the controls and the views wrap, the world view and the
+//! time series shrink to the window (no sideways scroll at 900 px), and the whole-arm
+//! inset (`#overview`, 200 px) stands under the world view, beside the legend.
+//!
 //! For tests, the page reads a time from its address (`NAME.html#t=0.3`) and shows that
 //! sample paused; the drawn pose is in the DOM: the link capsules `#link1`, `#link2` are
 //! `<line>` elements in world metres (the view flips y with a transform), and `#arm`
@@ -34,10 +42,13 @@ const SCRIPT: &str = include_str!("viewer.js");
 
 const STYLE: &str = "body{font-family:sans-serif;margin:16px;color:#222}\
 h1{font-size:18px;margin:0 0 4px}p{margin:0 0 8px;font-size:13px;color:#555}\
-#controls{display:flex;gap:10px;align-items:center;margin:6px 0 10px;font-size:13px}\
-#slider{width:420px}#views{display:flex;gap:16px;align-items:flex-start}#legend{width:480px;margin-top:6px;font-size:12px}\
-#world{border:1px solid #999;background:#fff}#views-world{position:relative}\
-#overview{position:absolute;right:1px;top:1px;border-left:1px solid #999;border-bottom:1px solid #999}button{width:64px}";
+#controls{display:flex;flex-wrap:wrap;gap:10px;align-items:center;margin:6px 0 10px;font-size:13px}\
+#slider{width:420px;max-width:60vw}#views{display:flex;flex-wrap:wrap;gap:16px;align-items:flex-start}\
+#views-world{width:482px;max-width:100%}#world-row{display:flex;gap:12px;align-items:flex-start;margin-top:8px}\
+#legend{flex:1;min-width:0;margin:0;font-size:12px}\
+#world{border:1px solid #999;background:#fff;max-width:100%;height:auto}\
+#overview{border:1px solid #999;background:#fff;max-width:100%;height:auto}\
+#series{max-width:100%}#series svg{max-width:100%;height:auto}button{width:64px}";
 
 /// The run's data for the page (see the module docs).
 fn data(e: &Episode, csv: &str) -> Value {
@@ -66,6 +77,10 @@ fn data(e: &Episode, csv: &str) -> Value {
             "filter_active": column(|r| f64::from(u8::from(r.filter_active))),
         },
         "obstacle_tracks": tracks(e),
+        "vias": e.scenario.vias.iter().map(|v| json!({
+            "time_s": v.time,
+            "position_m": [v.position.x, v.position.y],
+        })).collect::<Vec<_>>(),
     })
 }
 
@@ -131,8 +146,10 @@ pub fn page(e: &Episode, csv: &str) -> String {
 <div id="views">
 <div id="views-world">
 <svg id="world" xmlns="http://www.w3.org/2000/svg" width="480" height="480"></svg>
-<svg id="overview" xmlns="http://www.w3.org/2000/svg" width="120" height="120"></svg>
-<p id="legend"><span style="color:#d62728">— executed path</span> · <span style="color:#1f77b4">○ plan sample in use, ┄ its trace</span> · <span style="color:#8fb3d6">┄ plan at start of motion</span> · <span style="color:#ff7f0e">● safety filter acted</span> · <span style="color:#2ca02c">○ target</span> · <span style="color:#555">● obstacle</span> · inset: whole arm, red frame = this view</p>
+<div id="world-row">
+<svg id="overview" xmlns="http://www.w3.org/2000/svg" width="200" height="200"></svg>
+<p id="legend"><span style="color:#d62728">— executed path</span> · <span style="color:#1f77b4">○ plan sample in use, ┄ its trace</span> · <span style="color:#8fb3d6">┄ plan at start of motion</span> · <span style="color:#ff7f0e">● safety filter acted</span> · <span style="color:#2ca02c">○ target</span> · <span style="color:#555">● obstacle</span> · <span style="color:#9467bd">● via point at its time, ○ the arm then</span> · left: the whole arm, red frame = the view above</p>
+</div>
 </div>
 <div id="series">
 {series}</div>

@@ -22,7 +22,7 @@ function pts(list) {
 }
 
 // The main view frames the motion (start, target, paths and obstacles, plus 8 cm), as
-// the paper's Fig. 1 does; the overview in its corner holds the whole reach.
+// the paper's Fig. 1 does; the overview under it holds the whole reach.
 var lo = [Infinity, Infinity], hi = [-Infinity, -Infinity];
 function grow(p, r) {
   r = r || 0;
@@ -35,6 +35,7 @@ for (var j = 0; j < n; j++) {
 }
 data.initial_plan_m.forEach(function (p) { grow(p); });
 grow(s.target_m, 0.02);
+data.vias.forEach(function (v) { grow(v.position_m, 0.02); });
 var motion = [lo.slice(), hi.slice()];
 s.obstacles.forEach(function (o) {
   var r = o.radius_m || (o.half_extents_m ? Math.hypot(o.half_extents_m[0], o.half_extents_m[1]) : 0);
@@ -124,6 +125,24 @@ for (j = 0; j < n; j++) {
   }
 }
 
+// Via points: a dot at each, its time beside it (labels upright, so outside the flipped
+// group), and the executed end-effector at that time, shown once passed.
+var viaColor = "#9467bd";
+var viaDots = data.vias.map(function (v, i) {
+  var p = v.position_m;
+  el(scene, "circle", {
+    "class": "via", "data-index": i, "data-time-s": v.time_s, cx: p[0], cy: p[1], r: 5 * px,
+    fill: viaColor, stroke: "#fff", "stroke-width": px
+  });
+  el(labels, "text", { "class": "via-label", x: p[0] + 8 * px, y: -p[1] - 8 * px, fill: viaColor })
+    .textContent = "via " + i + ": t = " + v.time_s.toFixed(3) + " s";
+  var j = sampleAt(v.time_s);
+  return [j, el(scene, "circle", {
+    "class": "via-actual", "data-index": i, "data-sample": j, cx: S.x_m[j], cy: S.y_m[j],
+    r: 7 * px, fill: "none", stroke: viaColor, "stroke-width": 1.5 * px
+  })];
+});
+
 // The arm: two capsules of the links' collision radii, joints as dots.
 var arm = el(scene, "g", { id: "arm" });
 var links = [1, 2].map(function (k) {
@@ -144,6 +163,7 @@ var overview = document.getElementById("overview");
 var overviewArm = null;
 if (overview) {
   var reach = 1.05 * (l1 + l2) + Math.max(robot.links[0].radius_m, robot.links[1].radius_m);
+  var inset = +overview.getAttribute("width");
   overview.setAttribute("viewBox", [base[0] - reach, -(base[1] + reach), 2 * reach, 2 * reach].join(" "));
   el(overview, "rect", {
     x: base[0] - reach, y: -(base[1] + reach), width: 2 * reach, height: 2 * reach, fill: "#fff"
@@ -151,12 +171,12 @@ if (overview) {
   el(overview, "use", { href: "#scene" });
   // The arm again, at a width the small scale can show.
   overviewArm = el(overview, "polyline", {
-    transform: "scale(1,-1)", fill: "none", stroke: "#1f77b4", "stroke-width": 6 * reach / 120,
+    transform: "scale(1,-1)", fill: "none", stroke: "#1f77b4", "stroke-width": 6 * reach / inset,
     "stroke-linecap": "round", "stroke-linejoin": "round", "stroke-opacity": 0.7
   });
   el(overview, "rect", {
     x: c[0] - half, y: -(c[1] + half), width: 2 * half, height: 2 * half, fill: "none",
-    stroke: "#d62728", "stroke-width": 2 * reach / 120
+    stroke: "#d62728", "stroke-width": 2 * reach / inset
   });
 }
 
@@ -222,6 +242,7 @@ function draw(j) {
   }
   planTrace.setAttribute("points", plan.join(" "));
   filterDots.forEach(function (d) { d[1].setAttribute("visibility", d[0] <= j ? "visible" : "hidden"); });
+  viaDots.forEach(function (d) { d[1].setAttribute("visibility", d[0] <= j ? "visible" : "hidden"); });
   pathTrace.setAttribute("points", path.join(" "));
   obstacleGroups.forEach(function (g, i) {
     var d = trackOffset(i, t);
