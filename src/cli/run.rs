@@ -83,5 +83,18 @@ fn run_and_write(scenarios: &[Scenario], out: &Path, built_in: bool) -> Result<(
     }
     write_files(out, &files)?;
     println!("wrote {} files to {}", files.len(), out.display());
+    let broke = runs
+        .iter()
+        .filter(|(e, _)| e.outcome == episode::Outcome::Diverged);
+    if let Some((e, _)) = broke.clone().next() {
+        let n = broke.count();
+        return Err(fail(
+            format!(
+                "{n} run(s) whose state broke down, first {}",
+                e.scenario.name
+            ),
+            1,
+        ));
+    }
     Ok(())
 }

@@ -21,7 +21,7 @@
 
 use crate::control::safety::{FilterReport, ObstacleKinematics, SafetyFilter, SafetySettings};
 use crate::geometry::motion::{ObstacleState, Prediction};
-use crate::model::arm::Robot;
+use crate::model::arm::{Robot, SINGULAR_SIN_Q2};
 use crate::plan::planner::Planner;
 use nalgebra::{Point2, Vector2};
 
@@ -261,18 +261,7 @@ impl Controller {
         let (nu, filter) = self
             .filter
             .filter(self.planner.cost().clearance(), q, qd, &learned);
-        let torque = if filter.active {
-            self.joint_space_torque(q, qd, &nu)
-        } else {
-            self.estimate.operational_space_torque_over_sample(
-                q,
-                qd,
-                &nu,
-                self.gravity,
-                self.sample_time,
-            )
-        }
-        .unwrap_or_else(|| self.estimate.bias(q, qd) + self.estimate.gravity(q, self.gravity));
+        let torque = self.torque(q, qd, &nu, filter.active);
         Command {
             torque,
             acceleration: nu,
@@ -283,26 +272,57 @@ impl Controller {
         }
     }
 
-    /// The torque (N·m) of the filter's command `ν` (m/s²) as the filter models it:
-    /// the joint accelerations `q̈ = J⁻¹(ν − J̇q̇)` at the measured state, held over
-    /// the sample, `Γ = M q̈ + b + g` at the predicted mid-sample state (eq. 1). Near a
-    /// singularity operational space control at the mid-sample pose gives other joint
-    /// accelerations than those the filter's barrier was written for. `None` at a
-    /// singular pose.
-    fn joint_space_torque(
+    /// The torque (N·m) of the command `ν` (m/s²), `filtered` when the safety filter
+    /// changed it. Where the pose is clear of singularities
+    /// ([`SINGULAR_SIN_Q2`]) and `q̈ = J⁻¹(ν − J̇q̇)` keeps every joint within the
+    /// filter's bound `q̈̄` (`safety_joint_accel_max_radps2`): operational space control
+    /// at the mid-sample state (eqs. 2–4), or, for a filtered command, that `q̈` as the
+    /// filter models it ([`Controller::joint_space_torque`]). Elsewhere the guarded
+    /// `q̈` ([`Robot::guarded_joint_acceleration`]: damped near the singularity, scaled
+    /// into the bound) through the joint-space dynamics: no command asks more of a joint
+    /// than `q̈̄`, and none is unbounded at a singular pose (issue 18).
+    fn torque(
         &self,
         q: &Vector2<f64>,
         qd: &Vector2<f64>,
         nu: &Vector2<f64>,
-    ) -> Option<Vector2<f64>> {
+        filtered: bool,
+    ) -> Vector2<f64> {
+        let r = &self.estimate;
+        let bound = self.settings.safety.joint_accel_max;
+        let exact = r
+            .jacobian(q)
+            .try_inverse()
+            .filter(|_| r.singularity_measure(q) >= SINGULAR_SIN_Q2)
+            .map(|inv| inv * (nu - r.jacobian_dot_qdot(q, qd)))
+            // The filter's own corner of the bound may round a hair above it.
+            .filter(|qdd| qdd.amax() <= bound * (1.0 + 1e-9));
+        let guarded = || r.guarded_joint_acceleration(q, qd, nu, bound);
+        match exact {
+            Some(qdd) if filtered => self.joint_space_torque(q, qd, &qdd),
+            Some(_) => r
+                .operational_space_torque_over_sample(q, qd, nu, self.gravity, self.sample_time)
+                .unwrap_or_else(|| self.joint_space_torque(q, qd, &guarded())),
+            None => self.joint_space_torque(q, qd, &guarded()),
+        }
+    }
+
+    /// The torque (N·m) of the joint accelerations `q̈` (rad/s²), held over the
+    /// sample: `Γ = M q̈ + b + g` at the predicted mid-sample state (eq. 1). For the
+    /// filter's command this is `q̈` as the filter models it: near a singularity
+    /// operational space control at the mid-sample pose gives other joint accelerations
+    /// than those the filter's barrier was written for.
+    fn joint_space_torque(
+        &self,
+        q: &Vector2<f64>,
+        qd: &Vector2<f64>,
+        qdd: &Vector2<f64>,
+    ) -> Vector2<f64> {
         let r = &self.estimate;
         let h = self.sample_time;
-        let qdd = r.jacobian(q).try_inverse()? * (nu - r.jacobian_dot_qdot(q, qd));
         let q_mid = q + 0.5 * h * qd + 0.125 * h * h * qdd;
         let qd_mid = qd + 0.5 * h * qdd;
-        Some(
-            r.mass_matrix(&q_mid) * qdd + r.bias(&q_mid, &qd_mid) + r.gravity(&q_mid, self.gravity),
-        )
+        r.mass_matrix(&q_mid) * qdd + r.bias(&q_mid, &qd_mid) + r.gravity(&q_mid, self.gravity)
     }
 
     /// The planner behind the controller.

@@ -334,6 +334,64 @@ impl Robot {
     }
 }
 
+/// Below this `|sin q2|` the arm counts as near a kinematic singularity and
+/// [`Robot::guarded_joint_acceleration`] damps the inverse of `J`. For the two-link arm
+/// `|det J| = l1 l2 |sin q2|` (the exact case; `σ_min(J)` for n links): 0.05 is
+/// `|det J|` ≤ 0.147 m² on the default arm, the elbow within 2.9° of straight or folded.
+pub const SINGULAR_SIN_Q2: f64 = 0.05;
+
+/// The damping `λ` (m) of the inverse of `J` at a singular pose (`sin q2 = 0`); it
+/// falls to 0 at [`SINGULAR_SIN_Q2`] as `λ² = λ₀² (1 − (sin q2 / s̄)²)`, so the damped
+/// inverse `Jᵀ(JJᵀ + λ²I)⁻¹` has a gain of at most `1/(2λ)` = 10 rad/m there.
+pub const SINGULAR_DAMPING_M: f64 = 0.05;
+
+impl Robot {
+    /// How far the pose `q` is from a kinematic singularity: `|sin q2|` (the two-link
+    /// exact case of `σ_min(J)`, `|det J| = l1 l2 |sin q2|`).
+    pub fn singularity_measure(&self, q: &Vector2<f64>) -> f64 {
+        q[1].sin().abs()
+    }
+
+    /// The joint accelerations (rad/s²) that give the tip the acceleration `ν` (m/s²),
+    /// `q̈ = J⁻¹(ν − J̇q̇)`, guarded: below [`SINGULAR_SIN_Q2`] the damped inverse
+    /// `Jᵀ(JJᵀ + λ²I)⁻¹` ([`SINGULAR_DAMPING_M`]) instead of `J⁻¹`, and the result
+    /// scaled down along its direction so that `|q̈₁|, |q̈₂| ≤ bound` (rad/s²). Finite and
+    /// bounded at every pose for a finite state and command; equal to the exact `q̈`
+    /// where that is within the bound and the pose is not near a singularity.
+    pub fn guarded_joint_acceleration(
+        &self,
+        q: &Vector2<f64>,
+        qd: &Vector2<f64>,
+        nu: &Vector2<f64>,
+        bound: f64,
+    ) -> Vector2<f64> {
+        let j = self.jacobian(q);
+        let rhs = nu - self.jacobian_dot_qdot(q, qd);
+        let s = self.singularity_measure(q);
+        let lambda2 = if s < SINGULAR_SIN_Q2 {
+            SINGULAR_DAMPING_M.powi(2) * (1.0 - (s / SINGULAR_SIN_Q2).powi(2))
+        } else {
+            0.0
+        };
+        let qdd = if lambda2 > 0.0 {
+            let jjt = j * j.transpose() + Matrix2::identity() * lambda2;
+            jjt.try_inverse()
+                .map_or_else(Vector2::zeros, |inv| j.transpose() * (inv * rhs))
+        } else {
+            j.try_inverse().map_or_else(Vector2::zeros, |inv| inv * rhs)
+        };
+        let peak = qdd.amax();
+        if !peak.is_finite() {
+            return Vector2::zeros();
+        }
+        if peak > bound {
+            qdd * (bound / peak)
+        } else {
+            qdd
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -431,5 +489,25 @@ mod tests {
         }
         let at_zero = r.operational_space_torque_over_sample(&q, &qd, &nu, 9.81, 0.0);
         assert_eq!(at_zero, r.operational_space_torque(&q, &qd, &nu, 9.81));
+    }
+
+    #[test]
+    fn the_guarded_joint_acceleration_is_finite_and_bounded_at_a_singular_pose() {
+        // |sin q2| = 1e-6: J⁻¹ would ask for ~1e6 times the command.
+        let r = Robot::default();
+        let q = Vector2::new(0.3, 1e-6);
+        let qd = Vector2::new(2.0, -3.0);
+        let nu = Vector2::new(50.0, -80.0);
+        let qdd = r.guarded_joint_acceleration(&q, &qd, &nu, 1000.0);
+        assert!(
+            qdd.iter().all(|a| a.is_finite()) && qdd.amax() <= 1000.0,
+            "{qdd}"
+        );
+        let exact = r.jacobian(&q).try_inverse().unwrap() * (nu - r.jacobian_dot_qdot(&q, &qd));
+        assert!(exact.amax() > 1e5, "{exact}");
+        // Away from singularities and within the bound: the exact inverse.
+        let q = Vector2::new(0.7, 1.3);
+        let exact = r.jacobian(&q).try_inverse().unwrap() * (nu - r.jacobian_dot_qdot(&q, &qd));
+        assert_eq!(r.guarded_joint_acceleration(&q, &qd, &nu, 1000.0), exact);
     }
 }

@@ -550,6 +550,10 @@ pub fn reason(scenario: &Scenario, e: &crate::run::Episode) -> String {
             e.final_error * 1e3,
             e.final_speed * 1e3
         ),
+        (Outcome::Diverged, _, _) => format!(
+            "the state broke down at {:.3} s (not finite); the run stopped there",
+            e.diverged_at.unwrap_or(f64::NAN)
+        ),
         _ => String::new(),
     }
 }
@@ -618,6 +622,8 @@ impl Counts {
             SweepOutcome::Run(Outcome::Blocked) => self.blocked += 1,
             SweepOutcome::Run(Outcome::Stopped) => self.stopped += 1,
             SweepOutcome::Run(Outcome::Missed) => self.missed += 1,
+            // Its state broke down: counted with the failures (exit status 1).
+            SweepOutcome::Run(Outcome::Diverged) => self.failed += 1,
             SweepOutcome::Rejected => self.rejected += 1,
             SweepOutcome::Failed => self.failed += 1,
             SweepOutcome::Panicked => self.panicked += 1,

@@ -35,6 +35,8 @@ pub(super) struct Record<'a> {
     pub replans: usize,
     /// What the global route did.
     pub route: RouteUse,
+    /// When the state broke down, in s (the loop stopped there).
+    pub diverged_at: Option<f64>,
 }
 
 /// Judges a run: its outcome and the figures of its [`Episode`], complete.
@@ -52,6 +54,7 @@ pub(super) fn judge(record: Record) -> Episode {
         filter_infeasible,
         replans,
         route,
+        diverged_at,
     } = record;
     let last = rows[rows.len() - 1];
     let end = End {
@@ -60,7 +63,10 @@ pub(super) fn judge(record: Record) -> Episode {
         speed: last.v.norm(),
     };
     let vias = via_results(scenario, &rows);
-    let (outcome, stopped) = outcome_of(scenario, &rows, blocked.as_ref(), &end, &vias, last_pair);
+    let (outcome, stopped) = match diverged_at {
+        Some(_) => (Outcome::Diverged, None),
+        None => outcome_of(scenario, &rows, blocked.as_ref(), &end, &vias, last_pair),
+    };
     let planner = controller.planner();
     Episode {
         outcome,
@@ -95,6 +101,7 @@ pub(super) fn judge(record: Record) -> Episode {
         blocked,
         stopped,
         goal,
+        diverged_at,
     }
 }
 

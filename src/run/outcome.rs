@@ -24,6 +24,9 @@ pub enum Outcome {
     Stopped,
     /// None of these: the final error or speed is above its tolerance.
     Missed,
+    /// The state broke down: a joint angle, speed or torque was not finite, and the run
+    /// stopped there (its last row is the last finite state; exit status 1).
+    Diverged,
 }
 
 impl Outcome {
@@ -34,6 +37,7 @@ impl Outcome {
             Outcome::Blocked => "blocked",
             Outcome::Stopped => "stopped",
             Outcome::Missed => "missed",
+            Outcome::Diverged => "diverged",
         }
     }
 }
@@ -273,6 +277,8 @@ pub struct Episode {
     pub vias: Vec<ViaResult>,
     /// What the global route did.
     pub route: RouteUse,
+    /// The time at which the state broke down (s), when it did ([`Outcome::Diverged`]).
+    pub diverged_at: Option<f64>,
 }
 
 /// A run that could not be set up: the error of the layer that refused (each already

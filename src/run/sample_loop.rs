@@ -69,8 +69,12 @@ pub fn run_timed(
         last_pair: None,
         infeasible: 0,
     };
+    let mut diverged_at = None;
     for j in 0..=last {
-        run.sample(j, step_times.as_deref_mut())?;
+        if !run.sample(j, step_times.as_deref_mut())? {
+            diverged_at = Some(j as f64 * scenario.dt);
+            break;
+        }
     }
     Ok(judge(Record {
         scenario,
@@ -85,6 +89,7 @@ pub fn run_timed(
         filter_infeasible: run.infeasible,
         replans: run.motions.replans,
         route,
+        diverged_at,
     }))
 }
 
@@ -124,13 +129,19 @@ struct SampleLoop<'a> {
 impl SampleLoop<'_> {
     /// Sample `j`: measure the engine state (with the sensor noise), ask for the
     /// command, record its row, and step the engine with the disturbed torque; the
-    /// controller work's wall-clock time, in s, pushed into `times` when given.
-    fn sample(&mut self, j: usize, times: Option<&mut Vec<f64>>) -> Result<(), EpisodeError> {
+    /// controller work's wall-clock time, in s, pushed into `times` when given. Returns
+    /// false, and steps nothing, when the state broke down: a joint angle or speed not
+    /// finite (no row is recorded), or a torque not finite (the row records zero torque,
+    /// nothing was applied); the run stops there ([`Outcome::Diverged`](super::Outcome)).
+    fn sample(&mut self, j: usize, times: Option<&mut Vec<f64>>) -> Result<bool, EpisodeError> {
         let scenario = self.scenario;
         let t = j as f64 * scenario.dt;
         let timing = times.is_some();
         let mut started = self.observe_obstacles(t, timing);
         let (q, qd) = (self.engine.q(), self.engine.qd());
+        if !finite(&q) || !finite(&qd) {
+            return Ok(false);
+        }
         let (qm, qdm) = self.stress.measure(&q, &qd);
         if started.is_none() {
             started = timing.then(Instant::now);
@@ -142,6 +153,8 @@ impl SampleLoop<'_> {
             times.push(started.elapsed().as_secs_f64());
         }
         let tau = self.stress.disturb(&cmd.torque);
+        let broke = !finite(&tau);
+        let tau = if broke { Vector2::zeros() } else { tau };
         if cmd.filter.active {
             self.last_pair = cmd.filter.pair.or(self.last_pair);
             self.infeasible += usize::from(cmd.filter.infeasible);
@@ -162,13 +175,16 @@ impl SampleLoop<'_> {
             filter_active: cmd.filter.active,
             filter_dnu: cmd.filter.change,
         });
+        if broke {
+            return Ok(false);
+        }
         // Rapier's narrow phase runs at the start of a step on the poses it starts from,
         // so the contact state of row j is known after the step that leaves it. The step
         // after the last row only serves that check.
         self.engine.step(&tau);
         self.rows[j].contact = self.engine.in_contact();
         self.rows[j].penetration = self.engine.deepest_penetration();
-        Ok(())
+        Ok(true)
     }
 
     /// The obstacles' true state at `t` (s), when some move: measured (exactly) by the
@@ -193,6 +209,11 @@ impl SampleLoop<'_> {
         }
         started
     }
+}
+
+/// True when every component of `v` is finite.
+fn finite(v: &Vector2<f64>) -> bool {
+    v.iter().all(|x| x.is_finite())
 }
 
 /// The motions of a run: the sample the current one started at, the new motions a long

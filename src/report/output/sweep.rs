@@ -104,7 +104,9 @@ fn hue(o: SweepOutcome) -> Option<(u32, u32)> {
         SweepOutcome::Run(Outcome::Blocked) => Some((215, 60)),
         SweepOutcome::Run(Outcome::Stopped) => Some((32, 90)),
         SweepOutcome::Run(Outcome::Missed) => Some((0, 75)),
-        SweepOutcome::Failed | SweepOutcome::Panicked => Some((300, 70)),
+        SweepOutcome::Failed | SweepOutcome::Panicked | SweepOutcome::Run(Outcome::Diverged) => {
+            Some((300, 70))
+        }
         SweepOutcome::Rejected => None,
     }
 }
