@@ -7,22 +7,82 @@ use crate::model::arm::ElbowBranch;
 use crate::scenario::Scenario;
 use nalgebra::{Point2, Vector2};
 
-/// Finds whether the target is blocked and, if so, where to stop instead.
+/// Finds whether the target is blocked and, if so, where to stop instead. `clearance`
+/// holds the obstacles as measured at `t = 0`. The target is blocked when the arm
+/// there comes within the margin of an obstacle at some sample of `[T, T + hold]`
+/// where the scenario's prediction from that measurement puts the obstacles
+/// ([`occupied_in_hold`]; a static scene: where they are); the stop point is walked
+/// against the obstacles at the first such time.
 pub fn blocked_target(scenario: &Scenario, clearance: &ArmClearance) -> Option<Blocked> {
     let robot = clearance.robot();
     let branch = ElbowBranch::of(&scenario.start_q);
     let qt = robot.inverse_kinematics(&scenario.target, branch, scenario.start_q[0])?;
+    let scene = scenario.moving_scene();
+    let predicted = occupied_in_hold(scenario, clearance, &qt, |c, j| {
+        if let Some(scene) = &scene {
+            scene.place(c, j);
+        }
+    })?;
     let (obstacle, clearance_at_target, obstacles) =
-        within_margin(clearance, &qt, scenario.margin)?;
+        within_margin(&predicted, &qt, scenario.margin)?;
     // The walk stops short of every obstacle on the line, not only the blocking one:
     // the plan to the stop point then starts clear.
     let all: Vec<usize> = (0..clearance.obstacle_count()).collect();
     Some(Blocked {
         reason: BlockReason::TargetInObstacle,
-        stop: stop_point(scenario, clearance, &all),
+        stop: stop_point(scenario, &predicted, &all),
         obstacle,
         obstacles,
         clearance_at_target,
+    })
+}
+
+/// True when the arm at the target truly came within the margin of an obstacle at
+/// some sample of `[T, T + hold]` (the obstacles where their motion put them): the
+/// check of a `target in obstacle` block judged from a prediction
+/// ([`blocked_target`]). True for a static scene.
+pub(super) fn target_occupied(scenario: &Scenario) -> bool {
+    if !scenario.has_moving_obstacles() {
+        return true;
+    }
+    let robot = scenario.estimate();
+    let branch = ElbowBranch::of(&scenario.start_q);
+    let (Some(qt), Ok(clearance)) = (
+        robot.inverse_kinematics(&scenario.target, branch, scenario.start_q[0]),
+        scenario.clearance_at(&robot, 0.0),
+    ) else {
+        return true;
+    };
+    occupied_in_hold(scenario, &clearance, &qt, |c, j| {
+        let t = j as f64 * scenario.dt;
+        for (k, s) in scenario.obstacle_states(t).iter().enumerate() {
+            if scenario.motion_of(k).is_dynamic() {
+                c.place(k, s.center, s.present);
+            }
+        }
+    })
+    .is_some()
+}
+
+/// The obstacles at the first sample `j` of `[T, T + hold]` (`j = N … N + hold
+/// samples`) at which the arm at `qt` comes within the margin of one, placed there
+/// by `place(clearance, j)` in a copy of `clearance`; `None` when it never does. A
+/// static scene is judged once, as it is.
+fn occupied_in_hold(
+    scenario: &Scenario,
+    clearance: &ArmClearance,
+    qt: &Vector2<f64>,
+    mut place: impl FnMut(&mut ArmClearance, usize),
+) -> Option<ArmClearance> {
+    let close = |c: &ArmClearance| within_margin(c, qt, scenario.margin).is_some();
+    if !scenario.has_moving_obstacles() {
+        return close(clearance).then(|| clearance.clone());
+    }
+    let mut at = clearance.clone();
+    let n = scenario.samples;
+    (n..=n + scenario.hold_samples).find_map(|j| {
+        place(&mut at, j);
+        close(&at).then(|| at.clone())
     })
 }
 

@@ -1,8 +1,10 @@
 //! Judging a run: one [`Record`] of what the loop saw in, one complete [`Episode`] out
 //! (the outcome, the stop reason, the via points' errors and the run's figures).
 
+use super::blocked::target_occupied;
 use super::outcome::{
-    Blocked, Episode, Outcome, RouteUse, Row, Stopped, ViaResult, VIA_VELOCITY_TOLERANCE_MPS,
+    BlockReason, Blocked, Episode, Outcome, RouteUse, Row, Stopped, ViaResult,
+    VIA_VELOCITY_TOLERANCE_MPS,
 };
 use crate::control::controller::Controller;
 use crate::plan::planner::Planner;
@@ -65,7 +67,10 @@ pub(super) fn judge(record: Record) -> Episode {
     let vias = via_results(scenario, &rows);
     let (outcome, stopped) = match diverged_at {
         Some(_) => (Outcome::Diverged, None),
-        None => outcome_of(scenario, &rows, blocked.as_ref(), &end, &vias, last_pair),
+        None => {
+            let confirmed = blocked.as_ref().filter(|b| confirmed(scenario, b));
+            outcome_of(scenario, &rows, confirmed, &end, &vias, last_pair)
+        }
     };
     let planner = controller.planner();
     Episode {
@@ -105,6 +110,11 @@ pub(super) fn judge(record: Record) -> Episode {
     }
 }
 
+/// A blocked run is at rest short of its target: its end-effector speed at the last
+/// sample, or on average over the last 100 ms, at most this, in m/s (1 cm/s). A
+/// blocked run still moving faster ends `missed`.
+pub const BLOCKED_REST_SPEED_MPS: f64 = 0.01;
+
 /// Where a run ended, against its target and its goal.
 struct End {
     /// Distance from the final position to the target, in m.
@@ -139,7 +149,8 @@ fn outcome_of(
     let window = rows.len().min(recent + 1);
     let first = rows[rows.len() - window];
     let span = (window - 1).max(1) as f64 * scenario.dt;
-    let stays = at_rest || (last.x - first.x).norm() / span <= scenario.speed_tolerance;
+    let mean_speed = (last.x - first.x).norm() / span;
+    let stays = at_rest || mean_speed <= scenario.speed_tolerance;
     let stopped = match last_pair {
         Some((link, obstacle))
             if blocked.is_none()
@@ -157,7 +168,9 @@ fn outcome_of(
         }
         _ => None,
     };
-    let outcome = if blocked.is_some() {
+    // Blocked is at rest short of the target: an arm still moving is not.
+    let resting = end.speed.min(mean_speed) <= BLOCKED_REST_SPEED_MPS;
+    let outcome = if blocked.is_some() && resting {
         Outcome::Blocked
     } else if reached {
         Outcome::Reached
@@ -167,6 +180,13 @@ fn outcome_of(
         Outcome::Missed
     };
     (outcome, stopped)
+}
+
+/// A block is kept as the outcome when what happened bears it out: a `target in
+/// obstacle` judged from the prediction needs the target truly occupied over
+/// `[T, T + hold]` ([`target_occupied`]); the other reasons stand as judged.
+fn confirmed(scenario: &Scenario, blocked: &Blocked) -> bool {
+    blocked.reason != BlockReason::TargetInObstacle || target_occupied(scenario)
 }
 
 /// Smallest whole-arm clearance of the last plan followed (the hold's new motion when

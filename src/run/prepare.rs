@@ -35,11 +35,18 @@ pub struct Prepared {
 /// Smallest whole-arm clearance of a planner's current plan, over samples `0..=N`
 /// (the arm on the start's branch), in m; `−∞` when a sample is out of reach.
 pub fn plan_clearance(planner: &Planner) -> f64 {
-    let clearance = planner.cost().clearance();
-    let robot = clearance.robot();
+    let scene = planner.cost().scene();
+    let mut clearance = planner.cost().clearance().clone();
+    let robot = *clearance.robot();
+    let robot = &robot;
     let branch = ElbowBranch::of(&planner.cost().planned_q(0));
     (0..=planner.model().samples())
         .map(|j| {
+            // A moving scene: each sample against the obstacles where the planner
+            // predicts them then.
+            if let Some(scene) = scene {
+                scene.place(&mut clearance, j);
+            }
             let x = planner.state(j).0;
             ArmPoints::from_tip(robot, &x, branch).map_or(f64::NEG_INFINITY, |arm| {
                 let mut d = f64::INFINITY;
@@ -224,7 +231,11 @@ fn with_route(scenario: &Scenario, first: FirstPlan) -> Result<Prepared, Episode
             );
             Ok(first.seeded(&nu, route))
         }
-        (Err(no), None) => blocked_by_no_route(scenario, no, route),
+        // The route is searched among the obstacles at t = 0: when they move, its
+        // "no route" is no block (the way may open), and the learned plan goes on.
+        (Err(no), None) if !scenario.has_moving_obstacles() => {
+            blocked_by_no_route(scenario, no, route)
+        }
         _ => Ok(first.alone(route)),
     }
 }
