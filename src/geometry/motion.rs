@@ -16,9 +16,12 @@
 //!
 //! **Prediction** ([`Prediction`]): from the centre `c_m` and velocity `w_m` measured at
 //! `t_m`, the controller assumes for a later time `t`: `frozen` `c_m`; `constant_velocity`
-//! `c_m + w_m (t − t_m)`; `known` the true `c(t)` (an upper bound for comparison). An
-//! obstacle not present at `t_m` is unknown to the controller (in every mode); one that
-//! is present is assumed to stay, except that `known` knows when it vanishes.
+//! `c_m + w_m (t − t_m)`, kept within what the motion describes ([`Motion::bounded`]: a
+//! sinusoid on its segment `c₀ ± A`, waypoints in their box) and gone after its
+//! `vanish`; `known` the true `c(t)` (an upper bound for comparison). An obstacle not
+//! present at `t_m` is unknown to the controller (in every mode); one that is present is
+//! assumed to stay, except that `constant_velocity` and `known` know when it vanishes
+//! (the scenario says so).
 
 use crate::geometry::clearance::ArmClearance;
 use crate::geometry::obstacle::Obstacle;
@@ -188,6 +191,32 @@ impl Motion {
         }
     }
 
+    /// The centre `p` (m) brought back into what the motion describes about its
+    /// reference centre `c0`: a sinusoid's centre never leaves its segment `c₀ ± A`
+    /// (`p − c₀` projected onto it and clamped); waypoints never leave the box of their
+    /// centres (clamped into it); the others are unbounded (`p` as given, bit for bit).
+    /// What the constant-velocity prediction extrapolates is kept inside, so it never
+    /// puts an obstacle past its turn.
+    pub fn bounded(&self, c0: &Point2<f64>, p: Point2<f64>) -> Point2<f64> {
+        let o = p - c0;
+        match self {
+            Motion::Sinusoid { amplitude, .. } if amplitude.norm_squared() > 0.0 => {
+                c0 + amplitude * (o.dot(amplitude) / amplitude.norm_squared()).clamp(-1.0, 1.0)
+            }
+            Motion::Waypoints { points } => {
+                let (lo, hi) = points.iter().fold(
+                    (
+                        Vector2::repeat(f64::INFINITY),
+                        Vector2::repeat(f64::NEG_INFINITY),
+                    ),
+                    |(lo, hi), q| (lo.inf(&q.1), hi.sup(&q.1)),
+                );
+                c0 + o.sup(&lo).inf(&hi)
+            }
+            _ => p,
+        }
+    }
+
     /// False for [`Motion::Static`].
     pub fn moves(&self) -> bool {
         !matches!(self, Motion::Static)
@@ -239,7 +268,10 @@ impl ObstacleMotion {
         let t = t.max(t_m);
         match mode {
             Prediction::Frozen => (m.center, m.present),
-            Prediction::ConstantVelocity => (m.center + m.velocity * (t - t_m), m.present),
+            Prediction::ConstantVelocity => (
+                self.motion.bounded(c0, m.center + m.velocity * (t - t_m)),
+                m.present && t <= self.vanish,
+            ),
             Prediction::Known => (c0 + self.motion.offset(t), m.present && self.present(t)),
         }
     }
@@ -415,5 +447,37 @@ mod tests {
         let a = (m.velocity(t + e) - m.velocity(t - e)) / (2.0 * e);
         assert!((v - m.velocity(t)).norm() < 1e-8);
         assert!((a - m.acceleration(t)).norm() < 1e-6);
+    }
+
+    #[test]
+    fn constant_velocity_stops_at_the_vanish_and_at_the_sinusoid_turn() {
+        let c0 = Point2::new(1.0, 2.0);
+        // A sinusoid of amplitude 0.1 m along x, measured at its centre moving at its
+        // peak speed: extrapolated 1 s, it would be 0.785 m away; it stays within 0.1 m.
+        let sine = ObstacleMotion {
+            motion: Motion::Sinusoid {
+                amplitude: Vector2::new(0.1, 0.0),
+                period: 0.8,
+                phase: 0.0,
+            },
+            appear: 0.0,
+            vanish: 0.5,
+        };
+        let m = sine.state(&c0, 0.0);
+        let (c, present) = sine.predict(Prediction::ConstantVelocity, &c0, &m, 0.0, 1.0);
+        assert!((c - c0 - Vector2::new(0.1, 0.0)).norm() < 1e-12, "{c}");
+        assert!(!present, "predicted present after its vanish");
+        let (_, present) = sine.predict(Prediction::ConstantVelocity, &c0, &m, 0.0, 0.4);
+        assert!(present);
+        // A constant velocity is unbounded, and frozen keeps what it measured.
+        let line = ObstacleMotion {
+            motion: Motion::ConstantVelocity {
+                velocity: Vector2::new(0.5, 0.0),
+            },
+            ..ObstacleMotion::default()
+        };
+        let m = line.state(&c0, 0.0);
+        let (c, _) = line.predict(Prediction::ConstantVelocity, &c0, &m, 0.0, 2.0);
+        assert_eq!(c, c0 + Vector2::new(1.0, 0.0));
     }
 }
