@@ -119,6 +119,11 @@ pub struct Scenario {
     pub obstacles: Vec<Obstacle>,
     /// Per obstacle, its motion and when it exists (`static`, always, by default).
     pub motions: Vec<ObstacleMotion>,
+    /// Per obstacle read from the file, its centre as described there (`center_m`,
+    /// the path placement, or the first waypoint): for a polygon the point its
+    /// `vertices_m` are offsets from, not their mean. Obstacles added in code past the
+    /// end of this list are described by [`Obstacle::center`].
+    pub described_centers: Vec<Point2<f64>>,
     /// What the planner and the filter assume about the obstacles' future
     /// (`[controller] obstacle_prediction`).
     pub obstacle_prediction: Prediction,
@@ -195,7 +200,8 @@ impl Scenario {
         let start_q = cx.start_q(&raw)?;
         let target = cx.target(&raw, &robot, &start_q)?;
         let vias = cx.vias(&raw, &robot, &start_q, dt, duration)?;
-        let (obstacles, motions) = cx.obstacles(&raw, (robot.tip(&start_q), target))?;
+        let (obstacles, motions, described_centers) =
+            cx.obstacles(&raw, (robot.tip(&start_q), target))?;
         let obstacle_prediction = cx.prediction(&raw.controller)?;
         let (controller, cost, margin, paper_sigma, step_scale) =
             cx.controller(&raw.controller, dt)?;
@@ -228,6 +234,7 @@ impl Scenario {
             vias,
             obstacles,
             motions,
+            described_centers,
             obstacle_prediction,
             controller,
             cost,
@@ -258,6 +265,18 @@ impl Scenario {
             .enumerate()
             .map(|(k, o)| self.motion_of(k).state(&o.center(), t))
             .collect()
+    }
+
+    /// Where obstacle `k`'s described centre is at `t` (s), in m: the file's centre
+    /// ([`Scenario::described_centers`]) moved by the motion, exactly the motion the
+    /// file describes (the CSV's `o{i}_x, o{i}_y`, the viewer's tracks).
+    pub fn described_position(&self, k: usize, t: f64) -> Point2<f64> {
+        let c0 = self
+            .described_centers
+            .get(k)
+            .copied()
+            .unwrap_or_else(|| self.obstacles[k].center());
+        c0 + self.motion_of(k).motion.offset(t)
     }
 
     /// Obstacle `k`'s motion (static for an obstacle added in code without one).

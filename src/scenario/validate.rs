@@ -183,19 +183,16 @@ impl Cx<'_> {
         &self,
         raw: &RawScenario,
         path: (Point2<f64>, Point2<f64>),
-    ) -> Result<(Vec<Obstacle>, Vec<ObstacleMotion>), ScenarioError> {
-        Ok(raw
-            .obstacles
-            .iter()
-            .enumerate()
-            .map(|(i, o)| {
-                let motion = self.motion(i, o)?;
-                let obstacle = self.obstacle(i, o, path, &motion)?;
-                Ok((obstacle, motion))
-            })
-            .collect::<Result<Vec<_>, ScenarioError>>()?
-            .into_iter()
-            .unzip())
+    ) -> Result<(Vec<Obstacle>, Vec<ObstacleMotion>, Vec<Point2<f64>>), ScenarioError> {
+        let mut out = (Vec::new(), Vec::new(), Vec::new());
+        for (i, o) in raw.obstacles.iter().enumerate() {
+            let motion = self.motion(i, o)?;
+            let (obstacle, center) = self.obstacle(i, o, path, &motion)?;
+            out.0.push(obstacle);
+            out.1.push(motion);
+            out.2.push(center);
+        }
+        Ok(out)
     }
 
     /// `duration_s`, `dt_s` and the horizon `N`, a whole number of samples.
@@ -476,14 +473,15 @@ impl Cx<'_> {
         }
     }
 
-    /// Obstacle `i`: its shape, the keys that shape allows, its place and size.
+    /// Obstacle `i`: its shape, the keys that shape allows, its place and size; and its
+    /// described centre.
     fn obstacle(
         &self,
         i: usize,
         t: &RawObstacle,
         path: (Point2<f64>, Point2<f64>),
         motion: &ObstacleMotion,
-    ) -> Result<Obstacle, ScenarioError> {
+    ) -> Result<(Obstacle, Point2<f64>), ScenarioError> {
         let key = format!("obstacles[{i}]");
         let shape = t.shape.as_deref().ok_or_else(|| {
             self.err(
@@ -509,7 +507,7 @@ impl Cx<'_> {
                 .map_or(Point2::origin(), |Pair([x, y])| Point2::new(x, y)),
             _ => self.center(&key, t, path)?,
         };
-        self.shaped(&key, shape, t, center)
+        Ok((self.shaped(&key, shape, t, center)?, center))
     }
 
     /// Obstacle `key` of a known `shape` at `center`: its size keys, and `angle_rad`.

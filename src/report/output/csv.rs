@@ -9,8 +9,10 @@
 //! safety filter changed the learned command at this sample, and `filter_dnu` how much,
 //! `‖ν − ν_cmd‖` (m/s², 0 when inactive; `ax_cmd,ay_cmd` are the command after it).
 //! Rows after `T` (the scenario's `hold_s`) hold the final planned state. Then, for every
-//! obstacle `i` (0-based, in file order, static ones too): `o{i}_x,o{i}_y` its centre at
-//! the row's time (m) and `o{i}_present` 1 while it exists, else 0.
+//! obstacle `i` (0-based, in file order, static ones too): `o{i}_x,o{i}_y` its centre as
+//! the file describes it (`center_m`, the path placement or the waypoints; for a polygon
+//! the point its `vertices_m` are offsets from, not their mean) moved by its motion to
+//! the row's time (m), and `o{i}_present` 1 while it exists, else 0.
 
 use super::{csv_text, num};
 use crate::run::Episode;
@@ -62,9 +64,10 @@ pub fn render(episode: &Episode) -> String {
             w.write_field(u8::from(r.contact).to_string())?;
             w.write_field(u8::from(r.filter_active).to_string())?;
             w.write_field(num(r.filter_dnu))?;
-            for o in scenario.obstacle_states(r.t) {
-                w.write_field(num(o.center.x))?;
-                w.write_field(num(o.center.y))?;
+            for (k, o) in scenario.obstacle_states(r.t).iter().enumerate() {
+                let c = scenario.described_position(k, r.t);
+                w.write_field(num(c.x))?;
+                w.write_field(num(c.y))?;
                 w.write_field(u8::from(o.present).to_string())?;
             }
             w.write_record(None::<&[u8]>)?;

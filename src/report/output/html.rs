@@ -87,11 +87,10 @@ fn tracks(e: &Episode) -> Value {
             if !m.motion.moves() {
                 return Value::Null;
             }
-            let c0 = s.obstacles[k].center();
             let centers: Vec<[f64; 2]> = times
                 .iter()
                 .map(|t| {
-                    let c = c0 + m.motion.offset(*t);
+                    let c = s.described_position(k, *t);
                     [c.x, c.y]
                 })
                 .collect();

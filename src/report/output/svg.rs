@@ -50,7 +50,7 @@ fn moving_obstacle(out: &mut Svg, v: &View, e: &Episode, k: usize) {
             .rows
             .iter()
             .step_by(5)
-            .map(|r| s.obstacles[k].center() + motion.motion.offset(r.t))
+            .map(|r| s.described_position(k, r.t))
             .collect();
         polyline(
             out,

@@ -1,0 +1,165 @@
+//! Moving obstacles on scenes nobody wrote (issue 18): each defect's scene. The state
+//! never breaks down (a target at the edge of the reach, a cuboid on a sinusoid); a
+//! target is judged blocked over `[T, T + hold]` from the prediction and from what
+//! happened, never from the obstacle's pose at `t = 0`; `blocked` is at rest;
+//! predictions do not outlive the obstacle; the CSV's polygon positions are the
+//! described centre moved by its motion.
+
+use trajred::run::{self as episode, Episode, Outcome};
+use trajred::scenario::Scenario;
+
+mod common;
+
+/// The paper's arm and start, 0.6 s to `target` (a `[target]` table's body), with
+/// `obstacles` (`[[obstacles]]` tables) and `extra` lines (at the top).
+fn scene(name: &str, target: &str, obstacles: &str, extra: &str) -> Scenario {
+    let text = format!(
+        "name = \"{name}\"\nduration_s = 0.6\ndt_s = 0.001\ngravity_mps2 = 0.0\n{extra}\n\
+         [start]\nq_rad = [0.7853981633974483, 1.5707963267948966]\n\
+         [target]\n{target}\n{obstacles}"
+    );
+    common::parse(&format!("{name}.toml"), &text)
+}
+
+/// Every row's joint state and torque are finite.
+fn finite(e: &Episode) -> bool {
+    e.rows.iter().all(|r| {
+        r.q.iter()
+            .chain(r.qd.iter())
+            .chain(r.tau.iter())
+            .all(|x| x.is_finite())
+    })
+}
+
+#[test]
+fn a_controller_step_at_a_singular_pose_stays_finite_and_bounded() {
+    // |sin q2| = 1e-6, the arm stretched: the exact operational-space inverse asks
+    // ~1e6 times the command of the joints. The guarded one stays within the filter's
+    // joint-acceleration bound (1000 rad/s², about 2.5 kN·m on this arm).
+    let s = scene("stretched", "offset_m = [0.25, 0.0]", "", "");
+    let (mut controller, _, _) = episode::build_controller(&s).unwrap();
+    let q = nalgebra::Vector2::new(0.3, 1e-6);
+    let qd = nalgebra::Vector2::new(1.0, -2.0);
+    for j in [0, 300, 600] {
+        let cmd = controller.step(j, &q, &qd);
+        assert!(
+            cmd.torque.iter().all(|t| t.is_finite()) && cmd.torque.amax() < 3000.0,
+            "sample {j}: torque {}",
+            cmd.torque
+        );
+    }
+}
+
+#[test]
+fn a_target_at_the_edge_of_the_reach_with_a_sinusoid_cuboid_never_breaks_down() {
+    // The target 1 mm inside the reach (3.45 m): the plan ends at |sin q2| ≈ 0.02,
+    // with a cuboid oscillating next to the path under the constant-velocity
+    // prediction.
+    let r = 3.449_f64;
+    let a = 0.9_f64;
+    let target = format!("position_m = [{}, {}]", r * a.cos(), r * a.sin());
+    let cuboid = "[[obstacles]]\nshape = \"cuboid\"\nmotion = \"sinusoid\"\n\
+                  path_fraction = 0.5\npath_offset_m = 0.15\nhalf_extents_m = [0.03, 0.02]\n\
+                  amplitude_m = [0.06, 0.04]\nperiod_s = 0.5\n";
+    for hold in ["", "[outcome]\nhold_s = 0.5\n"] {
+        let text = format!("{cuboid}{hold}");
+        let e = episode::run(&scene("edge", &target, &text, "")).unwrap();
+        assert!(finite(&e), "a non-finite state");
+        assert_ne!(e.outcome, Outcome::Diverged);
+        assert!(e.peak_torque < 3000.0, "peak {} N·m", e.peak_torque);
+    }
+}
+
+/// A 3 cm ball whose centre is `offset` (m) from the target at `t = 0`, moving at
+/// `velocity` (m/s), with `more` keys; the free scene's target.
+fn ball_at_target(name: &str, offset: [f64; 2], velocity: [f64; 2], more: &str) -> Scenario {
+    let free = common::built_in("free");
+    let c = [free.target.x + offset[0], free.target.y + offset[1]];
+    let ball = format!(
+        "[[obstacles]]\nshape = \"ball\"\nradius_m = 0.03\nmotion = \"constant_velocity\"\n\
+         center_m = [{}, {}]\nvelocity_mps = [{}, {}]\n{more}",
+        c[0], c[1], velocity[0], velocity[1]
+    );
+    scene(name, "offset_m = [0.25, 0.0]", &ball, "")
+}
+
+#[test]
+fn a_ball_on_the_target_at_the_start_that_leaves_does_not_block_it() {
+    // On the target at t = 0, gone upwards at 0.5 m/s: 0.3 m clear at T.
+    let e = episode::run(&ball_at_target("leaves", [0.0, 0.0], [0.0, 0.5], "")).unwrap();
+    assert!(e.blocked.is_none(), "{:?}", e.blocked);
+    assert_eq!(
+        e.outcome,
+        Outcome::Reached,
+        "{} mm off",
+        e.final_error * 1e3
+    );
+    assert_eq!(e.contact_steps, 0);
+}
+
+#[test]
+fn a_ball_that_arrives_on_the_target_at_t_blocks_it_and_the_arm_rests_short() {
+    // 0.3 m above the target at t = 0, coming down at 0.5 m/s: on it at T.
+    let e = episode::run(&ball_at_target("arrives", [0.0, 0.3], [0.0, -0.5], "")).unwrap();
+    assert_eq!(e.outcome, Outcome::Blocked, "{} mm/s", e.final_speed * 1e3);
+    assert!(e.final_speed <= 0.01, "{} m/s", e.final_speed);
+    assert_eq!(e.contact_steps, 0);
+}
+
+#[test]
+fn a_prediction_does_not_outlive_the_obstacle() {
+    // Coming down onto the target, but gone at 0.3 s: constant velocity must not put it
+    // on the target at T, and the target is reached.
+    let e = episode::run(&ball_at_target(
+        "vanishes",
+        [0.0, 0.3],
+        [0.0, -0.5],
+        "vanish_s = 0.3\n",
+    ))
+    .unwrap();
+    assert!(e.blocked.is_none(), "{:?}", e.blocked);
+    assert_eq!(
+        e.outcome,
+        Outcome::Reached,
+        "{} mm off",
+        e.final_error * 1e3
+    );
+}
+
+#[test]
+fn a_block_the_obstacle_does_not_bear_out_is_not_the_outcome() {
+    // Frozen prediction: the ball on the target at t = 0 is assumed to stay there, so
+    // the arm is sent to a stop point; the ball left, the target was clear over
+    // [T, T + hold], and the outcome says what happened instead of `blocked`.
+    let e = episode::run(&ball_at_target(
+        "frozen",
+        [0.0, 0.0],
+        [0.0, 0.5],
+        "[controller]\nobstacle_prediction = \"frozen\"\n",
+    ))
+    .unwrap();
+    assert!(
+        e.blocked.is_some(),
+        "the frozen prediction blocks the target"
+    );
+    assert_ne!(e.outcome, Outcome::Blocked);
+}
+
+#[test]
+fn the_csv_gives_a_polygon_at_its_described_centre() {
+    // A triangle whose vertex mean is 13.3 mm from its `center_m`, moving at 0.1 m/s.
+    let poly = "[[obstacles]]\nshape = \"polygon\"\ncenter_m = [1.0, 0.5]\n\
+                vertices_m = [[0.0, 0.0], [0.04, 0.0], [0.0, 0.04]]\n\
+                motion = \"constant_velocity\"\nvelocity_mps = [0.1, 0.0]\n";
+    let e = episode::run(&scene("tri", "offset_m = [0.25, 0.0]", poly, "")).unwrap();
+    let text = trajred::report::output::csv::render(&e);
+    let mut lines = text.lines();
+    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+    let col = |n: &str| header.iter().position(|h| *h == n).unwrap();
+    for line in lines.step_by(97) {
+        let v: Vec<f64> = line.split(',').map(|x| x.parse().unwrap()).collect();
+        let t = v[col("t")];
+        assert!((v[col("o0_x")] - (1.0 + 0.1 * t)).abs() < 1e-12, "t = {t}");
+        assert!((v[col("o0_y")] - 0.5).abs() < 1e-12, "t = {t}");
+    }
+}
