@@ -107,8 +107,9 @@ fn progress(len: usize) -> indicatif::ProgressBar {
     bar
 }
 
-/// Exit status 1 when a run touched an obstacle, with one line on standard error per
-/// such scenario: its name, contact steps and smallest clearance.
+/// Exit status 1 when a run touched an obstacle or its state broke down, with one line
+/// on standard error per such scenario: its name, contact steps and smallest clearance,
+/// or that its state broke down (`diverged`).
 fn touched(episodes: &[&Episode]) -> Result<(), Failure> {
     let mut count = 0;
     for e in episodes.iter().filter(|e| e.contact_steps > 0) {
@@ -120,5 +121,16 @@ fn touched(episodes: &[&Episode]) -> Result<(), Failure> {
             e.min_clearance * 1e3
         );
     }
-    super::touched_or_failed(count, 0)
+    let mut broke = 0;
+    for e in episodes
+        .iter()
+        .filter(|e| e.outcome == episode::Outcome::Diverged)
+    {
+        broke += 1;
+        eprintln!(
+            "trajred: {}: its state broke down (diverged)",
+            e.scenario.name
+        );
+    }
+    super::touched_or_failed(count, broke)
 }
