@@ -1,7 +1,8 @@
-//! Per-link torque limits (`robot.links[i].torque_limit_nm`) are reported, not
-//! enforced: a run whose joint's peak torque exceeds its link's limit gets a `!` in the
-//! console table and a footnote, and `summary.json` says per link the peak, the limit
-//! and whether it was exceeded. A run with limits moves exactly as without them.
+//! Per-link torque limits (`robot.links[i].torque_limit_nm`) are hard: the motor
+//! applies at most the limit. A run whose joint's commanded torque exceeds its link's
+//! limit gets a `!` in the console table (whose peak cell shows `peak/limit`) and a
+//! footnote, and `summary.json` says per link the peak, the limit and whether it was
+//! exceeded. A limit the run never reaches changes nothing of its motion.
 
 use trajred::report::output;
 use trajred::run as episode;
@@ -26,8 +27,12 @@ fn fig1c_with(limits: [Option<f64>; 2]) -> Scenario {
 fn a_limit_below_the_peak_is_flagged_in_the_table_and_the_summary() {
     let free = episode::run(&fig1c_with([None, None])).expect("run");
     let limited = episode::run(&fig1c_with([Some(2.0), Some(1000.0)])).expect("run");
-    // Reported only: the motion is bit for bit the same.
-    assert_eq!(free.rows, limited.rows);
+    // The motor saturates: the motion differs, and the applied torque keeps the limit.
+    assert_ne!(free.rows, limited.rows);
+    assert!(limited.rows.iter().all(|r| r.tau_applied[0].abs() <= 2.0));
+    // A limit above every torque of the run changes nothing of its motion.
+    let loose = episode::run(&fig1c_with([Some(1000.0), None])).expect("run");
+    assert_eq!(free.rows, loose.rows);
     let torques = output::table::link_torques(&limited);
     // The overall peak is the larger of the two joints' peaks.
     assert_eq!(torques[0].peak.max(torques[1].peak), limited.peak_torque);
@@ -42,7 +47,7 @@ fn a_limit_below_the_peak_is_flagged_in_the_table_and_the_summary() {
     print!("{table}");
     let row = table.lines().nth(1).expect("row");
     assert!(
-        row.contains(&format!("{:.3}!", limited.peak_torque)),
+        row.contains(&format!("{:.2}/2!", limited.peak_torque)),
         "{row}"
     );
     assert!(table.contains("fig1c link 1:"), "{table}");

@@ -51,8 +51,9 @@ pub fn build_controller(
 ) -> Result<(Controller, Option<Blocked>, Point2<f64>), EpisodeError> {
     let estimate = scenario.estimate();
     let clearance = scenario.clearance_at(&estimate, 0.0)?;
-    let blocked =
-        blocked_target(scenario, &clearance).or_else(|| blocked_via(scenario, &clearance));
+    let blocked = super::limits::blocked_limits(scenario)
+        .or_else(|| blocked_target(scenario, &clearance))
+        .or_else(|| blocked_via(scenario, &clearance));
     let goal = blocked.as_ref().map_or(scenario.target, |b| b.stop);
     // A blocked run drops the via points: the arm only comes to rest.
     let with_vias = blocked.is_none();
@@ -134,7 +135,8 @@ pub fn engine_for(scenario: &Scenario) -> Result<Engine, EpisodeError> {
         scenario.dt,
         scenario.gravity,
     )
-    .and_then(|engine| engine.with_substeps(scenario.engine_substeps))?;
+    .and_then(|engine| engine.with_substeps(scenario.engine_substeps))
+    .and_then(|engine| engine.with_limits(scenario.torque_limits, scenario.joint_limits))?;
     if moving.contains(&true) {
         for (k, s) in scenario.obstacle_states(0.0).iter().enumerate() {
             if moving[k] {

@@ -27,6 +27,8 @@ pub(super) struct Record<'a> {
     pub initial_plan: Vec<Point2<f64>>,
     /// Effort of the plan when motion started, in m²/s³.
     pub plan_effort: f64,
+    /// Per joint, the largest |Γ| along the plan when motion started, in N·m.
+    pub plan_peak_torque: [f64; 2],
     /// The (link, obstacle) pair of the safety filter's last intervention.
     pub last_pair: Option<(usize, usize)>,
     /// Samples where no command met every barrier constraint (count).
@@ -48,6 +50,7 @@ pub(super) fn judge(record: Record) -> Episode {
         pre_iterations,
         initial_plan,
         plan_effort,
+        plan_peak_torque,
         last_pair,
         filter_infeasible,
         replans,
@@ -90,6 +93,8 @@ pub(super) fn judge(record: Record) -> Episode {
         replans,
         vias,
         route,
+        limit_steps: super::limits::limit_steps(scenario, &rows),
+        plan_peak_torque,
         scenario: scenario.clone(),
         rows,
         blocked,

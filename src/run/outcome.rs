@@ -47,8 +47,12 @@ pub struct Row {
     pub q: Vector2<f64>,
     /// Joint velocities, in rad/s.
     pub qd: Vector2<f64>,
-    /// Torque applied over the step that starts here, in N·m.
+    /// Torque commanded for the step that starts here (the controller's, with the
+    /// scenario's torque disturbance), in N·m.
     pub tau: Vector2<f64>,
+    /// Torque the motors applied over that step: [`Row::tau`] saturated at the torque
+    /// limits (equal to it without limits), in N·m.
+    pub tau_applied: Vector2<f64>,
     /// End-effector position, in m.
     pub x: Point2<f64>,
     /// End-effector velocity, in m/s.
@@ -105,16 +109,48 @@ pub enum BlockReason {
         /// The workspace edge closes the way together with the obstacles.
         workspace_edge: bool,
     },
+    /// Under gravity, holding the arm at rest at the target needs more torque of a
+    /// joint than its limit: every horizon is infeasible.
+    TorqueLimit {
+        /// The joint (0 at the base).
+        joint: usize,
+        /// The joint's holding torque `g_i(q_T)` (eq. 1), in N·m.
+        holding: f64,
+        /// Its torque limit, in N·m.
+        limit: f64,
+    },
+    /// The target's inverse kinematics (on the start's elbow branch) puts a joint
+    /// outside its stops.
+    JointLimit {
+        /// The joint (0 at the base).
+        joint: usize,
+        /// The joint's angle at the target, in rad.
+        angle: f64,
+        /// Its stops `[lo, hi]`, in rad.
+        limits: [f64; 2],
+    },
 }
 
 impl BlockReason {
-    /// The words used in `summary.json`: `target in obstacle`, `via in obstacle` or
-    /// `no route`.
+    /// The words used in `summary.json`: `target in obstacle`, `via in obstacle`,
+    /// `no route`, `torque limit` or `joint limit`.
     pub fn name(&self) -> &'static str {
         match self {
             BlockReason::TargetInObstacle => "target in obstacle",
             BlockReason::ViaInObstacle { .. } => "via in obstacle",
             BlockReason::NoRoute { .. } => "no route",
+            BlockReason::TorqueLimit { .. } => "torque limit",
+            BlockReason::JointLimit { .. } => "joint limit",
+        }
+    }
+
+    /// The joint (0 at the base) of a limit block; `None` for the others.
+    pub fn joint(&self) -> Option<usize> {
+        match self {
+            BlockReason::TorqueLimit { joint, .. } | BlockReason::JointLimit { joint, .. } => {
+                Some(*joint)
+            }
+            _ => None,
         }
     }
 }
@@ -180,6 +216,23 @@ impl Blocked {
                 } else {
                     ""
                 }
+            ),
+            BlockReason::TorqueLimit {
+                joint,
+                holding,
+                limit,
+            } => format!(
+                "torque limit of joint {}: holding the arm at rest at the target needs                  {:.3} N·m, above its {limit} N·m limit, so no horizon is feasible; held                  at rest at the start",
+                joint + 1,
+                holding.abs()
+            ),
+            BlockReason::JointLimit {
+                joint,
+                angle,
+                limits: [lo, hi],
+            } => format!(
+                "joint limit of joint {}: the arm at the target needs {angle:.4} rad,                  outside its stops [{lo}, {hi}] rad; held at rest at the start",
+                joint + 1
             ),
         }
     }
@@ -273,6 +326,11 @@ pub struct Episode {
     pub vias: Vec<ViaResult>,
     /// What the global route did.
     pub route: RouteUse,
+    /// Per link, the rows that met one of its joint's limits.
+    pub limit_steps: [super::limits::LimitSteps; 2],
+    /// Per joint, the largest |Γ| along the plan when motion started, at its samples
+    /// (see [`super::limits::plan_peak_torque`]), in N·m.
+    pub plan_peak_torque: [f64; 2],
 }
 
 /// A run that could not be set up: the error of the layer that refused (each already

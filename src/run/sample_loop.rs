@@ -42,6 +42,11 @@ pub fn run_timed(
     let engine = engine_for(scenario)?;
 
     let plan_effort = controller.planner().effort();
+    let plan_peak_torque = super::limits::plan_peak_torque(
+        controller.planner(),
+        controller.estimate(),
+        scenario.gravity,
+    );
     let initial_plan = (0..=scenario.samples)
         .map(|j| controller.planner().state(j).0)
         .collect();
@@ -81,6 +86,7 @@ pub fn run_timed(
         pre_iterations,
         initial_plan,
         plan_effort,
+        plan_peak_torque,
         last_pair: run.last_pair,
         filter_infeasible: run.infeasible,
         replans: run.motions.replans,
@@ -151,6 +157,7 @@ impl SampleLoop<'_> {
             q,
             qd,
             tau,
+            tau_applied: tau,
             x: self.truth.tip(&q),
             v: self.truth.jacobian(&q) * qd,
             x_plan: cmd.planned_position,
@@ -166,6 +173,7 @@ impl SampleLoop<'_> {
         // so the contact state of row j is known after the step that leaves it. The step
         // after the last row only serves that check.
         self.engine.step(&tau);
+        self.rows[j].tau_applied = self.engine.last_applied_torque();
         self.rows[j].contact = self.engine.in_contact();
         self.rows[j].penetration = self.engine.deepest_penetration();
         Ok(())

@@ -100,10 +100,16 @@ pub struct Scenario {
     /// The true arm, simulated by the engine.
     pub robot: Robot,
     /// Per link, the torque limit of the joint that drives it, in N·m
-    /// (`robot.links[i].torque_limit_nm`; `None`: no limit given). Reported only: the
-    /// console table and `summary.json` flag a run whose peak exceeds it; the planner
-    /// does not enforce it.
+    /// (`robot.links[i].torque_limit_nm`; `None`: no limit given). Hard: the engine's
+    /// motor applies at most it (it saturates), and a limit below the holding torque at
+    /// the target blocks the run before it moves.
     pub torque_limits: [Option<f64>; 2],
+    /// Per link, the end stops `[lo, hi]` of the joint that drives it, in rad (its own
+    /// angle: `q2` relative to link 1; `robot.links[i].joint_limits_rad`; `None`: none).
+    pub joint_limits: [Option<[f64; 2]>; 2],
+    /// Per link, the speed limit of the joint that drives it, in rad/s
+    /// (`robot.links[i].velocity_limit_radps`; `None`: none). Checked and counted.
+    pub velocity_limits: [Option<f64>; 2],
     /// Scale of the controller's estimated masses (1 = exact).
     pub mass_scale: f64,
     /// Scale of the controller's estimated inertias (1 = exact).
@@ -157,6 +163,16 @@ impl Scenario {
         self.robot.scaled(self.mass_scale, self.inertia_scale)
     }
 
+    /// Whether some link gives a torque, joint or speed limit. Without any, every
+    /// output is what it was before limits existed (no new CSV column or JSON key).
+    pub fn has_limits(&self) -> bool {
+        (0..2).any(|i| {
+            self.torque_limits[i].is_some()
+                || self.joint_limits[i].is_some()
+                || self.velocity_limits[i].is_some()
+        })
+    }
+
     /// The start end-effector position, in m.
     pub fn start_position(&self) -> Point2<f64> {
         self.robot.tip(&self.start_q)
@@ -193,6 +209,7 @@ impl Scenario {
         let gravity = cx.non_negative("gravity_mps2", raw.gravity_mps2, 0.0)?;
         let (robot, torque_limits) = cx.robot(&raw.robot)?;
         let start_q = cx.start_q(&raw)?;
+        let (joint_limits, velocity_limits) = cx.link_limits(&raw.robot, &start_q)?;
         let target = cx.target(&raw, &robot, &start_q)?;
         let vias = cx.vias(&raw, &robot, &start_q, dt, duration)?;
         let (obstacles, motions) = cx.obstacles(&raw, (robot.tip(&start_q), target))?;
@@ -221,6 +238,8 @@ impl Scenario {
             gravity,
             robot,
             torque_limits,
+            joint_limits,
+            velocity_limits,
             mass_scale,
             inertia_scale,
             start_q,

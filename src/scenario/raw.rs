@@ -141,6 +141,8 @@ pub struct RawLink {
     pub inertia_kgm2: Option<Num>,
     pub radius_m: Option<Num>,
     pub torque_limit_nm: Option<Num>,
+    pub joint_limits_rad: Option<Pair>,
+    pub velocity_limit_radps: Option<Num>,
 }
 
 /// `[start]`.

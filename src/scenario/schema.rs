@@ -118,7 +118,9 @@ pub const TABLES: &[Table] = &[
             key("mass_kg", Number, "kg", "Table I: 0.31, 0.34", "Link mass, > 0."),
             key("inertia_kgm2", Number, "kg·m²", "Table I: 0.0141, 0.0188", "Inertia about the centre of mass, > 0."),
             key("radius_m", Number, "m", "0.015", "Radius of the link's collision capsule, > 0."),
-            key("torque_limit_nm", Number, "N·m", "none", "Limit of the joint that drives the link, > 0; reported, not enforced."),
+            key("torque_limit_nm", Number, "N·m", "none", "Torque limit of the joint that drives the link, > 0: the motor saturates at it, and a limit below the holding torque at the target blocks the run."),
+            key("joint_limits_rad", Pair, "rad", "none", "End stops [lo, hi] of the joint that drives the link (its own angle, q2 relative to link 1), lo < hi; the start must lie within them."),
+            key("velocity_limit_radps", Number, "rad/s", "none", "Speed limit of the joint that drives the link, > 0; checked and counted (speed_limit_steps)."),
         ],
     },
     Table {

@@ -676,3 +676,53 @@ mod tests {
         }
     }
 }
+
+/// The joint and speed limits of a link table.
+type LinkLimits = ([Option<[f64; 2]>; 2], [Option<f64>; 2]);
+
+impl Cx<'_> {
+    /// Per link, `joint_limits_rad = [lo, hi]` (lo < hi) and `velocity_limit_radps`
+    /// (> 0); a start pose `start_q` outside a joint's limits is bad input.
+    pub(super) fn link_limits(
+        &self,
+        t: &RawRobot,
+        start_q: &Vector2<f64>,
+    ) -> Result<LinkLimits, ScenarioError> {
+        let mut joints = [None; 2];
+        let mut speeds = [None; 2];
+        for (i, lt) in t.links.iter().flatten().enumerate().take(2) {
+            let key = |k: &str| format!("robot.links[{i}].{k}");
+            if let Some(Pair([lo, hi])) = lt.joint_limits_rad {
+                if lo >= hi {
+                    return Err(self.err(
+                        &key("joint_limits_rad"),
+                        format!("[{lo}, {hi}] must be [lo, hi] with lo < hi (rad)"),
+                    ));
+                }
+                let q = start_q[i];
+                if !(lo..=hi).contains(&q) {
+                    return Err(self.err(
+                        "start.q_rad",
+                        format!(
+                            "joint {} starts at {q} rad, outside its joint_limits_rad \
+                             [{lo}, {hi}] (robot.links[{i}])",
+                            i + 1
+                        ),
+                    ));
+                }
+                joints[i] = Some([lo, hi]);
+            }
+            speeds[i] = match lt.velocity_limit_radps {
+                None => None,
+                Some(Num(x)) if x > 0.0 => Some(x),
+                Some(Num(x)) => {
+                    return Err(self.err(
+                        &key("velocity_limit_radps"),
+                        format!("{x} must be > 0 (rad/s), or leave the key out for no limit"),
+                    ))
+                }
+            };
+        }
+        Ok((joints, speeds))
+    }
+}

@@ -166,6 +166,10 @@ pub struct Engine {
     obstacle_centers: Vec<Point2<f64>>,
     /// Joint accelerations of the last step, rad/s².
     last_acceleration: Vector2<f64>,
+    /// Per joint, the motor's torque limit, in N·m (`None`: none).
+    torque_limits: [Option<f64>; 2],
+    /// The torque applied over the last step (after saturation), in N·m.
+    last_applied: Vector2<f64>,
 }
 
 /// nalgebra point → Rapier vector.
@@ -426,6 +430,8 @@ impl Engine {
             obstacle_bodies,
             obstacle_centers: obstacles.iter().map(Obstacle::center).collect(),
             last_acceleration: Vector2::zeros(),
+            torque_limits: [None; 2],
+            last_applied: Vector2::zeros(),
         };
         engine.collapse_root()?;
         engine.set_state(&q0, &Vector2::zeros());
@@ -510,6 +516,52 @@ impl Engine {
         Ok(self)
     }
 
+    /// The same engine with motors that saturate at `torque` (N·m per joint, `None`:
+    /// no limit) and end stops at `joints` (`[lo, hi]` in rad per joint, its own angle,
+    /// `None`: none). The stops are Rapier's multibody joint limits (`set_limits` on the
+    /// revolute axis): a one-sided velocity constraint that becomes active once a joint
+    /// is past a stop and pulls it back (Rapier's joint softness), so a joint driven
+    /// into its stop overshoots a little before it rests there.
+    ///
+    /// Errors: a limit that is not finite, a torque limit ≤ 0 or stops with `lo ≥ hi`.
+    pub fn with_limits(
+        mut self,
+        torque: [Option<f64>; 2],
+        joints: [Option<[f64; 2]>; 2],
+    ) -> Result<Engine, EngineError> {
+        if torque
+            .iter()
+            .flatten()
+            .any(|l| !(l.is_finite() && *l > 0.0))
+        {
+            return Err(EngineError::NonFinite("torque limit (> 0)"));
+        }
+        let bad = |[lo, hi]: &[f64; 2]| !(lo.is_finite() && hi.is_finite() && lo < hi);
+        if joints.iter().flatten().any(bad) {
+            return Err(EngineError::NonFinite("joint limits (lo < hi)"));
+        }
+        self.torque_limits = torque;
+        let (ids, _) = self
+            .dof_layout()
+            .ok_or(EngineError::Build("finding the arm's joints"))?;
+        for (j, stops) in joints.iter().enumerate() {
+            let Some(stops) = stops else { continue };
+            let link = self
+                .multibody_joints
+                .get_mut(self.joints[j])
+                .and_then(|(mb, _)| mb.link_mut(ids[j]))
+                .ok_or(EngineError::Build("finding a joint to limit"))?;
+            link.joint.data.set_limits(JointAxis::AngX, *stops);
+        }
+        Ok(self)
+    }
+
+    /// The torque the motors applied over the last [`Engine::step`] (the command
+    /// saturated at the limits), in N·m; zero before the first step.
+    pub fn last_applied_torque(&self) -> Vector2<f64> {
+        self.last_applied
+    }
+
     /// Solver substeps per control sample (count).
     pub fn substeps(&self) -> usize {
         self.params.num_solver_iterations
@@ -520,8 +572,13 @@ impl Engine {
     /// The torques are held constant over the sample (link 1's body gets `τ1 − τ2`,
     /// link 2's body `τ2`); one `PhysicsPipeline::step` with [`Engine::substeps`]
     /// substeps is run.
+    /// Each joint's torque is first saturated at its motor's limit
+    /// ([`Engine::with_limits`], [`crate::sim::limits::saturate`]); what was applied is
+    /// [`Engine::last_applied_torque`].
     pub fn step(&mut self, tau: &Vector2<f64>) {
         let qd_before = self.qd();
+        let (tau, _) = crate::sim::limits::saturate(tau, &self.torque_limits);
+        self.last_applied = tau;
         let body_torques = [tau[0] - tau[1], tau[1]];
         for (h, t) in self.links.iter().zip(body_torques) {
             if let Some(rb) = self.bodies.get_mut(*h) {

@@ -8,6 +8,11 @@
 //! held an arm–obstacle contact point with distance ≤ 0; `filter_active` 1 when the
 //! safety filter changed the learned command at this sample, and `filter_dnu` how much,
 //! `‖ν − ν_cmd‖` (m/s², 0 when inactive; `ax_cmd,ay_cmd` are the command after it).
+//! When the scenario sets some limit (`robot.links[i]`: `torque_limit_nm`,
+//! `joint_limits_rad` or `velocity_limit_radps`), `tau1,tau2` are the commanded torque
+//! and `tau1_applied,tau2_applied` (N·m) follow `filter_dnu`: what the motors applied,
+//! the command saturated at the torque limits (without any limit the columns are left
+//! out and `tau1,tau2` are both).
 //! Rows after `T` (the scenario's `hold_s`) hold the final planned state. Then, for every
 //! obstacle `i` (0-based, in file order, static ones too): `o{i}_x,o{i}_y` its centre at
 //! the row's time (m) and `o{i}_present` 1 while it exists, else 0.
@@ -33,8 +38,13 @@ pub fn header(obstacles: usize) -> String {
 pub fn render(episode: &Episode) -> String {
     let scenario = &episode.scenario;
     let count = scenario.obstacles.len();
+    let limits = scenario.has_limits();
+    let mut head = header(count);
+    if limits {
+        head = head.replacen("filter_dnu", "filter_dnu,tau1_applied,tau2_applied", 1);
+    }
     csv_text(&mut ::csv::WriterBuilder::new(), |w| {
-        w.write_record(header(count).split(','))?;
+        w.write_record(head.split(','))?;
         for r in &episode.rows {
             let numbers = [
                 r.t,
@@ -62,6 +72,10 @@ pub fn render(episode: &Episode) -> String {
             w.write_field(u8::from(r.contact).to_string())?;
             w.write_field(u8::from(r.filter_active).to_string())?;
             w.write_field(num(r.filter_dnu))?;
+            if limits {
+                w.write_field(num(r.tau_applied[0]))?;
+                w.write_field(num(r.tau_applied[1]))?;
+            }
             for o in scenario.obstacle_states(r.t) {
                 w.write_field(num(o.center.x))?;
                 w.write_field(num(o.center.y))?;

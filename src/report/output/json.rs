@@ -307,20 +307,68 @@ fn set_up(e: &Episode, csv: &str) -> Value {
     })
 }
 
-/// Per link, the peak torque of the joint that drives it and its limit:
+/// Per link, the peak commanded torque of the joint that drives it and its limit:
 /// `peak_torque_nm`, `torque_limit_nm` (`null` when the scenario gives none) and
-/// `exceeds_limit` (reported; the planner does not enforce limits).
+/// `exceeds_limit` (the command was above it: the motor saturated). When the scenario
+/// sets some limit, also `plan_peak_torque_nm` (the plan's largest |Γ| at its samples)
+/// and the rows that met a limit: `saturated_steps`, `joint_limit_steps`,
+/// `speed_limit_steps`.
 fn link_torques(e: &Episode) -> Value {
     super::table::link_torques(e)
         .iter()
-        .map(|t| {
-            json!({
+        .enumerate()
+        .map(|(i, t)| {
+            let mut j = json!({
                 "peak_torque_nm": t.peak,
                 "torque_limit_nm": t.limit,
                 "exceeds_limit": t.exceeded,
-            })
+            });
+            if e.scenario.has_limits() {
+                let steps = &e.limit_steps[i];
+                extend(
+                    &mut j,
+                    json!({
+                        "plan_peak_torque_nm": e.plan_peak_torque[i],
+                        "saturated_steps": steps.saturated,
+                        "joint_limit_steps": steps.joint_limit,
+                        "speed_limit_steps": steps.speed_limit,
+                    }),
+                );
+            }
+            j
         })
         .collect()
+}
+
+/// `robot(&s.robot)`, with each link's limits (`torque_limit_nm`, `joint_limits_rad`,
+/// `velocity_limit_radps`, `null` where none) when the scenario sets some limit.
+fn robot_with_limits(s: &crate::scenario::Scenario) -> Value {
+    let mut j = robot(&s.robot);
+    if !s.has_limits() {
+        return j;
+    }
+    if let Some(Value::Array(links)) = j.get_mut("links") {
+        for (i, l) in links.iter_mut().enumerate() {
+            extend(
+                l,
+                json!({
+                    "torque_limit_nm": s.torque_limits[i],
+                    "joint_limits_rad": s.joint_limits[i],
+                    "velocity_limit_radps": s.velocity_limits[i],
+                }),
+            );
+        }
+    }
+    j
+}
+
+/// The keys a limit block adds to `blocked`: `joint` (1 at the base) and
+/// `least_duration_s` (`null`: no horizon is feasible); none for the other reasons.
+fn limit_block(b: &crate::run::Blocked) -> Value {
+    match b.reason.joint() {
+        Some(joint) => json!({ "joint": joint + 1, "least_duration_s": null }),
+        None => json!({}),
+    }
 }
 
 /// A via point's result: `time_s`, `position_m`, `position_error_m`,
@@ -340,7 +388,8 @@ fn via(v: &crate::run::ViaResult) -> Value {
 fn short(e: &Episode) -> Value {
     let s = &e.scenario;
     json!({
-        "blocked": e.blocked.as_ref().map(|b| json!({
+        "blocked": e.blocked.as_ref().map(|b| {
+            let mut j = json!({
             "reason": b.reason.name(),
             "message": b.describe(s.margin, &s.target),
             "obstacle": b.obstacle,
@@ -351,7 +400,10 @@ fn short(e: &Episode) -> Value {
             },
             "clearance_at_target_m": b.clearance_at_target,
             "stop_m": xy(&b.stop),
-        })),
+            });
+            extend(&mut j, limit_block(b));
+            j
+        }),
         "via": e.vias.iter().map(via).collect::<Vec<_>>(),
         "route": {
             "searched": e.route.searched,
@@ -371,7 +423,7 @@ fn settings(e: &Episode) -> Value {
     let s = &e.scenario;
     let c = &s.controller;
     json!({
-        "robot": robot(&s.robot),
+        "robot": robot_with_limits(s),
         "estimate": {
             "mass_scale": s.mass_scale,
             "inertia_scale": s.inertia_scale,

@@ -1,8 +1,9 @@
 //! The console table: one row per scenario. `filter` counts the samples where the
-//! safety filter changed the learned command. A `!` after `peak N·m` (in the space
-//! before the next column, so the layout is unchanged) marks a run whose
-//! peak joint torque exceeded a link's `torque_limit_nm`; a footnote under the table
-//! names the link, its peak and its limit.
+//! safety filter changed the learned command. `peak N·m` is the largest commanded joint
+//! torque; when that joint has a `torque_limit_nm`, the cell shows it as
+//! `peak/limit`. A `!` after it (in the space before the next column, so the layout is
+//! unchanged) marks a run whose command exceeded a link's limit (the motor saturated);
+//! a footnote under the table names the link, its peak and its limit.
 //! Below it, one line per via point (its errors at its time, met or missed) and one per
 //! blocked run (why).
 
@@ -21,7 +22,8 @@ pub struct LinkTorque {
 }
 
 /// The peak torque of each joint of a run (link 1 from the base, link 2 to the tip),
-/// against the scenario's per-link limits. The limits are reported, not enforced.
+/// against the scenario's per-link limits. The motors saturate at the limits; the
+/// peaks are of the command.
 pub fn link_torques(e: &Episode) -> [LinkTorque; 2] {
     std::array::from_fn(|i| {
         let peak = e.rows.iter().map(|r| r.tau[i].abs()).fold(0.0, f64::max);
@@ -81,7 +83,7 @@ pub fn render(runs: &[(Episode, f64)]) -> String {
         };
         let _ = writeln!(
             out,
-            "{:<w$} {:<8} {:>10.3} {:>11.3} {:>14} {:>8} {:>7} {:>10.3}{flag}{:>10} {:>9.1}",
+            "{:<w$} {:<8} {:>10.3} {:>11.3} {:>14} {:>8} {:>7} {:>10}{flag}{:>10} {:>9.1}",
             e.scenario.name,
             e.outcome.name(),
             e.final_error * 1e3,
@@ -89,7 +91,7 @@ pub fn render(runs: &[(Episode, f64)]) -> String {
             clearance,
             e.contact_steps,
             e.filter_interventions,
-            e.peak_torque,
+            peak_cell(e.peak_torque, &torques),
             e.iterations,
             wall * 1e3
         );
@@ -97,7 +99,7 @@ pub fn render(runs: &[(Episode, f64)]) -> String {
     if !over.is_empty() {
         let _ = writeln!(
             out,
-            "! peak joint torque above the link's torque_limit_nm (reported, not enforced): {}",
+            "! commanded joint torque above the link's torque_limit_nm (the motor saturated at it): {}",
             over.join("; ")
         );
     }
@@ -105,6 +107,20 @@ pub fn render(runs: &[(Episode, f64)]) -> String {
         via_lines(&mut out, e);
     }
     out
+}
+
+/// The `peak N·m` cell: the overall peak (N·m, 3 decimals), as `peak/limit` (2
+/// decimals) when the joint that gives it has a torque limit.
+fn peak_cell(peak: f64, torques: &[LinkTorque; 2]) -> String {
+    let joint = if torques[0].peak >= torques[1].peak {
+        0
+    } else {
+        1
+    };
+    match torques[joint].limit {
+        Some(limit) => format!("{peak:.2}/{limit}"),
+        None => format!("{peak:.3}"),
+    }
 }
 
 /// One line per via point of a run, and the reason of a blocked run.

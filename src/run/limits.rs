@@ -1,0 +1,103 @@
+//! The hard limits of a run's arm (`robot.links[i]`: torque, joint and speed limits):
+//! the blocks said before moving (a torque limit below the holding torque at the
+//! target, a target outside the joint stops), the plan's torque along its samples, and
+//! the per-link counts of the rows that met a limit.
+
+use super::outcome::{BlockReason, Blocked, Row};
+use crate::model::arm::{ElbowBranch, Robot};
+use crate::plan::planner::Planner;
+use crate::scenario::Scenario;
+use nalgebra::Vector2;
+
+/// Per link, the rows of a run that met one of its joint's limits (counts).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct LimitSteps {
+    /// Rows whose commanded torque the motor saturated (applied torque ≠ command).
+    pub saturated: usize,
+    /// Rows with the joint past one of its stops (`q < lo` or `q > hi`).
+    pub joint_limit: usize,
+    /// Rows with the joint faster than its speed limit (`|q̇| > limit`).
+    pub speed_limit: usize,
+}
+
+/// Counts, per link, the rows of `rows` that met a limit of `scenario`.
+pub fn limit_steps(scenario: &Scenario, rows: &[Row]) -> [LimitSteps; 2] {
+    std::array::from_fn(|i| {
+        let count = |f: &dyn Fn(&Row) -> bool| rows.iter().filter(|r| f(r)).count();
+        LimitSteps {
+            saturated: count(&|r| r.tau_applied[i] != r.tau[i]),
+            joint_limit: scenario.joint_limits[i]
+                .map_or(0, |[lo, hi]| count(&|r| r.q[i] < lo || r.q[i] > hi)),
+            speed_limit: scenario.velocity_limits[i].map_or(0, |l| count(&|r| r.qd[i].abs() > l)),
+        }
+    })
+}
+
+/// The block a scenario's limits make before moving, if any: the target's inverse
+/// kinematics (on the start's elbow branch, the controller's estimated arm) outside a
+/// joint's stops (`joint limit`), or, under gravity, the torque that holds the arm at
+/// rest there, `g(q_T)` (eq. 1), above a joint's torque limit (`torque limit`): every
+/// horizon is then infeasible. The comparison has no margin (`|g_i| > limit`); the
+/// margin the plan keeps inside the limits is the planner's. The arm is held at rest
+/// at its start instead.
+pub fn blocked_limits(scenario: &Scenario) -> Option<Blocked> {
+    let estimate = scenario.estimate();
+    let branch = ElbowBranch::of(&scenario.start_q);
+    let qt = estimate.inverse_kinematics(&scenario.target, branch, scenario.start_q[0])?;
+    let joint = (0..2).find_map(|i| {
+        let [lo, hi] = scenario.joint_limits[i]?;
+        (qt[i] < lo || qt[i] > hi).then_some(BlockReason::JointLimit {
+            joint: i,
+            angle: qt[i],
+            limits: [lo, hi],
+        })
+    });
+    let holding = estimate.gravity(&qt, scenario.gravity);
+    let torque = || {
+        (0..2).find_map(|i| {
+            let limit = scenario.torque_limits[i]?;
+            (holding[i].abs() > limit).then_some(BlockReason::TorqueLimit {
+                joint: i,
+                holding: holding[i],
+                limit,
+            })
+        })
+    };
+    let reason = joint.or_else(torque)?;
+    Some(Blocked {
+        reason,
+        obstacle: 0,
+        obstacles: Vec::new(),
+        clearance_at_target: f64::NAN,
+        stop: scenario.start_position(),
+    })
+}
+
+/// Per joint, the largest |Γ| (N·m) along the plan of `planner`, at its samples
+/// `j = 0..N`: `Γ = M(q) q̈ + b(q, q̇) + g(q)` (eq. 1) with the controller's estimated
+/// model `estimate`, `q` the inverse kinematics of the planned position on the start's
+/// elbow branch, `q̇ = J⁻¹ẋ` and `q̈ = J⁻¹(ν − J̇q̇)` (the torque an operational-space
+/// controller computes from the sampled planned state and holds over the sample).
+/// A sample out of reach or at a singularity is skipped.
+pub fn plan_peak_torque(planner: &Planner, estimate: &Robot, gravity: f64) -> [f64; 2] {
+    let q0 = planner.cost().planned_q(0);
+    let branch = ElbowBranch::of(&q0);
+    let mut peak = [0.0_f64; 2];
+    for j in 0..planner.model().samples() {
+        let (x, v) = planner.state(j);
+        let Some(q) = estimate.inverse_kinematics(&x, branch, q0[0]) else {
+            continue;
+        };
+        let Some(j_inv) = estimate.jacobian(&q).try_inverse() else {
+            continue;
+        };
+        let qd: Vector2<f64> = j_inv * v;
+        let qdd = j_inv * (planner.input(j) - estimate.jacobian_dot_qdot(&q, &qd));
+        let gamma =
+            estimate.mass_matrix(&q) * qdd + estimate.bias(&q, &qd) + estimate.gravity(&q, gravity);
+        for i in 0..2 {
+            peak[i] = peak[i].max(gamma[i].abs());
+        }
+    }
+    peak
+}
