@@ -123,6 +123,8 @@ fn a_torque_limit_below_the_holding_torque_blocks_at_once() {
     assert_eq!(b.reason.joint(), Some(0));
     // Held at rest at the start (the motor saturates, so the arm may sag a little).
     assert_eq!(b.stop, s.start_position());
+    let line = b.describe(s.margin, &s.target);
+    assert!(line.contains("needs") && !line.contains("  "), "{line}");
     let json = trajred::report::output::json::summary(&[(&e, "fig1c.csv".into())]);
     assert!(json.contains("\"reason\": \"torque limit\""), "{json}");
     assert!(json.contains("\"least_duration_s\": null"), "{json}");

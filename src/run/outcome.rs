@@ -222,7 +222,9 @@ impl Blocked {
                 holding,
                 limit,
             } => format!(
-                "torque limit of joint {}: holding the arm at rest at the target needs                  {:.3} N·m, above its {limit} N·m limit, so no horizon is feasible; held                  at rest at the start",
+                "torque limit of joint {}: holding the arm at rest at the target needs \
+                 {:.3} N·m, above its {limit} N·m limit, so no horizon is feasible; held \
+                 at rest at the start",
                 joint + 1,
                 holding.abs()
             ),
@@ -231,7 +233,8 @@ impl Blocked {
                 angle,
                 limits: [lo, hi],
             } => format!(
-                "joint limit of joint {}: the arm at the target needs {angle:.4} rad,                  outside its stops [{lo}, {hi}] rad; held at rest at the start",
+                "joint limit of joint {}: the arm at the target needs {angle:.4} rad, \
+                 outside its stops [{lo}, {hi}] rad; held at rest at the start",
                 joint + 1
             ),
         }
