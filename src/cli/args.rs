@@ -108,6 +108,10 @@ pub struct FilesArgs {
     /// Scenario files (TOML); `trajred show NAME` prints a template.
     #[arg(value_name = "FILE", required = true)]
     pub files: Vec<String>,
+    /// Run each scene K times from the same start, the target errors of each trial
+    /// correcting the next (default: the file's [learning] trials, 1)
+    #[arg(long, value_name = "K", value_parser = clap::value_parser!(u32).range(1..))]
+    pub trials: Option<u32>,
     /// The output folder and stress modes.
     #[command(flatten)]
     pub run: RunArgs,

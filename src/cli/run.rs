@@ -6,7 +6,7 @@ use super::{built_ins, fail, read_scenario, usage, write_files, Failure};
 use std::path::Path;
 use std::time::Instant;
 use trajred::report::output;
-use trajred::run::{self as episode, Episode};
+use trajred::run::{self as episode, Episode, TrialRow};
 use trajred::scenario::Scenario;
 
 /// `trajred [STRESS] [--out DIR]`: every built-in scenario.
@@ -16,7 +16,7 @@ pub fn built_in(args: &RunArgs) -> Result<(), Failure> {
     for s in &mut scenarios {
         overrides.apply(s).map_err(|e| usage(e.to_string()))?;
     }
-    run_and_write(&scenarios, &args.out, true)
+    run_and_write(&scenarios, &args.out, true, None)
 }
 
 /// `trajred run FILE... [STRESS] [--out DIR]`: scenario files, whose names must differ.
@@ -42,15 +42,34 @@ pub fn files(args: &FilesArgs) -> Result<(), Failure> {
             ));
         }
     }
-    run_and_write(&scenarios, &args.run.out, false)
+    run_and_write(&scenarios, &args.run.out, false, args.trials)
 }
 
-fn run_and_write(scenarios: &[Scenario], out: &Path, built_in: bool) -> Result<(), Failure> {
+/// One scenario's run: its trials when more than one ([`episode::run_trials`], the
+/// last trial's episode standing for the run), else the single episode.
+fn run_one(s: &Scenario, trials: Option<u32>) -> Result<(Episode, Option<Vec<TrialRow>>), Failure> {
+    let k = trials.map_or(s.learning.trials, |k| k as usize);
+    let failed = |e: episode::EpisodeError| fail(format!("{}: {e}", s.name), 1);
+    if k <= 1 {
+        return episode::run(s).map(|e| (e, None)).map_err(failed);
+    }
+    let t = episode::run_trials(s, k, s.learning.gain).map_err(failed)?;
+    Ok((t.last, Some(t.rows)))
+}
+
+fn run_and_write(
+    scenarios: &[Scenario],
+    out: &Path,
+    built_in: bool,
+    trials: Option<u32>,
+) -> Result<(), Failure> {
     let mut runs: Vec<(Episode, f64)> = Vec::with_capacity(scenarios.len());
+    let mut learned: Vec<Option<Vec<TrialRow>>> = Vec::with_capacity(scenarios.len());
     for s in scenarios {
         let start = Instant::now();
-        let e = episode::run(s).map_err(|e| fail(format!("{}: {e}", s.name), 1))?;
+        let (e, rows) = run_one(s, trials)?;
         runs.push((e, start.elapsed().as_secs_f64()));
+        learned.push(rows);
     }
     print!("{}", output::table::render(&runs));
 
@@ -63,7 +82,19 @@ fn run_and_write(scenarios: &[Scenario], out: &Path, built_in: bool) -> Result<(
         files.extend(output::viewer_files(e, &csv));
         listed.push((e, csv));
     }
-    files.push(("summary.json".into(), output::json::summary(&listed)));
+    for (e, rows) in runs.iter().map(|(e, _)| e).zip(&learned) {
+        if let Some(rows) = rows.as_ref().filter(|r| r.len() > 1) {
+            let name = &e.scenario.name;
+            files.push((format!("{name}_trials.csv"), output::trials::csv(rows)));
+            files.push((
+                format!("{name}_trials.svg"),
+                output::trials::figure(name, rows),
+            ));
+        }
+    }
+    let trial_rows: Vec<Option<&[TrialRow]>> = learned.iter().map(|r| r.as_deref()).collect();
+    let summary = output::json::summary_with_trials(&listed, &trial_rows);
+    files.push(("summary.json".into(), summary));
     let episodes: Vec<&Episode> = runs.iter().map(|(e, _)| e).collect();
     files.push(("paths.svg".into(), output::svg::figure(&episodes, None)));
     if built_in {

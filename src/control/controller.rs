@@ -280,6 +280,12 @@ impl Controller {
         &self.planner
     }
 
+    /// The planner behind the controller, to correct its plan between trials
+    /// ([`Planner::correct_range`]).
+    pub fn planner_mut(&mut self) -> &mut Planner {
+        &mut self.planner
+    }
+
     /// The settings in use.
     pub fn settings(&self) -> &ControllerSettings {
         &self.settings

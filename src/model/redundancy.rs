@@ -95,6 +95,11 @@ impl Decomposition {
         Some(out)
     }
 
+    /// The number of targets `L`.
+    pub fn target_count(&self) -> usize {
+        self.samples.len()
+    }
+
     /// The lifted model this split belongs to.
     pub fn model(&self) -> &LiftedModel {
         &self.model
@@ -153,22 +158,50 @@ impl Decomposition {
                 self.c[2 * l] = t.position[a] - (z0[a] + w * h * z0[m + a]);
                 self.c[2 * l + 1] = t.velocity[a] - z0[m + a];
             }
-            let rhs = self.c.clone();
-            // Solve, then one step of iterative refinement on the residual.
-            self.gram_inv.mul_to(&rhs, &mut self.s_c);
-            self.phi_g_transpose_axis(self.s_c.as_slice(), &mut axis_in);
-            self.phi_g_axis(&axis_in, &mut axis_out);
-            for (r, (want, got)) in self.c.iter_mut().zip(rhs.iter().zip(&axis_out)) {
-                *r = want - got;
-            }
-            let correction = &self.gram_inv * &self.c;
-            self.s_c += correction;
-            self.phi_g_transpose_axis(self.s_c.as_slice(), &mut axis_in);
+            self.least_norm_axis(&mut axis_in, &mut axis_out);
             for (i, v) in axis_in.iter().enumerate() {
                 nu[i * m + a] = *v;
             }
         }
         nu
+    }
+
+    /// One axis of `(ΦG)† c` (eq. 21, read as in ERRATA) for the `2L` target-space
+    /// values in `self.c`, written to `axis_in` (N entries): solved with the Gram
+    /// block's inverse, then one step of iterative refinement on the residual.
+    fn least_norm_axis(&mut self, axis_in: &mut [f64], axis_out: &mut [f64]) {
+        let rhs = self.c.clone();
+        self.gram_inv.mul_to(&rhs, &mut self.s_c);
+        self.phi_g_transpose_axis(self.s_c.as_slice(), axis_in);
+        self.phi_g_axis(axis_in, axis_out);
+        for (r, (want, got)) in self.c.iter_mut().zip(rhs.iter().zip(axis_out.iter())) {
+            *r = want - got;
+        }
+        let correction = &self.gram_inv * &self.c;
+        self.s_c += correction;
+        self.phi_g_transpose_axis(self.s_c.as_slice(), axis_in);
+    }
+
+    /// `ν += (ΦG)† c` (eq. 21, read as in ERRATA): adds to the lifted input `nu`
+    /// (m·N entries) the least-norm input that moves the target states by `c` (`p·L`
+    /// entries, stacked as `z_ref` is, eq. 17). O(N·L) through the Gram block, as
+    /// [`Decomposition::tracking_input`]; the point-to-point learning update of the
+    /// paper's ref. [7] ([`crate::run::trials`]).
+    pub fn add_range_input(&mut self, c: &[f64], nu: &mut [f64]) {
+        let (m, n) = (self.model.axes(), self.model.samples());
+        let l_count = self.samples.len();
+        let mut axis_in = vec![0.0; n];
+        let mut axis_out = vec![0.0; 2 * l_count];
+        for a in 0..m {
+            for l in 0..l_count {
+                self.c[2 * l] = c[l * 2 * m + a];
+                self.c[2 * l + 1] = c[l * 2 * m + m + a];
+            }
+            self.least_norm_axis(&mut axis_in, &mut axis_out);
+            for (i, v) in axis_in.iter().enumerate() {
+                nu[i * m + a] += *v;
+            }
+        }
     }
 
     /// `ΦG ν` for a lifted input: the target states it reaches from a zero start,

@@ -416,6 +416,29 @@ impl Planner {
         true
     }
 
+    /// Corrects the tracking input by `c` in target space (`p·L` entries, stacked as
+    /// `z_ref`, eq. 17): `ν_R ← ν_R + (ΦG)† c` (eq. 21) through the Gram block, O(N·L),
+    /// keeping the learned `ν_N` (it cannot move the targets, eq. 23), and re-plans
+    /// (eq. 27): the plan's targets move by `c`. The learning-across-trials update of the
+    /// paper's ref. [7] passes `c = β e` ([`crate::run::trials`]). Returns `false` (and
+    /// changes nothing) when `c` has the wrong length.
+    pub fn correct_range(&mut self, c: &[f64]) -> bool {
+        if c.len() != 2 * self.model.axes() * self.decomposition.target_count() {
+            return false;
+        }
+        self.decomposition.add_range_input(c, &mut self.nu_r);
+        for ((nu, r), nn) in self.nu.iter_mut().zip(&self.nu_r).zip(&self.nu_n) {
+            *nu = r + nn;
+        }
+        self.model.forward(&self.nu, &self.z0, &mut self.z);
+        if let Some(e) = &mut self.effort {
+            e.judge_afresh();
+        }
+        self.last_change = f64::INFINITY;
+        self.cost_value = f64::NAN;
+        true
+    }
+
     /// True once the last iteration found zero cost or moved no planned position by more
     /// than `tolerance` (m).
     pub fn is_converged(&self, tolerance: f64) -> bool {

@@ -58,6 +58,10 @@
 //! searched; the route seeds a second planner, and the better plan is kept
 //! ([`prepare`]).
 //!
+//! **Trials.** [`run_trials`] runs a scene several times, correcting the tracking input
+//! after each trial from the errors it measured at the targets ([`trials`], the
+//! point-to-point learning of the paper's ref. [7]).
+//!
 //! **Via points.** Each via point's position and velocity errors at its time are
 //! reported ([`ViaResult`]); [`Outcome::Reached`] needs every via point met as well as
 //! the target.
@@ -68,6 +72,7 @@ mod judge;
 mod outcome;
 mod prepare;
 mod sample_loop;
+pub mod trials;
 
 pub use blocked::{blocked_target, blocked_via};
 pub use build::{build_controller, engine_for, new_motion_planner, planner_from};
@@ -77,3 +82,4 @@ pub use outcome::{
 };
 pub use prepare::{plan_clearance, prepare, Prepared, ROUTE_AFTER_ITERATIONS};
 pub use sample_loop::{run, run_timed};
+pub use trials::{run_trials, TrialRow, Trials};

@@ -28,15 +28,29 @@ pub fn run(scenario: &Scenario) -> Result<Episode, EpisodeError> {
 /// filter and the torque), in s, pushed into it (for `trajred compare`; never in tests).
 pub fn run_timed(
     scenario: &Scenario,
+    step_times: Option<&mut Vec<f64>>,
+) -> Result<Episode, EpisodeError> {
+    run_corrected(scenario, None, step_times)
+}
+
+/// [`run_timed`] with the plan's tracking input corrected before motion by
+/// `correction` in target space ([`Planner::correct_range`]), when given and the run is
+/// not blocked: one trial of learning across trials ([`crate::run::trials`]).
+pub(super) fn run_corrected(
+    scenario: &Scenario,
+    correction: Option<&[f64]>,
     mut step_times: Option<&mut Vec<f64>>,
 ) -> Result<Episode, EpisodeError> {
     let Prepared {
-        controller,
+        mut controller,
         blocked,
         goal,
         pre_iterations,
         route,
     } = prepare(scenario)?;
+    if let (Some(c), None) = (correction, &blocked) {
+        controller.planner_mut().correct_range(c);
+    }
     let truth: Robot = scenario.robot;
     let geometry = scenario.clearance_at(&truth, 0.0)?;
     let engine = engine_for(scenario)?;

@@ -149,6 +149,34 @@ pub struct Scenario {
     /// Engine substeps per control sample (`[engine] substeps_per_sample`, count), see
     /// [`crate::sim::engine::Engine::with_substeps`].
     pub engine_substeps: usize,
+    /// Learning across trials (`[learning]`, see the run layer's `trials` module).
+    pub learning: Learning,
+}
+
+/// Most trials a scenario may ask for (`[learning] trials`, count).
+pub const MAX_TRIALS: usize = 100;
+
+/// The default learning gain `β` (dimensionless), the model-exact step; the same
+/// number as the run layer's `trials::DEFAULT_GAIN`.
+pub const DEFAULT_LEARNING_GAIN: f64 = 1.0;
+
+/// `[learning]`: how often a scene is run and how strongly each trial's target errors
+/// correct the next (the run layer's `trials` module).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Learning {
+    /// Trials run (count, ≥ 1; 1: run once, no learning).
+    pub trials: usize,
+    /// The gain `β` of `ν_R ← ν_R + β (ΦG)† e` (dimensionless, in (0, 2)).
+    pub gain: f64,
+}
+
+impl Default for Learning {
+    fn default() -> Self {
+        Learning {
+            trials: 1,
+            gain: DEFAULT_LEARNING_GAIN,
+        }
+    }
 }
 
 impl Scenario {
@@ -211,6 +239,7 @@ impl Scenario {
         let (hold, hold_samples) = cx.hold(o.hold_s, dt, samples)?;
         let stress = cx.stress(&raw)?;
         let engine_substeps = cx.engine_substeps(raw.engine.substeps_per_sample)?;
+        let learning = cx.learning(&raw.learning)?;
 
         let scenario = Scenario {
             name,
@@ -241,6 +270,7 @@ impl Scenario {
             hold_samples,
             stress,
             engine_substeps,
+            learning,
         };
         scenario.check(file)?;
         Ok(scenario)

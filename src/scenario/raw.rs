@@ -114,6 +114,15 @@ pub struct RawScenario {
     pub outcome: RawOutcome,
     pub stress: RawStress,
     pub engine: RawEngine,
+    pub learning: RawLearning,
+}
+
+/// `[learning]`.
+#[derive(Debug, Default, Deserialize)]
+#[serde(deny_unknown_fields, default, expecting = "a table")]
+pub struct RawLearning {
+    pub trials: Option<Whole>,
+    pub gain: Option<Num>,
 }
 
 /// `[engine]`.

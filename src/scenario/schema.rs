@@ -103,6 +103,15 @@ pub const TABLES: &[Table] = &[
         keys: &[key("substeps_per_sample", Whole, "count", "16", "Engine substeps of h/k per control sample, 1 … 1000.")],
     },
     Table {
+        path: "learning",
+        many: false,
+        about: "Learning across trials: the scene run again from the same start, each trial's target errors correcting the next (`trajred run --trials`).",
+        keys: &[
+            key("trials", Whole, "count", "1", "Trials run, 1 … 100 (1: once, no learning)."),
+            key("gain", Number, "1", "1", "The learning gain β of ν_R ← ν_R + β (ΦG)† e, in (0, 2); 1 is the model-exact step."),
+        ],
+    },
+    Table {
         path: "robot",
         many: false,
         about: "The arm: its base and its two links.",

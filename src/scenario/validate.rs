@@ -6,7 +6,10 @@
 //! also run again on a scenario changed in code.
 
 use super::raw::{self, Num, Pair, RawController, RawObstacle, RawRobot, RawScenario, Whole};
-use super::{Scenario, ScenarioError, Via, DEFAULT_OBJECTIVE, MAX_SAMPLES, MAX_SEED};
+use super::{
+    Learning, Scenario, ScenarioError, Via, DEFAULT_LEARNING_GAIN, DEFAULT_OBJECTIVE, MAX_SAMPLES,
+    MAX_SEED, MAX_TRIALS,
+};
 use crate::control::controller::ControllerSettings;
 use crate::control::safety::SafetySettings;
 use crate::geometry::motion::{Motion, ObstacleMotion};
@@ -361,6 +364,31 @@ impl Cx<'_> {
             torque_noise: self.non_negative("stress.torque_noise_nm", t.torque_noise_nm, 0.0)?,
             seed,
         })
+    }
+
+    /// `[learning]`: `trials` a whole number in `1..=MAX_TRIALS` (default 1), `gain`
+    /// (`β`) in `(0, 2)` (default 1, the model-exact step; the bound
+    /// is where `ρ(I − βJ)` reaches 1 for `J = I`).
+    pub(super) fn learning(
+        &self,
+        raw: &super::raw::RawLearning,
+    ) -> Result<Learning, ScenarioError> {
+        let trials = match raw.trials {
+            None => 1,
+            Some(Whole(i)) if (1..=MAX_TRIALS as i64).contains(&i) => i as usize,
+            Some(_) => {
+                return Err(self.err(
+                    "learning.trials",
+                    format!("must be a whole number from 1 to {MAX_TRIALS}"),
+                ))
+            }
+        };
+        let gain = match raw.gain {
+            None => DEFAULT_LEARNING_GAIN,
+            Some(Num(g)) if g > 0.0 && g < 2.0 => g,
+            Some(Num(g)) => return Err(self.err("learning.gain", format!("{g} must be in (0, 2)"))),
+        };
+        Ok(Learning { trials, gain })
     }
 
     /// `[engine] substeps_per_sample`: a whole number in `1..=MAX_SUBSTEPS`.

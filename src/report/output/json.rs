@@ -469,6 +469,26 @@ pub fn summary(runs: &[(&Episode, String)]) -> String {
     to_text(&json!({ "scenarios": list }))
 }
 
+/// [`summary`] with, in the entry of each run that had more than one trial, its
+/// `trials` array ([`super::trials::json`]); the same text as [`summary`] without.
+pub fn summary_with_trials(
+    runs: &[(&Episode, String)],
+    trials: &[Option<&[crate::run::TrialRow]>],
+) -> String {
+    let list: Vec<Value> = runs
+        .iter()
+        .zip(trials)
+        .map(|((e, csv), t)| {
+            let mut v = episode(e, csv);
+            if let (Some(t), Value::Object(map)) = (t.filter(|t| t.len() > 1), &mut v) {
+                map.insert("trials".into(), super::trials::json(t));
+            }
+            v
+        })
+        .collect();
+    to_text(&json!({ "scenarios": list }))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

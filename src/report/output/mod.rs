@@ -20,6 +20,7 @@ pub mod series;
 pub mod svg;
 pub mod sweep;
 pub mod table;
+pub mod trials;
 
 use std::io::Write;
 use std::path::Path;

@@ -1,0 +1,195 @@
+//! Learning across trials: the point-to-point iterative learning control of the
+//! paper's ref. [7] on top of the online controller (Sec. III–IV).
+//!
+//! A scene is run `K` times from the same start state. After trial `k` the errors at
+//! every target point are measured from the engine's state (the rows of the episode):
+//!
+//! ```text
+//! e_k = z_ref − [x(w_1); ẋ(w_1); …; x(w_L); ẋ(w_L)]      (eq. 17, the true arm)
+//! ```
+//!
+//! and the tracking input of the next trial is corrected in target space (eq. 21):
+//!
+//! ```text
+//! ν_R^{k+1} = ν_R^k + β (ΦG)† e_k,   i.e.  c_{k+1} = c_k + β e_k,  ν_R = ν_R* + (ΦG)† c
+//! ```
+//!
+//! ([`crate::plan::planner::Planner::correct_range`], O(N·pL) through the Gram block).
+//! The null-space input learned for clearance is kept: it is re-learned every trial
+//! from the same start exactly as in the first, and `ΦGΞ = 0` (eq. 23), so it cannot
+//! move the targets. The safety filter stays on in every trial; a blocked run is
+//! never corrected (its target stays blocked: the loop ends after its first trial),
+//! and a trial that the filter stopped short of its goal adds no correction.
+//!
+//! **Convergence.** The model's `ΦG` moves the *planned* targets by exactly `c`
+//! (`ΦG (ΦG)† = I`). The closed loop (plan, feedback through the wrong model, the
+//! engine) moves the *true* targets by `J c` to first order, `J = ΦG_true (ΦG_model)†`,
+//! a `pL × pL` matrix. So `e(c) = e(0) − J c` and
+//!
+//! ```text
+//! e_{k+1} = (I − β J) e_k,      converging iff  ρ(I − β J) < 1.
+//! ```
+//!
+//! With a perfect model and a stiff feedback `J = I` and `β = 1` lands in one trial
+//! (the model-exact step). `J` is measured ([`closed_loop_gain`]): `pL` extra runs, each
+//! with `c` a small step along one target-space direction. For `J`'s eigenvalues
+//! `λ_i` the iteration converges for `0 < β < 2 Re λ_i / |λ_i|²` for every `i`; the
+//! default [`DEFAULT_GAIN`] is 1 (measured on the built-ins with ±20 % mass and inertia
+//! error: see the docs' learning page).
+
+use super::outcome::{Episode, EpisodeError, Outcome};
+use super::sample_loop::run_corrected;
+use crate::scenario::Scenario;
+use nalgebra::DMatrix;
+
+/// The default learning gain `β` (dimensionless): the model-exact step (the
+/// scenario's default, [`crate::scenario::DEFAULT_LEARNING_GAIN`]).
+pub const DEFAULT_GAIN: f64 = crate::scenario::DEFAULT_LEARNING_GAIN;
+
+/// The step of `c` along each target-space direction when [`closed_loop_gain`]
+/// measures `J` (m for positions, m/s for velocities): small against the model's
+/// errors, large against the engine's rounding.
+pub const PROBE_STEP: f64 = 1e-4;
+
+/// One trial's figures (a row of `NAME_trials.csv`).
+#[derive(Clone, Debug, PartialEq)]
+pub struct TrialRow {
+    /// The trial, from 1.
+    pub trial: usize,
+    /// The outcome of the trial.
+    pub outcome: Outcome,
+    /// Distance from the end-effector at `T` to the target, in m.
+    pub position_error: f64,
+    /// End-effector speed at `T` (the target is at rest), in m/s.
+    pub velocity_error: f64,
+    /// Largest via-point position error, in m (0 without via points).
+    pub via_position_error: f64,
+    /// Largest via-point velocity error, in m/s (0 without via points).
+    pub via_velocity_error: f64,
+    /// `‖e‖₂` over every target's position and velocity (m and m/s together).
+    pub error_norm: f64,
+    /// Effort of the executed command, `h Σ |ν(j)|²`, in m²/s³.
+    pub effort: f64,
+    /// Smallest whole-arm clearance in the trial, in m.
+    pub min_clearance: f64,
+    /// Samples with the safety filter changing the command (count).
+    pub filter_interventions: usize,
+    /// Samples in contact with an obstacle (count).
+    pub contact_steps: usize,
+}
+
+/// What a run of trials gives: one row per trial and the last trial's episode.
+#[derive(Clone, Debug)]
+pub struct Trials {
+    /// One row per trial run.
+    pub rows: Vec<TrialRow>,
+    /// The last trial's episode.
+    pub last: Episode,
+}
+
+/// The scenario of trial `k` (0-based): the sensor noise and torque disturbance drawn
+/// afresh (seed `seed + k`), everything else the same.
+fn trial_scenario(scenario: &Scenario, k: usize) -> Scenario {
+    let mut s = scenario.clone();
+    s.stress.seed = s.stress.seed.wrapping_add(k as u64);
+    s
+}
+
+/// The errors `e = z_ref − z(w)` at the episode's targets, stacked as `z_ref` (eq. 17),
+/// from the true state of its rows; `None` for a blocked run.
+pub fn target_errors(episode: &Episode) -> Option<Vec<f64>> {
+    if episode.blocked.is_some() {
+        return None;
+    }
+    let task = episode.scenario.task_to(&episode.goal).ok()?;
+    let mut e = task.reference();
+    for (k, t) in task.targets().iter().enumerate() {
+        let r = episode.rows.get(t.sample)?;
+        let measured = [r.x.x, r.x.y, r.v.x, r.v.y];
+        for (e, m) in e[4 * k..4 * k + 4].iter_mut().zip(measured) {
+            *e -= m;
+        }
+    }
+    Some(e)
+}
+
+/// The figures of trial `trial` (from 1) from its episode and target errors.
+fn trial_row(trial: usize, e: &Episode, errors: Option<&[f64]>) -> TrialRow {
+    let n = e.scenario.samples.min(e.rows.len() - 1);
+    let at_t = &e.rows[n];
+    let vias = |f: fn(&super::outcome::ViaResult) -> f64| e.vias.iter().map(f).fold(0.0, f64::max);
+    TrialRow {
+        trial,
+        outcome: e.outcome,
+        position_error: (at_t.x - e.goal).norm(),
+        velocity_error: at_t.v.norm(),
+        via_position_error: vias(|v| v.position_error),
+        via_velocity_error: vias(|v| v.velocity_error),
+        error_norm: errors.map_or(f64::NAN, |e| e.iter().map(|x| x * x).sum::<f64>().sqrt()),
+        effort: e.scenario.dt * e.rows.iter().map(|r| r.a_cmd.norm_squared()).sum::<f64>(),
+        min_clearance: e.min_clearance,
+        filter_interventions: e.filter_interventions,
+        contact_steps: e.contact_steps,
+    }
+}
+
+/// Runs `trials` trials of `scenario` (at least one) with the learning gain `gain`
+/// (`β`, dimensionless), see the module doc. A blocked run ends after its first trial.
+pub fn run_trials(scenario: &Scenario, trials: usize, gain: f64) -> Result<Trials, EpisodeError> {
+    let mut rows = Vec::with_capacity(trials);
+    let mut correction: Option<Vec<f64>> = None;
+    let mut k = 0;
+    loop {
+        let mut e = run_corrected(&trial_scenario(scenario, k), correction.as_deref(), None)?;
+        e.scenario = scenario.clone();
+        let errors = target_errors(&e);
+        rows.push(trial_row(k + 1, &e, errors.as_deref()));
+        k += 1;
+        if k >= trials || errors.is_none() {
+            return Ok(Trials { rows, last: e });
+        }
+        if let (Some(err), false) = (errors, e.outcome == Outcome::Stopped) {
+            let c = correction.get_or_insert_with(|| vec![0.0; err.len()]);
+            for (c, e) in c.iter_mut().zip(&err) {
+                *c += gain * e;
+            }
+        }
+    }
+}
+
+/// The closed loop's target-space gain `J = ΦG_true (ΦG_model)†` (`pL × pL`), measured
+/// from `pL + 1` runs: the column `i` is `(e(0) − e(δ uᵢ)) / δ` with `δ` =
+/// [`PROBE_STEP`]. Every run draws the same noise, so it cancels in the differences.
+/// `None` for a blocked run.
+pub fn closed_loop_gain(scenario: &Scenario) -> Result<Option<DMatrix<f64>>, EpisodeError> {
+    let base = run_corrected(scenario, None, None)?;
+    let Some(e0) = target_errors(&base) else {
+        return Ok(None);
+    };
+    let n = e0.len();
+    let mut j = DMatrix::zeros(n, n);
+    let mut c = vec![0.0; n];
+    for i in 0..n {
+        c.iter_mut().for_each(|x| *x = 0.0);
+        c[i] = PROBE_STEP;
+        let run = run_corrected(scenario, Some(&c), None)?;
+        let Some(e) = target_errors(&run) else {
+            return Ok(None);
+        };
+        for r in 0..n {
+            j[(r, i)] = (e0[r] - e[r]) / PROBE_STEP;
+        }
+    }
+    Ok(Some(j))
+}
+
+/// The spectral radius `ρ(I − β J)` of the trial-to-trial error map (see the module
+/// doc): below 1 the trials converge, and `ρ` is the error's asymptotic ratio per trial.
+pub fn spectral_radius(j: &DMatrix<f64>, gain: f64) -> f64 {
+    let n = j.nrows();
+    let m = DMatrix::<f64>::identity(n, n) - j * gain;
+    m.complex_eigenvalues()
+        .iter()
+        .map(|z| z.norm())
+        .fold(0.0, f64::max)
+}
