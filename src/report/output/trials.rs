@@ -68,6 +68,9 @@ pub fn json(rows: &[TrialRow]) -> Value {
     )
 }
 
+/// A line of the figure: its label, its colour and the figure of a trial it draws.
+type Series = (&'static str, &'static str, fn(&TrialRow) -> f64);
+
 /// The smallest error drawn, in m (or m/s): errors below it sit on the bottom edge.
 const FLOOR: f64 = 1e-9;
 
@@ -76,7 +79,7 @@ const FLOOR: f64 = 1e-9;
 pub fn figure(name: &str, rows: &[TrialRow]) -> String {
     let (width, height) = (560.0, 360.0);
     let frame = Margins::new(72.0, 24.0, 40.0, 56.0).frame(width, height);
-    let series: [(&str, &str, fn(&TrialRow) -> f64); 2] = [
+    let series: [Series; 2] = [
         ("position error at T (m)", "#1f77b4", |r| r.position_error),
         ("speed at T (m/s)", "#d62728", |r| r.velocity_error),
     ];
