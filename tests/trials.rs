@@ -130,3 +130,45 @@ fn random_scenes_learn_their_targets_with_model_error_and_noise() {
         "{within} of {started} within 1 mm"
     );
 }
+
+/// `trajred run FILE --trials 3` writes `NAME_trials.csv` (one row per trial),
+/// `NAME_trials.svg` and a `trials` array in `summary.json`; without `--trials` none
+/// of them.
+#[test]
+fn run_with_trials_writes_the_trial_outputs() {
+    let dir = common::scratch("trials_cli");
+    let file = dir.join("free.toml");
+    std::fs::write(&file, common::built_in_text("free")).unwrap();
+    let out = dir.join("learned");
+    let status = common::bin()
+        .args([
+            "run",
+            file.to_str().unwrap(),
+            "--trials",
+            "3",
+            "--mass-scale",
+            "0.8",
+        ])
+        .arg("--out")
+        .arg(&out)
+        .status()
+        .unwrap();
+    assert!(status.success());
+    let csv = std::fs::read_to_string(out.join("free_trials.csv")).unwrap();
+    assert_eq!(csv.lines().count(), 4, "{csv}");
+    assert!(std::fs::read_to_string(out.join("free_trials.svg"))
+        .unwrap()
+        .starts_with("<svg"));
+    let summary = std::fs::read_to_string(out.join("summary.json")).unwrap();
+    assert!(summary.contains("\"trials\": ["), "{summary}");
+    let once = dir.join("once");
+    let status = common::bin()
+        .args(["run", file.to_str().unwrap(), "--out"])
+        .arg(&once)
+        .status()
+        .unwrap();
+    assert!(status.success());
+    assert!(!once.join("free_trials.csv").exists());
+    let summary = std::fs::read_to_string(once.join("summary.json")).unwrap();
+    assert!(!summary.contains("\"trials\""));
+}
