@@ -420,7 +420,7 @@ impl Planner {
     /// `z_ref`, eq. 17): `ν_R ← ν_R + (ΦG)† c` (eq. 21) through the Gram block, O(N·L),
     /// keeping the learned `ν_N` (it cannot move the targets, eq. 23), and re-plans
     /// (eq. 27): the plan's targets move by `c`. The learning-across-trials update of the
-    /// paper's ref. [7] passes `c = β e` ([`crate::run::trials`]). Returns `false` (and
+    /// paper's ref. [7] passes `c = β e` (the run layer's `trials` module). Returns `false` (and
     /// changes nothing) when `c` has the wrong length.
     pub fn correct_range(&mut self, c: &[f64]) -> bool {
         if c.len() != 2 * self.model.axes() * self.decomposition.target_count() {
