@@ -25,8 +25,8 @@ use trajred::report::dynamics::{self as dynamics_report, DynamicsError};
 use trajred::report::fuzz::{self as fuzzing, FuzzSettings};
 use trajred::report::output;
 use trajred::report::sweep::{self as sweeping, Overrides, SweepSettings};
-use trajred::run as episode;
 use trajred::scenario::{Scenario as Core, BUILT_IN};
+use trajred::run as episode;
 
 /// Runs `f` with the GIL released; a panic becomes `RuntimeError` with one line.
 fn detached<T: Send>(py: Python<'_>, f: impl FnOnce() -> PyResult<T> + Send) -> PyResult<T> {
