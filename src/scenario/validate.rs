@@ -682,32 +682,6 @@ impl Cx<'_> {
     }
 }
 
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    /// `set_hold` takes what `outcome.hold_s` takes, with the same message, and changes
-    /// nothing when it refuses.
-    #[test]
-    fn set_hold_checks_as_the_file_does() {
-        let mut s = Scenario::built_in("fig1b").unwrap().unwrap();
-        s.set_hold("fig1b.toml", 0.25).unwrap();
-        assert_eq!((s.hold, s.hold_samples), (0.25, 250));
-        for bad in [0.0005, -1.0, f64::NAN, f64::INFINITY, 1.0e4] {
-            assert!(s.set_hold("fig1b.toml", bad).is_err(), "{bad}");
-            assert_eq!((s.hold, s.hold_samples), (0.25, 250));
-        }
-        let text = include_str!("../../assets/fig1b.toml");
-        let file = Scenario::from_toml("x.toml", &format!("{text}\n[outcome]\nhold_s = 0.0005\n"));
-        let set = s.set_hold("x.toml", 0.0005);
-        if let (Err(file), Err(set)) = (file, set) {
-            assert_eq!(file, set);
-        } else {
-            panic!("0.0005 s on a 1 ms sample must be refused");
-        }
-    }
-}
-
 /// The joint and speed limits of a link table.
 type LinkLimits = ([Option<[f64; 2]>; 2], [Option<f64>; 2]);
 
@@ -755,5 +729,31 @@ impl Cx<'_> {
             };
         }
         Ok((joints, speeds))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// `set_hold` takes what `outcome.hold_s` takes, with the same message, and changes
+    /// nothing when it refuses.
+    #[test]
+    fn set_hold_checks_as_the_file_does() {
+        let mut s = Scenario::built_in("fig1b").unwrap().unwrap();
+        s.set_hold("fig1b.toml", 0.25).unwrap();
+        assert_eq!((s.hold, s.hold_samples), (0.25, 250));
+        for bad in [0.0005, -1.0, f64::NAN, f64::INFINITY, 1.0e4] {
+            assert!(s.set_hold("fig1b.toml", bad).is_err(), "{bad}");
+            assert_eq!((s.hold, s.hold_samples), (0.25, 250));
+        }
+        let text = include_str!("../../assets/fig1b.toml");
+        let file = Scenario::from_toml("x.toml", &format!("{text}\n[outcome]\nhold_s = 0.0005\n"));
+        let set = s.set_hold("x.toml", 0.0005);
+        if let (Err(file), Err(set)) = (file, set) {
+            assert_eq!(file, set);
+        } else {
+            panic!("0.0005 s on a 1 ms sample must be refused");
+        }
     }
 }
