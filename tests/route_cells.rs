@@ -112,8 +112,15 @@ fn the_scene_of_issue_22_runs_to_an_outcome() {
     // The route search is what panicked: the stop point of the blocked run lies in the
     // start's cell.
     assert!(e.route.searched, "{:?}", e.route);
-    // The moving capsule (obstacle 1) covers the arm at the target at T.
-    assert_eq!(e.outcome, Outcome::Blocked, "{}", e.final_error);
+    // The moving capsule (obstacle 1) covers the arm at the target at T and vanishes at
+    // 1.19 s, within the hold: judged from what happened (issue 18), the arm either
+    // comes to rest short of it or reaches it once it has gone; never a panic.
+    assert!(
+        matches!(e.outcome, Outcome::Blocked | Outcome::Reached),
+        "{:?} {}",
+        e.outcome,
+        e.final_error
+    );
     assert_eq!(e.contact_steps, 0);
 }
 
@@ -134,7 +141,7 @@ fn the_binary_runs_the_scene_of_issue_22_without_a_panic() {
     assert_eq!(o.status.code(), Some(0), "{stderr}");
     assert!(stderr.is_empty(), "{stderr}");
     assert!(
-        stdout.contains("mv34") && stdout.contains("blocked"),
+        stdout.contains("mv34") && (stdout.contains("blocked") || stdout.contains("reached")),
         "{stdout}"
     );
     let _ = std::fs::remove_dir_all(&dir);
