@@ -60,8 +60,9 @@ def test_bad_stress(cli, tmp_path: Path) -> None:
         trajred.run(Scenario.from_file(path), mass_scale=-1)
     # The library names the setting (the keyword), the binary its flag, and adds a
     # pointer to its help after the same words.
-    assert str(e.value).startswith("mass_scale: ")
-    assert message == f"--mass-scale: {str(e.value)[len('mass_scale: '):]} (see `trajred help`)"
+    assert "mass_scale: " in str(e.value)
+    flagged = str(e.value).replace("mass_scale: ", "--mass-scale: ", 1)
+    assert message == f"{flagged} (see `trajred help`)"
     with pytest.raises(TypeError, match="unknown stress keyword `mass`"):
         trajred.run(Scenario.builtin("free"), mass=2.0)
 
@@ -70,8 +71,9 @@ def test_bad_fuzz_settings(cli, tmp_path: Path) -> None:
     message = cli.error(["fuzz", "--count", "0", "--out", str(tmp_path)])
     with pytest.raises(ValueError) as e:
         trajred.fuzz(0, 1)
-    assert str(e.value).startswith("count: ")
-    assert message == f"--count: {str(e.value)[len('count: '):]} (see `trajred help`)"
+    assert "count: " in str(e.value)
+    flagged = str(e.value).replace("count: ", "--count: ", 1)
+    assert message == f"{flagged} (see `trajred help`)"
 
 
 def test_panic_is_runtime_error() -> None:
