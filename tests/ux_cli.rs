@@ -191,3 +191,37 @@ fn library_setting_errors_name_the_setting_and_the_cli_names_the_flag() {
     assert_eq!(o.status.code(), Some(2));
     assert!(stderr(&o).starts_with("trajred: error: --count: 0 must be from 1 to "));
 }
+
+/// A check after parsing (a negative radius) names the line and column of the value, as
+/// the parser's own errors do; `[obstacles]` written for `[[obstacles]]` gets a hint.
+#[test]
+fn errors_after_parsing_carry_the_line_and_a_plain_table_gets_a_hint() {
+    let dir = scratch("error-lines");
+    let body = "name = \"x\"\nduration_s = 0.6\n[start]\nq_rad = [0.3, 1.2]\n\
+                [target]\noffset_m = [0.1, 0.0]\n";
+    let cases = [
+        (
+            "[[obstacles]]\nshape = \"ball\"\ncenter_m = [1.0, 1.0]\nradius_m = -0.05\n",
+            "obstacles[0].radius_m: -0.05 must be > 0 (line 10, column 12)",
+        ),
+        (
+            "[obstacles]\nshape = \"ball\"\ncenter_m = [1.0, 1.0]\nradius_m = 0.05\n",
+            "did you mean `[[obstacles]]`?",
+        ),
+    ];
+    for (k, (tail, want)) in cases.iter().enumerate() {
+        let file = dir.join(format!("case{k}.toml"));
+        std::fs::write(&file, format!("{body}{tail}")).unwrap();
+        let o = bin()
+            .arg("run")
+            .arg(&file)
+            .arg("--out")
+            .arg(dir.join("out"))
+            .output()
+            .unwrap();
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(2), "{err}");
+        assert_eq!(err.lines().count(), 1, "{err}");
+        assert!(err.contains(want), "{err}");
+    }
+}

@@ -15,6 +15,7 @@ use crate::sim::stress::StressSettings;
 use nalgebra::{Point2, Vector2};
 use validate::Cx;
 
+mod locate;
 mod motion;
 
 pub mod presets;
@@ -234,8 +235,14 @@ impl Scenario {
     /// Parses and validates a scenario; `file` names it in errors. serde reads the
     /// file's shape (unknown keys, types, finite numbers, with key path, line and
     /// column); the checks here give the defaults and check ranges, reachability and
-    /// geometry.
+    /// geometry. An error of those checks gets the line and column of its key's value
+    /// in the text, as the parser's errors do.
     pub fn from_toml(file: &str, text: &str) -> Result<Self, ScenarioError> {
+        Self::read(file, text).map_err(|e| locate::located(e, text))
+    }
+
+    /// [`Scenario::from_toml`] before its error is given a line.
+    fn read(file: &str, text: &str) -> Result<Self, ScenarioError> {
         let cx = Cx { file };
         let raw = raw::parse(file, text)?;
         let name = cx.name(&raw)?;

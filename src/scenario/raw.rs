@@ -360,7 +360,7 @@ fn shape_aware(root: &toml::Table, key: &str, message: &str) -> String {
 }
 
 /// Line and column (1-based) of byte `at` in `text`.
-fn line_column(text: &str, at: usize) -> (usize, usize) {
+pub(super) fn line_column(text: &str, at: usize) -> (usize, usize) {
     let before = text.get(..at).unwrap_or(text);
     let line = before.matches('\n').count() + 1;
     let column = before.rsplit('\n').next().map_or(0, |l| l.chars().count()) + 1;

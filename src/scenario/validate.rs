@@ -751,7 +751,13 @@ mod tests {
         let file = Scenario::from_toml("x.toml", &format!("{text}\n[outcome]\nhold_s = 0.0005\n"));
         let set = s.set_hold("x.toml", 0.0005);
         if let (Err(file), Err(set)) = (file, set) {
-            assert_eq!(file, set);
+            // The file's error also names the value's line; the words are the same.
+            assert_eq!((&file.file, &file.key), (&set.file, &set.key));
+            let rest = file.message.strip_prefix(set.message.as_str());
+            assert!(
+                rest.is_some_and(|r| r.starts_with(" (line ")),
+                "{file} / {set}"
+            );
         } else {
             panic!("0.0005 s on a 1 ms sample must be refused");
         }
