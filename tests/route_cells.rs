@@ -44,24 +44,9 @@ fn cell(settings: &RouteSettings, start: &Vector2<f64>, q: &Vector2<f64>) -> (i6
     (i as i64, j as i64)
 }
 
-/// The scenario's waypoints as the run builds them: its via points, then the target at
-/// `T`, all at rest but for the via points' velocities.
+/// The scenario's waypoints as the run builds them (the run's own function).
 fn waypoints(s: &Scenario) -> Vec<Waypoint> {
-    let mut out: Vec<Waypoint> = s
-        .vias
-        .iter()
-        .map(|v| Waypoint {
-            sample: (v.time / s.dt).round() as usize,
-            position: v.position,
-            velocity: v.velocity,
-        })
-        .collect();
-    out.push(Waypoint {
-        sample: s.samples,
-        position: s.target,
-        velocity: Vector2::zeros(),
-    });
-    out
+    episode::waypoints_for(s, &s.target, true)
 }
 
 /// Checks a route found from `start` through `waypoints`: a leg per waypoint, each of

@@ -82,6 +82,6 @@ pub use outcome::{
     BlockReason, Blocked, Episode, EpisodeError, Outcome, RouteUse, Row, Stopped, ViaResult,
     VIA_VELOCITY_TOLERANCE_MPS,
 };
-pub use prepare::{plan_clearance, prepare, Prepared, ROUTE_AFTER_ITERATIONS};
+pub use prepare::{plan_clearance, prepare, waypoints_for, Prepared, ROUTE_AFTER_ITERATIONS};
 pub use sample_loop::{run, run_timed};
 pub use trials::{run_trials, TrialRow, Trials};

@@ -240,8 +240,9 @@ fn with_route(scenario: &Scenario, first: FirstPlan) -> Result<Prepared, Episode
     }
 }
 
-/// The via points (when `with_vias`) and the goal as the route's waypoints.
-fn waypoints_for(scenario: &Scenario, goal: &Point2<f64>, with_vias: bool) -> Vec<Waypoint> {
+/// The via points (when `with_vias`) and the goal as the route's waypoints, at rest at
+/// the goal at `T`.
+pub fn waypoints_for(scenario: &Scenario, goal: &Point2<f64>, with_vias: bool) -> Vec<Waypoint> {
     let vias = if with_vias { &scenario.vias[..] } else { &[] };
     let mut out: Vec<Waypoint> = vias
         .iter()
