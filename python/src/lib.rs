@@ -24,7 +24,9 @@ use std::path::PathBuf;
 use trajred::report::dynamics::{self as dynamics_report, DynamicsError};
 use trajred::report::fuzz::{self as fuzzing, FuzzSettings};
 use trajred::report::output;
-use trajred::report::sweep::{self as sweeping, Overrides, SweepSettings};
+use trajred::report::sweep::{
+    self as sweeping, Overrides, StressKind, StressValue, SweepSettings, STRESS_OPTIONS,
+};
 use trajred::run as episode;
 use trajred::scenario::{Scenario as Core, BUILT_IN};
 
@@ -115,15 +117,7 @@ impl Scenario {
     #[staticmethod]
     fn from_file(path: PathBuf) -> PyResult<Self> {
         let f = path.to_string_lossy().into_owned();
-        // The same words as the binary's `read_scenario` (src/cli/mod.rs).
-        let text = std::fs::read_to_string(&path).map_err(|e| {
-            let why = if e.kind() == std::io::ErrorKind::InvalidData {
-                "is not UTF-8 text; a scenario file is TOML in UTF-8".to_string()
-            } else {
-                format!("cannot read the file: {e}")
-            };
-            PyValueError::new_err(format!("{f}: {why}"))
-        })?;
+        let text = Core::read_text(&f).map_err(PyValueError::new_err)?;
         Self::parse(&f, &text)
     }
 
@@ -193,9 +187,9 @@ impl Scenario {
     }
 }
 
-/// The stress keywords, as the binary's stress flags (`StressArgs::overrides` in
-/// src/cli/args.rs): `paper`, `mass_scale`, `inertia_scale`, `q_noise`, `qd_noise`,
-/// `torque_noise`, `no_filter`, `hold`.
+/// The stress keywords ([`STRESS_OPTIONS`]: `paper`, `mass_scale`, `inertia_scale`,
+/// `q_noise`, `qd_noise`, `torque_noise`, `no_filter`, `hold`), set as the binary's
+/// stress flags set them ([`Overrides::set`]).
 fn overrides(stress: Option<&Bound<'_, PyDict>>) -> PyResult<Overrides> {
     let mut o = Overrides::default();
     let Some(stress) = stress else {
@@ -203,32 +197,29 @@ fn overrides(stress: Option<&Bound<'_, PyDict>>) -> PyResult<Overrides> {
     };
     for (key, value) in stress.iter() {
         let key: String = key.extract()?;
-        let number = || -> PyResult<Option<f64>> {
-            value.extract::<Option<f64>>().map_err(|_| {
-                PyTypeError::new_err(format!("{key}: a number (or None), got {value}"))
-            })
-        };
-        let flag = || -> PyResult<bool> {
-            value
-                .extract::<bool>()
-                .map_err(|_| PyTypeError::new_err(format!("{key}: True or False, got {value}")))
-        };
-        match key.as_str() {
-            "paper" => o.paper = flag()?,
-            "mass_scale" => o.mass_scale = number()?,
-            "inertia_scale" => o.inertia_scale = number()?,
-            "q_noise" => o.q_noise = number()?,
-            "qd_noise" => o.qd_noise = number()?,
-            "torque_noise" => o.torque_noise = number()?,
-            "no_filter" => o.filter = flag()?.then_some(false),
-            "hold" => o.hold = number()?,
-            _ => {
-                return Err(PyTypeError::new_err(format!(
-                    "unknown stress keyword `{key}`; the keywords: paper, mass_scale, \
-                     inertia_scale, q_noise, qd_noise, torque_noise, no_filter, hold"
-                )))
-            }
-        }
+        let kind = STRESS_OPTIONS
+            .iter()
+            .find(|(name, _)| *name == key)
+            .map(|(_, kind)| *kind)
+            .ok_or_else(|| {
+                let names: Vec<&str> = STRESS_OPTIONS.iter().map(|(n, _)| *n).collect();
+                PyTypeError::new_err(format!(
+                    "unknown stress keyword `{key}`; the keywords: {}",
+                    names.join(", ")
+                ))
+            })?;
+        let v =
+            match kind {
+                StressKind::Number => {
+                    StressValue::Number(value.extract::<Option<f64>>().map_err(|_| {
+                        PyTypeError::new_err(format!("{key}: a number (or None), got {value}"))
+                    })?)
+                }
+                StressKind::Flag => StressValue::Flag(value.extract::<bool>().map_err(|_| {
+                    PyTypeError::new_err(format!("{key}: True or False, got {value}"))
+                })?),
+            };
+        o.set(&key, v);
     }
     Ok(o)
 }
@@ -472,8 +463,8 @@ fn fuzz_scene(seed: u64, index: usize) -> String {
 }
 
 /// The sweep's settings from `spec` (`grid`, `span`, `radii`, `seed`, each optional,
-/// defaults of [`SweepSettings`]) and the stress; the hold is `hold`, else 5 s with
-/// `paper`, else the sweep's default (as `SweepArgs::settings` in src/cli/args.rs).
+/// defaults of [`SweepSettings`]) and the stress; the hold as the binary's sweep takes
+/// it ([`SweepSettings::take_hold`]).
 fn sweep_settings(
     spec: &Bound<'_, PyDict>,
     stress: Option<&Bound<'_, PyDict>>,
@@ -506,11 +497,7 @@ fn sweep_settings(
         }
     }
     let mut o = overrides(stress)?;
-    s.hold = o.hold.take().unwrap_or(if o.paper {
-        sweeping::PAPER_HOLD_S
-    } else {
-        s.hold
-    });
+    s.take_hold(&mut o);
     Ok((s, o))
 }
 

@@ -6,7 +6,7 @@
 use clap::{Args, Parser, Subcommand};
 use std::path::PathBuf;
 use trajred::report::fuzz::FuzzSettings;
-use trajred::report::sweep::{Overrides, SweepSettings};
+use trajred::report::sweep::{Overrides, StressValue, SweepSettings};
 
 const AFTER_HELP: &str = "\
 Without a command, trajred runs every built-in scenario (the paper's Fig. 1 and a free
@@ -160,18 +160,24 @@ pub struct StressArgs {
 }
 
 impl StressArgs {
-    /// The flags as the overrides they stand for.
+    /// The flags as the overrides they stand for ([`Overrides::set`]).
     pub fn overrides(&self) -> Overrides {
-        Overrides {
-            paper: self.paper,
-            mass_scale: self.mass_scale,
-            inertia_scale: self.inertia_scale,
-            q_noise: self.q_noise,
-            qd_noise: self.qd_noise,
-            torque_noise: self.torque_noise,
-            filter: self.no_filter.then_some(false),
-            hold: self.hold,
+        use StressValue::{Flag, Number};
+        let mut o = Overrides::default();
+        for (option, value) in [
+            ("paper", Flag(self.paper)),
+            ("mass_scale", Number(self.mass_scale)),
+            ("inertia_scale", Number(self.inertia_scale)),
+            ("q_noise", Number(self.q_noise)),
+            ("qd_noise", Number(self.qd_noise)),
+            ("torque_noise", Number(self.torque_noise)),
+            ("no_filter", Flag(self.no_filter)),
+            ("hold", Number(self.hold)),
+        ] {
+            let known = o.set(option, value);
+            debug_assert!(known, "stress option {option}");
         }
+        o
     }
 }
 
@@ -264,11 +270,7 @@ impl SweepArgs {
             s.seed = seed;
         }
         let mut overrides = self.stress.overrides();
-        s.hold = overrides.hold.take().unwrap_or(if overrides.paper {
-            trajred::report::sweep::PAPER_HOLD_S
-        } else {
-            s.hold
-        });
+        s.take_hold(&mut overrides);
         (s, overrides)
     }
 }

@@ -203,6 +203,17 @@ impl SweepSettings {
         Ok(())
     }
 
+    /// Takes the sweep's hold from `overrides`: their `hold` (taken out of them: in a
+    /// sweep the hold is a setting, not a stress override), else [`PAPER_HOLD_S`] with
+    /// `paper`, else the settings' own.
+    pub fn take_hold(&mut self, overrides: &mut Overrides) {
+        self.hold = overrides.hold.take().unwrap_or(if overrides.paper {
+            PAPER_HOLD_S
+        } else {
+            self.hold
+        });
+    }
+
     /// Number of placements: grid points times radii.
     pub fn len(&self) -> usize {
         self.columns * self.rows * self.radii.len()
@@ -239,7 +250,58 @@ pub struct Overrides {
     pub hold: Option<f64>,
 }
 
+/// The kind of value a stress option takes: a flag (on or off) or a number (`None`:
+/// the base scenario's).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum StressKind {
+    /// On or off.
+    Flag,
+    /// A number in the option's unit, or none.
+    Number,
+}
+
+/// A stress option's value, as [`Overrides::set`] takes it.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum StressValue {
+    /// A flag's value.
+    Flag(bool),
+    /// A number's value, in the option's unit (`None`: the base scenario's).
+    Number(Option<f64>),
+}
+
+/// The stress options by name, each with its kind: the Python binding's keywords; the
+/// binary's flags are the same names with `-` for `_` (`--mass-scale`).
+pub const STRESS_OPTIONS: [(&str, StressKind); 8] = [
+    ("paper", StressKind::Flag),
+    ("mass_scale", StressKind::Number),
+    ("inertia_scale", StressKind::Number),
+    ("q_noise", StressKind::Number),
+    ("qd_noise", StressKind::Number),
+    ("torque_noise", StressKind::Number),
+    ("no_filter", StressKind::Flag),
+    ("hold", StressKind::Number),
+];
+
 impl Overrides {
+    /// Sets the stress option `option` (a name of [`STRESS_OPTIONS`]) to `value`:
+    /// `no_filter` on turns the filter off, off keeps the base scenario's. False (and
+    /// nothing set) for an unknown option or a value of the wrong kind.
+    pub fn set(&mut self, option: &str, value: StressValue) -> bool {
+        use StressValue::{Flag, Number};
+        match (option, value) {
+            ("paper", Flag(on)) => self.paper = on,
+            ("mass_scale", Number(x)) => self.mass_scale = x,
+            ("inertia_scale", Number(x)) => self.inertia_scale = x,
+            ("q_noise", Number(x)) => self.q_noise = x,
+            ("qd_noise", Number(x)) => self.qd_noise = x,
+            ("torque_noise", Number(x)) => self.torque_noise = x,
+            ("no_filter", Flag(on)) => self.filter = on.then_some(false),
+            ("hold", Number(x)) => self.hold = x,
+            _ => return false,
+        }
+        true
+    }
+
     /// The stress modes in words (`nominal` for none), e.g. for a figure's title.
     pub fn describe(&self) -> String {
         let mut parts = Vec::new();

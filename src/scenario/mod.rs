@@ -376,6 +376,19 @@ impl Scenario {
         )
     }
 
+    /// The text of the scenario file `file`, or one line, `FILE: why`, for a file that
+    /// cannot be read or is not UTF-8 (the binary's and the Python binding's words).
+    pub fn read_text(file: &str) -> Result<String, String> {
+        std::fs::read_to_string(file).map_err(|e| {
+            let why = if e.kind() == std::io::ErrorKind::InvalidData {
+                "is not UTF-8 text; a scenario file is TOML in UTF-8".to_string()
+            } else {
+                format!("cannot read the file: {e}")
+            };
+            format!("{file}: {why}")
+        })
+    }
+
     /// The built-in scenario called `name`.
     pub fn built_in(name: &str) -> Option<Result<Self, ScenarioError>> {
         BUILT_IN
