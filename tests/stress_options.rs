@@ -62,6 +62,9 @@ fn unreadable_files_are_named_in_one_line() {
     let missing = dir.join("nosuch.toml");
     let m = missing.to_str().unwrap();
     let e = Scenario::read_text(m).unwrap_err();
-    assert!(e.starts_with(&format!("{m}: cannot read the file: ")), "{e}");
+    assert!(
+        e.starts_with(&format!("{m}: cannot read the file: ")),
+        "{e}"
+    );
     assert!(!e.contains('\n'));
 }

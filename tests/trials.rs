@@ -172,3 +172,200 @@ fn run_with_trials_writes_the_trial_outputs() {
     let summary = std::fs::read_to_string(once.join("summary.json")).unwrap();
     assert!(!summary.contains("\"trials\""));
 }
+
+/// The four combinations in turn, as the campaigns give them to run `i`.
+#[test]
+fn model_error_cycles_the_four_sign_combinations() {
+    use trajred::run::trials::model_error;
+    for (i, want) in COMBINATIONS.iter().enumerate() {
+        let (m, j) = model_error(0.2, i + 4);
+        assert!(
+            (m - want.0).abs() < 1e-15 && (j - want.1).abs() < 1e-15,
+            "{i}"
+        );
+    }
+}
+
+/// A scene judged after a hold: the hold holds the goal learned across trials, not
+/// the corrected plan's end, so the last trial is reached with the error at `T` and at
+/// the end of the hold both within 0.01 mm.
+#[test]
+fn a_hold_after_learning_stays_on_the_target() {
+    let mut s = with_error(built_in("free"), (0.8, 0.8));
+    s.set_hold("free", 0.5).unwrap();
+    let t = run_trials(&s, 3, 1.0).unwrap();
+    let last = t.rows.last().unwrap();
+    assert!(last.position_error <= 1e-5, "{:?}", t.rows);
+    assert!(
+        t.last.final_error <= 1e-5,
+        "after the hold: {}",
+        t.last.final_error
+    );
+    assert_eq!(t.last.outcome, trajred::run::Outcome::Reached);
+}
+
+/// `sweep` with trials: every placement that runs learns across 3 trials, its last
+/// trial within 0.01 mm where the first was not; sweep.csv gains the trial columns,
+/// and without trials it has the plain header.
+#[test]
+fn sweep_placements_learn_across_trials() {
+    use trajred::report::output;
+    use trajred::report::sweep::{self as sweeping, Overrides, SweepSettings};
+    let mut settings = SweepSettings {
+        columns: 3,
+        rows: 1,
+        ..SweepSettings::default()
+    };
+    settings.learning.trials = Some(3);
+    let overrides = Overrides {
+        mass_scale: Some(0.8),
+        ..Overrides::default()
+    };
+    let base = sweeping::base(&built_in("free"), &settings, &overrides).unwrap();
+    let runs = sweeping::run(&base, &settings, &|_| {});
+    let mut learned = 0;
+    for r in runs.iter().filter(|r| r.trials.len() == 3) {
+        learned += 1;
+        assert!(r.trials[0].position_error > 1e-4, "{:?}", r.trials);
+        assert!(r.trials[2].position_error <= 1e-5, "{:?}", r.trials);
+        assert!(
+            r.final_error <= 1e-5,
+            "judged after the hold: {}",
+            r.final_error
+        );
+    }
+    assert!(learned >= 2, "{runs:?}");
+    let csv = output::sweep::csv(&runs);
+    assert!(csv
+        .lines()
+        .next()
+        .unwrap()
+        .ends_with(",reason,trials,first_error_m"));
+    let table = output::trials::campaign_table(
+        &runs.iter().map(|r| r.trials.as_slice()).collect::<Vec<_>>(),
+    );
+    assert_eq!(table.lines().count(), 2 + 3, "{table}");
+    settings.learning.trials = None;
+    let once = sweeping::run(&base, &settings, &|_| {});
+    assert!(once.iter().all(|r| r.trials.is_empty()));
+    assert_eq!(
+        output::sweep::csv(&once).lines().next().unwrap(),
+        output::sweep::HEADER
+    );
+    assert!(output::trials::campaign_table(&[&[]]).is_empty());
+}
+
+/// `fuzz` with trials, ±20 % model error and 1e-4 rad noise: the scenes that run learn
+/// (the started ones within 1 mm after 5 trials, no contact); fuzz.csv gains the trial
+/// columns. The default fuzz has no trials.
+#[test]
+fn fuzz_scenes_learn_across_trials_with_model_error() {
+    use trajred::report::fuzz::{self, FuzzSettings};
+    use trajred::run::{TrialCampaign, TrialSettings};
+    let settings = FuzzSettings {
+        count: 6,
+        seed: 1,
+        trials: TrialCampaign {
+            learning: TrialSettings {
+                trials: Some(5),
+                gain: None,
+            },
+            model_error: 0.2,
+            q_noise: Some(1e-4),
+        },
+        ..FuzzSettings::default()
+    };
+    settings.check().unwrap();
+    let runs = fuzz::run(&settings, &|_| {});
+    let learned: Vec<_> = runs.iter().filter(|r| r.trials.len() == 5).collect();
+    assert!(learned.len() >= 4, "{runs:?}");
+    for r in &learned {
+        assert!(r.trials[0].position_error > 1e-3 || r.scene.index % 4 != 0);
+        assert!(r.trials[4].position_error <= 1e-3, "{:?}", r.trials);
+        assert!(r.trials.iter().all(|t| t.contact_steps == 0));
+    }
+    let csv = trajred::report::output::fuzz::csv(&runs);
+    assert!(csv
+        .lines()
+        .next()
+        .unwrap()
+        .ends_with(",trials,first_error_m"));
+    assert!(fuzz::run_scene(1, 0).trials.is_empty());
+    let bad = FuzzSettings {
+        trials: TrialCampaign {
+            model_error: 1.5,
+            ..TrialCampaign::default()
+        },
+        ..FuzzSettings::default()
+    };
+    assert_eq!(
+        bad.check().unwrap_err().setting,
+        trajred::report::sweep::Setting::ModelError
+    );
+}
+
+/// `sweep --gains`: per gain the trials, the predicted ratio ρ(I − βJ) of the measured
+/// `J` and the measured ratio agreeing within 10 % at β = 0.5; the boundary on β near
+/// 2; β = 1 converging faster than β = 0.5. Bad gains and trial counts are refused.
+#[test]
+fn a_gain_sweep_maps_convergence_against_the_theory() {
+    use trajred::report::sweep::gains;
+    let s = with_error(built_in("free"), (0.8, 0.8));
+    let map = gains::run(&s, &[0.5, 1.0], 3).unwrap();
+    let boundary = map.boundary();
+    assert!((1.8..2.2).contains(&boundary), "boundary {boundary}");
+    let (half, one) = (&map.runs[0], &map.runs[1]);
+    assert_eq!(half.rows.len(), 3);
+    assert!(
+        (half.measured() / half.predicted - 1.0).abs() <= 0.1,
+        "{half:?}"
+    );
+    assert!(one.rows[2].position_error < half.rows[2].position_error);
+    let table = trajred::report::output::trials::gains_table(&map);
+    assert!(table.contains("converge for β < "), "{table}");
+    let csv = trajred::report::output::trials::gains_csv(&map);
+    assert_eq!(csv.lines().count(), 1 + 2 * 3);
+    assert!(gains::check(&[0.0], 3).is_err());
+    assert!(gains::check(&[1.0, 5.0], 3).is_err());
+    assert!(gains::check(&[1.0], 1).is_err());
+    assert!(gains::check(&[1.0], 3).is_ok());
+}
+
+/// The command line: `sweep --gains` writes gains.csv; `--gains` with `--grid` is a
+/// usage error (exit 2).
+#[test]
+fn sweep_gains_on_the_command_line() {
+    let dir = common::scratch("trials_gains");
+    let out = dir.join("gains");
+    let o = common::bin()
+        .args([
+            "sweep",
+            "--gains",
+            "0.5,1",
+            "--trials",
+            "2",
+            "--mass-scale",
+            "0.8",
+        ])
+        .arg("--out")
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let csv = std::fs::read_to_string(out.join("gains.csv")).unwrap();
+    assert_eq!(csv.lines().count(), 1 + 2 * 2, "{csv}");
+    assert!(String::from_utf8_lossy(&o.stdout).contains("converge for β <"));
+    let o = common::bin()
+        .args(["sweep", "--gains", "1", "--grid", "3x3", "--out"])
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(2));
+    let o = common::bin()
+        .args(["sweep", "--gains", "0", "--out"])
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("--gains: 0 must be"));
+}

@@ -7,6 +7,7 @@ use clap::{Args, Parser, Subcommand};
 use std::path::PathBuf;
 use trajred::report::fuzz::FuzzSettings;
 use trajred::report::sweep::{Overrides, StressValue, SweepSettings};
+use trajred::run::{TrialCampaign, TrialSettings};
 
 const AFTER_HELP: &str = "\
 Without a command, trajred runs every built-in scenario (the paper's Fig. 1 and a free
@@ -222,6 +223,10 @@ pub struct BenchArgs {
 #[derive(Clone, Debug)]
 pub struct Sizes(pub Vec<usize>);
 
+/// A comma-separated list of learning gains (dimensionless).
+#[derive(Clone, Debug)]
+pub struct Gains(pub Vec<f64>);
+
 /// `trajred sweep` (defaults in parentheses).
 #[derive(Debug, Args)]
 pub struct SweepArgs {
@@ -243,6 +248,16 @@ pub struct SweepArgs {
     /// Seed of the runs' noise (0).
     #[arg(long, value_name = "N", value_parser = seed, allow_negative_numbers = true)]
     pub seed: Option<u64>,
+    /// Run each placement K times from the same start, each trial's target errors
+    /// correcting the next; the tables give the last trial (default: the file's
+    /// [learning] trials, 1). With --gains: the trials per gain (5).
+    #[arg(long, value_name = "K", value_parser = clap::value_parser!(u32).range(1..))]
+    pub trials: Option<u32>,
+    /// Instead of the grid: the scenario (its own obstacles) learning across trials at
+    /// each learning gain β, e.g. 0.5,1,1.5; gains.csv and a table of error per trial,
+    /// with the predicted ratio ρ(I − βJ) and the boundary on β.
+    #[arg(long, value_name = "B,B,...", value_parser = gains, conflicts_with_all = ["grid", "span", "radius"])]
+    pub gains: Option<Gains>,
     /// sweep.csv, sweep_timing.csv and sweep.svg go here.
     #[arg(long, value_name = "DIR", default_value = "out")]
     pub out: PathBuf,
@@ -269,6 +284,7 @@ impl SweepArgs {
         if let Some(seed) = self.seed {
             s.seed = seed;
         }
+        s.learning.trials = self.trials.map(|k| k as usize);
         let mut overrides = self.stress.overrides();
         s.take_hold(&mut overrides);
         (s, overrides)
@@ -296,6 +312,17 @@ pub struct FuzzArgs {
     /// Turn the safety filter off in every scene.
     #[arg(long)]
     pub no_filter: bool,
+    /// Run each scene K times from the same start, learning across the trials; the
+    /// table and fuzz.csv give the last trial, a table per trial follows (1).
+    #[arg(long, value_name = "K", value_parser = clap::value_parser!(u32).range(1..))]
+    pub trials: Option<u32>,
+    /// The controller's masses and inertias F off, scene i getting the sign
+    /// combination i mod 4 of (−F, −F), (−F, +F), (+F, −F), (+F, +F) (0).
+    #[arg(long, value_name = "F", value_parser = number)]
+    pub model_error: Option<f64>,
+    /// Sensor noise on q in every scene, standard deviation in rad (the scene's, 0).
+    #[arg(long, value_name = "RAD", value_parser = number)]
+    pub q_noise: Option<f64>,
 }
 
 impl FuzzArgs {
@@ -306,6 +333,14 @@ impl FuzzArgs {
             count: self.count.unwrap_or(d.count),
             seed: self.seed.unwrap_or(d.seed),
             filter: !self.no_filter,
+            trials: TrialCampaign {
+                learning: TrialSettings {
+                    trials: self.trials.map(|k| k as usize),
+                    gain: None,
+                },
+                model_error: self.model_error.unwrap_or(0.0),
+                q_noise: self.q_noise,
+            },
         }
     }
 }
@@ -384,6 +419,15 @@ fn grid(v: &str) -> Result<(usize, usize), String> {
 
 fn span(v: &str) -> Result<(f64, f64), String> {
     pair(v, "extents in m, e.g. 0.45x0.30")
+}
+
+/// Comma-separated finite numbers (the range is checked by the gain sweep).
+fn gains(v: &str) -> Result<Gains, String> {
+    v.split(',')
+        .map(|w| finite(w.trim()))
+        .collect::<Option<Vec<f64>>>()
+        .map(Gains)
+        .ok_or_else(|| format!("`{v}` is not a comma-separated list of gains (numbers)"))
 }
 
 fn threads(v: &str) -> Result<usize, String> {

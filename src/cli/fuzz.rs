@@ -39,6 +39,8 @@ pub fn run(args: &FuzzArgs) -> Result<(), Failure> {
     bar.finish_and_clear();
     write_files(&args.out, &[("fuzz.csv", output::fuzz::csv(&runs))])?;
     print!("{}", output::fuzz::table(&settings, &runs));
+    let trials: Vec<&[trajred::run::TrialRow]> = runs.iter().map(|r| r.trials.as_slice()).collect();
+    print!("{}", output::trials::campaign_table(&trials));
     let all = fuzz::counts(&runs);
     println!(
         "{:.1} s wall; wrote fuzz.csv to {}",

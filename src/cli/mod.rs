@@ -38,6 +38,9 @@ pub fn flag(setting: Setting) -> &'static str {
         Setting::QdNoise => "--qd-noise",
         Setting::TorqueNoise => "--torque-noise",
         Setting::Count => "--count",
+        Setting::Trials => "--trials",
+        Setting::Gains => "--gains",
+        Setting::ModelError => "--model-error",
     }
 }
 

@@ -8,7 +8,7 @@ use std::io::IsTerminal;
 use std::path::Path;
 use std::time::Instant;
 use trajred::report::output;
-use trajred::run::{self as episode, Episode, TrialRow};
+use trajred::run::{self as episode, Episode, TrialRow, TrialSettings};
 use trajred::scenario::Scenario;
 
 /// `trajred [STRESS] [--out DIR]`: every built-in scenario.
@@ -51,16 +51,16 @@ pub fn files(args: &FilesArgs) -> Result<(), Failure> {
     run_and_write(&scenarios, &args.run.out, false, args.trials)
 }
 
-/// One scenario's run: its trials when more than one ([`episode::run_trials`], the
-/// last trial's episode standing for the run), else the single episode.
+/// One scenario's run, with `--trials` over its `[learning] trials`
+/// ([`TrialSettings::run`]).
 fn run_one(s: &Scenario, trials: Option<u32>) -> Result<(Episode, Option<Vec<TrialRow>>), Failure> {
-    let k = trials.map_or(s.learning.trials, |k| k as usize);
-    let failed = |e: episode::EpisodeError| fail(format!("{}: {e}", s.name), 1);
-    if k <= 1 {
-        return episode::run(s).map(|e| (e, None)).map_err(failed);
-    }
-    let t = episode::run_trials(s, k, s.learning.gain).map_err(failed)?;
-    Ok((t.last, Some(t.rows)))
+    let learning = TrialSettings {
+        trials: trials.map(|k| k as usize),
+        gain: None,
+    };
+    learning
+        .run(s)
+        .map_err(|e| fail(format!("{}: {e}", s.name), 1))
 }
 
 fn run_and_write(

@@ -60,7 +60,7 @@ use crate::model::arm::{ElbowBranch, Robot};
 use crate::report::panics::catch;
 use crate::report::sweep::{self, Counts, Setting, SettingError, SweepOutcome};
 use crate::rng::SplitMix64;
-use crate::run as episode;
+use crate::run::{TrialCampaign, TrialRow};
 use crate::scenario::{Scenario, MAX_SEED};
 use nalgebra::{Point2, Vector2};
 use rayon::prelude::*;
@@ -94,7 +94,7 @@ const MIN_SIN_TARGET: f64 = 0.2;
 const MIN_SIN_PATH: f64 = 0.15;
 
 /// The scenes of a fuzz.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, PartialEq)]
 pub struct FuzzSettings {
     /// Number of scenes (1 to [`MAX_COUNT`]).
     pub count: usize,
@@ -103,6 +103,9 @@ pub struct FuzzSettings {
     /// Whether the safety filter runs (`--no-filter` turns it off in every scene, so
     /// the filter-vs-no-filter property can be measured on the same scenes).
     pub filter: bool,
+    /// Learning across trials, with model error and noise (`--trials`,
+    /// `--model-error`, `--q-noise`; the default: one run of each scene as written).
+    pub trials: TrialCampaign,
 }
 
 impl Default for FuzzSettings {
@@ -112,6 +115,7 @@ impl Default for FuzzSettings {
             count: DEFAULT_COUNT,
             seed: 0,
             filter: true,
+            trials: TrialCampaign::default(),
         }
     }
 }
@@ -127,7 +131,20 @@ impl FuzzSettings {
             let why = format!("{} must be at most {MAX_SEED}", self.seed);
             return sweep::setting_error(Setting::Seed, why);
         }
-        Ok(())
+        let f = self.trials.model_error;
+        if !(f.is_finite() && (0.0..1.0).contains(&f)) {
+            let why = format!("{f} must be a fraction from 0 to below 1 (0.2: ±20 %)");
+            return sweep::setting_error(Setting::ModelError, why);
+        }
+        if let Some(q) = self
+            .trials
+            .q_noise
+            .filter(|q| !(q.is_finite() && *q >= 0.0))
+        {
+            let why = format!("{q} must be a finite number ≥ 0");
+            return sweep::setting_error(Setting::QNoise, why);
+        }
+        sweep::check_trials(self.trials.learning.trials)
     }
 }
 
@@ -516,6 +533,9 @@ pub struct FuzzRun {
     /// Smallest `|sin q2|` of the arm over the run (0: the elbow singularity, where
     /// operational space control needs unbounded torque; NaN when not run).
     pub min_abs_sin_q2: f64,
+    /// One row per trial when the scene learned across trials (empty otherwise); the
+    /// other fields are the last trial's.
+    pub trials: Vec<TrialRow>,
     /// Wall time of the scene, in s (not deterministic; kept out of `fuzz.csv`).
     pub wall: f64,
 }
@@ -543,6 +563,7 @@ impl FuzzRun {
             peak_tracking_error: f64::NAN,
             replans: 0,
             min_abs_sin_q2: f64::NAN,
+            trials: Vec::new(),
             wall: 0.0,
         }
     }
@@ -551,13 +572,17 @@ impl FuzzRun {
 /// Generates, parses and runs scene `index` of a fuzz seeded with `seed`; a panic in
 /// any of it ends the scene as `panicked`.
 pub fn run_scene(seed: u64, index: usize) -> FuzzRun {
-    run_scene_with(seed, index, true)
+    let settings = FuzzSettings {
+        seed,
+        ..FuzzSettings::default()
+    };
+    run_scene_with(&settings, index)
 }
 
-/// [`run_scene`] with the safety filter on or off (`filter`).
-pub fn run_scene_with(seed: u64, index: usize, filter: bool) -> FuzzRun {
-    let clock = Instant::now();
-    let mut run = catch(|| run_scene_unguarded(seed, index, filter)).unwrap_or_else(|p| {
+/// [`run_scene`] of a fuzz with `settings` (the filter on or off, the trials).
+pub fn run_scene_with(settings: &FuzzSettings, index: usize) -> FuzzRun {
+    let (seed, clock) = (settings.seed, Instant::now());
+    let mut run = catch(|| run_scene_unguarded(settings, index)).unwrap_or_else(|p| {
         // What the scene holds, when its generation did not panic too.
         let info = catch(|| scene(seed, index).info).unwrap_or_else(|_| SceneInfo {
             index,
@@ -577,7 +602,8 @@ pub fn run_scene_with(seed: u64, index: usize, filter: bool) -> FuzzRun {
 }
 
 /// [`run_scene`] without the catch (and without the wall time).
-fn run_scene_unguarded(seed: u64, index: usize, filter: bool) -> FuzzRun {
+fn run_scene_unguarded(settings: &FuzzSettings, index: usize) -> FuzzRun {
+    let (seed, filter) = (settings.seed, settings.filter);
     let scene = scene(seed, index);
     let mut run = FuzzRun::not_run(scene.info, SweepOutcome::Rejected, String::new());
     let file = format!("fuzz-{seed}-{index}.toml");
@@ -588,12 +614,13 @@ fn run_scene_unguarded(seed: u64, index: usize, filter: bool) -> FuzzRun {
         Err(e) => {
             run.reason = sweep::rejection(&e);
         }
-        Ok(s) => match episode::run(&s) {
+        Ok(s) => match settings.trials.run(&s, index) {
             Err(e) => {
                 run.outcome = SweepOutcome::Failed;
                 run.reason = e.to_string();
             }
-            Ok(e) => {
+            Ok((e, trials)) => {
+                run.trials = trials.unwrap_or_default();
                 run.outcome = SweepOutcome::Run(e.outcome);
                 run.reason = sweep::reason(&s, &e);
                 run.final_error = e.final_error;
@@ -623,7 +650,7 @@ pub fn run(settings: &FuzzSettings, progress: &(dyn Fn(&FuzzRun) + Sync)) -> Vec
     (0..settings.count)
         .into_par_iter()
         .map(|i| {
-            let r = run_scene_with(settings.seed, i, settings.filter);
+            let r = run_scene_with(settings, i);
             progress(&r);
             r
         })

@@ -41,11 +41,16 @@
 use crate::control::controller::ControllerSettings;
 use crate::geometry::obstacle::Obstacle;
 use crate::rng::mix;
-use crate::run::{self as episode, Outcome};
-use crate::scenario::{Scenario, MAX_SEED};
+use crate::run::{Outcome, TrialRow, TrialSettings};
+use crate::scenario::{Scenario, MAX_SEED, MAX_TRIALS};
 use nalgebra::{Point2, Vector2};
 use rayon::prelude::*;
 use std::time::Instant;
+
+mod counts;
+pub mod gains;
+
+pub use counts::Counts;
 
 /// The hold of a sweep under the paper's schedule and gains (`--paper`) unless
 /// `--hold` says otherwise, in s. The paper's `K_p = K_d = 50` (1/s², 1/s) puts the
@@ -73,6 +78,9 @@ pub struct SweepSettings {
     /// Time every run keeps holding its goal after `T` before its outcome is judged,
     /// in s (replaces the base scenario's `outcome.hold_s`; a multiple of its `dt_s`).
     pub hold: f64,
+    /// Trials per placement and their gain (`sweep --trials K`; the default, none set,
+    /// keeps the base scenario's `[learning]`).
+    pub learning: TrialSettings,
 }
 
 impl Default for SweepSettings {
@@ -89,6 +97,7 @@ impl Default for SweepSettings {
             radii: vec![0.05],
             seed: 0,
             hold: 0.5,
+            learning: TrialSettings::default(),
         }
     }
 }
@@ -118,6 +127,12 @@ pub enum Setting {
     TorqueNoise,
     /// The number of fuzz scenes.
     Count,
+    /// Trials per run ([`TrialSettings::trials`]).
+    Trials,
+    /// The learning gains of a gain sweep ([`gains`]).
+    Gains,
+    /// The model error of a fuzz (its fraction).
+    ModelError,
 }
 
 impl Setting {
@@ -135,6 +150,9 @@ impl Setting {
             Setting::QdNoise => "qd_noise",
             Setting::TorqueNoise => "torque_noise",
             Setting::Count => "count",
+            Setting::Trials => "trials",
+            Setting::Gains => "gains",
+            Setting::ModelError => "model_error",
         }
     }
 }
@@ -153,6 +171,17 @@ pub struct SettingError {
 /// A [`SettingError`] for `setting`.
 pub fn setting_error<T>(setting: Setting, message: String) -> Result<T, SettingError> {
     Err(SettingError { setting, message })
+}
+
+/// Checks a number of trials per run (1 to [`MAX_TRIALS`], or none set).
+pub fn check_trials(trials: Option<usize>) -> Result<(), SettingError> {
+    match trials {
+        Some(k) if !(1..=MAX_TRIALS).contains(&k) => setting_error(
+            Setting::Trials,
+            format!("{k} must be a whole number from 1 to {MAX_TRIALS}"),
+        ),
+        _ => Ok(()),
+    }
 }
 
 impl SweepSettings {
@@ -200,7 +229,7 @@ impl SweepSettings {
                 format!("{} s must be a finite number ≥ 0", self.hold),
             );
         }
-        Ok(())
+        check_trials(self.learning.trials)
     }
 
     /// Takes the sweep's hold from `overrides`: their `hold` (taken out of them: in a
@@ -583,6 +612,9 @@ pub struct SweepRun {
     pub filter_peak_dnu: f64,
     /// New motions the hold gave the arm ([`crate::run`]).
     pub replans: usize,
+    /// One row per trial when the placement learned across trials (empty otherwise,
+    /// and for a placement not run); the other fields are the last trial's.
+    pub trials: Vec<TrialRow>,
     /// Wall time of the run, in s (not deterministic; kept out of `sweep.csv`).
     pub wall: f64,
 }
@@ -601,6 +633,7 @@ pub fn run_placement(base: &Scenario, settings: &SweepSettings, placement: &Plac
         filter_interventions: 0,
         filter_peak_dnu: 0.0,
         replans: 0,
+        trials: Vec::new(),
         wall: 0.0,
     };
     let scenario = match scenario_for(base, settings, placement) {
@@ -611,12 +644,13 @@ pub fn run_placement(base: &Scenario, settings: &SweepSettings, placement: &Plac
             return run;
         }
     };
-    match episode::run(&scenario) {
+    match settings.learning.run(&scenario) {
         Err(e) => {
             run.outcome = SweepOutcome::Failed;
             run.reason = e.to_string();
         }
-        Ok(e) => {
+        Ok((e, trials)) => {
+            run.trials = trials.unwrap_or_default();
             run.outcome = SweepOutcome::Run(e.outcome);
             run.final_error = e.final_error;
             run.final_speed = e.final_speed;
@@ -685,93 +719,4 @@ pub fn run(
             r
         })
         .collect()
-}
-
-/// Counts of a sweep's runs by how they ended.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
-pub struct Counts {
-    /// Runs done (every placement, rejected ones included).
-    pub done: usize,
-    /// Runs that reached the target.
-    pub reached: usize,
-    /// Runs whose target was blocked.
-    pub blocked: usize,
-    /// Runs the safety filter stopped short.
-    pub stopped: usize,
-    /// Runs that missed (final error or speed above tolerance).
-    pub missed: usize,
-    /// Placements rejected as bad input.
-    pub rejected: usize,
-    /// Runs that could not be set up.
-    pub failed: usize,
-    /// Runs that panicked (an internal error).
-    pub panicked: usize,
-    /// Runs with at least one contact step.
-    pub touched: usize,
-    /// Runs in which the safety filter intervened at least once.
-    pub filtered: usize,
-}
-
-impl Counts {
-    /// Counts one run.
-    pub fn add(&mut self, r: &SweepRun) {
-        self.count(r.outcome, r.contact_steps, r.filter_interventions);
-    }
-
-    /// Counts one run that ended as `outcome`, with `contact_steps` rows in contact
-    /// and `filter_interventions` rows where the safety filter changed the command
-    /// (for runs that are not sweep placements, such as `trajred fuzz`'s scenes).
-    pub fn count(
-        &mut self,
-        outcome: SweepOutcome,
-        contact_steps: usize,
-        filter_interventions: usize,
-    ) {
-        self.done += 1;
-        match outcome {
-            SweepOutcome::Run(Outcome::Reached) => self.reached += 1,
-            SweepOutcome::Run(Outcome::Blocked) => self.blocked += 1,
-            SweepOutcome::Run(Outcome::Stopped) => self.stopped += 1,
-            SweepOutcome::Run(Outcome::Missed) => self.missed += 1,
-            // Its state broke down: counted with the failures (exit status 1).
-            SweepOutcome::Run(Outcome::Diverged) => self.failed += 1,
-            SweepOutcome::Rejected => self.rejected += 1,
-            SweepOutcome::Failed => self.failed += 1,
-            SweepOutcome::Panicked => self.panicked += 1,
-        }
-        self.touched += usize::from(contact_steps > 0);
-        self.filtered += usize::from(filter_interventions > 0);
-    }
-
-    /// The counts of `runs`.
-    pub fn of<'a>(runs: impl IntoIterator<Item = &'a SweepRun>) -> Self {
-        let mut c = Self::default();
-        for r in runs {
-            c.add(r);
-        }
-        c
-    }
-}
-
-impl std::fmt::Display for Counts {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        write!(
-            f,
-            "reached {}, blocked {}, stopped {}, missed {}, rejected {}, touched {}, filter on in {}",
-            self.reached,
-            self.blocked,
-            self.stopped,
-            self.missed,
-            self.rejected,
-            self.touched,
-            self.filtered
-        )?;
-        if self.failed > 0 {
-            write!(f, ", failed {}", self.failed)?;
-        }
-        if self.panicked > 0 {
-            write!(f, ", panicked {}", self.panicked)?;
-        }
-        Ok(())
-    }
 }

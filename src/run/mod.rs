@@ -84,4 +84,4 @@ pub use outcome::{
 };
 pub use prepare::{plan_clearance, prepare, waypoints_for, Prepared, ROUTE_AFTER_ITERATIONS};
 pub use sample_loop::{run, run_timed};
-pub use trials::{run_trials, TrialRow, Trials};
+pub use trials::{run_trials, TrialCampaign, TrialRow, TrialSettings, Trials};

@@ -30,15 +30,19 @@ pub fn run_timed(
     scenario: &Scenario,
     step_times: Option<&mut Vec<f64>>,
 ) -> Result<Episode, EpisodeError> {
-    run_corrected(scenario, None, step_times)
+    run_corrected(scenario, None, None, step_times)
 }
 
 /// [`run_timed`] with the plan's tracking input corrected before motion by
 /// `correction` in target space ([`Planner::correct_range`]), when given and the run is
-/// not blocked: one trial of learning across trials ([`crate::run::trials`]).
+/// not blocked: one trial of learning across trials ([`crate::run::trials`]). With
+/// `held`, the first motion's hold after `T` holds the arm at that point (m, at rest:
+/// [`Controller::hold`]) instead of at the corrected plan's end, whose position and
+/// velocity the correction shifted.
 pub(super) fn run_corrected(
     scenario: &Scenario,
     correction: Option<&[f64]>,
+    held: Option<Point2<f64>>,
     mut step_times: Option<&mut Vec<f64>>,
 ) -> Result<Episode, EpisodeError> {
     let Prepared {
@@ -80,6 +84,7 @@ pub(super) fn run_corrected(
             replans: 0,
             pending: None,
             last,
+            held,
         },
         scene: scenario.moving_scene(),
         next: states.clone(),
@@ -251,6 +256,8 @@ struct Motions {
     pending: Option<(Planner, Point2<f64>)>,
     /// The last sample of the run.
     last: usize,
+    /// Where the first motion's hold holds the arm, when learning across trials set it.
+    held: Option<Point2<f64>>,
 }
 
 impl Motions {
@@ -298,7 +305,10 @@ impl Motions {
                     cmd
                 }
             }
-            None => controller.step(j - self.offset, qm, qdm),
+            None => match self.held {
+                Some(h) if self.replans == 0 && j >= n => controller.hold(&h, qm, qdm),
+                _ => controller.step(j - self.offset, qm, qdm),
+            },
         })
     }
 }

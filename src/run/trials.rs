@@ -40,7 +40,7 @@
 use super::outcome::{Episode, EpisodeError, Outcome};
 use super::sample_loop::run_corrected;
 use crate::scenario::Scenario;
-use nalgebra::DMatrix;
+use nalgebra::{DMatrix, Point2};
 
 /// The default learning gain `β` (dimensionless): the model-exact step (the
 /// scenario's default, [`crate::scenario::DEFAULT_LEARNING_GAIN`]).
@@ -85,6 +85,75 @@ pub struct Trials {
     pub rows: Vec<TrialRow>,
     /// The last trial's episode.
     pub last: Episode,
+}
+
+/// How many trials a run gets and at what gain, where a command (`run --trials`,
+/// `sweep`, `fuzz`) overrides the scenario's `[learning]` table; `None` keeps the
+/// scenario's.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct TrialSettings {
+    /// Trials per run (count, ≥ 1; `None`: the scenario's `trials`).
+    pub trials: Option<usize>,
+    /// The learning gain `β` (dimensionless; `None`: the scenario's `gain`).
+    pub gain: Option<f64>,
+}
+
+impl TrialSettings {
+    /// Runs `scenario`: with more than one trial its trials ([`run_trials`]), the last
+    /// trial's episode standing for the run, and their rows; else one episode
+    /// ([`crate::run::run`], the same bytes as without learning) and no rows.
+    pub fn run(
+        &self,
+        scenario: &Scenario,
+    ) -> Result<(Episode, Option<Vec<TrialRow>>), EpisodeError> {
+        let k = self.trials.unwrap_or(scenario.learning.trials);
+        if k <= 1 {
+            return super::sample_loop::run(scenario).map(|e| (e, None));
+        }
+        let t = run_trials(scenario, k, self.gain.unwrap_or(scenario.learning.gain))?;
+        Ok((t.last, Some(t.rows)))
+    }
+}
+
+/// How the runs of a campaign (`trajred fuzz`) learn, and the model error and sensor
+/// noise they learn against; the default (none) changes nothing.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct TrialCampaign {
+    /// The trials per run and their gain.
+    pub learning: TrialSettings,
+    /// Model error as a fraction (0.2: ±20 %; 0: the scenario's scales), run `i`
+    /// getting the combination [`model_error`]`(fraction, i)`.
+    pub model_error: f64,
+    /// Sensor noise on `q`, standard deviation in rad (`None`: the scenario's).
+    pub q_noise: Option<f64>,
+}
+
+impl TrialCampaign {
+    /// Runs `scenario` as run `index` of the campaign: with its model error and noise,
+    /// then [`TrialSettings::run`].
+    pub fn run(
+        &self,
+        scenario: &Scenario,
+        index: usize,
+    ) -> Result<(Episode, Option<Vec<TrialRow>>), EpisodeError> {
+        let mut s = scenario.clone();
+        if self.model_error != 0.0 {
+            (s.mass_scale, s.inertia_scale) = model_error(self.model_error, index);
+        }
+        if let Some(q) = self.q_noise {
+            s.stress.q_noise = q;
+        }
+        self.learning.run(&s)
+    }
+}
+
+/// The controller's mass and inertia scales of run `index` of a campaign with model
+/// error `fraction` (e.g. 0.2 for ±20 %): the four sign combinations in turn,
+/// `(1 − f, 1 − f), (1 − f, 1 + f), (1 + f, 1 − f), (1 + f, 1 + f)` for `index mod 4`
+/// = 0, 1, 2, 3.
+pub fn model_error(fraction: f64, index: usize) -> (f64, f64) {
+    let sign = |low: bool| if low { -fraction } else { fraction };
+    (1.0 + sign(index % 4 < 2), 1.0 + sign(index % 2 == 0))
 }
 
 /// The scenario of trial `k` (0-based): the sensor noise and torque disturbance drawn
@@ -138,9 +207,11 @@ fn trial_row(trial: usize, e: &Episode, errors: Option<&[f64]>) -> TrialRow {
 pub fn run_trials(scenario: &Scenario, trials: usize, gain: f64) -> Result<Trials, EpisodeError> {
     let mut rows = Vec::with_capacity(trials);
     let mut correction: Option<Vec<f64>> = None;
+    let mut held: Option<Point2<f64>> = None;
     let mut k = 0;
     loop {
-        let mut e = run_corrected(&trial_scenario(scenario, k), correction.as_deref(), None)?;
+        let s = trial_scenario(scenario, k);
+        let mut e = run_corrected(&s, correction.as_deref(), held, None)?;
         e.scenario = scenario.clone();
         let errors = target_errors(&e);
         rows.push(trial_row(k + 1, &e, errors.as_deref()));
@@ -153,8 +224,24 @@ pub fn run_trials(scenario: &Scenario, trials: usize, gain: f64) -> Result<Trial
             for (c, e) in c.iter_mut().zip(&err) {
                 *c += gain * e;
             }
+            held = hold_point(&e, held, gain);
         }
     }
+}
+
+/// The point the next trial's hold after `T` holds the arm at (m), learned as the
+/// targets are: `h_{k+1} = h_k + β (goal − x_end)`, with `x_end` the arm's position at
+/// the end of trial `k`'s hold and `h_1` the goal. The correction of the targets moves
+/// the plan's end (position and velocity) by `c`; a hold that kept tracking it would
+/// settle `c` plus the model's static error away from the goal (the dynamic error at
+/// `T` that `c` cancels is not the static one at rest). `None` (the plan's end, as
+/// without learning) for a scene without a hold or a trial whose hold gave new motions.
+fn hold_point(e: &Episode, held: Option<Point2<f64>>, gain: f64) -> Option<Point2<f64>> {
+    let end = e.rows.last()?;
+    if e.scenario.hold_samples == 0 || e.replans > 0 {
+        return None;
+    }
+    Some(held.unwrap_or(e.goal) + gain * (e.goal - end.x))
 }
 
 /// The closed loop's target-space gain `J = ΦG_true (ΦG_model)†` (`pL × pL`), measured
@@ -162,7 +249,7 @@ pub fn run_trials(scenario: &Scenario, trials: usize, gain: f64) -> Result<Trial
 /// [`PROBE_STEP`]. Every run draws the same noise, so it cancels in the differences.
 /// `None` for a blocked run.
 pub fn closed_loop_gain(scenario: &Scenario) -> Result<Option<DMatrix<f64>>, EpisodeError> {
-    let base = run_corrected(scenario, None, None)?;
+    let base = run_corrected(scenario, None, None, None)?;
     let Some(e0) = target_errors(&base) else {
         return Ok(None);
     };
@@ -172,7 +259,7 @@ pub fn closed_loop_gain(scenario: &Scenario) -> Result<Option<DMatrix<f64>>, Epi
     for i in 0..n {
         c.iter_mut().for_each(|x| *x = 0.0);
         c[i] = PROBE_STEP;
-        let run = run_corrected(scenario, Some(&c), None)?;
+        let run = run_corrected(scenario, Some(&c), None, None)?;
         let Some(e) = target_errors(&run) else {
             return Ok(None);
         };

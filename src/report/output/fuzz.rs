@@ -72,12 +72,21 @@ fn row(r: &FuzzRun) -> [String; 22] {
 }
 
 /// The text of `fuzz.csv`. Only `reason` can need quotes, and it has them already, so
-/// the writer adds none.
+/// the writer adds none. With `--trials`, [`super::trials::TRIAL_COLUMNS`] follow.
 pub fn csv(runs: &[FuzzRun]) -> String {
+    let learned = runs.iter().any(|r| !r.trials.is_empty());
     csv_text(WriterBuilder::new().quote_style(QuoteStyle::Never), |w| {
-        w.write_record(HEADER.split(','))?;
+        let mut header: Vec<&str> = HEADER.split(',').collect();
+        if learned {
+            header.extend(super::trials::TRIAL_COLUMNS);
+        }
+        w.write_record(header)?;
         for r in runs {
-            w.write_record(row(r))?;
+            let mut fields = row(r).to_vec();
+            if learned {
+                fields.extend(super::trials::trial_fields(&r.trials));
+            }
+            w.write_record(fields)?;
         }
         Ok(())
     })

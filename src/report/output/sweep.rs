@@ -10,7 +10,8 @@
 //! `filter_interventions` (samples where the safety filter changed the command);
 //! `filter_peak_dnu_mps2` (its largest change, m/s²); `replans` (new motions in the
 //! hold, count); `reason` (quoted text). Numbers of a placement that was not run are
-//! empty.
+//! empty. With `--trials K`, the trial columns follow
+//! ([`super::trials::TRIAL_COLUMNS`]).
 //!
 //! `sweep_timing.csv` columns: `index`, `wall_s` (the run's wall time, s).
 
@@ -75,12 +76,23 @@ fn row(r: &SweepRun) -> [String; 17] {
 }
 
 /// The text of `sweep.csv`. Only `reason` can need quotes, and it has them already,
-/// so the writer adds none.
+/// so the writer adds none. With trials, [`TRIAL_COLUMNS`] follow.
+///
+/// [`TRIAL_COLUMNS`]: super::trials::TRIAL_COLUMNS
 pub fn csv(runs: &[SweepRun]) -> String {
+    let learned = runs.iter().any(|r| !r.trials.is_empty());
     csv_text(WriterBuilder::new().quote_style(QuoteStyle::Never), |w| {
-        w.write_record(HEADER.split(','))?;
+        let mut header: Vec<&str> = HEADER.split(',').collect();
+        if learned {
+            header.extend(super::trials::TRIAL_COLUMNS);
+        }
+        w.write_record(header)?;
         for r in runs {
-            w.write_record(row(r))?;
+            let mut fields = row(r).to_vec();
+            if learned {
+                fields.extend(super::trials::trial_fields(&r.trials));
+            }
+            w.write_record(fields)?;
         }
         Ok(())
     })
