@@ -301,3 +301,71 @@ fn the_page_fits_900_px_and_draws_the_via_points_at_their_times() {
     assert!((drawn - Point2::new(rows[j][x], rows[j][y])).norm() < 1e-9);
     assert_eq!(attribute(&dom, actual, "visibility"), "visible");
 }
+
+/// A run with trials (`run --trials 3`): the page shows the error against the trial
+/// (`#trials`, the figure of `NAME_trials.svg`, one point per trial) after the time
+/// series and still fits 900 px; the same run without trials has no such figure.
+#[test]
+fn the_page_of_a_run_with_trials_shows_the_error_against_the_trial() {
+    let dir = scratch("viewer_trials");
+    std::fs::write(dir.join("free.toml"), common::built_in_text("free")).unwrap();
+    for (out, trials) in [("once", None), ("learned", Some("3"))] {
+        let mut cmd = bin();
+        cmd.current_dir(&dir)
+            .args(["run", "free.toml", "--mass-scale", "0.8", "--out", out]);
+        if let Some(k) = trials {
+            cmd.args(["--trials", k]);
+        }
+        let run = cmd.output().unwrap();
+        assert!(run.status.success(), "{run:?}");
+    }
+    let once = std::fs::read_to_string(dir.join("once").join("free.html")).unwrap();
+    assert!(!once.contains(r#"<div id="trials">"#));
+    let learned = dir.join("learned");
+    let html = std::fs::read_to_string(learned.join("free.html")).unwrap();
+    let figure = std::fs::read_to_string(learned.join("free_trials.svg")).unwrap();
+    assert!(
+        html.contains(&format!("<div id=\"trials\">\n{figure}</div>")),
+        "the page lacks the trials figure"
+    );
+    let Some(browser) = chromium() else {
+        println!("skipped the browser half: no Chromium found");
+        return;
+    };
+    let measured = learned.join("measured.html");
+    let probe = r##"<script type="module">
+var f = document.querySelector("#trials svg"), r = f.getBoundingClientRect();
+var pre = document.createElement("pre"); pre.id = "layout";
+pre.textContent = [document.documentElement.scrollWidth, document.documentElement.clientWidth,
+  r.width, r.height, f.querySelectorAll("polyline").length].join(" ");
+document.body.appendChild(pre);
+</script>"##;
+    std::fs::write(
+        &measured,
+        html.replace("</body>", &format!("{probe}\n</body>")),
+    )
+    .unwrap();
+    let out = headless(
+        &browser,
+        &dir.join("profile"),
+        &[
+            "--window-size=900,800".into(),
+            "--dump-dom".into(),
+            format!("file://{}#t=0.2", measured.display()),
+        ],
+    );
+    let dom = String::from_utf8_lossy(&out.stdout);
+    let at = dom.find(r#"<pre id="layout">"#).expect("the probe ran") + 17;
+    let sizes: Vec<f64> = dom[at..at + dom[at..].find('<').unwrap()]
+        .split(' ')
+        .map(|v| v.parse().unwrap())
+        .collect();
+    let [scroll, client, w, h, lines] = sizes[..] else {
+        panic!("{sizes:?}")
+    };
+    assert!(scroll <= client, "sideways scroll: {scroll} > {client} px");
+    assert!(w >= 300.0 && h >= 200.0, "trials figure {w} × {h} px");
+    assert_eq!(lines, 2.0, "position error and speed");
+    // The page still plays the run: the arm is drawn.
+    assert!(dom.contains(r#"<g id="arm""#));
+}

@@ -88,11 +88,11 @@ fn run_and_write(
     // Render everything first, then write: a failure leaves no partial set of files.
     let mut files: Vec<(String, String)> = Vec::new();
     let mut listed = Vec::new();
-    for (e, _) in &runs {
+    for ((e, _), rows) in runs.iter().zip(&learned) {
         super::running(Some(&e.scenario.name));
         let csv = format!("{}.csv", e.scenario.name);
         files.push((csv.clone(), output::csv::render(e)));
-        files.extend(output::viewer_files(e, &csv));
+        files.extend(output::viewer_files_with_trials(e, &csv, rows.as_deref()));
         listed.push((e, csv));
     }
     super::running(None);

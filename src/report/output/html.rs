@@ -28,6 +28,10 @@
 //! time series shrink to the window (no sideways scroll at 900 px), and the whole-arm
 //! inset (`#overview`, 200 px) stands under the world view, beside the legend.
 //!
+//! A run that learned across trials (`--trials K`, K > 1) also shows its error against
+//! the trial (`<div id="trials">`, the figure of `NAME_trials.svg`) after the time
+//! series, and its `summary` has the `trials` array.
+//!
 //! For tests, the page reads a time from its address (`NAME.html#t=0.3`) and shows that
 //! sample paused; the drawn pose is in the DOM: the link capsules `#link1`, `#link2` are
 //! `<line>` elements in world metres (the view flips y with a transform), and `#arm`
@@ -35,7 +39,7 @@
 //! triples in m). `window.trajred.pose()` returns the same joints.
 
 use super::{json, series};
-use crate::run::Episode;
+use crate::run::{Episode, TrialRow};
 use serde_json::{json, Value};
 
 const SCRIPT: &str = include_str!("viewer.js");
@@ -51,8 +55,8 @@ h1{font-size:18px;margin:0 0 4px}p{margin:0 0 8px;font-size:13px;color:#555}\
 #series{max-width:100%}#series svg{max-width:100%;height:auto}button{width:64px}";
 
 /// The run's data for the page (see the module docs).
-fn data(e: &Episode, csv: &str) -> Value {
-    let summary_text = json::summary(&[(e, csv.to_string())]);
+fn data(e: &Episode, csv: &str, trials: Option<&[TrialRow]>) -> Value {
+    let summary_text = json::summary_with_trials(&[(e, csv.to_string())], &[trials]);
     let summary = serde_json::from_str::<Value>(&summary_text)
         .ok()
         .and_then(|mut v| v.get_mut("scenarios")?.get_mut(0).map(Value::take))
@@ -117,9 +121,24 @@ fn tracks(e: &Episode) -> Value {
 
 /// The page of `e`, whose CSV is named `csv`.
 pub fn page(e: &Episode, csv: &str) -> String {
+    page_with_trials(e, csv, None)
+}
+
+/// [`page`] of the last trial `e` of a run that learned across the trials `trials`:
+/// with more than one, the page also shows the error against the trial
+/// (`<div id="trials">`, [`super::trials::figure`]) and its summary has the `trials`
+/// array; otherwise it is [`page`]'s text.
+pub fn page_with_trials(e: &Episode, csv: &str, trials: Option<&[TrialRow]>) -> String {
+    let trials = trials.filter(|t| t.len() > 1);
     // `<` only occurs inside JSON strings, where `\u003c` means the same: the blob then
     // cannot close its script element.
-    let blob = data(e, csv).to_string().replace('<', "\\u003c");
+    let blob = data(e, csv, trials).to_string().replace('<', "\\u003c");
+    let trials_figure = trials.map_or(String::new(), |t| {
+        format!(
+            "<div id=\"trials\">\n{}</div>\n",
+            super::trials::figure(&e.scenario.name, t)
+        )
+    });
     let name = super::plot::escape(&e.scenario.name);
     let description = super::plot::escape(&e.scenario.description);
     let samples = e.rows.len().saturating_sub(1);
@@ -152,7 +171,7 @@ pub fn page(e: &Episode, csv: &str) -> String {
 </div>
 <div id="series">
 {series}</div>
-</div>
+{trials_figure}</div>
 <script type="application/json" id="trajred-data">{blob}</script>
 <script type="module">
 {SCRIPT}</script>

@@ -49,10 +49,23 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
 /// The files that go beside a run's CSV `csv`: `NAME_series.svg` (the run against
 /// time) and `NAME.html` (the page that animates it), as (file name, text).
 pub fn viewer_files(episode: &crate::run::Episode, csv: &str) -> [(String, String); 2] {
+    viewer_files_with_trials(episode, csv, None)
+}
+
+/// [`viewer_files`] of a run's last trial, the page showing the error against the
+/// trial when `trials` has more than one ([`html::page_with_trials`]).
+pub fn viewer_files_with_trials(
+    episode: &crate::run::Episode,
+    csv: &str,
+    trials: Option<&[crate::run::TrialRow]>,
+) -> [(String, String); 2] {
     let name = &episode.scenario.name;
     [
         (format!("{name}_series.svg"), series::figure(episode)),
-        (format!("{name}.html"), html::page(episode, csv)),
+        (
+            format!("{name}.html"),
+            html::page_with_trials(episode, csv, trials),
+        ),
     ]
 }
 
