@@ -159,8 +159,9 @@ pub const WITHIN_M: f64 = 1e-3;
 
 /// The per-trial table of a campaign that learned across trials (`sweep --trials`,
 /// `fuzz --trials`), from each run's trial rows (runs that did not learn: empty). Per
-/// trial: the runs that learned in it (blocked runs, which run once, apart), how many
-/// reached and ended within [`WITHIN_M`], their median and largest position error at
+/// trial: the runs that learned (more than one trial; a run whose target or via point
+/// is blocked runs once, whatever its outcome), how many of them reached and ended
+/// within [`WITHIN_M`] of the goal at `T`, their median and largest position error at
 /// `T`, and over every run the contacts and the least clearance. Empty when no run had
 /// trials.
 pub fn campaign_table(runs: &[&[TrialRow]]) -> String {
@@ -182,10 +183,10 @@ pub fn campaign_table(runs: &[&[TrialRow]]) -> String {
     );
     for k in 0..trials {
         let all: Vec<&TrialRow> = runs.iter().filter_map(|r| r.get(k)).collect();
-        let learned: Vec<&TrialRow> = all
+        let learned: Vec<&TrialRow> = runs
             .iter()
-            .copied()
-            .filter(|r| r.outcome != crate::run::Outcome::Blocked)
+            .filter(|r| r.len() > 1)
+            .filter_map(|r| r.get(k))
             .collect();
         let errors: Vec<f64> = learned.iter().map(|r| r.position_error).collect();
         let within = errors.iter().filter(|e| **e <= WITHIN_M).count();
