@@ -258,7 +258,7 @@ pub struct SweepArgs {
     /// with the predicted ratio ρ(I − βJ) and the boundary on β.
     #[arg(long, value_name = "B,B,...", value_parser = gains, conflicts_with_all = ["grid", "span", "radius"])]
     pub gains: Option<Gains>,
-    /// sweep.csv, sweep_timing.csv and sweep.svg go here.
+    /// sweep.csv, sweep_timing.csv and sweep.svg go here (with --gains: gains.csv).
     #[arg(long, value_name = "DIR", default_value = "out")]
     pub out: PathBuf,
     /// Stress modes for every run.
