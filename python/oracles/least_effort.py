@@ -45,9 +45,11 @@ gravity along −y)::
 
 **Feasibility and the shortest horizon.** Whether a horizon admits a plan within the
 torque limits is decided by a phase-1 problem: ``min s`` over the same constraints with
-``|Γᵢ(j)| ≤ Lᵢ (1 + s)`` (``s`` free; a tiny effort term keeps it well posed), so that
-``1 + s*`` is the least achievable peak of ``|Γᵢ|/Lᵢ`` and the horizon is feasible when
-``s* ≤ 0``. ``least_duration`` bisects the sample count (1 ms at h = 1 ms) on that sign,
+``|Γᵢ(j)| ≤ Lᵢ (1 + s)``, ``s ≥ 0`` (a tiny effort term keeps it well posed), so that
+``1 + s*`` is the least achievable peak of ``|Γᵢ|/Lᵢ`` when it exceeds 1, and the
+horizon is feasible when ``s* = 0`` (to ``FEASIBLE_TOL``). It converges in tens of
+iterations where IPOPT on the limited problem itself takes hundreds to report
+``Infeasible_Problem_Detected``. ``least_duration`` bisects the sample count (1 ms at h = 1 ms) on that sign,
 the targets' times scaled with the horizon, each solve warm-started from the nearest
 feasible horizon's solution, time-scaled. IPOPT is a local solver: "infeasible" means
 locally, from the warm start's homotopy class.
@@ -565,9 +567,10 @@ def solve(sc: Scenario, warm: Path2, *, torque_limits: bool = True, phase1: bool
     = False`` drops the torque rows), IPOPT warm-started from ``warm`` (resampled to the
     scenario's horizon when its length differs).
 
-    ``phase1``: minimise ``s`` with ``|Γᵢ| ≤ Lᵢ(1 + s)`` instead (plus 1e-6 of the
+    ``phase1``: minimise ``s ≥ 0`` with ``|Γᵢ| ≤ Lᵢ(1 + s)`` instead (plus 1e-6 of the
     effort, relative to the warm start's): ``Solution.slack = s*``; the horizon admits a
-    plan within the torque limits when ``s* ≤ FEASIBLE_TOL``.
+    plan within the torque limits when ``s* ≤ FEASIBLE_TOL``, else ``1 + s*`` is the
+    least peak ``|Γᵢ|/Lᵢ`` any plan (near the warm start) reaches.
     """
     if ca is None:
         raise RuntimeError("casadi is not importable: pip install casadi")
@@ -632,12 +635,15 @@ def solve(sc: Scenario, warm: Path2, *, torque_limits: bool = True, phase1: bool
     fix(N, [sc.target[0], sc.target[1], 0.0, 0.0])
     x0 = np.concatenate([np.column_stack([warm.x, warm.v]).ravel(), warm.nu.ravel()])
     if phase1:
+        # s ≥ 0: below the limits there is nothing to learn, and an unbounded s runs
+        # into degenerate directions (one joint unlimited: the other's torque → 0).
+        lbx[-1] = 0.0
         tau0 = np.abs(evaluate(sc, warm, branch, offs)["tau"])
         t0 = [tau0[:, i].max() / sc.links[i].torque_limit - 1.0
               for i in range(2) if sc.links[i].torque_limit is not None]
-        x0 = np.append(x0, max(t0) if t0 else 0.0)
+        x0 = np.append(x0, max(max(t0) if t0 else 0.0, 0.0))
     opts = {"ipopt.print_level": 0, "ipopt.sb": "yes", "print_time": False, "ipopt.tol": 1e-10,
-            "ipopt.acceptable_tol": 1e-8, "ipopt.max_iter": 3000, "ipopt.mu_strategy": "adaptive"}
+            "ipopt.acceptable_tol": 1e-8, "ipopt.max_iter": 1000, "ipopt.mu_strategy": "adaptive"}
     if ipopt:
         opts.update(ipopt)
     nlp = {"x": w, "f": obj, "g": ca.vertcat(*g_parts)}
@@ -796,10 +802,12 @@ def warm_start_for(name: str, text: str, binary: Optional[str]) -> Tuple[Path2, 
 
 
 def reference(names: Sequence[str], fractions: Sequence[float], binary: Optional[str],
-              log=print) -> dict:
+              log=print, extra: Sequence[Tuple[str, float, float]] = ()) -> dict:
     """The limited reference: per scenario the unlimited optimum and its peaks, then per
     fraction of those peaks (as torque limits on both joints) the optimum or
-    infeasibility and the shortest feasible horizon."""
+    infeasibility and the shortest feasible horizon; ``extra`` adds (scenario, fraction,
+    horizon s) rows: the limits of that fraction of the T-plan's peaks over another
+    horizon."""
     table = []
     for name in names:
         text = scenario_text(name, binary)
@@ -828,9 +836,12 @@ def reference(names: Sequence[str], fractions: Sequence[float], binary: Optional
                 log(f"  {frac:.0%}: effort {opt.effort:.4f} ({opt.status}), peaks "
                     f"{opt.peak_torque[0]:.4f}/{lim[0]:.4f}, {opt.peak_torque[1]:.4f}/{lim[1]:.4f}")
             else:
-                hard = solve(scl, ph.path)
+                hard = solve(scl, ph.path, ipopt={"ipopt.max_iter": 500})
                 tmin, tried = least_duration(scl, free.path, log=log)
                 entry.update({"feasible": False, "ipopt_status_at_T": hard.status,
+                              "ipopt_iterations_at_T": hard.iterations,
+                              "ipopt_solve_ms_at_T": hard.solve_s * 1e3,
+                              "phase1_solve_ms_at_T": ph.solve_s * 1e3,
                               "least_duration_s": tmin,
                               "bisection": [[t, r] for t, r in tried]})
                 if tmin is not None:
@@ -840,6 +851,16 @@ def reference(names: Sequence[str], fractions: Sequence[float], binary: Optional
                 log(f"  {frac:.0%}: infeasible at T (least peak ratio {1 + ph.slack:.4f}, "
                     f"hard solve: {hard.status}); least feasible T = {tmin} s")
             row["limited"].append(entry)
+        for frac, dur in [(f, d) for (n, f, d) in extra if n == name]:
+            lim = [frac * p for p in free.peak_torque]
+            scl = sc.with_limits(torque=lim).with_duration(dur)
+            opt = solve(scl, free.path)
+            row["limited"].append({"fraction": frac, "torque_limit_nm": lim, "duration_s": dur,
+                                   "feasible": opt.success, "effort_m2ps3": opt.effort,
+                                   "status": opt.status, "peak_torque_nm": opt.peak_torque,
+                                   "min_clearance_m": opt.min_clearance,
+                                   "solve_ms": opt.solve_s * 1e3})
+            log(f"  {frac:.0%} at T = {dur} s: effort {opt.effort:.4f} ({opt.status})")
         table.append(row)
     return {"what": "least-effort plans within torque limits at fractions of the unlimited "
                     "plan's peaks, solved by CasADi/IPOPT (python/oracles/least_effort.py)",
@@ -894,6 +915,8 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
     p = sub.add_parser("reference", help="the limited reference table of fig1b–fig1e")
     p.add_argument("--scenarios", default="fig1b,fig1c,fig1d,fig1e")
     p.add_argument("--fractions", default="0.3,0.5,0.8")
+    p.add_argument("--extra", default="fig1c:0.5:0.65",
+                   help="NAME:FRACTION:T rows, comma-separated: limits at that fraction over T s")
     p.add_argument("--out", help="write the JSON here")
     args = ap.parse_args(argv)
     binary = args.trajred
@@ -902,8 +925,10 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
         print(json.dumps(validate_dynamics(sc, args.states), indent=2))
         return 0
     if args.cmd == "reference":
+        extra = [(e.split(":")[0], float(e.split(":")[1]), float(e.split(":")[2]))
+                 for e in args.extra.split(",") if e]
         ref = reference(args.scenarios.split(","), [float(f) for f in args.fractions.split(",")],
-                        binary, log=lambda s: print(s, file=sys.stderr))
+                        binary, log=lambda s: print(s, file=sys.stderr, flush=True), extra=extra)
         ref["command"] = "python python/oracles/least_effort.py reference " + " ".join(
             a for a in (argv if argv is not None else sys.argv[1:]) if a)
         text = json.dumps(ref, indent=2)
