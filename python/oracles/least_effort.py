@@ -44,10 +44,11 @@ gravity along −y)::
 ``validate_dynamics`` checks it against Pinocchio's CRBA/RNEA.
 
 **Feasibility and the shortest horizon.** Whether a horizon admits a plan within the
-torque limits is decided by a phase-1 problem: ``min s`` over the same constraints with
-``|Γᵢ(j)| ≤ Lᵢ (1 + s)``, ``s ≥ 0`` (a tiny effort term keeps it well posed), so that
+torque limits is decided by a phase-1 problem: ``min W·s + E/E_warm`` (``W = 10⁴``, an
+exact penalty) over the same constraints with ``|Γᵢ(j)| ≤ Lᵢ (1 + s)``, ``s ≥ 0``, so that
 ``1 + s*`` is the least achievable peak of ``|Γᵢ|/Lᵢ`` when it exceeds 1, and the
-horizon is feasible when ``s* = 0`` (to ``FEASIBLE_TOL``). It converges in tens of
+horizon is feasible when ``s* = 0`` (to ``FEASIBLE_TOL``). (A pure ``min s`` stalls
+where ``s`` reaches its bound: the objective is then flat.) It converges in tens of
 iterations where IPOPT on the limited problem itself takes hundreds to report
 ``Infeasible_Problem_Detected``. ``least_duration`` bisects the sample count (1 ms at h = 1 ms) on that sign,
 the targets' times scaled with the horizon, each solve warm-started from the nearest
@@ -99,6 +100,9 @@ DEFAULT_RADIUS_M = 0.015
 REACH_MARGIN_M = 1e-3
 #: Phase-1 threshold: a horizon is feasible when the least peak torque ratio is ≤ 1 + this.
 FEASIBLE_TOL = 1e-7
+#: Phase-1 weight of the excess ratio s against the effort relative to the warm start's
+#: (an exact penalty: s* = 0 whenever the limits' multipliers stay below it).
+PHASE1_WEIGHT = 1e4
 
 
 # --------------------------------------------------------------------------- scenario
@@ -540,6 +544,7 @@ def _sample_function(sc: Scenario, branch: float, q1_offsets: bool):
         "tau": ca.vertcat(*m["tau"]),
         "qd": ca.vertcat(*m["qd"]),
         "q": ca.vertcat(q1, q2),
+        "elbow": ca.vertcat(ex, ey),
     }
     names = list(rows)
     return ca.Function("sample", [x, v, nu, off], [rows[k] for k in names], ["x", "v", "nu", "off"], names)
@@ -562,15 +567,21 @@ def _q1_offsets(sc: Scenario, path: Path2, branch: float) -> np.ndarray:
 
 
 def solve(sc: Scenario, warm: Path2, *, torque_limits: bool = True, phase1: bool = False,
-          ipopt: Optional[dict] = None) -> Solution:
+          ipopt: Optional[dict] = None, mx: bool = False) -> Solution:
     """Solves the least-effort problem of ``sc`` (its links' limits apply; ``torque_limits
     = False`` drops the torque rows), IPOPT warm-started from ``warm`` (resampled to the
     scenario's horizon when its length differs).
 
-    ``phase1``: minimise ``s ≥ 0`` with ``|Γᵢ| ≤ Lᵢ(1 + s)`` instead (plus 1e-6 of the
-    effort, relative to the warm start's): ``Solution.slack = s*``; the horizon admits a
-    plan within the torque limits when ``s* ≤ FEASIBLE_TOL``, else ``1 + s*`` is the
-    least peak ``|Γᵢ|/Lᵢ`` any plan (near the warm start) reaches.
+    ``phase1``: minimise ``W·s + E/E_warm`` over ``s ≥ 0`` with ``|Γᵢ| ≤ Lᵢ(1 + s)``
+    instead (``W = PHASE1_WEIGHT``): ``Solution.slack = s*``; the horizon admits a plan
+    within the torque limits when ``s* ≤ FEASIBLE_TOL`` (the solution is then the limited
+    least-effort plan), else ``1 + s*`` is, to ~1/W, the least peak ``|Γᵢ|/Lᵢ`` any plan
+    (near the warm start) reaches.
+
+    ``mx``: build the NLP over casadi's MX with the per-sample function mapped, not
+    expanded: about a tenth of the set-up (0.12 s instead of 1.2 s CPU for fig1c) for
+    about twice IPOPT's time (1.0 s instead of 0.5 s CPU): for tests. The timings in the
+    docs are of the default (SX, expanded).
     """
     if ca is None:
         raise RuntimeError("casadi is not importable: pip install casadi")
@@ -580,9 +591,10 @@ def solve(sc: Scenario, warm: Path2, *, torque_limits: bool = True, phase1: bool
     branch = 1.0 if math.sin(sc.q0[1]) > 0 else -1.0
     offs = _q1_offsets(sc, warm, branch)
     f = _sample_function(sc, branch, True)
-    X = ca.SX.sym("X", 4, N + 1)  # rows x, y, vx, vy
-    U = ca.SX.sym("U", 2, N)
-    s = ca.SX.sym("s") if phase1 else None
+    Sym = ca.MX if mx else ca.SX
+    X = Sym.sym("X", 4, N + 1)  # rows x, y, vx, vy
+    U = Sym.sym("U", 2, N)
+    s = Sym.sym("s") if phase1 else None
     dyn = X[:, 1:] - ca.vertcat(X[0:2, :-1] + h * X[2:4, :-1] + 0.5 * h * h * U,
                                 X[2:4, :-1] + h * U)
     # samples 1..N: clearance, reach, speed, angle; torque at 0..N−1 (ν) and N (at rest).
@@ -619,7 +631,7 @@ def solve(sc: Scenario, warm: Path2, *, torque_limits: bool = True, phase1: bool
     effort = h * ca.sumsqr(U)
     warm_effort = max(h * float(np.sum(warm.nu**2)), 1e-9)
     w = ca.vertcat(ca.vec(X), ca.vec(U), *( [s] if phase1 else []))
-    obj = (s + 1e-6 * effort / warm_effort) if phase1 else effort
+    obj = (PHASE1_WEIGHT * s + effort / warm_effort) if phase1 else effort
     # bounds: start state, via points, target on X
     lbx = np.full(w.shape[0], -np.inf)
     ubx = np.full(w.shape[0], np.inf)
@@ -648,15 +660,18 @@ def solve(sc: Scenario, warm: Path2, *, torque_limits: bool = True, phase1: bool
         opts.update(ipopt)
     nlp = {"x": w, "f": obj, "g": ca.vertcat(*g_parts)}
     solver = ca.nlpsol("least_effort", "ipopt", nlp, opts)
-    t = time.perf_counter()
+    t, c = time.perf_counter(), time.process_time()
     r = solver(x0=x0, lbx=lbx, ubx=ubx, lbg=np.concatenate(lbg), ubg=np.concatenate(ubg))
     solve_s = time.perf_counter() - t
+    cpu_s = time.process_time() - c
     stats = solver.stats()
     wopt = np.asarray(r["x"]).ravel()
     Z = wopt[:4 * (N + 1)].reshape(N + 1, 4)
     nu = wopt[4 * (N + 1):4 * (N + 1) + 2 * N].reshape(N, 2)
     plan = Path2(h, Z[:, :2].copy(), Z[:, 2:].copy(), nu)
-    return _describe(sc, plan, branch, offs, stats, solve_s, wopt[-1] if phase1 else None)
+    out = _describe(sc, plan, branch, offs, stats, solve_s, wopt[-1] if phase1 else None)
+    out.extra["cpu_s"] = cpu_s
+    return out
 
 
 def evaluate(sc: Scenario, plan: Path2, branch: Optional[float] = None,
@@ -672,25 +687,23 @@ def evaluate(sc: Scenario, plan: Path2, branch: Optional[float] = None,
     nu = np.vstack([plan.nu, np.zeros((1, 2))])
     out = f.map(N + 1)(plan.x.T, plan.v.T, nu.T, offs[None, :])
     res = {k: np.asarray(v) for k, v in zip(f.name_out(), out)}
-    # clearance in metres from the normalised rows (|c − p|²/ρ² − 1)
-    clear = []
-    for j in range(1, N + 1):
-        worst = math.inf
-        m = sample_map(sc, plan.x[j], plan.v[j], nu[j], branch)
-        e = (float(m["elbow"][0]), float(m["elbow"][1]))
-        for i, (a, b) in enumerate(((sc.base, e), (e, tuple(plan.x[j])))):
-            for ball in sc.balls:
-                d = _seg_dist(a, b, ball.center) - sc.links[i].radius - ball.radius
-                worst = min(worst, d)
-        clear.append(worst)
-    return {"tau": res["tau"].T, "qd": res["qd"].T, "q": res["q"].T, "clearance": np.array(clear)}
+    # whole-arm clearance in metres, j = 1..N: the capsules' signed distances to the balls
+    elbow = res["elbow"].T[1:]
+    tip = plan.x[1:]
+    base = np.broadcast_to(np.asarray(sc.base, float), tip.shape)
+    clear = np.full(N, math.inf)
+    for i, (a, b) in enumerate(((base, elbow), (elbow, tip))):
+        for ball in sc.balls:
+            d = _seg_dist(a, b, np.asarray(ball.center)) - sc.links[i].radius - ball.radius
+            clear = np.minimum(clear, d)
+    return {"tau": res["tau"].T, "qd": res["qd"].T, "q": res["q"].T, "clearance": clear}
 
 
-def _seg_dist(a, b, c) -> float:
-    ax, ay = a
-    dx, dy = b[0] - ax, b[1] - ay
-    t = min(1.0, max(0.0, ((c[0] - ax) * dx + (c[1] - ay) * dy) / (dx * dx + dy * dy)))
-    return math.hypot(c[0] - ax - t * dx, c[1] - ay - t * dy)
+def _seg_dist(a: np.ndarray, b: np.ndarray, c: np.ndarray) -> np.ndarray:
+    """Distance of the point c from each segment a[k]–b[k] (rows), m."""
+    d, w = b - a, c - a
+    t = np.clip(np.sum(w * d, axis=1) / np.sum(d * d, axis=1), 0.0, 1.0)
+    return np.linalg.norm(w - t[:, None] * d, axis=1)
 
 
 def _describe(sc, plan, branch, offs, stats, solve_s, slack) -> Solution:
@@ -711,10 +724,10 @@ def _describe(sc, plan, branch, offs, stats, solve_s, slack) -> Solution:
 # --------------------------------------------------------------------------- horizons
 
 
-def feasible(sc: Scenario, warm: Path2) -> Solution:
+def feasible(sc: Scenario, warm: Path2, mx: bool = False) -> Solution:
     """The phase-1 solve of ``sc``: ``slack ≤ FEASIBLE_TOL`` means a plan within the
     torque limits exists (locally, in the warm start's homotopy class)."""
-    return solve(sc, warm, phase1=True)
+    return solve(sc, warm, phase1=True, mx=mx)
 
 
 def least_duration(sc: Scenario, warm: Path2, max_duration: float = 10.0,
@@ -802,12 +815,14 @@ def warm_start_for(name: str, text: str, binary: Optional[str]) -> Tuple[Path2, 
 
 
 def reference(names: Sequence[str], fractions: Sequence[float], binary: Optional[str],
-              log=print, extra: Sequence[Tuple[str, float, float]] = ()) -> dict:
+              log=print, extra: Sequence[Tuple[str, float, float]] = (),
+              hard_at_t: Sequence[str] = ()) -> dict:
     """The limited reference: per scenario the unlimited optimum and its peaks, then per
     fraction of those peaks (as torque limits on both joints) the optimum or
     infeasibility and the shortest feasible horizon; ``extra`` adds (scenario, fraction,
     horizon s) rows: the limits of that fraction of the T-plan's peaks over another
-    horizon."""
+    horizon. For the scenarios in ``hard_at_t`` an infeasible T is also given to IPOPT
+    as the limited problem itself (up to 500 iterations), to compare with phase 1."""
     table = []
     for name in names:
         text = scenario_text(name, binary)
@@ -836,12 +851,14 @@ def reference(names: Sequence[str], fractions: Sequence[float], binary: Optional
                 log(f"  {frac:.0%}: effort {opt.effort:.4f} ({opt.status}), peaks "
                     f"{opt.peak_torque[0]:.4f}/{lim[0]:.4f}, {opt.peak_torque[1]:.4f}/{lim[1]:.4f}")
             else:
-                hard = solve(scl, ph.path, ipopt={"ipopt.max_iter": 500})
+                hard = solve(scl, ph.path, ipopt={"ipopt.max_iter": 500}) if name in hard_at_t else None
                 tmin, tried = least_duration(scl, free.path, log=log)
-                entry.update({"feasible": False, "ipopt_status_at_T": hard.status,
-                              "ipopt_iterations_at_T": hard.iterations,
-                              "ipopt_solve_ms_at_T": hard.solve_s * 1e3,
-                              "phase1_solve_ms_at_T": ph.solve_s * 1e3,
+                if hard is not None:
+                    entry.update({"ipopt_status_at_T": hard.status,
+                                  "ipopt_iterations_at_T": hard.iterations,
+                                  "ipopt_solve_ms_at_T": hard.solve_s * 1e3})
+                entry.update({"feasible": False, "phase1_solve_ms_at_T": ph.solve_s * 1e3,
+                              "phase1_iterations_at_T": ph.iterations,
                               "least_duration_s": tmin,
                               "bisection": [[t, r] for t, r in tried]})
                 if tmin is not None:
@@ -849,7 +866,7 @@ def reference(names: Sequence[str], fractions: Sequence[float], binary: Optional
                     entry.update({"effort_at_least_duration_m2ps3": at.effort,
                                   "status_at_least_duration": at.status})
                 log(f"  {frac:.0%}: infeasible at T (least peak ratio {1 + ph.slack:.4f}, "
-                    f"hard solve: {hard.status}); least feasible T = {tmin} s")
+                    f"hard solve: {hard.status if hard else '-'}); least feasible T = {tmin} s")
             row["limited"].append(entry)
         for frac, dur in [(f, d) for (n, f, d) in extra if n == name]:
             lim = [frac * p for p in free.peak_torque]
@@ -868,13 +885,17 @@ def reference(names: Sequence[str], fractions: Sequence[float], binary: Optional
 
 
 def bench(sc: Scenario, warm: Path2, repeat: int) -> dict:
-    """IPOPT's solve time (the solver call, set-up excluded) over ``repeat`` solves."""
-    times, sols = [], []
+    """IPOPT's solve time (the solver call, set-up excluded; wall and this process's CPU
+    time) over ``repeat`` solves from the same warm start."""
+    times, cpu, sols = [], [], []
     for _ in range(repeat):
         r = solve(sc, warm)
         times.append(r.solve_s)
+        cpu.append(r.extra["cpu_s"])
         sols.append(r)
     return {"median_ms": float(np.median(times) * 1e3), "times_ms": [t * 1e3 for t in times],
+            "median_cpu_ms": float(np.median(cpu) * 1e3),
+            "load_average_1min": os.getloadavg()[0],
             "iterations": sols[0].iterations, "effort_m2ps3": sols[0].effort,
             "status": sols[0].status}
 
@@ -904,6 +925,9 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
         p.add_argument("--torque-limit", help="torque limits L1,L2 in N·m")
         p.add_argument("--torque-fraction", type=float,
                        help="torque limits at this fraction of the unlimited optimum's peaks")
+        p.add_argument("--duration", type=float,
+                       help="solve over this horizon (s) instead; --torque-fraction still "
+                            "takes the peaks of the file's horizon")
         p.add_argument("--least-duration", action="store_true",
                        help="also bisect the shortest feasible horizon")
         if name == "bench":
@@ -917,6 +941,8 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
     p.add_argument("--fractions", default="0.3,0.5,0.8")
     p.add_argument("--extra", default="fig1c:0.5:0.65",
                    help="NAME:FRACTION:T rows, comma-separated: limits at that fraction over T s")
+    p.add_argument("--hard", default="fig1c",
+                   help="scenarios whose infeasible T is also solved as the limited problem")
     p.add_argument("--out", help="write the JSON here")
     args = ap.parse_args(argv)
     binary = args.trajred
@@ -928,9 +954,11 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
         extra = [(e.split(":")[0], float(e.split(":")[1]), float(e.split(":")[2]))
                  for e in args.extra.split(",") if e]
         ref = reference(args.scenarios.split(","), [float(f) for f in args.fractions.split(",")],
-                        binary, log=lambda s: print(s, file=sys.stderr, flush=True), extra=extra)
-        ref["command"] = "python python/oracles/least_effort.py reference " + " ".join(
-            a for a in (argv if argv is not None else sys.argv[1:]) if a)
+                        binary, log=lambda s: print(s, file=sys.stderr, flush=True), extra=extra,
+                        hard_at_t=args.hard.split(","))
+        ref["command"] = ("python python/oracles/least_effort.py reference --scenarios "
+                          f"{args.scenarios} --fractions {args.fractions} --extra {args.extra} "
+                          f"--hard {args.hard} --out FILE")
         text = json.dumps(ref, indent=2)
         if args.out:
             Path(args.out).write_text(text + "\n")
@@ -949,6 +977,8 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
         warm = straight_path(sc)
     free = solve(sc, warm, torque_limits=False) if args.torque_fraction is not None else None
     scl = _limits_from_args(sc, args, free)
+    if args.duration is not None:
+        scl = scl.with_duration(args.duration)
     if free is not None:
         warm = free.path
     if args.cmd == "bench":
