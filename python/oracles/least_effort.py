@@ -730,44 +730,53 @@ def feasible(sc: Scenario, warm: Path2, mx: bool = False) -> Solution:
     return solve(sc, warm, phase1=True, mx=mx)
 
 
-def least_duration(sc: Scenario, warm: Path2, max_duration: float = 10.0,
-                   log=None) -> Tuple[Optional[float], List[Tuple[float, float]]]:
+def least_duration(sc: Scenario, warm: Path2, max_duration: float = 10.0, log=None,
+                   first: Optional[Solution] = None,
+                   mx: bool = False) -> Tuple[Optional[float], List[Tuple[float, float]]]:
     """The shortest horizon (a whole number of samples) whose phase-1 problem is
-    feasible, by bisection over the sample count, from ``sc.duration`` up (targets'
-    times scaled with the horizon); ``None`` when ``max_duration`` is not feasible.
-    Returns it with every (horizon s, least peak ratio) tried."""
+    feasible, by bisection over the sample count (targets' times scaled with the
+    horizon); ``None`` when ``max_duration`` is not feasible. ``first``: the phase-1
+    solution at ``sc.duration`` when already solved. Returns it with every (horizon s,
+    least peak ratio) tried.
+
+    When ``sc.duration`` is infeasible with least peak ratio ``r``, the search starts at
+    ``T·√r``: without gravity every torque of a plan slowed down by a factor ``k`` is
+    the same path's divided by ``k²`` (q̈ and the q̇² terms both scale so), so the least-peak
+    plan at ``T`` slowed to ``T·√r`` keeps the limits (up to resampling it onto whole
+    samples): an upper bound, checked, and grown by 25 % steps when gravity (or the
+    rounding) spoils it. Each solve starts from the nearest horizon
+    solved, time-scaled. When ``sc.duration`` is feasible, the search goes down."""
     h = sc.dt
     tried: List[Tuple[float, float]] = []
-    best: Dict[int, Path2] = {}
+    paths: Dict[int, Path2] = {}
+    n_max = int(round(max_duration / h))
 
-    def check(n: int) -> bool:
-        near = min(best, key=lambda k: abs(k - n)) if best else None
-        r = feasible(sc.with_duration(n * h), best[near] if near is not None else warm)
+    def record(n: int, r: Solution) -> Tuple[bool, float]:
         tried.append((n * h, 1.0 + r.slack))
         if log:
             log(f"  T = {n * h:.3f} s: least peak |Γ|/limit = {1 + r.slack:.6f} ({r.status})")
-        ok = r.slack <= FEASIBLE_TOL
-        if ok:
-            best[n] = r.path
-        return ok
+        paths[n] = r.path
+        return r.slack <= FEASIBLE_TOL, 1.0 + r.slack
+
+    def check(n: int) -> bool:
+        near = min(paths, key=lambda k: abs(k - n)) if paths else None
+        r = feasible(sc.with_duration(n * h), paths[near] if near is not None else warm, mx=mx)
+        return record(n, r)[0]
 
     lo = sc.samples
-    if check(lo):
-        # feasible at T already: search down for the least (not monotone near the bound,
-        # but nearly, limits-modelling note); report it as is.
-        hi = lo
-        lo = max(2 * (len(sc.vias) + 1) + 1, 2)
+    ok, ratio = record(lo, first) if first is not None else (check(lo), None)
+    if ratio is None:
+        ratio = tried[-1][1]
+    if ok:
+        hi, lo = lo, max(2 * (len(sc.vias) + 1) + 1, 2)
         if check(lo):
             return lo * h, tried
     else:
-        hi = lo
-        while True:
-            hi = min(2 * hi, int(round(max_duration / h)))
-            if check(hi):
-                break
-            if hi * h >= max_duration - 1e-12:
+        hi = min(int(math.ceil(lo * math.sqrt(ratio) - 1e-9)), n_max)
+        while not check(hi):
+            if hi >= n_max:
                 return None, tried
-            lo = hi
+            lo, hi = hi, min(int(math.ceil(hi * 1.25)), n_max)
     while hi - lo > 1:
         mid = (lo + hi) // 2
         if check(mid):
@@ -786,19 +795,31 @@ def versions() -> dict:
            "date_utc": datetime.datetime.now(datetime.timezone.utc).strftime("%Y-%m-%d %H:%M")}
     if ca is not None:
         out["casadi"] = ca.__version__
-        try:
-            import re
-            f = ca.nlpsol("v", "ipopt", {"x": ca.SX.sym("x"), "f": ca.SX(0)},
-                          {"ipopt.print_level": 5, "print_time": False, "ipopt.max_iter": 0})
-            # IPOPT names its version in its banner, which goes to stdout: capture it.
-            import io, contextlib
-            buf = io.StringIO()
-            with contextlib.redirect_stdout(buf):
+        # IPOPT names its version in its banner, written to the C-level stdout: read it
+        # through a temporary file on file descriptor 1.
+        import re
+        f = ca.nlpsol("v", "ipopt", {"x": ca.SX.sym("x"), "f": ca.SX(0)},
+                      {"ipopt.print_level": 5, "print_time": False, "ipopt.max_iter": 0})
+        sys.stdout.flush()
+        saved = os.dup(1)
+        with tempfile.TemporaryFile("w+") as tmp:
+            os.dup2(tmp.fileno(), 1)
+            try:
                 f(x0=0)
-            m = re.search(r"Ipopt version ([0-9.]+)", buf.getvalue())
-            out["ipopt"] = m.group(1) if m else "unknown"
-        except Exception:  # pragma: no cover
-            out["ipopt"] = "unknown"
+            finally:
+                sys.stdout.flush()
+                os.dup2(saved, 1)
+                os.close(saved)
+            tmp.seek(0)
+            m = re.search(r"Ipopt version ([0-9.]+), running with linear solver (\S+ [0-9]+(?:\.[0-9]+)*)",
+                          tmp.read())
+        out["ipopt"] = m.group(1) if m else "unknown"
+        out["linear_solver"] = m.group(2) if m else "unknown"
+        try:
+            import pinocchio
+            out["pinocchio"] = pinocchio.__version__
+        except ImportError:
+            pass
     return out
 
 
@@ -828,7 +849,7 @@ def reference(names: Sequence[str], fractions: Sequence[float], binary: Optional
         text = scenario_text(name, binary)
         sc = parse_scenario(text, name)
         warm, tsum = warm_start_for(name, text, binary)
-        free = solve(sc, warm)
+        free = solve(sc, warm, mx=True)
         log(f"{name}: unlimited {free.effort:.4f} m²/s³ ({free.status}, {free.solve_s * 1e3:.0f} ms), "
             f"peaks {free.peak_torque[0]:.4f}, {free.peak_torque[1]:.4f} N·m; "
             f"trajred {tsum['plan_effort_m2ps3']:.4f}")
@@ -839,11 +860,11 @@ def reference(names: Sequence[str], fractions: Sequence[float], binary: Optional
         for frac in fractions:
             lim = [frac * p for p in free.peak_torque]
             scl = sc.with_limits(torque=lim)
-            ph = feasible(scl, free.path)
+            ph = feasible(scl, free.path, mx=True)
             entry = {"fraction": frac, "torque_limit_nm": lim,
                      "least_peak_ratio_at_T": 1.0 + ph.slack}
             if ph.slack <= FEASIBLE_TOL:
-                opt = solve(scl, ph.path)
+                opt = solve(scl, ph.path, mx=True)
                 entry.update({"feasible": True, "effort_m2ps3": opt.effort, "status": opt.status,
                               "peak_torque_nm": opt.peak_torque,
                               "min_clearance_m": opt.min_clearance,
@@ -852,7 +873,7 @@ def reference(names: Sequence[str], fractions: Sequence[float], binary: Optional
                     f"{opt.peak_torque[0]:.4f}/{lim[0]:.4f}, {opt.peak_torque[1]:.4f}/{lim[1]:.4f}")
             else:
                 hard = solve(scl, ph.path, ipopt={"ipopt.max_iter": 500}) if name in hard_at_t else None
-                tmin, tried = least_duration(scl, free.path, log=log)
+                tmin, tried = least_duration(scl, ph.path, log=log, first=ph, mx=True)
                 if hard is not None:
                     entry.update({"ipopt_status_at_T": hard.status,
                                   "ipopt_iterations_at_T": hard.iterations,
@@ -862,7 +883,7 @@ def reference(names: Sequence[str], fractions: Sequence[float], binary: Optional
                               "least_duration_s": tmin,
                               "bisection": [[t, r] for t, r in tried]})
                 if tmin is not None:
-                    at = solve(scl.with_duration(tmin), free.path.resampled(int(round(tmin / sc.dt))))
+                    at = solve(scl.with_duration(tmin), ph.path, mx=True)
                     entry.update({"effort_at_least_duration_m2ps3": at.effort,
                                   "status_at_least_duration": at.status})
                 log(f"  {frac:.0%}: infeasible at T (least peak ratio {1 + ph.slack:.4f}, "
@@ -871,7 +892,7 @@ def reference(names: Sequence[str], fractions: Sequence[float], binary: Optional
         for frac, dur in [(f, d) for (n, f, d) in extra if n == name]:
             lim = [frac * p for p in free.peak_torque]
             scl = sc.with_limits(torque=lim).with_duration(dur)
-            opt = solve(scl, free.path)
+            opt = solve(scl, free.path, mx=True)
             row["limited"].append({"fraction": frac, "torque_limit_nm": lim, "duration_s": dur,
                                    "feasible": opt.success, "effort_m2ps3": opt.effort,
                                    "status": opt.status, "peak_torque_nm": opt.peak_torque,
@@ -941,8 +962,9 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
     p.add_argument("--fractions", default="0.3,0.5,0.8")
     p.add_argument("--extra", default="fig1c:0.5:0.65",
                    help="NAME:FRACTION:T rows, comma-separated: limits at that fraction over T s")
-    p.add_argument("--hard", default="fig1c",
-                   help="scenarios whose infeasible T is also solved as the limited problem")
+    p.add_argument("--hard", default="",
+                   help="scenarios (comma-separated) whose infeasible T is also given to IPOPT "
+                        "as the limited problem itself (slow: hundreds of iterations)")
     p.add_argument("--out", help="write the JSON here")
     args = ap.parse_args(argv)
     binary = args.trajred
@@ -957,8 +979,8 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
                         binary, log=lambda s: print(s, file=sys.stderr, flush=True), extra=extra,
                         hard_at_t=args.hard.split(","))
         ref["command"] = ("python python/oracles/least_effort.py reference --scenarios "
-                          f"{args.scenarios} --fractions {args.fractions} --extra {args.extra} "
-                          f"--hard {args.hard} --out FILE")
+                          f"{args.scenarios} --fractions {args.fractions} --extra '{args.extra}' "
+                          f"--hard '{args.hard}' --out FILE")
         text = json.dumps(ref, indent=2)
         if args.out:
             Path(args.out).write_text(text + "\n")
