@@ -921,6 +921,34 @@ def bench(sc: Scenario, warm: Path2, repeat: int) -> dict:
             "status": sols[0].status}
 
 
+def markdown_table(ref: dict) -> str:
+    """The reference as the Markdown table of docs/limits.md."""
+    lines = ["| scene | unlimited E (m²/s³) | peaks \\|Γ₁\\|, \\|Γ₂\\| (N·m) | limits | "
+             "least peak ratio at 0.6 s | E within the limits at 0.6 s | shortest feasible T | "
+             "E there (m²/s³) |",
+             "|---|---|---|---|---|---|---|---|"]
+    for row in ref["rows"]:
+        p = row["peak_torque_nm"]
+        first = True
+        for e in row["limited"]:
+            if "duration_s" in e:
+                continue
+            head = (f"| {row['scenario']} | {row['unlimited_effort_m2ps3']:.4f} | "
+                    f"{p[0]:.4f}, {p[1]:.4f} |") if first else "| | | |"
+            first = False
+            lim = e["torque_limit_nm"]
+            frac = f"{e['fraction']:.0%}: {lim[0]:.4f}, {lim[1]:.4f}"
+            if e["feasible"]:
+                rest = (f" ≤ 1 (feasible) | "
+                        f"{e['effort_m2ps3']:.4f} ({e['effort_m2ps3'] / row['unlimited_effort_m2ps3'] - 1:+.2%}) | – | – |")
+            else:
+                t = e["least_duration_s"]
+                rest = (f" {e['least_peak_ratio_at_T']:.4f} | infeasible | "
+                        f"{t:.3f} s | {e.get('effort_at_least_duration_m2ps3', float('nan')):.4f} |")
+            lines.append(f"{head} {frac} |{rest}")
+    return "\n".join(lines)
+
+
 # --------------------------------------------------------------------------- CLI
 
 
@@ -957,6 +985,8 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
     p.add_argument("scenario", nargs="?", default="fig1c")
     p.add_argument("--states", type=int, default=5)
     p.add_argument("--gravity", type=float, default=9.81)
+    p = sub.add_parser("table", help="a reference JSON as docs/limits.md's Markdown table")
+    p.add_argument("file")
     p = sub.add_parser("reference", help="the limited reference table of fig1b–fig1e")
     p.add_argument("--scenarios", default="fig1b,fig1c,fig1d,fig1e")
     p.add_argument("--fractions", default="0.3,0.5,0.8")
@@ -971,6 +1001,9 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
     if args.cmd == "validate-dynamics":
         sc = replace(load_scenario(args.scenario, binary), gravity=args.gravity)
         print(json.dumps(validate_dynamics(sc, args.states), indent=2))
+        return 0
+    if args.cmd == "table":
+        print(markdown_table(json.loads(Path(args.file).read_text())))
         return 0
     if args.cmd == "reference":
         extra = [(e.split(":")[0], float(e.split(":")[1]), float(e.split(":")[2]))
