@@ -8,7 +8,7 @@ fig1c with torque limits at 50 % of its unlimited plan's peaks has no plan at it
 T = 0.6 s: IPOPT's phase-1 problem finds that the least peak max_i |Γᵢ|/limitᵢ any plan
 (in the warm start's homotopy class) reaches is 1.08, i.e. no plan keeps both joints
 below 54 % of those peaks. So the "plan keeps the limits" check runs those limits over
-0.65 s, and the 0.6 s run must be blocked by `torque limit` with IPOPT's shortest
+0.7 s, and the 0.6 s run must be blocked by `torque limit` with IPOPT's shortest
 horizon (docs/limits.md).
 """
 
@@ -27,7 +27,10 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "oracles"))
 import least_effort as le  # noqa: E402
 
 REFERENCE = json.loads((Path(le.__file__).parent / "limited_reference.json").read_text())
-FEASIBLE_T_S = 0.65
+# Far enough from the shortest horizon (0.624 s) that a plan kept ~1 % inside the limits
+# (AGREEMENTS 5) stays within 1 % of the exact optimum: at 0.7 s a 1 % torque margin
+# costs 0.43 % of effort, at 0.65 s 1.55 % (docs/limits.md).
+FEASIBLE_T_S = 0.7
 PENDING = pytest.mark.xfail(
     strict=True, raises=AssertionError,
     reason="the plan keeps torque limits: lands with the planner-limits change",
@@ -72,7 +75,7 @@ def half(fig1c):
 
 @pytest.fixture(scope="module")
 def half_optimum(fig1c, half):
-    """IPOPT's least-effort plan within those limits over 0.65 s."""
+    """IPOPT's least-effort plan within those limits over FEASIBLE_T_S."""
     _, sc, _, _, _ = fig1c
     limits, ph = half
     opt = le.solve(sc.with_limits(torque=limits).with_duration(FEASIBLE_T_S), ph.path, mx=True)
