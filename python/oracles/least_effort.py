@@ -61,7 +61,8 @@ Command line (``python python/oracles/least_effort.py --help``)::
     least_effort.py solve fig1c --warm-run --torque-fraction 0.5
     least_effort.py validate-dynamics                 # against Pinocchio
     least_effort.py reference --out python/oracles/limited_reference.json
-    least_effort.py bench fig1c --torque-fraction 0.5 --repeat 5
+    least_effort.py table python/oracles/limited_reference.json   # docs/limits.md's table
+    least_effort.py bench fig1c --warm-run --torque-fraction 0.5 --duration 0.65 --repeat 5
 
 The binary is ``--trajred BIN`` or the environment's ``TRAJRED_BIN`` (default
 ``trajred`` on the ``PATH``).
@@ -520,7 +521,7 @@ class Solution:
         return out
 
 
-def _sample_function(sc: Scenario, branch: float, q1_offsets: bool):
+def _sample_function(sc: Scenario, branch: float):
     """casadi Function of one sample (x, v, ν, q₁ offset) → constraint rows."""
     x, v, nu = ca.SX.sym("x", 2), ca.SX.sym("v", 2), ca.SX.sym("nu", 2)
     off = ca.SX.sym("off")
@@ -590,7 +591,7 @@ def solve(sc: Scenario, warm: Path2, *, torque_limits: bool = True, phase1: bool
         warm = warm.resampled(N)
     branch = 1.0 if math.sin(sc.q0[1]) > 0 else -1.0
     offs = _q1_offsets(sc, warm, branch)
-    f = _sample_function(sc, branch, True)
+    f = _sample_function(sc, branch)
     Sym = ca.MX if mx else ca.SX
     X = Sym.sym("X", 4, N + 1)  # rows x, y, vx, vy
     U = Sym.sym("U", 2, N)
@@ -682,7 +683,7 @@ def evaluate(sc: Scenario, plan: Path2, branch: Optional[float] = None,
         branch = 1.0 if math.sin(sc.q0[1]) > 0 else -1.0
     if offs is None:
         offs = _q1_offsets(sc, plan, branch)
-    f = _sample_function(sc, branch, True)
+    f = _sample_function(sc, branch)
     N = plan.samples
     nu = np.vstack([plan.nu, np.zeros((1, 2))])
     out = f.map(N + 1)(plan.x.T, plan.v.T, nu.T, offs[None, :])
