@@ -280,3 +280,26 @@ fn controller_step_with_moving_obstacles_allocates_nothing_after_set_up() {
         assert_eq!(operations, 0, "{name}: {operations} heap operations");
     }
 }
+
+#[test]
+fn chain_dynamics_and_operational_space_allocate_nothing() {
+    use trajred::model::chain::{Chain, JointVector};
+    let r = Robot::default();
+    let links = [
+        r.links[0], r.links[1], r.links[1], r.links[0], r.links[1], r.links[1],
+    ];
+    for n in 3..=6 {
+        let chain = Chain::new(r.base, &links[..n]).unwrap();
+        let q = Chain::joint_vector(&[0.4, 0.7, -0.3, 0.5, 0.2, -0.6][..n]);
+        let qd = Chain::joint_vector(&[1.0, -0.5, 0.3, 0.2, -0.1, 0.4][..n]);
+        let tau = Chain::joint_vector(&[0.1, -0.2, 0.3, 0.0, 0.1, 0.2][..n]);
+        let nu = Vector2::new(0.5, -1.0);
+        let (out, ops) = heap_operations(|| {
+            let gamma = chain.operational_space_torque(&q, &qd, &nu, &tau, 9.81);
+            let qdd = chain.forward_dynamics(&q, &qd, &gamma.unwrap_or(tau), 9.81);
+            qdd + chain.bias(&q, &qd) + chain.gravity(&q, 9.81) + JointVector::zeros()
+        });
+        assert!(out.iter().all(|x| x.is_finite()));
+        assert_eq!(ops, 0, "n = {n}: {ops} heap operations");
+    }
+}
