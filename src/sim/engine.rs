@@ -4,6 +4,11 @@
 //! nalgebra types; Rapier's own math types (glam `DVec2`, `Pose`) are converted at this
 //! boundary and never leak out.
 //!
+//! [`Engine`] is the two-link arm every run uses; [`ChainEngine`] is the same
+//! construction for a chain of `n` links (`model::chain`), for now without obstacles
+//! (`trajred dynamics` on an n-link arm). The pipeline parts both step live in one
+//! private `Physics`.
+//!
 //! # How the arm is built
 //!
 //! * A fixed root body sits at [`Robot::base`](crate::model::arm::Robot::base). Each link is a
@@ -91,7 +96,13 @@ use nalgebra::{Matrix2, Point2, Vector2};
 use rapier2d::prelude::*;
 
 use crate::geometry::obstacle::Obstacle;
-use crate::model::arm::Robot;
+use crate::model::arm::{Link, Robot};
+
+mod chain;
+mod physics;
+
+pub use chain::ChainEngine;
+use physics::Physics;
 
 /// Engine substeps per control sample unless [`Engine::with_substeps`] sets another
 /// count. Chosen by measurement (README, "Dynamics"): with a perfect model, 16 substeps
@@ -114,7 +125,7 @@ pub enum EngineError {
     /// mass and inertia must be positive, the radius non-negative.
     #[error("link {index} has an invalid {parameter}")]
     InvalidLink {
-        /// Index of the link (0 or 1).
+        /// Index of the link, from 0 at the base.
         index: usize,
         /// Name of the offending parameter.
         parameter: &'static str,
@@ -141,16 +152,10 @@ pub enum EngineError {
 pub struct Engine {
     gravity: Vector,
     params: IntegrationParameters,
-    pipeline: PhysicsPipeline,
-    islands: IslandManager,
-    broad_phase: BroadPhaseBvh,
-    narrow_phase: NarrowPhase,
+    physics: Physics,
     bodies: RigidBodySet,
     colliders: ColliderSet,
-    impulse_joints: ImpulseJointSet,
     multibody_joints: MultibodyJointSet,
-    soft_bodies: SoftBodySet,
-    ccd_solver: CCDSolver,
     /// The link bodies, from the base outwards.
     links: [RigidBodyHandle; 2],
     /// The multibody joints: root → link 1, link 1 → link 2.
@@ -177,9 +182,8 @@ fn to_vec(p: &Point2<f64>) -> Vector {
     Vector::new(p.x, p.y)
 }
 
-/// Checks that link `index` of `robot` is physical.
-fn check_link(robot: &Robot, index: usize) -> Result<(), EngineError> {
-    let link = &robot.links[index];
+/// Checks that `link` (number `index` from the base) is physical.
+fn check_link(link: &Link, index: usize) -> Result<(), EngineError> {
     let bad = |parameter| Err(EngineError::InvalidLink { index, parameter });
     if !(link.length.is_finite() && link.length > 0.0) {
         return bad("length");
@@ -237,8 +241,8 @@ fn check_inputs(
     if !(robot.base.x.is_finite() && robot.base.y.is_finite()) {
         return Err(EngineError::NonFinite("base position"));
     }
-    check_link(robot, 0)?;
-    check_link(robot, 1)
+    check_link(&robot.links[0], 0)?;
+    check_link(&robot.links[1], 1)
 }
 
 /// The fixed root, the two link bodies with their capsules and the two revolute
@@ -399,30 +403,15 @@ impl Engine {
             }
         }
 
-        let params = IntegrationParameters {
-            dt,
-            // The substep count is `num_solver_iterations` in 0.36.
-            num_solver_iterations: DEFAULT_SUBSTEPS,
-            // Zero disables all CCD, including the automatic CCD of fast bodies.
-            max_ccd_substeps: 0,
-            // Never reuse stale contact points: `in_contact` reads their `dist`.
-            contact_recycling: false,
-            ..IntegrationParameters::default()
-        };
+        let params = physics::integration_parameters(dt);
 
         let mut engine = Engine {
             gravity: Vector::new(0.0, -gravity),
             params,
-            pipeline: PhysicsPipeline::new(),
-            islands: IslandManager::new(),
-            broad_phase: BroadPhaseBvh::new(),
-            narrow_phase: NarrowPhase::new(),
+            physics: Physics::new(),
             bodies,
             colliders,
-            impulse_joints: ImpulseJointSet::new(),
             multibody_joints,
-            soft_bodies: SoftBodySet::new(),
-            ccd_solver: CCDSolver::new(),
             links,
             joints,
             link_colliders,
@@ -592,20 +581,12 @@ impl Engine {
 
     /// One `PhysicsPipeline::step` with the current parameters.
     fn pipeline_step(&mut self) {
-        self.pipeline.step(
+        self.physics.step(
             self.gravity,
             &self.params,
-            &mut self.islands,
-            &mut self.broad_phase,
-            &mut self.narrow_phase,
             &mut self.bodies,
             &mut self.colliders,
-            &mut self.impulse_joints,
             &mut self.multibody_joints,
-            &mut self.soft_bodies,
-            &mut self.ccd_solver,
-            &(),
-            &(),
         );
     }
 
@@ -710,11 +691,14 @@ impl Engine {
     pub fn in_contact(&self) -> bool {
         self.link_colliders.iter().any(|&a| {
             self.obstacle_colliders.iter().any(|&b| {
-                self.narrow_phase.contact_pair(a, b).is_some_and(|pair| {
-                    pair.manifolds()
-                        .iter()
-                        .any(|m| m.points.iter().any(|p| p.dist <= 0.0))
-                })
+                self.physics
+                    .narrow_phase
+                    .contact_pair(a, b)
+                    .is_some_and(|pair| {
+                        pair.manifolds()
+                            .iter()
+                            .any(|m| m.points.iter().any(|p| p.dist <= 0.0))
+                    })
             })
         })
     }
@@ -726,7 +710,7 @@ impl Engine {
         let mut deepest: f64 = 0.0;
         for &a in &self.link_colliders {
             for &b in &self.obstacle_colliders {
-                if let Some(pair) = self.narrow_phase.contact_pair(a, b) {
+                if let Some(pair) = self.physics.narrow_phase.contact_pair(a, b) {
                     for m in pair.manifolds() {
                         for p in &m.points {
                             deepest = deepest.max(-p.dist);
@@ -753,10 +737,7 @@ impl Engine {
         let Some((mb, _)) = self.multibody_joints.get_mut(self.joints[0]) else {
             return nan;
         };
-        let _ = mb.dof_inverse_inertia(&self.bodies);
-        let lu = mb.inv_augmented_mass();
-        let mut m = lu.l() * lu.u();
-        lu.p().inv_permute_rows(&mut m);
+        let m = physics::assembled_mass_matrix(mb, &self.bodies);
         if m.nrows() != 2 || m.ncols() != 2 {
             return nan;
         }

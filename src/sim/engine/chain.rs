@@ -1,0 +1,312 @@
+//! The n-link chain in Rapier: a fixed root and `n` revolute multibody joints, built
+//! and driven exactly as the two-link [`Engine`](super::Engine) is (see the module
+//! documentation of [`super`]): link `i`'s body frame at its joint, +x along the link,
+//! mass properties set explicitly, capsule colliders of density 0, joint damping
+//! zeroed, self-contacts off; joint torque `τ_j` acts as `+τ_j` on link `j` and `−τ_j`
+//! on link `j − 1`, so link `i`'s body gets `τ_i − τ_{i+1}`. No obstacles yet (the
+//! n-link runs that need them come with the rest of issue 19).
+
+use nalgebra::Point2;
+use rapier2d::prelude::*;
+
+use super::physics::{self, Physics};
+use super::{check_link, to_vec, EngineError, ARM_SOLVER, MAX_SUBSTEPS};
+use crate::model::chain::{Chain, JointMatrix, JointVector};
+
+/// An n-link chain simulated by Rapier (f64, reduced coordinates).
+pub struct ChainEngine {
+    gravity: Vector,
+    params: IntegrationParameters,
+    physics: Physics,
+    bodies: RigidBodySet,
+    colliders: ColliderSet,
+    multibody_joints: MultibodyJointSet,
+    /// The link bodies, from the base outwards.
+    links: Vec<RigidBodyHandle>,
+    /// The multibody joints, root → link 1 first.
+    joints: Vec<MultibodyJointHandle>,
+    /// Per joint, its child link's internal id and generalized-coordinate index.
+    layout: Vec<(usize, usize)>,
+    /// Joint accelerations of the last step, rad/s².
+    last_acceleration: JointVector,
+}
+
+/// Checks the inputs of [`ChainEngine::new`].
+fn check_inputs(chain: &Chain, q0: &JointVector, dt: f64, gravity: f64) -> Result<(), EngineError> {
+    if !(dt.is_finite() && dt > 0.0) {
+        return Err(EngineError::InvalidTimeStep(dt));
+    }
+    if !gravity.is_finite() {
+        return Err(EngineError::NonFinite("gravity"));
+    }
+    if !q0.iter().all(|q| q.is_finite()) {
+        return Err(EngineError::NonFinite("initial joint angles"));
+    }
+    if !(chain.base.x.is_finite() && chain.base.y.is_finite()) {
+        return Err(EngineError::NonFinite("base position"));
+    }
+    for (i, link) in chain.links().iter().enumerate() {
+        check_link(link, i)?;
+    }
+    Ok(())
+}
+
+impl ChainEngine {
+    /// Builds the chain at joint angles `q0` (rad), at rest, under gravity `gravity`
+    /// (m/s², along −y), one control sample `dt` (s) per [`ChainEngine::step`] with
+    /// the default substeps.
+    ///
+    /// Errors: a non-positive or non-finite `dt`, non-finite `q0`/`gravity`/base, a link
+    /// with a non-physical parameter, or Rapier refusing a joint.
+    pub fn new(
+        chain: &Chain,
+        q0: &JointVector,
+        dt: f64,
+        gravity: f64,
+    ) -> Result<Self, EngineError> {
+        check_inputs(chain, q0, dt, gravity)?;
+        let mut bodies = RigidBodySet::new();
+        let mut colliders = ColliderSet::new();
+        let mut multibody_joints = MultibodyJointSet::new();
+        let mut parent = bodies.insert(RigidBodyBuilder::fixed().translation(to_vec(&chain.base)));
+        let pose = chain.pose(q0);
+        let (mut links, mut joints) = (Vec::new(), Vec::new());
+        for (i, link) in chain.links().iter().enumerate() {
+            let mprops = MassProperties::new(Vector::new(link.com, 0.0), link.mass, link.inertia);
+            let body = RigidBodyBuilder::dynamic()
+                .pose(Pose::new(to_vec(&pose.points[i]), pose.angles[i]))
+                .additional_mass_properties(mprops)
+                .can_sleep(false)
+                .ccd_enabled(false)
+                .build();
+            let handle = bodies.insert(body);
+            let capsule = ColliderBuilder::capsule_from_endpoints(
+                Vector::ZERO,
+                Vector::new(link.length, 0.0),
+                link.radius,
+            )
+            .density(0.0)
+            .solver_groups(ARM_SOLVER)
+            .build();
+            colliders.insert_with_parent(capsule, handle, &mut bodies);
+            let anchor = if i == 0 {
+                0.0
+            } else {
+                chain.links()[i - 1].length
+            };
+            let joint = RevoluteJointBuilder::new()
+                .local_anchor1(Vector::new(anchor, 0.0))
+                .local_anchor2(Vector::ZERO)
+                .contacts_enabled(false);
+            joints.push(
+                multibody_joints
+                    .insert(parent, handle, joint, true)
+                    .ok_or(EngineError::Build("inserting a joint of the chain"))?,
+            );
+            links.push(handle);
+            parent = handle;
+        }
+        for &h in &links {
+            if let Some(rb) = bodies.get_mut(h) {
+                rb.recompute_mass_properties_from_colliders(&colliders);
+            }
+        }
+        let mut engine = ChainEngine {
+            gravity: Vector::new(0.0, -gravity),
+            params: physics::integration_parameters(dt),
+            physics: Physics::new(),
+            bodies,
+            colliders,
+            multibody_joints,
+            links,
+            joints,
+            layout: Vec::new(),
+            last_acceleration: JointVector::zeros(),
+        };
+        engine.collapse_root(chain.n())?;
+        engine.set_state(q0, &JointVector::zeros());
+        Ok(engine)
+    }
+
+    /// Collapses the multibody's root (it starts as a free joint), drops the default
+    /// joint damping, turns self-contacts off and reads the layout of the `n` DoFs.
+    fn collapse_root(&mut self, n: usize) -> Result<(), EngineError> {
+        let (mb, _) = self
+            .multibody_joints
+            .get_mut(self.joints[0])
+            .ok_or(EngineError::Build("finding the chain's multibody"))?;
+        mb.forward_kinematics(&self.bodies, true);
+        mb.set_self_contacts_enabled(false);
+        mb.damping_mut().fill(0.0);
+        let mut layout = Vec::with_capacity(n);
+        for &j in &self.joints {
+            let (mb, id) = self
+                .multibody_joints
+                .get(j)
+                .ok_or(EngineError::Build("finding a joint of the chain"))?;
+            let aid = mb.link(id).map(|l| l.assembly_id());
+            match aid {
+                Some(aid) if mb.ndofs() == n && aid < n => layout.push((id, aid)),
+                _ => return Err(EngineError::Build("the chain is not an n-DoF chain")),
+            }
+        }
+        self.layout = layout;
+        Ok(())
+    }
+
+    /// The same engine with `substeps` solver substeps per control sample (each of
+    /// `dt / substeps`). Errors: a count outside `1..=MAX_SUBSTEPS`.
+    pub fn with_substeps(mut self, substeps: usize) -> Result<Self, EngineError> {
+        if !(1..=MAX_SUBSTEPS).contains(&substeps) {
+            return Err(EngineError::InvalidSubsteps(substeps));
+        }
+        self.params.num_solver_iterations = substeps;
+        Ok(self)
+    }
+
+    /// Number of links (and joints).
+    pub fn n(&self) -> usize {
+        self.links.len()
+    }
+
+    /// Applies joint torques `tau` (N·m, entries past `n` ignored) held over one control
+    /// sample and advances (one pipeline step; link `i`'s body gets `τ_i − τ_{i+1}`).
+    pub fn step(&mut self, tau: &JointVector) {
+        let qd_before = self.qd();
+        let n = self.n();
+        for (i, h) in self.links.iter().enumerate() {
+            let next = if i + 1 < n { tau[i + 1] } else { 0.0 };
+            if let Some(rb) = self.bodies.get_mut(*h) {
+                rb.reset_torques(false);
+                rb.add_torque(tau[i] - next, false);
+            }
+        }
+        self.pipeline_step();
+        self.last_acceleration = (self.qd() - qd_before) / self.params.dt;
+    }
+
+    fn pipeline_step(&mut self) {
+        self.physics.step(
+            self.gravity,
+            &self.params,
+            &mut self.bodies,
+            &mut self.colliders,
+            &mut self.multibody_joints,
+        );
+    }
+
+    /// Joint angles (rad, each relative to the previous link, not wrapped) and
+    /// velocities (rad/s), read from the multibody; NaN if it cannot be found.
+    pub fn state(&self) -> (JointVector, JointVector) {
+        let (mut q, mut qd) = (JointVector::zeros(), JointVector::zeros());
+        let Some((mb, _)) = self.multibody_joints.get(self.joints[0]) else {
+            return (q.add_scalar(f64::NAN), qd.add_scalar(f64::NAN));
+        };
+        for (j, &(id, aid)) in self.layout.iter().enumerate() {
+            q[j] = mb.link(id).map_or(f64::NAN, |l| l.joint().coords().z);
+            qd[j] = mb
+                .generalized_velocity()
+                .get(aid)
+                .copied()
+                .unwrap_or(f64::NAN);
+        }
+        (q, qd)
+    }
+
+    /// Joint velocities (rad/s).
+    pub fn qd(&self) -> JointVector {
+        self.state().1
+    }
+
+    /// Sets the joint state (angles `q` in rad, velocities `qd` in rad/s) and updates
+    /// the link poses and body velocities (then a zero-length pipeline step refreshes
+    /// the colliders), as [`Engine::set_state`](super::Engine::set_state) does.
+    pub fn set_state(&mut self, q: &JointVector, qd: &JointVector) {
+        let (q_now, _) = self.state();
+        let Some((mb, _)) = self.multibody_joints.get_mut(self.joints[0]) else {
+            return;
+        };
+        let n = self.layout.len();
+        let mut disp = [0.0; crate::model::chain::MAX_LINKS];
+        for (j, &(_, aid)) in self.layout.iter().enumerate() {
+            disp[aid] = q[j] - q_now[j];
+        }
+        mb.apply_displacements(&disp[..n]);
+        {
+            let mut v = mb.generalized_velocity_mut();
+            for (j, &(_, aid)) in self.layout.iter().enumerate() {
+                v[aid] = qd[j];
+            }
+        }
+        mb.forward_kinematics(&self.bodies, false);
+        mb.update_rigid_bodies(&mut self.bodies, true);
+        let mb = &*mb;
+        for (h, &(id, _)) in self.links.iter().zip(&self.layout) {
+            let jac = mb.body_jacobian(id);
+            let mut vel = [0.0; 3];
+            for (row, out) in vel.iter_mut().enumerate() {
+                *out = self
+                    .layout
+                    .iter()
+                    .enumerate()
+                    .map(|(j, &(_, aid))| jac[(row, aid)] * qd[j])
+                    .sum();
+            }
+            if let Some(rb) = self.bodies.get_mut(*h) {
+                rb.set_linvel(Vector::new(vel[0], vel[1]), false);
+                rb.set_angvel(vel[2], false);
+            }
+        }
+        let dt = self.params.dt;
+        self.params.dt = 0.0;
+        self.pipeline_step();
+        self.params.dt = dt;
+        self.last_acceleration = JointVector::zeros();
+    }
+
+    /// Rapier's own joint-space mass matrix `M(q)` (kg·m², joint order, the active
+    /// block of a [`JointMatrix`]) at the current state, read as
+    /// [`Engine::mass_matrix`](super::Engine::mass_matrix) reads it. NaN if the
+    /// multibody cannot be found.
+    pub fn mass_matrix(&mut self) -> JointMatrix {
+        let n = self.layout.len();
+        let Some((mb, _)) = self.multibody_joints.get_mut(self.joints[0]) else {
+            return JointMatrix::from_element(f64::NAN);
+        };
+        let m = physics::assembled_mass_matrix(mb, &self.bodies);
+        if m.nrows() != n || m.ncols() != n {
+            return JointMatrix::from_element(f64::NAN);
+        }
+        let mut out = JointMatrix::zeros();
+        for (r, &(_, ar)) in self.layout.iter().enumerate() {
+            for (c, &(_, ac)) in self.layout.iter().enumerate() {
+                out[(r, c)] = m[(ar, ac)];
+            }
+        }
+        out
+    }
+
+    /// Joint accelerations of the last step, `(q̇_after − q̇_before)/dt`, in rad/s²;
+    /// zero before the first step and after [`ChainEngine::set_state`].
+    pub fn last_acceleration(&self) -> JointVector {
+        self.last_acceleration
+    }
+
+    /// World poses of the link frames as `(origin, angle)`: origin at the link's joint
+    /// (m), angle of the link axis from +x (rad, wrapped to `(−π, π]`).
+    pub fn link_frames(&self) -> Vec<(Point2<f64>, f64)> {
+        self.links
+            .iter()
+            .map(|h| match self.bodies.get(*h) {
+                Some(rb) => {
+                    let pose = rb.position();
+                    (
+                        Point2::new(pose.translation.x, pose.translation.y),
+                        pose.rotation.angle(),
+                    )
+                }
+                None => (Point2::new(f64::NAN, f64::NAN), f64::NAN),
+            })
+            .collect()
+    }
+}
