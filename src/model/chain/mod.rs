@@ -81,8 +81,9 @@ pub enum ChainError {
     LinkCount(usize),
 }
 
-/// A planar chain of `n` revolute links with a fixed base.
-#[derive(Clone, Copy, Debug, PartialEq)]
+/// A planar chain of `n` revolute links with a fixed base. Two chains are equal when
+/// their bases and their `n` links are.
+#[derive(Clone, Copy, Debug)]
 pub struct Chain {
     /// Position of the base joint in the world, in m.
     pub base: Point2<f64>,
@@ -90,6 +91,12 @@ pub struct Chain {
     links: [Link; MAX_LINKS],
     /// Number of links.
     n: usize,
+}
+
+impl PartialEq for Chain {
+    fn eq(&self, other: &Self) -> bool {
+        self.base == other.base && self.links() == other.links()
+    }
 }
 
 /// The chain's pose: joint positions (m) and absolute link angles (rad).
