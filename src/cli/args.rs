@@ -178,12 +178,13 @@ impl StressArgs {
 /// `trajred dynamics`.
 #[derive(Debug, Args)]
 pub struct DynamicsArgs {
-    /// One state instead of the report: q1,q2,dq1,dq2 (rad, rad/s).
+    /// One state instead of the report: q1,q2,dq1,dq2 (rad, rad/s); for an arm of n
+    /// links q1,…,qn,dq1,…,dqn.
     #[arg(long, value_name = "q1,q2,dq1,dq2", value_parser = state, allow_hyphen_values = true)]
-    pub state: Option<[f64; 4]>,
-    /// The torque at --state: t1,t2 (N·m; default 0,0).
+    pub state: Option<Joints>,
+    /// The torque at --state: t1,t2 (N·m; default 0,0); for n links t1,…,tn.
     #[arg(long, value_name = "t1,t2", value_parser = torque, allow_hyphen_values = true)]
-    pub torque: Option<[f64; 2]>,
+    pub torque: Option<Joints>,
     /// The arm's scenario file (default: the built-in `free`).
     #[arg(long, value_name = "FILE")]
     pub scenario: Option<String>,
@@ -211,6 +212,11 @@ pub struct BenchArgs {
     #[arg(long, value_name = "M", value_parser = mib)]
     pub dense_budget_mib: Option<usize>,
 }
+
+/// Comma-separated per-joint numbers (`--state`, `--torque`): how many the arm needs
+/// is checked against its links.
+#[derive(Clone, Debug)]
+pub struct Joints(pub Vec<f64>);
 
 /// A comma-separated list of horizons.
 #[derive(Clone, Debug)]
@@ -341,19 +347,27 @@ fn gravity(v: &str) -> Result<f64, String> {
         .ok_or_else(|| format!("needs a finite number ≥ 0 (m/s², acting along −y), got `{v}`"))
 }
 
-/// `N` comma-separated finite numbers; `what` names them.
-fn numbers<const N: usize>(v: &str, what: &str) -> Result<[f64; N], String> {
-    let bad = || format!("needs {N} comma-separated finite numbers {what}, got `{v}`");
+/// `2n` (state) or `n` (torque) comma-separated finite numbers for an arm of 2 to 6
+/// links; two links keep the two-link message.
+fn joints(v: &str, per_joint: usize, what: &str) -> Result<Joints, String> {
     let parts: Option<Vec<f64>> = v.split(',').map(|w| finite(w.trim())).collect();
-    parts.ok_or_else(bad)?.try_into().map_err(|_| bad())
+    match parts {
+        Some(p) if p.len() % per_joint == 0 && (2..=6).contains(&(p.len() / per_joint)) => {
+            Ok(Joints(p))
+        }
+        _ => Err(format!(
+            "needs {} comma-separated finite numbers {what}, got `{v}`",
+            2 * per_joint
+        )),
+    }
 }
 
-fn state(v: &str) -> Result<[f64; 4], String> {
-    numbers(v, "q1,q2,dq1,dq2 (rad, rad/s)")
+fn state(v: &str) -> Result<Joints, String> {
+    joints(v, 2, "q1,q2,dq1,dq2 (rad, rad/s; n links: q1..qn,dq1..dqn)")
 }
 
-fn torque(v: &str) -> Result<[f64; 2], String> {
-    numbers(v, "t1,t2 (N·m)")
+fn torque(v: &str) -> Result<Joints, String> {
+    joints(v, 1, "t1,t2 (N·m; n links: t1..tn)")
 }
 
 fn sizes(v: &str) -> Result<Sizes, String> {

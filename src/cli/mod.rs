@@ -132,15 +132,19 @@ pub fn built_ins() -> Result<Vec<Scenario>, Failure> {
 /// The scenario in file `f`; a file that cannot be read, is not UTF-8 or not a valid
 /// scenario is bad input.
 pub fn read_scenario(f: &str) -> Result<Scenario, Failure> {
-    let text = std::fs::read_to_string(f).map_err(|e| {
+    Scenario::from_toml(f, &read_text(f)?).map_err(|e| fail(e, 2))
+}
+
+/// The text of scenario file `f`; bad input (exit status 2) if it cannot be read.
+pub fn read_text(f: &str) -> Result<String, Failure> {
+    std::fs::read_to_string(f).map_err(|e| {
         let why = if e.kind() == std::io::ErrorKind::InvalidData {
             "is not UTF-8 text; a scenario file is TOML in UTF-8".to_string()
         } else {
             format!("cannot read the file: {e}")
         };
         Failure(format!("{f}: {why}"), 2)
-    })?;
-    Scenario::from_toml(f, &text).map_err(|e| fail(e, 2))
+    })
 }
 
 /// Checks, before anything runs, that the output folder `dir` can be written: the

@@ -15,6 +15,7 @@ use crate::sim::stress::StressSettings;
 use nalgebra::{Point2, Vector2};
 use validate::Cx;
 
+mod chain;
 mod locate;
 mod motion;
 
@@ -23,6 +24,8 @@ mod raw;
 pub mod schema;
 pub mod template;
 mod validate;
+
+pub use chain::{ChainScenario, N_LINK_RUNS, SINGULAR_START_M};
 
 /// The built-in scenarios, compiled into the binary: `(name, TOML text)`.
 pub const BUILT_IN: [(&str, &str); 10] = [
@@ -245,6 +248,12 @@ impl Scenario {
     fn read(file: &str, text: &str) -> Result<Self, ScenarioError> {
         let cx = Cx { file };
         let raw = raw::parse(file, text)?;
+        let links = raw.robot.links.as_ref().map_or(2, Vec::len);
+        if links != 2 {
+            // Only the n-link dynamics reads these: check the arm, then refuse the run.
+            ChainScenario::read(&cx, &raw)?;
+            return Err(cx.err("robot.links", format!("{N_LINK_RUNS} ({links} given)")));
+        }
         let name = cx.name(&raw)?;
         let (duration, dt, samples) = cx.horizon(&raw)?;
         let gravity = cx.non_negative("gravity_mps2", raw.gravity_mps2, 0.0)?;

@@ -95,6 +95,33 @@ impl<'de> Deserialize<'de> for Pair {
     }
 }
 
+/// An array of finite joint angles, one per joint (`[start] q_rad`): its length is
+/// checked against the number of links by the validation. An error names the key.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Angles(pub Vec<f64>);
+
+impl<'de> Deserialize<'de> for Angles {
+    fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        let shape = "must be an array of numbers, one angle per joint [q1, q2, …] (rad)";
+        let items = Vec::<toml::Value>::deserialize(d).map_err(|_| de::Error::custom(shape))?;
+        let mut out = Vec::with_capacity(items.len());
+        for v in &items {
+            let x = match v {
+                toml::Value::Float(x) => *x,
+                toml::Value::Integer(i) => *i as f64,
+                _ => return Err(de::Error::custom(shape)),
+            };
+            if !x.is_finite() {
+                return Err(de::Error::custom(
+                    "must be a finite number (not nan or inf)",
+                ));
+            }
+            out.push(x);
+        }
+        Ok(Angles(out))
+    }
+}
+
 /// The whole file.
 #[derive(Debug, Default, Deserialize)]
 #[serde(deny_unknown_fields, default, expecting = "a table")]
@@ -158,7 +185,7 @@ pub struct RawLink {
 #[derive(Debug, Default, Deserialize)]
 #[serde(deny_unknown_fields, default, expecting = "a table")]
 pub struct RawStart {
-    pub q_rad: Option<Pair>,
+    pub q_rad: Option<Angles>,
 }
 
 /// `[target]`.

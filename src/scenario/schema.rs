@@ -9,6 +9,7 @@
 //! `tests/schema.rs` holds it to the parser: the same keys in every table, the
 //! defaults it states are the ones the parser applies, and every built-in scenario passes.
 
+use crate::model::chain::{MAX_LINKS, MIN_LINKS};
 use serde_json::{json, Map, Value};
 
 /// What a key holds.
@@ -22,6 +23,8 @@ pub enum Kind {
     Pair,
     /// An array of pairs.
     Pairs,
+    /// An array of 2 to 6 numbers, one per joint.
+    Angles,
     /// A string.
     Text,
     /// One of the listed strings.
@@ -78,7 +81,7 @@ const fn key(
     }
 }
 
-use Kind::{Bool, Choice, Number, Pair, Pairs, Text, Whole};
+use Kind::{Angles, Bool, Choice, Number, Pair, Pairs, Text, Whole};
 
 /// Every table of a scenario file and its keys: the one source of the schema. A table's
 /// parent comes before it.
@@ -114,13 +117,13 @@ pub const TABLES: &[Table] = &[
     Table {
         path: "robot",
         many: false,
-        about: "The arm: its base and its two links.",
+        about: "The arm: its base and its links.",
         keys: &[key("base_m", Pair, "m", "[0, 0]", "The base joint position [x, y].")],
     },
     Table {
         path: "robot.links",
         many: true,
-        about: "Exactly two links, from the base out. A key left out keeps the Table I value of that link.",
+        about: "2 to 6 links, from the base out (more than two: `trajred dynamics` only, so far). A key left out keeps the Table I value of that link (link 2's for links 3 to 6).",
         keys: &[
             key("length_m", Number, "m", "Table I: 1.93, 1.52", "Link length, > 0."),
             key("com_m", Number, "m", "Table I: 0.165, 0.19", "Centre of mass, from the link's joint, on the link."),
@@ -136,7 +139,7 @@ pub const TABLES: &[Table] = &[
         path: "start",
         many: false,
         about: "The start pose, at rest.",
-        keys: &[key("q_rad", Pair, "rad", "[0.7853981633974483, 1.5707963267948966]", "Start joint angles [q1, q2] (default [π/4, π/2]); sin q2 ≠ 0.")],
+        keys: &[key("q_rad", Angles, "rad", "[0.7853981633974483, 1.5707963267948966]", "Start joint angles [q1, q2, …], one per link, each relative to the previous link (default [π/4, π/2], then 0); not at a kinematic singularity (two links: sin q2 ≠ 0).")],
     },
     Table {
         path: "target",
@@ -253,6 +256,9 @@ fn value_schema(k: &Key) -> Value {
         Number => json!({"type": "number"}),
         Whole => json!({"type": "integer"}),
         Pair => pair(),
+        Angles => {
+            json!({"type": "array", "items": {"type": "number"}, "minItems": MIN_LINKS, "maxItems": MAX_LINKS})
+        }
         Pairs => json!({"type": "array", "items": pair()}),
         Text => json!({"type": "string"}),
         Choice(options) => json!({"type": "string", "enum": options}),
@@ -302,8 +308,8 @@ fn table_schema(t: &Table) -> Value {
         let v = if child.many {
             let mut a = json!({"type": "array", "description": child.about, "items": object});
             if child.path == "robot.links" {
-                a["minItems"] = 2.into();
-                a["maxItems"] = 2.into();
+                a["minItems"] = MIN_LINKS.into();
+                a["maxItems"] = MAX_LINKS.into();
             }
             a
         } else {

@@ -5,7 +5,9 @@
 //! [`super::motion`]; [`Scenario::check`] holds the checks of a whole scenario, which
 //! also run again on a scenario changed in code.
 
-use super::raw::{self, Num, Pair, RawController, RawObstacle, RawRobot, RawScenario, Whole};
+use super::raw::{
+    self, Num, Pair, RawController, RawLink, RawObstacle, RawRobot, RawScenario, Whole,
+};
 use super::{
     Learning, Scenario, ScenarioError, Via, DEFAULT_LEARNING_GAIN, DEFAULT_OBJECTIVE, MAX_SAMPLES,
     MAX_SEED, MAX_TRIALS,
@@ -14,7 +16,7 @@ use crate::control::controller::ControllerSettings;
 use crate::control::safety::SafetySettings;
 use crate::geometry::motion::{Motion, ObstacleMotion};
 use crate::geometry::obstacle::{is_strictly_convex_ccw, Obstacle};
-use crate::model::arm::{ElbowBranch, Link, Robot};
+use crate::model::arm::{ElbowBranch, Robot};
 use crate::plan::cost::{CostKind, Objective};
 use crate::sim::stress::StressSettings;
 use nalgebra::{Point2, Vector2};
@@ -165,10 +167,7 @@ impl Cx<'_> {
     /// `start.q_rad`, in rad (default `(π/4, π/2)`), away from the kinematic
     /// singularity `sin q2 = 0`.
     pub(super) fn start_q(&self, raw: &RawScenario) -> Result<Vector2<f64>, ScenarioError> {
-        let start_q = raw.start.q_rad.map_or(
-            Vector2::new(std::f64::consts::FRAC_PI_4, std::f64::consts::FRAC_PI_2),
-            |Pair([a, b])| Vector2::new(a, b),
-        );
+        let start_q = Vector2::from_column_slice(&self.angles(raw, 2)?);
         if start_q[1].sin().abs() < 1e-3 {
             return Err(self.err(
                 "start.q_rad",
@@ -427,42 +426,8 @@ impl Cx<'_> {
         let Some(links) = &t.links else {
             return Ok((robot, limits));
         };
-        if links.len() != 2 {
-            return Err(self.err(
-                "robot.links",
-                "must be an array of exactly two tables `[[robot.links]]`",
-            ));
-        }
         for (i, lt) in links.iter().enumerate() {
-            let key = |k: &str| format!("robot.links[{i}].{k}");
-            let d = robot.links[i];
-            let link = Link {
-                length: self.positive(&key("length_m"), lt.length_m, d.length)?,
-                com: self.non_negative(&key("com_m"), lt.com_m, d.com)?,
-                mass: self.positive(&key("mass_kg"), lt.mass_kg, d.mass)?,
-                inertia: self.positive(&key("inertia_kgm2"), lt.inertia_kgm2, d.inertia)?,
-                radius: self.positive(&key("radius_m"), lt.radius_m, d.radius)?,
-            };
-            if link.com > link.length {
-                return Err(self.err(
-                    &key("com_m"),
-                    format!(
-                        "{} m must lie on the link (≤ length_m = {} m)",
-                        link.com, link.length
-                    ),
-                ));
-            }
-            limits[i] = match lt.torque_limit_nm {
-                None => None,
-                Some(Num(x)) if x > 0.0 => Some(x),
-                Some(Num(x)) => {
-                    return Err(self.err(
-                        &key("torque_limit_nm"),
-                        format!("{x} must be > 0 (N·m), or leave the key out for no limit"),
-                    ))
-                }
-            };
-            robot.links[i] = link;
+            (robot.links[i], limits[i]) = self.link(i, lt, robot.links[i])?;
         }
         Ok((robot, limits))
     }
@@ -696,39 +661,51 @@ impl Cx<'_> {
         let mut joints = [None; 2];
         let mut speeds = [None; 2];
         for (i, lt) in t.links.iter().flatten().enumerate().take(2) {
-            let key = |k: &str| format!("robot.links[{i}].{k}");
-            if let Some(Pair([lo, hi])) = lt.joint_limits_rad {
-                if lo >= hi {
-                    return Err(self.err(
-                        &key("joint_limits_rad"),
-                        format!("[{lo}, {hi}] must be [lo, hi] with lo < hi (rad)"),
-                    ));
-                }
-                let q = start_q[i];
-                if !(lo..=hi).contains(&q) {
-                    return Err(self.err(
-                        "start.q_rad",
-                        format!(
-                            "joint {} starts at {q} rad, outside its joint_limits_rad \
-                             [{lo}, {hi}] (robot.links[{i}])",
-                            i + 1
-                        ),
-                    ));
-                }
-                joints[i] = Some([lo, hi]);
-            }
-            speeds[i] = match lt.velocity_limit_radps {
-                None => None,
-                Some(Num(x)) if x > 0.0 => Some(x),
-                Some(Num(x)) => {
-                    return Err(self.err(
-                        &key("velocity_limit_radps"),
-                        format!("{x} must be > 0 (rad/s), or leave the key out for no limit"),
-                    ))
-                }
-            };
+            (joints[i], speeds[i]) = self.joint_limits(i, lt, start_q[i])?;
         }
         Ok((joints, speeds))
+    }
+
+    /// Link `i`'s `joint_limits_rad = [lo, hi]` (lo < hi, with the joint's start angle
+    /// `q` within) and `velocity_limit_radps` (> 0).
+    pub(super) fn joint_limits(
+        &self,
+        i: usize,
+        lt: &RawLink,
+        q: f64,
+    ) -> Result<(Option<[f64; 2]>, Option<f64>), ScenarioError> {
+        let key = |k: &str| format!("robot.links[{i}].{k}");
+        let mut joint = None;
+        if let Some(Pair([lo, hi])) = lt.joint_limits_rad {
+            if lo >= hi {
+                return Err(self.err(
+                    &key("joint_limits_rad"),
+                    format!("[{lo}, {hi}] must be [lo, hi] with lo < hi (rad)"),
+                ));
+            }
+            if !(lo..=hi).contains(&q) {
+                return Err(self.err(
+                    "start.q_rad",
+                    format!(
+                        "joint {} starts at {q} rad, outside its joint_limits_rad \
+                         [{lo}, {hi}] (robot.links[{i}])",
+                        i + 1
+                    ),
+                ));
+            }
+            joint = Some([lo, hi]);
+        }
+        let speed = match lt.velocity_limit_radps {
+            None => None,
+            Some(Num(x)) if x > 0.0 => Some(x),
+            Some(Num(x)) => {
+                return Err(self.err(
+                    &key("velocity_limit_radps"),
+                    format!("{x} must be > 0 (rad/s), or leave the key out for no limit"),
+                ))
+            }
+        };
+        Ok((joint, speed))
     }
 }
 

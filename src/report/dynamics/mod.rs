@@ -99,6 +99,7 @@
 //! [`episode::run`]: crate::run::run
 
 mod accelerations;
+mod chain_state;
 mod convergence;
 mod energy;
 mod mismatch;
@@ -111,6 +112,7 @@ mod states;
 mod terms;
 
 pub use accelerations::{accelerations, Accelerations};
+pub use chain_state::{chain_state, ChainState};
 pub use convergence::{convergence, Convergence, Profile};
 pub use energy::{energy_drift, EnergyDrift, EnergyRow};
 pub use mismatch::{mismatch, missed_by, MismatchRow};

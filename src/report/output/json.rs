@@ -250,8 +250,12 @@ pub(crate) fn extend(j: &mut Value, more: Value) {
 /// The JSON description of an arm: `base_m` and, per link, `length_m`, `com_m`,
 /// `mass_kg`, `inertia_kgm2`, `radius_m`.
 pub fn robot(r: &crate::model::arm::Robot) -> Value {
-    let links: Vec<Value> = r
-        .links
+    arm(&r.base, &r.links)
+}
+
+/// An arm of any number of links: its base and per-link parameters (SI).
+pub fn arm(base: &nalgebra::Point2<f64>, links: &[crate::model::arm::Link]) -> Value {
+    let links: Vec<Value> = links
         .iter()
         .map(|l| {
             json!({
@@ -263,7 +267,7 @@ pub fn robot(r: &crate::model::arm::Robot) -> Value {
             })
         })
         .collect();
-    json!({ "base_m": xy(&r.base), "links": links })
+    json!({ "base_m": xy(base), "links": links })
 }
 
 /// The results of one run: outcome, errors, clearances, filter and planner counts.

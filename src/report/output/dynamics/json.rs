@@ -2,10 +2,10 @@
 //! by the same deterministic [`to_text`] as `summary.json`.
 
 use crate::report::dynamics::{
-    Accelerations, Convergence, EnergyDrift, MismatchRow, ModelTerms, Report, SingleState, State,
-    TermError,
+    Accelerations, ChainState, Convergence, EnergyDrift, MismatchRow, ModelTerms, Report,
+    SingleState, State, TermError,
 };
-use crate::report::output::json::{robot, to_text};
+use crate::report::output::json::{arm, robot, to_text};
 use nalgebra::{Matrix2, Vector2};
 use serde_json::{json, Value};
 
@@ -167,5 +167,35 @@ pub fn single_state(s: &SingleState) -> String {
         "qdd_engine_radps2": v2(&s.qdd_engine),
         "qdd_scheme_radps2": v2(&s.qdd_scheme),
         "robot": robot(&s.robot),
+    }))
+}
+
+/// The first `n` entries of `v`.
+fn first(v: &[f64], n: usize) -> Value {
+    json!(v[..n])
+}
+
+/// The JSON of a single state of an n-link chain: the keys of [`single_state`] with `n`
+/// entries per joint vector and `n × n` matrices (no `qdd_scheme_radps2`: the scheme's
+/// Coriolis matrix is identified for two links only).
+pub fn chain_state(s: &ChainState) -> String {
+    let n = s.chain.n();
+    let m: Vec<Value> = (0..n)
+        .map(|r| first(s.mass_matrix.row(r).transpose().as_slice(), n))
+        .collect();
+    to_text(&json!({
+        "links": n,
+        "q_rad": first(s.q.as_slice(), n),
+        "qd_radps": first(s.qd.as_slice(), n),
+        "torque_nm": first(s.tau.as_slice(), n),
+        "gravity_mps2": s.gravity,
+        "dt_s": s.dt,
+        "substeps": 1,
+        "M_kgm2": m,
+        "b_nm": first(s.bias.as_slice(), n),
+        "g_nm": first(s.gravity_torque.as_slice(), n),
+        "qdd_analytic_radps2": first(s.qdd_analytic.as_slice(), n),
+        "qdd_engine_radps2": first(s.qdd_engine.as_slice(), n),
+        "robot": arm(&s.chain.base, s.chain.links()),
     }))
 }

@@ -1,6 +1,6 @@
 //! The console text of the dynamics report and of a single state.
 
-use crate::report::dynamics::{Report, SingleState, State, TermError};
+use crate::report::dynamics::{ChainState, Report, SingleState, State, TermError};
 use nalgebra::{Matrix2, Vector2};
 use std::fmt::Write;
 
@@ -351,6 +351,48 @@ pub fn single_state(s: &SingleState) -> String {
         out,
         "q̈ scheme      {} rad/s²  ((M + dt·C_R)⁻¹(Γ − b − g), what one engine step computes)",
         vector(&s.qdd_scheme)
+    );
+    out
+}
+
+/// `[a, b, …]` of the first `n` entries, each as `{:.9e}`.
+fn entries(v: &[f64], n: usize) -> String {
+    let items: Vec<String> = v.iter().take(n).map(|x| format!("{x:.9e}")).collect();
+    format!("[{}]", items.join(", "))
+}
+
+/// The console text of a single state of an n-link chain.
+pub fn chain_state(s: &ChainState) -> String {
+    let n = s.chain.n();
+    let mut out = String::new();
+    let _ = writeln!(
+        out,
+        "{n} links: q = {:?} rad, q̇ = {:?} rad/s, Γ = {:?} N·m, g = {} m/s², dt = {} s (one substep)",
+        &s.q.as_slice()[..n],
+        &s.qd.as_slice()[..n],
+        &s.tau.as_slice()[..n],
+        s.gravity,
+        s.dt
+    );
+    let rows: Vec<String> = (0..n)
+        .map(|r| entries(s.mass_matrix.row(r).transpose().as_slice(), n))
+        .collect();
+    let _ = writeln!(out, "M(q)          [{}] kg·m²", rows.join(", "));
+    let _ = writeln!(out, "b(q, q̇)       {} N·m", entries(s.bias.as_slice(), n));
+    let _ = writeln!(
+        out,
+        "g(q)          {} N·m",
+        entries(s.gravity_torque.as_slice(), n)
+    );
+    let _ = writeln!(
+        out,
+        "q̈ analytic    {} rad/s²",
+        entries(s.qdd_analytic.as_slice(), n)
+    );
+    let _ = writeln!(
+        out,
+        "q̈ engine      {} rad/s²",
+        entries(s.qdd_engine.as_slice(), n)
     );
     out
 }
