@@ -135,8 +135,13 @@ pub fn built_ins() -> Result<Vec<Scenario>, Failure> {
 /// The scenario in file `f`; a file that cannot be read, is not UTF-8 or not a valid
 /// scenario is bad input.
 pub fn read_scenario(f: &str) -> Result<Scenario, Failure> {
-    let text = Scenario::read_text(f).map_err(|e| Failure(e, 2))?;
-    Scenario::from_toml(f, &text).map_err(|e| fail(e, 2))
+    Scenario::from_toml(f, &read_text(f)?).map_err(|e| fail(e, 2))
+}
+
+/// The text of scenario file `f` ([`Scenario::read_text`]); bad input (exit status 2)
+/// if it cannot be read or is not UTF-8.
+pub fn read_text(f: &str) -> Result<String, Failure> {
+    Scenario::read_text(f).map_err(|e| Failure(e, 2))
 }
 
 /// Checks, before anything runs, that the output folder `dir` can be written: the
