@@ -294,6 +294,10 @@ pub struct FuzzArgs {
     /// Turn the safety filter off in every scene.
     #[arg(long)]
     pub no_filter: bool,
+    /// Scenes with moving, appearing and vanishing obstacles, split into passable and
+    /// threat scenes (with --show: print a moving scene's file).
+    #[arg(long)]
+    pub moving: bool,
 }
 
 impl FuzzArgs {

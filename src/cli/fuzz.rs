@@ -17,29 +17,71 @@ pub fn run(args: &FuzzArgs) -> Result<(), Failure> {
         .check()
         .map_err(|e| usage(super::flag_message(&e)))?;
     if let Some(i) = args.show {
-        super::running(Some(&format!("fuzz-{}-{i}", settings.seed)));
-        print!("{}", fuzz::scene(settings.seed, i).text);
+        let (name, scene) = if args.moving {
+            ("fuzz-moving", fuzz::moving::scene(settings.seed, i))
+        } else {
+            ("fuzz", fuzz::scene(settings.seed, i))
+        };
+        super::running(Some(&format!("{name}-{}-{i}", settings.seed)));
+        print!("{}", scene.text);
         return Ok(());
     }
     check_out(&args.out)?;
-    let bar = trajred::report::progress_bar(settings.count as u64);
-    let counts = std::sync::Mutex::new(Counts::default());
-    let progress = |r: &fuzz::FuzzRun| {
-        // The position moves with the counts, under one lock: it was incremented after
-        // the lock was released, so the message counted runs the position did not yet.
-        if let Ok(mut c) = counts.lock() {
-            c.count(r.outcome, r.contact_steps, r.filter_interventions);
-            bar.set_position(c.done as u64);
-            bar.set_message(c.to_string());
-        }
-    };
+    if args.moving {
+        return moving(args, &settings);
+    }
+    let (bar, counts) = progress(settings.count);
+    let progress = |r: &fuzz::FuzzRun| counts(r);
     let start = Instant::now();
     let runs =
         fuzz::run_with_threads(&settings, args.threads, &progress).map_err(|e| fail(e, 1))?;
     bar.finish_and_clear();
     write_files(&args.out, &[("fuzz.csv", output::fuzz::csv(&runs))])?;
     print!("{}", output::fuzz::table(&settings, &runs));
-    let all = fuzz::counts(&runs);
+    finish(args, &settings, start, &runs)
+}
+
+/// `trajred fuzz --moving`: the moving scenes, their `fuzz.csv` and table by class.
+fn moving(args: &FuzzArgs, settings: &fuzz::FuzzSettings) -> Result<(), Failure> {
+    let (bar, counts) = progress(settings.count);
+    let progress = |r: &fuzz::moving::MovingRun| counts(&r.run);
+    let start = Instant::now();
+    let runs = fuzz::moving::run_with_threads(settings, args.threads, &progress)
+        .map_err(|e| fail(e, 1))?;
+    bar.finish_and_clear();
+    let csv = output::fuzz_moving::csv(&runs);
+    write_files(&args.out, &[("fuzz.csv", csv)])?;
+    print!("{}", output::fuzz_moving::table(settings, &runs));
+    let runs: Vec<fuzz::FuzzRun> = runs.into_iter().map(|r| r.run).collect();
+    finish(args, settings, start, &runs)
+}
+
+/// The progress bar over `count` scenes and what counts a scene on it.
+fn progress(count: usize) -> (indicatif::ProgressBar, impl Fn(&fuzz::FuzzRun) + Sync) {
+    let bar = trajred::report::progress_bar(count as u64);
+    let counts = std::sync::Mutex::new(Counts::default());
+    let shown = bar.clone();
+    let count = move |r: &fuzz::FuzzRun| {
+        // The position moves with the counts, under one lock: it was incremented after
+        // the lock was released, so the message counted runs the position did not yet.
+        if let Ok(mut c) = counts.lock() {
+            c.count(r.outcome, r.contact_steps, r.filter_interventions);
+            shown.set_position(c.done as u64);
+            shown.set_message(c.to_string());
+        }
+    };
+    (bar, count)
+}
+
+/// The wall-time line, then the exit status: 70 when any scene panicked, 1 when any
+/// touched an obstacle, diverged or failed.
+fn finish(
+    args: &FuzzArgs,
+    settings: &fuzz::FuzzSettings,
+    start: Instant,
+    runs: &[fuzz::FuzzRun],
+) -> Result<(), Failure> {
+    let all = fuzz::counts(runs);
     println!(
         "{:.1} s wall; wrote fuzz.csv to {}",
         start.elapsed().as_secs_f64(),
@@ -48,8 +90,10 @@ pub fn run(args: &FuzzArgs) -> Result<(), Failure> {
     if let Some(first) = runs.iter().find(|r| r.outcome == SweepOutcome::Panicked) {
         return Err(Failure(
             format!(
-                "{} (scenario fuzz-{}-{}; {} of {} scenes panicked, listed above and in fuzz.csv)",
-                first.reason, settings.seed, first.scene.index, all.panicked, all.done
+                "{} (scenario fuzz{}-{}-{}; {} of {} scenes panicked, listed above and in fuzz.csv)",
+                first.reason,
+                if args.moving { "-moving" } else { "" },
+                settings.seed, first.scene.index, all.panicked, all.done
             ),
             super::INTERNAL_ERROR,
         ));

@@ -68,6 +68,8 @@ use std::f64::consts::{PI, TAU};
 use std::fmt::Write;
 use std::time::Instant;
 
+pub mod moving;
+
 /// The number of scenes `trajred fuzz` runs unless `--count` says otherwise.
 pub const DEFAULT_COUNT: usize = 200;
 
@@ -421,18 +423,39 @@ pub fn scene(seed: u64, index: usize) -> Scene {
     let robot = Robot::default();
     let motion = draw_motion(&mut rng, &robot);
     let obstacles = draw_obstacles(&mut rng, &robot, &motion);
+    let mut t = head(seed, index, "", &motion);
+    for d in &obstacles {
+        let _ = writeln!(t, "\n[[obstacles]]\nshape = \"{}\"", d.shape);
+        for l in &d.lines {
+            let _ = writeln!(t, "{l}");
+        }
+    }
+    let all: Vec<Obstacle> = obstacles.iter().map(|d| d.obstacle.clone()).collect();
+    let shapes = obstacles.iter().map(|d| d.shape).collect();
+    Scene {
+        info: info_of(&robot, seed, index, &motion, &all, shapes),
+        text: t,
+    }
+}
+
+/// The head of scene `index`'s file, up to its obstacles: the comment naming the
+/// command that prints it (`flag`: the fuzz's flags after `fuzz`, e.g. ` --moving`),
+/// name, `T`, gravity, start, target and via point.
+fn head(seed: u64, index: usize, flag: &str, motion: &Motion) -> String {
+    let s = scene_seed(seed, index);
     let gravity = if motion.gravity { 9.81 } else { 0.0 };
     let duration = motion.duration_ms as f64 / 1000.0;
+    let name = format!("fuzz{}-{seed}-{index}", flag.replace(" --", "-"));
     let mut t = String::new();
     let _ = writeln!(
         t,
-        "# Scene {index} of `trajred fuzz --seed {seed}` (scene seed {s}); \
-         `trajred fuzz --show {index} --seed {seed}` prints it, `trajred run FILE` runs it."
+        "# Scene {index} of `trajred fuzz{flag} --seed {seed}` (scene seed {s}); \
+         `trajred fuzz{flag} --show {index} --seed {seed}` prints it, `trajred run FILE` runs it."
     );
-    let _ = writeln!(t, "name = \"fuzz-{seed}-{index}\"");
+    let _ = writeln!(t, "name = \"{name}\"");
     let _ = writeln!(
         t,
-        "description = \"random scene {index} of trajred fuzz --seed {seed}\""
+        "description = \"random scene {index} of trajred fuzz{flag} --seed {seed}\""
     );
     let _ = writeln!(t, "duration_s = {duration:.3}");
     let _ = writeln!(t, "gravity_mps2 = {gravity}\n");
@@ -459,30 +482,33 @@ pub fn scene(seed: u64, index: usize) -> Scene {
             v.velocity_text
         );
     }
-    for d in &obstacles {
-        let _ = writeln!(t, "\n[[obstacles]]\nshape = \"{}\"", d.shape);
-        for l in &d.lines {
-            let _ = writeln!(t, "{l}");
-        }
-    }
-    let all: Vec<Obstacle> = obstacles.iter().map(|d| d.obstacle.clone()).collect();
-    let clearance_at = |q: Option<Vector2<f64>>| match (q, ArmClearance::new(&robot, &all)) {
+    t
+}
+
+/// What scene `index` holds: its motion and the obstacles `all` (as at `t = 0`) with
+/// their `shapes`.
+fn info_of(
+    robot: &Robot,
+    seed: u64,
+    index: usize,
+    motion: &Motion,
+    all: &[Obstacle],
+    shapes: Vec<&'static str>,
+) -> SceneInfo {
+    let clearance_at = |q: Option<Vector2<f64>>| match (q, ArmClearance::new(robot, all)) {
         (Some(q), Ok(c)) => c.min_distance(&q),
         _ => f64::NAN,
     };
-    Scene {
-        info: SceneInfo {
-            target_clearance: clearance_at(Some(motion.target_q)),
-            via_clearance: clearance_at(motion.via_q),
-            index,
-            seed: s,
-            duration,
-            distance: motion.distance,
-            gravity,
-            via: motion.via.is_some(),
-            shapes: obstacles.iter().map(|d| d.shape).collect(),
-        },
-        text: t,
+    SceneInfo {
+        target_clearance: clearance_at(Some(motion.target_q)),
+        via_clearance: clearance_at(motion.via_q),
+        index,
+        seed: scene_seed(seed, index),
+        duration: motion.duration_ms as f64 / 1000.0,
+        distance: motion.distance,
+        gravity: if motion.gravity { 9.81 } else { 0.0 },
+        via: motion.via.is_some(),
+        shapes,
     }
 }
 
@@ -556,10 +582,29 @@ pub fn run_scene(seed: u64, index: usize) -> FuzzRun {
 
 /// [`run_scene`] with the safety filter on or off (`filter`).
 pub fn run_scene_with(seed: u64, index: usize, filter: bool) -> FuzzRun {
+    guarded(
+        seed,
+        index,
+        || {
+            let scene = scene(seed, index);
+            let file = format!("fuzz-{seed}-{index}.toml");
+            run_text(scene.info, &scene.text, &file, filter, |_, _| ()).0
+        },
+        || scene(seed, index).info,
+    )
+}
+
+/// Runs `body`, timed, a panic in it ending scene `index` as `panicked` with what
+/// `info` says it holds (when that does not panic too).
+pub(crate) fn guarded<R: From<FuzzRun> + AsMut<FuzzRun>>(
+    seed: u64,
+    index: usize,
+    body: impl FnOnce() -> R,
+    info: impl FnOnce() -> SceneInfo,
+) -> R {
     let clock = Instant::now();
-    let mut run = catch(|| run_scene_unguarded(seed, index, filter)).unwrap_or_else(|p| {
-        // What the scene holds, when its generation did not panic too.
-        let info = catch(|| scene(seed, index).info).unwrap_or_else(|_| SceneInfo {
+    let mut run = catch(body).unwrap_or_else(|p| {
+        let info = catch(info).unwrap_or_else(|_| SceneInfo {
             index,
             seed: scene_seed(seed, index),
             duration: f64::NAN,
@@ -570,18 +615,32 @@ pub fn run_scene_with(seed: u64, index: usize, filter: bool) -> FuzzRun {
             target_clearance: f64::NAN,
             via_clearance: f64::NAN,
         });
-        FuzzRun::not_run(info, SweepOutcome::Panicked, p.message)
+        R::from(FuzzRun::not_run(info, SweepOutcome::Panicked, p.message))
     });
-    run.wall = clock.elapsed().as_secs_f64();
+    run.as_mut().wall = clock.elapsed().as_secs_f64();
     run
 }
 
-/// [`run_scene`] without the catch (and without the wall time).
-fn run_scene_unguarded(seed: u64, index: usize, filter: bool) -> FuzzRun {
-    let scene = scene(seed, index);
-    let mut run = FuzzRun::not_run(scene.info, SweepOutcome::Rejected, String::new());
-    let file = format!("fuzz-{seed}-{index}.toml");
-    match Scenario::from_toml(&file, &scene.text).map(|mut s| {
+impl AsMut<FuzzRun> for FuzzRun {
+    fn as_mut(&mut self) -> &mut FuzzRun {
+        self
+    }
+}
+
+/// Parses the text of scene `info` (as file `file`) and runs it, with the safety
+/// filter on or off (`filter`);
+/// `inspect` sees the scenario and the episode of a run that was set up (its answer
+/// is `None` otherwise).
+pub(crate) fn run_text<X>(
+    info: SceneInfo,
+    text: &str,
+    file: &str,
+    filter: bool,
+    inspect: impl FnOnce(&Scenario, &episode::Episode) -> X,
+) -> (FuzzRun, Option<X>) {
+    let mut run = FuzzRun::not_run(info, SweepOutcome::Rejected, String::new());
+    let mut seen = None;
+    match Scenario::from_toml(file, text).map(|mut s| {
         s.controller.safety.enabled &= filter;
         s
     }) {
@@ -610,20 +669,35 @@ fn run_scene_unguarded(seed: u64, index: usize, filter: bool) -> FuzzRun {
                     .iter()
                     .map(|r| r.q[1].sin().abs())
                     .fold(f64::INFINITY, f64::min);
+                seen = Some(inspect(&s, &e));
             }
         },
     }
-    run
+    (run, seen)
 }
 
 /// Runs every scene of a fuzz in parallel on rayon's current thread pool, calling
 /// `progress` as each ends (from its worker thread, in no set order). Returns the runs
 /// in scene order.
 pub fn run(settings: &FuzzSettings, progress: &(dyn Fn(&FuzzRun) + Sync)) -> Vec<FuzzRun> {
-    (0..settings.count)
+    each(
+        settings.count,
+        |i| run_scene_with(settings.seed, i, settings.filter),
+        progress,
+    )
+}
+
+/// `scene(i)` for `i` in `0..count`, in parallel on rayon's current thread pool,
+/// calling `progress` as each ends; the results in scene order.
+pub(crate) fn each<R: Send>(
+    count: usize,
+    scene: impl Fn(usize) -> R + Sync,
+    progress: &(dyn Fn(&R) + Sync),
+) -> Vec<R> {
+    (0..count)
         .into_par_iter()
         .map(|i| {
-            let r = run_scene_with(settings.seed, i, settings.filter);
+            let r = scene(i);
             progress(&r);
             r
         })
@@ -637,13 +711,22 @@ pub fn run_with_threads(
     threads: Option<usize>,
     progress: &(dyn Fn(&FuzzRun) + Sync),
 ) -> Result<Vec<FuzzRun>, String> {
+    on_threads(threads, || run(settings, progress))
+}
+
+/// `f` on a pool of `threads` workers (`None`: rayon's default, one per core). The
+/// error says why the pool could not start.
+pub(crate) fn on_threads<R: Send>(
+    threads: Option<usize>,
+    f: impl FnOnce() -> R + Send,
+) -> Result<R, String> {
     match threads {
-        None => Ok(run(settings, progress)),
+        None => Ok(f()),
         Some(n) => rayon::ThreadPoolBuilder::new()
             .num_threads(n)
             .build()
             .map_err(|e| format!("cannot start {n} threads: {e}"))
-            .map(|pool| pool.install(|| run(settings, progress))),
+            .map(|pool| pool.install(f)),
     }
 }
 

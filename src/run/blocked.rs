@@ -41,7 +41,7 @@ pub fn blocked_target(scenario: &Scenario, clearance: &ArmClearance) -> Option<B
 /// some sample of `[T, T + hold]` (the obstacles where their motion put them): the
 /// check of a `target in obstacle` block judged from a prediction
 /// ([`blocked_target`]). True for a static scene.
-pub(super) fn target_occupied(scenario: &Scenario) -> bool {
+pub fn target_occupied(scenario: &Scenario) -> bool {
     if !scenario.has_moving_obstacles() {
         return true;
     }

@@ -120,6 +120,26 @@ pub(super) fn judge(record: Record) -> Episode {
 /// blocked run still moving faster ends `missed`.
 pub const BLOCKED_REST_SPEED_MPS: f64 = 0.01;
 
+/// The end-effector's mean speed over the last 100 ms of `rows` (the distance it
+/// moved over them, by their time), in m/s.
+fn mean_end_speed(scenario: &Scenario, rows: &[Row]) -> f64 {
+    let recent = ((0.1 / scenario.dt).round() as usize).max(1);
+    let window = rows.len().min(recent + 1);
+    let (first, last) = (rows[rows.len() - window], rows[rows.len() - 1]);
+    let span = (window - 1).max(1) as f64 * scenario.dt;
+    (last.x - first.x).norm() / span
+}
+
+/// The speed a run ended at, as `blocked` judges it: the smaller of the last row's
+/// end-effector speed and [`mean_end_speed`], in m/s. A blocked run ends at most
+/// [`BLOCKED_REST_SPEED_MPS`].
+pub fn end_speed(scenario: &Scenario, rows: &[Row]) -> f64 {
+    rows[rows.len() - 1]
+        .v
+        .norm()
+        .min(mean_end_speed(scenario, rows))
+}
+
 /// Where a run ended, against its target and its goal.
 struct End {
     /// Distance from the final position to the target, in m.
@@ -151,10 +171,7 @@ fn outcome_of(
     // (An arm the barrier holds jitters with the sensor noise, which `k₀` turns into
     // command noise; it goes nowhere, though its speed at the last sample may exceed
     // the tolerance.)
-    let window = rows.len().min(recent + 1);
-    let first = rows[rows.len() - window];
-    let span = (window - 1).max(1) as f64 * scenario.dt;
-    let mean_speed = (last.x - first.x).norm() / span;
+    let mean_speed = mean_end_speed(scenario, rows);
     let stays = at_rest || mean_speed <= scenario.speed_tolerance;
     let stopped = match last_pair {
         Some((link, obstacle))

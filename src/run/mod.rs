@@ -75,8 +75,9 @@ mod prepare;
 mod sample_loop;
 pub mod trials;
 
-pub use blocked::{blocked_target, blocked_via};
+pub use blocked::{blocked_target, blocked_via, target_occupied};
 pub use build::{build_controller, engine_for, new_motion_planner, planner_from};
+pub use judge::{end_speed, BLOCKED_REST_SPEED_MPS};
 pub use limits::{blocked_limits, limit_steps, plan_peak_torque, LimitSteps};
 pub use outcome::{
     BlockReason, Blocked, Episode, EpisodeError, Outcome, RouteUse, Row, Stopped, ViaResult,

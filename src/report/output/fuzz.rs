@@ -28,11 +28,11 @@ use std::fmt::Write;
 /// The header line of `fuzz.csv`.
 pub const HEADER: &str = "index,seed,outcome,duration_s,distance_m,gravity_mps2,via,obstacles,shapes,target_clearance_m,via_clearance_m,final_error_m,final_speed_mps,min_clearance_m,plan_min_clearance_m,contact_steps,filter_interventions,peak_torque_nm,peak_tracking_error_m,replans,min_abs_sin_q2,reason";
 
-fn quoted(s: &str) -> String {
+pub(super) fn quoted(s: &str) -> String {
     format!("\"{}\"", s.replace('"', "\"\""))
 }
 
-fn opt(x: f64) -> String {
+pub(super) fn opt(x: f64) -> String {
     if x.is_nan() {
         String::new()
     } else {
@@ -41,7 +41,7 @@ fn opt(x: f64) -> String {
 }
 
 /// One row of `fuzz.csv`, in the order of [`HEADER`].
-fn row(r: &FuzzRun) -> [String; 22] {
+pub(super) fn row(r: &FuzzRun) -> [String; 22] {
     let s = &r.scene;
     let ran = r.started();
     let count = |n: usize| if ran { n.to_string() } else { String::new() };
@@ -100,7 +100,7 @@ pub fn reason_kind(reason: &str) -> String {
 
 /// `(kind, count)` of the reasons of the runs that ended as `outcome`, most common
 /// first (ties by name).
-fn kinds(runs: &[FuzzRun], outcome: SweepOutcome) -> Vec<(String, usize)> {
+pub(super) fn kinds(runs: &[FuzzRun], outcome: SweepOutcome) -> Vec<(String, usize)> {
     let mut out: Vec<(String, usize)> = Vec::new();
     for r in runs.iter().filter(|r| r.outcome == outcome) {
         let k = reason_kind(&r.reason);
@@ -116,7 +116,7 @@ fn kinds(runs: &[FuzzRun], outcome: SweepOutcome) -> Vec<(String, usize)> {
 /// A test that picks runs of one kind.
 type Pick = dyn Fn(&FuzzRun) -> bool;
 
-fn pct(n: usize, of: usize) -> String {
+pub(super) fn pct(n: usize, of: usize) -> String {
     if of == 0 {
         "-".into()
     } else {

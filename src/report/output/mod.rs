@@ -1,6 +1,6 @@
 //! Writers for the run's outputs, one per format: CSV rows, `summary.json`, the console
 //! table and the SVG figure, the sweep's CSV and map ([`sweep`]), the fuzz's CSV
-//! and table ([`fuzz`]), the benchmark's table and JSON ([`mod@bench`]) and the
+//! and table ([`fuzz`], [`fuzz_moving`]), the benchmark's table and JSON ([`mod@bench`]) and the
 //! comparison's table and CSV ([`compare`]). Each turns
 //! [`crate::run::Episode`]s (or sweep runs) into text; writing files (atomically,
 //! through a temporary name) is [`write_atomic`]'s job. The writers of the
@@ -13,6 +13,7 @@ pub mod compare;
 pub mod csv;
 pub mod dynamics;
 pub mod fuzz;
+pub mod fuzz_moving;
 pub mod html;
 pub mod json;
 pub mod plot;
