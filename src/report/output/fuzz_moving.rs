@@ -73,8 +73,8 @@ fn share(k: usize, of: usize) -> String {
 }
 
 /// The console table: per class (passable, threat) the outcomes, the contacts by
-/// whose they were, the closest approach, `blocked` while moving, `blocked` with the
-/// target clear over `[T, T + hold]`, and the evasions in the hold; then the scenes
+/// whose they were, the closest approach, `blocked` while moving, `blocked` for its
+/// target with the target clear over `[T, T + hold]`, and the evasions in the hold; then the scenes
 /// not run.
 pub fn table(settings: &FuzzSettings, runs: &[MovingRun]) -> String {
     let of = |c: Class| runs.iter().filter(move |r| r.class == Some(c));
@@ -117,10 +117,12 @@ pub fn table(settings: &FuzzSettings, runs: &[MovingRun]) -> String {
     line(&mut out, "  other", count(&kind(ContactKind::Other)));
     let moving = |r: &MovingRun| ended(r, Outcome::Blocked) && r.end_speed > BLOCKED_REST_SPEED_MPS;
     line(&mut out, "blocked while moving (> 1 cm/s)", count(&moving));
-    let clear = |r: &MovingRun| ended(r, Outcome::Blocked) && r.target_clear;
+    let clear = |r: &MovingRun| {
+        ended(r, Outcome::Blocked) && r.target_clear && r.run.reason.starts_with("target blocked")
+    };
     line(
         &mut out,
-        "blocked, target clear over [T, T + hold]",
+        "blocked (target), target clear in [T, T+hold]",
         count(&clear),
     );
     line(
