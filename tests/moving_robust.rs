@@ -163,3 +163,41 @@ fn the_csv_gives_a_polygon_at_its_described_centre() {
         assert!((v[col("o0_y")] - 0.5).abs() < 1e-12, "t = {t}");
     }
 }
+
+/// The free scene with a via point at the path's midpoint at 0.3 s (at the least-norm
+/// motion's speed there) and a 3 cm ball `offset` (m) from the via at `t = 0`, moving
+/// at `velocity` (m/s).
+fn ball_at_via(name: &str, offset: [f64; 2], velocity: [f64; 2]) -> Scenario {
+    let free = common::built_in("free");
+    let via = free.start_position() + (free.target - free.start_position()) * 0.5;
+    let c = [via.x + offset[0], via.y + offset[1]];
+    let text = format!(
+        "[[via]]\ntime_s = 0.3\nposition_m = [{}, {}]\nvelocity_mps = [0.625, 0.0]\n\
+         [[obstacles]]\nshape = \"ball\"\nradius_m = 0.03\nmotion = \"constant_velocity\"\n\
+         center_m = [{}, {}]\nvelocity_mps = [{}, {}]\n",
+        via.x, via.y, c[0], c[1], velocity[0], velocity[1]
+    );
+    scene(name, "offset_m = [0.25, 0.0]", &text, "")
+}
+
+#[test]
+fn a_ball_by_the_via_point_at_the_start_that_leaves_does_not_block_it() {
+    // 5 mm from the arm at the via pose at t = 0 (inside the 1 cm margin), gone upwards
+    // at 0.5 m/s: 0.15 m further at the via's time. Judged at t = 0 it blocked the via.
+    let e = episode::run(&ball_at_via("via-leaves", [0.0, 0.05], [0.0, 0.5])).unwrap();
+    assert!(e.blocked.is_none(), "{:?}", e.blocked);
+    assert_eq!(e.contact_steps, 0);
+    assert!(e.vias[0].met, "{:?}", e.vias[0]);
+}
+
+#[test]
+fn a_ball_that_arrives_on_the_via_point_at_its_time_blocks_it() {
+    // 0.15 m above the via point at t = 0, coming down at 0.5 m/s: on it at 0.3 s.
+    let e = episode::run(&ball_at_via("via-arrives", [0.0, 0.15], [0.0, -0.5])).unwrap();
+    let b = e.blocked.as_ref().expect("blocked");
+    assert_eq!(
+        b.reason,
+        trajred::run::BlockReason::ViaInObstacle { via: 0 }
+    );
+    assert!(trajred::run::via_occupied(&e.scenario, 0));
+}

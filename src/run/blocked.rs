@@ -53,15 +53,7 @@ pub fn target_occupied(scenario: &Scenario) -> bool {
     ) else {
         return true;
     };
-    occupied_in_hold(scenario, &clearance, &qt, |c, j| {
-        let t = j as f64 * scenario.dt;
-        for (k, s) in scenario.obstacle_states(t).iter().enumerate() {
-            if scenario.motion_of(k).is_dynamic() {
-                c.place(k, s.center, s.present);
-            }
-        }
-    })
-    .is_some()
+    occupied_in_hold(scenario, &clearance, &qt, |c, j| place_true(scenario, c, j)).is_some()
 }
 
 /// The obstacles at the first sample `j` of `[T, T + hold]` (`j = N … N + hold
@@ -72,18 +64,84 @@ fn occupied_in_hold(
     scenario: &Scenario,
     clearance: &ArmClearance,
     qt: &Vector2<f64>,
+    place: impl FnMut(&mut ArmClearance, usize),
+) -> Option<ArmClearance> {
+    let n = scenario.samples;
+    occupied_over(
+        scenario,
+        clearance,
+        qt,
+        n..=n + scenario.hold_samples,
+        place,
+    )
+}
+
+/// [`occupied_in_hold`] over the samples `window`.
+fn occupied_over(
+    scenario: &Scenario,
+    clearance: &ArmClearance,
+    q: &Vector2<f64>,
+    window: std::ops::RangeInclusive<usize>,
     mut place: impl FnMut(&mut ArmClearance, usize),
 ) -> Option<ArmClearance> {
-    let close = |c: &ArmClearance| within_margin(c, qt, scenario.margin).is_some();
+    let close = |c: &ArmClearance| within_margin(c, q, scenario.margin).is_some();
     if !scenario.has_moving_obstacles() {
         return close(clearance).then(|| clearance.clone());
     }
     let mut at = clearance.clone();
-    let n = scenario.samples;
-    (n..=n + scenario.hold_samples).find_map(|j| {
+    window.into_iter().find_map(|j| {
         place(&mut at, j);
         close(&at).then(|| at.clone())
     })
+}
+
+/// A via point's own time window, either side of its time, in s: the arm passes
+/// within about a centimetre of it at 1 m/s.
+pub const VIA_WINDOW_S: f64 = 0.01;
+
+/// The samples of via point `via`'s window (its time ± [`VIA_WINDOW_S`]).
+fn via_window(scenario: &Scenario, via: usize) -> std::ops::RangeInclusive<usize> {
+    let t = scenario.vias[via].time;
+    let lo = ((t - VIA_WINDOW_S) / scenario.dt).round().max(0.0) as usize;
+    let hi = ((t + VIA_WINDOW_S) / scenario.dt).round() as usize;
+    lo..=hi.min(scenario.samples)
+}
+
+/// True when the arm at via point `via` truly came within the margin of an obstacle
+/// in the via's window (the obstacles where their motion put them): the check of a
+/// `via in obstacle` block judged from a prediction ([`blocked_via`]). True for a
+/// static scene.
+pub fn via_occupied(scenario: &Scenario, via: usize) -> bool {
+    let robot = scenario.estimate();
+    let branch = ElbowBranch::of(&scenario.start_q);
+    let position = scenario.vias[via].position;
+    let (Some(q), Ok(clearance)) = (
+        robot.inverse_kinematics(&position, branch, scenario.start_q[0]),
+        scenario.clearance_at(&robot, 0.0),
+    ) else {
+        return true;
+    };
+    if !scenario.has_moving_obstacles() {
+        return true;
+    }
+    occupied_over(
+        scenario,
+        &clearance,
+        &q,
+        via_window(scenario, via),
+        |c, j| place_true(scenario, c, j),
+    )
+    .is_some()
+}
+
+/// Places the moving obstacles of `clearance` where they truly are at sample `j`.
+fn place_true(scenario: &Scenario, c: &mut ArmClearance, j: usize) {
+    let t = j as f64 * scenario.dt;
+    for (k, s) in scenario.obstacle_states(t).iter().enumerate() {
+        if scenario.motion_of(k).is_dynamic() {
+            c.place(k, s.center, s.present);
+        }
+    }
 }
 
 /// The closest obstacle within `margin` of the arm at `q`, its clearance, and every
@@ -107,18 +165,28 @@ fn within_margin(
 }
 
 /// Finds the first via point whose arm pose (on the start's elbow branch, like the
-/// route) clears some obstacle by less than the margin.
+/// route) clears some obstacle by less than the margin. `clearance` holds the
+/// obstacles as measured at `t = 0`; in a moving scene the via is judged over its own
+/// window (its time ± [`VIA_WINDOW_S`]) where the scenario's prediction from that
+/// measurement puts the obstacles, like the target ([`blocked_target`]).
 pub fn blocked_via(scenario: &Scenario, clearance: &ArmClearance) -> Option<Blocked> {
     let robot = clearance.robot();
     let branch = ElbowBranch::of(&scenario.start_q);
+    let scene = scenario.moving_scene();
     scenario.vias.iter().enumerate().find_map(|(via, v)| {
         let q = robot.inverse_kinematics(&v.position, branch, scenario.start_q[0])?;
-        let (obstacle, d, obstacles) = within_margin(clearance, &q, scenario.margin)?;
+        let window = via_window(scenario, via);
+        let predicted = occupied_over(scenario, clearance, &q, window, |c, j| {
+            if let Some(scene) = &scene {
+                scene.place(c, j);
+            }
+        })?;
+        let (obstacle, d, obstacles) = within_margin(&predicted, &q, scenario.margin)?;
         Some(Blocked {
             reason: BlockReason::ViaInObstacle { via },
             stop: stop_point(
                 scenario,
-                clearance,
+                &predicted,
                 &(0..clearance.obstacle_count()).collect::<Vec<_>>(),
             ),
             obstacle,

@@ -1,7 +1,7 @@
 //! Judging a run: one [`Record`] of what the loop saw in, one complete [`Episode`] out
 //! (the outcome, the stop reason, the via points' errors and the run's figures).
 
-use super::blocked::target_occupied;
+use super::blocked::{target_occupied, via_occupied};
 use super::outcome::{
     BlockReason, Blocked, Episode, Outcome, RouteUse, Row, Stopped, ViaResult,
     VIA_VELOCITY_TOLERANCE_MPS,
@@ -206,9 +206,14 @@ fn outcome_of(
 
 /// A block is kept as the outcome when what happened bears it out: a `target in
 /// obstacle` judged from the prediction needs the target truly occupied over
-/// `[T, T + hold]` ([`target_occupied`]); the other reasons stand as judged.
+/// `[T, T + hold]` ([`target_occupied`]), a `via in obstacle` its via point truly
+/// occupied in its window ([`via_occupied`]); the other reasons stand as judged.
 fn confirmed(scenario: &Scenario, blocked: &Blocked) -> bool {
-    blocked.reason != BlockReason::TargetInObstacle || target_occupied(scenario)
+    match blocked.reason {
+        BlockReason::TargetInObstacle => target_occupied(scenario),
+        BlockReason::ViaInObstacle { via } => via_occupied(scenario, via),
+        _ => true,
+    }
 }
 
 /// Smallest whole-arm clearance of the last plan followed (the hold's new motion when

@@ -75,7 +75,7 @@ mod prepare;
 mod sample_loop;
 pub mod trials;
 
-pub use blocked::{blocked_target, blocked_via, target_occupied};
+pub use blocked::{blocked_target, blocked_via, target_occupied, via_occupied, VIA_WINDOW_S};
 pub use build::{build_controller, engine_for, new_motion_planner, planner_from};
 pub use judge::{end_speed, BLOCKED_REST_SPEED_MPS};
 pub use limits::{blocked_limits, limit_steps, plan_peak_torque, LimitSteps};
