@@ -201,3 +201,17 @@ fn a_ball_that_arrives_on_the_via_point_at_its_time_blocks_it() {
     );
     assert!(trajred::run::via_occupied(&e.scenario, 0));
 }
+
+#[test]
+fn in_a_long_hold_the_crossing_ball_is_evaded_and_counted() {
+    // `cross` held 5 s: the ball never stops and, predicted at constant velocity, lies
+    // on the arm at the target pose near the end of the hold, so the target is blocked
+    // and the arm rests at its stop point; the ball comes through it there at ~5.3 s.
+    // The filter makes the arm evade: no contact, and the evasion is counted.
+    let text = common::built_in_text("cross")
+        .replace("[[obstacles]]", "[outcome]\nhold_s = 5.0\n\n[[obstacles]]");
+    let e = episode::run(&common::parse("cross-hold.toml", &text)).unwrap();
+    assert_eq!(e.contact_steps, 0);
+    assert!(e.evasions >= 1, "{} evasions", e.evasions);
+    assert!(finite(&e));
+}

@@ -3,7 +3,7 @@
 
 use super::blocked::{target_occupied, via_occupied};
 use super::outcome::{
-    BlockReason, Blocked, Episode, Outcome, RouteUse, Row, Stopped, ViaResult,
+    BlockReason, Blocked, Episode, Outcome, RouteUse, Row, Stopped, ViaResult, EVASION_GAP_S,
     VIA_VELOCITY_TOLERANCE_MPS,
 };
 use crate::control::controller::Controller;
@@ -102,6 +102,7 @@ pub(super) fn judge(record: Record) -> Episode {
         initial_plan,
         plan_effort,
         replans,
+        evasions: evasions(scenario, &rows),
         vias,
         route,
         limit_steps: super::limits::limit_steps(scenario, &rows),
@@ -214,6 +215,26 @@ fn confirmed(scenario: &Scenario, blocked: &Blocked) -> bool {
         BlockReason::ViaInObstacle { via } => via_occupied(scenario, via),
         _ => true,
     }
+}
+
+/// The evasions in the hold: bursts of rows after `T` in which the filter changed the
+/// command, a burst ending after [`EVASION_GAP_S`] without.
+fn evasions(scenario: &Scenario, rows: &[Row]) -> usize {
+    let gap = (EVASION_GAP_S / scenario.dt).round() as usize;
+    let mut count = 0;
+    let mut quiet = usize::MAX;
+    for r in rows
+        .iter()
+        .filter(|r| r.t > scenario.duration + 0.5 * scenario.dt)
+    {
+        if r.filter_active {
+            count += usize::from(quiet > gap);
+            quiet = 0;
+        } else {
+            quiet = quiet.saturating_add(1);
+        }
+    }
+    count
 }
 
 /// Smallest whole-arm clearance of the last plan followed (the hold's new motion when

@@ -81,7 +81,7 @@ pub use judge::{end_speed, BLOCKED_REST_SPEED_MPS};
 pub use limits::{blocked_limits, limit_steps, plan_peak_torque, LimitSteps};
 pub use outcome::{
     BlockReason, Blocked, Episode, EpisodeError, Outcome, RouteUse, Row, Stopped, ViaResult,
-    VIA_VELOCITY_TOLERANCE_MPS,
+    EVASION_GAP_S, VIA_VELOCITY_TOLERANCE_MPS,
 };
 pub use prepare::{plan_clearance, prepare, waypoints_for, Prepared, ROUTE_AFTER_ITERATIONS};
 pub use sample_loop::{run, run_timed};

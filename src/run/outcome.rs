@@ -8,6 +8,10 @@ use crate::scenario::Scenario;
 use crate::sim::engine::EngineError;
 use nalgebra::{Point2, Vector2};
 
+/// Filter bursts in the hold closer than this, in s, are one evasion
+/// ([`Episode::evasions`]).
+pub const EVASION_GAP_S: f64 = 0.05;
+
 /// How a run ended.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Outcome {
@@ -329,6 +333,9 @@ pub struct Episode {
     pub plan_effort: f64,
     /// New motions the hold gave an arm that was short of its goal when a motion ended.
     pub replans: usize,
+    /// Evasions in the hold: bursts of samples after `T` in which the safety filter
+    /// changed the command, apart by more than [`EVASION_GAP_S`] (count).
+    pub evasions: usize,
     /// Per via point, in time order: the arm's errors at its time.
     pub vias: Vec<ViaResult>,
     /// What the global route did.

@@ -395,7 +395,7 @@ fn inspect(s: &Scenario, e: &Episode) -> MovingRun {
         contact: contact(s, e),
         target_clear: !crate::run::target_occupied(s),
         end_speed: crate::run::end_speed(s, &e.rows),
-        evasions: 0,
+        evasions: e.evasions,
         prediction: s.obstacle_prediction.name(),
         hold: s.hold,
         motions: s.motions.iter().map(|m| m.motion.name()).collect(),
