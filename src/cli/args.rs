@@ -329,6 +329,10 @@ pub struct FuzzArgs {
     /// Sensor noise on q in every scene, standard deviation in rad (the scene's, 0).
     #[arg(long, value_name = "RAD", value_parser = number)]
     pub q_noise: Option<f64>,
+    /// Scenes with moving, appearing and vanishing obstacles, split into passable and
+    /// threat scenes (with --show: print a moving scene's file).
+    #[arg(long)]
+    pub moving: bool,
 }
 
 impl FuzzArgs {

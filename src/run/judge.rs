@@ -1,9 +1,9 @@
 //! Judging a run: one [`Record`] of what the loop saw in, one complete [`Episode`] out
 //! (the outcome, the stop reason, the via points' errors and the run's figures).
 
-use super::blocked::target_occupied;
+use super::blocked::{target_occupied, via_occupied};
 use super::outcome::{
-    BlockReason, Blocked, Episode, Outcome, RouteUse, Row, Stopped, ViaResult,
+    BlockReason, Blocked, Episode, Outcome, RouteUse, Row, Stopped, ViaResult, EVASION_GAP_S,
     VIA_VELOCITY_TOLERANCE_MPS,
 };
 use crate::control::controller::Controller;
@@ -102,6 +102,7 @@ pub(super) fn judge(record: Record) -> Episode {
         initial_plan,
         plan_effort,
         replans,
+        evasions: evasions(scenario, &rows),
         vias,
         route,
         limit_steps: super::limits::limit_steps(scenario, &rows),
@@ -119,6 +120,26 @@ pub(super) fn judge(record: Record) -> Episode {
 /// sample, or on average over the last 100 ms, at most this, in m/s (1 cm/s). A
 /// blocked run still moving faster ends `missed`.
 pub const BLOCKED_REST_SPEED_MPS: f64 = 0.01;
+
+/// The end-effector's mean speed over the last 100 ms of `rows` (the distance it
+/// moved over them, by their time), in m/s.
+fn mean_end_speed(scenario: &Scenario, rows: &[Row]) -> f64 {
+    let recent = ((0.1 / scenario.dt).round() as usize).max(1);
+    let window = rows.len().min(recent + 1);
+    let (first, last) = (rows[rows.len() - window], rows[rows.len() - 1]);
+    let span = (window - 1).max(1) as f64 * scenario.dt;
+    (last.x - first.x).norm() / span
+}
+
+/// The speed a run ended at, as `blocked` judges it: the smaller of the last row's
+/// end-effector speed and [`mean_end_speed`], in m/s. A blocked run ends at most
+/// [`BLOCKED_REST_SPEED_MPS`].
+pub fn end_speed(scenario: &Scenario, rows: &[Row]) -> f64 {
+    rows[rows.len() - 1]
+        .v
+        .norm()
+        .min(mean_end_speed(scenario, rows))
+}
 
 /// Where a run ended, against its target and its goal.
 struct End {
@@ -151,10 +172,7 @@ fn outcome_of(
     // (An arm the barrier holds jitters with the sensor noise, which `k₀` turns into
     // command noise; it goes nowhere, though its speed at the last sample may exceed
     // the tolerance.)
-    let window = rows.len().min(recent + 1);
-    let first = rows[rows.len() - window];
-    let span = (window - 1).max(1) as f64 * scenario.dt;
-    let mean_speed = (last.x - first.x).norm() / span;
+    let mean_speed = mean_end_speed(scenario, rows);
     let stays = at_rest || mean_speed <= scenario.speed_tolerance;
     let stopped = match last_pair {
         Some((link, obstacle))
@@ -189,9 +207,34 @@ fn outcome_of(
 
 /// A block is kept as the outcome when what happened bears it out: a `target in
 /// obstacle` judged from the prediction needs the target truly occupied over
-/// `[T, T + hold]` ([`target_occupied`]); the other reasons stand as judged.
+/// `[T, T + hold]` ([`target_occupied`]), a `via in obstacle` its via point truly
+/// occupied in its window ([`via_occupied`]); the other reasons stand as judged.
 fn confirmed(scenario: &Scenario, blocked: &Blocked) -> bool {
-    blocked.reason != BlockReason::TargetInObstacle || target_occupied(scenario)
+    match blocked.reason {
+        BlockReason::TargetInObstacle => target_occupied(scenario),
+        BlockReason::ViaInObstacle { via } => via_occupied(scenario, via),
+        _ => true,
+    }
+}
+
+/// The evasions in the hold: bursts of rows after `T` in which the filter changed the
+/// command, a burst ending after [`EVASION_GAP_S`] without.
+fn evasions(scenario: &Scenario, rows: &[Row]) -> usize {
+    let gap = (EVASION_GAP_S / scenario.dt).round() as usize;
+    let mut count = 0;
+    let mut quiet = usize::MAX;
+    for r in rows
+        .iter()
+        .filter(|r| r.t > scenario.duration + 0.5 * scenario.dt)
+    {
+        if r.filter_active {
+            count += usize::from(quiet > gap);
+            quiet = 0;
+        } else {
+            quiet = quiet.saturating_add(1);
+        }
+    }
+    count
 }
 
 /// Smallest whole-arm clearance of the last plan followed (the hold's new motion when

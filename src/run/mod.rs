@@ -75,12 +75,13 @@ mod prepare;
 mod sample_loop;
 pub mod trials;
 
-pub use blocked::{blocked_target, blocked_via};
+pub use blocked::{blocked_target, blocked_via, target_occupied, via_occupied, VIA_WINDOW_S};
 pub use build::{build_controller, engine_for, new_motion_planner, planner_from};
+pub use judge::{end_speed, BLOCKED_REST_SPEED_MPS};
 pub use limits::{blocked_limits, limit_steps, plan_peak_torque, LimitSteps};
 pub use outcome::{
     BlockReason, Blocked, Episode, EpisodeError, Outcome, RouteUse, Row, Stopped, ViaResult,
-    VIA_VELOCITY_TOLERANCE_MPS,
+    EVASION_GAP_S, VIA_VELOCITY_TOLERANCE_MPS,
 };
 pub use prepare::{plan_clearance, prepare, waypoints_for, Prepared, ROUTE_AFTER_ITERATIONS};
 pub use sample_loop::{run, run_timed};
