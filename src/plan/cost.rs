@@ -43,7 +43,12 @@ use crate::geometry::clearance::{ArmClearance, ArmPoints};
 use crate::geometry::motion::{MovingScene, ObstacleState};
 use crate::geometry::obstacle::Obstacle;
 use crate::model::arm::{ElbowBranch, Robot};
+use crate::plan::regime::Regime;
 use nalgebra::{Point2, Vector2};
+
+/// The regime constraints' multipliers (in) and values (out) for
+/// [`ObstacleCost::augmented`], `per_sample` entries per planned sample.
+pub type RegimeSlots<'a> = Option<(&'a [f64], &'a mut [f64])>;
 
 /// Which obstacle cost the planner minimises.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -126,6 +131,8 @@ pub struct ObstacleCost {
     /// (allocated with a scene), and how many of them are pinned ([`ObstacleCost::pin`]).
     anchors: Vec<[f64; 2]>,
     pinned: usize,
+    /// The regime constraints of the effort objective ([`ObstacleCost::set_regime`]).
+    regime: Option<Regime>,
 }
 
 /// The effort objective keeps every planned tip this far inside the arm's reach
@@ -167,7 +174,19 @@ impl ObstacleCost {
             scene: None,
             anchors: Vec::new(),
             pinned: 0,
+            regime: None,
         }
+    }
+
+    /// Sets the regime constraints that [`ObstacleCost::augmented`] adds
+    /// ([`crate::plan::regime`]); `None` removes them.
+    pub fn set_regime(&mut self, regime: Option<Regime>) {
+        self.regime = regime;
+    }
+
+    /// The regime constraints, if set.
+    pub fn regime(&self) -> Option<&Regime> {
+        self.regime.as_ref()
     }
 
     /// The cost of a scene whose obstacles move: each planned sample sees every
@@ -325,7 +344,7 @@ impl ObstacleCost {
         z: &[f64],
         lambda: &[f64],
         rho: f64,
-        c_out: &mut [f64],
+        (c_out, mut regime): (&mut [f64], RegimeSlots),
         grad: &mut [f64],
     ) -> f64 {
         const P: usize = 4;
@@ -351,6 +370,10 @@ impl ObstacleCost {
                 total += 0.5 * rho * (dx * dx + dy * dy);
                 s[0] += rho * dx;
                 s[1] += rho * dy;
+            }
+            if let Some((lam_r, c_r)) = regime.as_mut() {
+                let v = Vector2::new(z[j * P + 2], z[j * P + 3]);
+                self.regime_terms(arm.as_ref(), v, rho, (lam_r, c_r, j), s, &mut total);
             }
             let Some(arm) = arm else {
                 self.unreachable += 1;
@@ -398,6 +421,61 @@ impl ObstacleCost {
             s[0] += rho * excess * outward * r.x / radius;
             s[1] += rho * excess * outward * r.y / radius;
         }
+    }
+
+    /// The regime terms of planned sample `j + 1` (the arm, `None` out of reach, and its
+    /// tip velocity `v`, m/s), in [`ObstacleCost::augmented`]: each bound's constraint
+    /// into `c_r` (`+∞`, flat, where undefined) with its multiplier from `lam_r`, its
+    /// term added to `total` and its gradient (`J⁻ᵀ∂c/∂q`, `∂c/∂ẋ`) to `s`.
+    fn regime_terms(
+        &self,
+        arm: Option<&ArmPoints>,
+        v: Vector2<f64>,
+        rho: f64,
+        (lam_r, c_r, j): (&[f64], &mut [f64], usize),
+        s: &mut [f64],
+        total: &mut f64,
+    ) {
+        let Some(regime) = &self.regime else {
+            return;
+        };
+        let k = regime.per_sample();
+        let mut grad_q = Vector2::zeros();
+        for (b, (bound, scale)) in regime.bounds().iter().enumerate() {
+            let entry = j * k + b;
+            let term = arm.and_then(|a| bound.term(a, &v, *scale));
+            let c = term.map_or(f64::INFINITY, |t| t.c);
+            c_r[entry] = c;
+            let (value, slope) = augmented_term(c, lam_r[entry], rho);
+            *total += value;
+            if let (Some(t), true) = (term, slope != 0.0) {
+                grad_q += slope * t.dq;
+                s[2] += slope * t.dv.x;
+                s[3] += slope * t.dv.y;
+            }
+        }
+        if grad_q == Vector2::zeros() {
+            return;
+        }
+        if let Some(g) = arm.and_then(|a| tip_gradient(a, &grad_q)) {
+            s[0] += g.x;
+            s[1] += g.y;
+        }
+    }
+
+    /// The regime constraint `b` of sample `j ≥ 1` at tip `x` and velocity `v`: its
+    /// value (m) and gradients in the tip position and velocity; `None` without a
+    /// regime, out of reach or at a singular pose. For tests and diagnostics.
+    pub fn regime_gradient(
+        &self,
+        x: &Point2<f64>,
+        v: &Vector2<f64>,
+        b: usize,
+    ) -> Option<(f64, Vector2<f64>, Vector2<f64>)> {
+        let (bound, scale) = self.regime.as_ref()?.bounds().get(b)?;
+        let arm = ArmPoints::from_tip(self.clearance.robot(), x, self.branch)?;
+        let t = bound.term(&arm, v, *scale)?;
+        Some((t.c, tip_gradient(&arm, &t.dq)?, t.dv))
     }
 
     /// The clearance terms of one sample's `arm`, in [`ObstacleCost::augmented`]: per

@@ -7,6 +7,7 @@ pub mod cost;
 mod dense;
 mod lbfgs;
 pub mod planner;
+pub mod regime;
 pub mod route;
 
 pub use dense::DensePlanner;

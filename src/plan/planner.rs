@@ -93,7 +93,7 @@ use nalgebra::{Point2, Vector2};
 mod effort;
 
 pub use effort::{
-    Kkt, ARMIJO, BACKTRACK, COMPLEMENTARITY_TOLERANCE, FEASIBILITY_TOLERANCE,
+    Kkt, ARMIJO, BACKTRACK, COMPLEMENTARITY_TOLERANCE, EVALUATION_BUDGET, FEASIBILITY_TOLERANCE,
     INNER_TOLERANCE_DECREASE, INNER_TOLERANCE_FLOOR, INNER_TOLERANCE_START, LBFGS_MEMORY,
     LINE_SEARCH_TRIALS, PENALTY_GROWTH, PENALTY_RATIO, SQP_BACKTRACKS, SQP_ENTRY, SQP_ROUNDS,
     SQP_STEPS, STATIONARITY_TOLERANCE, VIOLATION_DECREASE,
@@ -145,6 +145,9 @@ pub struct Planner {
     /// Set by [`Planner::with_objective`] for [`Objective::Effort`]: the augmented
     /// Lagrangian's multipliers and the L-BFGS working memory.
     effort: Option<Box<Effort>>,
+    /// The joint angles at every target (inverse kinematics on the start's branch): the
+    /// plan's fixed poses, which the regime bounds must allow.
+    ends: Vec<Vector2<f64>>,
 }
 
 /// `ν_R*(z0) = base + Σ_i z0_i · basis_i` (eq. 21 is linear in `z_ref − ΦH z(0)`).
@@ -190,6 +193,7 @@ impl Planner {
             last_change: f64::INFINITY,
             restart: None,
             effort: None,
+            ends: Vec::new(),
         };
         planner
             .model
@@ -207,6 +211,16 @@ impl Planner {
             }
         }
         planner.curvature = planner.cost.curvature_bound(&configurations);
+        planner.ends = task
+            .targets()
+            .iter()
+            .filter_map(|t| {
+                let robot = planner.cost.clearance().robot();
+                let branch = crate::model::arm::ElbowBranch::of(&q_start);
+                let p = Point2::new(t.position[0], t.position[1]);
+                robot.inverse_kinematics(&p, branch, q_start[0])
+            })
+            .collect();
         planner.step = step_scale / (planner.sigma_max_sq * planner.curvature);
         Ok(planner)
     }

@@ -7,6 +7,7 @@ use super::outcome::{BlockReason, Blocked, EpisodeError, RouteUse};
 use crate::control::controller::Controller;
 use crate::geometry::clearance::ArmPoints;
 use crate::model::arm::ElbowBranch;
+use crate::plan::cost::Objective;
 use crate::plan::planner::Planner;
 use crate::plan::route::{NoRoute, RouteGrid, RouteSettings, Waypoint};
 use crate::scenario::Scenario;
@@ -30,7 +31,13 @@ pub struct Prepared {
     pub pre_iterations: usize,
     /// What the route did.
     pub route: RouteUse,
+    /// The effort plan was infeasible or worse and the clear plan replaced it.
+    pub fell_back: bool,
 }
+
+/// An effort plan that violates a constraint by more than this (m) after its budget
+/// falls back to the clear plan ([`prepare`]): the filter's own distance scale.
+pub const FALLBACK_VIOLATION: f64 = 1e-3;
 
 /// Smallest whole-arm clearance of a planner's current plan, over samples `0..=N`
 /// (the arm on the start's branch), in m; `−∞` when a sample is out of reach.
@@ -78,6 +85,7 @@ pub fn prepare(scenario: &Scenario) -> Result<Prepared, EpisodeError> {
             goal,
             pre_iterations,
             route: RouteUse::default(),
+            fell_back: false,
         });
     }
     let fresh = controller.planner().clone();
@@ -99,10 +107,63 @@ pub fn prepare(scenario: &Scenario) -> Result<Prepared, EpisodeError> {
         tol,
         enough,
     };
+    let fallback = Fallback {
+        fresh: first.fresh.clone(),
+        nu: None,
+        budget: max,
+        tol,
+        enough,
+    };
     if clear {
-        return Ok(first.alone(RouteUse::default()));
+        return Ok(fallback.apply(first.alone(RouteUse::default())));
     }
-    with_route(scenario, first)
+    let (prepared, nu) = with_route(scenario, first)?;
+    Ok(Fallback { nu, ..fallback }.apply(prepared))
+}
+
+/// The fallback of an effort plan that is infeasible or worse: the clear plan, seeded
+/// from the route when one was searched.
+struct Fallback {
+    /// The planner as built, before any iteration.
+    fresh: Planner,
+    /// The route's null-space input, when a route seeded a plan.
+    nu: Option<Vec<f64>>,
+    /// The clear plan's iterations (count).
+    budget: usize,
+    /// The convergence tolerance of the schedule.
+    tol: f64,
+    /// The clearance a plan keeps to be judged not stuck, in m.
+    enough: f64,
+}
+
+impl Fallback {
+    /// An effort plan that spent its evaluation budget, or is infeasible (a constraint
+    /// of the clearance or the regime violated by more than [`FALLBACK_VIOLATION`]),
+    /// or clears less than [`Fallback::enough`], is replaced by the clear plan (the
+    /// route-seeded one when a route was searched) when that one clears more; the other
+    /// plans are unchanged.
+    fn apply(self, mut prepared: Prepared) -> Prepared {
+        let planner = prepared.controller.planner();
+        let Some(kkt) = planner.kkt() else {
+            return prepared;
+        };
+        let clearance = plan_clearance(planner);
+        let feasible = kkt.violation <= FALLBACK_VIOLATION && clearance >= self.enough;
+        if feasible {
+            return prepared;
+        }
+        let mut clear = self.fresh.with_objective(Objective::Clear);
+        if let Some(nu) = &self.nu {
+            clear.seed_null_space(nu);
+        }
+        clear.converge(self.budget, self.tol);
+        if plan_clearance(&clear) >= clearance.min(self.enough) {
+            prepared.pre_iterations += clear.iterations();
+            prepared.controller.replan(clear);
+            prepared.fell_back = true;
+        }
+        prepared
+    }
 }
 
 /// What [`prepare`] has learned when it judges whether the route is needed.
@@ -152,6 +213,7 @@ impl FirstPlan {
             goal,
             pre_iterations,
             route,
+            fell_back: false,
         }
     }
 
@@ -196,6 +258,7 @@ impl FirstPlan {
             goal,
             pre_iterations,
             route,
+            fell_back: false,
         }
     }
 }
@@ -204,7 +267,10 @@ impl FirstPlan {
 /// makes the run `blocked`; with a route and iterations left, a second planner is
 /// seeded from it ([`FirstPlan::seeded`]); otherwise (no iterations left, the paper's
 /// schedule, or a blocked run's stop point without a route) the first plan goes on alone.
-fn with_route(scenario: &Scenario, first: FirstPlan) -> Result<Prepared, EpisodeError> {
+fn with_route(
+    scenario: &Scenario,
+    first: FirstPlan,
+) -> Result<(Prepared, Option<Vec<f64>>), EpisodeError> {
     let mut route = RouteUse {
         searched: true,
         ..RouteUse::default()
@@ -229,14 +295,14 @@ fn with_route(scenario: &Scenario, first: FirstPlan) -> Result<Prepared, Episode
                 Vector2::zeros(),
                 &waypoints,
             );
-            Ok(first.seeded(&nu, route))
+            Ok((first.seeded(&nu, route), Some(nu)))
         }
         // The route is searched among the obstacles at t = 0: when they move, its
         // "no route" is no block (the way may open), and the learned plan goes on.
         (Err(no), None) if !scenario.has_moving_obstacles() => {
-            blocked_by_no_route(scenario, no, route)
+            Ok((blocked_by_no_route(scenario, no, route)?, None))
         }
-        _ => Ok(first.alone(route)),
+        _ => Ok((first.alone(route), None)),
     }
 }
 
@@ -293,5 +359,6 @@ fn blocked_by_no_route(
         goal: stop,
         pre_iterations,
         route,
+        fell_back: false,
     })
 }

@@ -47,6 +47,7 @@ pub(super) fn run_corrected(
         goal,
         pre_iterations,
         route,
+        ..
     } = prepare(scenario)?;
     if let (Some(c), None) = (correction, &blocked) {
         controller.planner_mut().correct_range(c);

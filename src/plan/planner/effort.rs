@@ -8,6 +8,7 @@ use super::Planner;
 use crate::plan::active_set::{Member, WorkingSet, WORKING_SET_CAPACITY};
 use crate::plan::cost::{CostKind, Objective};
 use crate::plan::lbfgs::{dot, Lbfgs};
+use crate::plan::regime::{Regime, RegimeSettings};
 use nalgebra::{Point2, Vector2};
 
 /// Curvature pairs the effort objective's L-BFGS keeps (count), allocated once.
@@ -60,6 +61,12 @@ pub const ARMIJO: f64 = 1e-4;
 /// this (dimensionless: halving).
 pub const BACKTRACK: f64 = 0.5;
 
+/// Augmented-Lagrangian evaluations (line-search and SQP trials, count) an effort plan
+/// may spend on one problem ([`Planner::evaluations`]) before it stops where it is,
+/// judged by its KKT residuals like any other plan ([`Planner::budget_exhausted`]).
+/// A deterministic budget (never wall time): the built-ins converge in a few hundred.
+pub const EVALUATION_BUDGET: usize = 20_000;
+
 /// SQP steps are taken once the augmented Lagrangian's plan violates no constraint by
 /// more than this (m) and some constraint is active: near enough for the linearised
 /// constraints to pick the right working set.
@@ -111,6 +118,13 @@ pub(super) struct Effort {
     lambda: Vec<f64>,
     c: Vec<f64>,
     c_trial: Vec<f64>,
+    /// The regime constraints' multipliers and values ([`crate::plan::regime`]),
+    /// `per_sample` entries per planned sample (layout `k(j − 1) + b`).
+    lambda_r: Vec<f64>,
+    c_r: Vec<f64>,
+    c_r_trial: Vec<f64>,
+    /// Augmented-Lagrangian evaluations since the problem last changed (count).
+    evaluations: usize,
     rho: f64,
     grad: Vec<f64>,
     grad_trial: Vec<f64>,
@@ -148,7 +162,7 @@ impl Effort {
     /// constraints each), with the penalty weight `rho`, the L-BFGS memory's `γ₀` and,
     /// for a static scene, the SQP's working set. Allocates every buffer once.
     fn new(
-        (n_in, n_out, samples): (usize, usize, usize),
+        (n_in, n_out, samples, regime): (usize, usize, usize, usize),
         rho: f64,
         gamma0: f64,
         working: Option<Box<WorkingSet>>,
@@ -158,6 +172,10 @@ impl Effort {
             lambda: vec![0.0; 2 * n],
             c: vec![f64::INFINITY; 2 * n],
             c_trial: vec![f64::INFINITY; 2 * n],
+            lambda_r: vec![0.0; regime * n],
+            c_r: vec![f64::INFINITY; regime * n],
+            c_r_trial: vec![f64::INFINITY; regime * n],
+            evaluations: 0,
             rho,
             grad: vec![0.0; n_in],
             grad_trial: vec![0.0; n_in],
@@ -189,12 +207,36 @@ impl Effort {
     /// plan afresh. The L-BFGS pairs stay.
     pub(super) fn judge_afresh(&mut self) {
         self.converged = false;
+        self.evaluations = 0;
         self.value = f64::NAN;
     }
 
-    /// True once the plan met the KKT tolerances (and until the problem changes).
+    /// True once the plan met the KKT tolerances or spent its [`EVALUATION_BUDGET`]
+    /// (and until the problem changes).
     pub(super) fn is_converged(&self) -> bool {
-        self.converged
+        self.converged || self.evaluations >= EVALUATION_BUDGET
+    }
+
+    /// The largest violation `max(0, −c)` of a regime constraint (m), and `Σ λ̃|c|`.
+    fn regime_residuals(&self, values: &[f64]) -> (f64, f64) {
+        let mut violation: f64 = 0.0;
+        let mut complementarity = 0.0;
+        for (l, c) in self.lambda_r.iter().zip(values) {
+            if c.is_finite() {
+                violation = violation.max(-c);
+                complementarity += self.multiplier(*l, *c) * c.abs();
+            }
+        }
+        (violation, complementarity)
+    }
+
+    /// Some regime constraint is violated or carries a multiplier: the SQP, which
+    /// linearises only the clearance, leaves the plan to the augmented Lagrangian.
+    fn regime_active(&self) -> bool {
+        self.lambda_r
+            .iter()
+            .zip(&self.c_r)
+            .any(|(l, c)| c.is_finite() && (*c < 0.0 || self.multiplier(*l, *c) > 0.0))
     }
 
     /// The multiplier of a constraint with value `c` whose stored multiplier is `l`:
@@ -232,6 +274,7 @@ impl Planner {
             self.model.input_len(),
             self.model.output_len(),
             self.model.samples(),
+            0,
         );
         let h = self.model.sample_time();
         let penalty_curvature = self.sigma_max_sq * self.curvature;
@@ -277,6 +320,68 @@ impl Planner {
         self.effort.as_ref().map(|e| e.kkt)
     }
 
+    /// Adds the regime constraints of `settings` ([`crate::plan::regime`]) to an effort
+    /// plan, loosened where the start (pose and joint speed) or a target's pose already
+    /// breaks them ([`Regime::new`]); no effect on [`Objective::Clear`]. Allocates
+    /// their multipliers once.
+    pub fn with_regime(mut self, settings: &RegimeSettings) -> Self {
+        let regime = self.regime_for(settings);
+        if let Some(e) = &mut self.effort {
+            let n = regime.per_sample() * self.model.samples();
+            e.lambda_r = vec![0.0; n];
+            e.c_r = vec![f64::INFINITY; n];
+            e.c_r_trial = vec![f64::INFINITY; n];
+            e.judge_afresh();
+            self.cost.set_regime(Some(regime));
+        }
+        self
+    }
+
+    /// The regime of `settings` for this plan's start and targets.
+    fn regime_for(&self, settings: &RegimeSettings) -> Regime {
+        let robot = self.cost.clearance().robot();
+        let q0 = self.cost.planned_q(0);
+        let v0 = Vector2::new(self.z0[2], self.z0[3]);
+        let qd0 = robot
+            .jacobian(&q0)
+            .try_inverse()
+            .map_or(Vector2::zeros(), |j| j * v0);
+        Regime::new(settings, robot, &q0, &self.ends, &qd0)
+    }
+
+    /// Augmented-Lagrangian evaluations the effort plan spent on its problem since it
+    /// last changed (count; 0 for [`Objective::Clear`]).
+    pub fn evaluations(&self) -> usize {
+        self.effort.as_ref().map_or(0, |e| e.evaluations)
+    }
+
+    /// True when the effort plan stopped on its [`EVALUATION_BUDGET`] without meeting
+    /// the KKT tolerances.
+    pub fn budget_exhausted(&self) -> bool {
+        self.effort
+            .as_ref()
+            .is_some_and(|e| !e.converged && e.evaluations >= EVALUATION_BUDGET)
+    }
+
+    /// The multipliers `λ̃ ≥ 0` and values `c` (m) of the regime constraints
+    /// ([`crate::plan::regime`], entry `k(j − 1) + b` for sample `j`, bound `b`) at the
+    /// current plan, written into `lambda` and `c`; false for [`Objective::Clear`].
+    pub fn regime_multipliers(&self, lambda: &mut [f64], c: &mut [f64]) -> bool {
+        let Some(e) = &self.effort else {
+            return false;
+        };
+        for (((o, oc), l), v) in lambda
+            .iter_mut()
+            .zip(c.iter_mut())
+            .zip(&e.lambda_r)
+            .zip(&e.c_r)
+        {
+            *o = e.multiplier(*l, *v);
+            *oc = *v;
+        }
+        true
+    }
+
     /// The multipliers `λ̃ ≥ 0` of the constraints `c(j, i)` (sample `j = 1..N`, link
     /// `i`, entry `2(j−1) + i`) at the current plan, in m/s³, written into `out`; false
     /// (nothing written) for [`Objective::Clear`].
@@ -307,11 +412,12 @@ impl Planner {
             *nu = r + *nn;
         }
         self.model.forward(&e.nu_trial, &self.z0, &mut e.z_trial);
+        e.evaluations += 1;
         let penalty = self.cost.augmented(
             &e.z_trial,
             &e.lambda,
             e.rho,
-            &mut e.c_trial,
+            (&mut e.c_trial, Some((&e.lambda_r, &mut e.c_r_trial))),
             &mut self.grad_z,
         );
         e.value_trial = h * dot(&e.nn_trial, &e.nn_trial) + penalty;
@@ -342,6 +448,7 @@ impl Planner {
         std::mem::swap(&mut self.z, &mut e.z_trial);
         std::mem::swap(&mut e.grad, &mut e.grad_trial);
         std::mem::swap(&mut e.c, &mut e.c_trial);
+        std::mem::swap(&mut e.c_r, &mut e.c_r_trial);
         e.value = e.value_trial;
         self.cost_value = e.value;
     }
@@ -358,9 +465,13 @@ impl Planner {
                 complementarity += e.multiplier(*l, *c) * c.abs();
             }
         }
+        let (regime_violation, regime_complementarity) = e.regime_residuals(&e.c_r);
+        complementarity += regime_complementarity;
         Kkt {
             stationarity: dot(&e.grad, &e.grad).sqrt() / scale.max(f64::MIN_POSITIVE),
-            violation: violation.max(self.cost.reach_violation()),
+            violation: violation
+                .max(self.cost.reach_violation())
+                .max(regime_violation),
             complementarity: complementarity / self.effort().max(f64::MIN_POSITIVE),
         }
     }
@@ -373,6 +484,7 @@ impl Planner {
             || e.sqp_steps >= SQP_STEPS
             || self.cost.reach_violation() > 0.0
             || e.kkt.violation > SQP_ENTRY
+            || e.regime_active()
         {
             return false;
         }
@@ -412,7 +524,8 @@ impl Planner {
                     .c_trial
                     .iter()
                     .filter(|c| c.is_finite())
-                    .fold(self.cost.reach_violation(), |m, c| m.max(-c));
+                    .fold(self.cost.reach_violation(), |m, c| m.max(-c))
+                    .max(e.regime_residuals(&e.c_r_trial).0);
                 if violation <= SQP_ENTRY {
                     accepted = true;
                     break;
@@ -568,7 +681,7 @@ impl Planner {
 
     /// The body of [`Planner::iterate_effort`] on the effort state taken out of `self`.
     fn effort_iteration(&mut self, e: &mut Effort) {
-        if e.converged {
+        if e.converged || e.evaluations >= EVALUATION_BUDGET {
             self.last_change = 0.0;
             return;
         }
@@ -606,7 +719,12 @@ impl Planner {
     /// ([`VIOLATION_DECREASE`]), a tighter `η` ([`INNER_TOLERANCE_DECREASE`], down to
     /// [`INNER_TOLERANCE_FLOOR`]), and the current plan evaluated again.
     fn update_multipliers(&mut self, e: &mut Effort) {
-        for (l, c) in e.lambda.iter_mut().zip(&e.c) {
+        for (l, c) in e
+            .lambda
+            .iter_mut()
+            .zip(&e.c)
+            .chain(e.lambda_r.iter_mut().zip(&e.c_r))
+        {
             *l = if c.is_finite() {
                 (*l - e.rho * c).max(0.0)
             } else {
