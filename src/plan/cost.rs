@@ -46,9 +46,25 @@ use crate::model::arm::{ElbowBranch, Robot};
 use crate::plan::regime::Regime;
 use nalgebra::{Point2, Vector2};
 
-/// The regime constraints' multipliers (in) and values (out) for
-/// [`ObstacleCost::augmented`], `per_sample` entries per planned sample.
-pub type RegimeSlots<'a> = Option<(&'a [f64], &'a mut [f64])>;
+/// A regime constraint's value (m) and its gradients in the tip position (m/m), the
+/// tip velocity (s) and the input (s²) ([`ObstacleCost::regime_gradient`]).
+pub type RegimeGradient = (f64, Vector2<f64>, Vector2<f64>, Vector2<f64>);
+
+/// What [`ObstacleCost::augmented`] reads and writes for the regime constraints
+/// ([`crate::plan::regime`]): `per_sample` entries per planned sample `j = 0..N`
+/// (entry `k·j + b` for bound `b`).
+pub struct RegimeSlots<'a> {
+    /// Their multipliers, in m/s³.
+    pub lambda: &'a [f64],
+    /// Their values (out), in m (`+∞` where undefined: flat).
+    pub c: &'a mut [f64],
+    /// The plan's input `ν` (layout of the lifted model), in m/s².
+    pub nu: &'a [f64],
+    /// The plan's start `[x; ẋ]`, in m and m/s.
+    pub z0: [f64; 4],
+    /// The terms' gradient in `ν` (out; layout of `nu`), before the projection `Ξ`.
+    pub grad_nu: &'a mut [f64],
+}
 
 /// Which obstacle cost the planner minimises.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -344,13 +360,16 @@ impl ObstacleCost {
         z: &[f64],
         lambda: &[f64],
         rho: f64,
-        (c_out, mut regime): (&mut [f64], RegimeSlots),
+        (c_out, mut regime): (&mut [f64], Option<RegimeSlots>),
         grad: &mut [f64],
     ) -> f64 {
         const P: usize = 4;
         let robot = *self.clearance.robot();
         let samples = z.len() / P;
         let mut total = 0.0;
+        if let Some(r) = regime.as_mut() {
+            self.regime_start(r, rho, &mut total);
+        }
         self.unreachable = 0;
         self.reach_violation = 0.0;
         let [l1, l2] = [robot.links[0].length, robot.links[1].length];
@@ -371,9 +390,13 @@ impl ObstacleCost {
                 s[0] += rho * dx;
                 s[1] += rho * dy;
             }
-            if let Some((lam_r, c_r)) = regime.as_mut() {
+            if let Some(r) = regime.as_mut() {
                 let v = Vector2::new(z[j * P + 2], z[j * P + 3]);
-                self.regime_terms(arm.as_ref(), v, rho, (lam_r, c_r, j), s, &mut total);
+                let nu =
+                    r.nu.get(2 * j + 2..2 * j + 4)
+                        .map(|n| Vector2::new(n[0], n[1]));
+                let at = (arm.as_ref(), v, nu);
+                self.regime_terms(at, rho, (r, j + 1), (s, &mut total));
             }
             let Some(arm) = arm else {
                 self.unreachable += 1;
@@ -423,35 +446,43 @@ impl ObstacleCost {
         }
     }
 
-    /// The regime terms of planned sample `j + 1` (the arm, `None` out of reach, and its
-    /// tip velocity `v`, m/s), in [`ObstacleCost::augmented`]: each bound's constraint
-    /// into `c_r` (`+∞`, flat, where undefined) with its multiplier from `lam_r`, its
-    /// term added to `total` and its gradient (`J⁻ᵀ∂c/∂q`, `∂c/∂ẋ`) to `s`.
+    /// The regime terms of planned sample `j` (`at`: the arm, `None` out of reach, its
+    /// tip velocity `v`, m/s, and the input `ν(j)`, m/s², `None` at `j = N`), in
+    /// [`ObstacleCost::augmented`]: each bound's constraint into `r.c` (`+∞`, flat,
+    /// where undefined) with its multiplier from `r.lambda`, its term added to `total`,
+    /// its gradient (`J⁻ᵀ∂c/∂q`, `∂c/∂ẋ`) to `s` and `∂c/∂ν` to `r.grad_nu`.
     fn regime_terms(
         &self,
-        arm: Option<&ArmPoints>,
-        v: Vector2<f64>,
+        (arm, v, nu): (Option<&ArmPoints>, Vector2<f64>, Option<Vector2<f64>>),
         rho: f64,
-        (lam_r, c_r, j): (&[f64], &mut [f64], usize),
-        s: &mut [f64],
-        total: &mut f64,
+        (r, j): (&mut RegimeSlots, usize),
+        (s, total): (&mut [f64], &mut f64),
     ) {
         let Some(regime) = &self.regime else {
             return;
         };
         let k = regime.per_sample();
+        let sample = arm.map(|a| regime.sample(a, v, nu));
         let mut grad_q = Vector2::zeros();
-        for (b, (bound, scale)) in regime.bounds().iter().enumerate() {
+        let mut jet = None;
+        for b in 0..k {
             let entry = j * k + b;
-            let term = arm.and_then(|a| bound.term(a, &v, *scale));
-            let c = term.map_or(f64::INFINITY, |t| t.c);
-            c_r[entry] = c;
-            let (value, slope) = augmented_term(c, lam_r[entry], rho);
+            let c = sample.as_ref().and_then(|s| regime.value(b, s));
+            let c = c.unwrap_or(f64::INFINITY);
+            r.c[entry] = c;
+            let (value, slope) = augmented_term(c, r.lambda[entry], rho);
             *total += value;
-            if let (Some(t), true) = (term, slope != 0.0) {
+            // The gradient only where the term is not flat.
+            let term =
+                (slope != 0.0).then(|| sample.as_ref().and_then(|s| regime.term(b, s, &mut jet)));
+            if let Some(t) = term.flatten() {
                 grad_q += slope * t.dq;
                 s[2] += slope * t.dv.x;
                 s[3] += slope * t.dv.y;
+                if nu.is_some() {
+                    r.grad_nu[2 * j] += slope * t.dnu.x;
+                    r.grad_nu[2 * j + 1] += slope * t.dnu.y;
+                }
             }
         }
         if grad_q == Vector2::zeros() {
@@ -463,19 +494,30 @@ impl ObstacleCost {
         }
     }
 
-    /// The regime constraint `b` of sample `j ≥ 1` at tip `x` and velocity `v`: its
-    /// value (m) and gradients in the tip position and velocity; `None` without a
-    /// regime, out of reach or at a singular pose. For tests and diagnostics.
+    /// The regime terms of sample 0 (the start, fixed: only its input `ν(0)` moves), in
+    /// [`ObstacleCost::augmented`], after `r.grad_nu` is cleared.
+    fn regime_start(&self, r: &mut RegimeSlots, rho: f64, total: &mut f64) {
+        r.grad_nu.iter_mut().for_each(|g| *g = 0.0);
+        let arm = ArmPoints::at(self.clearance.robot(), &self.q0);
+        let v = Vector2::new(r.z0[2], r.z0[3]);
+        let nu = r.nu.get(0..2).map(|n| Vector2::new(n[0], n[1]));
+        let mut fixed = [0.0; 4];
+        self.regime_terms((Some(&arm), v, nu), rho, (r, 0), (&mut fixed, total));
+    }
+
+    /// The regime constraint `b` at tip `x`, velocity `v` and input `nu` (`None`: the
+    /// last sample): its value (m) and gradients in the tip position, velocity and the
+    /// input; `None` without a regime, out of reach or at a singular pose. For tests
+    /// and diagnostics.
     pub fn regime_gradient(
         &self,
-        x: &Point2<f64>,
-        v: &Vector2<f64>,
+        (x, v, nu): (&Point2<f64>, &Vector2<f64>, Option<Vector2<f64>>),
         b: usize,
-    ) -> Option<(f64, Vector2<f64>, Vector2<f64>)> {
-        let (bound, scale) = self.regime.as_ref()?.bounds().get(b)?;
+    ) -> Option<RegimeGradient> {
+        let regime = self.regime.as_ref()?;
         let arm = ArmPoints::from_tip(self.clearance.robot(), x, self.branch)?;
-        let t = bound.term(&arm, v, *scale)?;
-        Some((t.c, tip_gradient(&arm, &t.dq)?, t.dv))
+        let t = regime.term(b, &regime.sample(&arm, *v, nu), &mut None)?;
+        Some((t.c, tip_gradient(&arm, &t.dq)?, t.dv, t.dnu))
     }
 
     /// The clearance terms of one sample's `arm`, in [`ObstacleCost::augmented`]: per

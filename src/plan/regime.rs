@@ -17,11 +17,24 @@
 //!   the manipulability `l₁l₂|sin q₂|` stays above [`SIN_Q2_MIN`] of its largest value.
 //!   Since `|sin q₂| ≥ s_min` holds exactly on an annulus of tip radii strictly inside
 //!   `|l₁ − l₂| ≤ r ≤ l₁ + l₂`, it keeps the plan inside the reach annulus too;
-//! - **joint speed** `v_max − |q̇ᵢ| ≥ 0`, `q̇ = J⁻¹ẋ` ([`JOINT_SPEED_MAX`]).
+//! - **joint speed** `v_max − |q̇ᵢ| ≥ 0`, `q̇ = J⁻¹ẋ` ([`JOINT_SPEED_MAX`], or
+//!   `(1 − `[`LIMIT_MARGIN`]`)` of a set `velocity_limit_radps` when that is tighter).
 //!
-//! A torque bound `Γ = M q̈ + b + g` (q̈ from `ν` through `J` and `J̇`) is one more
-//! [`Bound`] variant: its [`Term::dnu`] is the input gradient (zero for the bounds
-//! here), to be pulled back by `Ξ` beside the state gradient's `ΞGᵀ`.
+//! With the scenario's limits set ([`RegimeSettings::torque_limits`], …):
+//!
+//! - **joint angle** `min(qᵢ − lo − m, hi − m − qᵢ) ≥ 0`, `m` = [`JOINT_MARGIN`];
+//! - **torque** `(1 − `[`LIMIT_MARGIN`]`)·limit − |Γᵢ| ≥ 0` with
+//!   `Γ = M q̈ + b + g` (eq. 1) of the controller's estimated model at the planned state,
+//!   `q̇ = J⁻¹ẋ`, `q̈ = J⁻¹(ν − J̇q̇)` (eqs. 2–4 for `m = n`): the torque an
+//!   operational-space controller computes from the sampled planned state and holds
+//!   over the sample. It depends on the input `ν(j)` directly ([`Term::dnu`]), which
+//!   the planner pulls back by `Ξ` beside the state gradient's `ΞGᵀPᵀ`.
+//!
+//! The torque of sample `j` uses the input `ν(j)` held from it, so the torque bounds
+//! cover samples `j = 0..N−1` (sample 0 only through `ν(0)`); the last sample, at rest
+//! at the target, needs the holding torque `g(q_T)`, which the run judges before
+//! moving. Every bound is loosened where the plan's fixed ends (its start, its targets'
+//! poses) already break it ([`Regime::new`]).
 
 use crate::geometry::clearance::ArmPoints;
 use crate::model::arm::{ElbowBranch, Robot};
@@ -42,13 +55,38 @@ pub const JOINT_SPEED_MAX: f64 = 20.0;
 /// scaled to metres (see [`Bound::scale`]), in s.
 pub const SPEED_SCALE_TIME: f64 = 1e-3;
 
-/// The regime bounds a plan keeps (named constants above by default).
+/// The margin a plan keeps inside a torque or joint-speed limit, as a fraction of the
+/// limit (dimensionless, 1 %): the plan's torque stays within 99 % of the limit, so
+/// that the feedback terms have room before the motor saturates.
+pub const LIMIT_MARGIN: f64 = 0.01;
+
+/// The margin a plan keeps inside a joint's stops, in rad.
+pub const JOINT_MARGIN: f64 = 0.01;
+
+/// A torque constraint's value in metres per unit of its limit (m): an excess of 0.05 %
+/// of the limit reads as the clearance's 5 µm feasibility tolerance.
+pub const TORQUE_SCALE: f64 = 0.01;
+
+/// Central-difference step of a torque constraint's joint-angle gradient, in rad (the
+/// angle dependence is trigonometric; the speed and input dependence are exact).
+const ANGLE_STEP: f64 = 1e-6;
+
+/// The regime bounds a plan keeps (named constants above by default) and the
+/// scenario's limits (none by default).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct RegimeSettings {
     /// `|sin q₂|` lower bound (dimensionless); 0 turns it off.
     pub sin_q2_min: f64,
     /// `|q̇ᵢ|` upper bound, in rad/s; `∞` turns it off.
     pub joint_speed_max: f64,
+    /// Per joint, its torque limit (N·m).
+    pub torque_limits: [Option<f64>; 2],
+    /// Per joint, its stops `[lo, hi]` (rad; `q₂` relative to link 1).
+    pub joint_limits: [Option<[f64; 2]>; 2],
+    /// Per joint, its speed limit (rad/s).
+    pub speed_limits: [Option<f64>; 2],
+    /// Gravity along −y, in m/s² (for the torque bounds).
+    pub gravity: f64,
 }
 
 impl Default for RegimeSettings {
@@ -56,7 +94,21 @@ impl Default for RegimeSettings {
         Self {
             sin_q2_min: SIN_Q2_MIN,
             joint_speed_max: JOINT_SPEED_MAX,
+            torque_limits: [None; 2],
+            joint_limits: [None; 2],
+            speed_limits: [None; 2],
+            gravity: 0.0,
         }
+    }
+}
+
+impl RegimeSettings {
+    /// The speed bound of `joint` (rad/s): the tighter of [`RegimeSettings::joint_speed_max`]
+    /// and `(1 − `[`LIMIT_MARGIN`]`)` of its speed limit.
+    pub fn speed_bound(&self, joint: usize) -> f64 {
+        self.speed_limits[joint].map_or(self.joint_speed_max, |l| {
+            self.joint_speed_max.min((1.0 - LIMIT_MARGIN) * l)
+        })
     }
 }
 
@@ -77,6 +129,22 @@ pub enum Bound {
         /// The bound, in rad/s.
         max: f64,
     },
+    /// `min(q_joint − lo, hi − q_joint) ≥ 0`, in rad before scaling (margin included).
+    JointAngle {
+        /// The joint, 0 or 1.
+        joint: usize,
+        /// The lower bound, in rad.
+        lo: f64,
+        /// The upper bound, in rad.
+        hi: f64,
+    },
+    /// `max − |Γ_joint| ≥ 0`, in N·m before scaling (margin included).
+    Torque {
+        /// The joint, 0 or 1.
+        joint: usize,
+        /// The bound, in N·m.
+        max: f64,
+    },
 }
 
 /// A constraint's value (m, after [`Bound::scale`]) and gradients at one sample.
@@ -84,7 +152,7 @@ pub enum Bound {
 pub struct Term {
     /// The value `c`, in m.
     pub c: f64,
-    /// `∂c/∂q` at fixed tip velocity, in m/rad.
+    /// `∂c/∂q` at fixed tip velocity and input, in m/rad.
     pub dq: Vector2<f64>,
     /// `∂c/∂ẋ`, in s.
     pub dv: Vector2<f64>,
@@ -92,25 +160,110 @@ pub struct Term {
     pub dnu: Vector2<f64>,
 }
 
+/// The planned state of one sample as the bounds read it.
+#[derive(Clone, Copy, Debug)]
+pub struct Sample<'a> {
+    /// The planned arm (inverse kinematics of the planned tip on the start's branch).
+    pub arm: &'a ArmPoints,
+    /// Its joint angles (`q₁` unwrapped near the start's), in rad.
+    pub q: Vector2<f64>,
+    /// The planned tip velocity, in m/s.
+    pub v: Vector2<f64>,
+    /// The input held from this sample, in m/s² (`None` at the last sample).
+    pub nu: Option<Vector2<f64>>,
+}
+
+impl<'a> Sample<'a> {
+    /// The sample of `arm` with tip velocity `v` and input `nu`, its `q₁` unwrapped to
+    /// lie within π of `q1_near` (rad).
+    pub fn new(
+        arm: &'a ArmPoints,
+        v: Vector2<f64>,
+        nu: Option<Vector2<f64>>,
+        q1_near: f64,
+    ) -> Self {
+        let (e, t) = (arm.elbow - arm.base, arm.tip - arm.elbow);
+        let tau = std::f64::consts::TAU;
+        let mut q1 = e.y.atan2(e.x);
+        q1 -= tau * ((q1 - q1_near) / tau).round();
+        let q2 = (e.x * t.y - e.y * t.x).atan2(e.dot(&t));
+        Self {
+            arm,
+            q: Vector2::new(q1, q2),
+            v,
+            nu,
+        }
+    }
+}
+
+/// `Γ = M q̈ + b + g` (eq. 1) at `q` with joint speeds `qd` and `q̈ = J⁻¹(ν − J̇q̇)`
+/// (eqs. 2–4, `m = n`) for `robot` under gravity `g` (m/s²), in N·m, with `M J⁻¹`
+/// (`∂Γ/∂ν`, kg·m); `None` at a singular Jacobian.
+pub fn planned_torque(
+    robot: &Robot,
+    q: &Vector2<f64>,
+    qd: &Vector2<f64>,
+    nu: &Vector2<f64>,
+    g: f64,
+) -> Option<(Vector2<f64>, Matrix2<f64>)> {
+    let m_j_inv = robot.mass_matrix(q) * robot.jacobian(q).try_inverse()?;
+    let gamma =
+        m_j_inv * (nu - robot.jacobian_dot_qdot(q, qd)) + robot.bias(q, qd) + robot.gravity(q, g);
+    Some((gamma, m_j_inv))
+}
+
+/// [`planned_torque`] at the tip velocity `v` (m/s): `q̇ = J⁻¹v`.
+fn torque_at_tip_speed(
+    robot: &Robot,
+    q: &Vector2<f64>,
+    v: &Vector2<f64>,
+    nu: &Vector2<f64>,
+    g: f64,
+) -> Option<Vector2<f64>> {
+    let qd = robot.jacobian(q).try_inverse()? * v;
+    planned_torque(robot, q, &qd, nu, g).map(|t| t.0)
+}
+
 impl Bound {
     /// Metres per unit of the bound's own quantity: `l₂` for `sin q₂` (the tip moves
     /// about `l₂·Δ(sin q₂)` near the bound), `(l₁ + l₂)·`[`SPEED_SCALE_TIME`] for a
-    /// joint speed.
+    /// joint speed, the lever arm beyond the joint (`l₁ + l₂` for joint 1, `l₂` for
+    /// joint 2) for a joint angle, [`TORQUE_SCALE`]` / limit` for a torque.
     pub fn scale(&self, robot: &Robot) -> f64 {
         let [l1, l2] = [robot.links[0].length, robot.links[1].length];
-        match self {
+        match *self {
             Bound::Singularity { .. } => l2,
             Bound::JointSpeed { .. } => (l1 + l2) * SPEED_SCALE_TIME,
+            Bound::JointAngle { joint: 0, .. } => l1 + l2,
+            Bound::JointAngle { .. } => l2,
+            Bound::Torque { max, .. } => TORQUE_SCALE / max.max(f64::MIN_POSITIVE),
         }
     }
 
-    /// The constraint at the planned arm `arm` with tip velocity `v` (m/s); `None` at a
-    /// singular Jacobian. `scale` from [`Bound::scale`].
-    pub fn term(&self, arm: &ArmPoints, v: &Vector2<f64>, scale: f64) -> Option<Term> {
-        let (e, t) = (arm.elbow - arm.base, arm.tip - arm.elbow);
+    /// The constraint's value alone at `s` (m; as [`Bound::term`]'s `c`, cheaper).
+    pub fn value(&self, s: &Sample, (robot, g): (&Robot, f64), scale: f64) -> Option<f64> {
+        match *self {
+            Bound::JointSpeed { joint, max } => {
+                let qd = s.arm.jacobian().try_inverse()? * s.v;
+                Some(scale * (max - qd[joint].abs()))
+            }
+            Bound::Torque { joint, max } => {
+                let qd = robot.jacobian(&s.q).try_inverse()? * s.v;
+                let gamma = planned_torque(robot, &s.q, &qd, &s.nu?, g)?.0;
+                Some(scale * (max - gamma[joint].abs()))
+            }
+            _ => self.term(s, (robot, g), scale).map(|t| t.c),
+        }
+    }
+
+    /// The constraint at the planned sample `s`; `scale` from [`Bound::scale`];
+    /// `dynamics` the estimated arm and gravity (m/s²) for a torque. `None` at a
+    /// singular Jacobian, and for a torque without an input (the last sample).
+    pub fn term(&self, s: &Sample, dynamics: (&Robot, f64), scale: f64) -> Option<Term> {
         let zero = Vector2::zeros();
         match *self {
             Bound::Singularity { min, sign } => {
+                let (e, t) = (s.arm.elbow - s.arm.base, s.arm.tip - s.arm.elbow);
                 let (l1, l2) = (e.norm(), t.norm());
                 let sin = (e.x * t.y - e.y * t.x) / (l1 * l2);
                 let cos = e.dot(&t) / (l1 * l2);
@@ -121,42 +274,123 @@ impl Bound {
                     dnu: zero,
                 })
             }
-            Bound::JointSpeed { joint, max } => {
-                let j = arm.jacobian();
-                let j_inv = j.try_inverse()?;
-                let qd = j_inv * v;
-                let s = qd[joint].signum();
-                // ∂J/∂q₁ = −[tip − base, tip − elbow], ∂J/∂q₂ = −[tip − elbow, tip − elbow]
-                // (the columns of J are the lever arms turned by 90°);
-                // ∂q̇/∂q_k = −J⁻¹ (∂J/∂q_k) q̇.
-                let r = arm.tip - arm.base;
-                let d1 = -Matrix2::new(r.x, t.x, r.y, t.y);
-                let d2 = -Matrix2::new(t.x, t.x, t.y, t.y);
-                let dq1 = -(j_inv * (d1 * qd))[joint];
-                let dq2 = -(j_inv * (d2 * qd))[joint];
-                let row = Vector2::new(j_inv[(joint, 0)], j_inv[(joint, 1)]);
+            Bound::JointSpeed { joint, max } => joint_speed_term(s, joint, max, scale),
+            Bound::JointAngle { joint, lo, hi } => {
+                let (below, above) = (s.q[joint] - lo, hi - s.q[joint]);
+                let mut dq = zero;
+                dq[joint] = if below <= above { scale } else { -scale };
                 Some(Term {
-                    c: scale * (max - qd[joint].abs()),
-                    dq: -scale * s * Vector2::new(dq1, dq2),
-                    dv: -scale * s * row,
+                    c: scale * below.min(above),
+                    dq,
+                    dv: zero,
                     dnu: zero,
                 })
+            }
+            Bound::Torque { joint, max } => {
+                let (robot, g) = dynamics;
+                Some(TorqueJet::at(s, robot, g)?.term(joint, max, scale))
             }
         }
     }
 }
 
-/// The regime constraints of one plan: its bounds and their scales.
+/// [`Bound::JointSpeed`]'s term.
+fn joint_speed_term(s: &Sample, joint: usize, max: f64, scale: f64) -> Option<Term> {
+    let arm = s.arm;
+    let j_inv = arm.jacobian().try_inverse()?;
+    let qd = j_inv * s.v;
+    let sign = qd[joint].signum();
+    // ∂J/∂q₁ = −[tip − base, tip − elbow], ∂J/∂q₂ = −[tip − elbow, tip − elbow]
+    // (the columns of J are the lever arms turned by 90°); ∂q̇/∂q_k = −J⁻¹ (∂J/∂q_k) q̇.
+    let (r, t) = (arm.tip - arm.base, arm.tip - arm.elbow);
+    let d1 = -Matrix2::new(r.x, t.x, r.y, t.y);
+    let d2 = -Matrix2::new(t.x, t.x, t.y, t.y);
+    let dq1 = -(j_inv * (d1 * qd))[joint];
+    let dq2 = -(j_inv * (d2 * qd))[joint];
+    let row = Vector2::new(j_inv[(joint, 0)], j_inv[(joint, 1)]);
+    Some(Term {
+        c: scale * (max - qd[joint].abs()),
+        dq: -scale * sign * Vector2::new(dq1, dq2),
+        dv: -scale * sign * row,
+        dnu: Vector2::zeros(),
+    })
+}
+
+/// The planned torque of one sample with its derivatives, shared by both joints'
+/// torque bounds ([`Bound::Torque`]).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct TorqueJet {
+    /// `Γ`, in N·m.
+    pub gamma: Vector2<f64>,
+    /// `∂Γ/∂q` at fixed tip velocity and input, in N·m/rad.
+    pub dq: Matrix2<f64>,
+    /// `∂Γ/∂ẋ`, in N·s.
+    pub dv: Matrix2<f64>,
+    /// `∂Γ/∂ν = M J⁻¹`, in kg·m.
+    pub dnu: Matrix2<f64>,
+}
+
+impl TorqueJet {
+    /// The jet at `s` for `robot` under gravity `g` (m/s²): `∂Γ/∂ẋ = (∂Γ/∂q̇) J⁻¹` with
+    /// `∂Γ/∂q̇` by a central difference of unit steps, exact since `Γ` is quadratic in
+    /// `q̇`; `∂Γ/∂q` by a central difference of [`ANGLE_STEP`]. `None` without an input
+    /// (the last sample) or at a singular Jacobian.
+    pub fn at(s: &Sample, robot: &Robot, g: f64) -> Option<Self> {
+        let nu = s.nu?;
+        let j_inv = robot.jacobian(&s.q).try_inverse()?;
+        let qd = j_inv * s.v;
+        let (gamma, dnu) = planned_torque(robot, &s.q, &qd, &nu, g)?;
+        let mut d_qd = Matrix2::zeros();
+        let mut dq = Matrix2::zeros();
+        for k in 0..2 {
+            let mut e = Vector2::zeros();
+            e[k] = 1.0;
+            let plus = planned_torque(robot, &s.q, &(qd + e), &nu, g)?.0;
+            let minus = planned_torque(robot, &s.q, &(qd - e), &nu, g)?.0;
+            d_qd.set_column(k, &(0.5 * (plus - minus)));
+            e[k] = ANGLE_STEP;
+            let plus = torque_at_tip_speed(robot, &(s.q + e), &s.v, &nu, g)?;
+            let minus = torque_at_tip_speed(robot, &(s.q - e), &s.v, &nu, g)?;
+            dq.set_column(k, &((plus - minus) / (2.0 * ANGLE_STEP)));
+        }
+        Some(Self {
+            gamma,
+            dq,
+            dv: d_qd * j_inv,
+            dnu,
+        })
+    }
+
+    /// The term of the bound `|Γ_joint| ≤ max` (scaled by `scale`, m per N·m).
+    fn term(&self, joint: usize, max: f64, scale: f64) -> Term {
+        let sign = -scale * self.gamma[joint].signum();
+        let row = |m: &Matrix2<f64>| Vector2::new(m[(joint, 0)], m[(joint, 1)]);
+        Term {
+            c: scale * (max - self.gamma[joint].abs()),
+            dq: sign * row(&self.dq),
+            dv: sign * row(&self.dv),
+            dnu: sign * row(&self.dnu),
+        }
+    }
+}
+
+/// The regime constraints of one plan: its bounds and their scales, and the estimated
+/// arm and gravity the torque bounds read.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Regime {
     bounds: Vec<(Bound, f64)>,
+    robot: Robot,
+    gravity: f64,
+    q1_near: f64,
 }
 
 impl Regime {
-    /// The bounds of `settings` for `robot` starting at `q0` on its branch, loosened
-    /// where the fixed ends of the plan already break them: `s_min` to 90 % of the
-    /// smallest `|sin q₂|` of `ends` (the start and the targets' poses), the speed bound
-    /// to 110 % of the start's fastest joint `qd0` (rad/s).
+    /// The bounds of `settings` for `robot` (the controller's estimate) starting at `q0`
+    /// on its branch, loosened where the fixed ends of the plan already break them:
+    /// `s_min` to 90 % of the smallest `|sin q₂|` of `ends` (the targets' poses) and
+    /// the start, the speed bound to 110 % of the start's fastest joint `qd0` (rad/s),
+    /// a joint's stops (with [`JOINT_MARGIN`]) to the ends' angles, a torque bound
+    /// (`(1 − `[`LIMIT_MARGIN`]`)·limit`) up to the holding torque at the last end.
     pub fn new(
         settings: &RegimeSettings,
         robot: &Robot,
@@ -168,22 +402,45 @@ impl Regime {
             ElbowBranch::Positive => 1.0,
             ElbowBranch::Negative => -1.0,
         };
-        let least_end = ends
-            .iter()
-            .chain(std::iter::once(q0))
+        let fixed = || ends.iter().chain(std::iter::once(q0));
+        let least_end = fixed()
             .map(|q| q[1].sin().abs())
             .fold(f64::INFINITY, f64::min);
         let min = settings.sin_q2_min.min(0.9 * least_end);
-        let max = settings.joint_speed_max.max(1.1 * qd0.amax());
         let mut bounds = Vec::new();
         if min > 0.0 {
             bounds.push(Bound::Singularity { min, sign });
         }
-        if max.is_finite() {
-            bounds.extend((0..2).map(|joint| Bound::JointSpeed { joint, max }));
+        for joint in 0..2 {
+            let max = settings.speed_bound(joint).max(1.1 * qd0[joint].abs());
+            if max.is_finite() {
+                bounds.push(Bound::JointSpeed { joint, max });
+            }
+        }
+        for joint in 0..2 {
+            let Some([lo, hi]) = settings.joint_limits[joint] else {
+                continue;
+            };
+            let lo = fixed().fold(lo + JOINT_MARGIN, |m, q| m.min(q[joint]));
+            let hi = fixed().fold(hi - JOINT_MARGIN, |m, q| m.max(q[joint]));
+            bounds.push(Bound::JointAngle { joint, lo, hi });
+        }
+        let holding = ends.last().map(|q| robot.gravity(q, settings.gravity));
+        for joint in 0..2 {
+            let Some(limit) = settings.torque_limits[joint] else {
+                continue;
+            };
+            let hold = holding.map_or(0.0, |h| h[joint].abs()).min(limit);
+            let max = ((1.0 - LIMIT_MARGIN) * limit).max(hold);
+            bounds.push(Bound::Torque { joint, max });
         }
         let bounds = bounds.into_iter().map(|b| (b, b.scale(robot))).collect();
-        Self { bounds }
+        Self {
+            bounds,
+            robot: *robot,
+            gravity: settings.gravity,
+            q1_near: q0[0],
+        }
     }
 
     /// Constraints per planned sample (count).
@@ -194,5 +451,41 @@ impl Regime {
     /// The bounds, each with its scale (m per unit).
     pub fn bounds(&self) -> &[(Bound, f64)] {
         &self.bounds
+    }
+
+    /// Some bound depends on the input `ν` (a torque bound).
+    pub fn reads_input(&self) -> bool {
+        self.bounds
+            .iter()
+            .any(|(b, _)| matches!(b, Bound::Torque { .. }))
+    }
+
+    /// The sample of `arm` with tip velocity `v` (m/s) and input `nu` (m/s²).
+    pub fn sample<'a>(
+        &self,
+        arm: &'a ArmPoints,
+        v: Vector2<f64>,
+        nu: Option<Vector2<f64>>,
+    ) -> Sample<'a> {
+        Sample::new(arm, v, nu, self.q1_near)
+    }
+
+    /// Bound `b`'s term at `s` ([`Bound::term`] with this regime's dynamics); a torque
+    /// bound's jet is computed once per sample into `jet` and read from there.
+    pub fn term(&self, b: usize, s: &Sample, jet: &mut Option<TorqueJet>) -> Option<Term> {
+        let (bound, scale) = self.bounds.get(b)?;
+        if let Bound::Torque { joint, max } = *bound {
+            if jet.is_none() {
+                *jet = TorqueJet::at(s, &self.robot, self.gravity);
+            }
+            return jet.map(|j| j.term(joint, max, *scale));
+        }
+        bound.term(s, (&self.robot, self.gravity), *scale)
+    }
+
+    /// Bound `b`'s value at `s` ([`Bound::value`]), in m.
+    pub fn value(&self, b: usize, s: &Sample) -> Option<f64> {
+        let (bound, scale) = self.bounds.get(b)?;
+        bound.value(s, (&self.robot, self.gravity), *scale)
     }
 }

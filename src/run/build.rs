@@ -9,13 +9,15 @@ use crate::model::arm::Robot;
 use crate::model::lifted::LiftedModel;
 use crate::plan::cost::ObstacleCost;
 use crate::plan::planner::Planner;
+use crate::plan::regime::RegimeSettings;
 use crate::scenario::Scenario;
 use crate::sim::engine::Engine;
 use nalgebra::{Point2, Vector2};
 
 /// A planner for `task` from the measured joint state `(q, q̇)`, under the scenario's
-/// cost, objective and the controller's model `estimate`: set up (Gram matrix, `ν_R*`,
-/// step size, the objective's working memory), not iterated.
+/// cost, objective, regime bounds and limits ([`regime_settings`]) and the controller's
+/// model `estimate`: set up (Gram matrix, `ν_R*`, step size, the objective's working
+/// memory), not iterated.
 pub fn planner_from(
     scenario: &Scenario,
     estimate: &Robot,
@@ -39,8 +41,23 @@ pub fn planner_from(
     let v = estimate.jacobian(&q) * qd;
     let z0 = [x.x, x.y, v.x, v.y];
     Planner::new(model, task, cost, z0, scenario.step_scale)
-        .map(|p| p.with_objective(scenario.objective))
+        .map(|p| {
+            p.with_objective(scenario.objective)
+                .with_regime(&regime_settings(scenario))
+        })
         .map_err(EpisodeError::from)
+}
+
+/// The regime bounds an effort plan keeps ([`crate::plan::regime`]): the documented
+/// defaults, with the scenario's torque, joint and speed limits and its gravity.
+pub fn regime_settings(scenario: &Scenario) -> RegimeSettings {
+    RegimeSettings {
+        torque_limits: scenario.torque_limits,
+        joint_limits: scenario.joint_limits,
+        speed_limits: scenario.velocity_limits,
+        gravity: scenario.gravity,
+        ..RegimeSettings::default()
+    }
 }
 
 /// Builds the controller of a scenario (planner set up, no iteration run yet), and the

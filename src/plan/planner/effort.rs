@@ -6,7 +6,7 @@
 
 use super::Planner;
 use crate::plan::active_set::{Member, WorkingSet, WORKING_SET_CAPACITY};
-use crate::plan::cost::{CostKind, Objective};
+use crate::plan::cost::{CostKind, Objective, RegimeSlots};
 use crate::plan::lbfgs::{dot, Lbfgs};
 use crate::plan::regime::{Regime, RegimeSettings};
 use nalgebra::{Point2, Vector2};
@@ -119,10 +119,12 @@ pub(super) struct Effort {
     c: Vec<f64>,
     c_trial: Vec<f64>,
     /// The regime constraints' multipliers and values ([`crate::plan::regime`]),
-    /// `per_sample` entries per planned sample (layout `k(j − 1) + b`).
+    /// `per_sample` entries per planned sample `j = 0..N` (layout `k·j + b`).
     lambda_r: Vec<f64>,
     c_r: Vec<f64>,
     c_r_trial: Vec<f64>,
+    /// The regime terms' gradient in `ν` of the last trial (then projected by `Ξ`).
+    grad_nu: Vec<f64>,
     /// Augmented-Lagrangian evaluations since the problem last changed (count).
     evaluations: usize,
     rho: f64,
@@ -175,6 +177,7 @@ impl Effort {
             lambda_r: vec![0.0; regime * n],
             c_r: vec![f64::INFINITY; regime * n],
             c_r_trial: vec![f64::INFINITY; regime * n],
+            grad_nu: vec![0.0; n_in],
             evaluations: 0,
             rho,
             grad: vec![0.0; n_in],
@@ -327,7 +330,7 @@ impl Planner {
     pub fn with_regime(mut self, settings: &RegimeSettings) -> Self {
         let regime = self.regime_for(settings);
         if let Some(e) = &mut self.effort {
-            let n = regime.per_sample() * self.model.samples();
+            let n = regime.per_sample() * (self.model.samples() + 1);
             e.lambda_r = vec![0.0; n];
             e.c_r = vec![f64::INFINITY; n];
             e.c_r_trial = vec![f64::INFINITY; n];
@@ -364,7 +367,7 @@ impl Planner {
     }
 
     /// The multipliers `λ̃ ≥ 0` and values `c` (m) of the regime constraints
-    /// ([`crate::plan::regime`], entry `k(j − 1) + b` for sample `j`, bound `b`) at the
+    /// ([`crate::plan::regime`], entry `k·j + b` for sample `j = 0..N`, bound `b`) at the
     /// current plan, written into `lambda` and `c`; false for [`Objective::Clear`].
     pub fn regime_multipliers(&self, lambda: &mut [f64], c: &mut [f64]) -> bool {
         let Some(e) = &self.effort else {
@@ -413,21 +416,36 @@ impl Planner {
         }
         self.model.forward(&e.nu_trial, &self.z0, &mut e.z_trial);
         e.evaluations += 1;
+        let slots = self.cost.regime().is_some().then_some(RegimeSlots {
+            lambda: &e.lambda_r,
+            c: &mut e.c_r_trial,
+            nu: &e.nu_trial,
+            z0: self.z0,
+            grad_nu: &mut e.grad_nu,
+        });
         let penalty = self.cost.augmented(
             &e.z_trial,
             &e.lambda,
             e.rho,
-            (&mut e.c_trial, Some((&e.lambda_r, &mut e.c_r_trial))),
+            (&mut e.c_trial, slots),
             &mut self.grad_z,
         );
         e.value_trial = h * dot(&e.nn_trial, &e.nn_trial) + penalty;
     }
 
-    /// The gradient of the last trial (the position gradient is still in `grad_z`).
+    /// The gradient of the last trial (the position gradient is still in `grad_z`, the
+    /// input gradient of the regime's torque bounds in `e.grad_nu`):
+    /// `ΞGᵀPᵀ∇ₓψ + Ξ∇_νψ + 2hν_N`.
     fn effort_trial_gradient(&mut self, e: &mut Effort) {
         let h = self.model.sample_time();
         self.decomposition
             .projected_adjoint(&self.grad_z, &mut e.grad_trial);
+        if self.cost.regime().is_some_and(|r| r.reads_input()) {
+            self.decomposition.project(&mut e.grad_nu);
+            for (g, d) in e.grad_trial.iter_mut().zip(&e.grad_nu) {
+                *g += d;
+            }
+        }
         for (g, nn) in e.grad_trial.iter_mut().zip(&e.nn_trial) {
             *g += 2.0 * h * nn;
         }
