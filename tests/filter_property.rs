@@ -78,8 +78,9 @@ fn scene_542_of_seed_101_keeps_its_distance() {
 }
 
 #[test]
-#[ignore = "its plan takes 10,848 iterations (35 s) until the planner has a budget"]
 fn scene_907_of_seed_303_keeps_its_distance() {
-    // The old filter came within 1.88 mm (6.5 kN·m); the plan ends inside an obstacle.
+    // The old filter came within 1.88 mm (6.5 kN·m); the effort plan ended inside an
+    // obstacle after 10,848 iterations. With the evaluation budget it falls back to the
+    // route-seeded clear plan within a few seconds.
     keeps_its_distance("fuzz-303-907.toml");
 }

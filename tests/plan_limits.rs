@@ -136,73 +136,117 @@ fn the_regime_reads_the_limits_with_their_margins() {
     }));
 }
 
+/// The unlimited plan's peak torque of joint 1 of `fig1c` (N·m): 4.308
+/// (`plan_peak_torque` of its converged effort plan).
+const FIG1C_PEAK_JOINT1: f64 = 4.308;
+
+/// `fig1c` with joint 1's torque limit at 50 % of its unlimited plan's peak: the plan
+/// converges to a KKT point within the limit (multipliers ≥ 0, positive only on
+/// active torque constraints), and it executes without saturating or touching.
 #[test]
-#[ignore]
-fn trace_fig1c_limited() {
-    let l0 = std::env::var("L0").unwrap_or_default();
-    let l1 = std::env::var("L1").unwrap_or_default();
-    let s = fig1c_with([l0.as_str(), l1.as_str()]);
+fn a_limited_fig1c_plan_is_a_kkt_point_within_its_limit_and_executes() {
+    let limit = 0.5 * FIG1C_PEAK_JOINT1;
+    let s = fig1c_with([&format!("torque_limit_nm = {limit}"), ""]);
     let (controller, _, _) = build_controller(&s).expect("controller");
     let mut p = controller.planner().clone();
-    for k in 0..400 {
-        p.iterate();
-        if k % 50 == 0 || p.is_converged(0.0) {
-            let kkt = p.kkt().unwrap();
-            let n = p.cost().regime().unwrap().per_sample() * (p.model().samples() + 1);
-            let (mut l, mut c) = (vec![0.0; n], vec![0.0; n]);
-            p.regime_multipliers(&mut l, &mut c);
-            let worst = (0..n).min_by(|a, b| c[*a].total_cmp(&c[*b])).unwrap();
-            let k_ = p.cost().regime().unwrap().per_sample();
-            eprintln!(
-                "{k} eval {} effort {:.4} {:?} worst c {:e} at sample {} bound {}",
-                p.evaluations(),
-                p.effort(),
-                kkt,
-                c[worst],
-                worst / k_,
-                worst % k_
+    p.converge(5000, s.controller.convergence);
+    assert!(
+        p.is_converged(0.0) && !p.budget_exhausted(),
+        "{:?}",
+        p.kkt()
+    );
+    let kkt = p.kkt().expect("effort");
+    assert!(kkt.violation <= 5e-6 && kkt.stationarity <= 1e-3, "{kkt:?}");
+    let peak = trajred::run::plan_peak_torque(&p, &s.estimate(), s.gravity);
+    assert!(peak[0] <= limit, "plan peak {peak:?} above {limit}");
+    assert!(peak[0] >= 0.98 * limit, "the limit is active: {peak:?}");
+    let regime = p.cost().regime().expect("regime").clone();
+    let k = regime.per_sample();
+    let n = k * (p.model().samples() + 1);
+    let (mut lambda, mut c) = (vec![0.0; n], vec![0.0; n]);
+    assert!(p.regime_multipliers(&mut lambda, &mut c));
+    let mut active = 0;
+    for (entry, (&l, &c)) in lambda.iter().zip(&c).enumerate() {
+        assert!(l >= 0.0, "entry {entry}: multiplier {l}");
+        if l > 0.0 {
+            let bound = regime.bounds()[entry % k].0;
+            assert!(
+                matches!(bound, Bound::Torque { joint: 0, .. }),
+                "{bound:?} carries {l}"
             );
-        }
-        if p.is_converged(0.0) {
-            break;
+            // Active: within 0.05 % of the limit (5 µm scaled).
+            assert!(
+                c.abs() <= 5e-6,
+                "entry {entry}: multiplier {l} at c = {c} m"
+            );
+            active += 1;
         }
     }
-    let peak = trajred::run::plan_peak_torque(&p, &s.estimate(), s.gravity);
-    eprintln!("peak {peak:?}");
-    let free = fig1c_with(["", ""]);
-    let (c0, _, _) = build_controller(&free).expect("controller");
-    let mut f = c0.planner().clone();
-    f.converge(5000, 0.0);
-    eprintln!(
-        "unlimited plan peak {:?}",
-        trajred::run::plan_peak_torque(&f, &free.estimate(), 0.0)
-    );
-    let est = s.estimate();
-    for j in [
-        0usize, 1, 2, 3, 5, 10, 20, 50, 100, 200, 300, 400, 500, 590, 599,
-    ] {
-        let (x, v) = p.state(j);
-        let q = est
-            .inverse_kinematics(&x, trajred::model::arm::ElbowBranch::Positive, 0.785)
-            .unwrap();
-        let qd = est.jacobian(&q).try_inverse().unwrap() * v;
-        let g = trajred::plan::regime::planned_torque(&est, &q, &qd, &p.input(j), 0.0)
-            .unwrap()
-            .0;
-        let (xf, vf) = f.state(j);
-        let qf = est
-            .inverse_kinematics(&xf, trajred::model::arm::ElbowBranch::Positive, 0.785)
-            .unwrap();
-        let qdf = est.jacobian(&qf).try_inverse().unwrap() * vf;
-        let gf = trajred::plan::regime::planned_torque(&est, &qf, &qdf, &f.input(j), 0.0)
-            .unwrap()
-            .0;
-        eprintln!(
-            "j {j}: limited nu {:?} torque {:?} | free nu {:?} torque {:?}",
-            p.input(j),
-            g,
-            f.input(j),
-            gf
-        );
+    assert!(active > 0, "no torque constraint active");
+    let e = trajred::run::run(&s).expect("run");
+    assert_eq!(e.outcome, trajred::run::Outcome::Reached);
+    assert_eq!(e.contact_steps, 0);
+    let steps = trajred::run::limit_steps(&s, &e.rows);
+    assert_eq!(steps[0].saturated, 0, "{steps:?}");
+}
+
+/// With both joints limited to 50 % of the unlimited plan's peaks (4.308 and 0.1276
+/// N·m) the effort plan stays 15 % above joint 1's limit along the whole horizon (the
+/// augmented Lagrangian spreads the violation over every sample: infeasible, not
+/// stuck), and its fallback, the clear plan, needs 4.18 N·m: the run is blocked before
+/// moving with reason `torque limit` on joint 1.
+#[test]
+fn fig1c_limited_to_half_of_both_peaks_is_blocked_by_its_torque_limit() {
+    let s = fig1c_with(["torque_limit_nm = 2.154", "torque_limit_nm = 0.0638"]);
+    let e = trajred::run::run(&s).expect("run");
+    assert_eq!(e.outcome, trajred::run::Outcome::Blocked);
+    let b = e.blocked.expect("blocked");
+    assert_eq!(b.reason.name(), "torque limit");
+    assert_eq!(b.reason.joint(), Some(0));
+    assert_eq!(e.contact_steps, 0);
+    assert!(trajred::run::limit_steps(&s, &e.rows)
+        .iter()
+        .all(|l| l.saturated == 0));
+}
+
+/// A scene kept as a file (the generator may change).
+fn kept(name: &str) -> Scenario {
+    let path = format!("{}/tests/scenes/{name}", env!("CARGO_MANIFEST_DIR"));
+    let text = std::fs::read_to_string(&path).expect("scene file");
+    Scenario::from_toml(name, &text).expect("parses")
+}
+
+/// The scenes of issue 23: no contact, and each reaches (or stops or is blocked, with
+/// its reason). Scene 542 of seed 101 (its effort plan turned the elbow at 35 rad/s)
+/// now keeps the regime and reaches; scene 907 of seed 303 (an effort plan ending
+/// inside an obstacle after 10,848 iterations) spends its evaluation budget and falls
+/// back to the route-seeded clear plan, which reaches.
+#[test]
+fn the_issue_scenes_reach_without_contact() {
+    for name in ["fuzz-101-542.toml", "fuzz-303-907.toml"] {
+        let e = trajred::run::run(&kept(name)).expect("run");
+        assert_eq!(e.contact_steps, 0, "{name}");
+        match e.outcome {
+            trajred::run::Outcome::Reached => {}
+            trajred::run::Outcome::Blocked => assert!(e.blocked.is_some(), "{name}"),
+            trajred::run::Outcome::Stopped => assert!(e.stopped.is_some(), "{name}"),
+            other => panic!("{name}: {other:?}"),
+        }
+    }
+}
+
+/// The default built-ins (no limit keys) still reach without contact with the regime
+/// bounds on (fig1f is blocked: its target is in the obstacle).
+#[test]
+fn the_default_built_ins_still_reach() {
+    for s in common::built_ins() {
+        let e = trajred::run::run(&s).expect("run");
+        assert_eq!(e.contact_steps, 0, "{}", s.name);
+        let want = if s.name == "fig1f" {
+            "blocked"
+        } else {
+            "reached"
+        };
+        assert_eq!(e.outcome.name(), want, "{}", s.name);
     }
 }

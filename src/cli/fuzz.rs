@@ -40,9 +40,14 @@ pub fn run(args: &FuzzArgs) -> Result<(), Failure> {
     write_files(&args.out, &[("fuzz.csv", output::fuzz::csv(&runs))])?;
     print!("{}", output::fuzz::table(&settings, &runs));
     let all = fuzz::counts(&runs);
+    let slowest = runs.iter().max_by(|a, b| a.wall.total_cmp(&b.wall));
     println!(
-        "{:.1} s wall; wrote fuzz.csv to {}",
+        "{:.1} s wall; slowest run {}; wrote fuzz.csv to {}",
         start.elapsed().as_secs_f64(),
+        slowest.map_or("-".to_string(), |r| format!(
+            "{:.2} s wall (scene {})",
+            r.wall, r.scene.index
+        )),
         args.out.display()
     );
     if let Some(first) = runs.iter().find(|r| r.outcome == SweepOutcome::Panicked) {

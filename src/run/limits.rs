@@ -6,6 +6,7 @@
 use super::outcome::{BlockReason, Blocked, Row};
 use crate::model::arm::{ElbowBranch, Robot};
 use crate::plan::planner::Planner;
+use crate::plan::regime::planned_torque;
 use crate::scenario::Scenario;
 use nalgebra::Vector2;
 
@@ -50,6 +51,7 @@ pub fn blocked_limits(scenario: &Scenario) -> Option<Blocked> {
             joint: i,
             angle: qt[i],
             limits: [lo, hi],
+            in_plan: false,
         })
     });
     let holding = estimate.gravity(&qt, scenario.gravity);
@@ -60,6 +62,7 @@ pub fn blocked_limits(scenario: &Scenario) -> Option<Blocked> {
                 joint: i,
                 holding: holding[i],
                 limit,
+                in_plan: false,
             })
         })
     };
@@ -73,17 +76,28 @@ pub fn blocked_limits(scenario: &Scenario) -> Option<Blocked> {
     })
 }
 
-/// Per joint, the largest |Γ| (N·m) along the plan of `planner`, at its samples
-/// `j = 0..N`: `Γ = M(q) q̈ + b(q, q̇) + g(q)` (eq. 1) with the controller's estimated
-/// model `estimate`, `q` the inverse kinematics of the planned position on the start's
-/// elbow branch, `q̇ = J⁻¹ẋ` and `q̈ = J⁻¹(ν − J̇q̇)` (the torque an operational-space
-/// controller computes from the sampled planned state and holds over the sample).
-/// A sample out of reach or at a singularity is skipped.
-pub fn plan_peak_torque(planner: &Planner, estimate: &Robot, gravity: f64) -> [f64; 2] {
+/// A planned joint speed above this (rad/s) makes a plan's tracking hopeless: twice the
+/// regime's default bound ([`crate::plan::regime::JOINT_SPEED_MAX`]), beyond what the
+/// feedback terms can follow within a sample. Such a plan is not run (a `speed limit`
+/// block, [`plan_breach`]), whether or not a speed limit is set.
+pub const TRACKING_SPEED_MAX: f64 = 2.0 * crate::plan::regime::JOINT_SPEED_MAX;
+
+/// Calls `f(j, q, q̇, Γ)` at every sample `j = 0..=N` of the plan of `planner`: `q` the
+/// inverse kinematics of the planned position on the start's elbow branch (for the
+/// controller's estimated model `estimate`), `q̇ = J⁻¹ẋ`, and for `j < N`
+/// `Γ = M(q) q̈ + b(q, q̇) + g(q)` (eq. 1) with `q̈ = J⁻¹(ν − J̇q̇)` under `gravity`
+/// (m/s²): the torque an operational-space controller computes from the sampled planned
+/// state and holds over the sample. A sample out of reach or at a singularity is skipped.
+fn for_each_planned(
+    planner: &Planner,
+    estimate: &Robot,
+    gravity: f64,
+    mut f: impl FnMut(usize, Vector2<f64>, Vector2<f64>, Option<Vector2<f64>>),
+) {
     let q0 = planner.cost().planned_q(0);
     let branch = ElbowBranch::of(&q0);
-    let mut peak = [0.0_f64; 2];
-    for j in 0..planner.model().samples() {
+    let samples = planner.model().samples();
+    for j in 0..=samples {
         let (x, v) = planner.state(j);
         let Some(q) = estimate.inverse_kinematics(&x, branch, q0[0]) else {
             continue;
@@ -92,12 +106,83 @@ pub fn plan_peak_torque(planner: &Planner, estimate: &Robot, gravity: f64) -> [f
             continue;
         };
         let qd: Vector2<f64> = j_inv * v;
-        let qdd = j_inv * (planner.input(j) - estimate.jacobian_dot_qdot(&q, &qd));
-        let gamma =
-            estimate.mass_matrix(&q) * qdd + estimate.bias(&q, &qd) + estimate.gravity(&q, gravity);
-        for i in 0..2 {
-            peak[i] = peak[i].max(gamma[i].abs());
-        }
+        let gamma = (j < samples)
+            .then(|| planned_torque(estimate, &q, &qd, &planner.input(j), gravity))
+            .flatten()
+            .map(|t| t.0);
+        f(j, q, qd, gamma);
     }
+}
+
+/// Per joint, the largest |Γ| (N·m) along the plan of `planner`, at its samples
+/// `j = 0..N−1` ([`for_each_planned`]).
+pub fn plan_peak_torque(planner: &Planner, estimate: &Robot, gravity: f64) -> [f64; 2] {
+    let mut peak = [0.0_f64; 2];
+    for_each_planned(planner, estimate, gravity, |_, _, _, gamma| {
+        if let Some(g) = gamma {
+            for i in 0..2 {
+                peak[i] = peak[i].max(g[i].abs());
+            }
+        }
+    });
     peak
+}
+
+/// The first limit of `scenario` that the plan of `planner` breaks, without margin
+/// (the plan keeps its margins inside them; [`crate::plan::regime`]), as a block
+/// reason: a joint outside its stops, a joint faster than its speed limit or than
+/// [`TRACKING_SPEED_MAX`], a torque above its limit (in that order, joint 1 first).
+/// `None` when the plan keeps them all.
+pub fn plan_breach(planner: &Planner, scenario: &Scenario) -> Option<BlockReason> {
+    let (mut angle, mut speed, mut torque) = ([None; 2], [0.0_f64; 2], [0.0_f64; 2]);
+    let mut outside = [0.0_f64; 2];
+    for_each_planned(
+        planner,
+        &scenario.estimate(),
+        scenario.gravity,
+        |_, q, qd, gamma| {
+            for i in 0..2 {
+                if let Some([lo, hi]) = scenario.joint_limits[i] {
+                    let excess = (lo - q[i]).max(q[i] - hi);
+                    if excess > outside[i] {
+                        outside[i] = excess;
+                        angle[i] = Some(q[i]);
+                    }
+                }
+                speed[i] = speed[i].max(qd[i].abs());
+                torque[i] = torque[i].max(gamma.map_or(0.0, |g| g[i].abs()));
+            }
+        },
+    );
+    let joint = (0..2).find_map(|i| {
+        Some(BlockReason::JointLimit {
+            joint: i,
+            angle: angle[i]?,
+            limits: scenario.joint_limits[i]?,
+            in_plan: true,
+        })
+    });
+    let fast = || {
+        (0..2).find_map(|i| {
+            let limit = scenario.velocity_limits[i]
+                .map_or(TRACKING_SPEED_MAX, |l| l.min(TRACKING_SPEED_MAX));
+            (speed[i] > limit).then_some(BlockReason::SpeedLimit {
+                joint: i,
+                speed: speed[i],
+                limit,
+            })
+        })
+    };
+    let strong = || {
+        (0..2).find_map(|i| {
+            let limit = scenario.torque_limits[i]?;
+            (torque[i] > limit).then_some(BlockReason::TorqueLimit {
+                joint: i,
+                holding: torque[i],
+                limit,
+                in_plan: true,
+            })
+        })
+    };
+    joint.or_else(fast).or_else(strong)
 }

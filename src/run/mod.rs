@@ -77,7 +77,9 @@ pub mod trials;
 
 pub use blocked::{blocked_target, blocked_via};
 pub use build::{build_controller, engine_for, new_motion_planner, planner_from};
-pub use limits::{blocked_limits, limit_steps, plan_peak_torque, LimitSteps};
+pub use limits::{
+    blocked_limits, limit_steps, plan_breach, plan_peak_torque, LimitSteps, TRACKING_SPEED_MAX,
+};
 pub use outcome::{
     BlockReason, Blocked, Episode, EpisodeError, Outcome, RouteUse, Row, Stopped, ViaResult,
     VIA_VELOCITY_TOLERANCE_MPS,

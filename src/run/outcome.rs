@@ -114,30 +114,48 @@ pub enum BlockReason {
         workspace_edge: bool,
     },
     /// Under gravity, holding the arm at rest at the target needs more torque of a
-    /// joint than its limit: every horizon is infeasible.
+    /// joint than its limit: every horizon is infeasible; or (`in_plan`) no plan the
+    /// planner found keeps the limit (the effort plan infeasible, and its fallback,
+    /// the clear plan, above the limit: [`crate::run::prepare`]).
     TorqueLimit {
         /// The joint (0 at the base).
         joint: usize,
-        /// The joint's holding torque `g_i(q_T)` (eq. 1), in N·m.
+        /// The joint's holding torque `g_i(q_T)` (eq. 1), or (`in_plan`) the fallback
+        /// plan's largest `|Γ_i|`, in N·m.
         holding: f64,
         /// Its torque limit, in N·m.
         limit: f64,
+        /// The plan broke the limit (not the holding torque).
+        in_plan: bool,
     },
     /// The target's inverse kinematics (on the start's elbow branch) puts a joint
-    /// outside its stops.
+    /// outside its stops, or (`in_plan`) the fallback plan does.
     JointLimit {
         /// The joint (0 at the base).
         joint: usize,
-        /// The joint's angle at the target, in rad.
+        /// The joint's angle at the target, or the plan's farthest outside, in rad.
         angle: f64,
         /// Its stops `[lo, hi]`, in rad.
         limits: [f64; 2],
+        /// The plan broke the stops (not the target's pose).
+        in_plan: bool,
+    },
+    /// The fallback plan turns a joint faster than its speed limit, or faster than
+    /// the regime's tracking bound ([`crate::run::TRACKING_SPEED_MAX`]: the plan's
+    /// tracking is hopeless, and it is not run).
+    SpeedLimit {
+        /// The joint (0 at the base).
+        joint: usize,
+        /// The plan's largest `|q̇_i|`, in rad/s.
+        speed: f64,
+        /// The bound it breaks, in rad/s.
+        limit: f64,
     },
 }
 
 impl BlockReason {
     /// The words used in `summary.json`: `target in obstacle`, `via in obstacle`,
-    /// `no route`, `torque limit` or `joint limit`.
+    /// `no route`, `torque limit`, `joint limit` or `speed limit`.
     pub fn name(&self) -> &'static str {
         match self {
             BlockReason::TargetInObstacle => "target in obstacle",
@@ -145,15 +163,16 @@ impl BlockReason {
             BlockReason::NoRoute { .. } => "no route",
             BlockReason::TorqueLimit { .. } => "torque limit",
             BlockReason::JointLimit { .. } => "joint limit",
+            BlockReason::SpeedLimit { .. } => "speed limit",
         }
     }
 
     /// The joint (0 at the base) of a limit block; `None` for the others.
     pub fn joint(&self) -> Option<usize> {
         match self {
-            BlockReason::TorqueLimit { joint, .. } | BlockReason::JointLimit { joint, .. } => {
-                Some(*joint)
-            }
+            BlockReason::TorqueLimit { joint, .. }
+            | BlockReason::JointLimit { joint, .. }
+            | BlockReason::SpeedLimit { joint, .. } => Some(*joint),
             _ => None,
         }
     }
@@ -225,6 +244,18 @@ impl Blocked {
                 joint,
                 holding,
                 limit,
+                in_plan: true,
+            } => format!(
+                "torque limit of joint {}: no plan found keeps its {limit} N·m limit (the \
+                 fallback plan needs {:.3} N·m); held at rest at the start",
+                joint + 1,
+                holding.abs()
+            ),
+            BlockReason::TorqueLimit {
+                joint,
+                holding,
+                limit,
+                ..
             } => format!(
                 "torque limit of joint {}: holding the arm at rest at the target needs \
                  {:.3} N·m, above its {limit} N·m limit, so no horizon is feasible; held \
@@ -236,6 +267,26 @@ impl Blocked {
                 joint,
                 angle,
                 limits: [lo, hi],
+                in_plan: true,
+            } => format!(
+                "joint limit of joint {}: no plan found keeps its stops [{lo}, {hi}] rad (the \
+                 fallback plan reaches {angle:.4} rad); held at rest at the start",
+                joint + 1
+            ),
+            BlockReason::SpeedLimit {
+                joint,
+                speed,
+                limit,
+            } => format!(
+                "speed limit of joint {}: no plan found keeps it within {limit} rad/s (the \
+                 fallback plan needs {speed:.2} rad/s); held at rest at the start",
+                joint + 1
+            ),
+            BlockReason::JointLimit {
+                joint,
+                angle,
+                limits: [lo, hi],
+                ..
             } => format!(
                 "joint limit of joint {}: the arm at the target needs {angle:.4} rad, \
                  outside its stops [{lo}, {hi}] rad; held at rest at the start",

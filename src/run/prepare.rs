@@ -3,6 +3,7 @@
 
 use super::blocked::stop_point;
 use super::build::{build_controller, controller_to};
+use super::limits::plan_breach;
 use super::outcome::{BlockReason, Blocked, EpisodeError, RouteUse};
 use crate::control::controller::Controller;
 use crate::geometry::clearance::ArmPoints;
@@ -73,20 +74,38 @@ pub fn plan_clearance(planner: &Planner) -> f64 {
 /// `blocked`. With a route and iterations left, a second planner is seeded from it
 /// and learns with the rest of the budget; it is kept when it clears half the margin,
 /// else the first one learns its rest too and the plan that clears more is kept.
+///
+/// An effort plan that is infeasible, over its evaluation budget or beyond a limit then
+/// falls back to the clear plan ([`Fallback`]); a plan that still breaks a limit is not
+/// run: the run is `blocked` before moving ([`blocked_by_limits`]).
 pub fn prepare(scenario: &Scenario) -> Result<Prepared, EpisodeError> {
+    let prepared = learn(scenario)?;
+    blocked_by_limits(scenario, prepared)
+}
+
+/// The body of [`prepare`] up to the limits' judgement.
+fn learn(scenario: &Scenario) -> Result<Prepared, EpisodeError> {
     let (mut controller, blocked, goal) = build_controller(scenario)?;
     let settings = *controller.settings();
     let (max, tol) = (settings.pre_iterations_max, settings.convergence);
     if scenario.obstacles.is_empty() {
+        let fallback = Fallback {
+            fresh: controller.planner().clone(),
+            nu: None,
+            budget: max,
+            tol,
+            enough: f64::NEG_INFINITY,
+        };
         let pre_iterations = controller.prepare();
-        return Ok(Prepared {
+        let prepared = Prepared {
             controller,
             blocked,
             goal,
             pre_iterations,
             route: RouteUse::default(),
             fell_back: false,
-        });
+        };
+        return Ok(fallback.apply(scenario, prepared));
     }
     let fresh = controller.planner().clone();
     let mut plan = fresh.clone();
@@ -115,10 +134,41 @@ pub fn prepare(scenario: &Scenario) -> Result<Prepared, EpisodeError> {
         enough,
     };
     if clear {
-        return Ok(fallback.apply(first.alone(RouteUse::default())));
+        return Ok(fallback.apply(scenario, first.alone(RouteUse::default())));
     }
     let (prepared, nu) = with_route(scenario, first)?;
-    Ok(Fallback { nu, ..fallback }.apply(prepared))
+    Ok(Fallback { nu, ..fallback }.apply(scenario, prepared))
+}
+
+/// A plan that breaks a limit of `scenario` ([`plan_breach`]: a torque, joint or speed
+/// limit, or the tracking bound [`super::TRACKING_SPEED_MAX`]) is not run: the run is
+/// `blocked` with that reason, the arm held at rest at its start. A run already
+/// blocked keeps its reason.
+fn blocked_by_limits(scenario: &Scenario, prepared: Prepared) -> Result<Prepared, EpisodeError> {
+    if prepared.blocked.is_some() {
+        return Ok(prepared);
+    }
+    let Some(reason) = plan_breach(prepared.controller.planner(), scenario) else {
+        return Ok(prepared);
+    };
+    let stop = scenario.start_position();
+    let clearance = scenario.clearance_at(&scenario.estimate(), 0.0)?;
+    let mut controller = controller_to(scenario, clearance, &stop, false)?;
+    let pre_iterations = prepared.pre_iterations + controller.prepare();
+    Ok(Prepared {
+        controller,
+        blocked: Some(Blocked {
+            reason,
+            obstacle: 0,
+            obstacles: Vec::new(),
+            clearance_at_target: f64::NAN,
+            stop,
+        }),
+        goal: stop,
+        pre_iterations,
+        route: prepared.route,
+        fell_back: prepared.fell_back,
+    })
 }
 
 /// The fallback of an effort plan that is infeasible or worse: the clear plan, seeded
@@ -137,18 +187,24 @@ struct Fallback {
 }
 
 impl Fallback {
-    /// An effort plan that spent its evaluation budget, or is infeasible (a constraint
-    /// of the clearance or the regime violated by more than [`FALLBACK_VIOLATION`]),
-    /// or clears less than [`Fallback::enough`], is replaced by the clear plan (the
-    /// route-seeded one when a route was searched) when that one clears more; the other
-    /// plans are unchanged.
-    fn apply(self, mut prepared: Prepared) -> Prepared {
+    /// An effort plan that spent its evaluation budget
+    /// ([`crate::plan::planner::EVALUATION_BUDGET`]), or is infeasible (a constraint of
+    /// the clearance or the regime violated by more than [`FALLBACK_VIOLATION`], a limit
+    /// of `scenario` broken: [`plan_breach`]), or clears less than [`Fallback::enough`],
+    /// is replaced by the clear plan (the route-seeded one when a route was searched),
+    /// whatever that one clears (the clear plan's tracking is never hopeless in the
+    /// way an infeasible least-effort plan's is: fuzz-303-907's effort plan costs
+    /// 1.1e5 m²/s³, its clear plan 69); the other plans are unchanged.
+    fn apply(self, scenario: &Scenario, mut prepared: Prepared) -> Prepared {
         let planner = prepared.controller.planner();
         let Some(kkt) = planner.kkt() else {
             return prepared;
         };
         let clearance = plan_clearance(planner);
-        let feasible = kkt.violation <= FALLBACK_VIOLATION && clearance >= self.enough;
+        let feasible = kkt.violation <= FALLBACK_VIOLATION
+            && clearance >= self.enough
+            && !planner.budget_exhausted()
+            && plan_breach(planner, scenario).is_none();
         if feasible {
             return prepared;
         }
@@ -157,11 +213,9 @@ impl Fallback {
             clear.seed_null_space(nu);
         }
         clear.converge(self.budget, self.tol);
-        if plan_clearance(&clear) >= clearance.min(self.enough) {
-            prepared.pre_iterations += clear.iterations();
-            prepared.controller.replan(clear);
-            prepared.fell_back = true;
-        }
+        prepared.pre_iterations += clear.iterations();
+        prepared.controller.replan(clear);
+        prepared.fell_back = true;
         prepared
     }
 }

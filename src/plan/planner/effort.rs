@@ -65,7 +65,7 @@ pub const BACKTRACK: f64 = 0.5;
 /// may spend on one problem ([`Planner::evaluations`]) before it stops where it is,
 /// judged by its KKT residuals like any other plan ([`Planner::budget_exhausted`]).
 /// A deterministic budget (never wall time): the built-ins converge in a few hundred.
-pub const EVALUATION_BUDGET: usize = 20_000;
+pub const EVALUATION_BUDGET: usize = 2_000;
 
 /// SQP steps are taken once the augmented Lagrangian's plan violates no constraint by
 /// more than this (m) and some constraint is active: near enough for the linearised
