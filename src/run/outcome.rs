@@ -240,59 +240,67 @@ impl Blocked {
                     ""
                 }
             ),
-            BlockReason::TorqueLimit {
-                joint,
-                holding,
-                limit,
-                in_plan: true,
-            } => format!(
-                "torque limit of joint {}: no plan found keeps its {limit} N·m limit (the \
-                 fallback plan needs {:.3} N·m); held at rest at the start",
-                joint + 1,
-                holding.abs()
-            ),
-            BlockReason::TorqueLimit {
-                joint,
-                holding,
-                limit,
-                ..
-            } => format!(
-                "torque limit of joint {}: holding the arm at rest at the target needs \
-                 {:.3} N·m, above its {limit} N·m limit, so no horizon is feasible; held \
-                 at rest at the start",
-                joint + 1,
-                holding.abs()
-            ),
-            BlockReason::JointLimit {
-                joint,
-                angle,
-                limits: [lo, hi],
-                in_plan: true,
-            } => format!(
-                "joint limit of joint {}: no plan found keeps its stops [{lo}, {hi}] rad (the \
-                 fallback plan reaches {angle:.4} rad); held at rest at the start",
-                joint + 1
-            ),
-            BlockReason::SpeedLimit {
-                joint,
-                speed,
-                limit,
-            } => format!(
-                "speed limit of joint {}: no plan found keeps it within {limit} rad/s (the \
-                 fallback plan needs {speed:.2} rad/s); held at rest at the start",
-                joint + 1
-            ),
-            BlockReason::JointLimit {
-                joint,
-                angle,
-                limits: [lo, hi],
-                ..
-            } => format!(
-                "joint limit of joint {}: the arm at the target needs {angle:.4} rad, \
-                 outside its stops [{lo}, {hi}] rad; held at rest at the start",
-                joint + 1
-            ),
+            reason => describe_limit(reason),
         }
+    }
+}
+
+/// [`Blocked::describe`] of a limit block.
+fn describe_limit(reason: &BlockReason) -> String {
+    match reason {
+        BlockReason::TorqueLimit {
+            joint,
+            holding,
+            limit,
+            in_plan: true,
+        } => format!(
+            "torque limit of joint {}: no plan found keeps its {limit} N·m limit (the \
+             fallback plan needs {:.3} N·m); held at rest at the start",
+            joint + 1,
+            holding.abs()
+        ),
+        BlockReason::TorqueLimit {
+            joint,
+            holding,
+            limit,
+            ..
+        } => format!(
+            "torque limit of joint {}: holding the arm at rest at the target needs \
+             {:.3} N·m, above its {limit} N·m limit, so no horizon is feasible; held \
+             at rest at the start",
+            joint + 1,
+            holding.abs()
+        ),
+        BlockReason::JointLimit {
+            joint,
+            angle,
+            limits: [lo, hi],
+            in_plan: true,
+        } => format!(
+            "joint limit of joint {}: no plan found keeps its stops [{lo}, {hi}] rad (the \
+             fallback plan reaches {angle:.4} rad); held at rest at the start",
+            joint + 1
+        ),
+        BlockReason::SpeedLimit {
+            joint,
+            speed,
+            limit,
+        } => format!(
+            "speed limit of joint {}: no plan found keeps it within {limit} rad/s (the \
+             fallback plan needs {speed:.2} rad/s); held at rest at the start",
+            joint + 1
+        ),
+        BlockReason::JointLimit {
+            joint,
+            angle,
+            limits: [lo, hi],
+            ..
+        } => format!(
+            "joint limit of joint {}: the arm at the target needs {angle:.4} rad, \
+             outside its stops [{lo}, {hi}] rad; held at rest at the start",
+            joint + 1
+        ),
+        _ => String::new(),
     }
 }
 
