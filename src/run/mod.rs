@@ -78,7 +78,9 @@ pub mod trials;
 pub use blocked::{blocked_target, blocked_via, target_occupied, via_occupied, VIA_WINDOW_S};
 pub use build::{build_controller, engine_for, new_motion_planner, planner_from};
 pub use judge::{end_speed, BLOCKED_REST_SPEED_MPS};
-pub use limits::{blocked_limits, limit_steps, plan_peak_torque, LimitSteps};
+pub use limits::{
+    blocked_limits, limit_steps, plan_breach, plan_peak_torque, LimitSteps, TRACKING_SPEED_MAX,
+};
 pub use outcome::{
     BlockReason, Blocked, Episode, EpisodeError, Outcome, RouteUse, Row, Stopped, ViaResult,
     EVASION_GAP_S, VIA_VELOCITY_TOLERANCE_MPS,
