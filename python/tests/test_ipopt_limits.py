@@ -108,7 +108,6 @@ def test_reference_shortest_horizon_holds(fig1c, half) -> None:
     assert le.feasible(limited.with_duration(least - sc.dt), ph.path, mx=True).slack > le.FEASIBLE_TOL
 
 
-@PENDING
 def test_trajred_plans_within_half_peaks(cli, tmp_path, fig1c, half, half_optimum) -> None:
     text, _, _, _, _ = fig1c
     limits, opt = half[0], half_optimum
