@@ -127,4 +127,5 @@ def test_trajred_blocks_half_peaks_at_0_6_s(cli, tmp_path, fig1c, half) -> None:
     s = run(cli, tmp_path, with_limits(text, limits, 0.6))
     assert s["blocked"] is not None and s["blocked"]["reason"] == "torque limit", s["blocked"]
     least = reference_row("fig1c", 0.5)["least_duration_s"]
+    assert s["blocked"]["least_duration_s"] is not None, s["blocked"]
     assert abs(s["blocked"]["least_duration_s"] - least) <= 0.002 + 1e-9, (s["blocked"], least)
