@@ -168,6 +168,7 @@ fn random_scenes_converge_to_kkt_points() {
     let mut iterations = Vec::new();
     let mut unconverged = Vec::new();
     let mut at_reach = Vec::new();
+    let mut at_regime = Vec::new();
     for i in 0..120 {
         let scene = fuzz::scene(11, i);
         let s = common::parse("fuzz scene", &scene.text);
@@ -178,11 +179,19 @@ fn random_scenes_converge_to_kkt_points() {
         }
         eligible += 1;
         let k = p.converge(5000, s.controller.convergence);
-        if !p.is_converged(0.0) {
+        // A plan stopped by its evaluation budget is not a KKT point: unconverged.
+        if !p.is_converged(0.0) || p.budget_exhausted() {
             unconverged.push(i);
             continue;
         }
         iterations.push(k);
+        if regime_active(&p) {
+            // A plan held by a regime bound (the singularity margin or the joint
+            // speed): its stationarity carries those multipliers, which the clearance-only
+            // residuals below do not; tests/plan_limits.rs checks such KKT points.
+            at_regime.push(i);
+            continue;
+        }
         if p.cost().reach_violation() > 0.0 {
             // A tip held at the edge of the arm's reach by the reach penalty, whose
             // multiplier `multipliers` does not report: not checked here.
@@ -210,7 +219,7 @@ fn random_scenes_converge_to_kkt_points() {
     println!(
         "{eligible} effort plans of 120 scenes, {} converged ({shaped} shaped by an obstacle); \
          iterations median {}, p90 {}, max {}; not converged: {unconverged:?}; \
-         at the reach limit: {at_reach:?}",
+         at the reach limit: {at_reach:?}; held by a regime bound: {at_regime:?}",
         iterations.len(),
         at(0.5),
         at(0.9),
@@ -225,6 +234,21 @@ fn random_scenes_converge_to_kkt_points() {
         "not converged: {unconverged:?}"
     );
     assert!(at_reach.len() <= 2, "at the reach limit: {at_reach:?}");
+    // The regime bounds are margins, not the rule: few random plans lean on them.
+    assert!(
+        at_regime.len() * 20 <= eligible,
+        "held by a regime bound: {at_regime:?}"
+    );
+}
+
+/// Some regime constraint of the plan of `p` carries a multiplier.
+fn regime_active(p: &Planner) -> bool {
+    let Some(regime) = p.cost().regime() else {
+        return false;
+    };
+    let n = regime.per_sample() * (p.model().samples() + 1);
+    let (mut lambda, mut c) = (vec![0.0; n], vec![0.0; n]);
+    p.regime_multipliers(&mut lambda, &mut c) && lambda.iter().any(|&l| l > 0.0)
 }
 
 /// An independent solver: the exterior penalty `h|ν_N|² + μ/2 Σ min(0, c)²` in dense

@@ -88,15 +88,18 @@ fn fig1c_with(gravity: f64, links: [&str; 2]) -> trajred::scenario::Scenario {
 
 #[test]
 fn a_saturated_run_applies_at_most_the_limit_and_counts_it() {
-    let s = fig1c_with(0.0, ["torque_limit_nm = 2", ""]);
+    // The plan keeps the limit (its peak, 4.308 N·m unlimited, is inside 99 % of it),
+    // so only the feedback under a seeded torque disturbance (0.2 N·m) can ask for
+    // more: the motor saturates at the limit, and the steps are counted.
+    let mut s = fig1c_with(0.0, ["torque_limit_nm = 4.4", ""]);
+    s.stress.torque_noise = 0.2;
     let e = trajred::run::run(&s).expect("run");
-    assert!(e.rows.iter().all(|r| r.tau_applied[0].abs() <= 2.0));
-    let saturated = e.rows.iter().filter(|r| r.tau[0].abs() > 2.0).count();
+    assert!(e.rows.iter().all(|r| r.tau_applied[0].abs() <= 4.4));
+    let saturated = e.rows.iter().filter(|r| r.tau[0].abs() > 4.4).count();
     assert!(saturated > 0);
     assert_eq!(e.limit_steps[0].saturated, saturated);
     assert_eq!(e.limit_steps[1].saturated, 0);
-    // The plan asks for more than the limit (the planner does not keep it yet here).
-    assert!(e.plan_peak_torque[0] > 2.0, "{:?}", e.plan_peak_torque);
+    assert!(e.plan_peak_torque[0] <= 4.4, "{:?}", e.plan_peak_torque);
     let json = trajred::report::output::json::summary(&[(&e, "fig1c.csv".into())]);
     assert!(
         json.contains(&format!("\"saturated_steps\": {saturated},")),
@@ -110,7 +113,7 @@ fn a_saturated_run_applies_at_most_the_limit_and_counts_it() {
         .unwrap()
         .contains("filter_dnu,tau1_applied,tau2_applied"));
     let table = trajred::report::output::table::render(&[(e.clone(), 0.0)]);
-    assert!(table.contains("/2!"), "{table}");
+    assert!(table.contains("/4.4!"), "{table}");
 }
 
 #[test]
@@ -195,9 +198,12 @@ fn without_limit_keys_no_output_changes() {
 
 #[test]
 fn speed_and_joint_limit_rows_are_counted() {
-    let s = fig1c_with(0.0, ["velocity_limit_radps = 0.05", ""]);
+    // The plan keeps joint 1 under 99 % of 0.25 rad/s (unlimited: 0.326 rad/s); a
+    // seeded torque disturbance of 0.5 N·m pushes it over, and those steps are counted.
+    let mut s = fig1c_with(0.0, ["velocity_limit_radps = 0.25", ""]);
+    s.stress.torque_noise = 0.5;
     let e = trajred::run::run(&s).expect("run");
-    let fast = e.rows.iter().filter(|r| r.qd[0].abs() > 0.05).count();
+    let fast = e.rows.iter().filter(|r| r.qd[0].abs() > 0.25).count();
     assert!(fast > 0);
     assert_eq!(e.limit_steps[0].speed_limit, fast);
     assert_eq!(e.limit_steps[1].speed_limit, 0);

@@ -174,9 +174,9 @@ impl Effort {
             lambda: vec![0.0; 2 * n],
             c: vec![f64::INFINITY; 2 * n],
             c_trial: vec![f64::INFINITY; 2 * n],
-            lambda_r: vec![0.0; regime * n],
-            c_r: vec![f64::INFINITY; regime * n],
-            c_r_trial: vec![f64::INFINITY; regime * n],
+            lambda_r: vec![0.0; regime * (n + 1)],
+            c_r: vec![f64::INFINITY; regime * (n + 1)],
+            c_r_trial: vec![f64::INFINITY; regime * (n + 1)],
             grad_nu: vec![0.0; n_in],
             evaluations: 0,
             rho,
@@ -273,11 +273,14 @@ impl Planner {
             self.effort = None;
             return self;
         }
+        // A regime set before (`with_regime`) keeps its constraints: their multipliers
+        // are sized for it, one slot per bound and sample `j = 0..N`.
+        let regime = self.cost.regime().map_or(0, |r| r.per_sample());
         let sizes = (
             self.model.input_len(),
             self.model.output_len(),
             self.model.samples(),
-            0,
+            regime,
         );
         let h = self.model.sample_time();
         let penalty_curvature = self.sigma_max_sq * self.curvature;
