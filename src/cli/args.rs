@@ -122,6 +122,10 @@ pub struct FilesArgs {
     /// correcting the next (default: the file's [learning] trials, 1)
     #[arg(long, value_name = "K", value_parser = clap::value_parser!(u32).range(1..))]
     pub trials: Option<u32>,
+    /// When a plan breaks a torque or speed limit, run over the least duration that
+    /// keeps it (the file's `stretch = true`)
+    #[arg(long)]
+    pub stretch: bool,
     /// The output folder and stress modes.
     #[command(flatten)]
     pub run: RunArgs,

@@ -32,6 +32,7 @@ pub fn files(args: &FilesArgs) -> Result<(), Failure> {
     let mut scenarios = Vec::new();
     for f in files {
         let mut s = read_scenario(f)?;
+        s.stretch |= args.stretch;
         overrides
             .apply(&mut s)
             .map_err(|e| usage(format!("{f}: {}", super::flag_message(&e))))?;

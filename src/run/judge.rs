@@ -41,6 +41,8 @@ pub(super) struct Record<'a> {
     pub route: RouteUse,
     /// When the state broke down, in s (the loop stopped there).
     pub diverged_at: Option<f64>,
+    /// What the stretch to the least duration did.
+    pub stretch: super::duration::StretchUse,
 }
 
 /// Judges a run: its outcome and the figures of its [`Episode`], complete.
@@ -60,6 +62,7 @@ pub(super) fn judge(record: Record) -> Episode {
         replans,
         route,
         diverged_at,
+        stretch,
     } = record;
     let last = rows[rows.len() - 1];
     let end = End {
@@ -106,6 +109,7 @@ pub(super) fn judge(record: Record) -> Episode {
         route,
         limit_steps: super::limits::limit_steps(scenario, &rows),
         plan_peak_torque,
+        stretch,
         scenario: scenario.clone(),
         rows,
         blocked,

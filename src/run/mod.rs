@@ -62,12 +62,17 @@
 //! after each trial from the errors it measured at the targets ([`trials`], the
 //! point-to-point learning of the paper's ref. [7]).
 //!
+//! **Stretch.** A run whose plan breaks a torque or speed limit has its least duration
+//! searched by bisection over `T`, and with `stretch` runs over it ([`least_duration`],
+//! [`prepare_stretched`]).
+//!
 //! **Via points.** Each via point's position and velocity errors at its time are
 //! reported ([`ViaResult`]); [`Outcome::Reached`] needs every via point met as well as
 //! the target.
 
 mod blocked;
 mod build;
+mod duration;
 mod judge;
 mod limits;
 mod outcome;
@@ -77,6 +82,10 @@ pub mod trials;
 
 pub use blocked::{blocked_target, blocked_via};
 pub use build::{build_controller, engine_for, new_motion_planner, planner_from};
+pub use duration::{
+    breach, least_duration, prepare_stretched, scaled, Breach, LeastDuration, StretchUse,
+    DURATION_RESOLUTION, STRETCH_CAP,
+};
 pub use limits::{blocked_limits, limit_steps, plan_peak_torque, LimitSteps};
 pub use outcome::{
     BlockReason, Blocked, Episode, EpisodeError, Outcome, RouteUse, Row, Stopped, ViaResult,

@@ -340,6 +340,9 @@ pub struct Episode {
     /// Per joint, the largest |Γ| along the plan when motion started, at its samples
     /// (see [`super::limits::plan_peak_torque`]), in N·m.
     pub plan_peak_torque: [f64; 2],
+    /// What the stretch to the least duration did (`stretch = true`;
+    /// [`super::duration`]).
+    pub stretch: super::duration::StretchUse,
 }
 
 /// A run that could not be set up: the error of the layer that refused (each already

@@ -2,9 +2,10 @@
 //! the new motions a long hold gives ([`Motions`]).
 
 use super::build::{engine_for, new_motion_planner};
+use super::duration::prepare_stretched;
 use super::judge::{judge, Record};
 use super::outcome::{Episode, EpisodeError, Row};
-use super::prepare::{prepare, Prepared};
+use super::prepare::Prepared;
 use crate::control::controller::{
     Command, Controller, REPLAN_ITERATIONS_MAX, REPLAN_ITERATIONS_PER_SAMPLE,
 };
@@ -41,6 +42,8 @@ pub(super) fn run_corrected(
     correction: Option<&[f64]>,
     mut step_times: Option<&mut Vec<f64>>,
 ) -> Result<Episode, EpisodeError> {
+    let (prepared, stretched, stretch) = prepare_stretched(scenario)?;
+    let scenario = stretched.as_ref().unwrap_or(scenario);
     let Prepared {
         mut controller,
         blocked,
@@ -48,7 +51,7 @@ pub(super) fn run_corrected(
         pre_iterations,
         route,
         ..
-    } = prepare(scenario)?;
+    } = prepared;
     if let (Some(c), None) = (correction, &blocked) {
         controller.planner_mut().correct_range(c);
     }
@@ -111,6 +114,7 @@ pub(super) fn run_corrected(
         replans: run.motions.replans,
         route,
         diverged_at,
+        stretch,
     }))
 }
 

@@ -97,6 +97,9 @@ pub struct Scenario {
     pub dt: f64,
     /// Number of samples `N = T/h`.
     pub samples: usize,
+    /// Run over the least duration when the plan over `duration` breaks a torque or
+    /// speed limit (`stretch`; the run layer finds that duration by bisection).
+    pub stretch: bool,
     /// Gravity along −y, in m/s² (0: a horizontal plane).
     pub gravity: f64,
     /// The true arm, simulated by the engine.
@@ -278,6 +281,7 @@ impl Scenario {
             duration,
             dt,
             samples,
+            stretch: raw.stretch.unwrap_or(false),
             gravity,
             robot,
             torque_limits,

@@ -104,6 +104,7 @@ pub struct RawScenario {
     pub duration_s: Option<Num>,
     pub dt_s: Option<Num>,
     pub gravity_mps2: Option<Num>,
+    pub stretch: Option<bool>,
     pub robot: RawRobot,
     pub start: RawStart,
     pub target: Option<RawTarget>,

@@ -292,7 +292,7 @@ fn results(e: &Episode) -> Value {
 /// The run's set-up: times, samples, gravity, start, target and goal.
 fn set_up(e: &Episode, csv: &str) -> Value {
     let s = &e.scenario;
-    json!({
+    let mut j = json!({
         "csv": csv,
         "dt_s": s.dt,
         "duration_s": s.duration,
@@ -304,7 +304,9 @@ fn set_up(e: &Episode, csv: &str) -> Value {
         "start_m": xy(&s.start_position()),
         "target_m": xy(&s.target),
         "goal_m": xy(&e.goal),
-    })
+    });
+    extend(&mut j, stretch(e));
+    j
 }
 
 /// Per link, the peak commanded torque of the joint that drives it and its limit:
@@ -363,12 +365,28 @@ fn robot_with_limits(s: &crate::scenario::Scenario) -> Value {
 }
 
 /// The keys a limit block adds to `blocked`: `joint` (1 at the base) and
-/// `least_duration_s` (`null`: no horizon is feasible); none for the other reasons.
-fn limit_block(b: &crate::run::Blocked) -> Value {
+/// `least_duration_s` (the shortest feasible horizon, [`crate::run::least_duration`];
+/// `null`: no horizon is feasible, or the block is one no horizon changes); none for
+/// the other reasons.
+fn limit_block(b: &crate::run::Blocked, least: Option<f64>) -> Value {
     match b.reason.joint() {
-        Some(joint) => json!({ "joint": joint + 1, "least_duration_s": null }),
+        Some(joint) => json!({ "joint": joint + 1, "least_duration_s": least }),
         None => json!({}),
     }
+}
+
+/// The keys of a scenario that may `stretch` (none otherwise): `least_duration_s`,
+/// `stretched_to_s` (`null`: not stretched) and `stretch_plans` (the plans the
+/// bisection built, count; [`crate::run::least_duration`]).
+fn stretch(e: &Episode) -> Value {
+    if !e.scenario.stretch {
+        return json!({});
+    }
+    json!({
+        "least_duration_s": e.stretch.least_duration,
+        "stretched_to_s": e.stretch.stretched_to,
+        "stretch_plans": e.stretch.plans,
+    })
 }
 
 /// A via point's result: `time_s`, `position_m`, `position_error_m`,
@@ -401,7 +419,7 @@ fn short(e: &Episode) -> Value {
             "clearance_at_target_m": b.clearance_at_target,
             "stop_m": xy(&b.stop),
             });
-            extend(&mut j, limit_block(b));
+            extend(&mut j, limit_block(b, e.stretch.least_duration));
             j
         }),
         "via": e.vias.iter().map(via).collect::<Vec<_>>(),

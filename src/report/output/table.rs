@@ -138,10 +138,28 @@ fn via_lines(out: &mut String, e: &Episode) {
     }
     // Every blocked run says why: the target, a via point or the route.
     if let Some(b) = &e.blocked {
+        let least = match (b.reason.joint(), e.stretch.least_duration) {
+            (Some(_), Some(t)) => format!("; least duration {t:.3} s"),
+            _ => String::new(),
+        };
         let _ = writeln!(
             out,
-            "{name}: {}",
+            "{name}: {}{least}",
             b.describe(e.scenario.margin, &e.scenario.target)
+        );
+    }
+    if let Some(t) = e.stretch.stretched_to {
+        let _ = writeln!(
+            out,
+            "{name}: stretched to {t:.3} s, the least duration within the limits ({} plans)",
+            e.stretch.plans
+        );
+    } else if e.scenario.stretch && e.stretch.plans > 0 {
+        let _ = writeln!(
+            out,
+            "{name}: no horizon up to {}x T keeps the limits ({} plans); not stretched",
+            crate::run::STRETCH_CAP,
+            e.stretch.plans
         );
     }
 }

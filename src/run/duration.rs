@@ -1,0 +1,207 @@
+//! The least duration of a run whose plan breaks a torque or speed limit, and the run
+//! stretched to it (`stretch = true`, `trajred run --stretch`): the time
+//! parameterisation of the same task, from the same optimiser.
+//!
+//! **Scaling.** A horizon of `N'` samples turns the task over `T = N h` into one over
+//! `T' = N' h` ([`scaled`]): every via point's time is scaled by `T'/T` (rounded to a
+//! sample) and its velocity by `T/T'` (the same path, slower), the target stays the
+//! point at rest at the end. Obstacles, their motion and the hold keep their own times.
+//!
+//! **Feasible.** A horizon is feasible when [`prepare`] of the scaled scenario is not
+//! blocked by a limit reason and its plan keeps every torque limit (the plan's `|Γᵢ|`,
+//! [`plan_peak_torque`], without margin: the plan keeps its own margin inside).
+//!
+//! **Bisection.** The plan at `T` breaks a limit, so `T` is the infeasible lower end.
+//! The upper end doubles from `2T` until a horizon is feasible, up to
+//! [`STRETCH_CAP`]` · T` (and [`MAX_SAMPLES`] samples); none feasible there gives no
+//! least duration. Bisection over the whole samples between them then stops when the
+//! two ends are at most 1 ms apart (or one sample, when `h` > 1 ms): the feasible end
+//! is the least duration. Deterministic: each [`prepare`] counts its budget in
+//! evaluations, not time. It builds at most `log₂(STRETCH_CAP)` plans for the bracket
+//! and `⌈log₂((STRETCH_CAP − 1) T / 1 ms)⌉` for the bisection (18 for `T` = 0.6 s),
+//! counted in [`LeastDuration::plans`].
+
+use super::limits::plan_peak_torque;
+use super::outcome::{BlockReason, EpisodeError};
+use super::prepare::{prepare, Prepared};
+use crate::scenario::{Scenario, MAX_SAMPLES};
+
+/// The longest horizon the bisection tries, as a multiple of the scenario's `T`.
+pub const STRETCH_CAP: usize = 16;
+
+/// The resolution of the least duration, in s.
+pub const DURATION_RESOLUTION: f64 = 1e-3;
+
+/// What keeps a prepared plan from running within its scenario's limits.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Breach {
+    /// The plan breaks a torque or speed limit of joint `joint` (0 at the base): a
+    /// longer horizon may keep it.
+    Plan {
+        /// The joint.
+        joint: usize,
+    },
+    /// A limit that no horizon changes: the holding torque at the target, or a joint
+    /// limit (of the target's pose or of the plan).
+    Fixed,
+}
+
+/// The least duration of a run ([`least_duration`]).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct LeastDuration {
+    /// The shortest feasible horizon, in s; `None` when none up to
+    /// [`STRETCH_CAP`]` · T` is.
+    pub seconds: Option<f64>,
+    /// Its number of samples (0 when none).
+    pub samples: usize,
+    /// The plans the search built ([`prepare`] calls, count).
+    pub plans: usize,
+}
+
+/// What a run's stretch did (summary.json's `least_duration_s`, `stretched_to_s`).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct StretchUse {
+    /// The least duration, when it was searched and found, in s.
+    pub least_duration: Option<f64>,
+    /// The horizon the run used instead of its own, when it was stretched, in s.
+    pub stretched_to: Option<f64>,
+    /// The plans the search built (count; 0: not searched).
+    pub plans: usize,
+}
+
+/// `scenario` over a horizon of `samples` samples (`T' = samples · h`), its via
+/// points' times scaled by `T'/T` to the nearest sample and their velocities by `T/T'`.
+pub fn scaled(scenario: &Scenario, samples: usize) -> Scenario {
+    let ratio = samples as f64 / scenario.samples as f64;
+    let mut out = scenario.clone();
+    out.samples = samples;
+    out.duration = samples as f64 * scenario.dt;
+    for v in &mut out.vias {
+        v.time = (v.time / scenario.dt * ratio).round() * scenario.dt;
+        v.velocity /= ratio;
+    }
+    out
+}
+
+/// The limit that the prepared run of `scenario` breaks, if any: a limit block of
+/// [`prepare`], or a plan whose `|Γᵢ|` exceeds a torque limit.
+pub fn breach(scenario: &Scenario, prepared: &Prepared) -> Option<Breach> {
+    if let Some(b) = &prepared.blocked {
+        return match b.reason {
+            // A block said from the target alone (the holding torque, the target's
+            // pose outside the stops) holds for every horizon.
+            BlockReason::TorqueLimit { .. } | BlockReason::JointLimit { .. } => Some(Breach::Fixed),
+            _ => None,
+        };
+    }
+    let planner = prepared.controller.planner();
+    let peak = plan_peak_torque(planner, prepared.controller.estimate(), scenario.gravity);
+    (0..2).find_map(|i| {
+        let limit = scenario.torque_limits[i]?;
+        (peak[i] > limit).then_some(Breach::Plan { joint: i })
+    })
+}
+
+/// True when the run of `scenario` over `samples` samples is feasible (see the module
+/// documentation); counts the plan in `plans`.
+fn feasible(scenario: &Scenario, samples: usize, plans: &mut usize) -> Result<bool, EpisodeError> {
+    let s = scaled(scenario, samples);
+    *plans += 1;
+    let prepared = prepare(&s)?;
+    Ok(breach(&s, &prepared).is_none())
+}
+
+/// The least duration of `scenario`, whose plan over `T` breaks a limit: bracketed by
+/// doubling and found by bisection to [`DURATION_RESOLUTION`] (see the module
+/// documentation).
+pub fn least_duration(scenario: &Scenario) -> Result<LeastDuration, EpisodeError> {
+    let n = scenario.samples;
+    let cap = (STRETCH_CAP * n).min(MAX_SAMPLES);
+    let mut plans = 0;
+    let (mut lo, mut hi) = (n, None);
+    let mut try_n = (2 * n).min(cap);
+    while try_n > lo {
+        if feasible(scenario, try_n, &mut plans)? {
+            hi = Some(try_n);
+            break;
+        }
+        lo = try_n;
+        try_n = (2 * try_n).min(cap);
+    }
+    let Some(mut hi) = hi else {
+        return Ok(LeastDuration {
+            seconds: None,
+            samples: 0,
+            plans,
+        });
+    };
+    let step = ((DURATION_RESOLUTION / scenario.dt).round() as usize).max(1);
+    while hi - lo > step {
+        let mid = lo + (hi - lo) / 2;
+        if feasible(scenario, mid, &mut plans)? {
+            hi = mid;
+        } else {
+            lo = mid;
+        }
+    }
+    Ok(LeastDuration {
+        seconds: Some(hi as f64 * scenario.dt),
+        samples: hi,
+        plans,
+    })
+}
+
+/// [`prepare`] for a run of `scenario`, and the scenario the run uses: its own, or,
+/// when it asks to `stretch` and its plan breaks a torque or speed limit
+/// ([`Breach::Plan`]), the scenario scaled to its least duration, prepared again. The
+/// least duration is searched when the run stretches or is blocked by such a breach
+/// (reported with the block), never otherwise.
+pub fn prepare_stretched(
+    scenario: &Scenario,
+) -> Result<(Prepared, Option<Scenario>, StretchUse), EpisodeError> {
+    let prepared = prepare(scenario)?;
+    let plan_breach = matches!(breach(scenario, &prepared), Some(Breach::Plan { .. }));
+    if !plan_breach || !(scenario.stretch || prepared.blocked.is_some()) {
+        return Ok((prepared, None, StretchUse::default()));
+    }
+    let least = least_duration(scenario)?;
+    let mut used = StretchUse {
+        least_duration: least.seconds,
+        stretched_to: None,
+        plans: least.plans,
+    };
+    if !scenario.stretch || least.seconds.is_none() {
+        return Ok((prepared, None, used));
+    }
+    let s = scaled(scenario, least.samples);
+    used.stretched_to = Some(s.duration);
+    Ok((prepare(&s)?, Some(s), used))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The scaled scenario keeps its via points on samples, at the scaled times, with
+    /// the velocities slowed by the same ratio.
+    #[test]
+    fn scaling_scales_the_horizon_and_the_via_times() {
+        let base = "duration_s = 0.6\n[start]\nq_rad = [0.7853981633974483, 1.5707963267948966]\n\
+                    [target]\noffset_m = [0.25, 0.0]\n";
+        let p = Scenario::from_toml("x.toml", base)
+            .expect("valid")
+            .start_position();
+        let text = format!(
+            "{base}[[via]]\ntime_s = 0.3\nposition_m = [{}, {}]\nvelocity_mps = [0.4, 0.0]\n",
+            p.x + 0.1,
+            p.y + 0.02
+        );
+        let s = Scenario::from_toml("x.toml", &text).expect("valid");
+        let t = scaled(&s, 900);
+        assert_eq!((t.samples, t.duration), (900, 0.9));
+        assert!((t.vias[0].time - 0.45).abs() < 1e-12, "{}", t.vias[0].time);
+        assert!((t.vias[0].velocity.x - 0.4 / 1.5).abs() < 1e-12);
+        assert_eq!(t.vias[0].position, s.vias[0].position);
+        assert_eq!(t.target, s.target);
+    }
+}
