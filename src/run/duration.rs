@@ -8,8 +8,9 @@
 //! point at rest at the end. Obstacles, their motion and the hold keep their own times.
 //!
 //! **Feasible.** A horizon is feasible when [`prepare`] of the scaled scenario is not
-//! blocked by a limit reason and its plan keeps every torque limit (the plan's `|Γᵢ|`,
-//! [`plan_peak_torque`], without margin: the plan keeps its own margin inside).
+//! blocked by a limit reason, its plan keeps every torque limit (the plan's `|Γᵢ|`,
+//! [`plan_peak_torque`], without margin: the plan keeps its own margin inside) and it
+//! ends at rest at its goal ([`feasible`]).
 //!
 //! **Bisection.** The plan at `T` breaks a limit, so `T` is the infeasible lower end.
 //! The upper end doubles from `2T` until a horizon is feasible, up to
@@ -103,12 +104,17 @@ pub fn breach(scenario: &Scenario, prepared: &Prepared) -> Option<Breach> {
 }
 
 /// True when the run of `scenario` over `samples` samples is feasible (see the module
-/// documentation); counts the plan in `plans`.
-fn feasible(scenario: &Scenario, samples: usize, plans: &mut usize) -> Result<bool, EpisodeError> {
+/// documentation): [`prepare`] of the [`scaled`] scenario is not blocked by a limit,
+/// its plan keeps every torque limit ([`breach`]), and it ends within half the
+/// scenario's position and speed tolerances of its goal at rest (a plan that gives up
+/// the target to keep a limit is no plan of the task; the other half is the tracking's).
+pub fn feasible(scenario: &Scenario, samples: usize) -> Result<bool, EpisodeError> {
     let s = scaled(scenario, samples);
-    *plans += 1;
     let prepared = prepare(&s)?;
-    Ok(breach(&s, &prepared).is_none())
+    let (x, v) = prepared.controller.planner().state(s.samples);
+    let at_rest = (x - prepared.goal).norm() <= 0.5 * s.position_tolerance
+        && v.norm() <= 0.5 * s.speed_tolerance;
+    Ok(at_rest && breach(&s, &prepared).is_none())
 }
 
 /// The least duration of `scenario`, whose plan over `T` breaks a limit: bracketed by
@@ -121,7 +127,10 @@ pub fn least_duration(scenario: &Scenario) -> Result<LeastDuration, EpisodeError
     let (mut lo, mut hi) = (n, None);
     let mut try_n = (2 * n).min(cap);
     while try_n > lo {
-        if feasible(scenario, try_n, &mut plans)? {
+        if {
+            plans += 1;
+            feasible(scenario, try_n)?
+        } {
             hi = Some(try_n);
             break;
         }
@@ -138,7 +147,10 @@ pub fn least_duration(scenario: &Scenario) -> Result<LeastDuration, EpisodeError
     let step = ((DURATION_RESOLUTION / scenario.dt).round() as usize).max(1);
     while hi - lo > step {
         let mid = lo + (hi - lo) / 2;
-        if feasible(scenario, mid, &mut plans)? {
+        if {
+            plans += 1;
+            feasible(scenario, mid)?
+        } {
             hi = mid;
         } else {
             lo = mid;

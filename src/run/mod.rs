@@ -83,7 +83,7 @@ pub mod trials;
 pub use blocked::{blocked_target, blocked_via};
 pub use build::{build_controller, engine_for, new_motion_planner, planner_from};
 pub use duration::{
-    breach, least_duration, prepare_stretched, scaled, Breach, LeastDuration, StretchUse,
+    breach, feasible, least_duration, prepare_stretched, scaled, Breach, LeastDuration, StretchUse,
     DURATION_RESOLUTION, STRETCH_CAP,
 };
 pub use limits::{blocked_limits, limit_steps, plan_peak_torque, LimitSteps};

@@ -1,0 +1,108 @@
+//! The least duration of a plan that breaks a torque limit (bisection over `T`,
+//! `trajred::run::least_duration`) against a brute-force scan over `T` in 1 ms steps,
+//! and the run stretched to it (`stretch = true`).
+
+use trajred::run::{
+    breach, feasible, least_duration, plan_peak_torque, prepare, run, BlockReason, Breach, Outcome,
+};
+use trajred::scenario::Scenario;
+
+/// A short via-free scene: 10 cm to the right in `t` s, gravity `g`, with `links` as
+/// the `[[robot.links]]` tables' extra lines.
+fn short(t: f64, g: f64, links: [&str; 2]) -> Scenario {
+    let text = format!(
+        "name = \"short\"\nduration_s = {t}\ndt_s = 0.001\ngravity_mps2 = {g}\n\
+         [[robot.links]]\n{}\n[[robot.links]]\n{}\n\
+         [start]\nq_rad = [0.7853981633974483, 1.5707963267948966]\n\
+         [target]\noffset_m = [0.1, 0.0]\n",
+        links[0], links[1]
+    );
+    Scenario::from_toml("short.toml", &text).expect("a valid scene")
+}
+
+/// The plan's per-joint peak |Γ| of `s` without limits, in N·m.
+fn unlimited_peaks(s: &Scenario) -> [f64; 2] {
+    let p = prepare(s).expect("prepared");
+    plan_peak_torque(p.controller.planner(), p.controller.estimate(), s.gravity)
+}
+
+/// `s` with torque limits at `fraction` of its unlimited plan's peaks.
+fn limited(t: f64, g: f64, fraction: f64) -> Scenario {
+    let peaks = unlimited_peaks(&short(t, g, ["", ""]));
+    let line = |i: usize| format!("torque_limit_nm = {}", fraction * peaks[i]);
+    short(t, g, [&line(0), &line(1)])
+}
+
+/// The first horizon, in samples, of `from..=last` (1 ms steps) that is feasible.
+fn scan(s: &Scenario, from: usize, last: usize) -> Option<usize> {
+    (from..=last).find(|&n| feasible(s, n).expect("prepared"))
+}
+
+/// The bisection finds the first feasible horizon of a scan in 1 ms steps over the
+/// 8 ms below it (and `T` itself is infeasible), on two short scenes with torque limits
+/// at 50 % and 30 % of their unlimited plan's peaks, and reports the plans it built.
+#[test]
+fn the_bisection_finds_the_first_feasible_horizon_of_a_scan() {
+    for (t, fraction) in [(0.3, 0.5), (0.2, 0.3)] {
+        let s = limited(t, 0.0, fraction);
+        let p = prepare(&s).expect("prepared");
+        assert!(
+            matches!(breach(&s, &p), Some(Breach::Plan { .. })),
+            "T = {t}: the plan at T breaks a limit"
+        );
+        assert!(!feasible(&s, s.samples).expect("prepared"));
+        let least = least_duration(&s).expect("searched");
+        let n = least.samples;
+        assert!(n > s.samples + 8, "T = {t}: {least:?}");
+        assert!(least.plans <= 4 + 20, "{least:?}");
+        assert_eq!(scan(&s, n - 8, n + 1), Some(n), "T = {t}: {least:?}");
+        assert!((least.seconds.unwrap() - n as f64 * 1e-3).abs() < 1e-12);
+        println!(
+            "T = {t} s, limits at {fraction}: least {n} ms, {} plans",
+            least.plans
+        );
+    }
+}
+
+/// With `stretch`, a run whose plan breaks its torque limits reaches over the least
+/// duration, without saturating a motor and without contact.
+#[test]
+fn a_stretched_run_reaches_within_its_limits() {
+    let mut s = limited(0.3, 0.0, 0.5);
+    let least = least_duration(&s).expect("searched").seconds;
+    s.stretch = true;
+    let e = run(&s).expect("ran");
+    assert_eq!(e.stretch.stretched_to, least);
+    assert_eq!(e.stretch.least_duration, least);
+    assert_eq!(e.scenario.duration, least.unwrap());
+    assert_eq!(e.outcome, Outcome::Reached, "{e:?}");
+    assert_eq!(e.contact_steps, 0);
+    assert!(
+        e.limit_steps.iter().all(|l| l.saturated == 0),
+        "{:?}",
+        e.limit_steps
+    );
+}
+
+/// Without `stretch` the same run keeps its horizon and nothing is searched.
+#[test]
+fn without_stretch_nothing_is_searched() {
+    let s = limited(0.3, 0.0, 0.5);
+    let e = run(&s).expect("ran");
+    assert_eq!(e.scenario.duration, 0.3);
+    assert_eq!(e.stretch, Default::default());
+}
+
+/// A torque limit below the holding torque at the target blocks for every horizon: no
+/// least duration is searched, and it stays `null`.
+#[test]
+fn a_holding_torque_block_keeps_a_null_least_duration() {
+    let mut s = short(0.3, 9.81, ["torque_limit_nm = 0.5", ""]);
+    s.stretch = true;
+    let p = prepare(&s).expect("prepared");
+    assert_eq!(breach(&s, &p), Some(Breach::Fixed));
+    let e = run(&s).expect("ran");
+    let b = e.blocked.expect("blocked");
+    assert!(matches!(b.reason, BlockReason::TorqueLimit { .. }), "{b:?}");
+    assert_eq!((e.stretch.least_duration, e.stretch.plans), (None, 0));
+}
