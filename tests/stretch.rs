@@ -56,7 +56,7 @@ fn the_bisection_finds_the_first_feasible_horizon_of_a_scan() {
         assert!(n > s.samples + 8, "T = {t}: {least:?}");
         assert!(least.plans <= 4 + 20, "{least:?}");
         assert_eq!(scan(&s, n - 8, n + 1), Some(n), "T = {t}: {least:?}");
-        assert!((least.seconds.unwrap() - n as f64 * 1e-3).abs() < 1e-12);
+        assert_eq!(least.seconds, Some(n as f64 / 1000.0));
         println!(
             "T = {t} s, limits at {fraction}: least {n} ms, {} plans",
             least.plans

@@ -75,10 +75,12 @@ pub struct StretchUse {
 pub fn scaled(scenario: &Scenario, samples: usize) -> Scenario {
     let ratio = samples as f64 / scenario.samples as f64;
     let mut out = scenario.clone();
+    // Times to the nearest ns, so that 344 samples of 1 ms read 0.344 s.
+    let time = |k: f64| (k * scenario.dt * 1e9).round() / 1e9;
     out.samples = samples;
-    out.duration = samples as f64 * scenario.dt;
+    out.duration = time(samples as f64);
     for v in &mut out.vias {
-        v.time = (v.time / scenario.dt * ratio).round() * scenario.dt;
+        v.time = time((v.time / scenario.dt * ratio).round());
         v.velocity /= ratio;
     }
     out
@@ -127,10 +129,8 @@ pub fn least_duration(scenario: &Scenario) -> Result<LeastDuration, EpisodeError
     let (mut lo, mut hi) = (n, None);
     let mut try_n = (2 * n).min(cap);
     while try_n > lo {
-        if {
-            plans += 1;
-            feasible(scenario, try_n)?
-        } {
+        plans += 1;
+        if feasible(scenario, try_n)? {
             hi = Some(try_n);
             break;
         }
@@ -147,17 +147,15 @@ pub fn least_duration(scenario: &Scenario) -> Result<LeastDuration, EpisodeError
     let step = ((DURATION_RESOLUTION / scenario.dt).round() as usize).max(1);
     while hi - lo > step {
         let mid = lo + (hi - lo) / 2;
-        if {
-            plans += 1;
-            feasible(scenario, mid)?
-        } {
+        plans += 1;
+        if feasible(scenario, mid)? {
             hi = mid;
         } else {
             lo = mid;
         }
     }
     Ok(LeastDuration {
-        seconds: Some(hi as f64 * scenario.dt),
+        seconds: Some(scaled(scenario, hi).duration),
         samples: hi,
         plans,
     })
