@@ -2,9 +2,10 @@
 //! the new motions a long hold gives ([`Motions`]).
 
 use super::build::{engine_for, new_motion_planner};
+use super::duration::prepare_stretched;
 use super::judge::{judge, Record};
 use super::outcome::{Episode, EpisodeError, Row};
-use super::prepare::{prepare, Prepared};
+use super::prepare::Prepared;
 use crate::control::controller::{
     Command, Controller, REPLAN_ITERATIONS_MAX, REPLAN_ITERATIONS_PER_SAMPLE,
 };
@@ -45,6 +46,8 @@ pub(super) fn run_corrected(
     held: Option<Point2<f64>>,
     mut step_times: Option<&mut Vec<f64>>,
 ) -> Result<Episode, EpisodeError> {
+    let (prepared, stretched, stretch) = prepare_stretched(scenario)?;
+    let scenario = stretched.as_ref().unwrap_or(scenario);
     let Prepared {
         mut controller,
         blocked,
@@ -52,7 +55,7 @@ pub(super) fn run_corrected(
         pre_iterations,
         route,
         ..
-    } = prepare(scenario)?;
+    } = prepared;
     if let (Some(c), None) = (correction, &blocked) {
         controller.planner_mut().correct_range(c);
     }
@@ -116,6 +119,7 @@ pub(super) fn run_corrected(
         replans: run.motions.replans,
         route,
         diverged_at,
+        stretch,
     }))
 }
 
