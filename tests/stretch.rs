@@ -84,13 +84,19 @@ fn a_stretched_run_reaches_within_its_limits() {
     );
 }
 
-/// Without `stretch` the same run keeps its horizon and nothing is searched.
+/// Without `stretch` the same run keeps its horizon: no plan within the limits exists
+/// over it, so it is `blocked` by `torque limit` before moving, and the block says the
+/// least duration (searched for the block, not used).
 #[test]
-fn without_stretch_nothing_is_searched() {
+fn without_stretch_the_horizon_is_kept_and_the_block_says_the_least_duration() {
     let s = limited(0.3, 0.0, 0.5);
     let e = run(&s).expect("ran");
     assert_eq!(e.scenario.duration, 0.3);
-    assert_eq!(e.stretch, Default::default());
+    assert_eq!(e.stretch.stretched_to, None);
+    let b = e.blocked.as_ref().expect("blocked");
+    assert_eq!(b.reason.name(), "torque limit", "{b:?}");
+    let least = e.stretch.least_duration.expect("a least duration");
+    assert!(least > 0.3 && least <= 0.3 * 16.0, "{least}");
 }
 
 /// A torque limit below the holding torque at the target blocks for every horizon: no
