@@ -128,3 +128,27 @@ fn a_ball_that_sweeps_the_target_pose_makes_a_threat_and_one_far_away_a_passable
     );
     assert_eq!(moving::class(&on), Class::Threat);
 }
+
+/// The learning flags are for static scenes: with `--moving` they are refused (exit 2,
+/// one line naming them), not silently ignored, and nothing is run or written.
+#[test]
+fn moving_refuses_the_learning_flags() {
+    for flag in [
+        ["--trials", "3"],
+        ["--model-error", "0.2"],
+        ["--q-noise", "1e-4"],
+    ] {
+        let dir = scratch("moving_refuses_learning_flags");
+        let out = bin()
+            .args(["fuzz", "--moving", "--count", "2", "--out"])
+            .arg(&dir)
+            .args(flag)
+            .output()
+            .unwrap();
+        assert_eq!(out.status.code(), Some(2), "{flag:?}");
+        let err = String::from_utf8(out.stderr).unwrap();
+        assert_eq!(err.lines().count(), 1, "{err}");
+        assert!(err.contains("--moving runs each scene once"), "{err}");
+        assert!(!dir.join("fuzz.csv").exists(), "{flag:?}");
+    }
+}

@@ -16,6 +16,16 @@ pub fn run(args: &FuzzArgs) -> Result<(), Failure> {
     settings
         .check()
         .map_err(|e| usage(super::flag_message(&e)))?;
+    if args.moving
+        && (args.trials.is_some() || args.model_error.is_some() || args.q_noise.is_some())
+    {
+        // The moving scenes run once, with their own model and sensors: refuse rather
+        // than ignore the learning flags.
+        return Err(usage(
+            "--moving runs each scene once: --trials, --model-error and --q-noise are for \
+             static scenes",
+        ));
+    }
     if let Some(i) = args.show {
         let (name, scene) = if args.moving {
             ("fuzz-moving", fuzz::moving::scene(settings.seed, i))
