@@ -47,7 +47,7 @@ fn the_bisection_finds_the_first_feasible_horizon_of_a_scan() {
         let s = limited(t, 0.0, fraction);
         let p = prepare(&s).expect("prepared");
         assert!(
-            matches!(breach(&s, &p), Some(Breach::Plan { .. })),
+            matches!(breach(&p), Some(Breach::Plan { .. })),
             "T = {t}: the plan at T breaks a limit"
         );
         assert!(!feasible(&s, s.samples).expect("prepared"));
@@ -106,7 +106,7 @@ fn a_holding_torque_block_keeps_a_null_least_duration() {
     let mut s = short(0.3, 9.81, ["torque_limit_nm = 0.5", ""]);
     s.stretch = true;
     let p = prepare(&s).expect("prepared");
-    assert_eq!(breach(&s, &p), Some(Breach::Fixed));
+    assert_eq!(breach(&p), Some(Breach::Fixed));
     let e = run(&s).expect("ran");
     let b = e.blocked.expect("blocked");
     assert!(matches!(b.reason, BlockReason::TorqueLimit { .. }), "{b:?}");

@@ -106,14 +106,25 @@ impl ElbowBranch {
     }
 }
 
+impl Link {
+    /// The same link with its mass scaled by `mass_scale` and its inertia by
+    /// `inertia_scale` (an estimated model under a model error).
+    pub fn scaled(&self, mass_scale: f64, inertia_scale: f64) -> Self {
+        Self {
+            mass: self.mass * mass_scale,
+            inertia: self.inertia * inertia_scale,
+            ..*self
+        }
+    }
+}
+
 impl Robot {
     /// The same arm with its masses scaled by `mass_scale` and its inertias by
     /// `inertia_scale` (the controller's estimated model under a model error).
     pub fn scaled(&self, mass_scale: f64, inertia_scale: f64) -> Self {
         let mut out = *self;
         for link in &mut out.links {
-            link.mass *= mass_scale;
-            link.inertia *= inertia_scale;
+            *link = link.scaled(mass_scale, inertia_scale);
         }
         out
     }

@@ -367,16 +367,21 @@ impl Planner {
             *nu = *nu_r + nu_n;
         }
         self.z0 = z0;
+        self.moved();
+        true
+    }
+
+    /// After the start or the range input moved: simulates the plan of the new `ν`
+    /// (eq. 27), and leaves convergence, the cost and an effort problem to be judged
+    /// afresh on it by the next iteration. The effort's curvature pairs stay, since the
+    /// objective's Hessian depends on neither.
+    fn moved(&mut self) {
         self.model.forward(&self.nu, &self.z0, &mut self.z);
         if let Some(e) = &mut self.effort {
-            // The problem moved with its start: judge it afresh. The curvature pairs
-            // stay, since the objective's Hessian does not depend on the start.
             e.judge_afresh();
         }
-        // The next iteration judges convergence, and the cost, on the moved plan.
         self.last_change = f64::INFINITY;
         self.cost_value = f64::NAN;
-        true
     }
 
     /// Takes a measurement of the moving obstacles at `t` (s), the plan's sample 0 being
@@ -444,12 +449,7 @@ impl Planner {
         for ((nu, r), nn) in self.nu.iter_mut().zip(&self.nu_r).zip(&self.nu_n) {
             *nu = r + nn;
         }
-        self.model.forward(&self.nu, &self.z0, &mut self.z);
-        if let Some(e) = &mut self.effort {
-            e.judge_afresh();
-        }
-        self.last_change = f64::INFINITY;
-        self.cost_value = f64::NAN;
+        self.moved();
         true
     }
 

@@ -8,9 +8,9 @@
 //! point at rest at the end. Obstacles, their motion and the hold keep their own times.
 //!
 //! **Feasible.** A horizon is feasible when [`prepare`] of the scaled scenario is not
-//! blocked by a limit reason, its plan keeps every torque limit (the plan's `|Γᵢ|`,
-//! [`plan_peak_torque`], without margin: the plan keeps its own margin inside) and it
-//! ends at rest at its goal ([`feasible`]).
+//! blocked by a limit reason (it blocks every plan whose `|Γᵢ|`, joint angles or speeds
+//! break a limit, without margin: [`crate::run::plan_breach`]; the plan keeps its own
+//! margin inside) and its plan ends at rest at its goal ([`feasible`]).
 //!
 //! **Bisection.** The plan at `T` breaks a limit, so `T` is the infeasible lower end.
 //! The upper end doubles from `2T` until a horizon is feasible, up to
@@ -22,7 +22,6 @@
 //! and `⌈log₂((STRETCH_CAP − 1) T / 1 ms)⌉` for the bisection (18 for `T` = 0.6 s),
 //! counted in [`LeastDuration::plans`].
 
-use super::limits::plan_peak_torque;
 use super::outcome::{BlockReason, EpisodeError};
 use super::prepare::{prepare, Prepared};
 use crate::scenario::{Scenario, MAX_SAMPLES};
@@ -86,9 +85,9 @@ pub fn scaled(scenario: &Scenario, samples: usize) -> Scenario {
     out
 }
 
-/// The limit that the prepared run of `scenario` breaks, if any: a limit block of
-/// [`prepare`], or a plan whose `|Γᵢ|` exceeds a torque limit.
-pub fn breach(scenario: &Scenario, prepared: &Prepared) -> Option<Breach> {
+/// The limit that the prepared run `prepared` breaks, if any: read off the limit
+/// block of [`prepare`] (which blocks every plan that breaks a limit).
+pub fn breach(prepared: &Prepared) -> Option<Breach> {
     if let Some(b) = &prepared.blocked {
         return match b.reason {
             // The plan (and its fallback) broke a torque or speed limit
@@ -106,12 +105,9 @@ pub fn breach(scenario: &Scenario, prepared: &Prepared) -> Option<Breach> {
             _ => None,
         };
     }
-    let planner = prepared.controller.planner();
-    let peak = plan_peak_torque(planner, prepared.controller.estimate(), scenario.gravity);
-    (0..2).find_map(|i| {
-        let limit = scenario.torque_limits[i]?;
-        (peak[i] > limit).then_some(Breach::Plan { joint: i })
-    })
+    // Not blocked: `prepare` blocks every plan that breaks a limit
+    // ([`crate::run::plan_breach`]), so this plan keeps them all.
+    None
 }
 
 /// True when the run of `scenario` over `samples` samples is feasible (see the module
@@ -125,7 +121,7 @@ pub fn feasible(scenario: &Scenario, samples: usize) -> Result<bool, EpisodeErro
     let (x, v) = prepared.controller.planner().state(s.samples);
     let at_rest = (x - prepared.goal).norm() <= 0.5 * s.position_tolerance
         && v.norm() <= 0.5 * s.speed_tolerance;
-    Ok(at_rest && breach(&s, &prepared).is_none())
+    Ok(at_rest && breach(&prepared).is_none())
 }
 
 /// The least duration of `scenario`, whose plan over `T` breaks a limit: bracketed by
@@ -179,7 +175,7 @@ pub fn prepare_stretched(
     scenario: &Scenario,
 ) -> Result<(Prepared, Option<Scenario>, StretchUse), EpisodeError> {
     let prepared = prepare(scenario)?;
-    let plan_breach = matches!(breach(scenario, &prepared), Some(Breach::Plan { .. }));
+    let plan_breach = matches!(breach(&prepared), Some(Breach::Plan { .. }));
     if !plan_breach || !(scenario.stretch || prepared.blocked.is_some()) {
         return Ok((prepared, None, StretchUse::default()));
     }

@@ -174,8 +174,7 @@ impl Chain {
     pub fn scaled(&self, mass_scale: f64, inertia_scale: f64) -> Self {
         let mut out = *self;
         for link in &mut out.links {
-            link.mass *= mass_scale;
-            link.inertia *= inertia_scale;
+            *link = link.scaled(mass_scale, inertia_scale);
         }
         out
     }
