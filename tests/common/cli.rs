@@ -12,10 +12,11 @@ pub fn bin() -> Command {
 }
 
 /// A fresh, empty folder `name` for one test's files, under Cargo's scratch folder for
-/// integration tests and the test crate's name (so test crates never share one).
+/// integration tests and the test file's module path (each file of `tests/` has its own
+/// copy of this module, so two files never share a folder).
 pub fn scratch(name: &str) -> PathBuf {
-    let dir = PathBuf::from(env!("CARGO_TARGET_TMPDIR"))
-        .join(format!("{}-{name}", env!("CARGO_CRATE_NAME")));
+    let module = module_path!().replace("::", "-");
+    let dir = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join(format!("{module}-{name}"));
     let _ = std::fs::remove_dir_all(&dir);
     std::fs::create_dir_all(&dir).expect("scratch folder");
     dir
