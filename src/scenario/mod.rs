@@ -16,6 +16,7 @@ use nalgebra::{Point2, Vector2};
 use validate::Cx;
 
 mod chain;
+mod chain_run;
 mod locate;
 mod motion;
 
@@ -26,6 +27,7 @@ pub mod template;
 mod validate;
 
 pub use chain::{ChainScenario, N_LINK_RUNS, SINGULAR_START_M};
+pub use chain_run::{ChainRun, CHAIN_BUILT_IN, NEEDS_TWO_LINKS};
 
 /// The built-in scenarios, compiled into the binary: `(name, TOML text)`.
 pub const BUILT_IN: [(&str, &str); 10] = [
@@ -257,6 +259,7 @@ impl Scenario {
             ChainScenario::read(&cx, &raw)?;
             return Err(cx.err("robot.links", format!("{N_LINK_RUNS} ({links} given)")));
         }
+        cx.no_joint_task(&raw.controller)?;
         let name = cx.name(&raw)?;
         let (duration, dt, samples) = cx.horizon(&raw)?;
         let gravity = cx.non_negative("gravity_mps2", raw.gravity_mps2, 0.0)?;

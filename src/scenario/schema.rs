@@ -216,6 +216,10 @@ pub const TABLES: &[Table] = &[
             key("safety_k0_per_s2", Number, "1/s²", "90000", "Barrier gain k₀ (default: a double pole at 300 1/s, or 0.3/dt_s when dt_s > 1 ms); fastest pole ≤ 0.5/dt_s."),
             key("safety_joint_accel_max_radps2", Number, "rad/s²", "1000", "q̈̄: bound on each joint's acceleration of the filter's command when it acts; its sampled-data barrier counts on braking with half of it."),
             key("obstacle_prediction", Choice(&["constant_velocity", "frozen", "known"]), "–", "\"constant_velocity\"", "What the planner and filter assume of a moving obstacle's future, from its measured pose and velocity: constant velocity, frozen where it is, or its true motion (an upper bound for comparison)."),
+            key("joint_task", Choice(&["clearance", "posture", "none"]), "–", "\"clearance\" (n > 2)", "Arms of 3 to 6 links: the secondary task of the null-space torque Γ_N = (I − J̄J)ᵀτ (eq. 7), always with damping of the internal motion; \"clearance\" (whole-arm clearance gradient: damping only while n-link scenes have no obstacles), \"posture\" (pull toward posture_q_rad) or \"none\"."),
+            key("posture_q_rad", Angles, "rad", "the start (n > 2)", "Arms of 3 to 6 links: the posture q* the \"posture\" joint task pulls toward, one angle per link."),
+            key("joint_task_kp_per_s2", Number, "1/s²", "100 (n > 2)", "Arms of 3 to 6 links: posture gain k_N of the joint task."),
+            key("joint_task_kd_per_s", Number, "1/s", "20 (n > 2)", "Arms of 3 to 6 links: damping d_N of the internal motion, in every joint task."),
         ],
     },
     Table {

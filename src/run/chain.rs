@@ -1,0 +1,244 @@
+//! One closed-loop run of an n-link scenario ([`ChainRun`], 3 to 6 links): the
+//! least-norm end-effector plan (eq. 21), the [`ChainController`] with both
+//! redundancies (eqs. 5–8) and the Rapier [`ChainEngine`], sample by sample, then
+//! judged as the two-link run is at `T` plus the hold: reached when the end effector is
+//! within the position tolerance of the target and slower than the speed tolerance,
+//! missed otherwise, diverged when the state broke down.
+//!
+//! Each row records the *true* state: the joint angles and rates read from the engine,
+//! and the end-effector position from the engine's pose of the last link (its frame
+//! origin plus `l_n` along its axis), not from the forward kinematics of `q` (so the
+//! two are an independent check of each other).
+//!
+//! Before motion the run predicts the internal motion along the plan
+//! ([`ChainController::predicted_motion`]: `q̇ = J̄ ẋ_ff + N q̇_N`, the joint task's
+//! null-space velocity) and reports the smallest singular value of `J` on it, the
+//! plan's distance from a kinematic singularity.
+
+use super::outcome::{EpisodeError, Outcome};
+use crate::control::chain::{ChainController, ChainPlan};
+use crate::model::chain::{Chain, JointVector};
+use crate::model::lifted::LiftedModel;
+use crate::model::task::{Target, Task};
+use crate::scenario::ChainRun;
+use crate::sim::engine::ChainEngine;
+use nalgebra::{Point2, Vector2};
+
+/// One control sample of an n-link run.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ChainRow {
+    /// Time, in s.
+    pub t: f64,
+    /// Joint angles, in rad (entries past `n` zero).
+    pub q: JointVector,
+    /// Joint velocities, in rad/s.
+    pub qd: JointVector,
+    /// Torque commanded (and applied) for the step that starts here, in N·m.
+    pub tau: JointVector,
+    /// Its null-space part `Γ_N` (eq. 7), in N·m.
+    pub tau_null: JointVector,
+    /// End-effector position from the engine's link poses, in m.
+    pub x: Point2<f64>,
+    /// End-effector velocity `J(q) q̇` of the true chain, in m/s.
+    pub v: Vector2<f64>,
+    /// Planned position, in m.
+    pub x_plan: Point2<f64>,
+    /// Planned velocity, in m/s.
+    pub v_plan: Vector2<f64>,
+    /// Task-space command `ν`, in m/s².
+    pub a_cmd: Vector2<f64>,
+}
+
+/// A complete n-link run: the scenario, its rows and what they add up to.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ChainEpisode {
+    /// The scenario run.
+    pub scenario: ChainRun,
+    /// One row per control sample, `0..=N + hold`.
+    pub rows: Vec<ChainRow>,
+    /// The outcome at the last row.
+    pub outcome: Outcome,
+    /// Distance of the end effector from the target at the last row, in m.
+    pub final_error: f64,
+    /// End-effector speed at the last row, in m/s.
+    pub final_speed: f64,
+    /// Largest `|x − x_plan|` over the motion (`0..=N`), in m.
+    pub max_tracking_error: f64,
+    /// `Σ |Γ|² h` over the run, in N²·m²·s.
+    pub effort: f64,
+    /// Smallest singular value of `J` along the predicted internal motion of the plan,
+    /// in m.
+    pub plan_min_singular_value: f64,
+    /// Smallest singular value of `J` over the run's rows, in m.
+    pub min_singular_value: f64,
+    /// Samples where operational space control was not defined and the torque fell
+    /// back to gravity compensation with joint damping (count).
+    pub singular_steps: usize,
+    /// When the state broke down, the time of the last finite row, in s.
+    pub diverged_at: Option<f64>,
+}
+
+/// The controller of an n-link scenario: the least-norm plan from its start to its
+/// target at rest at `T`, its gains and joint task, its estimated model.
+pub fn chain_controller(s: &ChainRun) -> Result<ChainController, EpisodeError> {
+    let dt = s.arm.dt;
+    let task = Task::new(
+        s.samples,
+        2,
+        vec![Target {
+            sample: s.samples,
+            position: vec![s.target.x, s.target.y],
+            velocity: vec![0.0, 0.0],
+        }],
+    )?;
+    let x0 = s.start_position();
+    let plan = ChainPlan::least_norm(
+        LiftedModel::new(dt, s.samples, 2),
+        &task,
+        [x0.x, x0.y, 0.0, 0.0],
+    )?;
+    Ok(ChainController::new(
+        plan,
+        s.estimate(),
+        s.arm.gravity,
+        (s.controller.kp, s.controller.kd),
+        s.joint_task,
+        dt,
+    ))
+}
+
+/// Damping (1/s) of the fallback torque at a singular pose: `Γ = ĝ(q) − M̂ d q̇`.
+const FALLBACK_DAMPING: f64 = 20.0;
+
+/// Runs an n-link scenario in the engine, end to end.
+pub fn run_chain(s: &ChainRun) -> Result<ChainEpisode, EpisodeError> {
+    run_chain_with(s, chain_controller(s)?)
+}
+
+/// [`run_chain`] with the controller `controller` (the same scenario with another
+/// joint task, say, for comparing the end-effector paths under the same plan).
+pub fn run_chain_with(
+    s: &ChainRun,
+    controller: ChainController,
+) -> Result<ChainEpisode, EpisodeError> {
+    let truth = s.arm.chain;
+    let mut engine = ChainEngine::new(&truth, &s.arm.start_q, s.arm.dt, s.arm.gravity)?
+        .with_substeps(s.engine_substeps)?;
+    let predicted = controller.predicted_motion(&s.arm.start_q);
+    let plan_min_singular_value = min_singular(&truth, predicted.iter());
+    let last = s.samples + s.hold_samples;
+    let mut rows = Vec::with_capacity(last + 1);
+    let (mut singular_steps, mut diverged_at) = (0, None);
+    for j in 0..=last {
+        let t = j as f64 * s.arm.dt;
+        let (q, qd) = engine.state();
+        if !(finite(&q) && finite(&qd)) {
+            diverged_at = rows.last().map(|r: &ChainRow| r.t).or(Some(t));
+            break;
+        }
+        let cmd = controller.step(j, &q, &qd);
+        singular_steps += usize::from(cmd.is_none());
+        let (tau, tau_null, a_cmd, (x_plan, v_plan)) = match cmd {
+            Some(c) => (
+                c.torque,
+                c.null_torque,
+                c.acceleration,
+                (c.planned_position, c.planned_velocity),
+            ),
+            None => {
+                let e = controller.estimate();
+                let tau =
+                    e.gravity(&q, s.arm.gravity) - e.mass_matrix(&q) * (FALLBACK_DAMPING * qd);
+                (
+                    tau,
+                    JointVector::zeros(),
+                    Vector2::zeros(),
+                    controller.plan().state(j),
+                )
+            }
+        };
+        rows.push(ChainRow {
+            t,
+            q,
+            qd,
+            tau,
+            tau_null,
+            x: engine_tip(&engine, &truth),
+            v: truth.jacobian(&q) * qd,
+            x_plan,
+            v_plan,
+            a_cmd,
+        });
+        if !finite(&tau) {
+            diverged_at = Some(t);
+            break;
+        }
+        engine.step(&tau);
+    }
+    Ok(judge(
+        s,
+        rows,
+        (plan_min_singular_value, singular_steps, diverged_at),
+    ))
+}
+
+/// The outcome and the figures of a run's rows.
+fn judge(
+    s: &ChainRun,
+    rows: Vec<ChainRow>,
+    (plan_sv, singular_steps, diverged_at): (f64, usize, Option<f64>),
+) -> ChainEpisode {
+    let truth = &s.arm.chain;
+    let last = rows.last();
+    let final_error = last.map_or(f64::NAN, |r| (r.x - s.target).norm());
+    let final_speed = last.map_or(f64::NAN, |r| r.v.norm());
+    let outcome = if diverged_at.is_some() {
+        Outcome::Diverged
+    } else if final_error <= s.position_tolerance && final_speed <= s.speed_tolerance {
+        Outcome::Reached
+    } else {
+        Outcome::Missed
+    };
+    let max_tracking_error = rows
+        .iter()
+        .take(s.samples + 1)
+        .map(|r| (r.x - r.x_plan).norm())
+        .fold(0.0, f64::max);
+    let effort = rows.iter().map(|r| r.tau.norm_squared()).sum::<f64>() * s.arm.dt;
+    let min_singular_value = min_singular(truth, rows.iter().map(|r| &r.q));
+    ChainEpisode {
+        scenario: s.clone(),
+        rows,
+        outcome,
+        final_error,
+        final_speed,
+        max_tracking_error,
+        effort,
+        plan_min_singular_value: plan_sv,
+        min_singular_value,
+        singular_steps,
+        diverged_at,
+    }
+}
+
+/// The smallest singular value of `chain`'s tip Jacobian over the poses `qs`, in m.
+fn min_singular<'a>(chain: &Chain, qs: impl Iterator<Item = &'a JointVector>) -> f64 {
+    qs.map(|q| chain.smallest_singular_value(q))
+        .fold(f64::INFINITY, f64::min)
+}
+
+/// The end-effector position from the engine's pose of the last link, in m.
+fn engine_tip(engine: &ChainEngine, chain: &Chain) -> Point2<f64> {
+    let frames = engine.link_frames();
+    let l = chain.links()[chain.n() - 1].length;
+    frames
+        .last()
+        .map_or(Point2::new(f64::NAN, f64::NAN), |(o, a)| {
+            o + l * Vector2::new(a.cos(), a.sin())
+        })
+}
+
+/// True when every entry of `v` is finite.
+fn finite(v: &JointVector) -> bool {
+    v.iter().all(|x| x.is_finite())
+}
