@@ -4,9 +4,14 @@
 //! perfect model whatever the joint task, and the null-space torque does not disturb
 //! the end effector (the same plan with and without the joint task).
 
+use serde_json::Value;
 use trajred::control::chain::{ChainController, JointTask};
+use trajred::model::chain::Chain;
 use trajred::run::{chain_controller, run_chain, run_chain_with, ChainEpisode, Outcome};
-use trajred::scenario::ChainRun;
+use trajred::scenario::{ChainRun, CHAIN_BUILT_IN, NEEDS_TWO_LINKS};
+
+mod common;
+use common::{bin, scratch};
 
 fn three_link() -> ChainRun {
     ChainRun::built_in("three_link").unwrap().unwrap()
@@ -100,4 +105,139 @@ fn the_null_space_torque_does_not_disturb_the_end_effector() {
     );
     assert!(null_work > 0.1 && internal > 0.1, "the joint task acts");
     assert!(tip <= 2e-5, "{tip:.3e} m");
+}
+
+/// `trajred run` of `files` (name, text) written into a scratch folder `name`: the exit
+/// status, standard output and error, and the output folder.
+fn cli_run(
+    name: &str,
+    files: &[(&str, &str)],
+) -> (Option<i32>, String, String, std::path::PathBuf) {
+    let dir = scratch(name);
+    let mut cmd = bin();
+    cmd.arg("run");
+    for (f, text) in files {
+        let path = dir.join(f);
+        std::fs::write(&path, text).unwrap();
+        cmd.arg(path);
+    }
+    let out_dir = dir.join("out");
+    let out = cmd.arg("--out").arg(&out_dir).output().unwrap();
+    (
+        out.status.code(),
+        String::from_utf8_lossy(&out.stdout).into_owned(),
+        String::from_utf8_lossy(&out.stderr).into_owned(),
+        out_dir,
+    )
+}
+
+fn three_link_text() -> &'static str {
+    CHAIN_BUILT_IN
+        .iter()
+        .find(|(n, _)| *n == "three_link")
+        .unwrap()
+        .1
+}
+
+#[test]
+fn trajred_run_writes_n_columns_and_per_link_arrays() {
+    let (code, stdout, stderr, out) = cli_run("cli", &[("three_link.toml", three_link_text())]);
+    assert_eq!(code, Some(0), "{stderr}");
+    assert!(
+        stdout.contains("three_link") && stdout.contains("reached"),
+        "{stdout}"
+    );
+    let csv = std::fs::read_to_string(out.join("three_link.csv")).unwrap();
+    let mut lines = csv.lines();
+    let head: Vec<&str> = lines.next().unwrap().split(',').collect();
+    for c in ["q1", "q2", "q3", "dq3", "tau3", "taun3", "x", "y"] {
+        assert!(head.contains(&c), "{c}");
+    }
+    assert!(!head.contains(&"q4"));
+    // x, y (the engine's link poses) against the forward kinematics of q1..q3.
+    let chain = three_link().arm.chain;
+    let col = |name: &str| head.iter().position(|h| *h == name).unwrap();
+    let (iq, ix, iy) = (col("q1"), col("x"), col("y"));
+    let mut worst: f64 = 0.0;
+    for line in lines {
+        let v: Vec<f64> = line.split(',').map(|x| x.parse().unwrap()).collect();
+        let tip = chain.tip(&Chain::joint_vector(&v[iq..iq + 3]));
+        worst = worst.max((tip.x - v[ix]).hypot(tip.y - v[iy]));
+    }
+    assert!(worst <= 1e-6, "{worst:.3e} m");
+    let summary: Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    let s = &summary["scenarios"][0];
+    assert_eq!(s["outcome"], "reached");
+    assert_eq!(s["links"], 3);
+    for key in [
+        "start_q_rad",
+        "final_q_rad",
+        "peak_torque_nm",
+        "peak_null_torque_nm",
+        "posture_q_rad",
+    ] {
+        assert_eq!(s[key].as_array().map(Vec::len), Some(3), "{key}");
+    }
+    assert_eq!(s["robot"]["links"].as_array().map(Vec::len), Some(3));
+}
+
+#[test]
+fn what_n_link_runs_do_not_do_yet_is_refused_in_one_line() {
+    let ball = format!(
+        "{}\n[[obstacles]]\nshape = \"ball\"\ncenter_m = [0.4, 2.3]\nradius_m = 0.05\n",
+        three_link_text()
+    );
+    let via = format!(
+        "{}\n[[via]]\ntime_s = 0.3\nposition_m = [0.4, 2.44]\n",
+        three_link_text()
+    );
+    for (name, text, key) in [
+        ("ball", ball.as_str(), "obstacles"),
+        ("via", via.as_str(), "via"),
+    ] {
+        let (code, _, stderr, out) = cli_run(name, &[("three_link.toml", text)]);
+        assert_eq!(code, Some(2), "{name}: {stderr}");
+        assert!(
+            stderr.lines().count() == 1 && stderr.contains(NEEDS_TWO_LINKS) && stderr.contains(key),
+            "{name}: {stderr}"
+        );
+        assert!(!out.exists(), "{name}: nothing written");
+    }
+    // A two-link file beside an n-link one, and a joint task on a two-link arm.
+    let two = common::built_in_text("free");
+    let (code, _, stderr, _) = cli_run(
+        "mixed",
+        &[("three_link.toml", three_link_text()), ("free.toml", two)],
+    );
+    assert_eq!(code, Some(2), "{stderr}");
+    let posture = format!("{two}\n[controller]\njoint_task = \"posture\"\n");
+    let (code, _, stderr, _) = cli_run("two", &[("free.toml", &posture)]);
+    assert_eq!(code, Some(2), "{stderr}");
+    assert!(
+        stderr.contains("controller.joint_task") && stderr.contains("no internal motion"),
+        "{stderr}"
+    );
+}
+
+#[test]
+fn trajred_list_and_show_know_three_link() {
+    let out = bin().arg("list").output().unwrap();
+    let list = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        list.lines()
+            .any(|l| l.starts_with("three_link") && l.ends_with("(3 links)")),
+        "{list}"
+    );
+    let out = bin().args(["show", "three_link"]).output().unwrap();
+    assert_eq!(String::from_utf8_lossy(&out.stdout), three_link_text());
+    let out = bin()
+        .args(["show", "three_link", "--full"])
+        .output()
+        .unwrap();
+    let full = String::from_utf8_lossy(&out.stdout);
+    assert_eq!(
+        ChainRun::from_toml("three_link.toml", &full).unwrap(),
+        three_link()
+    );
 }

@@ -1,11 +1,12 @@
 //! n-link arms from scenario files: `[[robot.links]]` repeated n times and `[start]
 //! q_rad` with n angles. A two-link file reads as the same chain as its `Robot`; a
 //! 3-link file gives `trajred dynamics --state … --json` the chain model's M, b, g and
-//! q̈ exactly, and the engine's q̈ beside it; a run of it is refused in one line.
+//! q̈ exactly, and the engine's q̈ beside it; a run of it with limits is refused in one
+//! line (limits need n = 2 in this release).
 
 use serde_json::Value;
 use trajred::model::chain::Chain;
-use trajred::scenario::{ChainScenario, Scenario, BUILT_IN, N_LINK_RUNS};
+use trajred::scenario::{ChainScenario, Scenario, BUILT_IN, NEEDS_TWO_LINKS, N_LINK_RUNS};
 
 mod common;
 use common::{bin, scratch};
@@ -161,11 +162,12 @@ fn dynamics_of_a_three_link_file_is_the_chain_model_and_the_engine() {
             "{args:?}: {err}"
         );
     }
+    // Its limits are what an n-link run does not take yet (issue 19's first slice).
     let out = bin().arg("run").arg(&file).output().unwrap();
     let err = String::from_utf8_lossy(&out.stderr);
     assert_eq!(out.status.code(), Some(2), "{err}");
     assert!(
-        err.lines().count() == 1 && err.contains(N_LINK_RUNS),
+        err.lines().count() == 1 && err.contains(NEEDS_TWO_LINKS),
         "{err}"
     );
     let _ = std::fs::remove_dir_all(&dir);

@@ -3,6 +3,7 @@
 
 pub mod args;
 pub mod bench;
+pub mod chain_run;
 pub mod compare;
 pub mod dynamics;
 pub mod fuzz;
@@ -13,7 +14,7 @@ use std::path::Path;
 use std::sync::Mutex;
 use trajred::report::output;
 use trajred::report::sweep::{Setting, SettingError};
-use trajred::scenario::{Scenario, ScenarioError, BUILT_IN};
+use trajred::scenario::{ChainRun, Scenario, ScenarioError, BUILT_IN, CHAIN_BUILT_IN};
 
 /// A command-line failure: the message, and the exit status.
 #[derive(Debug)]
@@ -96,11 +97,16 @@ pub fn touched_or_failed(touched: usize, failed: usize) -> Result<(), Failure> {
     Ok(())
 }
 
-/// `trajred list`: the built-in scenarios and their descriptions.
+/// `trajred list`: the built-in scenarios and their descriptions, the two-link ones
+/// (which the built-in run runs) first, then the n-link ones ([`CHAIN_BUILT_IN`]).
 pub fn list() -> Result<(), Failure> {
     for (name, text) in BUILT_IN {
         let s = Scenario::from_toml(name, text).map_err(|e| fail(e, 1))?;
         println!("{name:<8} {}", s.description);
+    }
+    for (name, text) in CHAIN_BUILT_IN {
+        let s = ChainRun::from_toml(name, text).map_err(|e| fail(e, 1))?;
+        println!("{name:<8} {} ({} links)", s.description, s.arm.chain.n());
     }
     Ok(())
 }
@@ -108,12 +114,16 @@ pub fn list() -> Result<(), Failure> {
 /// `trajred show NAME [--full]`: the text of a built-in scenario, or with `full` its
 /// complete template ([`trajred::scenario::template::full`]).
 pub fn show(name: &str, full: bool) -> Result<(), Failure> {
-    let (_, text) = BUILT_IN.iter().find(|(n, _)| *n == name).ok_or_else(|| {
-        Failure(
-            format!("no built-in scenario `{name}`; `trajred list` names them"),
-            2,
-        )
-    })?;
+    let (_, text) = BUILT_IN
+        .iter()
+        .chain(&CHAIN_BUILT_IN)
+        .find(|(n, _)| *n == name)
+        .ok_or_else(|| {
+            Failure(
+                format!("no built-in scenario `{name}`; `trajred list` names them"),
+                2,
+            )
+        })?;
     if full {
         let full = trajred::scenario::template::full(text).map_err(|e| fail(e, 1))?;
         print!("{full}");

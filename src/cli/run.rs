@@ -26,6 +26,13 @@ pub fn built_in(args: &RunArgs) -> Result<(), Failure> {
 
 /// `trajred run FILE... [STRESS] [--out DIR]`: scenario files, whose names must differ.
 pub fn files(args: &FilesArgs) -> Result<(), Failure> {
+    if args
+        .files
+        .iter()
+        .any(|f| super::read_text(f).is_ok_and(|text| super::chain_run::is_chain(f, &text)))
+    {
+        return super::chain_run::files(args);
+    }
     check_out(&args.run.out)?;
     let overrides = args.run.stress.overrides();
     let files = &args.files;

@@ -2,9 +2,9 @@
 //! (`2 ≤ n ≤ 6`, the keys every link has) and `[start] q_rad` with `n` angles.
 //!
 //! A two-link file reads as it always has ([`Scenario::from_toml`](super::Scenario));
-//! a file with more links is read here, and for now only `trajred dynamics` uses it:
-//! every command that runs a scenario refuses it in one line (the rest of the n-link
-//! pipeline comes with issue 19).
+//! a file with more links is read here, by `trajred dynamics`, and by `trajred run`
+//! through [`ChainRun`](super::ChainRun); the commands that run campaigns (sweep, fuzz,
+//! compare) take two-link scenes only.
 
 use super::raw::{self, Angles, Num, RawLink, RawScenario};
 use super::validate::Cx;
@@ -183,5 +183,8 @@ impl Cx<'_> {
     }
 }
 
-/// The one line a command that runs a scenario gives for an arm of more than two links.
-pub const N_LINK_RUNS: &str = "n-link runs: only `trajred dynamics` supports n > 2 links so far";
+/// What the two-link [`Scenario`](super::Scenario) reader says of an arm of more than
+/// two links: such a file is a [`ChainRun`](super::ChainRun) (`trajred run` reads it
+/// so).
+pub const N_LINK_RUNS: &str =
+    "an arm of 3 to 6 links is read as an n-link run (ChainRun), not as a two-link scenario";

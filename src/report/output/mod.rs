@@ -9,6 +9,7 @@
 //! Every SVG writer draws through [`plot`].
 
 pub mod bench;
+pub mod chain;
 pub mod compare;
 pub mod csv;
 pub mod dynamics;
