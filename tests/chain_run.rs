@@ -241,3 +241,95 @@ fn trajred_list_and_show_know_three_link() {
         three_link()
     );
 }
+
+/// A random scene of an `n`-link arm (seeded): links 0.3–0.8 m, a start away from
+/// singularities, an absolute target 10–40 cm from the start tip inside the workspace,
+/// gravity on or off, a random joint task.
+fn random_scene(rng: &mut common::Rng, n: usize, gravity: bool) -> String {
+    let mut text = format!(
+        "name = \"random{n}\"\nduration_s = 0.6\ngravity_mps2 = {}\n",
+        if gravity { 9.81 } else { 0.0 }
+    );
+    let mut links = Vec::new();
+    for _ in 0..n {
+        let length = rng.uniform(0.3, 0.8);
+        let mass = rng.uniform(0.2, 1.5);
+        let com = rng.uniform(0.3, 0.6) * length;
+        let inertia = mass * length * length * rng.uniform(0.05, 0.12);
+        text.push_str(&format!(
+            "[[robot.links]]\nlength_m = {length}\ncom_m = {com}\nmass_kg = {mass}\ninertia_kgm2 = {inertia}\n"
+        ));
+        links.push(trajred::model::arm::Link {
+            length,
+            com,
+            mass,
+            inertia,
+            radius: 0.015,
+        });
+    }
+    let chain = Chain::new(nalgebra::Point2::origin(), &links).unwrap();
+    loop {
+        let q: Vec<f64> = (0..n)
+            .map(|i| {
+                if i == 0 {
+                    rng.uniform(-1.5, 1.5)
+                } else {
+                    rng.uniform(0.3, 1.2) * rng.signed().signum()
+                }
+            })
+            .collect();
+        let q = Chain::joint_vector(&q);
+        if chain.smallest_singular_value(&q) < 0.1 {
+            continue;
+        }
+        let tip = chain.tip(&q);
+        let (d, a) = (
+            rng.uniform(0.1, 0.4),
+            rng.uniform(0.0, std::f64::consts::TAU),
+        );
+        let target = tip + d * nalgebra::Vector2::new(a.cos(), a.sin());
+        if target.coords.norm() > 0.85 * chain.reach() || target.coords.norm() < 0.2 {
+            continue;
+        }
+        let qs: Vec<String> = q.iter().take(n).map(|x| x.to_string()).collect();
+        let task = *rng.pick(&["clearance", "posture", "none"]);
+        text.push_str(&format!(
+            "[start]\nq_rad = [{}]\n[target]\nposition_m = [{}, {}]\n[controller]\njoint_task = \"{task}\"\n",
+            qs.join(", "),
+            target.x,
+            target.y
+        ));
+        return text;
+    }
+}
+
+#[test]
+fn random_three_to_six_link_scenes_reach_and_track_with_and_without_gravity() {
+    let mut rng = common::Rng::new(19);
+    for n in 3..=6 {
+        for k in 0..6 {
+            let text = random_scene(&mut rng, n, k % 2 == 1);
+            let s =
+                ChainRun::from_toml("random.toml", &text).unwrap_or_else(|e| panic!("{e}\n{text}"));
+            let e = run(&s);
+            let chain = s.arm.chain;
+            let fk = e
+                .rows
+                .iter()
+                .map(|r| (chain.tip(&r.q) - r.x).norm())
+                .fold(0.0, f64::max);
+            println!(
+                "n = {n} scene {k} ({}, g {}): {} error {:.2e} m tracking {:.2e} m fk {:.1e} m sv {:.3} m",
+                s.joint_task.task.name(), s.arm.gravity, e.outcome.name(), e.final_error,
+                e.max_tracking_error, fk, e.min_singular_value
+            );
+            assert_eq!(e.outcome, Outcome::Reached, "n = {n} scene {k}\n{text}");
+            assert!(fk <= 1e-6, "n = {n} scene {k}: {fk:.3e} m");
+            assert!(
+                e.max_tracking_error <= 2e-5,
+                "n = {n} scene {k}: {:.3e} m\n{text}",
+                e.max_tracking_error
+            );
+        }
+    }
+}

@@ -303,3 +303,25 @@ fn chain_dynamics_and_operational_space_allocate_nothing() {
         assert_eq!(ops, 0, "n = {n}: {ops} heap operations");
     }
 }
+
+#[test]
+fn chain_controller_step_allocates_nothing_for_every_joint_task() {
+    use trajred::control::chain::JointTask;
+    use trajred::scenario::ChainRun;
+    let mut s = ChainRun::built_in("three_link").unwrap().unwrap();
+    for task in [JointTask::Clearance, JointTask::Posture, JointTask::None] {
+        s.joint_task.task = task;
+        let controller = trajred::run::chain_controller(&s).unwrap();
+        let chain = s.arm.chain;
+        let (mut q, mut qd) = (s.arm.start_q, trajred::model::chain::JointVector::zeros());
+        let mut total = 0;
+        for j in 0..=s.samples {
+            let (cmd, ops) = heap_operations(|| controller.step(j, &q, &qd));
+            total += ops;
+            let qdd = chain.forward_dynamics(&q, &qd, &cmd.unwrap().torque, s.arm.gravity);
+            qd += s.arm.dt * qdd;
+            q += s.arm.dt * qd;
+        }
+        assert_eq!(total, 0, "{}", task.name());
+    }
+}
