@@ -6,6 +6,7 @@
 
 use serde_json::Value;
 use trajred::control::chain::{ChainController, JointTask};
+use trajred::geometry::chain::ChainClearance;
 use trajred::model::chain::Chain;
 use trajred::run::{chain_controller, run_chain, run_chain_with, ChainEpisode, Outcome};
 use trajred::scenario::{ChainRun, CHAIN_BUILT_IN, NEEDS_TWO_LINKS};
@@ -184,8 +185,14 @@ fn trajred_run_writes_n_columns_and_per_link_arrays() {
 
 #[test]
 fn what_n_link_runs_do_not_do_yet_is_refused_in_one_line() {
+    // fig1c's ball, dead centre of the end effector's path: no n-link planner takes the
+    // end effector around it yet.
     let ball = format!(
-        "{}\n[[obstacles]]\nshape = \"ball\"\ncenter_m = [0.4, 2.3]\nradius_m = 0.05\n",
+        "{}\n[[obstacles]]\nshape = \"ball\"\npath_fraction = 0.5\npath_offset_m = 0.0\nradius_m = 0.05\n",
+        three_link_text()
+    );
+    let moving = format!(
+        "{}\n[[obstacles]]\nshape = \"ball\"\ncenter_m = [2.0, 0.5]\nradius_m = 0.05\nmotion = \"constant_velocity\"\nvelocity_mps = [0.1, 0.0]\n",
         three_link_text()
     );
     let via = format!(
@@ -193,7 +200,8 @@ fn what_n_link_runs_do_not_do_yet_is_refused_in_one_line() {
         three_link_text()
     );
     for (name, text, key) in [
-        ("ball", ball.as_str(), "obstacles"),
+        ("ball", ball.as_str(), "obstacles[0]"),
+        ("moving", moving.as_str(), "obstacles[0].motion"),
         ("via", via.as_str(), "via"),
     ] {
         let (code, _, stderr, out) = cli_run(name, &[("three_link.toml", text)]);
@@ -365,4 +373,73 @@ fn step_time() {
             times.len()
         );
     }
+}
+
+fn elbow() -> ChainRun {
+    ChainRun::built_in("elbow").unwrap().unwrap()
+}
+
+#[test]
+fn the_clearance_joint_task_keeps_the_elbow_off_a_ball_the_straight_plan_would_hit() {
+    let s = elbow();
+    let e = run(&s);
+    assert_eq!(e.outcome, Outcome::Reached, "{:.3e} m", e.final_error);
+    assert_eq!(e.contact_steps, 0);
+    // The whole-arm clearance recomputed from the joint angles alone.
+    let geometry = ChainClearance::new(&s.arm.chain, &s.obstacles).unwrap();
+    let lowest = e
+        .rows
+        .iter()
+        .map(|r| geometry.min_distance(&r.q))
+        .fold(f64::INFINITY, f64::min);
+    println!(
+        "clearance: min {:.2} mm (predicted {:.2} mm), tracking {:.3e} m",
+        1e3 * lowest,
+        1e3 * e.plan_min_clearance,
+        e.max_tracking_error
+    );
+    assert!(
+        lowest >= 1e-3 && e.plan_min_clearance >= s.margin,
+        "{lowest} m"
+    );
+    assert!(
+        e.max_tracking_error <= 2e-5,
+        "{:.3e} m",
+        e.max_tracking_error
+    );
+    // Without the joint task the same plan drives the arm through the ball ...
+    let mut none = s.clone();
+    none.joint_task.task = JointTask::None;
+    let hit = run(&none);
+    println!(
+        "none: {} contact steps, min {:.2} mm",
+        hit.contact_steps,
+        1e3 * hit.min_clearance
+    );
+    assert!(hit.contact_steps > 0 && hit.min_clearance < 0.0);
+    // ... along the same end-effector path: Γ_N moved the links, not the tip.
+    let tip = e
+        .rows
+        .iter()
+        .zip(&hit.rows)
+        .map(|(a, b)| (a.x - b.x).norm())
+        .fold(0.0, f64::max);
+    println!("tips apart {tip:.3e} m");
+    assert!(tip <= 2e-5, "{tip:.3e} m");
+    // And `trajred run` refuses that scene before it moves.
+    let text = CHAIN_BUILT_IN
+        .iter()
+        .find(|(n, _)| *n == "elbow")
+        .unwrap()
+        .1;
+    let refused = format!("{text}\n[controller]\njoint_task = \"none\"\n");
+    let (code, _, stderr, _) = cli_run("elbow-none", &[("elbow.toml", &refused)]);
+    assert_eq!(code, Some(2), "{stderr}");
+    assert!(
+        stderr.contains("obstacles[0]") && stderr.contains("predicted arm"),
+        "{stderr}"
+    );
+    let (code, stdout, stderr, _) = cli_run("elbow", &[("elbow.toml", text)]);
+    assert_eq!(code, Some(0), "{stderr}");
+    assert!(stdout.contains("reached"), "{stdout}");
 }

@@ -305,11 +305,16 @@ fn chain_dynamics_and_operational_space_allocate_nothing() {
 }
 
 #[test]
-fn chain_controller_step_allocates_nothing_for_every_joint_task() {
+fn chain_controller_step_allocates_nothing_for_every_joint_task_and_near_obstacles() {
     use trajred::control::chain::JointTask;
     use trajred::scenario::ChainRun;
-    let mut s = ChainRun::built_in("three_link").unwrap().unwrap();
-    for task in [JointTask::Clearance, JointTask::Posture, JointTask::None] {
+    for (name, task) in [
+        ("three_link", JointTask::Clearance),
+        ("three_link", JointTask::Posture),
+        ("three_link", JointTask::None),
+        ("elbow", JointTask::Clearance),
+    ] {
+        let mut s = ChainRun::built_in(name).unwrap().unwrap();
         s.joint_task.task = task;
         let controller = trajred::run::chain_controller(&s).unwrap();
         let chain = s.arm.chain;
@@ -322,6 +327,6 @@ fn chain_controller_step_allocates_nothing_for_every_joint_task() {
             qd += s.arm.dt * qdd;
             q += s.arm.dt * qd;
         }
-        assert_eq!(total, 0, "{}", task.name());
+        assert_eq!(total, 0, "{name}: {}", task.name());
     }
 }

@@ -6,7 +6,8 @@
 //! ν    = ν_T(j) + K_p (x_ff(j) − x) + K_d (ẋ_ff(j) − ẋ)               (eqs. 28–31)
 //! Γ    = Jᵀ (Λ̂ ν + μ̂ + p̂) + (I − J̄ J)ᵀ τ                             (eqs. 3, 4, 7)
 //! τ    = M̂ (k_N (q* − q) − d_N q̇)        posture  (pull toward q*, damped)
-//! τ    = M̂ (−d_N q̇)                      none, and clearance (see below)
+//! τ    = M̂ (−(k_N/d_a) ∇C − d_N q̇)        clearance (push away from obstacles, damped)
+//! τ    = M̂ (−d_N q̇)                      none
 //! ```
 //!
 //! With `J̄ = M⁻¹JᵀΛ`, `M⁻¹ Nᵀ M = N` (`N = I − J̄J`), so the null-space torque gives the
@@ -16,10 +17,12 @@
 //! null-space motion never drifts.
 //!
 //! **Clearance.** The paper's joint obstacle avoidance takes `τ` as the gradient of the
-//! whole-arm clearance cost in joint space. n-link scenes have no obstacles in this
-//! release (the scenario reader refuses them), so that gradient is zero and `clearance`
-//! is the damping alone, as `none` is; the mode is accepted so that files written for
-//! it keep their meaning when n-link obstacles come.
+//! whole-arm clearance cost in joint space: `C = Σ ½ (d_a − d)₊²` over every
+//! link–obstacle pair closer than the activation distance `d_a`
+//! ([`crate::geometry::chain`]), descended at the rate `k_N/d_a` (so a link touching an
+//! obstacle, `d = 0`, is pushed with `k_N` per m/rad of `∂d/∂q`). Without obstacles
+//! ([`ChainController::with_obstacles`] not called) the gradient is zero and
+//! `clearance` is the damping alone, as `none` is.
 //!
 //! **Over a sample.** As for the two-link arm, each torque is held over the sample, so
 //! it is computed at the predicted mid-sample state `q + h/2 q̇ + h²/8 q̈ₚ`,
@@ -34,6 +37,7 @@
 //! The controller allocates nothing per step (fixed-size [`JointVector`]s); the plan is
 //! computed once, before motion.
 
+use crate::geometry::chain::ChainClearance;
 use crate::model::chain::{Chain, JointVector, OperationalSpace};
 use crate::model::lifted::LiftedModel;
 use crate::model::redundancy::Decomposition;
@@ -81,6 +85,10 @@ pub const DEFAULT_POSTURE_GAIN: f64 = 100.0;
 /// [`DEFAULT_POSTURE_GAIN`]).
 pub const DEFAULT_NULL_DAMPING: f64 = 20.0;
 
+/// Default activation distance `d_a` of the clearance joint task, in m: pairs closer
+/// than this are pushed apart.
+pub const DEFAULT_CLEARANCE_ACTIVATION: f64 = 0.1;
+
 /// The joint task's settings (`[controller] joint_task`, `posture_q_rad`,
 /// `joint_task_kp_per_s2`, `joint_task_kd_per_s`).
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -94,6 +102,9 @@ pub struct JointTaskSettings {
     /// Damping `d_N` of the internal motion, in 1/s, in every mode (default
     /// [`DEFAULT_NULL_DAMPING`]).
     pub kd: f64,
+    /// Activation distance `d_a` of [`JointTask::Clearance`], in m (default
+    /// [`DEFAULT_CLEARANCE_ACTIVATION`]).
+    pub activation: f64,
 }
 
 impl JointTaskSettings {
@@ -105,18 +116,33 @@ impl JointTaskSettings {
             posture: *start,
             kp: DEFAULT_POSTURE_GAIN,
             kd: DEFAULT_NULL_DAMPING,
+            activation: DEFAULT_CLEARANCE_ACTIVATION,
         }
     }
 
     /// The joint torque `τ` (N·m) of the task at `(q, q̇)` under the mass matrix of
-    /// `chain`, before its projection into the null space: `M (k_N (q* − q) − d_N q̇)`
-    /// for a posture, `M (−d_N q̇)` otherwise.
-    pub fn torque(&self, chain: &Chain, q: &JointVector, qd: &JointVector) -> JointVector {
-        let mut qdd = -self.kd * qd;
-        if self.task == JointTask::Posture {
-            qdd += self.kp * (self.posture - q);
+    /// `chain`, before its projection into the null space: `M (a − d_N q̇)` with the
+    /// task's acceleration `a` ([`JointTaskSettings::pull`]).
+    pub fn torque(
+        &self,
+        chain: &Chain,
+        clearance: Option<&ChainClearance>,
+        q: &JointVector,
+        qd: &JointVector,
+    ) -> JointVector {
+        chain.mass_matrix(q) * (self.pull(clearance, q) - self.kd * qd)
+    }
+
+    /// The task's joint acceleration before damping, in rad/s²: `k_N (q* − q)` for a
+    /// posture, `−(k_N/d_a) ∇C` for clearance (zero without obstacles), zero for none.
+    pub fn pull(&self, clearance: Option<&ChainClearance>, q: &JointVector) -> JointVector {
+        match (self.task, clearance) {
+            (JointTask::Posture, _) => self.kp * (self.posture - q),
+            (JointTask::Clearance, Some(c)) if self.activation > 0.0 => {
+                -(self.kp / self.activation) * c.cost_gradient(q, self.activation).1
+            }
+            _ => JointVector::zeros(),
         }
-        chain.mass_matrix(q) * qdd
     }
 }
 
@@ -196,6 +222,8 @@ pub struct ChainController {
     gains: (f64, f64),
     joint_task: JointTaskSettings,
     sample_time: f64,
+    /// The obstacles the clearance task avoids, when any.
+    clearance: Option<ChainClearance>,
 }
 
 impl ChainController {
@@ -217,7 +245,15 @@ impl ChainController {
             gains,
             joint_task,
             sample_time,
+            clearance: None,
         }
+    }
+
+    /// The same controller with the clearance queries `clearance` of the estimated
+    /// chain against the scene's obstacles, for the clearance joint task.
+    pub fn with_obstacles(mut self, clearance: ChainClearance) -> Self {
+        self.clearance = Some(clearance);
+        self
     }
 
     /// The plan followed.
@@ -263,7 +299,9 @@ impl ChainController {
         nu: &Vector2<f64>,
     ) -> Option<(JointVector, JointVector, OperationalSpace)> {
         let os = self.estimate.operational_space(q, qd, self.gravity)?;
-        let tau = self.joint_task.torque(&self.estimate, q, qd);
+        let tau = self
+            .joint_task
+            .torque(&self.estimate, self.clearance.as_ref(), q, qd);
         let null = os.null_space_torque(&tau);
         Some((os.range_torque(nu) + null, null, os))
     }
@@ -289,8 +327,9 @@ impl ChainController {
     /// motion): the configurations `q(j)`, `j = 0..=N`, of the chain following the plan
     /// exactly, integrated as `q(j+1) = q(j) + h q̇(j)` with
     /// `q̇(j) = J̄ ẋ_ff(j) + N q̇_N(j)` and the joint task's null-space velocity
-    /// `q̇_N = (k_N / d_N)(q* − q)` for a posture (the rate at which its damped pull
-    /// moves the internal coordinates once the damping dominates), zero otherwise.
+    /// `q̇_N = a / d_N`, `a` its pull ([`JointTaskSettings::pull`]: the rate at which
+    /// the damped pull moves the internal coordinates once the damping dominates),
+    /// zero for `none` or without damping.
     /// Stops early, returning what it has, at a singular pose.
     pub fn predicted_motion(&self, q0: &JointVector) -> Vec<JointVector> {
         let n = self.plan.samples();
@@ -305,8 +344,8 @@ impl ChainController {
             };
             let (_, v_ff) = self.plan.state(j);
             let mut qd = os.inverse * v_ff;
-            if t.task == JointTask::Posture && t.kd > 0.0 {
-                qd += os.projector * ((t.kp / t.kd) * (t.posture - q));
+            if t.kd > 0.0 {
+                qd += os.projector * (t.pull(self.clearance.as_ref(), &q) / t.kd);
             }
             q += self.sample_time * qd;
             out.push(q);

@@ -478,17 +478,8 @@ impl ArmClearance {
     /// [`ArmClearance::pair_at`] without the link-0 bound (which assumes the arm's base).
     #[inline]
     fn pair_core(&self, i: usize, k: usize, arm: &ArmPoints, within: f64) -> Option<PairClearance> {
-        let o = &self.obstacles[k];
-        if !o.present {
-            return None;
-        }
-        let (a, b) = arm.segment(i);
-        let reach = o.bounding_radius + self.robot.links[i].radius + within;
-        if reach < 0.0 || segment_beyond(&o.center, &a, &b, reach) {
-            return None;
-        }
         let (distance, link_point, normal) =
-            self.exact(arm, i, o, self.robot.links[i].radius, within)?;
+            self.segment_pair(arm.segment(i), self.robot.links[i].radius, k, within)?;
         Some(PairClearance {
             link: i,
             obstacle: k,
@@ -498,15 +489,38 @@ impl ArmClearance {
         })
     }
 
-    /// parry's signed distance of link `i` (radius `radius`) to `o` when at most
-    /// `within`: what `query::contact` returns, through the function its dispatcher
+    /// Exact signed distance (m) of the capsule of radius `radius` (m) around the
+    /// segment `a`–`b` (m, any link of any arm, such as an n-link chain's) to obstacle
+    /// `k`, with the witness point on the capsule's surface and the unit normal towards
+    /// the obstacle, when it is at most `within` (m); `None` when it is certainly
+    /// farther or the obstacle does not exist. Allocates nothing.
+    #[inline]
+    pub fn segment_pair(
+        &self,
+        (a, b): (Point2<f64>, Point2<f64>),
+        radius: f64,
+        k: usize,
+        within: f64,
+    ) -> Option<(f64, Point2<f64>, Vector2<f64>)> {
+        let o = &self.obstacles[k];
+        if !o.present {
+            return None;
+        }
+        let reach = o.bounding_radius + radius + within;
+        if reach < 0.0 || segment_beyond(&o.center, &a, &b, reach) {
+            return None;
+        }
+        self.exact((a, b), o, radius, within)
+    }
+
+    /// parry's signed distance of the link axis `a`–`b` (radius `radius`) to `o` when at
+    /// most `within`: what `query::contact` returns, through the function its dispatcher
     /// would choose. The link capsule is built in world coordinates, so the link's pose
     /// is the identity and the obstacle's pose is the relative pose.
     #[inline]
     fn exact(
         &self,
-        arm: &ArmPoints,
-        i: usize,
+        (a, b): (Point2<f64>, Point2<f64>),
         o: &ObstacleShape,
         radius: f64,
         within: f64,
@@ -516,7 +530,6 @@ impl ArmClearance {
         // polytopes (segments, rectangles, polygons) and points GJK ends on an exact
         // simplex, so the distance and witness are exact to round-off, not to GJK's
         // tolerance on rounded shapes.
-        let (a, b) = arm.segment(i);
         let axis = Segment::new(to_parry(&a), to_parry(&b));
         let (c, inflate) = match &o.geometry {
             Geometry::Ball(ball) => (

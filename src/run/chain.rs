@@ -12,11 +12,16 @@
 //!
 //! Before motion the run predicts the internal motion along the plan
 //! ([`ChainController::predicted_motion`]: `q̇ = J̄ ẋ_ff + N q̇_N`, the joint task's
-//! null-space velocity) and reports the smallest singular value of `J` on it, the
-//! plan's distance from a kinematic singularity.
+//! null-space velocity) and reports the smallest singular value of `J` on it (the
+//! plan's distance from a kinematic singularity) and its whole-arm clearance
+//! ([`predicted_clearance`]): the plan is the least-norm one whatever the obstacles (no
+//! n-link planner around them yet), so a scene is only run by `trajred run` when that
+//! predicted arm clears every obstacle by the margin, the clearance joint task keeping
+//! the links that the end effector's path does not carry clear.
 
 use super::outcome::{EpisodeError, Outcome};
 use crate::control::chain::{ChainController, ChainPlan};
+use crate::geometry::chain::ChainClearance;
 use crate::model::chain::{Chain, JointVector};
 use crate::model::lifted::LiftedModel;
 use crate::model::task::{Target, Task};
@@ -47,6 +52,11 @@ pub struct ChainRow {
     pub v_plan: Vector2<f64>,
     /// Task-space command `ν`, in m/s².
     pub a_cmd: Vector2<f64>,
+    /// Exact minimum link–obstacle distance of the engine state, in m (∞ without
+    /// obstacles).
+    pub clearance: f64,
+    /// Rapier's narrow phase held a link–obstacle contact point with distance ≤ 0.
+    pub contact: bool,
 }
 
 /// A complete n-link run: the scenario, its rows and what they add up to.
@@ -74,6 +84,13 @@ pub struct ChainEpisode {
     /// Samples where operational space control was not defined and the torque fell
     /// back to gravity compensation with joint damping (count).
     pub singular_steps: usize,
+    /// Smallest whole-arm clearance along the predicted internal motion of the plan,
+    /// in m (∞ without obstacles).
+    pub plan_min_clearance: f64,
+    /// Smallest whole-arm clearance over the run's rows, in m (∞ without obstacles).
+    pub min_clearance: f64,
+    /// Rows in contact with an obstacle (count).
+    pub contact_steps: usize,
     /// When the state broke down, the time of the last finite row, in s.
     pub diverged_at: Option<f64>,
 }
@@ -97,14 +114,42 @@ pub fn chain_controller(s: &ChainRun) -> Result<ChainController, EpisodeError> {
         &task,
         [x0.x, x0.y, 0.0, 0.0],
     )?;
-    Ok(ChainController::new(
+    let estimate = s.estimate();
+    let controller = ChainController::new(
         plan,
-        s.estimate(),
+        estimate,
         s.arm.gravity,
         (s.controller.kp, s.controller.kd),
         s.joint_task,
         dt,
-    ))
+    );
+    Ok(if s.obstacles.is_empty() {
+        controller
+    } else {
+        controller.with_obstacles(ChainClearance::new(&estimate, &s.obstacles)?)
+    })
+}
+
+/// The smallest whole-arm clearance (m, ∞ without obstacles) along the predicted
+/// internal motion of `controller`'s plan from the start of `s`, and the obstacle
+/// closest to it then: what the plan counts on before motion.
+pub fn predicted_clearance(
+    s: &ChainRun,
+    controller: &ChainController,
+) -> Result<(f64, Option<usize>), EpisodeError> {
+    if s.obstacles.is_empty() {
+        return Ok((f64::INFINITY, None));
+    }
+    let geometry = ChainClearance::new(controller.estimate(), &s.obstacles)?;
+    let mut best = (f64::INFINITY, None);
+    for q in controller.predicted_motion(&s.arm.start_q) {
+        geometry.for_each_pair_within(&q, 1e3, |p| {
+            if p.distance < best.0 {
+                best = (p.distance, Some(p.obstacle));
+            }
+        });
+    }
+    Ok(best)
 }
 
 /// Damping (1/s) of the fallback torque at a singular pose: `Γ = ĝ(q) − M̂ d q̇`.
@@ -123,9 +168,12 @@ pub fn run_chain_with(
 ) -> Result<ChainEpisode, EpisodeError> {
     let truth = s.arm.chain;
     let mut engine = ChainEngine::new(&truth, &s.arm.start_q, s.arm.dt, s.arm.gravity)?
-        .with_substeps(s.engine_substeps)?;
+        .with_substeps(s.engine_substeps)?
+        .with_obstacles(&s.obstacles)?;
+    let geometry = ChainClearance::new(&truth, &s.obstacles)?;
     let predicted = controller.predicted_motion(&s.arm.start_q);
     let plan_min_singular_value = min_singular(&truth, predicted.iter());
+    let plan_min_clearance = predicted_clearance(s, &controller)?.0;
     let last = s.samples + s.hold_samples;
     let mut rows = Vec::with_capacity(last + 1);
     let (mut singular_steps, mut diverged_at) = (0, None);
@@ -168,18 +216,26 @@ pub fn run_chain_with(
             x_plan,
             v_plan,
             a_cmd,
+            clearance: geometry.min_distance(&q),
+            contact: false,
         });
         if !finite(&tau) {
             diverged_at = Some(t);
             break;
         }
+        // The narrow phase runs at the start of a step on the poses it starts from.
         engine.step(&tau);
+        if let Some(r) = rows.last_mut() {
+            r.contact = engine.in_contact();
+        }
     }
-    Ok(judge(
+    let mut e = judge(
         s,
         rows,
         (plan_min_singular_value, singular_steps, diverged_at),
-    ))
+    );
+    e.plan_min_clearance = plan_min_clearance;
+    Ok(e)
 }
 
 /// The outcome and the figures of a run's rows.
@@ -206,6 +262,11 @@ fn judge(
         .fold(0.0, f64::max);
     let effort = rows.iter().map(|r| r.tau.norm_squared()).sum::<f64>() * s.arm.dt;
     let min_singular_value = min_singular(truth, rows.iter().map(|r| &r.q));
+    let min_clearance = rows
+        .iter()
+        .map(|r| r.clearance)
+        .fold(f64::INFINITY, f64::min);
+    let contact_steps = rows.iter().filter(|r| r.contact).count();
     ChainEpisode {
         scenario: s.clone(),
         rows,
@@ -217,6 +278,9 @@ fn judge(
         plan_min_singular_value: plan_sv,
         min_singular_value,
         singular_steps,
+        plan_min_clearance: f64::INFINITY,
+        min_clearance,
+        contact_steps,
         diverged_at,
     }
 }

@@ -83,7 +83,9 @@ pub mod trials;
 
 pub use blocked::{blocked_target, blocked_via, target_occupied, via_occupied, VIA_WINDOW_S};
 pub use build::{build_controller, engine_for, new_motion_planner, planner_from};
-pub use chain::{chain_controller, run_chain, run_chain_with, ChainEpisode, ChainRow};
+pub use chain::{
+    chain_controller, predicted_clearance, run_chain, run_chain_with, ChainEpisode, ChainRow,
+};
 pub use duration::{
     breach, feasible, least_duration, prepare_stretched, scaled, Breach, LeastDuration, StretchUse,
     DURATION_RESOLUTION, STRETCH_CAP,

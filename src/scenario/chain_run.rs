@@ -4,13 +4,13 @@
 //! `joint_task_kd_per_s`), the model error, the outcome tolerances and the engine's
 //! substeps.
 //!
-//! What the n-link pipeline does not do yet is refused in one line naming the key,
-//! "… need n = 2 in this release" (exit status 2), never silently ignored: obstacles,
-//! via points, torque, joint and speed limits, sensor noise and torque disturbance,
-//! learning across trials, and `stretch`. Keys that only steer the two-link planner and
-//! safety filter against obstacles (`objective`, `cost`, `margin_m`, the `safety_*`
-//! keys, the learning schedule) are read and checked and have no effect: an n-link
-//! scene has no obstacle for them to act on.
+//! Static obstacles are read as for two links. What the n-link pipeline does not do yet
+//! is refused in one line naming the key, "… need n = 2 in this release" (exit status
+//! 2), never silently ignored: moving obstacles, via points, torque, joint and speed
+//! limits, sensor noise and torque disturbance, learning across trials, and `stretch`.
+//! Keys that only steer the two-link planner and safety filter (`objective`, `cost`,
+//! `paper_sigma_m`, the `safety_*` keys, the learning schedule) are read and checked and
+//! have no effect; `margin_m` is the clearance the plan's predicted arm must keep.
 
 use super::chain::ChainScenario;
 use super::raw::{self, Angles, Num, RawController, RawScenario};
@@ -18,14 +18,17 @@ use super::validate::Cx;
 use super::ScenarioError;
 use crate::control::chain::{JointTask, JointTaskSettings};
 use crate::control::controller::ControllerSettings;
+use crate::geometry::obstacle::Obstacle;
 use crate::model::chain::{Chain, JointVector};
 use nalgebra::{Point2, Vector2};
 
 /// The built-in n-link scenarios, compiled into the binary: `(name, TOML text)`. Kept
 /// apart from [`super::BUILT_IN`] (the two-link set that the built-in run, sweeps and
 /// fuzz use), so that those keep their outputs.
-pub const CHAIN_BUILT_IN: [(&str, &str); 1] =
-    [("three_link", include_str!("../../assets/three_link.toml"))];
+pub const CHAIN_BUILT_IN: [(&str, &str); 2] = [
+    ("three_link", include_str!("../../assets/three_link.toml")),
+    ("elbow", include_str!("../../assets/elbow.toml")),
+];
 
 /// The words of a refusal: what the n-link pipeline does not do yet.
 pub const NEEDS_TWO_LINKS: &str = "need n = 2 in this release";
@@ -43,6 +46,11 @@ pub struct ChainRun {
     pub samples: usize,
     /// Target end-effector position, reached at rest at `T`, in m.
     pub target: Point2<f64>,
+    /// Static obstacles, in world coordinates (moving ones are refused).
+    pub obstacles: Vec<Obstacle>,
+    /// Clearance margin, in m (`[controller] margin_m`): the plan's predicted arm must
+    /// clear every obstacle by it.
+    pub margin: f64,
     /// Controller gains (`K_p`, `K_d` act; see the module documentation).
     pub controller: ControllerSettings,
     /// The null-space joint task.
@@ -102,7 +110,15 @@ impl ChainRun {
         cx.refuse_for_chains(raw, &arm)?;
         let (duration, dt, samples) = cx.horizon(raw)?;
         let target = cx.chain_target(raw, &arm)?;
-        let (controller, ..) = cx.controller(&raw.controller, dt)?;
+        let (controller, _, margin, ..) = cx.controller(&raw.controller, dt)?;
+        let start = arm.chain.tip(&arm.start_q);
+        let (obstacles, motions, _) = cx.obstacles(raw, (start, target))?;
+        if let Some(k) = motions.iter().position(|m| m.is_dynamic()) {
+            return Err(cx.err(
+                &format!("obstacles[{k}].motion"),
+                format!("moving obstacles {NEEDS_TWO_LINKS}"),
+            ));
+        }
         let joint_task = cx.joint_task(&raw.controller, &arm.start_q, n)?;
         let e = &raw.estimate;
         let o = &raw.outcome;
@@ -112,6 +128,8 @@ impl ChainRun {
             duration,
             samples,
             target,
+            obstacles,
+            margin,
             controller,
             joint_task,
             mass_scale: cx.positive("estimate.mass_scale", e.mass_scale, 1.0)?,
@@ -144,9 +162,6 @@ impl Cx<'_> {
     ) -> Result<(), ScenarioError> {
         let refuse =
             |key: &str, what: &str| Err(self.err(key, format!("{what} {NEEDS_TWO_LINKS}")));
-        if !raw.obstacles.is_empty() {
-            return refuse("obstacles", "obstacles");
-        }
         if !raw.via.is_empty() {
             return refuse("via", "via points");
         }
@@ -258,6 +273,7 @@ impl Cx<'_> {
                 t.joint_task_kd_per_s,
                 d.kd,
             )?,
+            ..d
         })
     }
 

@@ -689,37 +689,22 @@ impl Engine {
     /// integration (one step of lag); after [`Engine::set_state`] it describes the new
     /// state.
     pub fn in_contact(&self) -> bool {
-        self.link_colliders.iter().any(|&a| {
-            self.obstacle_colliders.iter().any(|&b| {
-                self.physics
-                    .narrow_phase
-                    .contact_pair(a, b)
-                    .is_some_and(|pair| {
-                        pair.manifolds()
-                            .iter()
-                            .any(|m| m.points.iter().any(|p| p.dist <= 0.0))
-                    })
-            })
-        })
+        physics::in_contact(
+            &self.physics.narrow_phase,
+            &self.link_colliders,
+            &self.obstacle_colliders,
+        )
     }
 
     /// The deepest penetration, in m (≥ 0; 0 without contact), of any contact point
     /// Rapier's narrow phase holds between an arm collider and an enabled obstacle
     /// collider: `max(0, −dist)` over the points. Same timing as [`Engine::in_contact`].
     pub fn deepest_penetration(&self) -> f64 {
-        let mut deepest: f64 = 0.0;
-        for &a in &self.link_colliders {
-            for &b in &self.obstacle_colliders {
-                if let Some(pair) = self.physics.narrow_phase.contact_pair(a, b) {
-                    for m in pair.manifolds() {
-                        for p in &m.points {
-                            deepest = deepest.max(-p.dist);
-                        }
-                    }
-                }
-            }
-        }
-        deepest
+        physics::deepest_penetration(
+            &self.physics.narrow_phase,
+            &self.link_colliders,
+            &self.obstacle_colliders,
+        )
     }
 
     /// Rapier's own joint-space mass matrix `M(q)` (kg·m²) at the current state.

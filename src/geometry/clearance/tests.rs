@@ -135,8 +135,12 @@ fn cull_never_skips_a_pair_within_range() {
         let arm = ArmPoints::at(&robot, &q);
         for k in 0..clearance.obstacle_count() {
             for i in 0..2 {
-                let exact =
-                    clearance.exact(&arm, i, &clearance.obstacles[k], robot.links[i].radius, FAR);
+                let exact = clearance.exact(
+                    arm.segment(i),
+                    &clearance.obstacles[k],
+                    robot.links[i].radius,
+                    FAR,
+                );
                 let d = exact.unwrap().0;
                 let culled = clearance.pair_at(i, k, &arm, 0.02).is_none();
                 assert!(!culled || d > 0.02 - 1e-12, "{k} {i} {q}: {d}");

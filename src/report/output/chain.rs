@@ -6,15 +6,19 @@
 //! row); `taun1..taunn` (N·m) its null-space part `Γ_N` (eq. 7); `x,y` (m, from the
 //! engine's pose of the last link) and `vx,vy` (m/s) of the end effector;
 //! `x_plan,y_plan,vx_plan,vy_plan` the plan's sample; `ax_cmd,ay_cmd` the task-space
-//! command `ν` (m/s²). No obstacle columns: n-link scenes have none in this release.
+//! command `ν` (m/s²); `clearance` the exact minimum link–obstacle distance of the
+//! engine state (m, `inf` without obstacles) and `contact` 1 when Rapier's narrow phase
+//! held a link–obstacle contact point with distance ≤ 0 (obstacles are static, listed
+//! in `summary.json`).
 //!
 //! `summary.json` keys as the two-link runs have them where they mean the same
 //! (`outcome`, `final_error_m`, `final_speed_mps`, `peak_tracking_error_m`, `robot`,
 //! `start_q_rad`, `target_m`, …), per-link arrays of length `n` (`start_q_rad`,
-//! `final_q_rad`, `peak_torque_nm`, `peak_null_torque_nm`), the joint task, and the
-//! smallest singular value of `J` along the predicted internal motion and the run.
+//! `final_q_rad`, `peak_torque_nm`, `peak_null_torque_nm`), the joint task, the
+//! smallest singular value of `J` and the whole-arm clearance along the predicted
+//! internal motion and the run, and the obstacles.
 
-use super::json::{arm, to_text};
+use super::json::{arm, obstacle, to_text};
 use super::{csv_text, num};
 use crate::model::chain::JointVector;
 use crate::run::{ChainEpisode, ChainRow};
@@ -29,7 +33,7 @@ pub fn header(n: usize) -> String {
             let _ = write!(h, ",{name}{i}");
         }
     }
-    h.push_str(",x,y,vx,vy,x_plan,y_plan,vx_plan,vy_plan,ax_cmd,ay_cmd");
+    h.push_str(",x,y,vx,vy,x_plan,y_plan,vx_plan,vy_plan,ax_cmd,ay_cmd,clearance,contact");
     h
 }
 
@@ -46,12 +50,22 @@ pub fn csv(e: &ChainEpisode) -> String {
                 }
             }
             let rest = [
-                r.x.x, r.x.y, r.v.x, r.v.y, r.x_plan.x, r.x_plan.y, r.v_plan.x, r.v_plan.y,
-                r.a_cmd.x, r.a_cmd.y,
+                r.x.x,
+                r.x.y,
+                r.v.x,
+                r.v.y,
+                r.x_plan.x,
+                r.x_plan.y,
+                r.v_plan.x,
+                r.v_plan.y,
+                r.a_cmd.x,
+                r.a_cmd.y,
+                r.clearance,
             ];
             for x in rest {
                 w.write_field(num(x))?;
             }
+            w.write_field(u8::from(r.contact).to_string())?;
             w.write_record(None::<&[u8]>)?;
         }
         Ok(())
@@ -87,6 +101,9 @@ pub fn episode(e: &ChainEpisode, csv: &str) -> Value {
         "plan_min_singular_value_m": e.plan_min_singular_value,
         "min_singular_value_m": e.min_singular_value,
         "singular_steps": e.singular_steps,
+        "min_clearance_m": e.min_clearance,
+        "plan_min_clearance_m": e.plan_min_clearance,
+        "contact_steps": e.contact_steps,
         "csv": csv,
         "duration_s": s.duration,
         "dt_s": s.arm.dt,
@@ -107,6 +124,7 @@ pub fn episode(e: &ChainEpisode, csv: &str) -> Value {
         "inertia_scale": s.inertia_scale,
         "engine_substeps": s.engine_substeps,
         "robot": arm(&s.arm.chain.base, s.arm.chain.links()),
+        "obstacles": s.obstacles.iter().map(obstacle).collect::<Vec<_>>(),
     })
 }
 
@@ -125,7 +143,7 @@ pub fn table(runs: &[(ChainEpisode, f64)]) -> String {
         .fold(12, usize::max);
     let _ = writeln!(
         out,
-        "{:<w$} {:>5} {:<8} {:<9} {:>10} {:>11} {:>12} {:>10} {:>9}",
+        "{:<w$} {:>5} {:<8} {:<9} {:>10} {:>11} {:>12} {:>14} {:>8} {:>10} {:>9}",
         "scenario",
         "links",
         "outcome",
@@ -133,6 +151,8 @@ pub fn table(runs: &[(ChainEpisode, f64)]) -> String {
         "error mm",
         "speed mm/s",
         "tracking mm",
+        "clearance mm",
+        "contact",
         "peak N·m",
         "wall ms"
     );
@@ -140,7 +160,7 @@ pub fn table(runs: &[(ChainEpisode, f64)]) -> String {
         let peak = peaks(e, |r| r.tau).into_iter().fold(0.0, f64::max);
         let _ = writeln!(
             out,
-            "{:<w$} {:>5} {:<8} {:<9} {:>10.3} {:>11.3} {:>12.4} {:>10.2} {:>9.0}",
+            "{:<w$} {:>5} {:<8} {:<9} {:>10.3} {:>11.3} {:>12.4} {:>14.3} {:>8} {:>10.2} {:>9.0}",
             e.scenario.arm.name,
             e.scenario.arm.chain.n(),
             e.outcome.name(),
@@ -148,6 +168,8 @@ pub fn table(runs: &[(ChainEpisode, f64)]) -> String {
             1e3 * e.final_error,
             1e3 * e.final_speed,
             1e3 * e.max_tracking_error,
+            1e3 * e.min_clearance,
+            e.contact_steps,
             peak,
             1e3 * wall
         );

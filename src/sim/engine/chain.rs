@@ -3,14 +3,16 @@
 //! documentation of [`super`]): link `i`'s body frame at its joint, +x along the link,
 //! mass properties set explicitly, capsule colliders of density 0, joint damping
 //! zeroed, self-contacts off; joint torque `τ_j` acts as `+τ_j` on link `j` and `−τ_j`
-//! on link `j − 1`, so link `i`'s body gets `τ_i − τ_{i+1}`. No obstacles yet (the
-//! n-link runs that need them come with the rest of issue 19).
+//! on link `j − 1`, so link `i`'s body gets `τ_i − τ_{i+1}`. Static obstacles
+//! ([`ChainEngine::with_obstacles`]) are fixed colliders whose contacts with the links
+//! are detected, never resolved, as the two-link engine's are.
 
 use nalgebra::Point2;
 use rapier2d::prelude::*;
 
 use super::physics::{self, Physics};
-use super::{check_link, to_vec, EngineError, ARM_SOLVER, MAX_SUBSTEPS};
+use super::{check_link, to_vec, EngineError, ARM_SOLVER, MAX_SUBSTEPS, OBSTACLE_SOLVER};
+use crate::geometry::obstacle::Obstacle;
 use crate::model::chain::{Chain, JointMatrix, JointVector};
 
 /// An n-link chain simulated by Rapier (f64, reduced coordinates).
@@ -25,6 +27,10 @@ pub struct ChainEngine {
     links: Vec<RigidBodyHandle>,
     /// The multibody joints, root → link 1 first.
     joints: Vec<MultibodyJointHandle>,
+    /// The links' capsule colliders, from the base outwards.
+    link_colliders: Vec<ColliderHandle>,
+    /// The obstacles' fixed colliders, in the order given.
+    obstacle_colliders: Vec<ColliderHandle>,
     /// Per joint, its child link's internal id and generalized-coordinate index.
     layout: Vec<(usize, usize)>,
     /// Joint accelerations of the last step, rad/s².
@@ -70,7 +76,7 @@ impl ChainEngine {
         let mut multibody_joints = MultibodyJointSet::new();
         let mut parent = bodies.insert(RigidBodyBuilder::fixed().translation(to_vec(&chain.base)));
         let pose = chain.pose(q0);
-        let (mut links, mut joints) = (Vec::new(), Vec::new());
+        let (mut links, mut joints, mut link_colliders) = (Vec::new(), Vec::new(), Vec::new());
         for (i, link) in chain.links().iter().enumerate() {
             let mprops = MassProperties::new(Vector::new(link.com, 0.0), link.mass, link.inertia);
             let body = RigidBodyBuilder::dynamic()
@@ -88,7 +94,7 @@ impl ChainEngine {
             .density(0.0)
             .solver_groups(ARM_SOLVER)
             .build();
-            colliders.insert_with_parent(capsule, handle, &mut bodies);
+            link_colliders.push(colliders.insert_with_parent(capsule, handle, &mut bodies));
             let anchor = if i == 0 {
                 0.0
             } else {
@@ -120,6 +126,8 @@ impl ChainEngine {
             multibody_joints,
             links,
             joints,
+            link_colliders,
+            obstacle_colliders: Vec::new(),
             layout: Vec::new(),
             last_acceleration: JointVector::zeros(),
         };
@@ -152,6 +160,52 @@ impl ChainEngine {
         }
         self.layout = layout;
         Ok(())
+    }
+
+    /// The same engine with the static `obstacles` as fixed colliders (contacts with
+    /// the links detected, never resolved); the narrow phase sees them from the next
+    /// step. Errors: an obstacle parry cannot build.
+    pub fn with_obstacles(mut self, obstacles: &[Obstacle]) -> Result<Self, EngineError> {
+        let shapes = obstacles
+            .iter()
+            .enumerate()
+            .map(|(index, o)| {
+                o.parry_shape()
+                    .ok_or(EngineError::InvalidObstacle { index })
+            })
+            .collect::<Result<Vec<_>, _>>()?;
+        for (pose, shape) in shapes {
+            let collider = ColliderBuilder::new(shape)
+                .position(pose)
+                .solver_groups(OBSTACLE_SOLVER)
+                .build();
+            self.obstacle_colliders
+                .push(self.colliders.insert(collider));
+        }
+        let (q, qd) = self.state();
+        self.set_state(&q, &qd);
+        Ok(self)
+    }
+
+    /// `true` if Rapier's narrow phase holds a link–obstacle contact point with
+    /// `dist <= 0`; after [`ChainEngine::step`] it describes the poses before that
+    /// step's integration, as [`Engine::in_contact`](super::Engine::in_contact) does.
+    pub fn in_contact(&self) -> bool {
+        physics::in_contact(
+            &self.physics.narrow_phase,
+            &self.link_colliders,
+            &self.obstacle_colliders,
+        )
+    }
+
+    /// The deepest link–obstacle penetration, in m (≥ 0), with the timing of
+    /// [`ChainEngine::in_contact`].
+    pub fn deepest_penetration(&self) -> f64 {
+        physics::deepest_penetration(
+            &self.physics.narrow_phase,
+            &self.link_colliders,
+            &self.obstacle_colliders,
+        )
     }
 
     /// The same engine with `substeps` solver substeps per control sample (each of

@@ -89,3 +89,45 @@ pub(super) fn integration_parameters(dt: f64) -> IntegrationParameters {
         ..IntegrationParameters::default()
     }
 }
+
+/// `true` if `narrow_phase` holds, for some pair of a collider of `links` and one of
+/// `obstacles`, a contact point with `dist <= 0` (touching or penetrating), not merely a
+/// predicted point with `dist > 0`.
+pub(super) fn in_contact(
+    narrow_phase: &NarrowPhase,
+    links: &[ColliderHandle],
+    obstacles: &[ColliderHandle],
+) -> bool {
+    links.iter().any(|&a| {
+        obstacles.iter().any(|&b| {
+            narrow_phase.contact_pair(a, b).is_some_and(|pair| {
+                pair.manifolds()
+                    .iter()
+                    .any(|m| m.points.iter().any(|p| p.dist <= 0.0))
+            })
+        })
+    })
+}
+
+/// The deepest penetration, in m (≥ 0; 0 without contact), of any contact point
+/// `narrow_phase` holds between a collider of `links` and one of `obstacles`:
+/// `max(0, −dist)` over the points.
+pub(super) fn deepest_penetration(
+    narrow_phase: &NarrowPhase,
+    links: &[ColliderHandle],
+    obstacles: &[ColliderHandle],
+) -> f64 {
+    let mut deepest: f64 = 0.0;
+    for &a in links {
+        for &b in obstacles {
+            if let Some(pair) = narrow_phase.contact_pair(a, b) {
+                for m in pair.manifolds() {
+                    for p in &m.points {
+                        deepest = deepest.max(-p.dist);
+                    }
+                }
+            }
+        }
+    }
+    deepest
+}
