@@ -5,9 +5,9 @@
 //! boundary and never leak out.
 //!
 //! [`Engine`] is the two-link arm every run uses; [`ChainEngine`] is the same
-//! construction for a chain of `n` links (`model::chain`), for now without obstacles
-//! (`trajred dynamics` on an n-link arm). The pipeline parts both step live in one
-//! private `Physics`.
+//! construction for a chain of `n` links (`model::chain`, `trajred dynamics` and the
+//! n-link runs), with static obstacles only. The pipeline parts both step, and the
+//! contact queries both ask, live in the private `physics` module.
 //!
 //! # How the arm is built
 //!
