@@ -9,6 +9,8 @@
 mod bad_input;
 #[path = "chain_model.rs"]
 mod chain_model;
+#[path = "chain_run.rs"]
+mod chain_run;
 #[path = "chain_scenario.rs"]
 mod chain_scenario;
 #[path = "clearance_gradients.rs"]
