@@ -131,6 +131,47 @@ fn random_scenes_learn_their_targets_with_model_error_and_noise() {
     );
 }
 
+/// The three scenes that missed 1 mm after 5 trials when each trial's correction moved
+/// the plan the clearance was learned on (kept as `tests/scenes/fuzz-S-I.toml`, from
+/// `trajred fuzz --show I --seed S`; the campaign's model error of scene `I`,
+/// combination `I mod 4`, and 1e-4 rad of sensor noise): the corrected targets made the
+/// effort plan's end pose break its margin, so its learning ran out of budget or landed
+/// on a spike of 10³ m/s² at the last sample (seed 1 scene 56 diverged to 1.6 m/s at
+/// `T`). Now each reaches within 1 mm in at most 5 trials, with no contact in any.
+#[test]
+fn former_campaign_misses_reach_within_a_millimetre() {
+    for (seed, index) in [(1, 56), (2, 30), (2, 74)] {
+        let path = format!(
+            "{}/tests/scenes/fuzz-{seed}-{index}.toml",
+            env!("CARGO_MANIFEST_DIR")
+        );
+        let text = std::fs::read_to_string(&path).unwrap();
+        let mut s = with_error(
+            Scenario::from_toml("scene.toml", &text).unwrap(),
+            COMBINATIONS[index % 4],
+        );
+        s.stress.q_noise = 1e-4;
+        let t = run_trials(&s, 5, 1.0).unwrap();
+        let errors: Vec<f64> = t.rows.iter().map(|r| r.position_error).collect();
+        println!("fuzz-{seed}-{index}: {errors:?}");
+        assert!(t.last.blocked.is_none(), "fuzz-{seed}-{index}");
+        assert!(
+            t.rows.iter().any(|r| r.position_error <= 1e-3),
+            "fuzz-{seed}-{index}: {errors:?}"
+        );
+        assert!(
+            *errors.last().unwrap() <= 1e-3,
+            "fuzz-{seed}-{index}: {errors:?}"
+        );
+        assert!(
+            t.rows
+                .iter()
+                .all(|r| r.contact_steps == 0 && r.min_clearance >= 1e-3),
+            "fuzz-{seed}-{index}"
+        );
+    }
+}
+
 /// `trajred run FILE --trials 3` writes `NAME_trials.csv` (one row per trial),
 /// `NAME_trials.svg` and a `trials` array in `summary.json`; without `--trials` none
 /// of them.

@@ -148,6 +148,17 @@ pub struct Planner {
     /// The joint angles at every target (inverse kinematics on the start's branch): the
     /// plan's fixed poses, which the regime bounds must allow.
     ends: Vec<Vector2<f64>>,
+    /// Set by [`Planner::correct_range`]: the correction of the served plan.
+    correction: Option<Box<Correction>>,
+}
+
+/// A target-space correction of the served plan ([`Planner::correct_range`]): the input
+/// `(ΦG)† c` (m/s², layout of `ν`) and the states it adds from a zero start (m, m/s,
+/// layout of `z`, eq. 27).
+#[derive(Clone, Debug)]
+struct Correction {
+    nu: Vec<f64>,
+    z: Vec<f64>,
 }
 
 /// `ν_R*(z0) = base + Σ_i z0_i · basis_i` (eq. 21 is linear in `z_ref − ΦH z(0)`).
@@ -194,6 +205,7 @@ impl Planner {
             restart: None,
             effort: None,
             ends: Vec::new(),
+            correction: None,
         };
         planner
             .model
@@ -436,12 +448,40 @@ impl Planner {
     }
 
     /// Corrects the tracking input by `c` in target space (`p·L` entries, stacked as
-    /// `z_ref`, eq. 17): `ν_R ← ν_R + (ΦG)† c` (eq. 21) through the Gram block, O(N·L),
-    /// keeping the learned `ν_N` (it cannot move the targets, eq. 23), and re-plans
-    /// (eq. 27): the plan's targets move by `c`. The learning-across-trials update of the
-    /// paper's ref. [7] passes `c = β e` (the run layer's `trials` module). Returns `false` (and
-    /// changes nothing) when `c` has the wrong length.
+    /// `z_ref`, eq. 17): the served input ([`Planner::input`]) and plan
+    /// ([`Planner::state`]) become `ν + (ΦG)† c` (eq. 21, through the Gram block, O(N·L))
+    /// and `z + G (ΦG)† c`, so the served targets move by `c`; corrections add up. The
+    /// learning works on the plan without the correction, so its `ν_N` (which cannot
+    /// move the targets, eq. 23) and its convergence are those of the uncorrected
+    /// targets: the plan whose clearance is learned is the one the arm is made to meet
+    /// at the targets, while the served plan is offset by what the model error moves the
+    /// arm off it. The learning-across-trials update of the paper's ref. [7] passes
+    /// `c = Σ β e` (the run layer's `trials` module). Returns `false` (and changes
+    /// nothing) when `c` has the wrong length.
     pub fn correct_range(&mut self, c: &[f64]) -> bool {
+        if c.len() != 2 * self.model.axes() * self.decomposition.target_count() {
+            return false;
+        }
+        let mut nu = vec![0.0; self.nu.len()];
+        self.decomposition.add_range_input(c, &mut nu);
+        let mut z = vec![0.0; self.z.len()];
+        self.model.forward(&nu, &[0.0; 4], &mut z);
+        match &mut self.correction {
+            Some(k) => {
+                k.nu.iter_mut().zip(&nu).for_each(|(a, b)| *a += b);
+                k.z.iter_mut().zip(&z).for_each(|(a, b)| *a += b);
+            }
+            None => self.correction = Some(Box::new(Correction { nu, z })),
+        }
+        true
+    }
+
+    /// Corrects the tracking input of the plan the learning works on by `c` in target
+    /// space: `ν_R ← ν_R + (ΦG)† c` (eq. 21), keeping `ν_N`, and re-plans (eq. 27), so
+    /// that the next iterations learn the clearance of the corrected plan (unlike
+    /// [`Planner::correct_range`], which serves the correction on top of the learned
+    /// plan). Returns `false` (and changes nothing) when `c` has the wrong length.
+    pub fn correct_learned_range(&mut self, c: &[f64]) -> bool {
         if c.len() != 2 * self.model.axes() * self.decomposition.target_count() {
             return false;
         }
@@ -462,13 +502,33 @@ impl Planner {
         self.cost_value == 0.0 || self.last_change < tolerance
     }
 
-    /// Feed-forward input `ν_T(j)` of the current plan, in m/s² (`j < N`).
+    /// Feed-forward input `ν_T(j)` of the current plan, in m/s² (`j < N`), as served:
+    /// with the correction of [`Planner::correct_range`].
     pub fn input(&self, j: usize) -> Vector2<f64> {
-        Vector2::new(self.nu[2 * j], self.nu[2 * j + 1])
+        let nu = Vector2::new(self.nu[2 * j], self.nu[2 * j + 1]);
+        match &self.correction {
+            Some(k) => nu + Vector2::new(k.nu[2 * j], k.nu[2 * j + 1]),
+            None => nu,
+        }
     }
 
-    /// Planned position and velocity `z_ff(j)` (eq. 27), `j = 0..=N`, in m and m/s.
+    /// Planned position and velocity `z_ff(j)` (eq. 27), `j = 0..=N`, in m and m/s, as
+    /// served: with the correction of [`Planner::correct_range`].
     pub fn state(&self, j: usize) -> (Point2<f64>, Vector2<f64>) {
+        let (x, v) = self.learned_state(j);
+        match (&self.correction, j) {
+            (Some(k), 1..) => {
+                let d = &k.z[(j - 1) * 4..j * 4];
+                (x + Vector2::new(d[0], d[1]), v + Vector2::new(d[2], d[3]))
+            }
+            _ => (x, v),
+        }
+    }
+
+    /// Planned position and velocity `z_ff(j)` (eq. 27), `j = 0..=N`, in m and m/s, of
+    /// the plan the learning works on (without the correction of
+    /// [`Planner::correct_range`]: its clearance is the one learned).
+    pub fn learned_state(&self, j: usize) -> (Point2<f64>, Vector2<f64>) {
         let s: &[f64] = if j == 0 {
             &self.z0
         } else {

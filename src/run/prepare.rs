@@ -21,6 +21,7 @@ pub const ROUTE_AFTER_ITERATIONS: usize = 500;
 
 /// A controller ready for motion: its plan learned before motion, the blocked decision,
 /// the goal, and the learning iterations run.
+#[derive(Clone)]
 pub struct Prepared {
     /// The controller.
     pub controller: Controller,
@@ -40,9 +41,17 @@ pub struct Prepared {
 /// falls back to the clear plan ([`prepare`]): the filter's own distance scale.
 pub const FALLBACK_VIOLATION: f64 = 1e-3;
 
-/// Smallest whole-arm clearance of a planner's current plan, over samples `0..=N`
-/// (the arm on the start's branch), in m; `−∞` when a sample is out of reach.
+/// Smallest whole-arm clearance of a planner's current plan (the one it learns,
+/// [`Planner::learned_state`]), over samples `0..=N` (the arm on the start's branch),
+/// in m; `−∞` when a sample is out of reach.
 pub fn plan_clearance(planner: &Planner) -> f64 {
+    path_clearance(planner, |j| planner.learned_state(j).0)
+}
+
+/// Smallest whole-arm clearance along the tip path `tip(j)`, `j = 0..=N` (m), of
+/// `planner`'s horizon, obstacles and start branch, in m; `−∞` when a sample is out of
+/// reach ([`plan_clearance`] for the learned plan).
+pub fn path_clearance(planner: &Planner, tip: impl Fn(usize) -> Point2<f64>) -> f64 {
     let scene = planner.cost().scene();
     let mut clearance = planner.cost().clearance().clone();
     let robot = *clearance.robot();
@@ -55,7 +64,7 @@ pub fn plan_clearance(planner: &Planner) -> f64 {
             if let Some(scene) = scene {
                 scene.place(&mut clearance, j);
             }
-            let x = planner.state(j).0;
+            let x = tip(j);
             ArmPoints::from_tip(robot, &x, branch).map_or(f64::NEG_INFINITY, |arm| {
                 let mut d = f64::INFINITY;
                 clearance.for_each_pair_within_at(&arm, 1.0, |p| d = d.min(p.distance));
@@ -63,6 +72,14 @@ pub fn plan_clearance(planner: &Planner) -> f64 {
             })
         })
         .fold(f64::INFINITY, f64::min)
+}
+
+/// The clearance a plan keeps to be judged not stuck (m): half the margin, or 90 % of
+/// the start pose's clearance when that is smaller (a start pose closer than the
+/// margin bounds every plan's clearance).
+pub(super) fn enough_clearance(scenario: &Scenario, planner: &Planner) -> f64 {
+    let start_clearance = planner.cost().clearance().min_distance(&scenario.start_q);
+    (0.5 * scenario.margin).min(0.9 * start_clearance)
 }
 
 /// Builds the controller and learns its plan before motion (see [`crate::run`]; a
@@ -79,13 +96,28 @@ pub fn plan_clearance(planner: &Planner) -> f64 {
 /// falls back to the clear plan ([`Fallback`]); a plan that still breaks a limit is not
 /// run: the run is `blocked` before moving ([`blocked_by_limits`]).
 pub fn prepare(scenario: &Scenario) -> Result<Prepared, EpisodeError> {
-    let prepared = learn(scenario)?;
+    prepare_corrected(scenario, None)
+}
+
+/// [`prepare`] with the tracking input of the plan learned corrected by `correction`
+/// in target space before any learning iteration
+/// ([`Planner::correct_learned_range`]), when given and the run is not blocked: the
+/// whole learning before motion then works on the corrected targets (learning across
+/// trials, [`crate::run::trials`]).
+pub(super) fn prepare_corrected(
+    scenario: &Scenario,
+    correction: Option<&[f64]>,
+) -> Result<Prepared, EpisodeError> {
+    let prepared = learn(scenario, correction)?;
     blocked_by_limits(scenario, prepared)
 }
 
-/// The body of [`prepare`] up to the limits' judgement.
-fn learn(scenario: &Scenario) -> Result<Prepared, EpisodeError> {
+/// The body of [`prepare_corrected`] up to the limits' judgement.
+fn learn(scenario: &Scenario, correction: Option<&[f64]>) -> Result<Prepared, EpisodeError> {
     let (mut controller, blocked, goal) = build_controller(scenario)?;
+    if let (Some(c), None) = (correction, &blocked) {
+        controller.planner_mut().correct_learned_range(c);
+    }
     let settings = *controller.settings();
     let (max, tol) = (settings.pre_iterations_max, settings.convergence);
     if scenario.obstacles.is_empty() {
@@ -112,8 +144,7 @@ fn learn(scenario: &Scenario) -> Result<Prepared, EpisodeError> {
     let run = plan.converge(ROUTE_AFTER_ITERATIONS.min(max), tol);
     // A start pose closer than the margin bounds every plan's clearance: judge the
     // plan against 90 % of it then.
-    let start_clearance = fresh.cost().clearance().min_distance(&scenario.start_q);
-    let enough = (0.5 * scenario.margin).min(0.9 * start_clearance);
+    let enough = enough_clearance(scenario, &fresh);
     let clear = plan_clearance(&plan) >= enough;
     let first = FirstPlan {
         controller,

@@ -2,7 +2,7 @@
 //! the new motions a long hold gives ([`Motions`]).
 
 use super::build::{engine_for, new_motion_planner};
-use super::duration::prepare_stretched;
+use super::duration::{prepare_stretched, StretchUse};
 use super::judge::{judge, Record};
 use super::outcome::{Episode, EpisodeError, Row};
 use super::prepare::Prepared;
@@ -44,21 +44,38 @@ pub(super) fn run_corrected(
     scenario: &Scenario,
     correction: Option<&[f64]>,
     held: Option<Point2<f64>>,
+    step_times: Option<&mut Vec<f64>>,
+) -> Result<Episode, EpisodeError> {
+    let planned = prepare_stretched(scenario)?;
+    run_planned(scenario, planned, correction, held, step_times)
+}
+
+/// What [`prepare_stretched`] gives for a scenario: its plan learned before motion, the
+/// stretched scenario (when stretched) and what the stretch did.
+pub(super) type Planned = (Prepared, Option<Scenario>, StretchUse);
+
+/// [`run_corrected`] from `planned`, the plan [`prepare_stretched`] learned for
+/// `scenario` or for one that differs from it only in its `[stress]` (the learning
+/// before motion does not depend on the noise): learning across trials learns the plan
+/// once ([`Planner::correct_range`] leaves the learning's plan alone) and runs it
+/// with each trial's noise.
+pub(super) fn run_planned(
+    scenario: &Scenario,
+    (prepared, stretched, stretch): Planned,
+    correction: Option<&[f64]>,
+    held: Option<Point2<f64>>,
     mut step_times: Option<&mut Vec<f64>>,
 ) -> Result<Episode, EpisodeError> {
-    let (prepared, stretched, stretch) = prepare_stretched(scenario)?;
+    let (prepared, stretched) = corrected(scenario, (prepared, stretched), correction);
     let scenario = stretched.as_ref().unwrap_or(scenario);
     let Prepared {
-        mut controller,
+        controller,
         blocked,
         goal,
         pre_iterations,
         route,
         ..
     } = prepared;
-    if let (Some(c), None) = (correction, &blocked) {
-        controller.planner_mut().correct_range(c);
-    }
     let truth: Robot = scenario.robot;
     let geometry = scenario.clearance_at(&truth, 0.0)?;
     let engine = engine_for(scenario)?;
@@ -121,6 +138,24 @@ pub(super) fn run_corrected(
         diverged_at,
         stretch,
     }))
+}
+
+/// The plan of [`run_planned`] with `correction` served on top
+/// ([`Planner::correct_range`]) unless the run is blocked, and the stretched scenario,
+/// when there is one, with `scenario`'s `[stress]`.
+fn corrected(
+    scenario: &Scenario,
+    (mut prepared, stretched): (Prepared, Option<Scenario>),
+    correction: Option<&[f64]>,
+) -> (Prepared, Option<Scenario>) {
+    if let (Some(c), None) = (correction, &prepared.blocked) {
+        prepared.controller.planner_mut().correct_range(c);
+    }
+    let stretched = stretched.map(|s| Scenario {
+        stress: scenario.stress,
+        ..s
+    });
+    (prepared, stretched)
 }
 
 /// The state of a run's sample loop.

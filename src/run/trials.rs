@@ -37,8 +37,10 @@
 //! default [`DEFAULT_GAIN`] is 1 (measured on the built-ins with ±20 % mass and inertia
 //! error: see the docs' learning page).
 
+use super::duration::prepare_stretched;
 use super::outcome::{Episode, EpisodeError, Outcome};
-use super::sample_loop::run_corrected;
+use super::prepare::{enough_clearance, path_clearance, prepare_corrected};
+use super::sample_loop::{run_planned, Planned};
 use crate::scenario::Scenario;
 use nalgebra::{DMatrix, Point2};
 
@@ -209,9 +211,22 @@ pub fn run_trials(scenario: &Scenario, trials: usize, gain: f64) -> Result<Trial
     let mut correction: Option<Vec<f64>> = None;
     let mut held: Option<Point2<f64>> = None;
     let mut k = 0;
+    // Every trial learns the same plan from the same start (the correction is served on
+    // top of it): learn it once.
+    let planned = prepare_stretched(scenario)?;
+    let mut previous: Option<Episode> = None;
     loop {
         let s = trial_scenario(scenario, k);
-        let mut e = run_corrected(&s, correction.as_deref(), held, None)?;
+        let served = match (&correction, &previous) {
+            (Some(c), Some(p)) => served_clear(scenario, &planned, c, p),
+            _ => true,
+        };
+        let mut e = if served {
+            run_planned(&s, planned.clone(), correction.as_deref(), held, None)?
+        } else {
+            let relearned = relearned(scenario, &planned, correction.as_deref())?;
+            run_planned(&s, relearned, None, held, None)?
+        };
         e.scenario = scenario.clone();
         let errors = target_errors(&e);
         rows.push(trial_row(k + 1, &e, errors.as_deref()));
@@ -226,7 +241,40 @@ pub fn run_trials(scenario: &Scenario, trials: usize, gain: f64) -> Result<Trial
             }
             held = hold_point(&e, held, gain);
         }
+        previous = Some(e);
     }
+}
+
+/// Whether the plan `planned` with the correction `c` served on top
+/// ([`crate::plan::planner::Planner::correct_range`]) keeps the arm clear: the path
+/// the arm is predicted to take, the served plan plus the tracking offset the previous
+/// trial `previous` measured (true minus served position at each sample, which the
+/// model error makes repeatable), clears every obstacle by half the margin (as a plan
+/// must before motion, [`enough_clearance`]). When it does not, the trial re-learns the
+/// plan with the correction inside it ([`relearned`]), so that the clearance learned is
+/// the corrected plan's.
+fn served_clear(scenario: &Scenario, planned: &Planned, c: &[f64], previous: &Episode) -> bool {
+    let mut p = planned.0.controller.planner().clone();
+    if !p.correct_range(c) {
+        return true;
+    }
+    let rows = &previous.rows;
+    let predicted = path_clearance(&p, |j| {
+        let x = p.state(j).0;
+        rows.get(j).map_or(x, |r| x + (r.x - r.x_plan))
+    });
+    predicted >= enough_clearance(scenario, &p)
+}
+
+/// The plan of `planned` learned afresh with the correction `c` inside it
+/// ([`prepare_corrected`], on the stretched scenario when `planned` stretched it).
+fn relearned(
+    scenario: &Scenario,
+    planned: &Planned,
+    c: Option<&[f64]>,
+) -> Result<Planned, EpisodeError> {
+    let s = planned.1.as_ref().unwrap_or(scenario);
+    Ok((prepare_corrected(s, c)?, planned.1.clone(), planned.2))
 }
 
 /// The point the next trial's hold after `T` holds the arm at (m), learned as the
@@ -249,7 +297,8 @@ fn hold_point(e: &Episode, held: Option<Point2<f64>>, gain: f64) -> Option<Point
 /// [`PROBE_STEP`]. Every run draws the same noise, so it cancels in the differences.
 /// `None` for a blocked run.
 pub fn closed_loop_gain(scenario: &Scenario) -> Result<Option<DMatrix<f64>>, EpisodeError> {
-    let base = run_corrected(scenario, None, None, None)?;
+    let planned = prepare_stretched(scenario)?;
+    let base = run_planned(scenario, planned.clone(), None, None, None)?;
     let Some(e0) = target_errors(&base) else {
         return Ok(None);
     };
@@ -259,7 +308,7 @@ pub fn closed_loop_gain(scenario: &Scenario) -> Result<Option<DMatrix<f64>>, Epi
     for i in 0..n {
         c.iter_mut().for_each(|x| *x = 0.0);
         c[i] = PROBE_STEP;
-        let run = run_corrected(scenario, Some(&c), None, None)?;
+        let run = run_planned(scenario, planned.clone(), Some(&c), None, None)?;
         let Some(e) = target_errors(&run) else {
             return Ok(None);
         };
