@@ -206,19 +206,57 @@ fn trial_row(trial: usize, e: &Episode, errors: Option<&[f64]>) -> TrialRow {
 
 /// Runs `trials` trials of `scenario` (at least one) with the learning gain `gain`
 /// (`β`, dimensionless), see the module doc. A blocked run ends after its first trial.
+///
+/// **Step-size safeguard.** A trial whose error `‖e‖₂` exceeds the best trial's so far
+/// adds no correction of its own: the gain halves and the next trial runs from the best
+/// trial's correction, `c ← c_best + (β/2) e_best`, with the plan the best trial ran
+/// (served or learned afresh, [`served_clear`]). Where the linear map
+/// `e ↦ (I − βJ) e` holds this never acts before the noise floor; it keeps a trial that
+/// went wrong (a plan learned afresh that the arm tracks worse) from compounding.
 pub fn run_trials(scenario: &Scenario, trials: usize, gain: f64) -> Result<Trials, EpisodeError> {
+    trials_at(scenario, trials, gain, true)
+}
+
+/// [`run_trials`] at the fixed gain `gain`, without the step-size safeguard: the raw
+/// trial-to-trial map whose convergence `sweep --gains` measures against the theory.
+pub fn run_trials_fixed(
+    scenario: &Scenario,
+    trials: usize,
+    gain: f64,
+) -> Result<Trials, EpisodeError> {
+    trials_at(scenario, trials, gain, false)
+}
+
+/// The trial with the smallest error so far: its error norm, the correction it ran
+/// with, its target errors, its episode and whether its correction was served.
+struct Best {
+    norm: f64,
+    correction: Option<Vec<f64>>,
+    errors: Vec<f64>,
+    episode: Episode,
+    served: bool,
+}
+
+/// [`run_trials`], with the step-size safeguard when `safeguard`.
+fn trials_at(
+    scenario: &Scenario,
+    trials: usize,
+    mut gain: f64,
+    safeguard: bool,
+) -> Result<Trials, EpisodeError> {
     let mut rows = Vec::with_capacity(trials);
     let mut correction: Option<Vec<f64>> = None;
     let mut held: Option<Point2<f64>> = None;
-    let mut k = 0;
     // Every trial learns the same plan from the same start (the correction is served on
     // top of it): learn it once.
     let planned = prepare_stretched(scenario)?;
-    let mut previous: Option<Episode> = None;
+    let (mut previous, mut best) = (None::<Episode>, None::<Best>);
+    let mut forced = None;
     loop {
-        let s = trial_scenario(scenario, k);
-        let served = match (&correction, &previous) {
-            (Some(c), Some(p)) => served_clear(scenario, &planned, c, p),
+        let s = trial_scenario(scenario, rows.len());
+        let served = match (forced.take(), &correction, &previous) {
+            (Some(served), ..) => served,
+            (None, Some(c), Some(p)) => served_clear(scenario, &planned, c, p),
             _ => true,
         };
         let mut e = if served {
@@ -229,19 +267,40 @@ pub fn run_trials(scenario: &Scenario, trials: usize, gain: f64) -> Result<Trial
         };
         e.scenario = scenario.clone();
         let errors = target_errors(&e);
-        rows.push(trial_row(k + 1, &e, errors.as_deref()));
-        k += 1;
-        if k >= trials || errors.is_none() {
+        rows.push(trial_row(rows.len() + 1, &e, errors.as_deref()));
+        if rows.len() >= trials || errors.is_none() {
             return Ok(Trials { rows, last: e });
         }
-        if let (Some(err), false) = (errors, e.outcome == Outcome::Stopped) {
-            let c = correction.get_or_insert_with(|| vec![0.0; err.len()]);
-            for (c, e) in c.iter_mut().zip(&err) {
-                *c += gain * e;
+        let Some(mut err) = errors.filter(|_| e.outcome != Outcome::Stopped) else {
+            previous = Some(e);
+            continue;
+        };
+        let norm = err.iter().map(|x| x * x).sum::<f64>().sqrt();
+        match best.as_ref().filter(|b| safeguard && norm > b.norm) {
+            Some(b) => {
+                gain *= 0.5;
+                correction.clone_from(&b.correction);
+                err.clone_from(&b.errors);
+                previous = Some(b.episode.clone());
+                forced = Some(b.served);
             }
-            held = hold_point(&e, held, gain);
+            None => {
+                held = hold_point(&e, held, gain);
+                let (correction, errors) = (correction.clone(), err.clone());
+                best = Some(Best {
+                    norm,
+                    correction,
+                    errors,
+                    episode: e.clone(),
+                    served,
+                });
+                previous = Some(e);
+            }
         }
-        previous = Some(e);
+        let c = correction.get_or_insert_with(|| vec![0.0; err.len()]);
+        for (c, e) in c.iter_mut().zip(&err) {
+            *c += gain * e;
+        }
     }
 }
 

@@ -12,7 +12,7 @@
 //! count.
 
 use super::{setting_error, Setting, SettingError};
-use crate::run::trials::{closed_loop_gain, run_trials, spectral_radius, TrialRow};
+use crate::run::trials::{closed_loop_gain, run_trials_fixed, spectral_radius, TrialRow};
 use crate::run::EpisodeError;
 use crate::scenario::{Scenario, MAX_TRIALS};
 use nalgebra::DMatrix;
@@ -109,7 +109,7 @@ pub fn run(scenario: &Scenario, gains: &[f64], trials: usize) -> Result<GainMap,
     let runs = gains
         .par_iter()
         .map(|&gain| {
-            let t = run_trials(scenario, trials, gain)?;
+            let t = run_trials_fixed(scenario, trials, gain)?;
             Ok(GainRun {
                 gain,
                 rows: t.rows,
