@@ -15,11 +15,18 @@
 //! ```
 //!
 //! ([`crate::plan::planner::Planner::correct_range`], O(N·pL) through the Gram block).
-//! The null-space input learned for clearance is kept: it is re-learned every trial
-//! from the same start exactly as in the first, and `ΦGΞ = 0` (eq. 23), so it cannot
-//! move the targets. The safety filter stays on in every trial; a blocked run is
-//! never corrected (its target stays blocked: the loop ends after its first trial),
-//! and a trial that the filter stopped short of its goal adds no correction.
+//! The correction is served on top of the learned plan: the null-space input learned
+//! for clearance (eqs. 23–24) is learned on the plan without it, the one the arm is made
+//! to meet at the targets, so every trial learns the same plan from the same start and
+//! [`run_trials`] learns it once. Where the path the arm is predicted to take (the
+//! served plan plus the previous trial's measured tracking offset) would not clear the
+//! obstacles by half the margin, the trial learns the plan afresh with the correction
+//! inside it ([`crate::plan::planner::Planner::correct_learned_range`]). A trial whose
+//! error grew past the best one's adds no correction: the gain halves and the next
+//! trial starts from the best trial's. The safety filter stays on in every trial; a
+//! blocked run is never corrected (its target stays blocked: the loop ends after its
+//! first trial), and a trial that the filter stopped short of its goal adds no
+//! correction.
 //!
 //! **Convergence.** The model's `ΦG` moves the *planned* targets by exactly `c`
 //! (`ΦG (ΦG)† = I`). The closed loop (plan, feedback through the wrong model, the
