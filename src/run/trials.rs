@@ -15,11 +15,18 @@
 //! ```
 //!
 //! ([`crate::plan::planner::Planner::correct_range`], O(N·pL) through the Gram block).
-//! The null-space input learned for clearance is kept: it is re-learned every trial
-//! from the same start exactly as in the first, and `ΦGΞ = 0` (eq. 23), so it cannot
-//! move the targets. The safety filter stays on in every trial; a blocked run is
-//! never corrected (its target stays blocked: the loop ends after its first trial),
-//! and a trial that the filter stopped short of its goal adds no correction.
+//! The correction is served on top of the learned plan: the null-space input learned
+//! for clearance (eqs. 23–24) is learned on the plan without it, the one the arm is made
+//! to meet at the targets, so every trial learns the same plan from the same start and
+//! [`run_trials`] learns it once. Where the path the arm is predicted to take (the
+//! served plan plus the previous trial's measured tracking offset) would not clear the
+//! obstacles by half the margin, the trial learns the plan afresh with the correction
+//! inside it ([`crate::plan::planner::Planner::correct_learned_range`]). A trial whose
+//! error grew past the best one's adds no correction: the gain halves and the next
+//! trial starts from the best trial's. The safety filter stays on in every trial; a
+//! blocked run is never corrected (its target stays blocked: the loop ends after its
+//! first trial), and a trial that the filter stopped short of its goal adds no
+//! correction.
 //!
 //! **Convergence.** The model's `ΦG` moves the *planned* targets by exactly `c`
 //! (`ΦG (ΦG)† = I`). The closed loop (plan, feedback through the wrong model, the
@@ -37,8 +44,10 @@
 //! default [`DEFAULT_GAIN`] is 1 (measured on the built-ins with ±20 % mass and inertia
 //! error: see the docs' learning page).
 
+use super::duration::prepare_stretched;
 use super::outcome::{Episode, EpisodeError, Outcome};
-use super::sample_loop::run_corrected;
+use super::prepare::{enough_clearance, path_clearance, prepare_corrected};
+use super::sample_loop::{run_planned, Planned};
 use crate::scenario::Scenario;
 use nalgebra::{DMatrix, Point2};
 
@@ -204,29 +213,134 @@ fn trial_row(trial: usize, e: &Episode, errors: Option<&[f64]>) -> TrialRow {
 
 /// Runs `trials` trials of `scenario` (at least one) with the learning gain `gain`
 /// (`β`, dimensionless), see the module doc. A blocked run ends after its first trial.
+///
+/// **Step-size safeguard.** A trial whose error `‖e‖₂` exceeds the best trial's so far
+/// adds no correction of its own: the gain halves and the next trial runs from the best
+/// trial's correction, `c ← c_best + (β/2) e_best`, with the plan the best trial ran
+/// (served or learned afresh, [`served_clear`]). Where the linear map
+/// `e ↦ (I − βJ) e` holds this never acts before the noise floor; it keeps a trial that
+/// went wrong (a plan learned afresh that the arm tracks worse) from compounding.
 pub fn run_trials(scenario: &Scenario, trials: usize, gain: f64) -> Result<Trials, EpisodeError> {
+    trials_at(scenario, trials, gain, true)
+}
+
+/// [`run_trials`] at the fixed gain `gain`, without the step-size safeguard: the raw
+/// trial-to-trial map whose convergence `sweep --gains` measures against the theory.
+pub fn run_trials_fixed(
+    scenario: &Scenario,
+    trials: usize,
+    gain: f64,
+) -> Result<Trials, EpisodeError> {
+    trials_at(scenario, trials, gain, false)
+}
+
+/// The trial with the smallest error so far: its error norm, the correction it ran
+/// with, its target errors, its episode and whether its correction was served.
+struct Best {
+    norm: f64,
+    correction: Option<Vec<f64>>,
+    errors: Vec<f64>,
+    episode: Episode,
+    served: bool,
+}
+
+/// [`run_trials`], with the step-size safeguard when `safeguard`.
+fn trials_at(
+    scenario: &Scenario,
+    trials: usize,
+    mut gain: f64,
+    safeguard: bool,
+) -> Result<Trials, EpisodeError> {
     let mut rows = Vec::with_capacity(trials);
     let mut correction: Option<Vec<f64>> = None;
     let mut held: Option<Point2<f64>> = None;
-    let mut k = 0;
+    // Every trial learns the same plan from the same start (the correction is served on
+    // top of it): learn it once.
+    let planned = prepare_stretched(scenario)?;
+    let (mut previous, mut best) = (None::<Episode>, None::<Best>);
+    let mut forced = None;
     loop {
-        let s = trial_scenario(scenario, k);
-        let mut e = run_corrected(&s, correction.as_deref(), held, None)?;
+        let s = trial_scenario(scenario, rows.len());
+        let served = match (forced.take(), &correction, &previous) {
+            (Some(served), ..) => served,
+            (None, Some(c), Some(p)) => served_clear(scenario, &planned, c, p),
+            _ => true,
+        };
+        let mut e = if served {
+            run_planned(&s, planned.clone(), correction.as_deref(), held, None)?
+        } else {
+            let relearned = relearned(scenario, &planned, correction.as_deref())?;
+            run_planned(&s, relearned, None, held, None)?
+        };
         e.scenario = scenario.clone();
         let errors = target_errors(&e);
-        rows.push(trial_row(k + 1, &e, errors.as_deref()));
-        k += 1;
-        if k >= trials || errors.is_none() {
+        rows.push(trial_row(rows.len() + 1, &e, errors.as_deref()));
+        if rows.len() >= trials || errors.is_none() {
             return Ok(Trials { rows, last: e });
         }
-        if let (Some(err), false) = (errors, e.outcome == Outcome::Stopped) {
-            let c = correction.get_or_insert_with(|| vec![0.0; err.len()]);
-            for (c, e) in c.iter_mut().zip(&err) {
-                *c += gain * e;
+        let Some(mut err) = errors.filter(|_| e.outcome != Outcome::Stopped) else {
+            previous = Some(e);
+            continue;
+        };
+        let norm = err.iter().map(|x| x * x).sum::<f64>().sqrt();
+        match best.as_ref().filter(|b| safeguard && norm > b.norm) {
+            Some(b) => {
+                gain *= 0.5;
+                correction.clone_from(&b.correction);
+                err.clone_from(&b.errors);
+                previous = Some(b.episode.clone());
+                forced = Some(b.served);
             }
-            held = hold_point(&e, held, gain);
+            None => {
+                held = hold_point(&e, held, gain);
+                let (correction, errors) = (correction.clone(), err.clone());
+                best = Some(Best {
+                    norm,
+                    correction,
+                    errors,
+                    episode: e.clone(),
+                    served,
+                });
+                previous = Some(e);
+            }
+        }
+        let c = correction.get_or_insert_with(|| vec![0.0; err.len()]);
+        for (c, e) in c.iter_mut().zip(&err) {
+            *c += gain * e;
         }
     }
+}
+
+/// Whether the plan `planned` with the correction `c` served on top
+/// ([`crate::plan::planner::Planner::correct_range`]) keeps the arm clear: the path
+/// the arm is predicted to take, the served plan plus the tracking offset the previous
+/// trial `previous` measured (true minus served position at each sample, which the
+/// model error makes repeatable), clears every obstacle by half the margin (as a plan
+/// must before motion, [`enough_clearance`]). When it does not, the trial re-learns the
+/// plan with the correction inside it ([`relearned`]), so that the clearance learned is
+/// the corrected plan's.
+fn served_clear(scenario: &Scenario, planned: &Planned, c: &[f64], previous: &Episode) -> bool {
+    let mut p = planned.0.controller.planner().clone();
+    if !p.correct_range(c) {
+        return true;
+    }
+    let rows = &previous.rows;
+    let predicted = path_clearance(&p, |j| {
+        let x = p.state(j).0;
+        rows.get(j).map_or(x, |r| x + (r.x - r.x_plan))
+    });
+    predicted >= enough_clearance(scenario, &p)
+}
+
+/// The plan of `planned` learned afresh with the correction `c` inside it
+/// ([`prepare_corrected`], on the stretched scenario when `planned` stretched it).
+fn relearned(
+    scenario: &Scenario,
+    planned: &Planned,
+    c: Option<&[f64]>,
+) -> Result<Planned, EpisodeError> {
+    let s = planned.1.as_ref().unwrap_or(scenario);
+    Ok((prepare_corrected(s, c)?, planned.1.clone(), planned.2))
 }
 
 /// The point the next trial's hold after `T` holds the arm at (m), learned as the
@@ -249,7 +363,8 @@ fn hold_point(e: &Episode, held: Option<Point2<f64>>, gain: f64) -> Option<Point
 /// [`PROBE_STEP`]. Every run draws the same noise, so it cancels in the differences.
 /// `None` for a blocked run.
 pub fn closed_loop_gain(scenario: &Scenario) -> Result<Option<DMatrix<f64>>, EpisodeError> {
-    let base = run_corrected(scenario, None, None, None)?;
+    let planned = prepare_stretched(scenario)?;
+    let base = run_planned(scenario, planned.clone(), None, None, None)?;
     let Some(e0) = target_errors(&base) else {
         return Ok(None);
     };
@@ -259,7 +374,7 @@ pub fn closed_loop_gain(scenario: &Scenario) -> Result<Option<DMatrix<f64>>, Epi
     for i in 0..n {
         c.iter_mut().for_each(|x| *x = 0.0);
         c[i] = PROBE_STEP;
-        let run = run_corrected(scenario, Some(&c), None, None)?;
+        let run = run_planned(scenario, planned.clone(), Some(&c), None, None)?;
         let Some(e) = target_errors(&run) else {
             return Ok(None);
         };
