@@ -71,6 +71,7 @@
 //! the target.
 
 mod blocked;
+mod budget;
 mod build;
 mod duration;
 mod judge;
@@ -81,6 +82,9 @@ mod sample_loop;
 pub mod trials;
 
 pub use blocked::{blocked_target, blocked_via, target_occupied, via_occupied, VIA_WINDOW_S};
+pub use budget::{
+    learn_within, Stop, CLEAR_ITERATIONS, ROUTE_AFTER_EVALUATIONS, STALL_DECREASE, STALL_WINDOW,
+};
 pub use build::{build_controller, engine_for, new_motion_planner, planner_from};
 pub use duration::{
     breach, feasible, least_duration, prepare_stretched, scaled, Breach, LeastDuration, StretchUse,

@@ -2,6 +2,7 @@
 //! of a plan that stays stuck near an obstacle, and the run blocked when no route exists.
 
 use super::blocked::stop_point;
+use super::budget::{learn_within, Stop, ROUTE_AFTER_EVALUATIONS};
 use super::build::{build_controller, controller_to};
 use super::limits::plan_breach;
 use super::outcome::{BlockReason, Blocked, EpisodeError, RouteUse};
@@ -16,7 +17,8 @@ use nalgebra::{Point2, Vector2};
 
 /// Learning iterations before motion after which a plan that still clears some obstacle
 /// by less than half the margin (see [`prepare`]) is judged stuck and the global route is searched
-/// ([`crate::plan::route`]; see [`crate::run`]).
+/// ([`crate::plan::route`]; see [`crate::run`]); or after [`ROUTE_AFTER_EVALUATIONS`]
+/// cost evaluations, when that comes first.
 pub const ROUTE_AFTER_ITERATIONS: usize = 500;
 
 /// A controller ready for motion: its plan learned before motion, the blocked decision,
@@ -68,15 +70,17 @@ pub fn plan_clearance(planner: &Planner) -> f64 {
 /// Builds the controller and learns its plan before motion (see [`crate::run`]; a
 /// blocked run's plan, to its stop point, learns the same way):
 /// [`ROUTE_AFTER_ITERATIONS`] iterations (or the schedule's `pre_iterations_max`, when
-/// smaller) from the least-norm plan; a plan that still clears some obstacle by less
-/// than half the margin (or 90 % of the start pose's clearance, when that is smaller)
-/// then has the global route searched. No route makes the run
+/// smaller) or [`ROUTE_AFTER_EVALUATIONS`] cost evaluations from the least-norm plan,
+/// each plan within the budgets of [`super::budget`]; a plan that still clears some
+/// obstacle by less than half the margin (or 90 % of the start pose's clearance, when
+/// that is smaller) then has the global route searched. No route makes the run
 /// `blocked`. With a route and iterations left, a second planner is seeded from it
 /// and learns with the rest of the budget; it is kept when it clears half the margin,
 /// else the first one learns its rest too and the plan that clears more is kept.
 ///
-/// An effort plan that is infeasible, over its evaluation budget or beyond a limit then
-/// falls back to the clear plan ([`Fallback`]); a plan that still breaks a limit is not
+/// An effort plan that is infeasible, worse or beyond a limit then falls back to the
+/// clear plan, and one over its evaluation budget does unless it clears more than the
+/// clear plan ([`Fallback`]); a plan that still breaks a limit is not
 /// run: the run is `blocked` before moving ([`blocked_by_limits`]).
 pub fn prepare(scenario: &Scenario) -> Result<Prepared, EpisodeError> {
     let prepared = learn(scenario)?;
@@ -109,7 +113,9 @@ fn learn(scenario: &Scenario) -> Result<Prepared, EpisodeError> {
     }
     let fresh = controller.planner().clone();
     let mut plan = fresh.clone();
-    let run = plan.converge(ROUTE_AFTER_ITERATIONS.min(max), tol);
+    let budget = ROUTE_AFTER_ITERATIONS.min(max);
+    let stop = learn_within(&mut plan, budget, ROUTE_AFTER_EVALUATIONS, tol);
+    let run = plan.iterations();
     // A start pose closer than the margin bounds every plan's clearance: judge the
     // plan against 90 % of it then.
     let start_clearance = fresh.cost().clearance().min_distance(&scenario.start_q);
@@ -122,6 +128,7 @@ fn learn(scenario: &Scenario) -> Result<Prepared, EpisodeError> {
         fresh,
         plan,
         run,
+        stop,
         max,
         tol,
         enough,
@@ -187,14 +194,16 @@ struct Fallback {
 }
 
 impl Fallback {
-    /// An effort plan that spent its evaluation budget
-    /// ([`crate::plan::planner::EVALUATION_BUDGET`]), or is infeasible (a constraint of
-    /// the clearance or the regime violated by more than [`FALLBACK_VIOLATION`], a limit
-    /// of `scenario` broken: [`plan_breach`]), or clears less than [`Fallback::enough`],
-    /// is replaced by the clear plan (the route-seeded one when a route was searched),
-    /// whatever that one clears (the clear plan's tracking is never hopeless in the
-    /// way an infeasible least-effort plan's is: fuzz-303-907's effort plan costs
-    /// 1.1e5 m²/s³, its clear plan 69); the other plans are unchanged.
+    /// An effort plan that is infeasible (a constraint of the clearance or the regime
+    /// violated by more than [`FALLBACK_VIOLATION`], a limit of `scenario` broken:
+    /// [`plan_breach`]), or clears less than [`Fallback::enough`], is replaced by the
+    /// clear plan (the route-seeded one when a route was searched), whatever that one
+    /// clears (the clear plan's tracking is never hopeless in the way an infeasible
+    /// least-effort plan's is: fuzz-303-907's effort plan costs 1.1e5 m²/s³, its clear
+    /// plan 69). An otherwise feasible effort plan that spent its evaluation budget
+    /// ([`crate::plan::planner::EVALUATION_BUDGET`]) without meeting the KKT test is
+    /// replaced too, unless the clear plan, stopped by its own budget
+    /// ([`super::budget`]), clears less than it. The other plans are unchanged.
     fn apply(self, scenario: &Scenario, mut prepared: Prepared) -> Prepared {
         let planner = prepared.controller.planner();
         let Some(kkt) = planner.kkt() else {
@@ -203,17 +212,25 @@ impl Fallback {
         let clearance = plan_clearance(planner);
         let feasible = kkt.violation <= FALLBACK_VIOLATION
             && clearance >= self.enough
-            && !planner.budget_exhausted()
             && plan_breach(planner, scenario).is_none();
-        if feasible {
+        let over_budget = planner.budget_exhausted();
+        if feasible && !over_budget {
             return prepared;
         }
         let mut clear = self.fresh.with_objective(Objective::Clear);
         if let Some(nu) = &self.nu {
             clear.seed_null_space(nu);
         }
-        clear.converge(self.budget, self.tol);
+        learn_within(&mut clear, self.budget, usize::MAX, self.tol);
         prepared.pre_iterations += clear.iterations();
+        if feasible && plan_clearance(&clear) < clearance {
+            // The effort plan over its budget clears more: it runs (the clear plan's
+            // iterations counted as spent).
+            let effort = planner.clone();
+            prepared.controller.replan(clear);
+            prepared.controller.replan(effort);
+            return prepared;
+        }
         prepared.controller.replan(clear);
         prepared.fell_back = true;
         prepared
@@ -234,6 +251,8 @@ struct FirstPlan {
     plan: Planner,
     /// The iterations run on it (count).
     run: usize,
+    /// Why its first learning stopped.
+    stop: Stop,
     /// The budget of learning iterations before motion (count).
     max: usize,
     /// The convergence tolerance of the schedule.
@@ -252,12 +271,13 @@ impl FirstPlan {
             goal,
             mut plan,
             run,
+            stop,
             max,
             tol,
             ..
         } = self;
-        if !plan.is_converged(tol) {
-            plan.converge(max - run, tol);
+        if !stop.is_final() {
+            learn_within(&mut plan, max - run, usize::MAX, tol);
         }
         let pre_iterations = plan.iterations();
         controller.replan(plan);
@@ -282,19 +302,20 @@ impl FirstPlan {
             fresh,
             plan: mut a,
             run,
+            stop,
             max,
             tol,
             enough,
         } = self;
         let mut b = fresh;
         b.seed_null_space(nu);
-        b.converge(max - run, tol);
+        learn_within(&mut b, max - run, usize::MAX, tol);
         let seeded_clear = plan_clearance(&b);
         let (keep, other, seeded) = if seeded_clear >= enough {
             (b, a, true)
         } else {
-            if !a.is_converged(tol) {
-                a.converge(max - run, tol);
+            if !stop.is_final() {
+                learn_within(&mut a, max - run, usize::MAX, tol);
             }
             if seeded_clear > plan_clearance(&a) {
                 (b, a, true)

@@ -63,9 +63,9 @@ pub const BACKTRACK: f64 = 0.5;
 
 /// Augmented-Lagrangian evaluations (line-search and SQP trials, count) an effort plan
 /// may spend on one problem ([`Planner::evaluations`]) before it stops where it is,
-/// judged by its KKT residuals like any other plan ([`Planner::budget_exhausted`]).
-/// A deterministic budget (never wall time): the built-ins converge in a few hundred.
-pub const EVALUATION_BUDGET: usize = 2_000;
+/// judged by its KKT residuals ([`Planner::budget_exhausted`]). Deterministic (never wall
+/// time): the built-ins converge in a few hundred; 1000 keep a run's planning near 0.5 s.
+pub const EVALUATION_BUDGET: usize = 1_000;
 
 /// SQP steps are taken once the augmented Lagrangian's plan violates no constraint by
 /// more than this (m) and some constraint is active: near enough for the linearised
