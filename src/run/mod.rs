@@ -71,6 +71,7 @@
 //! the target.
 
 mod blocked;
+mod budget;
 mod build;
 mod chain;
 mod duration;
@@ -82,6 +83,9 @@ mod sample_loop;
 pub mod trials;
 
 pub use blocked::{blocked_target, blocked_via, target_occupied, via_occupied, VIA_WINDOW_S};
+pub use budget::{
+    learn_within, Stop, CLEAR_ITERATIONS, ROUTE_AFTER_EVALUATIONS, STALL_DECREASE, STALL_WINDOW,
+};
 pub use build::{build_controller, engine_for, new_motion_planner, planner_from};
 pub use chain::{
     chain_controller, predicted_clearance, run_chain, run_chain_with, ChainEpisode, ChainRow,
