@@ -51,6 +51,8 @@ mod parser_fuzz;
 mod plan_limits;
 #[path = "planner.rs"]
 mod planner;
+#[path = "planner_budget.rs"]
+mod planner_budget;
 #[path = "route.rs"]
 mod route;
 #[path = "route_cells.rs"]
