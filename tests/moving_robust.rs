@@ -215,3 +215,32 @@ fn in_a_long_hold_the_crossing_ball_is_evaded_and_counted() {
     assert!(e.evasions >= 1, "{} evasions", e.evasions);
     assert!(finite(&e));
 }
+
+/// Scene 69 of `trajred fuzz --moving --seed 1` (kept as
+/// `tests/scenes/fuzz-moving-1-69.toml`), a passable scene that missed its via point:
+/// a polygon on a sinusoid next to the path under the `frozen` prediction. The plan
+/// meets the via point by construction (`ΦGΞ = 0`) all along, but the re-learned plan
+/// moves under the arm and the arm was 4.1 mm, 47 mm/s off it at the via's time, the
+/// PD loop closing only half of a 6.8 mm gap in the 90 ms before it. Within 0.1 s of a
+/// target the feedback now steers the measured deviation to zero at the target (the
+/// least-norm input over the remaining samples): the via is met and the run reaches.
+#[test]
+fn the_arm_meets_the_via_point_the_plan_meets() {
+    let path = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/tests/scenes/fuzz-moving-1-69.toml"
+    );
+    let s = common::parse(
+        "fuzz-moving-1-69.toml",
+        &std::fs::read_to_string(path).unwrap(),
+    );
+    let e = episode::run(&s).unwrap();
+    let via = &e.vias[0];
+    // The plan sits on the via point at its time.
+    let j = (via.time / s.dt).round() as usize;
+    assert!((e.rows[j].x_plan - via.position).norm() < 1e-6);
+    assert!(via.met, "{} mm off", via.position_error * 1e3);
+    assert!(via.position_error < 1e-4, "{} m", via.position_error);
+    assert_eq!(e.outcome, Outcome::Reached);
+    assert_eq!(e.contact_steps, 0);
+}

@@ -22,6 +22,7 @@
 use crate::control::safety::{FilterReport, ObstacleKinematics, SafetyFilter, SafetySettings};
 use crate::geometry::motion::{ObstacleState, Prediction};
 use crate::model::arm::{Robot, SINGULAR_SIN_Q2};
+use crate::model::redundancy::remaining_range_input;
 use crate::plan::planner::Planner;
 use nalgebra::{Point2, Vector2};
 
@@ -117,6 +118,24 @@ pub const REPLAN_ITERATIONS_PER_SAMPLE: usize = 8;
 /// that would need many halvings is better skipped than allowed to take a sample's
 /// time. Static scenes keep [`crate::plan::planner::LINE_SEARCH_TRIALS`].
 pub const ONLINE_LINE_SEARCH_TRIALS: usize = 3;
+
+/// How close to the plan's next target the feedback steers the measured deviation to
+/// zero at the target ([`Controller::step`]), in s: where the least-norm gains
+/// (about `6/τ²`, `4/τ`) pass the PD loop's 400 1/s², 40 1/s.
+pub const STEER_WINDOW_S: f64 = 0.1;
+
+/// The shortest remaining horizon the steering takes (count of samples): 10 ms, gains
+/// of about 60 000 1/s² and 400 1/s, damping 0.8, well inside the 1 ms sample.
+pub const STEER_MIN_SAMPLES: usize = 10;
+
+/// The largest deviation from the plan the steering closes, in m: a wider gap is an
+/// evasion or a filter's hold, not a lag, and the PD loop keeps it.
+pub const STEER_REACH_M: f64 = 0.02;
+
+/// The steering's largest task acceleration when the PD feedback asks less, in m/s²:
+/// a gap that asks more this close to the target is left to the PD loop (and the
+/// hold) rather than closed by a snap.
+pub const STEER_ACCEL_MAX_MPS2: f64 = 30.0;
 
 /// The online point-to-point learning controller.
 #[derive(Clone, Debug)]
@@ -233,8 +252,46 @@ impl Controller {
         let (x_ff, v_ff) = self.planner.state(j.min(n));
         let x = self.estimate.tip(q);
         let v = self.estimate.jacobian(q) * qd;
-        let learned = feed_forward + self.settings.kp * (x_ff - x) + self.settings.kd * (v_ff - v);
+        let pd = self.settings.kp * (x_ff - x) + self.settings.kd * (v_ff - v);
+        let learned = match self.steering(j, x - x_ff, v - v_ff, &pd) {
+            Some(u) => feed_forward + u,
+            // The PD sum in the old order: static scenes keep their bytes.
+            None => feed_forward + self.settings.kp * (x_ff - x) + self.settings.kd * (v_ff - v),
+        };
         self.command(q, qd, learned, x_ff, v_ff)
+    }
+
+    /// In a moving scene, within [`STEER_WINDOW_S`] of the plan's next target (a via
+    /// point's sample or `N`): the feedback that takes the measured deviation from the
+    /// plan (`dx` m, `dv` m/s) to zero *at* that target, the least-norm input over the
+    /// remaining samples (eq. 21 restricted to them,
+    /// [`crate::model::redundancy::remaining_range_input`], at least
+    /// [`STEER_MIN_SAMPLES`] ahead), in place of the PD feedback `pd` (m/s²). The plan
+    /// meets its targets by construction (`ΦGΞ = 0`), but a plan re-learned under the
+    /// arm or a filter's push leaves the arm off it, and the PD loop (20 rad/s) closes
+    /// only about half of a gap in the 90 ms before a via. `None` elsewhere (static
+    /// scenes keep the PD loop), for a gap wider than [`STEER_REACH_M`], and when it
+    /// would ask more than the larger of `|pd|` and [`STEER_ACCEL_MAX_MPS2`].
+    fn steering(
+        &self,
+        j: usize,
+        dx: Vector2<f64>,
+        dv: Vector2<f64>,
+        pd: &Vector2<f64>,
+    ) -> Option<Vector2<f64>> {
+        self.planner.cost().scene()?;
+        if dx.norm() > STEER_REACH_M {
+            return None;
+        }
+        let h = self.sample_time;
+        let w = *self.planner.target_samples().iter().find(|&&w| w > j)?;
+        if (w - j) as f64 * h > STEER_WINDOW_S + 0.5 * h {
+            return None;
+        }
+        let k = (w - j).max(STEER_MIN_SAMPLES);
+        let axis = |a: usize| remaining_range_input(h, k, dx[a], dv[a]);
+        let u = Vector2::new(axis(0)?, axis(1)?);
+        (u.norm() <= STEER_ACCEL_MAX_MPS2.max(pd.norm())).then_some(u)
     }
 
     /// The command that holds the arm still at `x_hold` (m): feedback alone,

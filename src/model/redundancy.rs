@@ -100,6 +100,11 @@ impl Decomposition {
         self.samples.len()
     }
 
+    /// The target samples `w_1 < … < w_L` (the state after input `w − 1`).
+    pub fn target_samples(&self) -> &[usize] {
+        &self.samples
+    }
+
     /// The lifted model this split belongs to.
     pub fn model(&self) -> &LiftedModel {
         &self.model
@@ -427,6 +432,50 @@ impl Decomposition {
         }
         NullSpaceKernel { h4, width, u, s_u }
     }
+}
+
+/// The least-norm input over the remaining horizon (eq. 21 with `ΦG` restricted to the
+/// inputs `j … w − 1`, one axis): its first value, in m/s², for a state deviation `dx`
+/// (m), `dv` (m/s) from the plan at sample `j` and the next target `k = w − j ≥ 2`
+/// samples of `h` (s) ahead. The inputs `u(m) = aₘᵀλ`, `aₘ = [h²(k − m − ½), h]`
+/// (eq. 6 summed, from a zero start), with
+///
+/// ```text
+/// S λ = −[dx + k h dv, dv],   S = Σₘ aₘ aₘᵀ = [h⁴(k³/3 − k/12), h³k²/2; h³k²/2, h²k],
+/// ```
+///
+/// take the deviation to zero at `w` exactly; the restricted problem is
+/// time-consistent (the rest of a least-norm input is the least-norm input of the
+/// rest), so recomputing it each sample from the measured deviation still meets the
+/// target. For large `k`, with `τ = kh`: `u ≈ −6dx/τ² − 4dv/τ`. `None` for `k < 2`
+/// (one input cannot set both position and velocity).
+///
+/// ```
+/// use trajred::model::redundancy::remaining_range_input;
+/// let (h, mut dx, mut dv) = (0.001, 0.004, -0.05);
+/// for k in (2..=80).rev() {
+///     let u = remaining_range_input(h, k, dx, dv).unwrap();
+///     dx += h * dv + 0.5 * h * h * u;
+///     dv += h * u;
+/// }
+/// // one input is left: `−dv/h` zeroes the velocity and, the inputs being
+/// // time-consistent, the position with it
+/// assert!((dx + 0.5 * h * dv).abs() < 1e-10);
+/// ```
+pub fn remaining_range_input(h: f64, k: usize, dx: f64, dv: f64) -> Option<f64> {
+    if k < 2 {
+        return None;
+    }
+    let kf = k as f64;
+    let (h2, h3) = (h * h, h * h * h);
+    let s11 = h2 * h2 * (kf * kf * kf / 3.0 - kf / 12.0);
+    let s12 = h3 * kf * kf / 2.0;
+    let s22 = h2 * kf;
+    let det = s11 * s22 - s12 * s12;
+    let (r1, r2) = (-(dx + kf * h * dv), -dv);
+    let l1 = (s22 * r1 - s12 * r2) / det;
+    let l2 = (s11 * r2 - s12 * r1) / det;
+    Some(h2 * (kf - 0.5) * l1 + h * l2)
 }
 
 #[cfg(test)]

@@ -477,6 +477,12 @@ impl Planner {
         (Point2::new(s[0], s[1]), Vector2::new(s[2], s[3]))
     }
 
+    /// The target samples `w_1 < … < w_L` the plan meets by construction (eq. 21):
+    /// the via points' and the final one.
+    pub fn target_samples(&self) -> &[usize] {
+        self.decomposition.target_samples()
+    }
+
     /// The lifted model.
     pub fn model(&self) -> &LiftedModel {
         &self.model
