@@ -152,3 +152,36 @@ fn moving_refuses_the_learning_flags() {
         assert!(!dir.join("fuzz.csv").exists(), "{flag:?}");
     }
 }
+
+/// The passable rule judges the via point's pose like the start and target poses (over
+/// the via's time ± 0.1 s): the scenes of the 3 × 300 campaign whose via point an
+/// obstacle took (`blocked`, `via point in obstacle`, or missed there with the filter
+/// holding the arm off it) are threats, not passable scenes that fail.
+#[test]
+fn a_via_point_in_an_obstacle_makes_a_threat() {
+    let class = |seed, index| {
+        let scene = moving::scene(seed, index);
+        moving::class(&Scenario::from_toml("m.toml", &scene.text).unwrap())
+    };
+    for (seed, index) in [
+        (1, 71),
+        (1, 110),
+        (1, 186),
+        (1, 245),
+        (1, 283),
+        (2, 80),
+        (2, 127),
+        (2, 261),
+        (2, 269),
+        (2, 271),
+    ] {
+        assert_eq!(
+            class(seed, index),
+            Class::Threat,
+            "seed {seed}, scene {index}"
+        );
+    }
+    for (seed, index) in [(1, 69), (1, 172), (2, 260), (3, 22), (3, 70)] {
+        println!("seed {seed}, scene {index}: {:?}", class(seed, index));
+    }
+}

@@ -31,7 +31,10 @@
 //!
 //! A scene is *passable* when no obstacle, at any sample of `[0, T + hold]` while it
 //! is present, comes within [`PASSABLE_POSE_M`] (3 cm) of the arm at its start pose
-//! or at its target pose (on the start's elbow branch), and no obstacle appearing
+//! or at its target pose (on the start's elbow branch), none, while present, within
+//! 3 cm of the arm at a via point's pose at a sample of the via's time ±
+//! [`PASSABLE_VIA_WINDOW_S`] (0.1 s; a via point in an obstacle is a legitimate
+//! block, so a scene with an obstacle at its via point is a threat), and no obstacle appearing
 //! after `t = 0` appears within [`PASSABLE_APPEAR_M`] (5 cm) of the arm on the
 //! straight-line plan (the tip on the start–target line at
 //! `s(τ) = 3τ² − 2τ³`, `τ = t/T`, the least-norm motion's profile, at rest at the
@@ -75,6 +78,11 @@ pub const MAX_SPEED_MPS: f64 = 0.6;
 /// How close (m) an obstacle may come to the arm at its start or target pose in a
 /// passable scene.
 pub const PASSABLE_POSE_M: f64 = 0.03;
+
+/// A via point's window in the passable rule, either side of its time, in s: the arm
+/// at the via pose is judged like the start and target poses (within
+/// [`PASSABLE_POSE_M`]) over the via's time ± this.
+pub const PASSABLE_VIA_WINDOW_S: f64 = 0.1;
 
 /// How close (m) an obstacle may appear to the arm on the straight-line plan in a
 /// passable scene.
@@ -436,6 +444,17 @@ pub fn class(s: &Scenario) -> Class {
             c.min_distance(&s.start_q) >= PASSABLE_POSE_M && c.min_distance(&qt) >= PASSABLE_POSE_M
         })
     });
+    let vias_clear = s.vias.iter().all(|v| {
+        let Some(qv) = pose(s, &v.position) else {
+            return false;
+        };
+        let window = (PASSABLE_VIA_WINDOW_S / s.dt).round() as usize;
+        let centre = (v.time / s.dt).round() as usize;
+        (centre.saturating_sub(window)..=centre + window).all(|j| {
+            s.clearance_at(&s.robot, j as f64 * s.dt)
+                .is_ok_and(|c| c.min_distance(&qv) >= PASSABLE_POSE_M)
+        })
+    });
     let start = s.start_position();
     let appear_clear = (0..s.obstacles.len()).all(|k| {
         let m = s.motion_of(k);
@@ -446,7 +465,7 @@ pub fn class(s: &Scenario) -> Class {
         let x = start + (s.target - start) * (tau * tau * (3.0 - 2.0 * tau));
         pose(s, &x).is_some_and(|q| clearance_of(s, k, m.appear, &q) >= PASSABLE_APPEAR_M)
     });
-    if poses_clear && appear_clear {
+    if poses_clear && vias_clear && appear_clear {
         Class::Passable
     } else {
         Class::Threat
