@@ -129,20 +129,54 @@ fn a_prediction_does_not_outlive_the_obstacle() {
 #[test]
 fn a_block_the_obstacle_does_not_bear_out_is_not_the_outcome() {
     // Frozen prediction: the ball on the target at t = 0 is assumed to stay there, so
-    // the arm is sent to a stop point; the ball left, the target was clear over
-    // [T, T + hold], and the outcome says what happened instead of `blocked`.
-    let e = episode::run(&ball_at_target(
+    // the arm is sent to a stop point; the ball leaves, the block is re-judged from the
+    // latest measurement (every 10 ms), and once the target is clear the rest of the
+    // motion is re-planned to it: the plan's target is restored as the obstacle is
+    // observed, and the outcome says what happened instead of `blocked`.
+    let s = ball_at_target(
         "frozen",
         [0.0, 0.0],
         [0.0, 0.5],
         "[controller]\nobstacle_prediction = \"frozen\"\n",
-    ))
-    .unwrap();
-    assert!(
-        e.blocked.is_some(),
-        "the frozen prediction blocks the target"
     );
-    assert_ne!(e.outcome, Outcome::Blocked);
+    let clearance = s.clearance_at(&s.estimate(), 0.0).unwrap();
+    assert!(
+        trajred::run::blocked_target(&s, &clearance).is_some(),
+        "the frozen prediction from t = 0 blocks the target"
+    );
+    let e = episode::run(&s).unwrap();
+    assert!(e.blocked.is_none(), "{:?}", e.blocked);
+    assert_eq!(e.replans, 1, "the rest of the motion re-planned once");
+    assert_eq!(
+        e.outcome,
+        Outcome::Reached,
+        "{} mm off",
+        e.final_error * 1e3
+    );
+    assert_eq!(e.contact_steps, 0);
+}
+
+/// Scene 260 of `trajred fuzz --moving --seed 2` (kept as
+/// `tests/scenes/fuzz-moving-2-260.toml`), a passable scene that missed its via point:
+/// the `frozen` prediction from `t = 0` puts a ball on the via point, the via is
+/// dropped from the plan (a `via in obstacle` block), but the ball moves on and the
+/// via is clear at its time. The block is re-judged as the ball is observed and the
+/// via point restored to the plan: met, and the run reaches.
+#[test]
+fn a_via_point_the_prediction_blocked_is_restored_when_it_clears() {
+    let path = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/tests/scenes/fuzz-moving-2-260.toml"
+    );
+    let s = common::parse(
+        "fuzz-moving-2-260.toml",
+        &std::fs::read_to_string(path).unwrap(),
+    );
+    let e = episode::run(&s).unwrap();
+    assert!(e.blocked.is_none(), "{:?}", e.blocked);
+    assert!(e.vias[0].met, "{} mm off", e.vias[0].position_error * 1e3);
+    assert_eq!(e.outcome, Outcome::Reached);
+    assert_eq!(e.contact_steps, 0);
 }
 
 #[test]

@@ -3,6 +3,7 @@
 
 use super::outcome::{BlockReason, Blocked};
 use crate::geometry::clearance::ArmClearance;
+use crate::geometry::motion::MovingScene;
 use crate::model::arm::ElbowBranch;
 use crate::scenario::Scenario;
 use nalgebra::{Point2, Vector2};
@@ -93,6 +94,35 @@ fn occupied_over(
         place(&mut at, j);
         close(&at).then(|| at.clone())
     })
+}
+
+/// Re-judges a `target in obstacle` or `via in obstacle` block of a moving scene as the
+/// obstacles are observed: true when, with the obstacles where `scene`'s prediction
+/// from its latest measurement puts them (its plan starting at `t = 0`), the arm at the
+/// target clears every obstacle by the margin over `[T, T + hold]` and the arm at each
+/// via point over the via's window, every window starting after sample `now`.
+/// `clearance` holds the obstacles as measured at `t = 0` (movable).
+pub fn block_cleared(
+    scenario: &Scenario,
+    scene: &MovingScene,
+    clearance: &ArmClearance,
+    now: usize,
+) -> bool {
+    let robot = clearance.robot();
+    let branch = ElbowBranch::of(&scenario.start_q);
+    let pose = |x: &Point2<f64>| robot.inverse_kinematics(x, branch, scenario.start_q[0]);
+    let place = |c: &mut ArmClearance, j: usize| scene.place(c, j);
+    let Some(qt) = pose(&scenario.target) else {
+        return false;
+    };
+    occupied_in_hold(scenario, clearance, &qt, place).is_none()
+        && (0..scenario.vias.len()).all(|via| {
+            let window = via_window(scenario, via);
+            *window.start() > now
+                && pose(&scenario.vias[via].position).is_some_and(|q| {
+                    occupied_over(scenario, clearance, &q, window, place).is_none()
+                })
+        })
 }
 
 /// A via point's own time window, either side of its time, in s: the arm passes

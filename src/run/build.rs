@@ -138,6 +138,37 @@ pub fn new_motion_planner(
     planner_from(scenario, &estimate, clearance, state, &task).map(|p| Some(p.with_restart(&task)))
 }
 
+/// The planner of the rest of the first motion once a block is re-judged clear
+/// ([`super::blocked::block_cleared`]): from the measured joint state at sample `now`
+/// through the via points to the target at rest at `T`, its samples counted from
+/// `now`; `None` when a via point is already past or the rest is too short for a task
+/// with trajectory redundancy.
+pub fn rest_of_motion_planner(
+    scenario: &Scenario,
+    state: (Vector2<f64>, Vector2<f64>),
+    now: usize,
+) -> Result<Option<Planner>, EpisodeError> {
+    let full = scenario.task_to(&scenario.target)?;
+    let shifted: Option<Vec<_>> = full
+        .targets()
+        .iter()
+        .map(|t| {
+            let mut t = t.clone();
+            t.sample = t.sample.checked_sub(now).filter(|&s| s > 0)?;
+            Some(t)
+        })
+        .collect();
+    let Some(targets) = shifted else {
+        return Ok(None);
+    };
+    let Ok(task) = crate::model::task::Task::new(scenario.samples - now, 2, targets) else {
+        return Ok(None);
+    };
+    let estimate = scenario.estimate();
+    let clearance = scenario.clearance_at(&estimate, 0.0)?;
+    planner_from(scenario, &estimate, clearance, state, &task).map(Some)
+}
+
 /// The engine of a scenario: its true arm at its start pose, its obstacles (the moving
 /// ones on kinematic bodies, placed where they are at `t = 0`), `dt` and gravity.
 pub fn engine_for(scenario: &Scenario) -> Result<Engine, EpisodeError> {

@@ -1,10 +1,11 @@
 //! The sample loop of a run: measure, command, record, step, sample by sample, with
 //! the new motions a long hold gives ([`Motions`]).
 
-use super::build::{engine_for, new_motion_planner};
+use super::blocked::block_cleared;
+use super::build::{engine_for, new_motion_planner, rest_of_motion_planner};
 use super::duration::prepare_stretched;
 use super::judge::{judge, Record};
-use super::outcome::{Episode, EpisodeError, Row};
+use super::outcome::{BlockReason, Blocked, Episode, EpisodeError, Row};
 use super::prepare::Prepared;
 use crate::control::controller::{
     Command, Controller, REPLAN_ITERATIONS_MAX, REPLAN_ITERATIONS_PER_SAMPLE,
@@ -59,10 +60,6 @@ pub(super) fn run_corrected(
     if let (Some(c), None) = (correction, &blocked) {
         controller.planner_mut().correct_range(c);
     }
-    let truth: Robot = scenario.robot;
-    let geometry = scenario.clearance_at(&truth, 0.0)?;
-    let engine = engine_for(scenario)?;
-
     let plan_effort = controller.planner().effort();
     let plan_peak_torque = super::limits::plan_peak_torque(
         controller.planner(),
@@ -72,31 +69,8 @@ pub(super) fn run_corrected(
     let initial_plan = (0..=scenario.samples)
         .map(|j| controller.planner().state(j).0)
         .collect();
-
     let last = scenario.samples + scenario.hold_samples;
-    let states = scenario.obstacle_states(0.0);
-    let mut run = SampleLoop {
-        scenario,
-        truth,
-        controller,
-        goal,
-        geometry,
-        engine,
-        stress: Stress::new(scenario.stress),
-        motions: Motions {
-            offset: 0,
-            replans: 0,
-            pending: None,
-            last,
-            held,
-        },
-        scene: scenario.moving_scene(),
-        next: states.clone(),
-        states,
-        rows: Vec::with_capacity(last + 1),
-        last_pair: None,
-        infeasible: 0,
-    };
+    let mut run = SampleLoop::new(scenario, controller, blocked.as_ref(), goal, held)?;
     let mut diverged_at = None;
     for j in 0..=last {
         if !run.sample(j, step_times.as_deref_mut())? {
@@ -104,6 +78,10 @@ pub(super) fn run_corrected(
             break;
         }
     }
+    let (blocked, goal) = match run.unblocked {
+        true => (None, run.goal),
+        false => (blocked, goal),
+    };
     Ok(judge(Record {
         scenario,
         rows: run.rows,
@@ -154,9 +132,79 @@ struct SampleLoop<'a> {
     last_pair: Option<(usize, usize)>,
     /// Samples where no command met every barrier constraint (count).
     infeasible: usize,
+    /// A block to re-judge as the obstacles are observed ([`rejudged`]): the obstacles
+    /// as measured at `t = 0`, movable.
+    rejudge: Option<ArmClearance>,
+    /// Set once a re-judged block cleared and the rest of the motion was re-planned to
+    /// the target: the run is judged from what happened, not as blocked.
+    unblocked: bool,
 }
 
-impl SampleLoop<'_> {
+/// How often a block is re-judged as the obstacles are observed, in s.
+pub const REJUDGE_EVERY_S: f64 = 0.01;
+
+/// The shortest rest of the motion, and the least time to a via point's window, for
+/// which a block re-judged clear is re-planned, in s.
+pub const REJUDGE_LEAD_S: f64 = 0.1;
+
+/// The obstacles at `t = 0` when `blocked` is a `target in obstacle` or `via in
+/// obstacle` block of a moving scene, judged from a prediction: the block is re-judged
+/// as the obstacles are observed ([`SampleLoop::restore_targets`]).
+fn rejudged(
+    scenario: &Scenario,
+    blocked: Option<&Blocked>,
+    geometry: &ArmClearance,
+) -> Option<ArmClearance> {
+    let reason = &blocked?.reason;
+    let prediction = matches!(
+        reason,
+        BlockReason::TargetInObstacle | BlockReason::ViaInObstacle { .. }
+    );
+    (prediction && scenario.has_moving_obstacles()).then(|| geometry.clone())
+}
+
+impl<'a> SampleLoop<'a> {
+    /// The loop of `scenario` for `controller` (its plan learned), `blocked` and `goal`
+    /// as set-up decided, the first motion's hold at `held` when given
+    /// ([`run_corrected`]): the true arm and geometry, the engine, the obstacles at
+    /// `t = 0`.
+    fn new(
+        scenario: &'a Scenario,
+        controller: Controller,
+        blocked: Option<&Blocked>,
+        goal: Point2<f64>,
+        held: Option<Point2<f64>>,
+    ) -> Result<Self, EpisodeError> {
+        let truth: Robot = scenario.robot;
+        let geometry = scenario.clearance_at(&truth, 0.0)?;
+        let last = scenario.samples + scenario.hold_samples;
+        let states = scenario.obstacle_states(0.0);
+        Ok(Self {
+            scenario,
+            truth,
+            controller,
+            goal,
+            rejudge: rejudged(scenario, blocked, &geometry),
+            geometry,
+            engine: engine_for(scenario)?,
+            stress: Stress::new(scenario.stress),
+            motions: Motions {
+                offset: 0,
+                replans: 0,
+                pending: None,
+                last,
+                held,
+            },
+            scene: scenario.moving_scene(),
+            next: states.clone(),
+            states,
+            rows: Vec::with_capacity(last + 1),
+            last_pair: None,
+            infeasible: 0,
+            unblocked: false,
+        })
+    }
+
     /// Sample `j`: measure the engine state (with the sensor noise), ask for the
     /// command, record its row, and step the engine with the disturbed torque; the
     /// controller work's wall-clock time, in s, pushed into `times` when given. Returns
@@ -173,6 +221,7 @@ impl SampleLoop<'_> {
             return Ok(false);
         }
         let (qm, qdm) = self.stress.measure(&q, &qd);
+        self.restore_targets(j, (&qm, &qdm))?;
         if started.is_none() {
             started = timing.then(Instant::now);
         }
@@ -217,6 +266,51 @@ impl SampleLoop<'_> {
         self.rows[j].contact = self.engine.in_contact();
         self.rows[j].penetration = self.engine.deepest_penetration();
         Ok(true)
+    }
+
+    /// Every [`REJUDGE_EVERY_S`] of the first motion, while at least [`REJUDGE_LEAD_S`]
+    /// of it is left: re-judges a block from the prediction of the latest measurement
+    /// ([`block_cleared`]); once it clears, the rest of the motion is re-planned from
+    /// the measured state `(q, q̇)` through the via points to the target
+    /// ([`rest_of_motion_planner`], converged before it starts), the goal is the target
+    /// again, and the block is not re-judged any more. The plan's targets are restored
+    /// as the obstacle is observed (issue 18).
+    fn restore_targets(
+        &mut self,
+        j: usize,
+        (qm, qdm): (&Vector2<f64>, &Vector2<f64>),
+    ) -> Result<(), EpisodeError> {
+        let scenario = self.scenario;
+        let every = ((REJUDGE_EVERY_S / scenario.dt).round() as usize).max(1);
+        let lead = (REJUDGE_LEAD_S / scenario.dt).round() as usize;
+        let (Some(geometry), Some(scene)) =
+            (&self.rejudge, self.controller.planner().cost().scene())
+        else {
+            return Ok(());
+        };
+        if j % every != 0 || self.motions.offset != 0 || j + lead > scenario.samples {
+            return Ok(());
+        }
+        if !block_cleared(scenario, scene, geometry, j + lead) {
+            return Ok(());
+        }
+        let Some(mut planner) = rest_of_motion_planner(scenario, (*qm, *qdm), j)? else {
+            return Ok(());
+        };
+        let t = j as f64 * scenario.dt;
+        planner.observe_obstacles(t, t, &self.states);
+        let settings = &scenario.controller;
+        planner.converge(
+            settings.pre_iterations_max.max(REPLAN_ITERATIONS_MAX),
+            settings.convergence,
+        );
+        self.controller.replan(planner);
+        self.motions.offset = j;
+        self.motions.replans += 1;
+        self.goal = scenario.target;
+        self.rejudge = None;
+        self.unblocked = true;
+        Ok(())
     }
 
     /// The obstacles' true state at `t` (s), when some move: measured (exactly) by the
@@ -281,7 +375,8 @@ impl Motions {
         let settings = &scenario.controller;
         let estimate = controller.estimate();
         let (xm, vm) = (estimate.tip(qm), estimate.jacobian(qm) * qdm);
-        if self.pending.is_none() && j == self.offset + n && self.last - j >= 2 * n {
+        let motion_end = self.offset + controller.planner().model().samples();
+        if self.pending.is_none() && j == motion_end && self.last - j >= 2 * n {
             // A motion ends with at least 2T of the run left: an arm short of its goal
             // holds still while a new motion to the goal is planned.
             let off = (xm - goal).norm() > scenario.position_tolerance
