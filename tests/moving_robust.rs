@@ -248,6 +248,14 @@ fn in_a_long_hold_the_crossing_ball_is_evaded_and_counted() {
     assert_eq!(e.contact_steps, 0);
     assert!(e.evasions >= 1, "{} evasions", e.evasions);
     assert!(finite(&e));
+    // summary.json counts them.
+    let json = trajred::report::output::json::summary(&[(&e, "cross.csv".into())]);
+    let v: serde_json::Value = serde_json::from_str(&json).unwrap();
+    assert_eq!(v["scenarios"][0]["evasions"], e.evasions);
+    // The ball comes down onto link 1 near the base (at 0.4 m/s, at ~5.2 s) and goes on
+    // forever: link 1 (1.93 m) cannot get back past it without touching it, so at the
+    // end of the hold (5.6 s) the arm is still evading, not at rest: never `blocked`.
+    assert_ne!(e.outcome, Outcome::Blocked);
 }
 
 /// Scene 69 of `trajred fuzz --moving --seed 1` (kept as

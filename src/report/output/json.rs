@@ -270,9 +270,11 @@ pub fn arm(base: &nalgebra::Point2<f64>, links: &[crate::model::arm::Link]) -> V
     json!({ "base_m": xy(base), "links": links })
 }
 
-/// The results of one run: outcome, errors, clearances, filter and planner counts.
+/// The results of one run: outcome, errors, clearances, filter and planner counts;
+/// with moving obstacles also `evasions` (bursts of filter action in the hold,
+/// [`Episode::evasions`]).
 fn results(e: &Episode) -> Value {
-    json!({
+    let mut j = json!({
         "outcome": e.outcome.name(),
         "final_error_m": e.final_error,
         "goal_error_m": e.goal_error,
@@ -290,7 +292,11 @@ fn results(e: &Episode) -> Value {
         "pre_iterations": e.pre_iterations,
         "iterations": e.iterations,
         "step_size": e.step_size,
-    })
+    });
+    if e.scenario.has_moving_obstacles() {
+        extend(&mut j, json!({ "evasions": e.evasions }));
+    }
+    j
 }
 
 /// The run's set-up: times, samples, gravity, start, target and goal.
