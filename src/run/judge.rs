@@ -35,7 +35,7 @@ pub(super) struct Record<'a> {
     pub last_pair: Option<(usize, usize)>,
     /// Samples where no command met every barrier constraint (count).
     pub filter_infeasible: usize,
-    /// New motions the hold gave (count).
+    /// New motions the hold gave, and a re-planned rest of the motion (count).
     pub replans: usize,
     /// What the global route did.
     pub route: RouteUse,

@@ -51,7 +51,11 @@
 //! every obstacle by twice the margin (the paper's Fig. 1f). So does a run with a via
 //! point whose arm pose lies within the margin of an obstacle, and one for which the
 //! global route finds no way ([`prepare`], [`crate::plan::route`]); [`BlockReason`]
-//! says which.
+//! says which. With moving obstacles a `target in obstacle` or `via in obstacle` block
+//! is judged from the prediction and re-judged every
+//! [`REJUDGE_EVERY_S`] as the obstacles are observed:
+//! once it clears, the rest of the motion is re-planned through the via points to the
+//! target and the run is judged from what happened.
 //!
 //! **Global route.** A plan still inside half the margin after
 //! [`ROUTE_AFTER_ITERATIONS`] learning iterations before motion has the global route
@@ -95,5 +99,5 @@ pub use outcome::{
     EVASION_GAP_S, VIA_VELOCITY_TOLERANCE_MPS,
 };
 pub use prepare::{plan_clearance, prepare, waypoints_for, Prepared, ROUTE_AFTER_ITERATIONS};
-pub use sample_loop::{run, run_timed};
+pub use sample_loop::{run, run_timed, REJUDGE_EVERY_S, REJUDGE_LEAD_S};
 pub use trials::{run_trials, TrialCampaign, TrialRow, TrialSettings, Trials};

@@ -390,7 +390,9 @@ pub struct Episode {
     pub initial_plan: Vec<Point2<f64>>,
     /// Effort `h·Σ|ν(j)|²` of the plan when motion started, in m²/s³.
     pub plan_effort: f64,
-    /// New motions the hold gave an arm that was short of its goal when a motion ended.
+    /// New motions: those the hold gave an arm that was short of its goal when a motion
+    /// ended, and the rest of the first motion re-planned when a block judged from the
+    /// prediction cleared (count).
     pub replans: usize,
     /// Evasions in the hold: bursts of samples after `T` in which the safety filter
     /// changed the command, apart by more than [`EVASION_GAP_S`] (count).
