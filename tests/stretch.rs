@@ -3,7 +3,8 @@
 //! and the run stretched to it (`stretch = true`).
 
 use trajred::run::{
-    breach, feasible, least_duration, plan_peak_torque, prepare, run, BlockReason, Breach, Outcome,
+    breach, feasible, feasible_with_margin, least_duration, plan_peak_torque, prepare, run,
+    stretch_duration, BlockReason, Breach, Outcome,
 };
 use trajred::scenario::Scenario;
 
@@ -64,17 +65,27 @@ fn the_bisection_finds_the_first_feasible_horizon_of_a_scan() {
     }
 }
 
-/// With `stretch`, a run whose plan breaks its torque limits reaches over the least
-/// duration, without saturating a motor and without contact.
+/// With `stretch`, a run whose plan breaks its torque limits reaches over the shortest
+/// horizon whose plan keeps half its margin (at or above the least duration, and the
+/// first such horizon of a scan from there), without saturating a motor and without
+/// contact.
 #[test]
 fn a_stretched_run_reaches_within_its_limits() {
     let mut s = limited(0.3, 0.0, 0.5);
-    let least = least_duration(&s).expect("searched").seconds;
+    let least = least_duration(&s).expect("searched");
+    let to = stretch_duration(&s, &least).expect("searched");
+    let n = to.samples;
+    assert!(n >= least.samples, "{least:?} {to:?}");
+    assert!(feasible_with_margin(&s, n).expect("prepared"));
+    if n > least.samples {
+        assert!(!feasible_with_margin(&s, n - 1).expect("prepared"));
+    }
     s.stretch = true;
     let e = run(&s).expect("ran");
-    assert_eq!(e.stretch.stretched_to, least);
-    assert_eq!(e.stretch.least_duration, least);
-    assert_eq!(e.scenario.duration, least.unwrap());
+    assert_eq!(e.stretch.stretched_to, to.seconds);
+    assert_eq!(e.stretch.least_duration, least.seconds);
+    assert_eq!(e.stretch.plans, least.plans + to.plans);
+    assert_eq!(e.scenario.duration, to.seconds.unwrap());
     assert_eq!(e.outcome, Outcome::Reached, "{e:?}");
     assert_eq!(e.contact_steps, 0);
     assert!(

@@ -31,10 +31,6 @@ REFERENCE = json.loads((Path(le.__file__).parent / "limited_reference.json").rea
 # (AGREEMENTS 5) stays within 1 % of the exact optimum: at 0.7 s a 1 % torque margin
 # costs 0.43 % of effort, at 0.65 s 1.55 % (docs/limits.md).
 FEASIBLE_T_S = 0.7
-PENDING = pytest.mark.xfail(
-    strict=True, raises=AssertionError,
-    reason="the plan keeps torque limits: lands with the planner-limits change",
-)
 
 
 def reference_row(name: str, fraction: float) -> dict:
@@ -120,7 +116,6 @@ def test_trajred_plans_within_half_peaks(cli, tmp_path, fig1c, half, half_optimu
     assert abs(s["plan_effort_m2ps3"] - opt.effort) <= 0.01 * opt.effort, (s["plan_effort_m2ps3"], opt.effort)
 
 
-@PENDING
 def test_trajred_blocks_half_peaks_at_0_6_s(cli, tmp_path, fig1c, half) -> None:
     text, _, _, _, _ = fig1c
     limits, _ = half

@@ -83,8 +83,8 @@ pub mod trials;
 pub use blocked::{blocked_target, blocked_via, target_occupied, via_occupied, VIA_WINDOW_S};
 pub use build::{build_controller, engine_for, new_motion_planner, planner_from};
 pub use duration::{
-    breach, feasible, least_duration, prepare_stretched, scaled, Breach, LeastDuration, StretchUse,
-    DURATION_RESOLUTION, STRETCH_CAP,
+    breach, feasible, feasible_with_margin, half_margin, least_duration, prepare_stretched, scaled,
+    stretch_duration, Breach, LeastDuration, StretchUse, DURATION_RESOLUTION, STRETCH_CAP,
 };
 pub use judge::{end_speed, BLOCKED_REST_SPEED_MPS};
 pub use limits::{

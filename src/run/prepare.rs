@@ -195,6 +195,11 @@ impl Fallback {
     /// whatever that one clears (the clear plan's tracking is never hopeless in the
     /// way an infeasible least-effort plan's is: fuzz-303-907's effort plan costs
     /// 1.1e5 m²/s³, its clear plan 69); the other plans are unchanged.
+    ///
+    /// With limits set, an effort plan that is feasible but spent its budget is kept when
+    /// the clear plan (which knows no limits) breaks one: that clear plan would only
+    /// block the run, and the effort plan is a plan within the limits, if not the least
+    /// effort one (near the least duration the augmented Lagrangian converges slowest).
     fn apply(self, scenario: &Scenario, mut prepared: Prepared) -> Prepared {
         let planner = prepared.controller.planner();
         let Some(kkt) = planner.kkt() else {
@@ -203,9 +208,8 @@ impl Fallback {
         let clearance = plan_clearance(planner);
         let feasible = kkt.violation <= FALLBACK_VIOLATION
             && clearance >= self.enough
-            && !planner.budget_exhausted()
             && plan_breach(planner, scenario).is_none();
-        if feasible {
+        if feasible && !planner.budget_exhausted() {
             return prepared;
         }
         let mut clear = self.fresh.with_objective(Objective::Clear);
@@ -214,6 +218,9 @@ impl Fallback {
         }
         clear.converge(self.budget, self.tol);
         prepared.pre_iterations += clear.iterations();
+        if feasible && scenario.has_limits() && plan_breach(&clear, scenario).is_some() {
+            return prepared;
+        }
         prepared.controller.replan(clear);
         prepared.fell_back = true;
         prepared

@@ -380,8 +380,9 @@ fn limit_block(b: &crate::run::Blocked, least: Option<f64>) -> Value {
 }
 
 /// The keys of a scenario that may `stretch` (none otherwise): `least_duration_s`,
-/// `stretched_to_s` (`null`: not stretched) and `stretch_plans` (the plans the
-/// bisection built, count; [`crate::run::least_duration`]).
+/// `stretched_to_s` (the horizon run, [`crate::run::stretch_duration`]; `null`: not
+/// stretched) and `stretch_plans` (the plans the bisections built, count;
+/// [`crate::run::least_duration`]).
 fn stretch(e: &Episode) -> Value {
     if !e.scenario.stretch {
         return json!({});

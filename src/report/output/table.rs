@@ -149,9 +149,11 @@ fn via_lines(out: &mut String, e: &Episode) {
         );
     }
     if let Some(t) = e.stretch.stretched_to {
+        let least = e.stretch.least_duration.unwrap_or(t);
         let _ = writeln!(
             out,
-            "{name}: stretched to {t:.3} s, the least duration within the limits ({} plans)",
+            "{name}: stretched to {t:.3} s, the least duration whose plan keeps half its \
+             margin inside the limits (least duration {least:.3} s; {} plans)",
             e.stretch.plans
         );
     } else if e.scenario.stretch && e.stretch.plans > 0 {
