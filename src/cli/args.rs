@@ -337,6 +337,10 @@ pub struct FuzzArgs {
     /// threat scenes (with --show: print a moving scene's file).
     #[arg(long)]
     pub moving: bool,
+    /// The static scenes with torque limits at 30–80 % of their unlimited plan's peaks
+    /// (with --show: print a limited scene's file, its limits included).
+    #[arg(long, conflicts_with = "moving")]
+    pub limits: bool,
 }
 
 impl FuzzArgs {

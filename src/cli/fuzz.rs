@@ -26,9 +26,19 @@ pub fn run(args: &FuzzArgs) -> Result<(), Failure> {
              static scenes",
         ));
     }
+    if args.limits
+        && (args.trials.is_some() || args.model_error.is_some() || args.q_noise.is_some())
+    {
+        return Err(usage(
+            "--limits runs each scene once: --trials, --model-error and --q-noise are for \
+             unlimited scenes",
+        ));
+    }
     if let Some(i) = args.show {
         let (name, scene) = if args.moving {
             ("fuzz-moving", fuzz::moving::scene(settings.seed, i))
+        } else if args.limits {
+            ("fuzz-limits", fuzz::limits::scene(settings.seed, i).scene)
         } else {
             ("fuzz", fuzz::scene(settings.seed, i))
         };
@@ -39,6 +49,9 @@ pub fn run(args: &FuzzArgs) -> Result<(), Failure> {
     check_out(&args.out)?;
     if args.moving {
         return moving(args, &settings);
+    }
+    if args.limits {
+        return limited(args, &settings);
     }
     let (bar, counts) = progress(settings.count);
     let progress = |r: &fuzz::FuzzRun| counts(r);
@@ -64,6 +77,21 @@ fn moving(args: &FuzzArgs, settings: &fuzz::FuzzSettings) -> Result<(), Failure>
     let csv = output::fuzz_moving::csv(&runs);
     write_files(&args.out, &[("fuzz.csv", csv)])?;
     print!("{}", output::fuzz_moving::table(settings, &runs));
+    let runs: Vec<fuzz::FuzzRun> = runs.into_iter().map(|r| r.run).collect();
+    finish(args, settings, start, &runs)
+}
+
+/// `trajred fuzz --limits`: the limited scenes, their `fuzz.csv` and table.
+fn limited(args: &FuzzArgs, settings: &fuzz::FuzzSettings) -> Result<(), Failure> {
+    let (bar, counts) = progress(settings.count);
+    let progress = |r: &fuzz::limits::LimitedRun| counts(&r.run);
+    let start = Instant::now();
+    let runs = fuzz::limits::run_with_threads(settings, args.threads, &progress)
+        .map_err(|e| fail(e, 1))?;
+    bar.finish_and_clear();
+    let csv = output::fuzz_limits::csv(&runs);
+    write_files(&args.out, &[("fuzz.csv", csv)])?;
+    print!("{}", output::fuzz_limits::table(settings, &runs));
     let runs: Vec<fuzz::FuzzRun> = runs.into_iter().map(|r| r.run).collect();
     finish(args, settings, start, &runs)
 }
@@ -109,7 +137,11 @@ fn finish(
             format!(
                 "{} (scenario fuzz{}-{}-{}; {} of {} scenes panicked, listed above and in fuzz.csv)",
                 first.reason,
-                if args.moving { "-moving" } else { "" },
+                match (args.moving, args.limits) {
+                    (true, _) => "-moving",
+                    (_, true) => "-limits",
+                    _ => "",
+                },
                 settings.seed, first.scene.index, all.panicked, all.done
             ),
             super::INTERNAL_ERROR,

@@ -68,6 +68,7 @@ use std::f64::consts::{PI, TAU};
 use std::fmt::Write;
 use std::time::Instant;
 
+pub mod limits;
 pub mod moving;
 
 /// The number of scenes `trajred fuzz` runs unless `--count` says otherwise.
@@ -435,12 +436,17 @@ fn draw_obstacles(rng: &mut SplitMix64, robot: &Robot, motion: &Motion) -> Vec<D
 /// Scene `index` of a fuzz seeded with `seed`: what it holds and its scenario file.
 /// The same arguments give the same text, byte for byte.
 pub fn scene(seed: u64, index: usize) -> Scene {
+    scene_flagged(seed, index, "")
+}
+
+/// [`scene`], its head naming the fuzz by its flags `flag` (e.g. ` --limits`).
+pub(crate) fn scene_flagged(seed: u64, index: usize, flag: &str) -> Scene {
     let s = scene_seed(seed, index);
     let mut rng = SplitMix64::new(s);
     let robot = Robot::default();
     let motion = draw_motion(&mut rng, &robot);
     let obstacles = draw_obstacles(&mut rng, &robot, &motion);
-    let mut t = head(seed, index, "", &motion);
+    let mut t = head(seed, index, flag, &motion);
     for d in &obstacles {
         let _ = writeln!(t, "\n[[obstacles]]\nshape = \"{}\"", d.shape);
         for l in &d.lines {
