@@ -12,28 +12,11 @@ use trajred::run::{self as episode, build_controller, plan_clearance, BlockReaso
 use trajred::scenario::{Scenario, BUILT_IN};
 
 mod common;
-use common::Rng;
+use common::{Rng, LOCAL_MINIMUM};
 
 fn scenario(name: &str, text: &str) -> Scenario {
     common::parse(&format!("{name}.toml"), text)
 }
-
-/// Found by a seeded hunt over random scenes (start on either branch, target 5–60 cm
-/// away, gravity on): a ball 5.5 cm right of the straight path, which the least-norm
-/// plan's learning pushes against instead of around.
-const LOCAL_MINIMUM: &str = r#"
-duration_s = 1.27
-gravity_mps2 = 9.81
-[start]
-q_rad = [2.8653478367048724, 0.528961968512684]
-[target]
-offset_m = [0.1210073580309677, 0.21714059149797188]
-[[obstacles]]
-shape = "ball"
-path_fraction = 0.5649632136896025
-path_offset_m = -0.054658740759231106
-radius_m = 0.040146874820388805
-"#;
 
 #[test]
 fn a_local_minimum_of_the_learning_is_left_by_the_route_and_the_run_reaches() {

@@ -35,6 +35,9 @@
 //! stretched or folded, where operational space control is singular) are not part of
 //! the strip: the route keeps off the workspace edge.
 //!
+//! With the scenario's joint limits, the cells outside a joint's stops are obstacles
+//! too ([`RouteGrid::with_joint_limits`]), and a no-route block names those stops.
+//!
 //! An endpoint (start, via point, target) whose own clearance is below the margin plus
 //! the cells' bound would sit in a cell that is not passable; the cells within
 //! [`ENDPOINT_BOX_CELLS`] of it whose centre clears half its own clearance are made
@@ -52,6 +55,8 @@ use crate::geometry::clearance::{ArmClearance, ArmPoints};
 use crate::model::arm::{ElbowBranch, Robot};
 use nalgebra::{Point2, Vector2};
 use std::f64::consts::{PI, TAU};
+
+mod stops;
 
 /// Cells around an endpoint (each way) that may be made passable for it.
 pub const ENDPOINT_BOX_CELLS: usize = 12;
@@ -108,6 +113,8 @@ pub struct NoRoute {
     pub obstacles: Vec<usize>,
     /// The workspace edge (the singular band) bounds it too.
     pub workspace_edge: bool,
+    /// Per joint, its stops bound it too ([`RouteGrid::with_joint_limits`]).
+    pub joint_limits: [bool; 2],
 }
 
 /// A route found: joint-space polylines per leg (`q1` unwrapped, continuous).
@@ -146,6 +153,8 @@ pub struct RouteGrid {
     c1: f64,
     c2: f64,
     class: Vec<u8>,
+    /// Per joint, the stops the grid keeps (rad; [`RouteGrid::with_joint_limits`]).
+    stops: [Option<[f64; 2]>; 2],
     /// Clearance queries made to classify the grid (count).
     pub queries: usize,
 }
@@ -199,6 +208,7 @@ impl RouteGrid {
             c1: 2.0 * PI / n1 as f64,
             c2: (PI - 2.0 * band) / n2 as f64,
             class: vec![BLOCKED; n1 * n2],
+            stops: [None; 2],
             queries: 0,
         };
         grid.classify(clearance, b);
@@ -330,7 +340,8 @@ impl RouteGrid {
                 }
                 let i = (ci as isize + di).rem_euclid(self.n1 as isize) as usize;
                 let k = i * self.n2 + j as usize;
-                if self.class[k] != BLOCKED {
+                if self.class[k] != BLOCKED || self.stop_class(i, j.unsigned_abs()) == Some(BLOCKED)
+                {
                     continue;
                 }
                 let qc = self.centre(i as f64, j as f64);
@@ -360,6 +371,7 @@ impl RouteGrid {
                     leg: ends.len() - 1,
                     obstacles: Vec::new(),
                     workspace_edge: true,
+                    joint_limits: [false; 2],
                 })?;
             ends.push(q);
         }
@@ -400,6 +412,7 @@ impl RouteGrid {
             leg,
             obstacles: Vec::new(),
             workspace_edge: true,
+            joint_limits: [false; 2],
         }
     }
 
@@ -424,7 +437,11 @@ impl RouteGrid {
                 if jj < 0 || jj >= n2 {
                     return None;
                 }
-                let ii = (i as isize + di).rem_euclid(n1);
+                let ii = i as isize + di;
+                if self.stops[0].is_some() && (ii < 0 || ii >= n1) {
+                    return None;
+                }
+                let ii = ii.rem_euclid(n1);
                 Some((dir as u8, ii as usize, jj as usize, w))
             })
     }
@@ -611,6 +628,7 @@ impl RouteGrid {
         let n2 = self.n2;
         let mut hit = vec![false; clearance.obstacle_count()];
         let mut edge = false;
+        let (mut stops, mut edge_q1) = ([false; 2], false);
         let fine = self.bounds(0.5 * self.c1, 0.5 * self.c2);
         let within = self.margin + fine[0].max(fine[1]);
         for (k, &dk) in dist.iter().enumerate() {
@@ -627,12 +645,20 @@ impl RouteGrid {
                 }
                 let q = self.centre(ii as f64, jj as f64);
                 clearance.for_each_pair_within(&q, within, |p| hit[p.obstacle] = true);
+                for (k, stop) in stops.iter_mut().enumerate() {
+                    *stop |= self.stops[k].is_some_and(|[lo, hi]| q[k] < lo || q[k] > hi);
+                }
             }
+            // Without its wrap, the strip's seam in q1 bounds the region too: only the
+            // q1 stops removed it.
+            edge_q1 |= self.stops[0].is_some() && (i == 0 || i + 1 == self.n1);
         }
+        stops[0] |= edge_q1;
         NoRoute {
             leg,
             obstacles: (0..hit.len()).filter(|&k| hit[k]).collect(),
             workspace_edge: edge,
+            joint_limits: stops,
         }
     }
 }

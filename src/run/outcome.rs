@@ -116,6 +116,8 @@ pub enum BlockReason {
         leg: usize,
         /// The workspace edge closes the way together with the obstacles.
         workspace_edge: bool,
+        /// Per joint, its stops close the way too (`joint_limits_rad`).
+        joint_limits: [bool; 2],
     },
     /// Under gravity, holding the arm at rest at the target needs more torque of a
     /// joint than its limit: every horizon is infeasible; or (`in_plan`) no plan the
@@ -229,8 +231,9 @@ impl Blocked {
             BlockReason::NoRoute {
                 leg,
                 workspace_edge,
+                joint_limits,
             } => format!(
-                "no route at the {:.0} mm margin {}: obstacle(s) {list}{} close the way; \
+                "no route at the {:.0} mm margin {}: obstacle(s) {list}{}{} close the way; \
                  stopped {short:.1} mm short of the target",
                 margin * 1e3,
                 if *leg == 0 {
@@ -242,10 +245,25 @@ impl Blocked {
                     " with the workspace edge"
                 } else {
                     ""
-                }
+                },
+                stops_text(joint_limits)
             ),
             reason => describe_limit(reason),
         }
+    }
+}
+
+/// The words a no-route block adds for the joints whose stops close the way
+/// (` and the stops of joint 1`, …; empty for none).
+fn stops_text(joint_limits: &[bool; 2]) -> String {
+    let joints: Vec<String> = (0..2)
+        .filter(|&k| joint_limits[k])
+        .map(|k| (k + 1).to_string())
+        .collect();
+    match joints.len() {
+        0 => String::new(),
+        1 => format!(" and the stops of joint {}", joints[0]),
+        _ => format!(" and the stops of joints {}", joints.join(" and ")),
     }
 }
 

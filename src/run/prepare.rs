@@ -342,7 +342,8 @@ fn with_route(
         scenario.margin,
         &scenario.start_q,
         &RouteSettings::default(),
-    );
+    )
+    .with_joint_limits(&scenario.joint_limits);
     // A blocked run's plan goes to its stop point, without the via points.
     let with_vias = first.blocked.is_none();
     let waypoints = waypoints_for(scenario, &first.goal, with_vias);
@@ -406,6 +407,7 @@ fn blocked_by_no_route(
         reason: BlockReason::NoRoute {
             leg: no.leg,
             workspace_edge: no.workspace_edge,
+            joint_limits: no.joint_limits,
         },
         obstacle: no.obstacles.first().copied().unwrap_or(0),
         obstacles: no.obstacles,

@@ -9,4 +9,4 @@ mod scenarios;
 
 pub use cli::{bin, scratch, BIN};
 pub use rng::Rng;
-pub use scenarios::{built_in, built_in_names, built_in_text, built_ins, parse};
+pub use scenarios::{built_in, built_in_names, built_in_text, built_ins, parse, LOCAL_MINIMUM};

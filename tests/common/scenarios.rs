@@ -33,3 +33,20 @@ pub fn built_in_names() -> impl Iterator<Item = &'static str> {
 pub fn parse(file: &str, text: &str) -> Scenario {
     Scenario::from_toml(file, text).unwrap_or_else(|e| panic!("`{file}` does not parse: {e}"))
 }
+
+/// Found by a seeded hunt over random scenes (start on either branch, target 5–60 cm
+/// away, gravity on): a ball 5.5 cm right of the straight path, which the least-norm
+/// plan's learning pushes against instead of around.
+pub const LOCAL_MINIMUM: &str = r#"
+duration_s = 1.27
+gravity_mps2 = 9.81
+[start]
+q_rad = [2.8653478367048724, 0.528961968512684]
+[target]
+offset_m = [0.1210073580309677, 0.21714059149797188]
+[[obstacles]]
+shape = "ball"
+path_fraction = 0.5649632136896025
+path_offset_m = -0.054658740759231106
+radius_m = 0.040146874820388805
+"#;
