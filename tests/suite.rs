@@ -33,6 +33,8 @@ mod figures;
 mod filter_property;
 #[path = "fuzz.rs"]
 mod fuzz;
+#[path = "fuzz_limits.rs"]
+mod fuzz_limits;
 #[path = "layers.rs"]
 mod layers;
 #[path = "lifted_operators.rs"]
@@ -57,6 +59,8 @@ mod planner_budget;
 mod route;
 #[path = "route_cells.rs"]
 mod route_cells;
+#[path = "route_limits.rs"]
+mod route_limits;
 #[path = "safety_filter.rs"]
 mod safety_filter;
 #[path = "scenarios.rs"]

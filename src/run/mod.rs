@@ -95,8 +95,8 @@ pub use chain::{
     chain_controller, predicted_clearance, run_chain, run_chain_with, ChainEpisode, ChainRow,
 };
 pub use duration::{
-    breach, feasible, least_duration, prepare_stretched, scaled, Breach, LeastDuration, StretchUse,
-    DURATION_RESOLUTION, STRETCH_CAP,
+    breach, feasible, feasible_with_margin, half_margin, least_duration, prepare_stretched, scaled,
+    stretch_duration, Breach, LeastDuration, StretchUse, DURATION_RESOLUTION, STRETCH_CAP,
 };
 pub use judge::{end_speed, BLOCKED_REST_SPEED_MPS};
 pub use limits::{

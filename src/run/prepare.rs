@@ -235,6 +235,11 @@ impl Fallback {
     /// ([`crate::plan::planner::EVALUATION_BUDGET`]) without meeting the KKT test is
     /// replaced too, unless the clear plan, stopped by its own budget
     /// ([`super::budget`]), clears less than it. The other plans are unchanged.
+    ///
+    /// With limits set, a feasible effort plan over its budget is kept too when the
+    /// clear plan (which knows no limits) breaks one: that clear plan would only block
+    /// the run, and the effort plan is a plan within the limits, if not the least effort
+    /// one (near the least duration the augmented Lagrangian converges slowest).
     fn apply(self, scenario: &Scenario, mut prepared: Prepared) -> Prepared {
         let planner = prepared.controller.planner();
         let Some(kkt) = planner.kkt() else {
@@ -254,9 +259,10 @@ impl Fallback {
         }
         learn_within(&mut clear, self.budget, usize::MAX, self.tol);
         prepared.pre_iterations += clear.iterations();
-        if feasible && plan_clearance(&clear) < clearance {
-            // The effort plan over its budget clears more: it runs (the clear plan's
-            // iterations counted as spent).
+        let breaks_limit = scenario.has_limits() && plan_breach(&clear, scenario).is_some();
+        if feasible && (breaks_limit || plan_clearance(&clear) < clearance) {
+            // The effort plan over its budget clears more, or keeps the limits the clear
+            // plan breaks: it runs (the clear plan's iterations counted as spent).
             let effort = planner.clone();
             prepared.controller.replan(clear);
             prepared.controller.replan(effort);
@@ -387,7 +393,8 @@ fn with_route(
         scenario.margin,
         &scenario.start_q,
         &RouteSettings::default(),
-    );
+    )
+    .with_joint_limits(&scenario.joint_limits);
     // A blocked run's plan goes to its stop point, without the via points.
     let with_vias = first.blocked.is_none();
     let waypoints = waypoints_for(scenario, &first.goal, with_vias);
@@ -451,6 +458,7 @@ fn blocked_by_no_route(
         reason: BlockReason::NoRoute {
             leg: no.leg,
             workspace_edge: no.workspace_edge,
+            joint_limits: no.joint_limits,
         },
         obstacle: no.obstacles.first().copied().unwrap_or(0),
         obstacles: no.obstacles,
