@@ -17,7 +17,7 @@ use nalgebra::{DMatrix, DVector, Point2, Vector2};
 use trajred::model::arm::{Link, Robot};
 use trajred::model::chain::{Chain, JointVector};
 
-mod common;
+use crate::common;
 use common::Rng;
 
 /// `‖Δ‖ / max(‖ref‖, 1)` over the entries given.

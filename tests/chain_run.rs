@@ -11,7 +11,7 @@ use trajred::model::chain::Chain;
 use trajred::run::{chain_controller, run_chain, run_chain_with, ChainEpisode, Outcome};
 use trajred::scenario::{ChainRun, CHAIN_BUILT_IN, NEEDS_TWO_LINKS};
 
-mod common;
+use crate::common;
 use common::{bin, scratch};
 
 fn three_link() -> ChainRun {

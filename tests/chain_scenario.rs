@@ -8,7 +8,7 @@ use serde_json::Value;
 use trajred::model::chain::Chain;
 use trajred::scenario::{ChainScenario, Scenario, BUILT_IN, NEEDS_TWO_LINKS, N_LINK_RUNS};
 
-mod common;
+use crate::common;
 use common::{bin, scratch};
 
 const THREE: &str = "gravity_mps2 = 9.81

@@ -7,7 +7,7 @@ use trajred::geometry::obstacle::Obstacle;
 use trajred::model::arm::Robot;
 use trajred::plan::cost::{CostKind, ObstacleCost};
 
-mod common;
+use crate::common;
 use common::Rng;
 
 /// One obstacle of each kind, placed near the arm's workspace around `c`.

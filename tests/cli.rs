@@ -3,7 +3,7 @@
 
 use std::path::Path;
 
-mod common;
+use crate::common;
 use common::{bin, scratch};
 
 /// Runs `trajred ARGS` in `dir`, asserts that it succeeded, and returns its standard

@@ -16,7 +16,7 @@ use trajred::report::output;
 use trajred::run::Outcome;
 use trajred::sim::engine::{Engine, DEFAULT_SUBSTEPS};
 
-mod common;
+use crate::common;
 use common::built_ins;
 
 #[test]

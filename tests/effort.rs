@@ -13,7 +13,7 @@ use trajred::run::build_controller;
 use trajred::scenario::presets::{clear_objective, fig1c};
 use trajred::scenario::Scenario;
 
-mod common;
+use crate::common;
 
 /// Stationarity tolerance of the test: `‖2hν_N − ΞGᵀPᵀΣλ∇c‖₂ ≤ 2e-3 · 2h‖ν‖₂` (the
 /// planner stops at 1e-3).

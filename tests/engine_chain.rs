@@ -16,7 +16,7 @@ use trajred::model::arm::{Link, Robot};
 use trajred::model::chain::{Chain, JointVector};
 use trajred::sim::engine::{ChainEngine, Engine};
 
-mod common;
+use crate::common;
 use common::Rng;
 
 fn rel(a: &[f64], reference: &[f64]) -> f64 {

@@ -17,7 +17,7 @@ use trajred::model::arm::Robot;
 use trajred::report::dynamics::rk4_zoh;
 use trajred::sim::engine::{Engine, DEFAULT_SUBSTEPS, MAX_SUBSTEPS};
 
-mod common;
+use crate::common;
 use common::Rng;
 
 /// Wraps an angle difference to `(−π, π]`.

@@ -5,7 +5,7 @@
 
 use std::path::Path;
 
-mod common;
+use crate::common;
 use common::{bin, scratch};
 
 /// A scene with a via point at (0.415, 2.30) m at 0.3 s (tests/route.rs: met).

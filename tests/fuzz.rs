@@ -15,7 +15,7 @@ use trajred::report::output;
 use trajred::report::sweep::SweepOutcome;
 use trajred::scenario::Scenario;
 
-mod common;
+use crate::common;
 use common::{bin, scratch};
 
 /// The reduced fuzz of these tests: 24 scenes of seed 7, on a pool of `threads`.

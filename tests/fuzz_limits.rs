@@ -9,7 +9,7 @@ use trajred::report::fuzz::limits::{self, LimitBlock, FRACTIONS};
 use trajred::report::fuzz::{self as fuzz};
 use trajred::scenario::Scenario;
 
-mod common;
+use crate::common;
 use common::bin;
 
 /// The limited scene is the static one with limits, the same text each time, and

@@ -7,7 +7,7 @@ use trajred::model::lifted::LiftedModel;
 use trajred::model::redundancy::Decomposition;
 use trajred::model::task::{Target, Task};
 
-mod common;
+use crate::common;
 use common::Rng;
 
 fn rel(a: &[f64], b: &[f64]) -> f64 {

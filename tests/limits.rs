@@ -8,7 +8,7 @@ use nalgebra::Vector2;
 use trajred::model::arm::Robot;
 use trajred::sim::engine::Engine;
 
-mod common;
+use crate::common;
 
 /// An engine of the Table I arm at `q`, 1 ms samples, gravity `g` (m/s²), with limits.
 fn engine(

@@ -12,7 +12,7 @@ use trajred::report::output;
 use trajred::report::{compare, CompareSettings, Mode};
 use trajred::run::{self as episode, Episode, Outcome};
 
-mod common;
+use crate::common;
 use common::built_in;
 
 /// Distance from `p` to the segment `a`–`b`, in m.

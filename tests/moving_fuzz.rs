@@ -11,7 +11,7 @@ use trajred::report::fuzz::FuzzSettings;
 use trajred::report::output;
 use trajred::scenario::Scenario;
 
-mod common;
+use crate::common;
 use common::{bin, scratch};
 
 #[test]

@@ -8,7 +8,7 @@
 use trajred::run::{self as episode, Episode, Outcome};
 use trajred::scenario::Scenario;
 
-mod common;
+use crate::common;
 
 /// The paper's arm and start, 0.6 s to `target` (a `[target]` table's body), with
 /// `obstacles` (`[[obstacles]]` tables) and `extra` lines (at the top).

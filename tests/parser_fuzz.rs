@@ -7,7 +7,7 @@
 use toml::{Table, Value};
 use trajred::scenario::{Scenario, BUILT_IN};
 
-mod common;
+use crate::common;
 use common::Rng;
 
 /// The keys of an obstacle table, `shape` first.

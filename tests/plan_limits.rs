@@ -8,7 +8,7 @@ use trajred::plan::regime::{Bound, Regime, RegimeSettings};
 use trajred::run::build_controller;
 use trajred::scenario::Scenario;
 
-mod common;
+use crate::common;
 
 /// The built-in `fig1c` with `[[robot.links]]` lines `links` (one string per link).
 fn fig1c_with(links: [&str; 2]) -> Scenario {

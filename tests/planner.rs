@@ -3,7 +3,7 @@
 use trajred::plan::cost::Objective;
 use trajred::run::build_controller;
 
-mod common;
+use crate::common;
 use common::built_in;
 
 #[test]

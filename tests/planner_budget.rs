@@ -12,8 +12,6 @@ use trajred::run::{
 };
 use trajred::scenario::Scenario;
 
-mod common;
-
 /// A scene kept as a file.
 fn kept(name: &str) -> Scenario {
     let path = format!("{}/tests/scenes/{name}", env!("CARGO_MANIFEST_DIR"));

@@ -11,7 +11,7 @@ use trajred::plan::route::{RouteGrid, RouteSettings, Waypoint};
 use trajred::run::{self as episode, build_controller, plan_clearance, BlockReason, Outcome};
 use trajred::scenario::{Scenario, BUILT_IN};
 
-mod common;
+use crate::common;
 use common::{Rng, LOCAL_MINIMUM};
 
 fn scenario(name: &str, text: &str) -> Scenario {

@@ -10,7 +10,7 @@
 //!   in the same or adjacent cells, on the grid's `q2` edges and across its `q1` seam):
 //!   no panic, and either a connected route that ends at every endpoint or a reason.
 
-mod common;
+use crate::common;
 
 use common::Rng;
 use nalgebra::{Point2, Vector2};

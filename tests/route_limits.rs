@@ -8,7 +8,7 @@ use trajred::plan::route::{Route, RouteGrid, RouteSettings};
 use trajred::run::{self as episode, waypoints_for, BlockReason, Outcome};
 use trajred::scenario::Scenario;
 
-mod common;
+use crate::common;
 
 use common::LOCAL_MINIMUM;
 

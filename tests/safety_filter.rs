@@ -16,7 +16,7 @@ use trajred::model::arm::Robot;
 use trajred::run::{self as episode, Episode, Outcome};
 use trajred::scenario::{Scenario, BUILT_IN};
 
-mod common;
+use crate::common;
 use common::Rng;
 
 fn half_plane(a: Vector2<f64>, b: f64) -> Constraint {

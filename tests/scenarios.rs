@@ -3,7 +3,7 @@
 use trajred::run::{self as episode, Episode, Outcome};
 use trajred::scenario::BUILT_IN;
 
-mod common;
+use crate::common;
 use common::built_in;
 
 fn run(name: &str) -> Episode {

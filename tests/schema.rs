@@ -9,7 +9,7 @@ use std::collections::BTreeSet;
 use trajred::scenario::schema::{default_value, schema, schema_text, TABLES};
 use trajred::scenario::{Scenario, BUILT_IN};
 
-mod common;
+use crate::common;
 
 /// The keywords [`check`] implements; the schema may use no other.
 const KEYWORDS: [&str; 17] = [

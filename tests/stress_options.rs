@@ -1,7 +1,7 @@
 //! The pieces the binary and the Python binding share (issue 16): the stress options'
 //! mapping to overrides, the sweep's hold rule and the words for an unreadable file.
 
-mod common;
+use crate::common;
 
 use trajred::report::sweep::{
     Overrides, StressKind, StressValue, SweepSettings, PAPER_HOLD_S, STRESS_OPTIONS,

@@ -5,6 +5,8 @@
 //! its own: it installs a counting global allocator, which would count every other
 //! test's allocations too.
 
+mod common;
+
 #[path = "bad_input.rs"]
 mod bad_input;
 #[path = "chain_model.rs"]

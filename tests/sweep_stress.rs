@@ -13,7 +13,7 @@ use trajred::report::sweep::{self, Counts, Overrides, SweepOutcome, SweepRun, Sw
 use trajred::run::{self as episode, Outcome};
 use trajred::scenario::Scenario;
 
-mod common;
+use crate::common;
 use common::built_in;
 
 fn free() -> Scenario {

@@ -8,7 +8,7 @@ use trajred::report::output;
 use trajred::run as episode;
 use trajred::scenario::Scenario;
 
-mod common;
+use crate::common;
 
 /// The built-in `fig1c` (peak 4.18 N·m, on joint 1, on today's engine: README table) with the
 /// given `[[robot.links]]` limits, in N·m.

@@ -10,7 +10,7 @@
 use trajred::run::{self as episode, Outcome};
 use trajred::scenario::{Scenario, BUILT_IN};
 
-mod common;
+use crate::common;
 
 /// A 0.3 s motion of the tip by `offset` (m) from the default start, under gravity,
 /// with `substeps` engine substeps per sample (the default when `None`).

@@ -3,7 +3,7 @@
 //! no contact; the measured first-trial error ratio matches the prediction of the
 //! measured closed-loop gain; random scenes with model error and sensor noise.
 
-mod common;
+use crate::common;
 
 use common::built_in;
 use trajred::run::build_controller;

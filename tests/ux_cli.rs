@@ -7,7 +7,7 @@ use std::path::Path;
 use std::process::Output;
 use std::time::{Duration, Instant};
 
-mod common;
+use crate::common;
 use common::{bin, built_in, scratch};
 
 /// Runs `trajred ARGS` in `dir`.

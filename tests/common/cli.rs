@@ -12,11 +12,16 @@ pub fn bin() -> Command {
 }
 
 /// A fresh, empty folder `name` for one test's files, under Cargo's scratch folder for
-/// integration tests and the test file's module path (each file of `tests/` has its own
-/// copy of this module, so two files never share a folder).
+/// integration tests, named after the calling test file (`tests/route.rs` and
+/// `name` = `blocked` give `route-blocked`), so two files never share a folder.
+#[track_caller]
 pub fn scratch(name: &str) -> PathBuf {
-    let module = module_path!().replace("::", "-");
-    let dir = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join(format!("{module}-{name}"));
+    let caller = std::path::Path::new(std::panic::Location::caller().file());
+    let file = caller
+        .file_stem()
+        .and_then(|s| s.to_str())
+        .unwrap_or("tests");
+    let dir = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join(format!("{file}-{name}"));
     let _ = std::fs::remove_dir_all(&dir);
     std::fs::create_dir_all(&dir).expect("scratch folder");
     dir
