@@ -180,3 +180,23 @@ fn the_link_reader_finds_links_and_skips_code() {
     );
     assert!(!is_relative("https://rapier.rs"));
 }
+
+#[test]
+fn every_test_file_has_a_row_in_the_testing_page() {
+    let page = read(&root().join("docs/testing.md"));
+    let mut missing = Vec::new();
+    for entry in fs::read_dir(root().join("tests")).expect("tests/") {
+        let name = entry
+            .expect("entry")
+            .file_name()
+            .into_string()
+            .expect("utf-8");
+        if name.ends_with(".rs") && !page.contains(&format!("| `{name}` |")) {
+            missing.push(name);
+        }
+    }
+    assert!(
+        missing.is_empty(),
+        "docs/testing.md has no row for {missing:?}"
+    );
+}
