@@ -134,6 +134,20 @@ pub const REFERENCE_EFFORT: [(&str, f64); 4] = [
     ("fig1e", 13.70),
 ];
 
+/// The limited plan's reference ([`crate::scenario::presets::fig1c_limited`]): IPOPT's
+/// least effort within the same torque limits, in m²/s³ (issue 17, `docs/limits.md`).
+pub const LIMITED_REFERENCE_EFFORT: (&str, f64) = ("fig1c-50%", 5.5918);
+
+/// IPOPT's least effort for the converged plan named `scenario`, in m²/s³, when there
+/// is one ([`REFERENCE_EFFORT`], [`LIMITED_REFERENCE_EFFORT`]).
+pub fn reference_effort(scenario: &str) -> Option<f64> {
+    REFERENCE_EFFORT
+        .iter()
+        .chain(std::iter::once(&LIMITED_REFERENCE_EFFORT))
+        .find(|(n, _)| *n == scenario)
+        .map(|(_, v)| *v)
+}
+
 /// Largest horizon the benchmark accepts (count).
 pub const MAX_SAMPLES: usize = 100_000;
 
@@ -409,6 +423,11 @@ pub fn run(settings: &BenchSettings, progress: &mut dyn FnMut(&str)) -> Result<R
         progress(&format!("converged least-effort plan: {name}"));
         converged_plans.push(measure_effort(&built_in(name)?, settings.loop_runs)?);
     }
+    progress("converged least-effort plan within torque limits: fig1c-50%");
+    converged_plans.push(measure_effort(
+        &crate::scenario::presets::fig1c_limited()?,
+        settings.loop_runs,
+    )?);
 
     let mut loops = Vec::new();
     for (name, _) in BUILT_IN {

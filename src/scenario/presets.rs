@@ -32,6 +32,19 @@ pub fn fig1c(samples: usize, duration: f64) -> Result<Scenario, ScenarioError> {
     Ok(s)
 }
 
+/// `fig1c` over 0.7 s (N = 700) with each joint's torque limited to half of the
+/// unlimited 0.6 s plan's peak (4.3060 and 0.12763 N·m, so 2.1530 and 0.063817 N·m):
+/// the limited plan that issue 17 compares with IPOPT (its optimum 5.5918 m²/s³,
+/// `python/oracles/least_effort.py solve fig1c --warm-run --torque-fraction 0.5
+/// --duration 0.7`; the limits are those of `python/oracles/limited_reference.json`).
+/// Named `fig1c-50%`.
+pub fn fig1c_limited() -> Result<Scenario, ScenarioError> {
+    let mut s = fig1c(700, 0.7)?;
+    s.torque_limits = [Some(2.153019020813613), Some(0.06381691116517056)];
+    s.name = "fig1c-50%".into();
+    Ok(s)
+}
+
 /// The paper's schedule (eq. 31): one iteration per sample, none before motion; the
 /// scenario's gains are kept.
 pub fn paper_schedule(s: &Scenario) -> Scenario {

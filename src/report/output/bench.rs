@@ -9,7 +9,7 @@
 use super::json::{extend, to_text};
 use crate::control::controller::REPLAN_ITERATIONS_PER_SAMPLE;
 use crate::report::bench::{
-    Report, SizeResult, Timing, EFFORT_RUNS, REFERENCE_EFFORT, STALL_COST, STALL_UPDATE,
+    reference_effort, Report, SizeResult, Timing, EFFORT_RUNS, STALL_COST, STALL_UPDATE,
 };
 use crate::report::stats::growth_exponent;
 use serde_json::{json, Value};
@@ -281,10 +281,7 @@ fn render_effort(out: &mut String, r: &Report) {
         "scenario", "wall ms", "iterations", "effort m²/s³", "IPOPT m²/s³", "diff", "clearance mm"
     );
     for e in &r.converged_plans {
-        let reference = REFERENCE_EFFORT
-            .iter()
-            .find(|(n, _)| *n == e.scenario)
-            .map(|(_, v)| *v);
+        let reference = reference_effort(&e.scenario);
         let diff = reference.map_or("-".into(), |v| {
             format!("{:+.2} %", 100.0 * (e.effort - v) / v)
         });
