@@ -123,8 +123,8 @@ pub struct FilesArgs {
     /// correcting the next (default: the file's [learning] trials, 1)
     #[arg(long, value_name = "K", value_parser = clap::value_parser!(u32).range(1..))]
     pub trials: Option<u32>,
-    /// When a plan breaks a torque or speed limit, run over the least duration that
-    /// keeps it (the file's `stretch = true`)
+    /// When a plan breaks a torque, joint or speed limit, run over the shortest horizon
+    /// whose plan keeps half its margin inside the limits (the file's `stretch = true`)
     #[arg(long)]
     pub stretch: bool,
     /// The output folder and stress modes.

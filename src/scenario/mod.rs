@@ -102,8 +102,9 @@ pub struct Scenario {
     pub dt: f64,
     /// Number of samples `N = T/h`.
     pub samples: usize,
-    /// Run over the least duration when the plan over `duration` breaks a torque or
-    /// speed limit (`stretch`; the run layer finds that duration by bisection).
+    /// When the plan over `duration` breaks a torque, joint or speed limit, run over the
+    /// shortest horizon whose plan keeps half its margin inside the limits (`stretch`;
+    /// the run layer finds it by bisection from the least duration: `stretched_to_s`).
     pub stretch: bool,
     /// Gravity along −y, in m/s² (0: a horizontal plane).
     pub gravity: f64,

@@ -97,7 +97,7 @@ pub const TABLES: &[Table] = &[
             key("duration_s", Number, "s", "0.6", "The horizon T: a whole multiple of dt_s, at most 100000 samples."),
             key("dt_s", Number, "s", "0.001", "The control sample h: one torque, held over it, and one engine step."),
             key("gravity_mps2", Number, "m/s²", "0", "Gravity along −y (0: a horizontal plane)."),
-            key("stretch", Bool, "–", "false", "When the plan over duration_s breaks a torque or speed limit, run over the least duration instead (found by bisection, to 1 ms; via times scaled with it)."),
+            key("stretch", Bool, "–", "false", "When the plan over duration_s breaks a torque, joint or speed limit, run over the shortest horizon whose plan keeps half its margin inside the limits (stretched_to_s, found by bisection to 1 ms from the least duration; via times scaled with it)."),
         ],
     },
     Table {
