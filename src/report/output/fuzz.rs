@@ -92,6 +92,27 @@ pub fn csv(runs: &[FuzzRun]) -> String {
     })
 }
 
+/// The text of a fuzz variant's `fuzz.csv` (`--limits`, `--moving`): the static
+/// columns ([`HEADER`]) and then `extra`'s (comma-separated), a row per run: the
+/// static [`row`] of `run(r)` followed by `cells(r)`.
+pub(super) fn csv_with<T>(
+    runs: &[T],
+    extra: &str,
+    run: impl Fn(&T) -> &FuzzRun,
+    cells: impl Fn(&T) -> Vec<String>,
+) -> String {
+    csv_text(WriterBuilder::new().quote_style(QuoteStyle::Never), |w| {
+        let header = format!("{HEADER},{extra}");
+        w.write_record(header.split(','))?;
+        for r in runs {
+            let mut fields = row(run(r)).to_vec();
+            fields.extend(cells(r));
+            w.write_record(fields)?;
+        }
+        Ok(())
+    })
+}
+
 /// The kind of a reason: its words before the first `:`, without numbers
 /// (`target blocked by obstacle 2: …` → `target blocked by obstacle`).
 pub fn reason_kind(reason: &str) -> String {

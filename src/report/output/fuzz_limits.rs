@@ -9,13 +9,11 @@
 //! blocked), `least_duration_s` (s; empty: none), `saturated_steps` (both links),
 //! `plan_peak1_nm`, `plan_peak2_nm` (the plan followed, N·m).
 
-use super::csv_text;
-use super::fuzz::{opt, pct, quoted, row};
+use super::fuzz::{opt, pct, quoted};
 use crate::report::fuzz::limits::{LimitBlock, LimitedRun};
 use crate::report::fuzz::FuzzSettings;
 use crate::report::sweep::SweepOutcome;
 use crate::run::Outcome;
-use ::csv::{QuoteStyle, WriterBuilder};
 use std::fmt::Write;
 
 /// The columns after the static fuzz's.
@@ -27,32 +25,27 @@ pub const LEAST_CLEARANCE_M: f64 = 1e-3;
 
 /// The text of the limited fuzz's `fuzz.csv`.
 pub fn csv(runs: &[LimitedRun]) -> String {
-    csv_text(WriterBuilder::new().quote_style(QuoteStyle::Never), |w| {
-        let header = format!("{},{EXTRA}", super::fuzz::HEADER);
-        w.write_record(header.split(','))?;
-        for r in runs {
-            let ran = r.run.started();
-            let limit = |l: Option<f64>| l.map_or(String::new(), opt);
-            let mut cells: Vec<String> = row(&r.run).into_iter().collect();
-            cells.extend([
-                opt(r.peaks[0]),
-                opt(r.peaks[1]),
-                limit(r.limits[0]),
-                limit(r.limits[1]),
-                r.block.map_or("", |b| b.name()).to_string(),
-                r.least_duration.map_or(String::new(), opt),
-                if ran {
-                    r.saturated_steps.to_string()
-                } else {
-                    String::new()
-                },
-                opt(r.plan_peaks[0]),
-                opt(r.plan_peaks[1]),
-            ]);
-            w.write_record(cells)?;
-        }
-        Ok(())
-    })
+    super::fuzz::csv_with(runs, EXTRA, |r| &r.run, extra_cells)
+}
+
+/// A run's cells of the [`EXTRA`] columns.
+fn extra_cells(r: &LimitedRun) -> Vec<String> {
+    let limit = |l: Option<f64>| l.map_or(String::new(), opt);
+    vec![
+        opt(r.peaks[0]),
+        opt(r.peaks[1]),
+        limit(r.limits[0]),
+        limit(r.limits[1]),
+        r.block.map_or("", |b| b.name()).to_string(),
+        r.least_duration.map_or(String::new(), opt),
+        if r.run.started() {
+            r.saturated_steps.to_string()
+        } else {
+            String::new()
+        },
+        opt(r.plan_peaks[0]),
+        opt(r.plan_peaks[1]),
+    ]
 }
 
 /// A line of the table: a name and a figure.

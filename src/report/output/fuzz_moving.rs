@@ -10,13 +10,11 @@
 //! are); `end_speed_mps` (the smaller of the last sample's and the last 100 ms mean
 //! end-effector speed, m/s); `evasions` (count).
 
-use super::csv_text;
-use super::fuzz::{kinds, opt, pct, quoted, row};
+use super::fuzz::{kinds, opt, pct, quoted};
 use crate::report::fuzz::moving::{ended, Class, ContactKind, MovingRun};
 use crate::report::fuzz::{FuzzRun, FuzzSettings};
 use crate::report::sweep::SweepOutcome;
 use crate::run::{Outcome, BLOCKED_REST_SPEED_MPS};
-use ::csv::{QuoteStyle, WriterBuilder};
 use std::fmt::Write;
 
 /// The columns after the static fuzz's.
@@ -25,41 +23,37 @@ pub const EXTRA: &str =
 
 /// The text of the moving fuzz's `fuzz.csv`.
 pub fn csv(runs: &[MovingRun]) -> String {
-    csv_text(WriterBuilder::new().quote_style(QuoteStyle::Never), |w| {
-        let header = format!("{},{EXTRA}", super::fuzz::HEADER);
-        w.write_record(header.split(','))?;
-        for r in runs {
-            let ran = r.class.is_some();
-            let mut cells: Vec<String> = row(&r.run).into_iter().collect();
-            cells.extend([
-                r.class.map_or("", |c| c.name()).to_string(),
-                r.prediction.to_string(),
-                opt(r.hold),
-                r.motions.join("+"),
-                match r.contact {
-                    Some(ContactKind::AppearedOnArm) => "appeared on arm",
-                    Some(ContactKind::Other) => "other",
-                    None => "",
-                }
-                .to_string(),
-                if !ran {
-                    String::new()
-                } else if r.target_clear {
-                    "yes".into()
-                } else {
-                    "no".into()
-                },
-                opt(r.end_speed),
-                if ran {
-                    r.evasions.to_string()
-                } else {
-                    String::new()
-                },
-            ]);
-            w.write_record(cells)?;
+    super::fuzz::csv_with(runs, EXTRA, |r| &r.run, extra_cells)
+}
+
+/// A run's cells of the [`EXTRA`] columns.
+fn extra_cells(r: &MovingRun) -> Vec<String> {
+    let ran = r.class.is_some();
+    vec![
+        r.class.map_or("", |c| c.name()).to_string(),
+        r.prediction.to_string(),
+        opt(r.hold),
+        r.motions.join("+"),
+        match r.contact {
+            Some(ContactKind::AppearedOnArm) => "appeared on arm",
+            Some(ContactKind::Other) => "other",
+            None => "",
         }
-        Ok(())
-    })
+        .to_string(),
+        if !ran {
+            String::new()
+        } else if r.target_clear {
+            "yes".into()
+        } else {
+            "no".into()
+        },
+        opt(r.end_speed),
+        if ran {
+            r.evasions.to_string()
+        } else {
+            String::new()
+        },
+    ]
 }
 
 /// A line of the table: a name and one figure per class.
