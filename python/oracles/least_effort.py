@@ -133,6 +133,35 @@ class Ball:
 
 
 @dataclass(frozen=True)
+class Convex:
+    """A static convex obstacle other than a ball: its core (the corners of a cuboid or
+    a polygon, the two ends of a capsule's axis; absolute, m) grown by ``radius`` (m, a
+    capsule's; 0 for cuboids and polygons)."""
+
+    core: Tuple[Tuple[float, float], ...]
+    radius: float
+
+
+def convex_from(o: dict, c: Tuple[float, float]) -> Convex:
+    """The core and radius of a cuboid, capsule or polygon entry centred at ``c``
+    (trajred's keys: ``half_extents_m`` and ``angle_rad``; ``half_length_m``,
+    ``radius_m`` and ``angle_rad``; ``vertices_m``, offsets from the centre)."""
+    shape = o.get("shape")
+    a = float(o.get("angle_rad", 0.0))
+    ca_, sa = math.cos(a), math.sin(a)
+    rot = lambda u, v: (c[0] + ca_ * u - sa * v, c[1] + sa * u + ca_ * v)
+    if shape == "cuboid":
+        hx, hy = (float(t) for t in o["half_extents_m"])
+        return Convex(tuple(rot(u, v) for u, v in ((hx, hy), (-hx, hy), (-hx, -hy), (hx, -hy))), 0.0)
+    if shape == "capsule":
+        hl = float(o["half_length_m"])
+        return Convex((rot(-hl, 0.0), rot(hl, 0.0)), float(o["radius_m"]))
+    if shape == "polygon":
+        return Convex(tuple((c[0] + float(u), c[1] + float(v)) for u, v in o["vertices_m"]), 0.0)
+    raise ValueError(f"shape {shape!r}: the oracle handles ball, cuboid, capsule and polygon")
+
+
+@dataclass(frozen=True)
 class Via:
     """A via point: sample time (s), position (m), velocity (m/s)."""
 
@@ -156,6 +185,7 @@ class Scenario:
     vias: Tuple[Via, ...]
     balls: Tuple[Ball, ...]
     margin: float
+    convex: Tuple[Convex, ...] = ()
     mass_scale: float = 1.0
     inertia_scale: float = 1.0
 
@@ -214,7 +244,7 @@ def scenario_text(name_or_path: str, binary: Optional[str] = None) -> str:
 def parse_scenario(text: str, name: str = "scenario") -> Scenario:
     """Reads the keys the transcription needs from a trajred scenario's TOML.
 
-    Raises ``ValueError`` for what it does not support (non-ball or moving obstacles).
+    Raises ``ValueError`` for what it does not support (moving obstacles, other shapes).
     """
     d = tomllib.loads(text)
     robot = d.get("robot", {})
@@ -256,10 +286,11 @@ def parse_scenario(text: str, name: str = "scenario") -> Scenario:
         target = (s[0] + off[0], s[1] + off[1])
     vias = tuple(Via(float(v["time_s"]), tuple(v["position_m"]),
                      tuple(v.get("velocity_mps", (0.0, 0.0)))) for v in d.get("via", []))
-    balls = []
+    balls, convex = [], []
     for k, o in enumerate(d.get("obstacles", [])):
-        if o.get("shape") != "ball":
-            raise ValueError(f"obstacle {k}: shape {o.get('shape')!r}: the oracle handles balls only")
+        if o.get("shape") not in ("ball", "cuboid", "capsule", "polygon"):
+            raise ValueError(f"obstacle {k}: shape {o.get('shape')!r}: the oracle handles "
+                             "ball, cuboid, capsule and polygon")
         if o.get("motion", "static") != "static" or o.get("appear_s", 0) or "vanish_s" in o:
             raise ValueError(f"obstacle {k}: the oracle handles static obstacles only")
         if "center_m" in o:
@@ -270,8 +301,11 @@ def parse_scenario(text: str, name: str = "scenario") -> Scenario:
             n = math.hypot(dx, dy)
             f, off = float(o["path_fraction"]), float(o.get("path_offset_m", 0.0))
             c = (s[0] + f * dx - off * dy / n, s[1] + f * dy + off * dx / n)
-        balls.append(Ball(c, float(o["radius_m"])))
-    return replace(sc, target=target, vias=vias, balls=tuple(balls))
+        if o["shape"] == "ball":
+            balls.append(Ball(c, float(o["radius_m"])))
+        else:
+            convex.append(convex_from(o, c))
+    return replace(sc, target=target, vias=vias, balls=tuple(balls), convex=tuple(convex))
 
 
 def load_scenario(name_or_path: str, binary: Optional[str] = None) -> Scenario:
@@ -537,10 +571,26 @@ def _sample_function(sc: Scenario, branch: float):
             px, py = cx - t * dx, cy - t * dy
             rho = sc.margin + r + ball.radius
             clear.append((px * px + py * py) / (rho * rho) - 1)
+    # cuboids, capsules, polygons: a separating line (n, c) per link and obstacle, its
+    # own variables: |n| ≤ 1, n·a − c ≥ ρ at both ends of the link's axis, n·p ≤ c at
+    # every corner p of the obstacle's core. Such a line exists iff the axis is at least
+    # ρ from the core (both convex; a line with |n| < 1 can be scaled up to |n| = 1).
+    pairs = 2 * len(sc.convex)
+    sep = ca.SX.sym("sep", 3 * pairs)
+    seprows = []
+    for link_i, (a, b) in enumerate((((sc.base[0], sc.base[1]), (ex, ey)), ((ex, ey), (x[0], x[1])))):
+        for k, ob in enumerate(sc.convex):
+            o = 3 * (link_i * len(sc.convex) + k)
+            nx, ny, c = sep[o], sep[o + 1], sep[o + 2]
+            rho = sc.margin + sc.links[link_i].radius + ob.radius
+            seprows += [nx * a[0] + ny * a[1] - c - rho, nx * b[0] + ny * b[1] - c - rho]
+            seprows += [c - nx * p[0] - ny * p[1] for p in ob.core]
+            seprows.append(1 - nx * nx - ny * ny)
     q1 = ca.atan2(m["s1"], m["c1"]) + off
     q2 = ca.atan2(m["s2"], m["c2"])
     rows = {
         "clear": ca.vertcat(*clear) if clear else ca.SX(0, 1),
+        "apart": ca.vertcat(*seprows) if seprows else ca.SX(0, 1),
         "r2": m["r2"],
         "tau": ca.vertcat(*m["tau"]),
         "qd": ca.vertcat(*m["qd"]),
@@ -548,7 +598,8 @@ def _sample_function(sc: Scenario, branch: float):
         "elbow": ca.vertcat(ex, ey),
     }
     names = list(rows)
-    return ca.Function("sample", [x, v, nu, off], [rows[k] for k in names], ["x", "v", "nu", "off"], names)
+    return ca.Function("sample", [x, v, nu, off, sep], [rows[k] for k in names],
+                       ["x", "v", "nu", "off", "sep"], names)
 
 
 def _q1_offsets(sc: Scenario, path: Path2, branch: float) -> np.ndarray:
@@ -599,9 +650,11 @@ def solve(sc: Scenario, warm: Path2, *, torque_limits: bool = True, phase1: bool
     dyn = X[:, 1:] - ca.vertcat(X[0:2, :-1] + h * X[2:4, :-1] + 0.5 * h * h * U,
                                 X[2:4, :-1] + h * U)
     # samples 1..N: clearance, reach, speed, angle; torque at 0..N−1 (ν) and N (at rest).
+    nsep = 6 * len(sc.convex)
+    S = Sym.sym("S", nsep, N)  # separating lines at samples 1..N (see _sample_function)
     Fm = f.map(N)
-    out_next = Fm(X[0:2, 1:], X[2:4, 1:], ca.horzcat(U[:, 1:], ca.DM.zeros(2, 1)), ca.DM(offs[1:]).T)
-    out_now = f(X[0:2, 0], X[2:4, 0], U[:, 0], offs[0])
+    out_next = Fm(X[0:2, 1:], X[2:4, 1:], ca.horzcat(U[:, 1:], ca.DM.zeros(2, 1)), ca.DM(offs[1:]).T, S)
+    out_now = f(X[0:2, 0], X[2:4, 0], U[:, 0], offs[0], ca.DM.zeros(nsep, 1))
     res = dict(zip(f.name_out(), out_next))
     res0 = dict(zip(f.name_out(), out_now))
     taus = ca.horzcat(res0["tau"], res["tau"])  # Γ(0..N): Γ(j) with ν(j), Γ(N) with ν = 0
@@ -615,6 +668,8 @@ def solve(sc: Scenario, warm: Path2, *, torque_limits: bool = True, phase1: bool
 
     if sc.balls:
         add(res["clear"], 0.0, np.inf)
+    if nsep:
+        add(res["apart"], 0.0, np.inf)
     l1, l2 = sc.links[0].length, sc.links[1].length
     add(res["r2"], (abs(l1 - l2) + REACH_MARGIN_M) ** 2, (l1 + l2 - REACH_MARGIN_M) ** 2)
     for i, link in enumerate(sc.links):
@@ -631,7 +686,7 @@ def solve(sc: Scenario, warm: Path2, *, torque_limits: bool = True, phase1: bool
             add(res["q"][i, :], link.joint_limits[0], link.joint_limits[1])
     effort = h * ca.sumsqr(U)
     warm_effort = max(h * float(np.sum(warm.nu**2)), 1e-9)
-    w = ca.vertcat(ca.vec(X), ca.vec(U), *( [s] if phase1 else []))
+    w = ca.vertcat(ca.vec(X), ca.vec(U), ca.vec(S), *([s] if phase1 else []))
     obj = (PHASE1_WEIGHT * s + effort / warm_effort) if phase1 else effort
     # bounds: start state, via points, target on X
     lbx = np.full(w.shape[0], -np.inf)
@@ -646,7 +701,8 @@ def solve(sc: Scenario, warm: Path2, *, torque_limits: bool = True, phase1: bool
     for via in sc.vias:
         fix(int(round(via.time / h)), [*via.position, *via.velocity])
     fix(N, [sc.target[0], sc.target[1], 0.0, 0.0])
-    x0 = np.concatenate([np.column_stack([warm.x, warm.v]).ravel(), warm.nu.ravel()])
+    x0 = np.concatenate([np.column_stack([warm.x, warm.v]).ravel(), warm.nu.ravel(),
+                         _separating_lines(sc, warm, branch, offs).ravel(order="F")])
     if phase1:
         # s ≥ 0: below the limits there is nothing to learn, and an unbounded s runs
         # into degenerate directions (one joint unlimited: the other's torque → 0).
@@ -686,7 +742,7 @@ def evaluate(sc: Scenario, plan: Path2, branch: Optional[float] = None,
     f = _sample_function(sc, branch)
     N = plan.samples
     nu = np.vstack([plan.nu, np.zeros((1, 2))])
-    out = f.map(N + 1)(plan.x.T, plan.v.T, nu.T, offs[None, :])
+    out = f.map(N + 1)(plan.x.T, plan.v.T, nu.T, offs[None, :], np.zeros((6 * len(sc.convex), N + 1)))
     res = {k: np.asarray(v) for k, v in zip(f.name_out(), out)}
     # whole-arm clearance in metres, j = 1..N: the capsules' signed distances to the balls
     elbow = res["elbow"].T[1:]
@@ -697,6 +753,9 @@ def evaluate(sc: Scenario, plan: Path2, branch: Optional[float] = None,
         for ball in sc.balls:
             d = _seg_dist(a, b, np.asarray(ball.center)) - sc.links[i].radius - ball.radius
             clear = np.minimum(clear, d)
+        for ob in sc.convex:
+            d = np.array([_closest(a[j], b[j], ob.core)[2] for j in range(N)])
+            clear = np.minimum(clear, d - sc.links[i].radius - ob.radius)
     return {"tau": res["tau"].T, "qd": res["qd"].T, "q": res["q"].T, "clearance": clear}
 
 
@@ -707,6 +766,74 @@ def _seg_dist(a: np.ndarray, b: np.ndarray, c: np.ndarray) -> np.ndarray:
     return np.linalg.norm(w - t[:, None] * d, axis=1)
 
 
+def _point_segment(p, a, b):
+    """The point of segment a–b closest to p, and its distance (m)."""
+    d = (b[0] - a[0], b[1] - a[1])
+    dd = d[0] * d[0] + d[1] * d[1]
+    t = 0.0 if dd == 0 else min(1.0, max(0.0, ((p[0] - a[0]) * d[0] + (p[1] - a[1]) * d[1]) / dd))
+    q = (a[0] + t * d[0], a[1] + t * d[1])
+    return q, math.hypot(p[0] - q[0], p[1] - q[1])
+
+
+def _cross(o, a, b) -> float:
+    return (a[0] - o[0]) * (b[1] - o[1]) - (a[1] - o[1]) * (b[0] - o[0])
+
+
+def _closest(a, b, core):
+    """Closest points of segment a–b and a convex core (two points: a segment; more:
+    a counter-clockwise polygon) and their distance, m (0 when they meet)."""
+    core = [tuple(p) for p in core]
+    a, b = (float(a[0]), float(a[1])), (float(b[0]), float(b[1]))
+    edges = [(core[0], core[1])] if len(core) == 2 else list(zip(core, core[1:] + core[:1]))
+    if len(core) > 2 and any(all(_cross(e0, e1, p) >= 0 for e0, e1 in edges) for p in (a, b)):
+        return a, a, 0.0
+    for e0, e1 in edges:
+        if (_cross(a, b, e0) * _cross(a, b, e1) < 0) and (_cross(e0, e1, a) * _cross(e0, e1, b) < 0):
+            return a, a, 0.0
+    best = None
+    for e0, e1 in edges:
+        for p, (s0, s1), on_link in ((a, (e0, e1), True), (b, (e0, e1), True),
+                                     (e0, (a, b), False), (e1, (a, b), False)):
+            q, dist = _point_segment(p, s0, s1)
+            if best is None or dist < best[2]:
+                best = (p, q, dist) if on_link else (q, p, dist)
+    return best
+
+
+def _separating_lines(sc: Scenario, path: Path2, branch: float, offs: np.ndarray) -> np.ndarray:
+    """Warm start of the separating lines (6·K, N) at samples 1..N: for each link and
+    convex obstacle the unit normal from the obstacle's closest point to the link's and
+    the offset halfway across the gap left beyond ρ."""
+    K, N = len(sc.convex), path.samples
+    out = np.zeros((6 * K, N))
+    if K == 0:
+        return out
+    f = _sample_function(replace(sc, convex=()), branch)
+    nu = np.vstack([path.nu, np.zeros((1, 2))])
+    res = dict(zip(f.name_out(), f.map(N + 1)(path.x.T, path.v.T, nu.T, offs[None, :],
+                                               np.zeros((0, N + 1)))))
+    elbow = np.asarray(res["elbow"]).T
+    for j in range(1, N + 1):
+        ends = ((sc.base, elbow[j]), (elbow[j], path.x[j]))
+        for i, (a, b) in enumerate(ends):
+            for k, ob in enumerate(sc.convex):
+                pa, pb, dist = _closest(a, b, ob.core)
+                if dist > 1e-12:
+                    n = ((pa[0] - pb[0]) / dist, (pa[1] - pb[1]) / dist)
+                else:  # they meet: away from the core's centroid
+                    cx = sum(p[0] for p in ob.core) / len(ob.core)
+                    cy = sum(p[1] for p in ob.core) / len(ob.core)
+                    mx, my = (a[0] + b[0]) / 2 - cx, (a[1] + b[1]) / 2 - cy
+                    r = math.hypot(mx, my) or 1.0
+                    n = (mx / r, my / r)
+                rho = sc.margin + sc.links[i].radius + ob.radius
+                lo = max(n[0] * p[0] + n[1] * p[1] for p in ob.core)
+                hi = min(n[0] * a[0] + n[1] * a[1], n[0] * b[0] + n[1] * b[1]) - rho
+                o = 3 * (i * K + k)
+                out[o:o + 3, j - 1] = (n[0], n[1], (lo + hi) / 2)
+    return out
+
+
 def _describe(sc, plan, branch, offs, stats, solve_s, slack) -> Solution:
     ev = evaluate(sc, plan, branch, offs)
     return Solution(
@@ -714,7 +841,7 @@ def _describe(sc, plan, branch, offs, stats, solve_s, slack) -> Solution:
         effort=sc.dt * float(np.sum(plan.nu**2)), path=plan,
         iterations=int(stats.get("iter_count", -1)), solve_s=solve_s,
         peak_torque=np.abs(ev["tau"]).max(axis=0).tolist(),
-        min_clearance=float(ev["clearance"].min()) if sc.balls else math.inf,
+        min_clearance=float(ev["clearance"].min()) if sc.balls or sc.convex else math.inf,
         peak_speed=np.abs(ev["qd"]).max(axis=0).tolist(),
         q_range=[[float(ev["q"][:, i].min()), float(ev["q"][:, i].max())] for i in range(2)],
         slack=None if slack is None else float(slack),
