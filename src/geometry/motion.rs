@@ -395,8 +395,9 @@ impl MovingScene {
         let past = t < self.t_measured - 0.5 * self.dt;
         for &k in &self.dynamic {
             let (c, present) = if past {
-                let s = self.motions[k].state(&self.centers[k], t);
-                (s.center, s.present)
+                // The centre and presence of the true state (`state`), without its velocity.
+                let m = &self.motions[k];
+                (self.centers[k] + m.motion.offset(t), m.present(t))
             } else {
                 self.motions[k].predict(
                     self.mode,

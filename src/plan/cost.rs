@@ -45,6 +45,9 @@ use crate::geometry::obstacle::Obstacle;
 use crate::model::arm::{ElbowBranch, Robot};
 use crate::plan::regime::Regime;
 use nalgebra::{Point2, Vector2};
+use regime_memo::{MemoPass, RegimeMemo};
+
+mod regime_memo;
 
 /// A regime constraint's value (m) and its gradients in the tip position (m/m), the
 /// tip velocity (s) and the input (s²) ([`ObstacleCost::regime_gradient`]).
@@ -149,6 +152,9 @@ pub struct ObstacleCost {
     pinned: usize,
     /// The regime constraints of the effort objective ([`ObstacleCost::set_regime`]).
     regime: Option<Regime>,
+    /// The regime terms of the last evaluation, replayed when the next one is of the
+    /// same plan (a moving scene with regime constraints only, [`regime_memo`]).
+    memo: Option<Box<RegimeMemo>>,
 }
 
 /// The effort objective keeps every planned tip this far inside the arm's reach
@@ -191,13 +197,27 @@ impl ObstacleCost {
             anchors: Vec::new(),
             pinned: 0,
             regime: None,
+            memo: None,
         }
+    }
+
+    /// Allocates the record of the regime terms ([`regime_memo`]) when the cost has both
+    /// a moving scene and regime constraints (a static plan is never re-evaluated
+    /// unchanged with moved obstacles); drops it otherwise.
+    fn allocate_memo(&mut self) {
+        self.memo = match (&self.scene, &self.regime) {
+            (Some(_), Some(r)) => {
+                Some(Box::new(RegimeMemo::new(self.elbows.len(), r.per_sample())))
+            }
+            _ => None,
+        };
     }
 
     /// Sets the regime constraints that [`ObstacleCost::augmented`] adds
     /// ([`crate::plan::regime`]); `None` removes them.
     pub fn set_regime(&mut self, regime: Option<Regime>) {
         self.regime = regime;
+        self.allocate_memo();
     }
 
     /// The regime constraints, if set.
@@ -214,6 +234,7 @@ impl ObstacleCost {
             scene.place_measured(&mut self.clearance);
             self.scene = Some(Box::new(scene));
             self.anchors = vec![[f64::NAN; 2]; self.elbows.len()];
+            self.allocate_memo();
         }
         self
     }
@@ -367,9 +388,11 @@ impl ObstacleCost {
         let robot = *self.clearance.robot();
         let samples = z.len() / P;
         let mut total = 0.0;
-        if let Some(r) = regime.as_mut() {
-            self.regime_start(r, rho, &mut total);
-        }
+        let mut memo = self.memo.take();
+        let pass = match regime.as_mut() {
+            Some(r) => self.regime_begin((r, memo.as_deref_mut()), (z, rho), &mut total),
+            None => MemoPass::Off,
+        };
         self.unreachable = 0;
         self.reach_violation = 0.0;
         let [l1, l2] = [robot.links[0].length, robot.links[1].length];
@@ -396,7 +419,8 @@ impl ObstacleCost {
                     r.nu.get(2 * j + 2..2 * j + 4)
                         .map(|n| Vector2::new(n[0], n[1]));
                 let at = (arm.as_ref(), v, nu);
-                self.regime_terms(at, rho, (r, j + 1), (s, &mut total));
+                let pass = (pass, memo.as_deref_mut());
+                self.regime_sample(pass, at, (rho, r, j + 1), (s, &mut total));
             }
             let Some(arm) = arm else {
                 self.unreachable += 1;
@@ -410,6 +434,10 @@ impl ObstacleCost {
             let c = &mut c_out[2 * j..2 * j + 2];
             self.constraint_terms(&arm, lam, rho, c, s, &mut total);
         }
+        if let Some(r) = &regime {
+            Self::regime_end(pass, r, memo.as_deref_mut());
+        }
+        self.memo = memo;
         self.place_measured();
         total
     }
@@ -450,16 +478,17 @@ impl ObstacleCost {
     /// tip velocity `v`, m/s, and the input `ν(j)`, m/s², `None` at `j = N`), in
     /// [`ObstacleCost::augmented`]: each bound's constraint into `r.c` (`+∞`, flat,
     /// where undefined) with its multiplier from `r.lambda`, its term added to `total`,
-    /// its gradient (`J⁻ᵀ∂c/∂q`, `∂c/∂ẋ`) to `s` and `∂c/∂ν` to `r.grad_nu`.
+    /// its gradient (`J⁻ᵀ∂c/∂q`, `∂c/∂ẋ`) to `s` and `∂c/∂ν` to `r.grad_nu`. Returns
+    /// the tip gradient it added to `s[0]`, `s[1]`, if any.
     fn regime_terms(
         &self,
         (arm, v, nu): (Option<&ArmPoints>, Vector2<f64>, Option<Vector2<f64>>),
         rho: f64,
         (r, j): (&mut RegimeSlots, usize),
         (s, total): (&mut [f64], &mut f64),
-    ) {
+    ) -> Option<Vector2<f64>> {
         let Some(regime) = &self.regime else {
-            return;
+            return None;
         };
         let k = regime.per_sample();
         let sample = arm.map(|a| regime.sample(a, v, nu));
@@ -486,12 +515,12 @@ impl ObstacleCost {
             }
         }
         if grad_q == Vector2::zeros() {
-            return;
+            return None;
         }
-        if let Some(g) = arm.and_then(|a| tip_gradient(a, &grad_q)) {
-            s[0] += g.x;
-            s[1] += g.y;
-        }
+        let g = arm.and_then(|a| tip_gradient(a, &grad_q))?;
+        s[0] += g.x;
+        s[1] += g.y;
+        Some(g)
     }
 
     /// The regime terms of sample 0 (the start, fixed: only its input `ν(0)` moves), in
