@@ -56,7 +56,8 @@ pub type RegimeGradient = (f64, Vector2<f64>, Vector2<f64>, Vector2<f64>);
 pub struct RegimeSlots<'a> {
     /// Their multipliers, in m/s³.
     pub lambda: &'a [f64],
-    /// Their values (out), in m (`+∞` where undefined: flat).
+    /// Their values (out), in m (`+∞` where flat: undefined, or holding with room
+    /// without a multiplier, [`Regime::values`]).
     pub c: &'a mut [f64],
     /// The plan's input `ν` (layout of the lifted model), in m/s².
     pub nu: &'a [f64],
@@ -463,13 +464,21 @@ impl ObstacleCost {
         };
         let k = regime.per_sample();
         let sample = arm.map(|a| regime.sample(a, v, nu));
+        let (values, lambda) = (&mut r.c[j * k..(j + 1) * k], &r.lambda[j * k..(j + 1) * k]);
+        match &sample {
+            // Every term flat (each adds −0 to the total, a no-op): nothing more to do.
+            Some(s) if regime.flat_at(s, lambda) => {
+                values.fill(f64::INFINITY);
+                return;
+            }
+            Some(s) => regime.values(s, lambda, values),
+            None => values.fill(f64::INFINITY),
+        }
         let mut grad_q = Vector2::zeros();
         let mut jet = None;
         for b in 0..k {
             let entry = j * k + b;
-            let c = sample.as_ref().and_then(|s| regime.value(b, s));
-            let c = c.unwrap_or(f64::INFINITY);
-            r.c[entry] = c;
+            let c = r.c[entry];
             let (value, slope) = augmented_term(c, r.lambda[entry], rho);
             *total += value;
             // The gradient only where the term is not flat.

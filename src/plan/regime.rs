@@ -67,6 +67,11 @@ pub const JOINT_MARGIN: f64 = 0.01;
 /// of the limit reads as the clearance's 5 µm feasibility tolerance.
 pub const TORQUE_SCALE: f64 = 0.01;
 
+/// The relative room (dimensionless, 1 %) by which [`Bound::holds_with_room`] asks a
+/// bound to hold before the augmented Lagrangian skips its exact value: far more than
+/// the round-off of the test.
+pub const ROOM: f64 = 1.01;
+
 /// Central-difference step of a torque constraint's joint-angle gradient, in rad (the
 /// angle dependence is trigonometric; the speed and input dependence are exact).
 const ANGLE_STEP: f64 = 1e-6;
@@ -165,8 +170,10 @@ pub struct Term {
 pub struct Sample<'a> {
     /// The planned arm (inverse kinematics of the planned tip on the start's branch).
     pub arm: &'a ArmPoints,
-    /// Its joint angles (`q₁` unwrapped near the start's), in rad.
-    pub q: Vector2<f64>,
+    /// Its joint angles (rad), when computed up front ([`Sample::q`]).
+    q: Option<Vector2<f64>>,
+    /// `q₁` is unwrapped to lie within π of this, in rad.
+    q1_near: f64,
     /// The planned tip velocity, in m/s.
     pub v: Vector2<f64>,
     /// The input held from this sample, in m/s² (`None` at the last sample).
@@ -182,18 +189,60 @@ impl<'a> Sample<'a> {
         nu: Option<Vector2<f64>>,
         q1_near: f64,
     ) -> Self {
-        let (e, t) = (arm.elbow - arm.base, arm.tip - arm.elbow);
-        let tau = std::f64::consts::TAU;
-        let mut q1 = e.y.atan2(e.x);
-        q1 -= tau * ((q1 - q1_near) / tau).round();
-        let q2 = (e.x * t.y - e.y * t.x).atan2(e.dot(&t));
+        Self {
+            q: Some(joint_angles(arm, q1_near)),
+            ..Self::without_angles(arm, v, nu, q1_near)
+        }
+    }
+
+    /// As [`Sample::new`], its joint angles left to [`Sample::q`]: for bounds that
+    /// never read them (the singularity margin and the joint speeds read the arm's
+    /// points), so that a sample costs no `atan2`.
+    fn without_angles(
+        arm: &'a ArmPoints,
+        v: Vector2<f64>,
+        nu: Option<Vector2<f64>>,
+        q1_near: f64,
+    ) -> Self {
         Self {
             arm,
-            q: Vector2::new(q1, q2),
+            q: None,
+            q1_near,
             v,
             nu,
         }
     }
+
+    /// Its joint angles (`q₁` unwrapped near the start's), in rad.
+    pub fn q(&self) -> Vector2<f64> {
+        self.q
+            .unwrap_or_else(|| joint_angles(self.arm, self.q1_near))
+    }
+
+    /// The joint speeds `q̇ = J⁻¹ẋ` (rad/s) through the arm points' Jacobian; `None`
+    /// at a singular one.
+    fn joint_speeds(&self) -> Option<Vector2<f64>> {
+        Some(self.arm.jacobian().try_inverse()? * self.v)
+    }
+
+    /// The planned torque `Γ` (N·m, [`planned_torque`]) at the sample's joint angles
+    /// for `robot` under gravity `g` (m/s²); `None` without an input or at a singular
+    /// Jacobian.
+    fn torque(&self, robot: &Robot, g: f64) -> Option<Vector2<f64>> {
+        let q = self.q();
+        let qd = robot.jacobian(&q).try_inverse()? * self.v;
+        Some(planned_torque(robot, &q, &qd, &self.nu?, g)?.0)
+    }
+}
+
+/// The joint angles of `arm` (rad), `q₁` unwrapped to lie within π of `q1_near`.
+fn joint_angles(arm: &ArmPoints, q1_near: f64) -> Vector2<f64> {
+    let (e, t) = (arm.elbow - arm.base, arm.tip - arm.elbow);
+    let tau = std::f64::consts::TAU;
+    let mut q1 = e.y.atan2(e.x);
+    q1 -= tau * ((q1 - q1_near) / tau).round();
+    let q2 = (e.x * t.y - e.y * t.x).atan2(e.dot(&t));
+    Vector2::new(q1, q2)
 }
 
 /// `Γ = M q̈ + b + g` (eq. 1) at `q` with joint speeds `qd` and `q̈ = J⁻¹(ν − J̇q̇)`
@@ -244,15 +293,28 @@ impl Bound {
     pub fn value(&self, s: &Sample, (robot, g): (&Robot, f64), scale: f64) -> Option<f64> {
         match *self {
             Bound::JointSpeed { joint, max } => {
-                let qd = s.arm.jacobian().try_inverse()? * s.v;
-                Some(scale * (max - qd[joint].abs()))
+                Some(scale * (max - s.joint_speeds()?[joint].abs()))
             }
-            Bound::Torque { joint, max } => {
-                let qd = robot.jacobian(&s.q).try_inverse()? * s.v;
-                let gamma = planned_torque(robot, &s.q, &qd, &s.nu?, g)?.0;
-                Some(scale * (max - gamma[joint].abs()))
-            }
+            Bound::Torque { joint, max } => Some(scale * (max - s.torque(robot, g)?[joint].abs())),
             _ => self.term(s, (robot, g), scale).map(|t| t.c),
+        }
+    }
+
+    /// True when the bound surely holds with room at the sample of `room`, from a test
+    /// without square roots or divisions: `|sin q₂| ≥ 1.005·min` on the start's branch
+    /// (`(e × t)² ≥ `[`ROOM`]`·min²|e|²|t|²`, `e`, `t` the links' vectors), and
+    /// `|q̇ᵢ| ≤ max/`[`ROOM`] (`|adj(J) ẋ|ᵢ ≤ max·|det J| / ROOM`). The joint-angle and
+    /// torque bounds take no such test (false).
+    #[inline]
+    pub fn holds_with_room(&self, room: &Room) -> bool {
+        match *self {
+            Bound::Singularity { min, sign } => {
+                sign * room.cross > 0.0 && room.cross * room.cross >= ROOM * min * min * room.e2t2
+            }
+            Bound::JointSpeed { joint, max } => {
+                ROOM * room.adj_v[joint].abs() <= max * room.cross.abs()
+            }
+            _ => false,
         }
     }
 
@@ -276,7 +338,8 @@ impl Bound {
             }
             Bound::JointSpeed { joint, max } => joint_speed_term(s, joint, max, scale),
             Bound::JointAngle { joint, lo, hi } => {
-                let (below, above) = (s.q[joint] - lo, hi - s.q[joint]);
+                let q = s.q();
+                let (below, above) = (q[joint] - lo, hi - q[joint]);
                 let mut dq = zero;
                 dq[joint] = if below <= above { scale } else { -scale };
                 Some(Term {
@@ -316,6 +379,32 @@ fn joint_speed_term(s: &Sample, joint: usize, max: f64, scale: f64) -> Option<Te
     })
 }
 
+/// What [`Bound::holds_with_room`] reads of one sample, computed once for all its
+/// bounds: `e × t` (`= det J`, m²), `|e|²|t|²` (m⁴) and `adj(J) ẋ` (m²/s).
+#[derive(Clone, Copy, Debug)]
+pub struct Room {
+    cross: f64,
+    e2t2: f64,
+    adj_v: Vector2<f64>,
+}
+
+impl Room {
+    /// The room test's data at `s`.
+    #[inline]
+    pub fn at(s: &Sample) -> Self {
+        let (e, t) = (s.arm.elbow - s.arm.base, s.arm.tip - s.arm.elbow);
+        let r = s.arm.tip - s.arm.base;
+        // J = [perp(r), perp(t)], so det J = r × t = e × t and
+        // adj(J) = [[t.x, t.y], [−r.x, −r.y]] (rows: joints 1 and 2).
+        let v = s.v;
+        Self {
+            cross: e.x * t.y - e.y * t.x,
+            e2t2: e.norm_squared() * t.norm_squared(),
+            adj_v: Vector2::new(t.x * v.x + t.y * v.y, -(r.x * v.x + r.y * v.y)),
+        }
+    }
+}
+
 /// The planned torque of one sample with its derivatives, shared by both joints'
 /// torque bounds ([`Bound::Torque`]).
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -337,20 +426,21 @@ impl TorqueJet {
     /// (the last sample) or at a singular Jacobian.
     pub fn at(s: &Sample, robot: &Robot, g: f64) -> Option<Self> {
         let nu = s.nu?;
-        let j_inv = robot.jacobian(&s.q).try_inverse()?;
+        let q = s.q();
+        let j_inv = robot.jacobian(&q).try_inverse()?;
         let qd = j_inv * s.v;
-        let (gamma, dnu) = planned_torque(robot, &s.q, &qd, &nu, g)?;
+        let (gamma, dnu) = planned_torque(robot, &q, &qd, &nu, g)?;
         let mut d_qd = Matrix2::zeros();
         let mut dq = Matrix2::zeros();
         for k in 0..2 {
             let mut e = Vector2::zeros();
             e[k] = 1.0;
-            let plus = planned_torque(robot, &s.q, &(qd + e), &nu, g)?.0;
-            let minus = planned_torque(robot, &s.q, &(qd - e), &nu, g)?.0;
+            let plus = planned_torque(robot, &q, &(qd + e), &nu, g)?.0;
+            let minus = planned_torque(robot, &q, &(qd - e), &nu, g)?.0;
             d_qd.set_column(k, &(0.5 * (plus - minus)));
             e[k] = ANGLE_STEP;
-            let plus = torque_at_tip_speed(robot, &(s.q + e), &s.v, &nu, g)?;
-            let minus = torque_at_tip_speed(robot, &(s.q - e), &s.v, &nu, g)?;
+            let plus = torque_at_tip_speed(robot, &(q + e), &s.v, &nu, g)?;
+            let minus = torque_at_tip_speed(robot, &(q - e), &s.v, &nu, g)?;
             dq.set_column(k, &((plus - minus) / (2.0 * ANGLE_STEP)));
         }
         Some(Self {
@@ -379,6 +469,8 @@ impl TorqueJet {
 #[derive(Clone, Debug, PartialEq)]
 pub struct Regime {
     bounds: Vec<(Bound, f64)>,
+    /// Some bound reads the joint angles (a joint-angle or a torque bound).
+    reads_angles: bool,
     robot: Robot,
     gravity: f64,
     q1_near: f64,
@@ -434,9 +526,13 @@ impl Regime {
             let max = ((1.0 - LIMIT_MARGIN) * limit).max(hold);
             bounds.push(Bound::Torque { joint, max });
         }
+        let reads_angles = bounds
+            .iter()
+            .any(|b| matches!(b, Bound::JointAngle { .. } | Bound::Torque { .. }));
         let bounds = bounds.into_iter().map(|b| (b, b.scale(robot))).collect();
         Self {
             bounds,
+            reads_angles,
             robot: *robot,
             gravity: settings.gravity,
             q1_near: q0[0],
@@ -467,7 +563,11 @@ impl Regime {
         v: Vector2<f64>,
         nu: Option<Vector2<f64>>,
     ) -> Sample<'a> {
-        Sample::new(arm, v, nu, self.q1_near)
+        if self.reads_angles {
+            Sample::new(arm, v, nu, self.q1_near)
+        } else {
+            Sample::without_angles(arm, v, nu, self.q1_near)
+        }
     }
 
     /// Bound `b`'s term at `s` ([`Bound::term`] with this regime's dynamics); a torque
@@ -487,5 +587,46 @@ impl Regime {
     pub fn value(&self, b: usize, s: &Sample) -> Option<f64> {
         let (bound, scale) = self.bounds.get(b)?;
         bound.value(s, (&self.robot, self.gravity), *scale)
+    }
+
+    /// True when every bound at `s` is flat in the augmented Lagrangian: none carries a
+    /// multiplier (`lambda`, one per bound) and each holds with room
+    /// ([`Bound::holds_with_room`]); [`Regime::values`] would give `+∞` throughout.
+    #[inline]
+    pub fn flat_at(&self, s: &Sample, lambda: &[f64]) -> bool {
+        if lambda.iter().any(|l| *l != 0.0) {
+            return false;
+        }
+        let room = Room::at(s);
+        self.bounds.iter().all(|(b, _)| b.holds_with_room(&room))
+    }
+
+    /// Every bound's value at `s` ([`Regime::value`], m; `+∞` where undefined) into
+    /// `out` (one entry per bound), the joint speeds and the torque that several bounds
+    /// read computed once for the sample. A bound without a multiplier (`lambda`, one
+    /// per bound, zero) that holds with room ([`Bound::holds_with_room`]) is flat in the
+    /// augmented Lagrangian, and its value is not needed: `+∞` there too, as for a
+    /// clearance constraint with no obstacle near. Allocates nothing.
+    #[inline]
+    pub fn values(&self, s: &Sample, lambda: &[f64], out: &mut [f64]) {
+        let mut speeds = None;
+        let mut torque = None;
+        let room = Room::at(s);
+        for (((bound, scale), c), l) in self.bounds.iter().zip(out.iter_mut()).zip(lambda) {
+            if *l == 0.0 && bound.holds_with_room(&room) {
+                *c = f64::INFINITY;
+                continue;
+            }
+            let value = match *bound {
+                Bound::JointSpeed { joint, max } => (*speeds
+                    .get_or_insert_with(|| s.joint_speeds()))
+                .map(|qd| scale * (max - qd[joint].abs())),
+                Bound::Torque { joint, max } => (*torque
+                    .get_or_insert_with(|| s.torque(&self.robot, self.gravity)))
+                .map(|gamma| scale * (max - gamma[joint].abs())),
+                _ => bound.value(s, (&self.robot, self.gravity), *scale),
+            };
+            *c = value.unwrap_or(f64::INFINITY);
+        }
     }
 }

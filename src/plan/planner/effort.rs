@@ -371,7 +371,9 @@ impl Planner {
 
     /// The multipliers `λ̃ ≥ 0` and values `c` (m) of the regime constraints
     /// ([`crate::plan::regime`], entry `k·j + b` for sample `j = 0..N`, bound `b`) at the
-    /// current plan, written into `lambda` and `c`; false for [`Objective::Clear`].
+    /// current plan, written into `lambda` and `c` (`+∞` where flat: a bound without a
+    /// multiplier that holds with room, [`Regime::values`]); false for
+    /// [`Objective::Clear`].
     pub fn regime_multipliers(&self, lambda: &mut [f64], c: &mut [f64]) -> bool {
         let Some(e) = &self.effort else {
             return false;
