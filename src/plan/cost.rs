@@ -498,7 +498,7 @@ impl ObstacleCost {
             // Every term flat (each adds −0 to the total, a no-op): nothing more to do.
             Some(s) if regime.flat_at(s, lambda) => {
                 values.fill(f64::INFINITY);
-                return;
+                return None;
             }
             Some(s) => regime.values(s, lambda, values),
             None => values.fill(f64::INFINITY),
