@@ -2,7 +2,8 @@
 //! clearance, N = 600, h = 1 ms): one learning iteration of the clear objective
 //! (structured, and the dense implementation of the same algorithm for comparison), a
 //! converged least-effort plan (set-up included), one controller step (`r = 1`, clear
-//! objective), one engine step, and whole closed-loop episodes.
+//! objective), one n-link controller step (n = 3 and 6), one engine step, and whole
+//! closed-loop episodes.
 //!
 //! `cargo bench --bench hot_paths` (or `-- iteration` for one group). `trajred bench`
 //! gives the side-by-side table over N; these are the per-path numbers criterion can
@@ -26,9 +27,12 @@
 use criterion::{criterion_group, criterion_main, BatchSize, Criterion};
 use nalgebra::Vector2;
 use std::hint::black_box;
+use trajred::model::chain::JointVector;
 use trajred::plan::DensePlanner;
+use trajred::report::bench::chain_scenes;
 use trajred::report::planner_for;
 use trajred::run as episode;
+use trajred::run::chain_controller;
 use trajred::scenario::presets::{built_in, clear_objective, paper_schedule};
 use trajred::sim::engine::Engine;
 
@@ -76,6 +80,22 @@ fn controller_step(c: &mut Criterion) {
             BatchSize::SmallInput,
         )
     });
+}
+
+fn chain_controller_step(c: &mut Criterion) {
+    // The n-link controller step (issue 19) at n = 3 (`elbow`) and n = 6 (the bench's
+    // six-link scene), clearance joint task near a ball, from the start state at rest
+    // half-way through the plan.
+    let mut g = c.benchmark_group("chain_controller_step");
+    for s in chain_scenes().unwrap() {
+        let controller = chain_controller(&s).unwrap();
+        let (q, qd) = (s.arm.start_q, JointVector::zeros());
+        let j = s.samples / 2;
+        g.bench_function(format!("n{}", s.arm.chain.n()), |b| {
+            b.iter(|| controller.step(black_box(j), &q, &qd))
+        });
+    }
+    g.finish();
 }
 
 fn effort(c: &mut Criterion) {
@@ -126,6 +146,7 @@ criterion_group!(
     iteration,
     effort,
     controller_step,
+    chain_controller_step,
     engine_step,
     closed_loop
 );

@@ -342,39 +342,6 @@ fn random_three_to_six_link_scenes_reach_and_track_with_and_without_gravity() {
     }
 }
 
-/// Wall time of the chain controller's step (run by hand, not in CI:
-/// `cargo test --release --test chain_run -- --ignored --nocapture step_time`).
-#[test]
-#[ignore]
-fn step_time() {
-    let mut rng = common::Rng::new(19);
-    for n in [3, 6] {
-        let s = if n == 3 {
-            three_link()
-        } else {
-            ChainRun::from_toml("random.toml", &random_scene(&mut rng, n, true)).unwrap()
-        };
-        let e = run(&s);
-        let controller = chain_controller(&s).unwrap();
-        let mut times = Vec::new();
-        for _ in 0..20 {
-            for (j, r) in e.rows.iter().enumerate() {
-                let t0 = std::time::Instant::now();
-                std::hint::black_box(controller.step(j, &r.q, &r.qd));
-                times.push(t0.elapsed().as_secs_f64());
-            }
-        }
-        times.sort_by(f64::total_cmp);
-        let at = |p: f64| 1e6 * times[((times.len() - 1) as f64 * p) as usize];
-        println!(
-            "n = {n}: controller step median {:.2} µs, p99 {:.2} µs ({} steps)",
-            at(0.5),
-            at(0.99),
-            times.len()
-        );
-    }
-}
-
 fn elbow() -> ChainRun {
     ChainRun::built_in("elbow").unwrap().unwrap()
 }

@@ -35,6 +35,10 @@
 //! * **Converged plan before motion**: set-up of the planner plus iterations until the
 //!   update and the cost stall (no planned position moves by more than
 //!   [`STALL_UPDATE`] and `J₂` falls by less than [`STALL_COST`] in one iteration).
+//! * **n-link controller step** ([`crate::control::chain::ChainController::step`], issue
+//!   19) in closed loop with the n-link engine at `n` = 3 (`elbow`) and `n` = 6
+//!   ([`SIX_LINK_SCENE`]), both with the clearance joint task near a ball: median and
+//!   99th percentile over every step of several runs, and the engine step beside it.
 //! * **Closed loop**: the real-time factor (simulated time / wall time of
 //!   [`crate::run::run`], set-up included) of every built-in scenario with the
 //!   paper's schedule (`r = 1`, no iterations before motion) and with the default
@@ -55,7 +59,10 @@ use measure::{
     measure_obstacles, measure_route, measure_sizes, measure_steps,
 };
 
+mod chain;
 mod measure;
+
+pub use chain::{chain_scenes, ChainStepTiming, SIX_LINK_SCENE};
 
 /// A plan has stalled when no planned position moves by more than this in one
 /// iteration, in m (the controller's default convergence tolerance).
@@ -331,6 +338,8 @@ pub struct Report {
     pub loops: Vec<LoopResult>,
     /// The global route's search on `fig1c`, per grid resolution.
     pub route: Vec<RouteTiming>,
+    /// The n-link controller step at `n` = 3 and 6 ([`chain_scenes`]).
+    pub chain_steps: Vec<ChainStepTiming>,
     /// `/proc/loadavg` (1, 5, 15 min) at the start and the end, where readable.
     pub load: [Option<[f64; 3]>; 2],
     /// Logical processors seen (count).
@@ -436,8 +445,18 @@ pub fn run(settings: &BenchSettings, progress: &mut dyn FnMut(&str)) -> Result<R
     }
     progress("global route search (fig1c)");
     let route = measure_route(settings.step_runs.min(9))?;
+    let mut chain_steps = Vec::new();
+    for s in chain_scenes()? {
+        progress(&format!(
+            "n-link controller step: {} ({} links)",
+            s.arm.name,
+            s.arm.chain.n()
+        ));
+        chain_steps.push(chain::measure_chain_steps(&s, settings.step_runs)?);
+    }
     Ok(Report {
         route,
+        chain_steps,
         settings: settings.clone(),
         sizes,
         structured_exponent,

@@ -66,6 +66,7 @@ pub fn table(r: &Report) -> String {
     render_header(&mut out, r);
     render_iterations(&mut out, r);
     render_steps(&mut out, r);
+    render_chain_steps(&mut out, r);
     render_effort(&mut out, r);
     render_loops(&mut out, r);
     render_route(&mut out, r);
@@ -215,6 +216,23 @@ fn render_steps(out: &mut String, r: &Report) {
         STALL_UPDATE * 1e6,
         STALL_COST
     );
+}
+
+/// The n-link controller and engine steps (issue 19).
+fn render_chain_steps(out: &mut String, r: &Report) {
+    for c in &r.chain_steps {
+        let _ = writeln!(
+            out,
+            "n-link controller step, n = {} ({}, clearance joint task near a ball, N = {}, {} steps): {}; engine step: median {} µs, p99 {} µs",
+            c.links,
+            c.scenario,
+            c.samples,
+            c.step.count,
+            spread(&c.step),
+            us(c.engine_step.median),
+            us(c.engine_step.p99)
+        );
+    }
 }
 
 /// The closed loop's real-time factors.
@@ -393,6 +411,22 @@ fn route_json(r: &Report) -> Vec<Value> {
         .collect()
 }
 
+/// The n-link controller steps.
+fn chain_steps_json(r: &Report) -> Vec<Value> {
+    r.chain_steps
+        .iter()
+        .map(|c| {
+            json!({
+                "scenario": c.scenario,
+                "links": c.links,
+                "samples": c.samples,
+                "controller_step": timing_json(&c.step),
+                "engine_step": timing_json(&c.engine_step),
+            })
+        })
+        .collect()
+}
+
 /// The same numbers as [`table`], as JSON (SI units in every key's name).
 pub fn json(r: &Report) -> String {
     let obstacles: Vec<Value> = r
@@ -427,6 +461,7 @@ pub fn json(r: &Report) -> String {
         "converged_plans": effort_json(r),
         "closed_loop": loops_json(r),
         "route_search": route_json(r),
+        "chain_controller_step": chain_steps_json(r),
         "load_average_start": r.load[0],
         "load_average_end": r.load[1],
         "processors": r.processors,

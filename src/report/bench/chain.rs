@@ -1,0 +1,168 @@
+//! The n-link rows of `trajred bench` (issue 19): the [`ChainController`] step in
+//! closed loop with the Rapier [`ChainEngine`], at `n` = 3 (the built-in `elbow`) and
+//! `n` = 6 ([`SIX_LINK_SCENE`]), both with the clearance joint task working against a
+//! ball the arm passes within its activation distance, so every step evaluates the
+//! whole-arm clearance gradient as well as `Λ`, `J̄` and `N`.
+//!
+//! [`ChainController`]: crate::control::chain::ChainController
+
+use super::{BenchError, Timing};
+use crate::run::{chain_controller, EpisodeError};
+use crate::scenario::ChainRun;
+use crate::sim::engine::ChainEngine;
+use std::time::Instant;
+
+/// The six-link scene of the n = 6 row: `elbow`'s first link, motion and ball, its
+/// other two links (1.52 m) split into five equal links of 0.304 m (a fifth of their
+/// mass, 0.068 kg; the centre of mass at 1/8 of the length, as theirs; the inertia of a
+/// uniform rod, `m l²/12`), the last five straight at the start: the same tip, the same
+/// reach, the ball 18 mm from the links at the start.
+pub const SIX_LINK_SCENE: &str = r#"name = "six_link"
+description = "elbow's motion and ball on a six-link arm of the same reach"
+duration_s = 0.6
+dt_s = 0.001
+gravity_mps2 = 0.0
+
+[[robot.links]]
+length_m = 1.93
+com_m = 0.165
+mass_kg = 0.31
+inertia_kgm2 = 0.0141
+
+[[robot.links]]
+length_m = 0.304
+com_m = 0.038
+mass_kg = 0.068
+inertia_kgm2 = 0.0005237
+
+[[robot.links]]
+length_m = 0.304
+com_m = 0.038
+mass_kg = 0.068
+inertia_kgm2 = 0.0005237
+
+[[robot.links]]
+length_m = 0.304
+com_m = 0.038
+mass_kg = 0.068
+inertia_kgm2 = 0.0005237
+
+[[robot.links]]
+length_m = 0.304
+com_m = 0.038
+mass_kg = 0.068
+inertia_kgm2 = 0.0005237
+
+[[robot.links]]
+length_m = 0.304
+com_m = 0.038
+mass_kg = 0.068
+inertia_kgm2 = 0.0005237
+
+[start]
+q_rad = [0.7853981633974483, 1.5707963267948966, 0.0, 0.0, 0.0, 0.0]
+
+[target]
+offset_m = [0.25, 0.0]
+
+[[obstacles]]
+shape = "ball"
+center_m = [0.92, 1.72]
+radius_m = 0.03
+"#;
+
+/// The scenes of the n-link rows: `elbow` (3 links) and [`SIX_LINK_SCENE`].
+pub fn chain_scenes() -> Result<Vec<ChainRun>, BenchError> {
+    let elbow = ChainRun::built_in("elbow")
+        .ok_or_else(|| BenchError::Measurement("no built-in elbow".into()))??;
+    Ok(vec![
+        elbow,
+        ChainRun::from_toml("six_link.toml", SIX_LINK_SCENE)?,
+    ])
+}
+
+/// The n-link controller step of one scene.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ChainStepTiming {
+    /// Scenario name.
+    pub scenario: String,
+    /// Links `n` (count).
+    pub links: usize,
+    /// Samples `N` of the motion (count).
+    pub samples: usize,
+    /// One controller step ([`crate::control::chain::ChainController::step`]).
+    pub step: Timing,
+    /// One engine step per control sample, same runs.
+    pub engine_step: Timing,
+}
+
+/// Controller and engine steps of `runs` closed-loop runs of `s` over its motion
+/// (`0..=N`), each from a new controller and engine as [`crate::run::run_chain`] builds
+/// them. A singular step (no operational space control) is an error: the scenes are
+/// chosen clear of singular poses.
+pub(super) fn measure_chain_steps(
+    s: &ChainRun,
+    runs: usize,
+) -> Result<ChainStepTiming, BenchError> {
+    let (mut control, mut physics) = (Vec::new(), Vec::new());
+    for _ in 0..runs {
+        let controller = chain_controller(s)?;
+        let mut engine = ChainEngine::new(&s.arm.chain, &s.arm.start_q, s.arm.dt, s.arm.gravity)
+            .and_then(|e| e.with_substeps(s.engine_substeps))
+            .and_then(|e| e.with_obstacles(&s.obstacles))
+            .map_err(EpisodeError::Engine)?;
+        for j in 0..=s.samples {
+            let (q, qd) = engine.state();
+            let t = Instant::now();
+            let cmd = controller.step(j, &q, &qd);
+            control.push(t.elapsed().as_secs_f64());
+            let Some(cmd) = cmd else {
+                return Err(BenchError::Measurement(format!(
+                    "{}: a singular step at sample {j}",
+                    s.arm.name
+                )));
+            };
+            let t = Instant::now();
+            engine.step(&cmd.torque);
+            physics.push(t.elapsed().as_secs_f64());
+        }
+    }
+    Ok(ChainStepTiming {
+        scenario: s.arm.name.clone(),
+        links: s.arm.chain.n(),
+        samples: s.samples,
+        step: Timing::of(&control),
+        engine_step: Timing::of(&physics),
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::run::{run_chain, Outcome};
+
+    #[test]
+    fn the_six_link_scene_reaches_clear_of_its_ball() {
+        let s = ChainRun::from_toml("six_link.toml", SIX_LINK_SCENE).unwrap();
+        assert_eq!(s.arm.chain.n(), 6);
+        let e = run_chain(&s).unwrap();
+        assert_eq!(e.outcome, Outcome::Reached, "{:.3e} m", e.final_error);
+        assert_eq!((e.contact_steps, e.singular_steps), (0, 0));
+        // The clearance task works: the ball is inside its 0.1 m activation distance.
+        assert!(
+            e.min_clearance > 1e-3 && e.min_clearance < 0.1,
+            "{}",
+            e.min_clearance
+        );
+    }
+
+    #[test]
+    fn every_step_of_both_scenes_is_timed() {
+        for s in chain_scenes().unwrap() {
+            let t = measure_chain_steps(&s, 1).unwrap();
+            assert_eq!(t.step.count, s.samples + 1);
+            assert_eq!(t.engine_step.count, s.samples + 1);
+            assert!(t.step.median > 0.0 && t.step.p99 >= t.step.median);
+        }
+    }
+}
