@@ -4,7 +4,9 @@ Held-out 3-, 4- and 5-link planar chains (links drawn from a seeded generator, n
 used elsewhere), at random states, with gravity on and off: M (CRBA), b (RNEA at zero
 acceleration, no gravity), g (generalized gravity) and the analytic q̈ (ABA) printed by
 ``trajred dynamics --scenario FILE --state q1..qn,dq1..dqn --torque t1..tn --json``
-equal Pinocchio's to 1e-9 relative, as ‖Δ‖ / max(‖ref‖, 1) (AGREEMENTS, point 10).
+equal Pinocchio's to 1e-9 relative, as ‖Δ‖ / max(‖ref‖, 1) (AGREEMENTS, point 10); so do
+the built-ins ``three_link`` and ``elbow``, their chain read from the file
+``trajred show`` prints. The engine's one-step q̈ is checked beside it, to 0.1 relative.
 
 The chain in Pinocchio: a revolute joint about z per link, the first at the base,
 joint i+1 at (l_i, 0, 0) in link i's frame; each link's centre of mass at (com_i, 0, 0)
@@ -116,3 +118,36 @@ def test_the_chain_model_equals_pinocchio(cli, tmp_path: Path, n: int) -> None:
                 )
     print(f"n = {n}: max relative error vs Pinocchio " + ", ".join(f"{k} {v:.1e}" for k, v in worst.items()))
     assert worst["qdd_engine_radps2"] < 0.1
+
+
+@pytest.mark.parametrize("name", ["three_link", "elbow"])
+def test_the_built_in_chains_equal_pinocchio(cli, tmp_path: Path, name: str) -> None:
+    # The built-ins as `trajred show` prints them; Pinocchio's chain is built from the
+    # links the scenario file states (parsed here, not taken from trajred's output).
+    import tomllib
+
+    text = cli.run(["show", name], ok=[0]).stdout
+    path = tmp_path / f"{name}.toml"
+    path.write_text(text)
+    raw = tomllib.loads(text)
+    keys = ["length_m", "com_m", "mass_kg", "inertia_kgm2"]
+    chain = {
+        "base_m": raw.get("robot", {}).get("base_m", [0.0, 0.0]),
+        "links": [{k: link[k] for k in keys} for link in raw["robot"]["links"]],
+    }
+    n = len(chain["links"])
+    rng = np.random.default_rng(1919)
+    for g in (9.81, 0.0):
+        for _ in range(3):
+            q = rng.uniform(-np.pi, np.pi, n)
+            v = rng.uniform(-3.0, 3.0, n)
+            tau = rng.uniform(-10.0, 10.0, n)
+            args = ["dynamics", "--json", "--scenario", str(path), "--gravity", repr(g),
+                    "--state", f"{csv_of(q)},{csv_of(v)}", "--torque", csv_of(tau)]
+            got = json.loads(cli.run(args, ok=[0]).stdout)
+            assert got["links"] == n
+            ref = reference(chain, g, q, v, tau)
+            for key, value in ref.items():
+                e = relative(got[key], value)
+                assert e <= TOLERANCE, f"{name}, g = {g}, {key}: {e:.3e}"
+            assert relative(got["qdd_engine_radps2"], ref["qdd_analytic_radps2"]) < 0.1
