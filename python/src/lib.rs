@@ -28,7 +28,9 @@ use trajred::report::sweep::{
     self as sweeping, Overrides, StressKind, StressValue, SweepSettings, STRESS_OPTIONS,
 };
 use trajred::run as episode;
-use trajred::scenario::{Scenario as Core, BUILT_IN};
+use trajred::scenario::{
+    ChainRun, ChainScenario, Scenario as Core, BUILT_IN, CHAIN_BUILT_IN, NEEDS_TWO_LINKS,
+};
 
 /// Runs `f` with the GIL released; a panic becomes `RuntimeError` with one line.
 fn detached<T: Send>(py: Python<'_>, f: impl FnOnce() -> PyResult<T> + Send) -> PyResult<T> {
@@ -67,6 +69,14 @@ fn in_pool<T: Send>(threads: Option<usize>, f: impl FnOnce() -> T + Send) -> PyR
     }
 }
 
+/// The arm a scenario file describes: two links (the whole pipeline) or 3 to 6 (the
+/// n-link runs of issue 19), read as `trajred run` reads them.
+#[derive(Clone)]
+enum Kind {
+    Two(Box<Core>),
+    Chain(Box<ChainRun>),
+}
+
 /// A validated scenario and the text it was read from.
 ///
 /// The crate has no writer of scenario files, so `to_toml()` returns the source text
@@ -74,31 +84,69 @@ fn in_pool<T: Send>(threads: Option<usize>, f: impl FnOnce() -> T + Send) -> PyR
 #[pyclass(module = "trajred", name = "Scenario", frozen)]
 #[derive(Clone)]
 struct Scenario {
-    core: Core,
+    kind: Kind,
     /// The name errors give the file: the path, `NAME.toml` or `<string>`.
     file: String,
     text: String,
 }
 
 impl Scenario {
+    /// Reads `text` as `trajred run` does: a file whose arm has more than two links is
+    /// an n-link scenario, any other a two-link one (with the two-link reader's errors).
     fn parse(file: &str, text: &str) -> PyResult<Self> {
-        Core::from_toml(file, text)
-            .map(|core| Self {
-                core,
-                file: file.to_string(),
-                text: text.to_string(),
-            })
-            .map_err(value_error)
+        let chain = ChainScenario::from_toml(file, text).is_ok_and(|a| a.chain.n() > 2);
+        let kind = if chain {
+            Kind::Chain(Box::new(
+                ChainRun::from_toml(file, text).map_err(value_error)?,
+            ))
+        } else {
+            Kind::Two(Box::new(Core::from_toml(file, text).map_err(value_error)?))
+        };
+        Ok(Self {
+            kind,
+            file: file.to_string(),
+            text: text.to_string(),
+        })
+    }
+
+    /// The two-link scenario, or `ValueError` naming `what` for an n-link one (what the
+    /// n-link pipeline does not do yet, as the binary refuses it).
+    fn two(&self, what: &str) -> PyResult<&Core> {
+        match &self.kind {
+            Kind::Two(core) => Ok(core),
+            Kind::Chain(c) => Err(PyValueError::new_err(format!(
+                "{}: {what} of arms with more than two links ({} here) {NEEDS_TWO_LINKS}",
+                self.file,
+                c.arm.chain.n()
+            ))),
+        }
+    }
+
+    /// `(name, description, T in s, h in s, N, links)`.
+    fn facts(&self) -> (&str, &str, f64, f64, usize, usize) {
+        match &self.kind {
+            Kind::Two(s) => (&s.name, &s.description, s.duration, s.dt, s.samples, 2),
+            Kind::Chain(s) => (
+                &s.arm.name,
+                &s.description,
+                s.duration,
+                s.arm.dt,
+                s.samples,
+                s.arm.chain.n(),
+            ),
+        }
     }
 }
 
 #[pymethods]
 impl Scenario {
-    /// The built-in scenario `name` (`Scenario.builtins()` lists them).
+    /// The built-in scenario `name` (`Scenario.builtins()` lists the two-link ones,
+    /// `Scenario.chain_builtins()` those of more links).
     #[staticmethod]
     fn builtin(name: &str) -> PyResult<Self> {
-        let (n, text) = BUILT_IN.iter().find(|(n, _)| *n == name).ok_or_else(|| {
-            let names: Vec<&str> = BUILT_IN.iter().map(|(n, _)| *n).collect();
+        let all = || BUILT_IN.iter().chain(CHAIN_BUILT_IN.iter());
+        let (n, text) = all().find(|(n, _)| *n == name).ok_or_else(|| {
+            let names: Vec<&str> = all().map(|(n, _)| *n).collect();
             PyValueError::new_err(format!(
                 "no built-in scenario `{name}`; the built-ins: {}",
                 names.join(", ")
@@ -111,6 +159,13 @@ impl Scenario {
     #[staticmethod]
     fn builtins() -> Vec<&'static str> {
         BUILT_IN.iter().map(|(n, _)| *n).collect()
+    }
+
+    /// The names of the built-in scenarios of more than two links (`trajred list`'s
+    /// last ones).
+    #[staticmethod]
+    fn chain_builtins() -> Vec<&'static str> {
+        CHAIN_BUILT_IN.iter().map(|(n, _)| *n).collect()
     }
 
     /// The scenario file at `path`; errors name it as given, as `trajred run` does.
@@ -149,13 +204,13 @@ impl Scenario {
     /// The scenario's name (it names the output files).
     #[getter]
     fn name(&self) -> String {
-        self.core.name.clone()
+        self.facts().0.to_string()
     }
 
     /// One line on what the scenario shows.
     #[getter]
     fn description(&self) -> String {
-        self.core.description.clone()
+        self.facts().1.to_string()
     }
 
     /// The name errors give the file (a path, `NAME.toml` or `<string>`).
@@ -167,23 +222,29 @@ impl Scenario {
     /// `T`, in s.
     #[getter]
     fn duration_s(&self) -> f64 {
-        self.core.duration
+        self.facts().2
     }
 
     /// The control sample `h`, in s.
     #[getter]
     fn dt_s(&self) -> f64 {
-        self.core.dt
+        self.facts().3
     }
 
     /// `N = T/h`.
     #[getter]
     fn samples(&self) -> usize {
-        self.core.samples
+        self.facts().4
+    }
+
+    /// The arm's links `n` (count): 2, or 3 to 6.
+    #[getter]
+    fn links(&self) -> usize {
+        self.facts().5
     }
 
     fn __repr__(&self) -> String {
-        format!("Scenario(name={:?}, file={:?})", self.core.name, self.file)
+        format!("Scenario(name={:?}, file={:?})", self.facts().0, self.file)
     }
 }
 
@@ -224,9 +285,10 @@ fn overrides(stress: Option<&Bound<'_, PyDict>>) -> PyResult<Overrides> {
     Ok(o)
 }
 
-/// `scenario` with the stress applied (errors as `trajred run FILE --FLAG`'s).
-fn stressed(scenario: &Scenario, stress: Option<&Bound<'_, PyDict>>) -> PyResult<Core> {
-    let mut s = scenario.core.clone();
+/// `scenario` with the stress applied (errors as `trajred run FILE --FLAG`'s); `what`
+/// names the call for an n-link scenario, which it does not take.
+fn stressed(scenario: &Scenario, stress: Option<&Bound<'_, PyDict>>, what: &str) -> PyResult<Core> {
+    let mut s = scenario.two(what)?.clone();
     overrides(stress)?
         .apply(&mut s)
         .map_err(|e| PyValueError::new_err(format!("{}: {e}", scenario.file)))?;
@@ -269,8 +331,12 @@ fn run<'py>(
     scenario: &Scenario,
     stress: Option<&Bound<'py, PyDict>>,
 ) -> PyResult<Bound<'py, PyDict>> {
-    let s = stressed(scenario, stress)?;
-    let (outcome, summary, csv, cols) = detached(py, || {
+    if let Kind::Chain(c) = &scenario.kind {
+        let s = chain_stressed(c, stress)?;
+        return samples_dict(py, detached(py, || run_chain(&s))?);
+    }
+    let s = stressed(scenario, stress, "runs")?;
+    let done = detached(py, || {
         let e =
             episode::run(&s).map_err(|e| PyRuntimeError::new_err(format!("{}: {e}", s.name)))?;
         let csv_name = format!("{}.csv", s.name);
@@ -279,6 +345,18 @@ fn run<'py>(
         let cols = columns(&csv).map_err(PyRuntimeError::new_err)?;
         Ok((e.outcome.name(), summary, csv, cols))
     })?;
+    samples_dict(py, done)
+}
+
+/// A run's outcome, its `summary.json` entry, its CSV text and the CSV's columns.
+type RunText = (&'static str, String, String, Vec<(String, Vec<f64>)>);
+
+/// `(outcome, summary.json entry, CSV text, the CSV's columns)` of a run as the dict
+/// [`run`] returns.
+fn samples_dict<'py>(
+    py: Python<'py>,
+    (outcome, summary, csv, cols): RunText,
+) -> PyResult<Bound<'py, PyDict>> {
     let samples = PyDict::new(py);
     for (name, values) in cols {
         samples.set_item(name, values.into_pyarray(py))?;
@@ -289,6 +367,52 @@ fn run<'py>(
     out.set_item("csv", csv)?;
     out.set_item("samples", samples)?;
     Ok(out)
+}
+
+/// The n-link scenario `c` with the stress applied: `mass_scale` and `inertia_scale`
+/// act, as `trajred run`'s flags do for n-link files; any other keyword set is refused
+/// as the binary refuses its flag.
+fn chain_stressed(c: &ChainRun, stress: Option<&Bound<'_, PyDict>>) -> PyResult<ChainRun> {
+    let o = overrides(stress)?;
+    let given = [
+        ("paper", o.paper),
+        ("q_noise", o.q_noise.is_some()),
+        ("qd_noise", o.qd_noise.is_some()),
+        ("torque_noise", o.torque_noise.is_some()),
+        ("no_filter", o.filter.is_some()),
+        ("hold", o.hold.is_some()),
+    ];
+    if let Some((key, _)) = given.iter().find(|(_, g)| *g) {
+        return Err(PyValueError::new_err(format!(
+            "{key}: runs of arms with more than two links {NEEDS_TWO_LINKS}"
+        )));
+    }
+    let mut s = c.clone();
+    for (key, x, slot) in [
+        ("mass_scale", o.mass_scale, &mut s.mass_scale),
+        ("inertia_scale", o.inertia_scale, &mut s.inertia_scale),
+    ] {
+        match x {
+            Some(x) if !(x.is_finite() && x > 0.0) => {
+                return Err(PyValueError::new_err(format!("{key}: must be > 0")))
+            }
+            Some(x) => *slot = x,
+            None => {}
+        }
+    }
+    Ok(s)
+}
+
+/// One n-link run: its outcome, its `summary.json` entry, its CSV and the CSV's
+/// columns (the crate's own writers, as `trajred run` writes them).
+fn run_chain(s: &ChainRun) -> PyResult<RunText> {
+    let e = episode::run_chain(s)
+        .map_err(|e| PyRuntimeError::new_err(format!("{}: {e}", s.arm.name)))?;
+    let csv_name = format!("{}.csv", s.arm.name);
+    let summary = output::json::to_text(&output::chain::episode(&e, &csv_name));
+    let csv = output::chain::csv(&e);
+    let cols = columns(&csv).map_err(PyRuntimeError::new_err)?;
+    Ok((e.outcome.name(), summary, csv, cols))
 }
 
 /// `rows` 2-vectors as an `(rows, 2)` array.
@@ -309,7 +433,7 @@ fn plan<'py>(
     scenario: &Scenario,
     stress: Option<&Bound<'py, PyDict>>,
 ) -> PyResult<Bound<'py, PyDict>> {
-    let s = stressed(scenario, stress)?;
+    let s = stressed(scenario, stress, "plans")?;
     let out = detached(py, || {
         let p = episode::prepare(&s)
             .map_err(|e| PyRuntimeError::new_err(format!("{}: {e}", s.name)))?;
@@ -348,50 +472,94 @@ fn plan<'py>(
 }
 
 /// M, b, g and q̈ at one state of the scenario's arm, as `trajred dynamics --json
-/// --state q1,q2,dq1,dq2 --torque t1,t2 [--scenario FILE] [--gravity G]`.
+/// --state q1..qn,dq1..dqn --torque t1..tn [--scenario FILE] [--gravity G]`; each
+/// joint vector has one entry per link (an n-link arm has no `qdd_scheme`: `None`).
 #[pyfunction]
 #[pyo3(signature = (scenario, q, dq, tau=None, gravity=None))]
 fn dynamics<'py>(
     py: Python<'py>,
     scenario: &Scenario,
-    q: [f64; 2],
-    dq: [f64; 2],
-    tau: Option<[f64; 2]>,
+    q: Vec<f64>,
+    dq: Vec<f64>,
+    tau: Option<Vec<f64>>,
     gravity: Option<f64>,
 ) -> PyResult<Bound<'py, PyDict>> {
-    let s = &scenario.core;
-    let tau = tau.unwrap_or([0.0, 0.0]);
-    let g = gravity.unwrap_or(s.gravity);
+    let (.., dt, _, n) = scenario.facts();
+    let g = gravity.unwrap_or(match &scenario.kind {
+        Kind::Two(s) => s.gravity,
+        Kind::Chain(s) => s.arm.gravity,
+    });
     if !(g.is_finite() && g >= 0.0) {
         return Err(PyValueError::new_err(format!(
             "--gravity: needs a finite number ≥ 0 (m/s², acting along −y), got `{g}`"
         )));
     }
-    let state = dynamics_report::State {
-        q: q.into(),
-        qd: dq.into(),
-        tau: tau.into(),
+    let tau = tau.unwrap_or_else(|| vec![0.0; n]);
+    let as_py = |e: DynamicsError| match e {
+        DynamicsError::Setting { .. } => value_error(e),
+        _ => PyRuntimeError::new_err(e.to_string()),
     };
-    let one = detached(py, || {
-        dynamics_report::single_state(&s.robot, &state, g, s.dt).map_err(|e| match e {
-            DynamicsError::Setting { .. } => value_error(e),
-            _ => PyRuntimeError::new_err(e.to_string()),
-        })
-    })?;
-    let m = &one.mass_matrix;
     let d = PyDict::new(py);
-    let mass = Array2::from_shape_vec((2, 2), vec![m[(0, 0)], m[(0, 1)], m[(1, 0)], m[(1, 1)]])
-        .map_err(|e| PyRuntimeError::new_err(e.to_string()))?;
+    let v = |x: &[f64]| x[..n].to_vec().into_pyarray(py);
+    let one = match &scenario.kind {
+        Kind::Chain(s) => {
+            let one = detached(py, || {
+                dynamics_report::chain_state(&s.arm.chain, (&q, &dq, &tau), g, dt).map_err(as_py)
+            })?;
+            d.set_item("qdd_scheme", py.None())?;
+            d.set_item("json", output::dynamics::json::chain_state(&one))?;
+            (
+                one.mass_matrix,
+                one.bias,
+                one.gravity_torque,
+                one.qdd_analytic,
+                one.qdd_engine,
+            )
+        }
+        Kind::Two(s) => {
+            let pair = |x: &[f64], name: &str| -> PyResult<nalgebra::Vector2<f64>> {
+                match x {
+                    [a, b] => Ok(nalgebra::Vector2::new(*a, *b)),
+                    _ => Err(PyValueError::new_err(format!(
+                        "{name}: the arm has 2 links, {} numbers given",
+                        x.len()
+                    ))),
+                }
+            };
+            let state = dynamics_report::State {
+                q: pair(&q, "q")?,
+                qd: pair(&dq, "dq")?,
+                tau: pair(&tau, "tau")?,
+            };
+            let one = detached(py, || {
+                dynamics_report::single_state(&s.robot, &state, g, s.dt).map_err(as_py)
+            })?;
+            d.set_item("qdd_scheme", v(one.qdd_scheme.as_slice()))?;
+            d.set_item("json", output::dynamics::json::single_state(&one))?;
+            let m = &one.mass_matrix;
+            let mut mass = trajred::model::chain::JointMatrix::zeros();
+            mass.fixed_view_mut::<2, 2>(0, 0).copy_from(m);
+            let lift = |x: &nalgebra::Vector2<f64>| {
+                trajred::model::chain::Chain::joint_vector(x.as_slice())
+            };
+            (
+                mass,
+                lift(&one.bias),
+                lift(&one.gravity_torque),
+                lift(&one.qdd_analytic),
+                lift(&one.qdd_engine),
+            )
+        }
+    };
+    let (m, b, gt, qdd, qdd_engine) = one;
+    let mass = Array2::from_shape_fn((n, n), |(i, j)| m[(i, j)]);
     d.set_item("M", mass.into_pyarray(py))?;
-    let v = |x: &nalgebra::Vector2<f64>| vec![x[0], x[1]].into_pyarray(py);
-    d.set_item("b", v(&one.bias))?;
-    d.set_item("g", v(&one.gravity_torque))?;
-    d.set_item("qdd_analytic", v(&one.qdd_analytic))?;
-    d.set_item("qdd_engine", v(&one.qdd_engine))?;
-    d.set_item("qdd_scheme", v(&one.qdd_scheme))?;
-    d.set_item("gravity_mps2", one.gravity)?;
-    d.set_item("dt_s", one.dt)?;
-    d.set_item("json", output::dynamics::json::single_state(&one))?;
+    d.set_item("b", v(b.as_slice()))?;
+    d.set_item("g", v(gt.as_slice()))?;
+    d.set_item("qdd_analytic", v(qdd.as_slice()))?;
+    d.set_item("qdd_engine", v(qdd_engine.as_slice()))?;
+    d.set_item("gravity_mps2", g)?;
+    d.set_item("dt_s", dt)?;
     Ok(d)
 }
 
@@ -525,7 +693,7 @@ fn sweep(
     stress: Option<&Bound<'_, PyDict>>,
 ) -> PyResult<String> {
     let (settings, o) = sweep_settings(spec, stress)?;
-    let base = sweeping::base(&scenario.core, &settings, &o).map_err(value_error)?;
+    let base = sweeping::base(scenario.two("sweeps")?, &settings, &o).map_err(value_error)?;
     detached(py, || {
         let runs = match range {
             Some((start, stop)) => {

@@ -1,11 +1,12 @@
-"""trajred from Python: trajectory redundancy on a Rapier-simulated two-link arm.
+"""trajred from Python: trajectory redundancy on a Rapier-simulated planar arm.
 
 The native module ``trajred._trajred`` (Rust, PyO3) does the work; this module shapes
 its answers:
 
 - :class:`Scenario` -- ``Scenario.builtin("fig1c")``, ``Scenario.from_file(path)``,
   ``Scenario.from_toml(text)``; bad input raises ``ValueError`` with the one-line
-  message the ``trajred`` binary prints.
+  message the ``trajred`` binary prints. A file of 3 to 6 ``[[robot.links]]`` is an
+  n-link scenario (``Scenario.links``), read and run as ``trajred run`` does.
 - :func:`run` -- one closed-loop run: :class:`RunResult` (``outcome``, ``summary``,
   ``samples``, ``csv``).
 - :func:`plan` -- the plan learned before motion, without the closed loop.
@@ -55,6 +56,11 @@ class RunResult:
     one float64 array per column of ``NAME.csv`` (``t``, ``q1``, ... ``filter_dnu``,
     then ``o{i}_x``, ``o{i}_y``, ``o{i}_present`` per obstacle), equal to the CSV's
     values bit for bit (0/1 flags as 0.0/1.0). ``csv``: the CSV text itself.
+
+    An n-link run (3 to 6 links) has the n-link CSV's columns (``t``, ``q1..qn``,
+    ``dq1..dqn``, ``tau1..taun``, ``taun1..taunn``, ``x``, ``y``, ...) and summary
+    (per-link arrays of length n: ``start_q_rad``, ``final_q_rad``, ``peak_torque_nm``,
+    ...), as ``trajred run`` writes them.
     """
 
     outcome: str
@@ -91,9 +97,10 @@ class Plan:
 class Dynamics:
     """The arm's model at one state, as ``trajred dynamics --json --state ...``.
 
-    ``M`` (2, 2) kg·m²; ``b``, ``g`` N·m; ``qdd_analytic`` = M⁻¹(τ − b − g),
+    ``M`` (n, n) kg·m²; ``b``, ``g`` N·m; ``qdd_analytic`` = M⁻¹(τ − b − g),
     ``qdd_engine`` (the engine's q̈ over one step of ``dt_s``) and ``qdd_scheme`` (the
-    integrator's prediction of it), rad/s². ``json``: the binary's JSON text.
+    integrator's prediction of it; ``None`` for more than two links), rad/s², one
+    entry per link. ``json``: the binary's JSON text.
     """
 
     M: np.ndarray
@@ -101,7 +108,7 @@ class Dynamics:
     g: np.ndarray
     qdd_analytic: np.ndarray
     qdd_engine: np.ndarray
-    qdd_scheme: np.ndarray
+    qdd_scheme: Optional[np.ndarray]
     gravity_mps2: float
     dt_s: float
     json: str
@@ -137,16 +144,19 @@ def dynamics(
     gravity: Optional[float] = None,
 ) -> Dynamics:
     """M, b, g and q̈ of ``scenario``'s arm at joint angles ``q`` (rad), speeds ``dq``
-    (rad/s) and torques ``tau`` (N·m, default 0); ``gravity`` (m/s², along −y)
-    defaults to the scenario's."""
-    return Dynamics(**_trajred.dynamics(scenario, _pair(q), _pair(dq), _pair(tau), gravity))
+    (rad/s) and torques ``tau`` (N·m, default 0), one entry per link; ``gravity``
+    (m/s², along −y) defaults to the scenario's."""
+    n = scenario.links
+    return Dynamics(**_trajred.dynamics(scenario, _joints(q, n), _joints(dq, n), _joints(tau, n), gravity))
 
 
-def _pair(x: Optional[Sequence[float]]) -> Optional[Tuple[float, float]]:
+def _joints(x: Optional[Sequence[float]], n: int) -> Optional[Tuple[float, ...]]:
     if x is None:
         return None
-    a, b = (float(v) for v in x)
-    return (a, b)
+    v = tuple(float(a) for a in x)
+    if len(v) != n:
+        raise ValueError(f"the arm has {n} links: {len(v)} numbers given, {n} needed")
+    return v
 
 
 def fuzz(

@@ -20,7 +20,10 @@ class Scenario:
         """The built-in scenario ``name``; ``ValueError`` for an unknown name."""
     @staticmethod
     def builtins() -> List[str]:
-        """The names of the built-in scenarios."""
+        """The names of the built-in two-link scenarios."""
+    @staticmethod
+    def chain_builtins() -> List[str]:
+        """The names of the built-in scenarios of more than two links."""
     @staticmethod
     def from_file(path: Union[str, PathLike[str]]) -> Scenario:
         """The scenario file at ``path``; ``ValueError`` with the binary's message."""
@@ -45,6 +48,9 @@ class Scenario:
     def dt_s(self) -> float: ...
     @property
     def samples(self) -> int: ...
+    @property
+    def links(self) -> int:
+        """The arm's links: 2, or 3 to 6."""
 
 def run(scenario: Scenario, **stress: Any) -> Dict[str, Any]:
     """``{"outcome": str, "summary_json": str, "csv": str, "samples": {column: array}}``."""
@@ -55,9 +61,9 @@ def plan(scenario: Scenario, **stress: Any) -> Dict[str, Any]:
 
 def dynamics(
     scenario: Scenario,
-    q: Tuple[float, float],
-    dq: Tuple[float, float],
-    tau: Optional[Tuple[float, float]] = None,
+    q: Tuple[float, ...],
+    dq: Tuple[float, ...],
+    tau: Optional[Tuple[float, ...]] = None,
     gravity: Optional[float] = None,
 ) -> Dict[str, Any]:
     """``M``, ``b``, ``g``, ``qdd_analytic``, ``qdd_engine``, ``qdd_scheme`` (arrays),
