@@ -11,6 +11,11 @@
 //! A scene with a via point: the page draws it at the scenario's position, and the
 //! arm's tip at its time where the CSV has it.
 //!
+//! An n-link run (`three_link`, and `elbow` with its ball): its page draws three link
+//! capsules, `#link1 … #link3`, at the forward kinematics of the CSV's `q1..q3` within
+//! 1e-6 m, the last one ending at the CSV's end effector, and its `paths.svg` draws all
+//! three links at the start and at the end.
+//!
 //! With `TRAJRED_SCREENSHOT=FILE.png` set, it also saves a screenshot of the page at
 //! t = 0.3 s there (the README's picture was made that way).
 
@@ -101,12 +106,23 @@ fn number(dom: &str, start: &str, name: &str) -> f64 {
 
 /// The drawn link axes: (start, end) of `#link1` and `#link2`, in m.
 fn drawn_links(dom: &str) -> [(Point2<f64>, Point2<f64>); 2] {
-    [r#"<line id="link1""#, r#"<line id="link2""#].map(|tag| {
-        (
-            Point2::new(number(dom, tag, "x1"), number(dom, tag, "y1")),
-            Point2::new(number(dom, tag, "x2"), number(dom, tag, "y2")),
-        )
-    })
+    let [a, b] = drawn_chain(dom, 2)[..] else {
+        unreachable!()
+    };
+    [a, b]
+}
+
+/// The drawn link axes of an `n`-link page: (start, end) of `#link1 … #linkn`, in m.
+fn drawn_chain(dom: &str, n: usize) -> Vec<(Point2<f64>, Point2<f64>)> {
+    (1..=n)
+        .map(|k| {
+            let tag = format!(r#"<line id="link{k}""#);
+            (
+                Point2::new(number(dom, &tag, "x1"), number(dom, &tag, "y1")),
+                Point2::new(number(dom, &tag, "x2"), number(dom, &tag, "y2")),
+            )
+        })
+        .collect()
 }
 
 /// The CSV's rows as numbers, and the index of each named column.
@@ -368,4 +384,86 @@ document.body.appendChild(pre);
     assert_eq!(lines, 2.0, "position error and speed");
     // The page still plays the run: the arm is drawn.
     assert!(dom.contains(r#"<g id="arm""#));
+}
+
+#[test]
+fn the_page_of_an_n_link_run_draws_every_link_at_the_csv_pose() {
+    let dir = scratch("viewer_chain");
+    for name in ["three_link", "elbow"] {
+        let text = trajred::scenario::CHAIN_BUILT_IN
+            .iter()
+            .find(|(n, _)| *n == name)
+            .unwrap()
+            .1;
+        std::fs::write(dir.join(format!("{name}.toml")), text).unwrap();
+    }
+    let run = bin()
+        .current_dir(&dir)
+        .args(["run", "three_link.toml", "elbow.toml", "--out", "out"])
+        .output()
+        .unwrap();
+    assert!(run.status.success(), "{run:?}");
+    // paths.svg: one panel per run, each with the three links at the start and the end.
+    let paths = std::fs::read_to_string(dir.join("out").join("paths.svg")).unwrap();
+    assert!(paths.contains("(a) three_link: reached") && paths.contains("(b) elbow: reached"));
+    let arm_lines = paths.matches(r#"stroke-opacity="0.35""#).count();
+    assert_eq!(arm_lines, 2 * 2 * 3, "two runs, two poses, three links");
+    let Some(browser) = chromium() else {
+        println!("skipped the browser half: no Chromium found");
+        return;
+    };
+    for name in ["three_link", "elbow"] {
+        let page = dir.join("out").join(format!("{name}.html"));
+        let html = std::fs::read_to_string(&page).unwrap();
+        assert_eq!(
+            html.matches("http").count(),
+            html.matches("http://www.w3.org/2000/svg").count(),
+            "the page refers to the network"
+        );
+        let s = trajred::scenario::ChainRun::from_toml(
+            &format!("{name}.toml"),
+            &std::fs::read_to_string(dir.join(format!("{name}.toml"))).unwrap(),
+        )
+        .unwrap();
+        let chain = s.arm.chain;
+        let text = std::fs::read_to_string(dir.join("out").join(format!("{name}.csv"))).unwrap();
+        let (rows, column) = csv(&text);
+        let (t, x, y) = (column("t"), column("x"), column("y"));
+        let qs = [column("q1"), column("q2"), column("q3")];
+        for time in [0.0, 0.2345, 0.6] {
+            let url = format!("file://{}#t={time}", page.display());
+            let out = headless(
+                &browser,
+                &dir.join("profile"),
+                &["--dump-dom".into(), url.clone()],
+            );
+            let dom = String::from_utf8_lossy(&out.stdout);
+            let j: usize = attribute(&dom, r#"<g id="arm""#, "data-sample")
+                .parse()
+                .unwrap();
+            assert!(
+                (rows[j][t] - time).abs() <= 0.5 * s.arm.dt + 1e-12,
+                "{url}: sample {j}"
+            );
+            assert!(!dom.contains(r#"<line id="link4""#), "{url}: a fourth link");
+            let q = trajred::model::chain::Chain::joint_vector(&qs.map(|c| rows[j][c]));
+            let drawn = drawn_chain(&dom, 3);
+            for (k, (a, b)) in drawn.iter().enumerate() {
+                let (wa, wb) = chain.link_segment(k, &q);
+                assert!(
+                    (a - wa).norm() < 1e-6 && (b - wb).norm() < 1e-6,
+                    "{url}: link {} drawn from {a} to {b}, the CSV pose gives {wa} to {wb}",
+                    k + 1
+                );
+            }
+            let tip = drawn[2].1;
+            assert!(
+                (tip - Point2::new(rows[j][x], rows[j][y])).norm() < 1e-6,
+                "{url}: tip {tip}"
+            );
+            // The joints the page reports: base, two joints between links, tip.
+            let joints = attribute(&dom, r#"<g id="arm""#, "data-joints-m");
+            assert_eq!(joints.split(' ').count(), 4, "{joints}");
+        }
+    }
 }

@@ -21,6 +21,7 @@ use pyo3::types::PyDict;
 use std::panic::{catch_unwind, AssertUnwindSafe};
 use std::path::PathBuf;
 
+use trajred::model::chain::{Chain, JointMatrix, JointVector};
 use trajred::report::dynamics::{self as dynamics_report, DynamicsError};
 use trajred::report::fuzz::{self as fuzzing, FuzzSettings};
 use trajred::report::output;
@@ -471,6 +472,41 @@ fn plan<'py>(
     Ok(d)
 }
 
+/// The two entries of `x`, the argument `name` of a two-link [`dynamics`].
+fn pair(x: &[f64], name: &str) -> PyResult<nalgebra::Vector2<f64>> {
+    match x {
+        [a, b] => Ok(nalgebra::Vector2::new(*a, *b)),
+        _ => Err(PyValueError::new_err(format!(
+            "{name}: the arm has 2 links, {} numbers given",
+            x.len()
+        ))),
+    }
+}
+
+/// `M`, `b`, `g`, analytic and engine `q̈` of one state, in the n-link sizes.
+type Terms = (
+    JointMatrix,
+    JointVector,
+    JointVector,
+    JointVector,
+    JointVector,
+);
+
+/// The terms of a two-link state in the n-link sizes (zeros past the second entry).
+fn lifted(one: &dynamics_report::SingleState) -> Terms {
+    let mut mass = JointMatrix::zeros();
+    mass.fixed_view_mut::<2, 2>(0, 0)
+        .copy_from(&one.mass_matrix);
+    let lift = |x: &nalgebra::Vector2<f64>| Chain::joint_vector(x.as_slice());
+    (
+        mass,
+        lift(&one.bias),
+        lift(&one.gravity_torque),
+        lift(&one.qdd_analytic),
+        lift(&one.qdd_engine),
+    )
+}
+
 /// M, b, g and q̈ at one state of the scenario's arm, as `trajred dynamics --json
 /// --state q1..qn,dq1..dqn --torque t1..tn [--scenario FILE] [--gravity G]`; each
 /// joint vector has one entry per link (an n-link arm has no `qdd_scheme`: `None`).
@@ -501,7 +537,7 @@ fn dynamics<'py>(
     };
     let d = PyDict::new(py);
     let v = |x: &[f64]| x[..n].to_vec().into_pyarray(py);
-    let one = match &scenario.kind {
+    let one: Terms = match &scenario.kind {
         Kind::Chain(s) => {
             let one = detached(py, || {
                 dynamics_report::chain_state(&s.arm.chain, (&q, &dq, &tau), g, dt).map_err(as_py)
@@ -517,15 +553,6 @@ fn dynamics<'py>(
             )
         }
         Kind::Two(s) => {
-            let pair = |x: &[f64], name: &str| -> PyResult<nalgebra::Vector2<f64>> {
-                match x {
-                    [a, b] => Ok(nalgebra::Vector2::new(*a, *b)),
-                    _ => Err(PyValueError::new_err(format!(
-                        "{name}: the arm has 2 links, {} numbers given",
-                        x.len()
-                    ))),
-                }
-            };
             let state = dynamics_report::State {
                 q: pair(&q, "q")?,
                 qd: pair(&dq, "dq")?,
@@ -536,19 +563,7 @@ fn dynamics<'py>(
             })?;
             d.set_item("qdd_scheme", v(one.qdd_scheme.as_slice()))?;
             d.set_item("json", output::dynamics::json::single_state(&one))?;
-            let m = &one.mass_matrix;
-            let mut mass = trajred::model::chain::JointMatrix::zeros();
-            mass.fixed_view_mut::<2, 2>(0, 0).copy_from(m);
-            let lift = |x: &nalgebra::Vector2<f64>| {
-                trajred::model::chain::Chain::joint_vector(x.as_slice())
-            };
-            (
-                mass,
-                lift(&one.bias),
-                lift(&one.gravity_torque),
-                lift(&one.qdd_analytic),
-                lift(&one.qdd_engine),
-            )
+            lifted(&one)
         }
     };
     let (m, b, gt, qdd, qdd_engine) = one;

@@ -1,6 +1,7 @@
 //! `trajred run FILE...` for arms of 3 to 6 links: each file read as a
-//! [`ChainRun`], run by [`trajred::run::run_chain`], its table printed and its CSV and
-//! `summary.json` written. The files of one command are all n-link or all two-link.
+//! [`ChainRun`], run by [`trajred::run::run_chain`], its table printed and its CSV, its
+//! viewer page (`NAME.html`), `summary.json` and `paths.svg` (every link drawn)
+//! written. The files of one command are all n-link or all two-link.
 //! What the n-link pipeline does not do yet is refused (exit status 2, one line).
 
 use super::args::FilesArgs;
@@ -63,9 +64,18 @@ pub fn files(args: &FilesArgs) -> Result<(), Failure> {
     for (e, _) in &done {
         let csv = format!("{}.csv", e.scenario.arm.name);
         files.push((csv.clone(), out::csv(e)));
+        files.push((
+            format!("{}.html", e.scenario.arm.name),
+            trajred::report::output::chain_view::chain_page(e, &csv),
+        ));
         listed.push((e, csv));
     }
     files.push(("summary.json".into(), out::summary(&listed)));
+    let episodes: Vec<&ChainEpisode> = done.iter().map(|(e, _)| e).collect();
+    files.push((
+        "paths.svg".into(),
+        trajred::report::output::svg::chain_figure(&episodes, None),
+    ));
     write_files(&args.run.out, &files)?;
     println!("wrote {} files to {}", files.len(), args.run.out.display());
     let broke: Vec<&str> = done

@@ -37,12 +37,17 @@
 //! `<line>` elements in world metres (the view flips y with a transform), and `#arm`
 //! carries `data-sample`, `data-t-s` and `data-joints-m` (base, elbow, tip as `x,y`
 //! triples in m). `window.trajred.pose()` returns the same joints.
+//!
+//! The page of an n-link run is [`super::chain_view`]'s, built on the same template
+//! ([`page_text`]).
 
 use super::{json, series};
 use crate::run::{Episode, TrialRow};
 use serde_json::{json, Value};
 
-const SCRIPT: &str = include_str!("viewer.js");
+/// The viewer script of a two-link page (an n-link page's is derived from it,
+/// [`super::chain_view`]).
+pub(super) const SCRIPT: &str = include_str!("viewer.js");
 
 const STYLE: &str = "body{font-family:sans-serif;margin:16px;color:#222}\
 h1{font-size:18px;margin:0 0 4px}p{margin:0 0 8px;font-size:13px;color:#555}\
@@ -130,18 +135,47 @@ pub fn page(e: &Episode, csv: &str) -> String {
 /// array; otherwise it is [`page`]'s text.
 pub fn page_with_trials(e: &Episode, csv: &str, trials: Option<&[TrialRow]>) -> String {
     let trials = trials.filter(|t| t.len() > 1);
-    // `<` only occurs inside JSON strings, where `\u003c` means the same: the blob then
-    // cannot close its script element.
-    let blob = data(e, csv, trials).to_string().replace('<', "\\u003c");
     let trials_figure = trials.map_or(String::new(), |t| {
         format!(
             "<div id=\"trials\">\n{}</div>\n",
             super::trials::figure(&e.scenario.name, t)
         )
     });
-    let name = super::plot::escape(&e.scenario.name);
-    let description = super::plot::escape(&e.scenario.description);
-    let samples = e.rows.len().saturating_sub(1);
+    page_text(&Page {
+        name: &e.scenario.name,
+        description: &e.scenario.description,
+        outcome: e.outcome.name(),
+        samples: e.rows.len().saturating_sub(1),
+        series: &series::figure(e),
+        trials_figure: &trials_figure,
+        data: &data(e, csv, trials),
+        script: SCRIPT,
+    })
+}
+
+/// What a viewer page shows: the run's name, description and outcome, its last sample
+/// index, the time-series figure and the trials figure (SVG text, or empty), the data
+/// blob and the viewer script.
+pub(super) struct Page<'a> {
+    pub name: &'a str,
+    pub description: &'a str,
+    pub outcome: &'a str,
+    pub samples: usize,
+    pub series: &'a str,
+    pub trials_figure: &'a str,
+    pub data: &'a Value,
+    pub script: &'a str,
+}
+
+/// The HTML text of a viewer page.
+pub(super) fn page_text(p: &Page) -> String {
+    // `<` only occurs inside JSON strings, where `\u003c` means the same: the blob then
+    // cannot close its script element.
+    let blob = p.data.to_string().replace('<', "\\u003c");
+    let name = super::plot::escape(p.name);
+    let description = super::plot::escape(p.description);
+    let (samples, outcome, series, trials_figure, script) =
+        (p.samples, p.outcome, p.series, p.trials_figure, p.script);
     format!(
         r#"<!DOCTYPE html>
 <html lang="en">
@@ -174,11 +208,9 @@ pub fn page_with_trials(e: &Episode, csv: &str, trials: Option<&[TrialRow]>) -> 
 {trials_figure}</div>
 <script type="application/json" id="trajred-data">{blob}</script>
 <script type="module">
-{SCRIPT}</script>
+{script}</script>
 </body>
 </html>
-"#,
-        outcome = e.outcome.name(),
-        series = series::figure(e),
+"#
     )
 }

@@ -4,6 +4,8 @@
 //! outline at the start and at the end (light capsules, clipped to the panel), and the
 //! via points (purple dots, each labelled with its time). A scale bar in each panel's
 //! lower left corner gives the length (the panels have no axes, as in the paper).
+//! An n-link run ([`chain_figure`], [`PathsRun::Chain`]) has the same panel with all
+//! its links in the outlines.
 //!
 //! A via point is a `<g class="via" data-time-s="…" transform="matrix(…)">` holding a
 //! circle at the via point's world position in m: the group's transform maps world
@@ -13,8 +15,99 @@
 
 use super::plot::{f2 as r, Svg};
 use crate::geometry::obstacle::Obstacle;
-use crate::run::Episode;
+use crate::run::{ChainEpisode, Episode};
 use nalgebra::Point2;
+
+/// A run the figure draws: a two-link episode, or an n-link one (3 to 6 links, static
+/// obstacles, no via points; its plan is the one it followed, fixed before motion).
+#[derive(Clone, Copy)]
+pub enum PathsRun<'a> {
+    /// A two-link run.
+    Two(&'a Episode),
+    /// An n-link run.
+    Chain(&'a ChainEpisode),
+}
+
+impl PathsRun<'_> {
+    fn name(&self) -> &str {
+        match self {
+            PathsRun::Two(e) => &e.scenario.name,
+            PathsRun::Chain(e) => &e.scenario.arm.name,
+        }
+    }
+
+    fn outcome(&self) -> &'static str {
+        match self {
+            PathsRun::Two(e) => e.outcome.name(),
+            PathsRun::Chain(e) => e.outcome.name(),
+        }
+    }
+
+    fn target(&self) -> Point2<f64> {
+        match self {
+            PathsRun::Two(e) => e.scenario.target,
+            PathsRun::Chain(e) => e.scenario.target,
+        }
+    }
+
+    /// The executed end-effector path, in m.
+    fn path(&self) -> Vec<Point2<f64>> {
+        match self {
+            PathsRun::Two(e) => e.rows.iter().map(|r| r.x).collect(),
+            PathsRun::Chain(e) => e.rows.iter().map(|r| r.x).collect(),
+        }
+    }
+
+    /// The plan at the start of motion, in m.
+    fn initial_plan(&self) -> Vec<Point2<f64>> {
+        match self {
+            PathsRun::Two(e) => e.initial_plan.clone(),
+            PathsRun::Chain(e) => e
+                .rows
+                .iter()
+                .take(e.scenario.samples + 1)
+                .map(|r| r.x_plan)
+                .collect(),
+        }
+    }
+
+    fn vias(&self) -> &[crate::scenario::Via] {
+        match self {
+            PathsRun::Two(e) => &e.scenario.vias,
+            PathsRun::Chain(_) => &[],
+        }
+    }
+
+    /// The links' axes and collision radii at the first (`last` false) or the last row.
+    fn arm_at(&self, last: bool) -> Vec<(Point2<f64>, Point2<f64>, f64)> {
+        match self {
+            PathsRun::Two(e) => {
+                let robot = &e.scenario.robot;
+                let row = if last { e.rows.last() } else { e.rows.first() };
+                row.map_or(Vec::new(), |row| {
+                    (0..2)
+                        .map(|i| {
+                            let (a, b) = robot.link_segment(i, &row.q);
+                            (a, b, robot.links[i].radius)
+                        })
+                        .collect()
+                })
+            }
+            PathsRun::Chain(e) => {
+                let chain = &e.scenario.arm.chain;
+                let row = if last { e.rows.last() } else { e.rows.first() };
+                row.map_or(Vec::new(), |row| {
+                    (0..chain.n())
+                        .map(|i| {
+                            let (a, b) = chain.link_segment(i, &row.q);
+                            (a, b, chain.links()[i].radius)
+                        })
+                        .collect()
+                })
+            }
+        }
+    }
+}
 
 const PANEL: f64 = 300.0;
 const GAP: f64 = 16.0;
@@ -135,30 +228,53 @@ fn polygon(out: &mut Svg, v: &View, pts: &[Point2<f64>], style: &str) {
     ));
 }
 
-fn arm(out: &mut Svg, v: &View, e: &Episode, q: &nalgebra::Vector2<f64>, color: &str) {
-    let robot = &e.scenario.robot;
-    for i in 0..2 {
-        let (a, b) = robot.link_segment(i, q);
-        let (x1, y1) = v.p(&a);
-        let (x2, y2) = v.p(&b);
+fn arm(out: &mut Svg, v: &View, links: &[(Point2<f64>, Point2<f64>, f64)], color: &str) {
+    for (a, b, radius) in links {
+        let (x1, y1) = v.p(a);
+        let (x2, y2) = v.p(b);
         out.put(format_args!(
             r#"<line x1="{}" y1="{}" x2="{}" y2="{}" stroke="{color}" stroke-opacity="0.35" stroke-width="{}" stroke-linecap="round"/>"#,
             r(x1),
             r(y1),
             r(x2),
             r(y2),
-            r(2.0 * robot.links[i].radius * v.scale)
+            r(2.0 * radius * v.scale)
         ));
     }
 }
 
-fn panel(out: &mut Svg, e: &Episode, index: usize, ox: f64, oy: f64) {
-    let s = &e.scenario;
+/// The obstacles of `e`, a moving one with its track and instants.
+fn obstacles(out: &mut Svg, view: &View, e: PathsRun) {
+    match e {
+        PathsRun::Two(e) => {
+            let s = &e.scenario;
+            for (k, o) in s.obstacles.iter().enumerate() {
+                if s.motion_of(k).is_dynamic() {
+                    moving_obstacle(out, view, e, k);
+                } else {
+                    obstacle(out, view, o);
+                }
+            }
+        }
+        PathsRun::Chain(e) => e
+            .scenario
+            .obstacles
+            .iter()
+            .for_each(|o| obstacle(out, view, o)),
+    }
+}
+
+fn panel(out: &mut Svg, e: PathsRun, index: usize, ox: f64, oy: f64) {
     // Frame: the start, the target and the paths, plus 8 cm around them.
-    let mut pts: Vec<Point2<f64>> = vec![s.start_position(), s.target];
-    pts.extend(e.rows.iter().map(|r| r.x));
-    pts.extend(e.initial_plan.iter().copied());
-    pts.extend(s.vias.iter().map(|v| v.position));
+    let start = match e {
+        PathsRun::Two(e) => e.scenario.start_position(),
+        PathsRun::Chain(e) => e.scenario.start_position(),
+    };
+    let (path, plan) = (e.path(), e.initial_plan());
+    let mut pts: Vec<Point2<f64>> = vec![start, e.target()];
+    pts.extend(path.iter().copied());
+    pts.extend(plan.iter().copied());
+    pts.extend(e.vias().iter().map(|v| v.position));
     let (mut lo, mut hi) = (pts[0], pts[0]);
     for p in &pts {
         lo = lo.inf(p);
@@ -177,8 +293,8 @@ fn panel(out: &mut Svg, e: &Episode, index: usize, ox: f64, oy: f64) {
         r(ox + 4.0),
         r(oy + 15.0),
         (b'a' + (index % 26) as u8) as char,
-        s.name,
-        e.outcome.name()
+        e.name(),
+        e.outcome()
     ));
     out.put(format_args!(
         r##"<clipPath id="clip{index}"><rect x="{}" y="{}" width="{PANEL}" height="{PANEL}"/></clipPath>"##,
@@ -191,18 +307,10 @@ fn panel(out: &mut Svg, e: &Episode, index: usize, ox: f64, oy: f64) {
         r(oy + TITLE)
     ));
     out.put(format_args!(r#"<g clip-path="url(#clip{index})">"#));
-    if let (Some(first), Some(last)) = (e.rows.first(), e.rows.last()) {
-        arm(out, &view, e, &first.q, "#1f77b4");
-        arm(out, &view, e, &last.q, "#d62728");
-    }
-    for (k, o) in s.obstacles.iter().enumerate() {
-        if s.motion_of(k).is_dynamic() {
-            moving_obstacle(out, &view, e, k);
-        } else {
-            obstacle(out, &view, o);
-        }
-    }
-    let (tx, ty) = view.p(&s.target);
+    arm(out, &view, &e.arm_at(false), "#1f77b4");
+    arm(out, &view, &e.arm_at(true), "#d62728");
+    obstacles(out, &view, e);
+    let (tx, ty) = view.p(&e.target());
     out.put(format_args!(
         r##"<circle cx="{}" cy="{}" r="{}" fill="#2ca02c" fill-opacity="0.15" stroke="#2ca02c"/>"##,
         r(tx),
@@ -212,29 +320,28 @@ fn panel(out: &mut Svg, e: &Episode, index: usize, ox: f64, oy: f64) {
     polyline(
         out,
         &view,
-        &e.initial_plan,
+        &plan,
         r##"stroke="#1f77b4" stroke-width="1.5" stroke-dasharray="5,4""##,
     );
-    let path: Vec<Point2<f64>> = e.rows.iter().map(|r| r.x).collect();
     polyline(
         out,
         &view,
         &path,
         r##"stroke="#d62728" stroke-width="1.5""##,
     );
-    vias(out, &view, e);
+    vias(out, &view, e.vias());
     out.raw("</g>\n");
     scale_bar(out, &view);
 }
 
-/// The via points of `e`: a dot at each (in world m, inside a group whose transform
+/// The via points `vias`: a dot at each (in world m, inside a group whose transform
 /// maps them onto px) and its time beside it.
-fn vias(out: &mut Svg, v: &View, e: &Episode) {
+fn vias(out: &mut Svg, v: &View, vias: &[crate::scenario::Via]) {
     let (tx, ty) = (
         v.ox + PANEL / 2.0 - v.cx * v.scale,
         v.oy + PANEL / 2.0 + v.cy * v.scale,
     );
-    for (k, via) in e.scenario.vias.iter().enumerate() {
+    for (k, via) in vias.iter().enumerate() {
         let p = via.position;
         out.put(format_args!(
             r##"<g class="via" data-index="{k}" data-time-s="{}" transform="matrix({:.6} 0 0 {:.6} {:.6} {:.6})"><circle cx="{:.6}" cy="{:.6}" r="{:.6}" fill="{VIA_COLOR}" stroke="white" stroke-width="1" vector-effect="non-scaling-stroke"/></g>"##,
@@ -285,14 +392,14 @@ fn scale_bar(out: &mut Svg, v: &View) {
 }
 
 /// The legend's entries (colour, text); the via point's only when a run has one.
-fn legend_entries(runs: &[&Episode]) -> Vec<(&'static str, &'static str)> {
+fn legend_entries(runs: &[PathsRun]) -> Vec<(&'static str, &'static str)> {
     let mut entries = vec![
         ("#1f77b4", "- - plan at start of motion, arm at start"),
         ("#d62728", "— executed path, arm at end"),
         ("#2ca02c", "○ target"),
         ("#555", "● obstacle"),
     ];
-    if runs.iter().any(|e| !e.scenario.vias.is_empty()) {
+    if runs.iter().any(|e| !e.vias().is_empty()) {
         entries.push((VIA_COLOR, "● via point, its time"));
     }
     entries
@@ -325,8 +432,21 @@ fn legend_lines(entries: &[(&'static str, &'static str)], width: f64) -> Vec<Vec
     lines
 }
 
-/// The SVG text of the figure for `runs`, with an optional title line.
+/// The SVG text of the figure for the two-link `runs`, with an optional title line.
 pub fn figure(runs: &[&Episode], title: Option<&str>) -> String {
+    let runs: Vec<PathsRun> = runs.iter().map(|e| PathsRun::Two(e)).collect();
+    figure_of(&runs, title)
+}
+
+/// The SVG text of the figure for the n-link `runs` (every link drawn), with an
+/// optional title line.
+pub fn chain_figure(runs: &[&ChainEpisode], title: Option<&str>) -> String {
+    let runs: Vec<PathsRun> = runs.iter().map(|e| PathsRun::Chain(e)).collect();
+    figure_of(&runs, title)
+}
+
+/// The SVG text of the figure for `runs`, with an optional title line.
+pub fn figure_of(runs: &[PathsRun], title: Option<&str>) -> String {
     let cols = COLUMNS.min(runs.len()).max(1);
     let rows = runs.len().div_ceil(cols).max(1);
     let head = 28.0;
@@ -344,7 +464,7 @@ pub fn figure(runs: &[&Episode], title: Option<&str>) -> String {
     for (k, e) in runs.iter().enumerate() {
         let ox = GAP + (k % cols) as f64 * (PANEL + GAP);
         let oy = head + (k / cols) as f64 * (PANEL + TITLE + GAP);
-        panel(&mut out, e, k, ox, oy);
+        panel(&mut out, *e, k, ox, oy);
     }
     for (i, line) in lines.iter().enumerate() {
         let y = height - legend + LINE * (i + 1) as f64;
