@@ -39,7 +39,7 @@
 //! triples in m). `window.trajred.pose()` returns the same joints.
 //!
 //! The page of an n-link run is [`super::chain_view`]'s, built on the same template
-//! ([`page_text`]).
+//! (`page_text`).
 
 use super::{json, series};
 use crate::run::{Episode, TrialRow};
