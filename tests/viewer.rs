@@ -125,6 +125,22 @@ fn drawn_chain(dom: &str, n: usize) -> Vec<(Point2<f64>, Point2<f64>)> {
         .collect()
 }
 
+/// The page's address at `time` (s) and the DOM `browser` makes of it.
+fn dom_at(browser: &str, profile: &Path, page: &Path, time: f64) -> (String, String) {
+    let url = format!("file://{}#t={time}", page.display());
+    let out = headless(browser, profile, &["--dump-dom".into(), url.clone()]);
+    (url, String::from_utf8_lossy(&out.stdout).into_owned())
+}
+
+/// Self-contained: the only address in the page `html` is the SVG namespace.
+fn assert_offline(html: &str) {
+    assert_eq!(
+        html.matches("http").count(),
+        html.matches("http://www.w3.org/2000/svg").count(),
+        "the page refers to the network"
+    );
+}
+
 /// The CSV's rows as numbers, and the index of each named column.
 fn csv(text: &str) -> (Vec<Vec<f64>>, impl Fn(&str) -> usize + '_) {
     let mut lines = text.lines();
@@ -158,12 +174,7 @@ fn the_page_draws_the_csv_pose_at_the_chosen_time() {
     assert!(run.status.success(), "{run:?}");
     let page = dir.join("out").join("fig1c.html");
     let html = std::fs::read_to_string(&page).unwrap();
-    // Self-contained: the only address in the page is the SVG namespace.
-    assert_eq!(
-        html.matches("http").count(),
-        html.matches("http://www.w3.org/2000/svg").count(),
-        "the page refers to the network"
-    );
+    assert_offline(&html);
     let text = std::fs::read_to_string(dir.join("out").join("fig1c.csv")).unwrap();
     let (rows, column) = csv(&text);
     let (t, q1, q2, x, y) = (
@@ -177,13 +188,7 @@ fn the_page_draws_the_csv_pose_at_the_chosen_time() {
 
     // Times between samples too (the page shows the nearest sample), and the last one.
     for time in [0.0, 0.1234, 0.3, 0.4567, 0.6] {
-        let url = format!("file://{}#t={time}", page.display());
-        let out = headless(
-            &browser,
-            &dir.join("profile"),
-            &["--dump-dom".into(), url.clone()],
-        );
-        let dom = String::from_utf8_lossy(&out.stdout);
+        let (url, dom) = dom_at(&browser, &dir.join("profile"), &page, time);
         let j = attribute(&dom, r#"<g id="arm""#, "data-sample")
             .parse::<usize>()
             .unwrap();
@@ -415,11 +420,7 @@ fn the_page_of_an_n_link_run_draws_every_link_at_the_csv_pose() {
     for name in ["three_link", "elbow"] {
         let page = dir.join("out").join(format!("{name}.html"));
         let html = std::fs::read_to_string(&page).unwrap();
-        assert_eq!(
-            html.matches("http").count(),
-            html.matches("http://www.w3.org/2000/svg").count(),
-            "the page refers to the network"
-        );
+        assert_offline(&html);
         let s = trajred::scenario::ChainRun::from_toml(
             &format!("{name}.toml"),
             &std::fs::read_to_string(dir.join(format!("{name}.toml"))).unwrap(),
@@ -431,13 +432,7 @@ fn the_page_of_an_n_link_run_draws_every_link_at_the_csv_pose() {
         let (t, x, y) = (column("t"), column("x"), column("y"));
         let qs = [column("q1"), column("q2"), column("q3")];
         for time in [0.0, 0.2345, 0.6] {
-            let url = format!("file://{}#t={time}", page.display());
-            let out = headless(
-                &browser,
-                &dir.join("profile"),
-                &["--dump-dom".into(), url.clone()],
-            );
-            let dom = String::from_utf8_lossy(&out.stdout);
+            let (url, dom) = dom_at(&browser, &dir.join("profile"), &page, time);
             let j: usize = attribute(&dom, r#"<g id="arm""#, "data-sample")
                 .parse()
                 .unwrap();

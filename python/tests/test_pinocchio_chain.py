@@ -90,32 +90,43 @@ def csv_of(x) -> str:
     return ",".join(repr(float(v)) for v in x)
 
 
+def check_states(cli, path: Path, chain: dict, rng: np.random.Generator, states: int, worst: dict, what: str) -> None:
+    """``states`` random states of ``chain`` (the file ``path``) with gravity on and off:
+    the analytic terms to ``TOLERANCE``; the largest errors go into ``worst``."""
+    n = len(chain["links"])
+    for g in (9.81, 0.0):
+        for _ in range(states):
+            q = rng.uniform(-np.pi, np.pi, n)
+            v = rng.uniform(-3.0, 3.0, n)
+            tau = rng.uniform(-10.0, 10.0, n)
+            args = ["dynamics", "--json", "--scenario", str(path), "--gravity", repr(g),
+                    "--state", f"{csv_of(q)},{csv_of(v)}", "--torque", csv_of(tau)]
+            got = json.loads(cli.run(args, ok=[0]).stdout)
+            assert got["links"] == n
+            ref = reference(chain, g, q, v, tau)
+            for key, value in ref.items():
+                e = relative(got[key], value)
+                worst[key] = max(worst[key], e)
+                assert e <= TOLERANCE, f"{what}, g = {g}, {key}: {e:.3e}"
+            # The engine's one-step q̈ has its own, looser bound: O(dt |q̇|).
+            worst["qdd_engine_radps2"] = max(
+                worst["qdd_engine_radps2"], relative(got["qdd_engine_radps2"], ref["qdd_analytic_radps2"])
+            )
+
+
+def no_errors() -> dict:
+    return {k: 0.0 for k in ["M_kgm2", "b_nm", "g_nm", "qdd_analytic_radps2", "qdd_engine_radps2"]}
+
+
 @pytest.mark.parametrize("n", [3, 4, 5])
 def test_the_chain_model_equals_pinocchio(cli, tmp_path: Path, n: int) -> None:
     rng = np.random.default_rng(1900 + n)
-    worst = {k: 0.0 for k in ["M_kgm2", "b_nm", "g_nm", "qdd_analytic_radps2", "qdd_engine_radps2"]}
+    worst = no_errors()
     for robot in range(3):
         chain = random_chain(rng, n)
         path = tmp_path / f"chain{n}_{robot}.toml"
         path.write_text(toml_of(chain, [0.4, 0.9] + [0.3] * (n - 2)))
-        for g in (9.81, 0.0):
-            for _ in range(4):
-                q = rng.uniform(-np.pi, np.pi, n)
-                v = rng.uniform(-3.0, 3.0, n)
-                tau = rng.uniform(-10.0, 10.0, n)
-                args = ["dynamics", "--json", "--scenario", str(path), "--gravity", repr(g),
-                        "--state", f"{csv_of(q)},{csv_of(v)}", "--torque", csv_of(tau)]
-                got = json.loads(cli.run(args, ok=[0]).stdout)
-                assert got["links"] == n
-                ref = reference(chain, g, q, v, tau)
-                for key, value in ref.items():
-                    e = relative(got[key], value)
-                    worst[key] = max(worst[key], e)
-                    assert e <= TOLERANCE, f"n = {n}, g = {g}, {key}: {e:.3e}"
-                # The engine's one-step q̈ has its own, looser bound: O(dt |q̇|).
-                worst["qdd_engine_radps2"] = max(
-                    worst["qdd_engine_radps2"], relative(got["qdd_engine_radps2"], ref["qdd_analytic_radps2"])
-                )
+        check_states(cli, path, chain, rng, 4, worst, f"n = {n}")
     print(f"n = {n}: max relative error vs Pinocchio " + ", ".join(f"{k} {v:.1e}" for k, v in worst.items()))
     assert worst["qdd_engine_radps2"] < 0.1
 
@@ -135,19 +146,6 @@ def test_the_built_in_chains_equal_pinocchio(cli, tmp_path: Path, name: str) -> 
         "base_m": raw.get("robot", {}).get("base_m", [0.0, 0.0]),
         "links": [{k: link[k] for k in keys} for link in raw["robot"]["links"]],
     }
-    n = len(chain["links"])
-    rng = np.random.default_rng(1919)
-    for g in (9.81, 0.0):
-        for _ in range(3):
-            q = rng.uniform(-np.pi, np.pi, n)
-            v = rng.uniform(-3.0, 3.0, n)
-            tau = rng.uniform(-10.0, 10.0, n)
-            args = ["dynamics", "--json", "--scenario", str(path), "--gravity", repr(g),
-                    "--state", f"{csv_of(q)},{csv_of(v)}", "--torque", csv_of(tau)]
-            got = json.loads(cli.run(args, ok=[0]).stdout)
-            assert got["links"] == n
-            ref = reference(chain, g, q, v, tau)
-            for key, value in ref.items():
-                e = relative(got[key], value)
-                assert e <= TOLERANCE, f"{name}, g = {g}, {key}: {e:.3e}"
-            assert relative(got["qdd_engine_radps2"], ref["qdd_analytic_radps2"]) < 0.1
+    worst = no_errors()
+    check_states(cli, path, chain, np.random.default_rng(1919), 3, worst, name)
+    assert worst["qdd_engine_radps2"] < 0.1

@@ -37,7 +37,7 @@
 //!   [`STALL_UPDATE`] and `J₂` falls by less than [`STALL_COST`] in one iteration).
 //! * **n-link controller step** ([`crate::control::chain::ChainController::step`], issue
 //!   19) in closed loop with the n-link engine at `n` = 3 (`elbow`) and `n` = 6
-//!   ([`SIX_LINK_SCENE`]), both with the clearance joint task near a ball: median and
+//!   ([`six_link_scene`]), both with the clearance joint task near a ball: median and
 //!   99th percentile over every step of several runs, and the engine step beside it.
 //! * **Closed loop**: the real-time factor (simulated time / wall time of
 //!   [`crate::run::run`], set-up included) of every built-in scenario with the
@@ -62,7 +62,7 @@ use measure::{
 mod chain;
 mod measure;
 
-pub use chain::{chain_scenes, ChainStepTiming, SIX_LINK_SCENE};
+pub use chain::{chain_scenes, six_link_scene, ChainStepTiming};
 
 /// A plan has stalled when no planned position moves by more than this in one
 /// iteration, in m (the controller's default convergence tolerance).

@@ -1,6 +1,6 @@
 //! The n-link rows of `trajred bench` (issue 19): the [`ChainController`] step in
 //! closed loop with the Rapier [`ChainEngine`], at `n` = 3 (the built-in `elbow`) and
-//! `n` = 6 ([`SIX_LINK_SCENE`]), both with the clearance joint task working against a
+//! `n` = 6 ([`six_link_scene`]), both with the clearance joint task working against a
 //! ball the arm passes within its activation distance, so every step evaluates the
 //! whole-arm clearance gradient as well as `Λ`, `J̄` and `N`.
 //!
@@ -12,12 +12,8 @@ use crate::scenario::ChainRun;
 use crate::sim::engine::ChainEngine;
 use std::time::Instant;
 
-/// The six-link scene of the n = 6 row: `elbow`'s first link, motion and ball, its
-/// other two links (1.52 m) split into five equal links of 0.304 m (a fifth of their
-/// mass, 0.068 kg; the centre of mass at 1/8 of the length, as theirs; the inertia of a
-/// uniform rod, `m l²/12`), the last five straight at the start: the same tip, the same
-/// reach, the ball 18 mm from the links at the start.
-pub const SIX_LINK_SCENE: &str = r#"name = "six_link"
+/// The six-link scene of the n = 6 row ([`six_link_scene`]) up to its second link.
+const SIX_LINK_HEAD: &str = r#"name = "six_link"
 description = "elbow's motion and ball on a six-link arm of the same reach"
 duration_s = 0.6
 dt_s = 0.001
@@ -28,37 +24,19 @@ length_m = 1.93
 com_m = 0.165
 mass_kg = 0.31
 inertia_kgm2 = 0.0141
+"#;
 
+/// Each of its five short links.
+const SIX_LINK_SHORT: &str = r#"
 [[robot.links]]
 length_m = 0.304
 com_m = 0.038
 mass_kg = 0.068
 inertia_kgm2 = 0.0005237
+"#;
 
-[[robot.links]]
-length_m = 0.304
-com_m = 0.038
-mass_kg = 0.068
-inertia_kgm2 = 0.0005237
-
-[[robot.links]]
-length_m = 0.304
-com_m = 0.038
-mass_kg = 0.068
-inertia_kgm2 = 0.0005237
-
-[[robot.links]]
-length_m = 0.304
-com_m = 0.038
-mass_kg = 0.068
-inertia_kgm2 = 0.0005237
-
-[[robot.links]]
-length_m = 0.304
-com_m = 0.038
-mass_kg = 0.068
-inertia_kgm2 = 0.0005237
-
+/// Its start, target and ball.
+const SIX_LINK_TAIL: &str = r#"
 [start]
 q_rad = [0.7853981633974483, 1.5707963267948966, 0.0, 0.0, 0.0, 0.0]
 
@@ -71,13 +49,22 @@ center_m = [0.92, 1.72]
 radius_m = 0.03
 "#;
 
-/// The scenes of the n-link rows: `elbow` (3 links) and [`SIX_LINK_SCENE`].
+/// The six-link scene of the n = 6 row, as a scenario file: `elbow`'s first link,
+/// motion and ball, its other two links (1.52 m) split into five equal links of 0.304 m
+/// (a fifth of their mass, 0.068 kg; the centre of mass at 1/8 of the length, as
+/// theirs; the inertia of a uniform rod, `m l²/12`), the last five straight at the
+/// start: the same tip, the same reach, the ball 18 mm from the links at the start.
+pub fn six_link_scene() -> String {
+    format!("{SIX_LINK_HEAD}{}{SIX_LINK_TAIL}", SIX_LINK_SHORT.repeat(5))
+}
+
+/// The scenes of the n-link rows: `elbow` (3 links) and [`six_link_scene`].
 pub fn chain_scenes() -> Result<Vec<ChainRun>, BenchError> {
     let elbow = ChainRun::built_in("elbow")
         .ok_or_else(|| BenchError::Measurement("no built-in elbow".into()))??;
     Ok(vec![
         elbow,
-        ChainRun::from_toml("six_link.toml", SIX_LINK_SCENE)?,
+        ChainRun::from_toml("six_link.toml", &six_link_scene())?,
     ])
 }
 
@@ -143,7 +130,7 @@ mod tests {
 
     #[test]
     fn the_six_link_scene_reaches_clear_of_its_ball() {
-        let s = ChainRun::from_toml("six_link.toml", SIX_LINK_SCENE).unwrap();
+        let s = ChainRun::from_toml("six_link.toml", &six_link_scene()).unwrap();
         assert_eq!(s.arm.chain.n(), 6);
         let e = run_chain(&s).unwrap();
         assert_eq!(e.outcome, Outcome::Reached, "{:.3e} m", e.final_error);
