@@ -57,6 +57,8 @@ mod plan_limits;
 mod planner;
 #[path = "planner_budget.rs"]
 mod planner_budget;
+#[path = "replan.rs"]
+mod replan;
 #[path = "route.rs"]
 mod route;
 #[path = "route_cells.rs"]

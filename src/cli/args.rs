@@ -97,6 +97,9 @@ pub struct CompareArgs {
     /// Three speeds at one crossing time instead of the full grid (6 x 3).
     #[arg(long)]
     pub quick: bool,
+    /// Add mode (e): a converged re-plan every sample ([controller] online = "replan").
+    #[arg(long)]
+    pub replan: bool,
     /// compare.csv goes here.
     #[arg(long, value_name = "DIR", default_value = "out")]
     pub out: PathBuf,

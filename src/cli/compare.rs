@@ -1,5 +1,5 @@
 //! `trajred compare`: a ball crossing the path, over crossing speeds and times, in four
-//! modes ([`trajred::report::compare`]); prints the table and writes `compare.csv`.
+//! modes (five with `--replan`) ([`trajred::report::compare`]); prints the table and writes `compare.csv`.
 
 use super::args::CompareArgs;
 use super::{check_out, fail, write_files, Failure};
@@ -15,10 +15,14 @@ pub fn run(args: &CompareArgs) -> Result<(), Failure> {
         settings.times = vec![0.3];
     }
     let (scenarios, skipped) = compare::scenarios(&settings);
-    let bar = trajred::report::progress_bar((scenarios.len() * Mode::ALL.len()) as u64);
+    let modes: &[Mode] = match args.replan {
+        true => &Mode::WITH_REPLAN,
+        false => &Mode::ALL,
+    };
+    let bar = trajred::report::progress_bar((scenarios.len() * modes.len()) as u64);
     let mut runs = Vec::new();
     for (v, t, s) in &scenarios {
-        for mode in Mode::ALL {
+        for &mode in modes {
             let r = compare::run_one(*v, *t, s, mode)
                 .ok_or_else(|| fail(format!("{}: the run could not be set up", s.name), 1))?;
             runs.push(r);
@@ -26,7 +30,7 @@ pub fn run(args: &CompareArgs) -> Result<(), Failure> {
         }
     }
     bar.finish_and_clear();
-    let summaries: Vec<_> = Mode::ALL
+    let summaries: Vec<_> = modes
         .iter()
         .map(|m| compare::summarise(&runs, *m))
         .collect();

@@ -43,7 +43,39 @@ pub struct ControllerSettings {
     pub convergence: f64,
     /// The safety filter between the learned command and the torque.
     pub safety: SafetySettings,
+    /// What the planner does at each sample of the motion among moving obstacles
+    /// ([`Online`]).
+    pub online: Online,
 }
+
+/// What the planner does at each control sample of the motion when obstacles move
+/// (scenario key `controller.online`). Static scenes always learn.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum Online {
+    /// `r` learning iterations per sample ([`ControllerSettings::iterations_per_sample`]).
+    #[default]
+    Learn,
+    /// A converged re-plan every sample: the plan warm-started from the previous
+    /// sample's solution, multipliers and curvature pairs, with the obstacles where
+    /// they are now observed, iterated until its KKT test holds, at most
+    /// [`REPLAN_STEP_ITERATIONS_MAX`] iterations.
+    Replan,
+}
+
+impl Online {
+    /// The name used in scenario files.
+    pub fn name(&self) -> &'static str {
+        match self {
+            Online::Learn => "learn",
+            Online::Replan => "replan",
+        }
+    }
+}
+
+/// Most iterations of a re-plan in one control sample ([`Online::Replan`], count): a
+/// re-plan that has not converged by then goes on from where it stopped at the next
+/// sample, against the next observation.
+pub const REPLAN_STEP_ITERATIONS_MAX: usize = 10;
 
 impl Default for ControllerSettings {
     /// The project's defaults: a critically damped feedback pair with a 20 rad/s natural
@@ -63,6 +95,7 @@ impl Default for ControllerSettings {
             pre_iterations_max: REPLAN_ITERATIONS_MAX,
             convergence: 1e-7,
             safety: SafetySettings::default(),
+            online: Online::Learn,
         }
     }
 }
@@ -80,6 +113,7 @@ impl ControllerSettings {
             pre_iterations_max: 0,
             convergence: 1e-7,
             safety: SafetySettings::default(),
+            online: Online::Learn,
         }
     }
 }
@@ -239,11 +273,16 @@ impl Controller {
     pub fn step(&mut self, j: usize, q: &Vector2<f64>, qd: &Vector2<f64>) -> Command {
         let n = self.planner.model().samples();
         let feed_forward = if j < n {
-            if self.planner.cost().scene().is_some() {
+            let moving = self.planner.cost().scene().is_some();
+            if moving {
                 self.planner.limit_line_search(ONLINE_LINE_SEARCH_TRIALS);
             }
-            for _ in 0..self.settings.iterations_per_sample {
-                self.planner.iterate();
+            if moving && self.settings.online == Online::Replan {
+                self.replan_sample();
+            } else {
+                for _ in 0..self.settings.iterations_per_sample {
+                    self.planner.iterate();
+                }
             }
             self.planner.input(j)
         } else {
@@ -259,6 +298,16 @@ impl Controller {
             None => feed_forward + self.settings.kp * (x_ff - x) + self.settings.kd * (v_ff - v),
         };
         self.command(q, qd, learned, x_ff, v_ff)
+    }
+
+    /// One sample's re-plan ([`Online::Replan`]): the planner, warm-started where the
+    /// last sample left it and with the obstacles as last observed
+    /// ([`Controller::observe`]), iterated until it converges, at most
+    /// [`REPLAN_STEP_ITERATIONS_MAX`] times. Returns the iterations run. Allocates
+    /// nothing.
+    pub fn replan_sample(&mut self) -> usize {
+        self.planner
+            .converge(REPLAN_STEP_ITERATIONS_MAX, self.settings.convergence)
     }
 
     /// In a moving scene, within [`STEER_WINDOW_S`] of the plan's next target (a via

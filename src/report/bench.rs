@@ -52,7 +52,7 @@ use crate::scenario::presets::{built_in, clear_objective, paper_schedule};
 use crate::scenario::{Scenario, ScenarioError, BUILT_IN};
 use measure::{
     measure_converged, measure_effort, measure_hold, measure_loop, measure_moving_steps,
-    measure_obstacles, measure_route, measure_sizes, measure_steps,
+    measure_obstacles, measure_replan_steps, measure_route, measure_sizes, measure_steps,
 };
 
 mod measure;
@@ -234,6 +234,24 @@ impl Timing {
     }
 }
 
+/// The scenes of [`Report::replan_step`], one moving ball each: `cross` (its motion
+/// is what the constant-velocity prediction assumes) and `orbit` (a sinusoid, which
+/// it does not).
+pub const REPLAN_SCENES: [&str; 2] = ["cross", "orbit"];
+
+/// The controller steps of a converged re-plan every sample ([`Report::replan_step`]).
+#[derive(Clone, Debug, PartialEq)]
+pub struct ReplanTiming {
+    /// The step's time (observation, re-plan, filter and torque), in s.
+    pub timing: Timing,
+    /// Learning iterations per motion sample, mean (count).
+    pub iterations_mean: f64,
+    /// … and largest (count).
+    pub iterations_max: usize,
+    /// Share of motion samples whose re-plan converged (its KKT test held).
+    pub converged_share: f64,
+}
+
 /// The closed loop of one built-in scenario.
 #[derive(Clone, Debug, PartialEq)]
 pub struct LoopResult {
@@ -312,6 +330,9 @@ pub struct Report {
     /// schedule, `r = 1`, the plan converged before motion), the measurement of the
     /// ball (planner and filter) included.
     pub moving_step: Timing,
+    /// The same steps with a converged re-plan every sample (`replan_step`,
+    /// [`crate::control::controller::Online::Replan`]), on [`REPLAN_SCENES`] in turn.
+    pub replan_step: Vec<(&'static str, ReplanTiming)>,
     /// One sample that holds the arm still while a new motion is planned (its start
     /// moved, [`crate::control::controller::REPLAN_ITERATIONS_PER_SAMPLE`] iterations, the
     /// hold command).
@@ -411,6 +432,16 @@ pub fn run(settings: &BenchSettings, progress: &mut dyn FnMut(&str)) -> Result<R
 
     progress("controller step with one moving obstacle (cross, N = 600, r = 1)");
     let moving_step = measure_moving_steps(&built_in("cross")?, settings.step_runs)?;
+    let mut replan_step = Vec::new();
+    for name in REPLAN_SCENES {
+        progress(&format!(
+            "controller step with a converged re-plan every sample ({name})"
+        ));
+        replan_step.push((
+            name,
+            measure_replan_steps(&built_in(name)?, settings.step_runs)?,
+        ));
+    }
 
     progress("holding still while a new motion is planned (fig1c, N = 600)");
     let hold_step = measure_hold(&paper, settings.step_runs)?;
@@ -446,6 +477,7 @@ pub fn run(settings: &BenchSettings, progress: &mut dyn FnMut(&str)) -> Result<R
         step_samples: paper.samples,
         step,
         moving_step,
+        replan_step,
         hold_step,
         engine_step,
         engine_substeps: paper.engine_substeps,

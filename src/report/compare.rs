@@ -12,7 +12,9 @@
 //!   `t = 0` (`frozen`), no learning during the motion (`iterations_per_sample = 0`),
 //!   the safety filter only;
 //! - (b) `frozen`, (c) `constant_velocity`, (d) `known`: learning during the motion
-//!   (`r` iterations per sample, as the scenario's schedule), with that prediction.
+//!   (`r` iterations per sample, as the scenario's schedule), with that prediction;
+//! - with `--replan`, (e) `replan`: a converged re-plan every sample
+//!   ([`crate::control::controller::Online::Replan`]), `constant_velocity` prediction.
 //!
 //! The outcome is judged [`CompareSettings::hold`] after `T` (the arm holding its goal
 //! by feedback, the filter on). The table and the CSV are written by
@@ -61,6 +63,8 @@ pub enum Mode {
     Plan,
     /// (b)–(d) Learning during the motion with this prediction.
     Online(Prediction),
+    /// (e) A converged re-plan every sample, `constant_velocity` prediction.
+    Replan,
 }
 
 impl Mode {
@@ -72,6 +76,15 @@ impl Mode {
         Mode::Online(Prediction::Known),
     ];
 
+    /// Every mode and the re-plan, (a) to (e) (`trajred compare --replan`).
+    pub const WITH_REPLAN: [Mode; 5] = [
+        Mode::Plan,
+        Mode::Online(Prediction::Frozen),
+        Mode::Online(Prediction::ConstantVelocity),
+        Mode::Online(Prediction::Known),
+        Mode::Replan,
+    ];
+
     /// The name in the table and CSV.
     pub fn name(&self) -> &'static str {
         match self {
@@ -79,6 +92,7 @@ impl Mode {
             Mode::Online(Prediction::Frozen) => "(b) online frozen",
             Mode::Online(Prediction::ConstantVelocity) => "(c) online constant_velocity",
             Mode::Online(Prediction::Known) => "(d) online known",
+            Mode::Replan => "(e) replan constant_velocity",
         }
     }
 
@@ -90,6 +104,10 @@ impl Mode {
                 scenario.controller.iterations_per_sample = 0;
             }
             Mode::Online(p) => scenario.obstacle_prediction = *p,
+            Mode::Replan => {
+                scenario.obstacle_prediction = Prediction::ConstantVelocity;
+                scenario.controller.online = crate::control::controller::Online::Replan;
+            }
         }
     }
 }

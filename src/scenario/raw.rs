@@ -339,6 +339,7 @@ pub struct RawController {
     pub safety_k0_per_s2: Option<Num>,
     pub safety_joint_accel_max_radps2: Option<Num>,
     pub obstacle_prediction: Option<String>,
+    pub online: Option<String>,
     pub joint_task: Option<String>,
     pub posture_q_rad: Option<Angles>,
     pub joint_task_kp_per_s2: Option<Num>,

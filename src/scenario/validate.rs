@@ -12,7 +12,7 @@ use super::{
     Learning, Scenario, ScenarioError, Via, DEFAULT_LEARNING_GAIN, DEFAULT_OBJECTIVE, MAX_SAMPLES,
     MAX_SEED, MAX_TRIALS,
 };
-use crate::control::controller::ControllerSettings;
+use crate::control::controller::{ControllerSettings, Online};
 use crate::control::safety::SafetySettings;
 use crate::geometry::motion::{Motion, ObstacleMotion};
 use crate::geometry::obstacle::{is_strictly_convex_ccw, Obstacle};
@@ -415,6 +415,18 @@ impl Cx<'_> {
         }
     }
 
+    /// `controller.online`: `learn` (the default) or `replan`.
+    fn online(&self, t: &RawController) -> Result<Online, ScenarioError> {
+        match t.online.as_deref() {
+            None | Some("learn") => Ok(Online::Learn),
+            Some("replan") => Ok(Online::Replan),
+            Some(other) => Err(self.err(
+                "controller.online",
+                format!("\"{other}\" is not an online mode; one of learn, replan"),
+            )),
+        }
+    }
+
     /// `[robot]`: the default arm with the file's base and links, and the per-link
     /// torque limits (N·m, `None` when not given).
     pub(super) fn robot(&self, t: &RawRobot) -> Result<(Robot, [Option<f64>; 2]), ScenarioError> {
@@ -623,6 +635,7 @@ impl Cx<'_> {
                     b.joint_accel_max,
                 )?,
             },
+            online: self.online(t)?,
         };
         let cost = match t.cost.as_deref() {
             None | Some("whole_arm") => CostKind::WholeArm,

@@ -3,10 +3,11 @@
 //! statistics; [`super::run`] calls them in turn.
 
 use super::{
-    planner_for, BenchError, BenchSettings, ConvergedPlan, EffortPlan, LoopResult, RouteTiming,
-    SizeResult, Timing, EFFORT_RUNS, OBSTACLE_COUNTS, ROUTE_GRIDS, STALL_COST, STALL_UPDATE,
+    planner_for, BenchError, BenchSettings, ConvergedPlan, EffortPlan, LoopResult, ReplanTiming,
+    RouteTiming, SizeResult, Timing, EFFORT_RUNS, OBSTACLE_COUNTS, ROUTE_GRIDS, STALL_COST,
+    STALL_UPDATE,
 };
-use crate::control::controller::REPLAN_ITERATIONS_PER_SAMPLE;
+use crate::control::controller::{Controller, Online, REPLAN_ITERATIONS_PER_SAMPLE};
 use crate::geometry::clearance::ArmClearance;
 use crate::plan::planner::Planner;
 use crate::plan::route::{RouteGrid, RouteSettings, Waypoint};
@@ -219,6 +220,40 @@ pub(super) fn measure_steps(
 /// measurement ([`crate::control::controller::Controller::observe`]) as a run makes it,
 /// `runs` times from a plan converged before motion.
 pub(super) fn measure_moving_steps(scenario: &Scenario, runs: usize) -> Result<Timing, BenchError> {
+    moving_steps(scenario, runs, |_, _| {})
+}
+
+/// [`measure_moving_steps`] with a converged re-plan every sample
+/// ([`Online::Replan`]): the timing, and per motion sample the iterations run and
+/// whether the re-plan converged.
+pub(super) fn measure_replan_steps(
+    scenario: &Scenario,
+    runs: usize,
+) -> Result<ReplanTiming, BenchError> {
+    let mut s = scenario.clone();
+    s.controller.online = Online::Replan;
+    let (mut iterations, mut converged) = (Vec::new(), 0);
+    let timing = moving_steps(&s, runs, |controller, ran| {
+        iterations.push(ran);
+        let planner = controller.planner();
+        converged += usize::from(planner.is_converged(controller.settings().convergence));
+    })?;
+    let samples = iterations.len().max(1) as f64;
+    Ok(ReplanTiming {
+        timing,
+        iterations_mean: iterations.iter().sum::<usize>() as f64 / samples,
+        iterations_max: iterations.iter().copied().max().unwrap_or(0),
+        converged_share: converged as f64 / samples,
+    })
+}
+
+/// The loop of [`measure_moving_steps`]; `after` hears the controller and the learning
+/// iterations of each motion sample's step (`j < N`).
+fn moving_steps(
+    scenario: &Scenario,
+    runs: usize,
+    mut after: impl FnMut(&Controller, usize),
+) -> Result<Timing, BenchError> {
     let mut times = Vec::new();
     let scene = scenario.moving_scene();
     let mut states = scenario.obstacle_states(0.0);
@@ -237,10 +272,14 @@ pub(super) fn measure_moving_steps(scenario: &Scenario, runs: usize) -> Result<T
                 }
             }
             let (q, qd) = (engine.q(), engine.qd());
+            let before = controller.iterations();
             let t = Instant::now();
             controller.observe(t_j, 0.0, &states);
             let cmd = controller.step(j, &q, &qd);
             times.push(t.elapsed().as_secs_f64());
+            if j < scenario.samples {
+                after(&controller, controller.iterations() - before);
+            }
             engine.step(&cmd.torque);
         }
     }

@@ -191,6 +191,18 @@ fn render_steps(out: &mut String, r: &Report) {
         r.moving_step.count,
         spread(&r.moving_step)
     );
+    for (name, rp) in &r.replan_step {
+        let _ = writeln!(
+            out,
+            "replan_step, {name}: a converged re-plan every sample (online = \"replan\", at most {} iterations a sample, {} steps): {}; {:.2} iterations a motion sample (at most {}), converged in {:.1} % of them",
+            crate::control::controller::REPLAN_STEP_ITERATIONS_MAX,
+            rp.timing.count,
+            spread(&rp.timing),
+            rp.iterations_mean,
+            rp.iterations_max,
+            100.0 * rp.converged_share
+        );
+    }
     let _ = writeln!(
         out,
         "engine step per control sample (Rapier, {} substeps), same runs: median {} µs, p99 {} µs; with 1 substep: median {} µs, p99 {} µs",
@@ -414,6 +426,12 @@ pub fn json(r: &Report) -> String {
         "obstacles": obstacles,
         "controller_step": step,
         "moving_controller_step": timing_json(&r.moving_step),
+        "replan_step": r.replan_step.iter().map(|(name, rp)| timing_with(&rp.timing, json!({
+            "scenario": name,
+            "iterations_mean": rp.iterations_mean,
+            "iterations_max": rp.iterations_max,
+            "converged_share": rp.converged_share,
+        }))).collect::<Vec<_>>(),
         "engine_step": engine,
         "engine_step_one_substep": engine_one,
         "hold_step": timing_with(&r.hold_step, hold),
