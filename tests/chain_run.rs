@@ -185,12 +185,6 @@ fn trajred_run_writes_n_columns_and_per_link_arrays() {
 
 #[test]
 fn what_n_link_runs_do_not_do_yet_is_refused_in_one_line() {
-    // fig1c's ball, dead centre of the end effector's path: no n-link planner takes the
-    // end effector around it yet.
-    let ball = format!(
-        "{}\n[[obstacles]]\nshape = \"ball\"\npath_fraction = 0.5\npath_offset_m = 0.0\nradius_m = 0.05\n",
-        three_link_text()
-    );
     let moving = format!(
         "{}\n[[obstacles]]\nshape = \"ball\"\ncenter_m = [2.0, 0.5]\nradius_m = 0.05\nmotion = \"constant_velocity\"\nvelocity_mps = [0.1, 0.0]\n",
         three_link_text()
@@ -200,7 +194,6 @@ fn what_n_link_runs_do_not_do_yet_is_refused_in_one_line() {
         three_link_text()
     );
     for (name, text, key) in [
-        ("ball", ball.as_str(), "obstacles[0]"),
         ("moving", moving.as_str(), "obstacles[0].motion"),
         ("via", via.as_str(), "via"),
     ] {
@@ -407,10 +400,11 @@ fn the_clearance_joint_task_keeps_the_elbow_off_a_ball_the_straight_plan_would_h
         "{:.3e} m",
         e.max_tracking_error
     );
-    // Without the joint task the same plan drives the arm through the ball ...
+    // Without the joint task the same (least-norm) plan drives the arm through the
+    // ball ...
     let mut none = s.clone();
     none.joint_task.task = JointTask::None;
-    let hit = run(&none);
+    let hit = run_chain_with(&none, chain_controller(&none).unwrap()).unwrap();
     println!(
         "none: {} contact steps, min {:.2} mm",
         hit.contact_steps,
@@ -426,19 +420,17 @@ fn the_clearance_joint_task_keeps_the_elbow_off_a_ball_the_straight_plan_would_h
         .fold(0.0, f64::max);
     println!("tips apart {tip:.3e} m");
     assert!(tip <= 2e-5, "{tip:.3e} m");
-    // And `trajred run` refuses that scene before it moves.
+    // And `trajred run` plans that scene around the ball (the n-link planner, on the
+    // predicted arm of the `none` task) instead of refusing it.
     let text = CHAIN_BUILT_IN
         .iter()
         .find(|(n, _)| *n == "elbow")
         .unwrap()
         .1;
-    let refused = format!("{text}\n[controller]\njoint_task = \"none\"\n");
-    let (code, _, stderr, _) = cli_run("elbow-none", &[("elbow.toml", &refused)]);
-    assert_eq!(code, Some(2), "{stderr}");
-    assert!(
-        stderr.contains("obstacles[0]") && stderr.contains("predicted arm"),
-        "{stderr}"
-    );
+    let planned = format!("{text}\n[controller]\njoint_task = \"none\"\n");
+    let (code, stdout, stderr, _) = cli_run("elbow-none", &[("elbow.toml", &planned)]);
+    assert_eq!(code, Some(0), "{stderr}");
+    assert!(stdout.contains("reached"), "{stdout}");
     let (code, stdout, stderr, _) = cli_run("elbow", &[("elbow.toml", text)]);
     assert_eq!(code, Some(0), "{stderr}");
     assert!(stdout.contains("reached"), "{stdout}");

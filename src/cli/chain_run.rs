@@ -7,7 +7,7 @@ use super::args::FilesArgs;
 use super::{check_out, fail, read_text, usage, write_files, Failure};
 use std::time::Instant;
 use trajred::report::output::chain as out;
-use trajred::run::{chain_controller, predicted_clearance, run_chain, ChainEpisode, Outcome};
+use trajred::run::{run_chain, ChainEpisode, Outcome};
 use trajred::scenario::{ChainRun, ChainScenario, NEEDS_TWO_LINKS};
 
 /// Whether the scenario file `f` (text `text`) has an arm of more than two links (a
@@ -46,7 +46,6 @@ pub fn files(args: &FilesArgs) -> Result<(), Failure> {
                 2,
             ));
         }
-        predicted_clear(f, &s)?;
         runs.push((s, f.clone()));
     }
     let mut done: Vec<(ChainEpisode, f64)> = Vec::with_capacity(runs.len());
@@ -86,28 +85,6 @@ pub fn files(args: &FilesArgs) -> Result<(), Failure> {
         );
     }
     super::touched_or_failed(touched, broke.len())
-}
-
-/// Refuses (exit 2) a scene whose plan's predicted arm ([`predicted_clearance`]) comes
-/// within the margin of an obstacle: no n-link planner takes the end effector around
-/// obstacles yet.
-fn predicted_clear(f: &str, s: &ChainRun) -> Result<(), Failure> {
-    let controller = chain_controller(s).map_err(|e| fail(format!("{f}: {e}"), 2))?;
-    let (d, k) = predicted_clearance(s, &controller).map_err(|e| fail(format!("{f}: {e}"), 2))?;
-    match k {
-        Some(k) if d < s.margin => Err(Failure(
-            format!(
-                "{f}: obstacles[{k}]: the plan's predicted arm ({} joint task) clears it by \
-                 {:.1} mm, less than the {:.1} mm margin; planning the end effector around \
-                 obstacles for n links: the plans {NEEDS_TWO_LINKS}",
-                s.joint_task.task.name(),
-                1e3 * d,
-                1e3 * s.margin
-            ),
-            2,
-        )),
-        _ => Ok(()),
-    }
 }
 
 /// Refuses the flags an n-link run does not take yet (only `--mass-scale`,

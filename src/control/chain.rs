@@ -39,162 +39,12 @@
 
 use crate::geometry::chain::ChainClearance;
 use crate::model::chain::{Chain, JointVector, OperationalSpace};
-use crate::model::lifted::LiftedModel;
-use crate::model::redundancy::Decomposition;
-use crate::model::task::Task;
-use crate::plan::planner::PlanError;
+use crate::plan::chain::InternalMotion;
+pub use crate::plan::chain::{
+    ChainPlan, JointTask, JointTaskSettings, DEFAULT_CLEARANCE_ACTIVATION, DEFAULT_NULL_DAMPING,
+    DEFAULT_POSTURE_GAIN,
+};
 use nalgebra::{Point2, Vector2};
-
-/// The secondary joint task carried by the null-space torque `Γ_N` (eq. 7).
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum JointTask {
-    /// The gradient of the whole-arm clearance cost in joint space (the paper's joint
-    /// obstacle avoidance), plus damping; zero gradient without obstacles.
-    Clearance,
-    /// A pull toward the posture `q*` (`posture_q_rad`), plus damping.
-    Posture,
-    /// Damping of the internal motion only.
-    None,
-}
-
-impl JointTask {
-    /// The word in scenario files and outputs.
-    pub fn name(&self) -> &'static str {
-        match self {
-            JointTask::Clearance => "clearance",
-            JointTask::Posture => "posture",
-            JointTask::None => "none",
-        }
-    }
-
-    /// The task named `word` (`clearance`, `posture` or `none`).
-    pub fn from_name(word: &str) -> Option<Self> {
-        match word {
-            "clearance" => Some(JointTask::Clearance),
-            "posture" => Some(JointTask::Posture),
-            "none" => Some(JointTask::None),
-            _ => None,
-        }
-    }
-}
-
-/// Default posture gain `k_N` of the joint task, in 1/s² (10 rad/s).
-pub const DEFAULT_POSTURE_GAIN: f64 = 100.0;
-
-/// Default damping `d_N` of the internal motion, in 1/s (critical for
-/// [`DEFAULT_POSTURE_GAIN`]).
-pub const DEFAULT_NULL_DAMPING: f64 = 20.0;
-
-/// Default activation distance `d_a` of the clearance joint task, in m: pairs closer
-/// than this are pushed apart.
-pub const DEFAULT_CLEARANCE_ACTIVATION: f64 = 0.1;
-
-/// The joint task's settings (`[controller] joint_task`, `posture_q_rad`,
-/// `joint_task_kp_per_s2`, `joint_task_kd_per_s`).
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct JointTaskSettings {
-    /// Which task.
-    pub task: JointTask,
-    /// The posture `q*`, in rad (used by [`JointTask::Posture`]).
-    pub posture: JointVector,
-    /// Posture gain `k_N`, in 1/s² (default [`DEFAULT_POSTURE_GAIN`]).
-    pub kp: f64,
-    /// Damping `d_N` of the internal motion, in 1/s, in every mode (default
-    /// [`DEFAULT_NULL_DAMPING`]).
-    pub kd: f64,
-    /// Activation distance `d_a` of [`JointTask::Clearance`], in m (default
-    /// [`DEFAULT_CLEARANCE_ACTIVATION`]).
-    pub activation: f64,
-}
-
-impl JointTaskSettings {
-    /// The defaults for a chain starting at `start` (rad): `clearance` (the default when
-    /// `n > 2`), the start as posture, the default gains.
-    pub fn for_start(start: &JointVector) -> Self {
-        JointTaskSettings {
-            task: JointTask::Clearance,
-            posture: *start,
-            kp: DEFAULT_POSTURE_GAIN,
-            kd: DEFAULT_NULL_DAMPING,
-            activation: DEFAULT_CLEARANCE_ACTIVATION,
-        }
-    }
-
-    /// The joint torque `τ` (N·m) of the task at `(q, q̇)` under the mass matrix of
-    /// `chain`, before its projection into the null space: `M (a − d_N q̇)` with the
-    /// task's acceleration `a` ([`JointTaskSettings::pull`]).
-    pub fn torque(
-        &self,
-        chain: &Chain,
-        clearance: Option<&ChainClearance>,
-        q: &JointVector,
-        qd: &JointVector,
-    ) -> JointVector {
-        chain.mass_matrix(q) * (self.pull(clearance, q) - self.kd * qd)
-    }
-
-    /// The task's joint acceleration before damping, in rad/s²: `k_N (q* − q)` for a
-    /// posture, `−(k_N/d_a) ∇C` for clearance (zero without obstacles), zero for none.
-    pub fn pull(&self, clearance: Option<&ChainClearance>, q: &JointVector) -> JointVector {
-        match (self.task, clearance) {
-            (JointTask::Posture, _) => self.kp * (self.posture - q),
-            (JointTask::Clearance, Some(c)) if self.activation > 0.0 => {
-                -(self.kp / self.activation) * c.cost_gradient(q, self.activation).1
-            }
-            _ => JointVector::zeros(),
-        }
-    }
-}
-
-/// An end-effector plan over `N` samples: the input `ν_T` (m/s²) and the states it
-/// gives (eq. 12), kept as the lifted model lays them out.
-#[derive(Clone, Debug, PartialEq)]
-pub struct ChainPlan {
-    z0: [f64; 4],
-    nu: Vec<f64>,
-    z: Vec<f64>,
-}
-
-impl ChainPlan {
-    /// The least-norm plan `ν_R*` of `task` (eq. 21) from the start state
-    /// `z0 = [x; ẋ]` (m, m/s) on the model `model`. Errors: a task that does not fit
-    /// the (planar, two-axis) model, or a singular Gram matrix.
-    pub fn least_norm(model: LiftedModel, task: &Task, z0: [f64; 4]) -> Result<Self, PlanError> {
-        if model.axes() != 2 || task.axes() != 2 || task.samples() != model.samples() {
-            return Err(PlanError::Mismatch);
-        }
-        let mut d = Decomposition::new(model, task).ok_or(PlanError::Singular)?;
-        let nu = d.tracking_input(task, &z0);
-        let mut z = vec![0.0; model.output_len()];
-        model.forward(&nu, &z0, &mut z);
-        Ok(ChainPlan { z0, nu, z })
-    }
-
-    /// Number of samples `N`.
-    pub fn samples(&self) -> usize {
-        self.nu.len() / 2
-    }
-
-    /// Feed-forward input `ν_T(j)` (m/s²), zero from `j = N` on.
-    pub fn input(&self, j: usize) -> Vector2<f64> {
-        if j < self.samples() {
-            Vector2::new(self.nu[2 * j], self.nu[2 * j + 1])
-        } else {
-            Vector2::zeros()
-        }
-    }
-
-    /// Planned position (m) and velocity (m/s) at sample `j`, held at `z(N)` after it.
-    pub fn state(&self, j: usize) -> (Point2<f64>, Vector2<f64>) {
-        let j = j.min(self.samples());
-        let s: &[f64] = if j == 0 {
-            &self.z0
-        } else {
-            &self.z[(j - 1) * 4..j * 4]
-        };
-        (Point2::new(s[0], s[1]), Vector2::new(s[2], s[3]))
-    }
-}
 
 /// What the chain controller commands at one sample.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -323,33 +173,22 @@ impl ChainController {
         Some((gamma, null))
     }
 
-    /// The predicted internal motion along the plan (used to check the plan before
-    /// motion): the configurations `q(j)`, `j = 0..=N`, of the chain following the plan
-    /// exactly, integrated as `q(j+1) = q(j) + h q̇(j)` with
-    /// `q̇(j) = J̄ ẋ_ff(j) + N q̇_N(j)` and the joint task's null-space velocity
-    /// `q̇_N = a / d_N`, `a` its pull ([`JointTaskSettings::pull`]: the rate at which
-    /// the damped pull moves the internal coordinates once the damping dominates),
-    /// zero for `none` or without damping.
-    /// Stops early, returning what it has, at a singular pose.
+    /// The predicted internal motion along the plan (used to plan and to check the
+    /// plan before motion): the configurations `q(j)`, `j = 0..=N`, of the chain
+    /// following the plan exactly, `q̇ = J̄ ẋ_ff + N q̇_N` with the joint task's
+    /// null-space velocity ([`InternalMotion`]). Stops early, returning what it has, at a
+    /// singular pose.
     pub fn predicted_motion(&self, q0: &JointVector) -> Vec<JointVector> {
-        let n = self.plan.samples();
-        let mut out = Vec::with_capacity(n + 1);
-        let mut q = *q0;
-        out.push(q);
-        let zero = JointVector::zeros();
-        let t = &self.joint_task;
-        for j in 0..n {
-            let Some(os) = self.estimate.operational_space(&q, &zero, 0.0) else {
-                break;
-            };
-            let (_, v_ff) = self.plan.state(j);
-            let mut qd = os.inverse * v_ff;
-            if t.kd > 0.0 {
-                qd += os.projector * (t.pull(self.clearance.as_ref(), &q) / t.kd);
-            }
-            q += self.sample_time * qd;
-            out.push(q);
+        self.internal_motion().along(&self.plan, q0)
+    }
+
+    /// The model of the internal motion this controller gives ([`InternalMotion`]).
+    pub fn internal_motion(&self) -> InternalMotion<'_> {
+        InternalMotion {
+            chain: &self.estimate,
+            task: &self.joint_task,
+            clearance: self.clearance.as_ref(),
+            sample_time: self.sample_time,
         }
-        out
     }
 }

@@ -3,6 +3,7 @@
 //! iteration in dense matrices ([`DensePlanner`]) as the benchmark's baseline.
 
 pub mod active_set;
+pub mod chain;
 pub mod cost;
 mod dense;
 mod lbfgs;

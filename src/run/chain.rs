@@ -19,6 +19,7 @@
 //! predicted arm clears every obstacle by the margin, the clearance joint task keeping
 //! the links that the end effector's path does not carry clear.
 
+use super::chain_plan::{planned_controller, ChainPlanKind, ChainPlanning};
 use super::outcome::{EpisodeError, Outcome};
 use crate::control::chain::{ChainController, ChainPlan};
 use crate::geometry::chain::ChainClearance;
@@ -93,13 +94,14 @@ pub struct ChainEpisode {
     pub contact_steps: usize,
     /// When the state broke down, the time of the last finite row, in s.
     pub diverged_at: Option<f64>,
+    /// How the plan was found; a plan not found makes the run `blocked`
+    /// ([`super::NO_ROUTE_WITHIN_BUDGET`]).
+    pub planning: ChainPlanning,
 }
 
-/// The controller of an n-link scenario: the least-norm plan from its start to its
-/// target at rest at `T`, its gains and joint task, its estimated model.
-pub fn chain_controller(s: &ChainRun) -> Result<ChainController, EpisodeError> {
-    let dt = s.arm.dt;
-    let task = Task::new(
+/// The task of an n-link scenario: its target at rest at `T`.
+pub(super) fn chain_task(s: &ChainRun) -> Result<Task, EpisodeError> {
+    Ok(Task::new(
         s.samples,
         2,
         vec![Target {
@@ -107,13 +109,27 @@ pub fn chain_controller(s: &ChainRun) -> Result<ChainController, EpisodeError> {
             position: vec![s.target.x, s.target.y],
             velocity: vec![0.0, 0.0],
         }],
-    )?;
+    )?)
+}
+
+/// The controller of an n-link scenario following the least-norm plan from its start
+/// to its target at rest at `T`, with its gains, joint task and estimated model.
+pub fn chain_controller(s: &ChainRun) -> Result<ChainController, EpisodeError> {
     let x0 = s.start_position();
     let plan = ChainPlan::least_norm(
-        LiftedModel::new(dt, s.samples, 2),
-        &task,
+        LiftedModel::new(s.arm.dt, s.samples, 2),
+        &chain_task(s)?,
         [x0.x, x0.y, 0.0, 0.0],
     )?;
+    controller_for(s, plan)
+}
+
+/// The controller of an n-link scenario following `plan`, with its gains, joint task
+/// and estimated model (and its obstacles, for the clearance task).
+pub(super) fn controller_for(
+    s: &ChainRun,
+    plan: ChainPlan,
+) -> Result<ChainController, EpisodeError> {
     let estimate = s.estimate();
     let controller = ChainController::new(
         plan,
@@ -121,7 +137,7 @@ pub fn chain_controller(s: &ChainRun) -> Result<ChainController, EpisodeError> {
         s.arm.gravity,
         (s.controller.kp, s.controller.kd),
         s.joint_task,
-        dt,
+        s.arm.dt,
     );
     Ok(if s.obstacles.is_empty() {
         controller
@@ -155,16 +171,29 @@ pub fn predicted_clearance(
 /// Damping (1/s) of the fallback torque at a singular pose: `Γ = ĝ(q) − M̂ d q̇`.
 const FALLBACK_DAMPING: f64 = 20.0;
 
-/// Runs an n-link scenario in the engine, end to end.
+/// Runs an n-link scenario in the engine, end to end, on the plan
+/// [`planned_controller`] chooses.
 pub fn run_chain(s: &ChainRun) -> Result<ChainEpisode, EpisodeError> {
-    run_chain_with(s, chain_controller(s)?)
+    let (controller, planning) = planned_controller(s)?;
+    run_planned(s, controller, planning)
 }
 
 /// [`run_chain`] with the controller `controller` (the same scenario with another
-/// joint task, say, for comparing the end-effector paths under the same plan).
+/// joint task, say, for comparing the end-effector paths under the same plan), its
+/// plan counted as the least-norm one.
 pub fn run_chain_with(
     s: &ChainRun,
     controller: ChainController,
+) -> Result<ChainEpisode, EpisodeError> {
+    run_planned(s, controller, ChainPlanning::LEAST_NORM)
+}
+
+/// [`run_chain`] with the controller `controller` whose plan was found as `planning`
+/// says.
+fn run_planned(
+    s: &ChainRun,
+    controller: ChainController,
+    planning: ChainPlanning,
 ) -> Result<ChainEpisode, EpisodeError> {
     let truth = s.arm.chain;
     let mut engine = ChainEngine::new(&truth, &s.arm.start_q, s.arm.dt, s.arm.gravity)?
@@ -235,6 +264,10 @@ pub fn run_chain_with(
         (plan_min_singular_value, singular_steps, diverged_at),
     );
     e.plan_min_clearance = plan_min_clearance;
+    e.planning = planning;
+    if planning.kind == ChainPlanKind::NotFound && e.outcome != Outcome::Diverged {
+        e.outcome = Outcome::Blocked;
+    }
     Ok(e)
 }
 
@@ -282,6 +315,7 @@ fn judge(
         min_clearance,
         contact_steps,
         diverged_at,
+        planning: ChainPlanning::LEAST_NORM,
     }
 }
 

@@ -78,6 +78,7 @@ mod blocked;
 mod budget;
 mod build;
 mod chain;
+mod chain_plan;
 mod duration;
 mod judge;
 mod limits;
@@ -94,6 +95,7 @@ pub use build::{build_controller, engine_for, new_motion_planner, planner_from};
 pub use chain::{
     chain_controller, predicted_clearance, run_chain, run_chain_with, ChainEpisode, ChainRow,
 };
+pub use chain_plan::{planned_controller, ChainPlanKind, ChainPlanning, NO_ROUTE_WITHIN_BUDGET};
 pub use duration::{
     breach, feasible, feasible_with_margin, half_margin, least_duration, prepare_stretched, scaled,
     stretch_duration, Breach, LeastDuration, StretchUse, DURATION_RESOLUTION, STRETCH_CAP,

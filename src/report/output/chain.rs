@@ -21,7 +21,7 @@
 use super::json::{arm, obstacle, to_text};
 use super::{csv_text, num};
 use crate::model::chain::JointVector;
-use crate::run::{ChainEpisode, ChainRow};
+use crate::run::{ChainEpisode, ChainPlanKind, ChainRow, NO_ROUTE_WITHIN_BUDGET};
 use serde_json::{json, Value};
 use std::fmt::Write;
 
@@ -92,6 +92,9 @@ pub fn episode(e: &ChainEpisode, csv: &str) -> Value {
         "description": s.description,
         "links": n,
         "outcome": e.outcome.name(),
+        "blocked_reason": blocked_reason(e),
+        "plan": e.planning.kind.name(),
+        "plan_evaluations": e.planning.evaluations,
         "final_error_m": e.final_error,
         "final_speed_mps": e.final_speed,
         "peak_tracking_error_m": e.max_tracking_error,
@@ -126,6 +129,11 @@ pub fn episode(e: &ChainEpisode, csv: &str) -> Value {
         "robot": arm(&s.arm.chain.base, s.arm.chain.links()),
         "obstacles": s.obstacles.iter().map(obstacle).collect::<Vec<_>>(),
     })
+}
+
+/// The reason of a blocked run ([`NO_ROUTE_WITHIN_BUDGET`]), `null` otherwise.
+fn blocked_reason(e: &ChainEpisode) -> Option<&'static str> {
+    (e.planning.kind == ChainPlanKind::NotFound).then_some(NO_ROUTE_WITHIN_BUDGET)
 }
 
 /// The whole `summary.json` text of n-link runs and their CSV file names.

@@ -1,0 +1,97 @@
+//! The plan an n-link run follows ([`planned_controller`]): the least-norm plan
+//! (eq. 21) when its predicted arm ([`predicted_clearance`]) keeps the margin from every
+//! obstacle, else the one the n-link planner ([`ChainPlanner`]: trajectory redundancy
+//! on the whole-arm clearance of the predicted arm) finds within its budget. When the
+//! planner finds none, the run is blocked ([`NO_ROUTE_WITHIN_BUDGET`]: a search that
+//! ran out, not a proof that no route exists) and the arm holds still at its start.
+
+use super::chain::{chain_controller, chain_task, controller_for, predicted_clearance};
+use super::outcome::EpisodeError;
+use crate::control::chain::{ChainController, ChainPlan};
+use crate::geometry::chain::ChainClearance;
+use crate::model::lifted::LiftedModel;
+use crate::plan::chain::{ChainPlanSettings, ChainPlanner};
+use crate::scenario::ChainRun;
+
+/// The reason of an n-link run whose planner found no clear plan: `blocked`, with the
+/// search stated as what it is (it ran out of evaluations; it proves nothing).
+pub const NO_ROUTE_WITHIN_BUDGET: &str = "no route found within budget";
+
+/// Which plan an n-link run follows.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum ChainPlanKind {
+    /// The least-norm plan (eq. 21): its predicted arm keeps the margin.
+    LeastNorm,
+    /// The n-link planner's plan, whose predicted arm keeps the margin.
+    Planned,
+    /// None found within budget: the run is blocked and holds the start.
+    NotFound,
+}
+
+impl ChainPlanKind {
+    /// The word in `summary.json` (`plan`): `least-norm`, `planned` or `none found`.
+    pub fn name(&self) -> &'static str {
+        match self {
+            ChainPlanKind::LeastNorm => "least-norm",
+            ChainPlanKind::Planned => "planned",
+            ChainPlanKind::NotFound => "none found",
+        }
+    }
+}
+
+/// How an n-link run's plan was found.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ChainPlanning {
+    /// Which plan.
+    pub kind: ChainPlanKind,
+    /// Evaluations of the predicted arm's cost the planner spent (count; 0 when it
+    /// did not run).
+    pub evaluations: usize,
+    /// Its accepted steps (count).
+    pub steps: usize,
+}
+
+impl ChainPlanning {
+    /// The least-norm plan, no search.
+    pub const LEAST_NORM: ChainPlanning = ChainPlanning {
+        kind: ChainPlanKind::LeastNorm,
+        evaluations: 0,
+        steps: 0,
+    };
+}
+
+/// The controller of an n-link run and how its plan was found (module doc).
+pub fn planned_controller(s: &ChainRun) -> Result<(ChainController, ChainPlanning), EpisodeError> {
+    let straight = chain_controller(s)?;
+    if s.obstacles.is_empty() || predicted_clearance(s, &straight)?.0 >= s.margin {
+        return Ok((straight, ChainPlanning::LEAST_NORM));
+    }
+    let model = LiftedModel::new(s.arm.dt, s.samples, 2);
+    let task = chain_task(s)?;
+    let x0 = s.start_position();
+    let z0 = [x0.x, x0.y, 0.0, 0.0];
+    let obstacles = ChainClearance::new(straight.estimate(), &s.obstacles)?;
+    let found = ChainPlanner::new(
+        straight.internal_motion(),
+        &obstacles,
+        ChainPlanSettings::for_margin(s.margin),
+        (model, &task),
+        (z0, s.arm.start_q),
+    )?
+    .search();
+    let (plan, kind) = if found.clear {
+        (found.plan, ChainPlanKind::Planned)
+    } else {
+        let rest = vec![0.0; model.input_len()];
+        (
+            ChainPlan::from_input(model, rest, z0),
+            ChainPlanKind::NotFound,
+        )
+    };
+    let planning = ChainPlanning {
+        kind,
+        evaluations: found.evaluations,
+        steps: found.steps,
+    };
+    Ok((controller_for(s, plan)?, planning))
+}
