@@ -11,6 +11,8 @@ mod common;
 mod bad_input;
 #[path = "chain_model.rs"]
 mod chain_model;
+#[path = "chain_plan.rs"]
+mod chain_plan;
 #[path = "chain_run.rs"]
 mod chain_run;
 #[path = "chain_scenario.rs"]

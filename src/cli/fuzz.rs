@@ -34,6 +34,9 @@ pub fn run(args: &FuzzArgs) -> Result<(), Failure> {
              unlimited scenes",
         ));
     }
+    if let Some(links) = args.links {
+        return chain(args, &settings, usize::from(links));
+    }
     if let Some(i) = args.show {
         let (name, scene) = if args.moving {
             ("fuzz-moving", fuzz::moving::scene(settings.seed, i))
@@ -96,6 +99,29 @@ fn limited(args: &FuzzArgs, settings: &fuzz::FuzzSettings) -> Result<(), Failure
     finish(args, settings, start, &runs)
 }
 
+/// `trajred fuzz --links N`: the n-link scenes (or `--show I`'s file), their
+/// `fuzz.csv` and table.
+fn chain(args: &FuzzArgs, settings: &fuzz::FuzzSettings, links: usize) -> Result<(), Failure> {
+    let seed = settings.seed;
+    if let Some(i) = args.show {
+        super::running(Some(&format!("fuzz-links{links}-{seed}-{i}")));
+        print!("{}", fuzz::chain::scene(links, seed, i).text);
+        return Ok(());
+    }
+    check_out(&args.out)?;
+    let (bar, counts) = progress(settings.count);
+    let progress = |r: &fuzz::chain::ChainFuzzRun| counts(&r.run);
+    let start = Instant::now();
+    let runs =
+        fuzz::chain::run_with_threads((links, seed, settings.count), args.threads, &progress)
+            .map_err(|e| fail(e, 1))?;
+    bar.finish_and_clear();
+    write_files(&args.out, &[("fuzz.csv", output::fuzz_chain::csv(&runs))])?;
+    print!("{}", output::fuzz_chain::table((links, seed), &runs));
+    let runs: Vec<fuzz::FuzzRun> = runs.into_iter().map(|r| r.run).collect();
+    finish(args, settings, start, &runs)
+}
+
 /// The progress bar over `count` scenes and what counts a scene on it.
 fn progress(count: usize) -> (indicatif::ProgressBar, impl Fn(&fuzz::FuzzRun) + Sync) {
     let bar = trajred::report::progress_bar(count as u64);
@@ -137,10 +163,11 @@ fn finish(
             format!(
                 "{} (scenario fuzz{}-{}-{}; {} of {} scenes panicked, listed above and in fuzz.csv)",
                 first.reason,
-                match (args.moving, args.limits) {
-                    (true, _) => "-moving",
-                    (_, true) => "-limits",
-                    _ => "",
+                match (args.moving, args.limits, args.links) {
+                    (true, ..) => "-moving".to_string(),
+                    (_, true, _) => "-limits".to_string(),
+                    (.., Some(n)) => format!("-links{n}"),
+                    _ => String::new(),
                 },
                 settings.seed, first.scene.index, all.panicked, all.done
             ),

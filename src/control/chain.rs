@@ -29,10 +29,12 @@
 //! `q̇ + h/2 q̈ₚ`, with `q̈ₚ = M̂⁻¹(Γ₀ − b̂ − ĝ)` the acceleration of the torque `Γ₀` at the
 //! measured state.
 //!
-//! **The plan.** For `n > 2` the plan is the least-norm plan of the task (eq. 21,
-//! `ν = ν_R*`, `ν_N = 0`): with no obstacle its cost and gradient are zero, so the
-//! learning iterations (eq. 24) would leave the null-space input at zero, which is the
-//! plan the two-link planner's `clear` objective gives a free scene.
+//! **The plan** ([`ChainPlan`]) is the least-norm plan of the task (eq. 21,
+//! `ν = ν_R*`, `ν_N = 0`) when its predicted arm keeps the margin, else the one the
+//! n-link planner ([`crate::plan::chain::ChainPlanner`]) learns on the whole-arm
+//! clearance of the arm predicted by this controller's own internal motion
+//! ([`ChainController::internal_motion`]); the run layer chooses
+//! (its `planned_controller`).
 //!
 //! The controller allocates nothing per step (fixed-size [`JointVector`]s); the plan is
 //! computed once, before motion.
@@ -189,6 +191,7 @@ impl ChainController {
             task: &self.joint_task,
             clearance: self.clearance.as_ref(),
             sample_time: self.sample_time,
+            gravity: self.gravity,
         }
     }
 }

@@ -68,6 +68,7 @@ use std::f64::consts::{PI, TAU};
 use std::fmt::Write;
 use std::time::Instant;
 
+pub mod chain;
 pub mod limits;
 pub mod moving;
 

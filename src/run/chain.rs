@@ -14,10 +14,10 @@
 //! ([`ChainController::predicted_motion`]: `q̇ = J̄ ẋ_ff + N q̇_N`, the joint task's
 //! null-space velocity) and reports the smallest singular value of `J` on it (the
 //! plan's distance from a kinematic singularity) and its whole-arm clearance
-//! ([`predicted_clearance`]): the plan is the least-norm one whatever the obstacles (no
-//! n-link planner around them yet), so a scene is only run by `trajred run` when that
-//! predicted arm clears every obstacle by the margin, the clearance joint task keeping
-//! the links that the end effector's path does not carry clear.
+//! ([`predicted_clearance`]). The plan is the least-norm one when that predicted arm
+//! clears every obstacle by the margin, else the n-link planner's
+//! ([`super::planned_controller`]); a run whose planner found no clear plan is
+//! `blocked` ([`super::NO_ROUTE_WITHIN_BUDGET`]) and holds its start.
 
 use super::chain_plan::{planned_controller, ChainPlanKind, ChainPlanning};
 use super::outcome::{EpisodeError, Outcome};

@@ -1,6 +1,7 @@
 //! The plan an n-link run follows ([`planned_controller`]): the least-norm plan
-//! (eq. 21) when its predicted arm ([`predicted_clearance`]) keeps the margin from every
-//! obstacle, else the one the n-link planner ([`ChainPlanner`]: trajectory redundancy
+//! (eq. 21) when its predicted arm ([`predicted_clearance`]) keeps the margin and the
+//! planner's spare ([`ChainPlanSettings::spare`], room for the prediction's own error)
+//! from every obstacle, else the one the n-link planner ([`ChainPlanner`]: trajectory redundancy
 //! on the whole-arm clearance of the predicted arm) finds within its budget. When the
 //! planner finds none, the run is blocked ([`NO_ROUTE_WITHIN_BUDGET`]: a search that
 //! ran out, not a proof that no route exists) and the arm holds still at its start.
@@ -63,7 +64,11 @@ impl ChainPlanning {
 /// The controller of an n-link run and how its plan was found (module doc).
 pub fn planned_controller(s: &ChainRun) -> Result<(ChainController, ChainPlanning), EpisodeError> {
     let straight = chain_controller(s)?;
-    if s.obstacles.is_empty() || predicted_clearance(s, &straight)?.0 >= s.margin {
+    let settings = ChainPlanSettings::for_margin(s.margin);
+    // The least-norm plan is kept when its predicted arm clears what a planned one is
+    // planned to (the margin and the spare for the prediction's error).
+    let wanted = settings.margin + settings.spare;
+    if s.obstacles.is_empty() || predicted_clearance(s, &straight)?.0 >= wanted {
         return Ok((straight, ChainPlanning::LEAST_NORM));
     }
     let model = LiftedModel::new(s.arm.dt, s.samples, 2);
@@ -74,7 +79,7 @@ pub fn planned_controller(s: &ChainRun) -> Result<(ChainController, ChainPlannin
     let found = ChainPlanner::new(
         straight.internal_motion(),
         &obstacles,
-        ChainPlanSettings::for_margin(s.margin),
+        settings,
         (model, &task),
         (z0, s.arm.start_q),
     )?

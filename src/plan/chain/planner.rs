@@ -4,22 +4,28 @@
 //!
 //! The input is `ν = ν_R* + ν_N` (eq. 26), `ν_N` in the null space of `ΦG` (eq. 23),
 //! so every plan meets the target at rest at `T`. For a plan `z = Gν + Hz(0)` (eq. 27)
-//! the predicted configurations `q(j)` follow from [`InternalMotion`] and the cost is
+//! the predicted configurations `q(j)` follow from [`InternalMotion`],
+//! `q(j+1) = q(j) + h f(q(j), ẋ(j))`, `f = J̄ẋ + N a/d_N`, and the cost is
 //!
 //! ```text
-//! J₂ = Σ_{j=1..N} Σ_{links i, obstacles k} ½ (δ' − d_ik(q(j)))₊²,     δ' = δ + s
-//! ∂J₂/∂x(j) ≈ J̄(q(j))ᵀ Σ (δ' − d_ik)₊ J_pᵀ n                          (first order)
+//! J₂ = Σ_{j=0..N} [ Σ_{links i, obstacles k} ½ (δ' − d_ik(q(j)))₊²  +  ½ (σ_a − σ_min(J(q(j))))₊² ]
 //! ```
 //!
-//! with `δ` the margin, `s` the spare ([`ChainPlanSettings::spare`]), `d_ik` parry's
-//! exact signed distance of link capsule `i` to obstacle `k` ([`ChainClearance`]),
-//! `J_p` the Jacobian of the link's witness point and `n` the normal towards the
-//! obstacle. **The approximation**: a change `δx(j)` of the planned tip position is
-//! taken to move the predicted arm by `δq(j) = J̄ δx(j)`, the first-order map of the
-//! prediction's range part at that sample. It leaves out that `q(j)` integrates the
-//! whole velocity history (the prediction is path dependent in the null space) and the
-//! clearance task's own reaction to the new path; both only change how fast the descent
-//! goes, since every trial plan is judged on the full prediction, not on the model.
+//! with `δ' = δ + s` the margin and the spare ([`ChainPlanSettings::spare`]), `d_ik`
+//! parry's exact signed distance of link capsule `i` to obstacle `k`
+//! ([`ChainClearance`]; `∂d/∂q = −J_pᵀn`, `J_p` the Jacobian of the link's witness
+//! point and `n` the normal towards the obstacle), and `σ_a` ([`SINGULAR_MARGIN_M`])
+//! the distance from a kinematic singularity the predicted arm keeps (its gradient in
+//! `q` by forward differences).
+//!
+//! **The gradient** is that of the prediction itself: the adjoint of its Euler steps
+//! ([`ChainPlanner`]'s `gradient`), `λ(j) = ∂φ/∂q(j) + (I + h ∂f/∂q)ᵀ λ(j+1)` and
+//! `∂J₂/∂ẋ(j) = h J̄ᵀ λ(j+1)`, pulled back to `ν_N` by `ΞGᵀ` (eq. 24). Its one
+//! approximation is `∂f/∂q` by forward differences of `f` ([`DIFFERENCE_STEP_RAD`]).
+//! (The cheaper first-order map `δq(j) = J̄ δx(j)`, the issue's `J⁺` map, was tried
+//! first: it leaves out that `q(j)` integrates the whole velocity history, the
+//! prediction being path dependent in the null space, and on `elbow` with the `none`
+//! task it gave no descent direction at all; the adjoint clears it in 4 evaluations.)
 //!
 //! **The descent.** Each iteration steps `ν_N` along the projected negative gradient
 //! `−ΞGᵀPᵀ∇ₓJ₂` (eq. 24), scaled so that no planned position moves by more than a
@@ -34,7 +40,7 @@
 use super::plan::ChainPlan;
 use super::prediction::{InternalMotion, TaskInverse};
 use crate::geometry::chain::ChainClearance;
-use crate::model::chain::JointVector;
+use crate::model::chain::{JointMatrix, JointVector};
 use crate::model::lifted::LiftedModel;
 use crate::model::redundancy::Decomposition;
 use crate::model::task::Task;
@@ -45,6 +51,15 @@ use nalgebra::Vector2;
 /// The step of the forward differences of the prediction's joint velocity in `q`, in
 /// rad.
 pub const DIFFERENCE_STEP_RAD: f64 = 1e-7;
+
+/// The plan's predicted arm is kept this far from a kinematic singularity, in m of
+/// `σ_min(J)`: `J₂` adds `½ (σ_a − σ_min(J(q(j))))₊²` at every sample (the singular
+/// direction's tip speed per joint speed, as the two-link `|sin q2|` bound).
+pub const SINGULAR_MARGIN_M: f64 = 0.05;
+
+/// A plan counts as clear only if its predicted arm keeps `σ_min(J)` at least this
+/// (m), or as much as the least-norm plan's, when that is less.
+pub const SINGULAR_FLOOR_M: f64 = 0.02;
 
 /// Curvature pairs the L-BFGS memory keeps (count).
 pub const LBFGS_MEMORY: usize = 8;
@@ -89,6 +104,8 @@ pub struct PlanSearch {
     /// The smallest whole-arm clearance of its predicted arm over `j = 0..=N` within
     /// `δ + s`, in m (`+∞` when every pair clears `δ + s`).
     pub min_clearance: f64,
+    /// The smallest singular value of `J` along its predicted arm, in m.
+    pub min_singular_value: f64,
     /// Its cost `J₂`, in m².
     pub cost: f64,
     /// Evaluations spent (count).
@@ -104,6 +121,7 @@ pub struct PlanSearch {
 struct Evaluation {
     cost: f64,
     min_clearance: f64,
+    min_singular_value: f64,
 }
 
 /// The planner's problem and working memory (allocated once, in [`ChainPlanner::new`]).
@@ -127,9 +145,12 @@ pub struct ChainPlanner<'a> {
     grad_old: Vec<f64>,
     dir: Vec<f64>,
     qs: Vec<JointVector>,
-    qds: Vec<JointVector>,
+    vs: Vec<JointVector>,
+    accs: Vec<JointVector>,
+    us: Vec<JointVector>,
     cost_q: Vec<JointVector>,
     inverses: Vec<TaskInverse>,
+    projectors: Vec<JointMatrix>,
 }
 
 impl<'a> ChainPlanner<'a> {
@@ -168,9 +189,12 @@ impl<'a> ChainPlanner<'a> {
             grad_old: vec![0.0; n_in],
             dir: vec![0.0; n_in],
             qs: Vec::with_capacity(n + 1),
-            qds: Vec::with_capacity(n + 1),
+            vs: Vec::with_capacity(n + 1),
+            accs: Vec::with_capacity(n + 1),
+            us: Vec::with_capacity(n + 1),
             cost_q: Vec::with_capacity(n + 1),
             inverses: Vec::with_capacity(n + 1),
+            projectors: Vec::with_capacity(n + 1),
         })
     }
 
@@ -178,6 +202,7 @@ impl<'a> ChainPlanner<'a> {
     pub fn search(mut self) -> PlanSearch {
         let budget = self.settings.evaluations.max(1);
         let mut best = self.evaluate_trial();
+        let floor = SINGULAR_FLOOR_M.min(best.min_singular_value);
         let (mut evaluations, mut steps) = (1, 0);
         self.nu_n.copy_from_slice(&self.trial);
         self.gradient();
@@ -230,7 +255,8 @@ impl<'a> ChainPlanner<'a> {
             cost: best.cost,
             evaluations,
             steps,
-            clear: best.min_clearance >= self.settings.margin,
+            clear: best.min_clearance >= self.settings.margin && best.min_singular_value >= floor,
+            min_singular_value: best.min_singular_value,
         }
     }
 
@@ -258,14 +284,28 @@ impl<'a> ChainPlanner<'a> {
             return Evaluation {
                 cost: f64::INFINITY,
                 min_clearance: f64::NEG_INFINITY,
+                min_singular_value: 0.0,
             };
         }
         let within = self.settings.margin + self.settings.spare;
         let obstacles = self.obstacles;
-        let (mut cost, mut least) = (0.0, f64::INFINITY);
+        let (mut cost, mut least, mut least_sv) = (0.0, f64::INFINITY, f64::INFINITY);
         self.cost_q.clear();
+        let chain = self.motion.chain;
         for q in &self.qs {
+            let sv = chain.smallest_singular_value(q);
+            least_sv = least_sv.min(sv);
             let mut grad_q = JointVector::zeros();
+            let gap = SINGULAR_MARGIN_M - sv;
+            if gap > 0.0 {
+                cost += 0.5 * gap * gap;
+                for k in 0..chain.n() {
+                    let mut qk = *q;
+                    qk[k] += DIFFERENCE_STEP_RAD;
+                    let dsv = (chain.smallest_singular_value(&qk) - sv) / DIFFERENCE_STEP_RAD;
+                    grad_q[k] -= gap * dsv;
+                }
+            }
             obstacles.for_each_pair_within(q, within, |p| {
                 least = least.min(p.distance);
                 let gap = within - p.distance;
@@ -279,42 +319,61 @@ impl<'a> ChainPlanner<'a> {
         Evaluation {
             cost,
             min_clearance: least,
+            min_singular_value: least_sv,
         }
     }
 
     /// `grad_nu = ΞGᵀ ∂J₂/∂z` (eq. 24) of the plan last evaluated: the adjoint of the
-    /// prediction's Euler steps `q(j+1) = q(j) + h f(q(j), v(j))` (module doc),
+    /// prediction's steps ([`InternalMotion`]: `q' = q + h q̇`, `u = q̇ + h A(q, q̇)`,
+    /// `q̇' = G(q', u, ẋ') = J̄(q')ẋ' + N(q')u`), co-states `λ_q`, `λ_v`:
     ///
     /// ```text
-    /// λ(N) = ∂φ/∂q(N),   λ(j) = ∂φ/∂q(j) + (I + h ∂f/∂q(j))ᵀ λ(j+1),
-    /// ∂J₂/∂v(j) = h J̄(q(j))ᵀ λ(j+1)        (∂f/∂v = J̄),
+    /// μ_u = N(q')ᵀ λ_v',   μ_q = λ_q' + G_qᵀ λ_v',   ∂J₂/∂ẋ' = J̄(q')ᵀ λ_v',
+    /// λ_q = ∂φ/∂q + μ_q + h A_qᵀ μ_u,   λ_v = h μ_q + μ_u + h A_vᵀ μ_u,
     /// ```
     ///
-    /// with `∂f/∂q` by forward differences of [`InternalMotion::velocity`]
+    /// with `G_q = ∂G/∂q'`, `A_q`, `A_v` by forward differences
     /// ([`DIFFERENCE_STEP_RAD`]); the gradient lands on the planned velocities.
     fn gradient(&mut self) {
         let n = self.model.samples();
         let h = self.motion.sample_time;
         let links = self.motion.chain.n();
         self.grad_z.iter_mut().for_each(|g| *g = 0.0);
-        let mut lambda = self.cost_q[n];
+        let (mut lq, mut lv) = (self.cost_q[n], JointVector::zeros());
         for j in (0..n).rev() {
-            let (q, qd) = (self.qs[j], self.qds[j]);
-            let v = self.velocity_at(j);
-            if j > 0 {
-                let g: Vector2<f64> = h * (self.inverses[j].transpose() * lambda);
-                self.grad_z[(j - 1) * 4 + 2] = g.x;
-                self.grad_z[(j - 1) * 4 + 3] = g.y;
-            }
-            let mut back = lambda;
-            for k in 0..links {
-                let mut qk = q;
-                qk[k] += DIFFERENCE_STEP_RAD;
-                if let Some((fk, _)) = self.motion.velocity(&qk, &v) {
-                    back[k] += h * ((fk - qd) / DIFFERENCE_STEP_RAD).dot(&lambda);
+            let next = j + 1;
+            let g: Vector2<f64> = self.inverses[next].transpose() * lv;
+            self.grad_z[j * 4 + 2] = g.x;
+            self.grad_z[j * 4 + 3] = g.y;
+            let mu_u = self.projectors[next].transpose() * lv;
+            let mut mu_q = lq;
+            if lv.iter().any(|x| *x != 0.0) {
+                let (q1, v1, u) = (self.qs[next], self.vs[next], self.us[next]);
+                let xd = self.velocity_at(next);
+                for k in 0..links {
+                    let mut qk = q1;
+                    qk[k] += DIFFERENCE_STEP_RAD;
+                    if let Some((vk, _, _)) = self.motion.velocity(&qk, &xd, &u) {
+                        mu_q[k] += ((vk - v1) / DIFFERENCE_STEP_RAD).dot(&lv);
+                    }
                 }
             }
-            lambda = self.cost_q[j] + back;
+            let mut back = self.cost_q[j] + mu_q;
+            let mut lv_new = h * mu_q + mu_u;
+            if mu_u.iter().any(|x| *x != 0.0) {
+                let (q, v, acc) = (self.qs[j], self.vs[j], self.accs[j]);
+                for k in 0..links {
+                    let (mut qk, mut vk) = (q, v);
+                    qk[k] += DIFFERENCE_STEP_RAD;
+                    vk[k] += DIFFERENCE_STEP_RAD;
+                    let da = (self.motion.acceleration(&qk, &v) - acc) / DIFFERENCE_STEP_RAD;
+                    back[k] += h * da.dot(&mu_u);
+                    let dv = (self.motion.acceleration(&q, &vk) - acc) / DIFFERENCE_STEP_RAD;
+                    lv_new[k] += h * dv.dot(&mu_u);
+                }
+            }
+            lv = lv_new;
+            lq = back;
         }
         self.decomposition
             .projected_adjoint(&self.grad_z, &mut self.grad_nu);
@@ -332,24 +391,37 @@ impl<'a> ChainPlanner<'a> {
         }
     }
 
-    /// The predicted arm along the current plan `z` into `qs` and `J̄` at each of its
-    /// poses into `inverses` ([`InternalMotion`]); `false` at a singular pose.
+    /// The predicted arm along the current plan `z` ([`InternalMotion`]): per sample
+    /// its pose, joint velocity, acceleration `A`, carried velocity and `J̄`, `N` there; `false` at
+    /// a singular pose.
     fn predict(&mut self) -> bool {
         let n = self.model.samples();
         let h = self.motion.sample_time;
-        self.qs.clear();
-        self.qds.clear();
+        for v in [&mut self.qs, &mut self.vs, &mut self.accs, &mut self.us] {
+            v.clear();
+        }
         self.inverses.clear();
-        let mut q = self.q0;
+        self.projectors.clear();
+        let (mut q, mut v, mut u) = (self.q0, JointVector::zeros(), JointVector::zeros());
         for j in 0..=n {
-            let v = self.velocity_at(j);
-            let Some((qd, inverse)) = self.motion.velocity(&q, &v) else {
+            if j > 0 {
+                u = self.motion.carried(&v, &self.accs[j - 1]);
+                q += h * v;
+            }
+            let Some((next, inverse, projector)) =
+                self.motion.velocity(&q, &self.velocity_at(j), &u)
+            else {
                 return false;
             };
+            if j > 0 {
+                v = next;
+            }
             self.qs.push(q);
-            self.qds.push(qd);
+            self.vs.push(v);
+            self.accs.push(self.motion.acceleration(&q, &v));
+            self.us.push(u);
             self.inverses.push(inverse);
-            q += h * qd;
+            self.projectors.push(projector);
         }
         true
     }
