@@ -1,8 +1,8 @@
 //! The secondary joint task of an n-link arm ([`JointTask`], [`JointTaskSettings`]):
 //! what the null-space torque `Γ_N = (I − J̄J)ᵀ τ` (eq. 7) carries, and the joint
 //! acceleration it asks for ([`JointTaskSettings::pull`]). It lives in the plan layer
-//! because the plan's predicted internal motion ([`super::predicted_motion`]) follows
-//! the same task the controller ([`crate::control::chain`]) runs.
+//! because the plan's predicted internal motion ([`super::InternalMotion`]) follows
+//! the same task the n-link controller (the control layer's `chain` module) runs.
 
 use crate::geometry::chain::ChainClearance;
 use crate::model::chain::{Chain, JointVector};

@@ -1,7 +1,7 @@
 //! The predicted internal motion of an n-link arm along an end-effector plan
-//! ([`InternalMotion`]): the configurations the controller ([`crate::control::chain`])
-//! will give the arm while its end effector follows the plan, which `x` alone no longer
-//! fixes when `n > 2`.
+//! ([`InternalMotion`]): the configurations the n-link controller (the control
+//! layer's `chain` module) will give the arm while its end effector follows the plan,
+//! which `x` alone no longer fixes when `n > 2`.
 //!
 //! It is the controller's closed loop rolled out under its own model, with the end
 //! effector on the plan: the controller's torque
