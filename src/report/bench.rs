@@ -424,6 +424,27 @@ fn exponents(sizes: &[SizeResult]) -> (Option<f64>, Option<f64>) {
     (structured, dense)
 }
 
+/// The controller step with one moving obstacle (`cross`) and with a converged re-plan
+/// every sample ([`REPLAN_SCENES`]), for [`run`].
+fn measure_moving(
+    settings: &BenchSettings,
+    progress: &mut dyn FnMut(&str),
+) -> Result<(Timing, Vec<(&'static str, ReplanTiming)>), BenchError> {
+    progress("controller step with one moving obstacle (cross, N = 600, r = 1)");
+    let moving_step = measure_moving_steps(&built_in("cross")?, settings.step_runs)?;
+    let mut replan_step = Vec::new();
+    for name in REPLAN_SCENES {
+        progress(&format!(
+            "controller step with a converged re-plan every sample ({name})"
+        ));
+        replan_step.push((
+            name,
+            measure_replan_steps(&built_in(name)?, settings.step_runs)?,
+        ));
+    }
+    Ok((moving_step, replan_step))
+}
+
 /// Runs every measurement; `progress` hears one line per phase.
 pub fn run(settings: &BenchSettings, progress: &mut dyn FnMut(&str)) -> Result<Report, BenchError> {
     settings.validate()?;
@@ -439,18 +460,7 @@ pub fn run(settings: &BenchSettings, progress: &mut dyn FnMut(&str)) -> Result<R
     let paper = paper_schedule(&fig1c_default);
     let (step, engine_step, engine_step_one_substep) = measure_steps(&paper, settings.step_runs)?;
 
-    progress("controller step with one moving obstacle (cross, N = 600, r = 1)");
-    let moving_step = measure_moving_steps(&built_in("cross")?, settings.step_runs)?;
-    let mut replan_step = Vec::new();
-    for name in REPLAN_SCENES {
-        progress(&format!(
-            "controller step with a converged re-plan every sample ({name})"
-        ));
-        replan_step.push((
-            name,
-            measure_replan_steps(&built_in(name)?, settings.step_runs)?,
-        ));
-    }
+    let (moving_step, replan_step) = measure_moving(settings, progress)?;
 
     progress("holding still while a new motion is planned (fig1c, N = 600)");
     let hold_step = measure_hold(&paper, settings.step_runs)?;
