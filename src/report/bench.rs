@@ -424,12 +424,15 @@ fn exponents(sizes: &[SizeResult]) -> (Option<f64>, Option<f64>) {
     (structured, dense)
 }
 
+/// The re-plan step's timing on each of [`REPLAN_SCENES`], by name.
+type ReplanRows = Vec<(&'static str, ReplanTiming)>;
+
 /// The controller step with one moving obstacle (`cross`) and with a converged re-plan
 /// every sample ([`REPLAN_SCENES`]), for [`run`].
 fn measure_moving(
     settings: &BenchSettings,
     progress: &mut dyn FnMut(&str),
-) -> Result<(Timing, Vec<(&'static str, ReplanTiming)>), BenchError> {
+) -> Result<(Timing, ReplanRows), BenchError> {
     progress("controller step with one moving obstacle (cross, N = 600, r = 1)");
     let moving_step = measure_moving_steps(&built_in("cross")?, settings.step_runs)?;
     let mut replan_step = Vec::new();
