@@ -250,30 +250,3 @@ fn the_default_built_ins_still_reach() {
         assert_eq!(e.outcome.name(), want, "{}", s.name);
     }
 }
-
-/// `fig1c-50%` (the bench's limited plan, both joints' torque limits at 50 % of the
-/// unlimited plan's peaks, T = 0.7 s): the SQP finish with the torque constraints in
-/// its working set converges in a few tens of iterations (18 on this release; 548
-/// with the augmented Lagrangian's multipliers alone), and its effort is within 1 % of
-/// IPOPT's optimum for the same limits (`LIMITED_REFERENCE_EFFORT`, 5.5918 m²/s³, from
-/// `python/oracles/least_effort.py solve fig1c --warm-run --torque-fraction 0.5
-/// --duration 0.7`; the plan keeps 1 % inside each limit, IPOPT none).
-#[test]
-fn the_limited_fig1c_plan_converges_in_few_iterations_near_ipopts_optimum() {
-    let s = trajred::scenario::presets::fig1c_limited().expect("preset");
-    let (controller, _, _) = build_controller(&s).expect("controller");
-    let mut p = controller.planner().clone();
-    let iterations = p.converge(
-        s.controller.pre_iterations_max.max(1),
-        s.controller.convergence,
-    );
-    assert!(p.is_converged(s.controller.convergence), "{:?}", p.kkt());
-    assert!(iterations <= 40, "{iterations} iterations");
-    let reference = trajred::report::bench::LIMITED_REFERENCE_EFFORT.1;
-    let gap = p.effort() / reference - 1.0;
-    assert!(
-        gap.abs() <= 0.01,
-        "effort {} against {reference}",
-        p.effort()
-    );
-}

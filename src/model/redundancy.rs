@@ -366,7 +366,7 @@ impl Decomposition {
 /// `Σ_{k<p} (A − k)(B − k)` for `p = min(n, s)`, `A = n − ½`, `B = s − ½`: the free
 /// double integrator's `[P G₁ G₁ᵀ Pᵀ](n, s) / h⁴` (a position at sample `n` reached by
 /// `h²(n − k − ½)` per unit input `k`, eq. 6 summed).
-pub(crate) fn free_position(n: usize, s: usize) -> f64 {
+fn free_position(n: usize, s: usize) -> f64 {
     let p = n.min(s) as f64;
     let (a, b) = (n as f64 - 0.5, s as f64 - 0.5);
     p * a * b - (a + b) * p * (p - 1.0) / 2.0 + (p - 1.0) * p * (2.0 * p - 1.0) / 6.0
@@ -374,7 +374,7 @@ pub(crate) fn free_position(n: usize, s: usize) -> f64 {
 
 /// `Σ_{k<p} (s − k − ½)` for `p = min(w, s)`: the velocity at `w` against the position
 /// at `s`, `[Φ_v G₁ G₁ᵀ Pᵀ](w, s) / h³`.
-pub(crate) fn free_velocity(w: usize, s: usize) -> f64 {
+fn free_velocity(w: usize, s: usize) -> f64 {
     let p = w.min(s) as f64;
     p * (s as f64 - 0.5) - p * (p - 1.0) / 2.0
 }

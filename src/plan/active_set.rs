@@ -31,50 +31,18 @@
 use crate::model::redundancy::NullSpaceKernel;
 use nalgebra::Vector2;
 
-mod kernel;
-pub(crate) use kernel::{StateKernel, READS};
-
 /// Most constraints in the working set (count); a plan with more near the margin is
 /// finished by the augmented Lagrangian alone.
 pub const WORKING_SET_CAPACITY: usize = 256;
 
 /// One constraint of the working set: sample `j ≥ 1`, link `i`, its value and tip
-/// gradient at the current plan; for a regime constraint ([`crate::plan::regime`],
-/// sample `j ≥ 0`) also its gradients in the tip velocity and the input, and its entry
-/// among the regime constraints.
+/// gradient at the current plan.
 #[derive(Clone, Copy, Debug)]
 pub(crate) struct Member {
     pub sample: usize,
     pub link: usize,
     pub c: f64,
     pub g: Vector2<f64>,
-    /// `(∂c/∂ẋ, ∂c/∂ν, entry)` of a regime constraint; `None` for a clearance one.
-    pub regime: Option<(Vector2<f64>, Vector2<f64>, usize)>,
-}
-
-impl Member {
-    /// `a_aᵀ a_b` of two members (see the module doc) when either is a regime
-    /// constraint: `Σ_{X,Y} k_Ξ(X_{j_a}, Y_{j_b}) g_aˣ·g_bʸ` over the position, velocity
-    /// and input gradients.
-    fn product(&self, other: &Member, kernel: &StateKernel) -> f64 {
-        let grads = |m: &Member| {
-            let (v, u) = m
-                .regime
-                .map_or((Vector2::zeros(), Vector2::zeros()), |r| (r.0, r.1));
-            [m.g, v, u]
-        };
-        let (ga, gb) = (grads(self), grads(other));
-        let mut sum = 0.0;
-        for (x, a) in READS.iter().zip(&ga) {
-            for (y, b) in READS.iter().zip(&gb) {
-                let dot = a.dot(b);
-                if dot != 0.0 {
-                    sum += kernel.at((*x, self.sample), (*y, other.sample)) * dot;
-                }
-            }
-        }
-        sum
-    }
 }
 
 /// The working set, the dual QP and its factor, allocated once (a clone too: see its
@@ -82,10 +50,6 @@ impl Member {
 #[derive(Debug)]
 pub(crate) struct WorkingSet {
     pub kernel: NullSpaceKernel,
-    /// The kernel of the regime members ([`StateKernel`]), set for plans with limits.
-    pub state: Option<StateKernel>,
-    /// Most members (count).
-    capacity: usize,
     pub members: Vec<Member>,
     /// The dual solution, one per member.
     pub mu: Vec<f64>,
@@ -108,16 +72,14 @@ const RIDGE: f64 = 1e-10;
 impl Clone for WorkingSet {
     fn clone(&self) -> Self {
         let with_capacity = |v: &[usize]| {
-            let mut out = Vec::with_capacity(self.capacity);
+            let mut out = Vec::with_capacity(WORKING_SET_CAPACITY);
             out.extend_from_slice(v);
             out
         };
-        let mut members = Vec::with_capacity(self.capacity);
+        let mut members = Vec::with_capacity(WORKING_SET_CAPACITY);
         members.extend_from_slice(&self.members);
         Self {
             kernel: self.kernel.clone(),
-            state: self.state.clone(),
-            capacity: self.capacity,
             members,
             mu: self.mu.clone(),
             b: self.b.clone(),
@@ -132,19 +94,11 @@ impl Clone for WorkingSet {
 }
 
 impl WorkingSet {
-    /// A working set for plans with the null-space kernel `kernel`, of
-    /// [`WORKING_SET_CAPACITY`] members.
+    /// A working set for plans with the null-space kernel `kernel`.
     pub fn new(kernel: NullSpaceKernel) -> Self {
-        Self::with_capacity(kernel, None, WORKING_SET_CAPACITY)
-    }
-
-    /// A working set of `cap` members that takes regime members too when `state` is
-    /// set.
-    pub fn with_capacity(kernel: NullSpaceKernel, state: Option<StateKernel>, cap: usize) -> Self {
+        let cap = WORKING_SET_CAPACITY;
         Self {
             kernel,
-            state,
-            capacity: cap,
             members: Vec::with_capacity(cap),
             mu: vec![0.0; cap],
             b: vec![0.0; cap],
@@ -157,38 +111,20 @@ impl WorkingSet {
         }
     }
 
-    /// Most members (count).
-    pub fn capacity(&self) -> usize {
-        self.capacity
-    }
-
-    /// `a_aᵀ a_b` of two members: the position kernel's for two clearance members, else
-    /// [`Member::product`].
-    fn product(&self, a: &Member, b: &Member) -> f64 {
-        match (&self.state, a.regime.is_some() || b.regime.is_some()) {
-            (Some(state), true) => a.product(b, state),
-            _ => self.kernel.at(a.sample, b.sample) * a.g.dot(&b.g),
-        }
-    }
-
-    /// Forms `M` and `b` for the members, `free_motion(j)` being `(P G ν_N)(j)`, the
-    /// velocity and `ν_N(j)` (zero where there is none), and `h` the sample time.
-    /// Members the null space cannot move (a zero row of `M`, as at a target sample) are
-    /// dropped first, with their entries of `mu`.
-    pub fn assemble(&mut self, h: f64, free_motion: impl Fn(usize) -> [Vector2<f64>; 3]) {
-        let diagonal = |ws: &Self, a: &Member| match a.regime {
-            None => ws.kernel.at(a.sample, a.sample) * a.g.norm_squared(),
-            Some(_) => ws.product(a, a),
-        };
+    /// Forms `M` and `b` for the members, `free_motion(j)` being `(P G ν_N)(j)`, and
+    /// `h` the sample time. Members the null space cannot move (a zero row of `M`, as
+    /// at a target sample) are dropped first, with their entries of `mu`.
+    pub fn assemble(&mut self, h: f64, free_motion: impl Fn(usize) -> Vector2<f64>) {
+        let kernel = &self.kernel;
         let largest = self
             .members
             .iter()
-            .map(|a| diagonal(self, a))
+            .map(|a| kernel.at(a.sample, a.sample) * a.g.norm_squared())
             .fold(0.0f64, f64::max);
         let mut kept = 0;
         for r in 0..self.members.len() {
             let a = self.members[r];
-            if diagonal(self, &a) > 1e-9 * largest {
+            if kernel.at(a.sample, a.sample) * a.g.norm_squared() > 1e-9 * largest {
                 self.members[kept] = a;
                 self.mu[kept] = self.mu[r];
                 kept += 1;
@@ -197,21 +133,10 @@ impl WorkingSet {
         self.members.truncate(kept);
         let n = kept;
         let scale = 1.0 / (2.0 * h);
-        for r in 0..n {
-            let a = self.members[r];
-            let [x, v, u] = free_motion(a.sample);
-            self.b[r] = match a.regime {
-                None => a.g.dot(&x) - a.c,
-                Some((gv, gu, _)) => a.g.dot(&x) + gv.dot(&v) + gu.dot(&u) - a.c,
-            };
-            for col in 0..=r {
-                let other = self.members[col];
-                let v = match (a.regime, other.regime) {
-                    (None, None) => {
-                        scale * self.kernel.at(a.sample, other.sample) * a.g.dot(&other.g)
-                    }
-                    _ => scale * self.product(&a, &other),
-                };
+        for (r, a) in self.members.iter().enumerate() {
+            self.b[r] = a.g.dot(&free_motion(a.sample)) - a.c;
+            for (col, other) in self.members.iter().enumerate().take(r + 1) {
+                let v = scale * self.kernel.at(a.sample, other.sample) * a.g.dot(&other.g);
                 self.m[r * n + col] = v;
                 self.m[col * n + r] = v;
             }
@@ -364,7 +289,7 @@ impl WorkingSet {
 
     /// Row `r` of the factor from rows `0..r`.
     fn factor_row(&mut self, r: usize, ridge: f64) -> bool {
-        let (n, cap) = (self.members.len(), self.capacity);
+        let (n, cap) = (self.members.len(), WORKING_SET_CAPACITY);
         let i = self.free[r];
         for c in 0..=r {
             let j = self.free[c];
@@ -386,7 +311,7 @@ impl WorkingSet {
 
     /// `s = M_FF⁻¹ b_F` from the factor.
     fn back_solve(&mut self) {
-        let (k, cap) = (self.free.len(), self.capacity);
+        let (k, cap) = (self.free.len(), WORKING_SET_CAPACITY);
         for r in 0..k {
             let mut v = self.b[self.free[r]];
             for t in 0..r {
@@ -440,7 +365,6 @@ mod tests {
                     link: 0,
                     c: 0.0,
                     g: Vector2::zeros(),
-                    regime: None,
                 });
             }
             // b = Aᵀr lies in M's range, so the dual is bounded below (as it is for the

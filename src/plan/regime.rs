@@ -108,13 +108,6 @@ impl Default for RegimeSettings {
 }
 
 impl RegimeSettings {
-    /// Some torque, joint or speed limit of the scenario is set.
-    pub fn has_limits(&self) -> bool {
-        self.torque_limits.iter().any(Option::is_some)
-            || self.joint_limits.iter().any(Option::is_some)
-            || self.speed_limits.iter().any(Option::is_some)
-    }
-
     /// The speed bound of `joint` (rad/s): the tighter of [`RegimeSettings::joint_speed_max`]
     /// and `(1 − `[`LIMIT_MARGIN`]`)` of its speed limit.
     pub fn speed_bound(&self, joint: usize) -> f64 {

@@ -5,14 +5,11 @@
 //! active-set SQP steps that finish a plan ([`crate::plan::active_set`]).
 
 use super::Planner;
-use crate::plan::active_set::WorkingSet;
+use crate::plan::active_set::{Member, WorkingSet, WORKING_SET_CAPACITY};
 use crate::plan::cost::{CostKind, Objective, RegimeSlots};
 use crate::plan::lbfgs::{dot, Lbfgs};
 use crate::plan::regime::{Regime, RegimeSettings};
-use nalgebra::Vector2;
-
-mod regime_sqp;
-mod sqp;
+use nalgebra::{Point2, Vector2};
 
 /// Curvature pairs the effort objective's L-BFGS keeps (count), allocated once.
 pub const LBFGS_MEMORY: usize = 16;
@@ -160,12 +157,6 @@ pub(super) struct Effort {
     exact: bool,
     /// SQP attempts since the problem last changed (count).
     sqp_steps: usize,
-    /// The SQP's working set takes the regime constraints too (a plan with limits).
-    regime_sqp: bool,
-    /// The regime multipliers of an SQP trial, and the regime constraints a step added
-    /// to its working set (layout of `lambda_r`).
-    lambda_r_trial: Vec<f64>,
-    added_r: Vec<bool>,
 }
 
 impl Effort {
@@ -212,9 +203,6 @@ impl Effort {
             added: vec![false; 2 * n],
             exact: false,
             sqp_steps: 0,
-            regime_sqp: false,
-            lambda_r_trial: Vec::new(),
-            added_r: Vec::new(),
         }
     }
 
@@ -350,9 +338,6 @@ impl Planner {
             e.c_r = vec![f64::INFINITY; n];
             e.c_r_trial = vec![f64::INFINITY; n];
             e.judge_afresh();
-            if settings.has_limits() {
-                self.enable_regime_sqp(n);
-            }
             self.cost.set_regime(Some(regime));
         }
         self
@@ -512,6 +497,178 @@ impl Planner {
                 .max(regime_violation),
             complementarity: complementarity / self.effort().max(f64::MIN_POSITIVE),
         }
+    }
+
+    /// Whether the next effort iteration is an SQP step ([`crate::plan::active_set`]):
+    /// a static scene, every tip in reach, the plan within [`SQP_ENTRY`] of feasible
+    /// with some constraint active, and SQP steps left.
+    fn sqp_ready(&self, e: &Effort) -> bool {
+        if e.working.is_none()
+            || e.sqp_steps >= SQP_STEPS
+            || self.cost.reach_violation() > 0.0
+            || e.kkt.violation > SQP_ENTRY
+            || e.regime_active()
+        {
+            return false;
+        }
+        e.exact
+            || e.kkt.violation > 0.0
+            || e.lambda
+                .iter()
+                .zip(&e.c)
+                .any(|(l, c)| e.multiplier(*l, *c) > 0.0)
+    }
+
+    /// One SQP step (see [`crate::plan::active_set`]): the working set at the current
+    /// plan, its dual QP, and the plan `ν_N' = (2h)⁻¹ ΞGᵀPᵀ Σ μ_a g_a` — or the first of
+    /// `ν_N + t(ν_N' − ν_N)`, `t = 1, ½, …` ([`SQP_BACKTRACKS`] trials), that violates
+    /// no constraint by more than [`SQP_ENTRY`] — made current, with the Lagrangian's
+    /// gradient at `μ` as its gradient. False (nothing changed) when the working set
+    /// overflows, the dual does not solve, or no trial is near enough to feasible.
+    fn sqp_step(&mut self, e: &mut Effort) -> bool {
+        let Some(mut ws) = e.working.take() else {
+            return false;
+        };
+        e.added.iter_mut().for_each(|a| *a = false);
+        let mut accepted = false;
+        for _ in 0..SQP_ROUNDS {
+            let mut grew = false;
+            if !self.sqp_direction(e, &mut ws) {
+                break;
+            }
+            std::mem::swap(&mut e.lambda, &mut e.lambda_trial);
+            // The step, halved until near feasible; when no halving is, the constraints
+            // the full step violated outside the working set join it and the QP is
+            // solved again (an active-set method's growing working set).
+            let mut t = 1.0;
+            for trial in 0..SQP_BACKTRACKS {
+                self.effort_trial(e, t);
+                let violation = e
+                    .c_trial
+                    .iter()
+                    .filter(|c| c.is_finite())
+                    .fold(self.cost.reach_violation(), |m, c| m.max(-c))
+                    .max(e.regime_residuals(&e.c_r_trial).0);
+                if violation <= SQP_ENTRY {
+                    accepted = true;
+                    break;
+                }
+                if trial == 0 {
+                    // Remember what the full step violated outside the working set.
+                    for ((added, c), c_now) in e.added.iter_mut().zip(&e.c_trial).zip(&e.c) {
+                        if *c < 0.0 && !c_now.is_finite() && !*added {
+                            *added = true;
+                            grew = true;
+                        }
+                    }
+                }
+                t *= BACKTRACK;
+            }
+            if accepted {
+                break;
+            }
+            std::mem::swap(&mut e.lambda, &mut e.lambda_trial);
+            if !grew {
+                break;
+            }
+        }
+        if accepted {
+            self.sqp_residual(e, &ws);
+            self.effort_accept(e);
+            e.exact = true;
+            e.memory.reset();
+            e.sqp_steps += 1;
+        }
+        e.working = Some(ws);
+        accepted
+    }
+
+    /// The SQP direction `ν_N' − ν_N` into `dir` and `μ` into `lambda_trial`. False
+    /// when the working set overflows or its dual does not solve.
+    fn sqp_direction(&mut self, e: &mut Effort, ws: &mut WorkingSet) -> bool {
+        const P: usize = 4;
+        let h = self.model.sample_time();
+        let within = self.sqp_gradient_reach();
+        ws.members.clear();
+        // The working set: every constraint the last evaluation found within the margin
+        // (`c` finite where `c < λ/ρ`: violated, or carrying a multiplier).
+        for (entry, &c) in e.c.iter().enumerate() {
+            if !c.is_finite() && !e.added[entry] {
+                continue;
+            }
+            let (sample, link) = (entry / 2 + 1, entry % 2);
+            let row = (sample - 1) * P;
+            let x = Point2::new(self.z[row], self.z[row + 1]);
+            // An added constraint is linearised where it stands now, however far.
+            let reach = if e.added[entry] {
+                f64::INFINITY
+            } else {
+                within
+            };
+            let Some((c, g)) = self.cost.constraint_gradient(&x, link, reach) else {
+                continue;
+            };
+            if ws.members.len() == WORKING_SET_CAPACITY {
+                return false;
+            }
+            ws.mu[ws.members.len()] = e.multiplier(e.lambda[entry], e.c[entry]);
+            ws.members.push(Member { sample, link, c, g });
+        }
+        // (P G ν_N)(j): the plan's motion due to ν_N alone, from a zero start.
+        self.model.forward(&self.nu_n, &[0.0; 4], &mut e.z_trial);
+        let free = &e.z_trial;
+        ws.assemble(h, |j| {
+            Vector2::new(free[(j - 1) * P], free[(j - 1) * P + 1])
+        });
+        if !ws.solve() {
+            return false;
+        }
+        // ν_N' = (2h)⁻¹ ΞGᵀPᵀ Σ μ_a g_a.
+        self.grad_z.iter_mut().for_each(|v| *v = 0.0);
+        e.lambda_trial.iter_mut().for_each(|l| *l = 0.0);
+        for (a, mu) in ws.members.iter().zip(&ws.mu) {
+            let row = (a.sample - 1) * P;
+            self.grad_z[row] += mu * a.g.x / (2.0 * h);
+            self.grad_z[row + 1] += mu * a.g.y / (2.0 * h);
+            e.lambda_trial[2 * (a.sample - 1) + a.link] = *mu;
+        }
+        self.decomposition
+            .projected_adjoint(&self.grad_z, &mut e.dir);
+        for (d, nn) in e.dir.iter_mut().zip(&self.nu_n) {
+            *d -= nn;
+        }
+        true
+    }
+
+    /// The Lagrangian's gradient `2hν_N − ΞGᵀPᵀ Σ μ_a ∇ₓc_a` at the trial plan, into
+    /// `grad_trial` (`μ` in `lambda`).
+    fn sqp_residual(&mut self, e: &mut Effort, ws: &WorkingSet) {
+        const P: usize = 4;
+        let h = self.model.sample_time();
+        let within = self.sqp_gradient_reach();
+        self.grad_z.iter_mut().for_each(|v| *v = 0.0);
+        for a in &ws.members {
+            let mu = e.lambda[2 * (a.sample - 1) + a.link];
+            if mu == 0.0 {
+                continue;
+            }
+            let row = (a.sample - 1) * P;
+            let x = Point2::new(e.z_trial[row], e.z_trial[row + 1]);
+            if let Some((_, g)) = self.cost.constraint_gradient(&x, a.link, within) {
+                self.grad_z[row] += mu * g.x;
+                self.grad_z[row + 1] += mu * g.y;
+            }
+        }
+        self.decomposition
+            .projected_adjoint(&self.grad_z, &mut e.grad_trial);
+        for (g, nn) in e.grad_trial.iter_mut().zip(&e.nn_trial) {
+            *g = 2.0 * h * nn - *g;
+        }
+    }
+
+    /// The distance (m) within which a working-set constraint's link keeps a gradient.
+    fn sqp_gradient_reach(&self) -> f64 {
+        self.cost.margin() + SQP_GRADIENT_REACH
     }
 
     /// Hands the plan back to the augmented Lagrangian: its value and gradient at the
