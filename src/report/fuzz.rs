@@ -178,6 +178,24 @@ pub struct SceneInfo {
     pub via_clearance: f64,
 }
 
+impl SceneInfo {
+    /// Scene `index` of seed `seed` before anything of it is known: every number NaN,
+    /// no via point, no shapes.
+    pub fn unknown(index: usize, seed: u64) -> Self {
+        SceneInfo {
+            index,
+            seed,
+            duration: f64::NAN,
+            distance: f64::NAN,
+            gravity: f64::NAN,
+            via: false,
+            shapes: Vec::new(),
+            target_clearance: f64::NAN,
+            via_clearance: f64::NAN,
+        }
+    }
+}
+
 /// A generated scene: what it holds, and its scenario file's text.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Scene {
@@ -637,17 +655,8 @@ pub(crate) fn guarded<R: From<FuzzRun> + AsMut<FuzzRun>>(
 ) -> R {
     let clock = Instant::now();
     let mut run = catch(body).unwrap_or_else(|p| {
-        let info = catch(info).unwrap_or_else(|_| SceneInfo {
-            index,
-            seed: scene_seed(seed, index),
-            duration: f64::NAN,
-            distance: f64::NAN,
-            gravity: f64::NAN,
-            via: false,
-            shapes: Vec::new(),
-            target_clearance: f64::NAN,
-            via_clearance: f64::NAN,
-        });
+        let info =
+            catch(info).unwrap_or_else(|_| SceneInfo::unknown(index, scene_seed(seed, index)));
         R::from(FuzzRun::not_run(info, SweepOutcome::Panicked, p.message))
     });
     run.as_mut().wall = clock.elapsed().as_secs_f64();

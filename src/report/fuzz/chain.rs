@@ -233,17 +233,7 @@ fn draw_balls(rng: &mut SplitMix64, s: &ChainRun, end: &JointVector) -> Vec<(Obs
 /// arguments give the same text, byte for byte.
 pub fn scene(links: usize, seed: u64, index: usize) -> Scene {
     let mut rng = SplitMix64::new(scene_seed(seed, index) ^ LINKS_SALT ^ links as u64);
-    let mut info = SceneInfo {
-        index,
-        seed: scene_seed(seed, index),
-        duration: f64::NAN,
-        distance: f64::NAN,
-        gravity: f64::NAN,
-        via: false,
-        shapes: Vec::new(),
-        target_clearance: f64::NAN,
-        via_clearance: f64::NAN,
-    };
+    let mut info = SceneInfo::unknown(index, scene_seed(seed, index));
     let Some((mut text, s, end)) = draw_head(&mut rng, (links, seed, index)) else {
         return Scene {
             info,

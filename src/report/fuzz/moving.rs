@@ -394,15 +394,9 @@ pub fn run_scene(seed: u64, index: usize, filter: bool) -> MovingRun {
 /// What a run showed beyond its [`FuzzRun`] (which the caller fills in).
 fn inspect(s: &Scenario, e: &Episode) -> MovingRun {
     let info = SceneInfo {
-        index: 0,
-        seed: 0,
         duration: s.duration,
-        distance: f64::NAN,
         gravity: s.gravity,
-        via: false,
-        shapes: Vec::new(),
-        target_clearance: f64::NAN,
-        via_clearance: f64::NAN,
+        ..SceneInfo::unknown(0, 0)
     };
     MovingRun {
         class: Some(class(s)),
