@@ -45,12 +45,7 @@ fn a_ball_on_the_straight_path_of_a_three_link_arm_is_planned_around() {
     assert_eq!(e.outcome, Outcome::Reached, "{:.3e} m", e.final_error);
     assert_eq!(e.contact_steps, 0);
     // The whole-arm clearance recomputed from the joint angles alone.
-    let geometry = ChainClearance::new(&s.arm.chain, &s.obstacles).unwrap();
-    let lowest = e
-        .rows
-        .iter()
-        .map(|r| geometry.min_distance(&r.q))
-        .fold(f64::INFINITY, f64::min);
+    let lowest = common::clearance_from_q(&e);
     println!(
         "straight plan {:.1} mm; planned: predicted {:.2} mm, run {:.2} mm from q, {} \
          evaluations, tracking {:.3e} m",

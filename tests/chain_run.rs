@@ -6,7 +6,6 @@
 
 use serde_json::Value;
 use trajred::control::chain::{ChainController, JointTask};
-use trajred::geometry::chain::ChainClearance;
 use trajred::model::chain::Chain;
 use trajred::run::{chain_controller, run_chain, run_chain_with, ChainEpisode, Outcome};
 use trajred::scenario::{ChainRun, CHAIN_BUILT_IN, NEEDS_TWO_LINKS};
@@ -346,12 +345,7 @@ fn the_clearance_joint_task_keeps_the_elbow_off_a_ball_the_straight_plan_would_h
     assert_eq!(e.outcome, Outcome::Reached, "{:.3e} m", e.final_error);
     assert_eq!(e.contact_steps, 0);
     // The whole-arm clearance recomputed from the joint angles alone.
-    let geometry = ChainClearance::new(&s.arm.chain, &s.obstacles).unwrap();
-    let lowest = e
-        .rows
-        .iter()
-        .map(|r| geometry.min_distance(&r.q))
-        .fold(f64::INFINITY, f64::min);
+    let lowest = common::clearance_from_q(&e);
     println!(
         "clearance: min {:.2} mm (predicted {:.2} mm), tracking {:.3e} m",
         1e3 * lowest,

@@ -9,4 +9,6 @@ mod scenarios;
 
 pub use cli::{bin, scratch, BIN};
 pub use rng::Rng;
-pub use scenarios::{built_in, built_in_names, built_in_text, built_ins, parse, LOCAL_MINIMUM};
+pub use scenarios::{
+    built_in, built_in_names, built_in_text, built_ins, clearance_from_q, parse, LOCAL_MINIMUM,
+};

@@ -1,5 +1,7 @@
 //! Scenarios for the tests: the built-ins, and scenarios parsed from text.
 
+use trajred::geometry::chain::ChainClearance;
+use trajred::run::ChainEpisode;
 use trajred::scenario::{Scenario, BUILT_IN};
 
 /// The built-in scenario `name`, parsed (panics if there is none: a test bug).
@@ -50,3 +52,14 @@ path_fraction = 0.5649632136896025
 path_offset_m = -0.054658740759231106
 radius_m = 0.040146874820388805
 "#;
+
+/// The smallest whole-arm clearance of an n-link run recomputed from its rows' joint
+/// angles alone (the engine's contacts and the controller's own figures not used), in m.
+pub fn clearance_from_q(e: &ChainEpisode) -> f64 {
+    let s = &e.scenario;
+    let geometry = ChainClearance::new(&s.arm.chain, &s.obstacles).unwrap();
+    e.rows
+        .iter()
+        .map(|r| geometry.min_distance(&r.q))
+        .fold(f64::INFINITY, f64::min)
+}
