@@ -95,8 +95,8 @@ fn a_search_that_runs_out_is_not_clear_and_a_run_without_a_plan_is_blocked() {
     .search();
     assert!(!found.clear && found.evaluations == 1);
     assert_eq!(found.plan, *c.plan(), "one evaluation: the least-norm plan");
-    // The fuzz's blocked scene (seed 1, 3 links, scene 18) says what its search was.
-    let r = fuzz::run_scene(3, 1, 18);
+    // A blocked scene of the fuzz (seed 1, 4 links, scene 61) says what its search was.
+    let r = fuzz::run_scene(4, 1, 61);
     assert_eq!(r.run.outcome, SweepOutcome::Run(Outcome::Blocked));
     assert_eq!(r.run.reason, NO_ROUTE_WITHIN_BUDGET);
     assert_eq!(r.run.contact_steps, 0);
@@ -104,7 +104,10 @@ fn a_search_that_runs_out_is_not_clear_and_a_run_without_a_plan_is_blocked() {
 
 #[test]
 fn a_seeded_slice_of_the_n_link_fuzz_keeps_the_issues_bar() {
-    for (links, scenes) in [(3, 0..6), (4, 0..4), (5, 0..3)] {
+    // The prediction is the run's: with every joint task (the clearance task's
+    // first pull, a stiff spring, was 45–50 mm off at n = 4 and 5).
+    let mut worst: f64 = 0.0;
+    for (links, scenes) in [(3, 0..10), (4, 0..8), (5, 0..6), (6, 0..4)] {
         for i in scenes {
             let r = fuzz::run_scene(links, 2, i);
             println!(
@@ -126,8 +129,17 @@ fn a_seeded_slice_of_the_n_link_fuzz_keeps_the_issues_bar() {
                 "n = {links} scene {i}: {} m",
                 r.run.min_clearance
             );
+            if r.run.outcome == SweepOutcome::Run(Outcome::Reached) && r.run.min_clearance < 0.1 {
+                let off = (r.run.plan_min_clearance - r.run.min_clearance).abs();
+                assert!(off <= 3e-3, "n = {links} scene {i}: prediction {off} m off");
+                worst = worst.max(off);
+            }
         }
     }
+    println!(
+        "worst |predicted − run| least clearance: {:.2} mm",
+        1e3 * worst
+    );
 }
 
 /// `trajred fuzz --links 3 --count 6 --seed 3` on `threads` workers: its `fuzz.csv`

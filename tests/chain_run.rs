@@ -396,3 +396,72 @@ fn the_clearance_joint_task_keeps_the_elbow_off_a_ball_the_straight_plan_would_h
     assert_eq!(code, Some(0), "{stderr}");
     assert!(stdout.contains("reached"), "{stdout}");
 }
+
+#[test]
+fn the_clearance_task_is_a_spring_of_rate_k_n_on_each_close_pairs_distance() {
+    // One link–obstacle pair within the activation distance: the pull `a` moves the
+    // pair's distance at exactly `gᵀa = k_N (d_a − d)` (up to the fade of a nearly
+    // immovable pair), and through the null space at no more than that: the stiffness
+    // the damping `d_N` was chosen for, whatever the arm's size.
+    use trajred::geometry::chain::ChainClearance;
+    use trajred::geometry::obstacle::Obstacle;
+    use trajred::model::arm::Link;
+    let mut rng = common::Rng::new(23);
+    let (mut checked, mut tries) = (0, 0);
+    while checked < 60 {
+        tries += 1;
+        assert!(tries < 10_000, "only {checked} single-pair poses found");
+        let n = 3 + (tries % 4);
+        let links: Vec<Link> = (0..n)
+            .map(|_| {
+                let length = rng.uniform(0.3, 0.8);
+                let mass = rng.uniform(0.2, 1.5);
+                Link {
+                    length,
+                    com: rng.uniform(0.3, 0.6) * length,
+                    mass,
+                    inertia: rng.uniform(0.05, 0.12) * mass * length * length,
+                    radius: 0.015,
+                }
+            })
+            .collect();
+        let chain = Chain::new(nalgebra::Point2::origin(), &links).unwrap();
+        let q: Vec<f64> = (0..n).map(|_| rng.uniform(-1.5, 1.5)).collect();
+        let q = Chain::joint_vector(&q);
+        // A ball 1–9 cm off a random point of a random link.
+        let link = rng.below(n);
+        let (a, b) = chain.link_segment(link, &q);
+        let along = a + rng.uniform(0.2, 0.9) * (b - a);
+        let side = nalgebra::Vector2::new(a.y - b.y, b.x - a.x).normalize();
+        let radius = 0.03;
+        let gap = rng.uniform(0.01, 0.09);
+        let center = along + (0.015 + gap + radius) * side;
+        let obstacles = [Obstacle::Ball { center, radius }];
+        let cl = ChainClearance::new(&chain, &obstacles).unwrap();
+        let s = ChainRun::built_in("elbow").unwrap().unwrap();
+        let task = s.joint_task;
+        let mut pairs = Vec::new();
+        cl.for_each_pair_within(&q, task.activation, |p| pairs.push(*p));
+        let Some(os) = chain.operational_space(&q, &nalgebra::SVector::zeros(), 0.0) else {
+            continue;
+        };
+        if pairs.len() != 1 || chain.smallest_singular_value(&q) < 0.05 {
+            continue;
+        }
+        let g = cl.gradient(&pairs[0], &q);
+        let fade = g.norm_squared() / (g.norm_squared() + 0.05 * 0.05);
+        let spring = task.kp * (task.activation - pairs[0].distance);
+        let pull = task.clearance_pull(&chain, &cl, &q);
+        let along_d = g.dot(&pull);
+        assert!(
+            (along_d - spring * fade).abs() <= 1e-9 * spring,
+            "gᵀa {along_d} vs k_N (d_a − d) {spring} (fade {fade})"
+        );
+        let projected = g.dot(&(os.projector * pull));
+        assert!(
+            projected >= -1e-9 * spring && projected <= spring * (1.0 + 1e-9),
+            "gᵀNa {projected} outside [0, {spring}]"
+        );
+        checked += 1;
+    }
+}

@@ -6,7 +6,7 @@
 //! ν    = ν_T(j) + K_p (x_ff(j) − x) + K_d (ẋ_ff(j) − ẋ)               (eqs. 28–31)
 //! Γ    = Jᵀ (Λ̂ ν + μ̂ + p̂) + (I − J̄ J)ᵀ τ                             (eqs. 3, 4, 7)
 //! τ    = M̂ (k_N (q* − q) − d_N q̇)        posture  (pull toward q*, damped)
-//! τ    = M̂ (−(k_N/d_a) ∇C − d_N q̇)        clearance (push away from obstacles, damped)
+//! τ    = Σ g Λ_d k_N (d_a − d)₊ − M̂ d_N q̇   clearance (a spring on each close pair's distance)
 //! τ    = M̂ (−d_N q̇)                      none
 //! ```
 //!
@@ -16,13 +16,14 @@
 //! tip sees none of it (`J M⁻¹ Nᵀ = 0`). The damping acts in every mode, so the
 //! null-space motion never drifts.
 //!
-//! **Clearance.** The paper's joint obstacle avoidance takes `τ` as the gradient of the
-//! whole-arm clearance cost in joint space: `C = Σ ½ (d_a − d)₊²` over every
-//! link–obstacle pair closer than the activation distance `d_a`
-//! ([`crate::geometry::chain`]), descended at the rate `k_N/d_a` (so a link touching an
-//! obstacle, `d = 0`, is pushed with `k_N` per m/rad of `∂d/∂q`). Without obstacles
-//! ([`ChainController::with_obstacles`] not called) the gradient is zero and
-//! `clearance` is the damping alone, as `none` is.
+//! **Clearance.** The paper's joint obstacle avoidance: every link–obstacle pair closer
+//! than the activation distance `d_a` ([`crate::geometry::chain`]) gets a spring of rate
+//! `k_N` on its own distance `d`, applied through the dynamically consistent inverse of
+//! the distance Jacobian `g = ∂d/∂q = −J_pᵀn` (`Λ_d = (gᵀM̂⁻¹g)⁻¹`, eqs. 5–6 with `d` as
+//! the task coordinate; [`JointTaskSettings::clearance_pull`]), so the pair's distance
+//! is pushed at no more than `k_N (d_a − d)` and the damping `d_N` keeps it critically
+//! damped. Without obstacles ([`ChainController::with_obstacles`] not called) the pull
+//! is zero and `clearance` is the damping alone, as `none` is.
 //!
 //! **Over a sample.** As for the two-link arm, each torque is held over the sample, so
 //! it is computed at the predicted mid-sample state `q + h/2 q̇ + h²/8 q̈ₚ`,

@@ -1,8 +1,8 @@
 //! Whole-arm clearance of an n-link chain (`model::chain`): the exact signed distance of
 //! every link capsule to every obstacle (the two-link [`ArmClearance`]'s parry queries,
-//! on the chain's link segments), and the gradient in joint space of the whole-arm
-//! clearance cost that the `clearance` joint task descends (the paper's joint obstacle
-//! avoidance, Sec. II):
+//! on the chain's link segments), each pair's distance gradient in joint space (what
+//! the `clearance` joint task pushes along, the paper's joint obstacle avoidance,
+//! Sec. II), and the whole-arm clearance cost with its gradient:
 //!
 //! ```text
 //! C(q)  = Σ_{links i, obstacles k} ½ (d_a − d_ik(q))₊²                 (m²)

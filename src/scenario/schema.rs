@@ -219,7 +219,7 @@ pub const TABLES: &[Table] = &[
             key("online", Choice(&["learn", "replan"]), "–", "\"learn\"", "What the planner does at each sample among moving obstacles: \"learn\", iterations_per_sample learning iterations; \"replan\", a re-plan warm-started from the previous sample's and iterated until converged (at most 10 iterations a sample)."),
             key("joint_task", Choice(&["clearance", "posture", "none"]), "–", "\"clearance\" (n > 2)", "Arms of 3 to 6 links: the secondary task of the null-space torque Γ_N = (I − J̄J)ᵀτ (eq. 7), always with damping of the internal motion; \"clearance\" (whole-arm clearance gradient: damping only while n-link scenes have no obstacles), \"posture\" (pull toward posture_q_rad) or \"none\"."),
             key("posture_q_rad", Angles, "rad", "the start (n > 2)", "Arms of 3 to 6 links: the posture q* the \"posture\" joint task pulls toward, one angle per link."),
-            key("joint_task_kp_per_s2", Number, "1/s²", "100 (n > 2)", "Arms of 3 to 6 links: posture gain k_N of the joint task."),
+            key("joint_task_kp_per_s2", Number, "1/s²", "100 (n > 2)", "Arms of 3 to 6 links: gain k_N of the joint task (the posture's pull, the clearance task's spring on each close distance)."),
             key("joint_task_kd_per_s", Number, "1/s", "20 (n > 2)", "Arms of 3 to 6 links: damping d_N of the internal motion, in every joint task."),
         ],
     },

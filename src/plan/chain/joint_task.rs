@@ -40,7 +40,8 @@ impl JointTask {
     }
 }
 
-/// Default posture gain `k_N` of the joint task, in 1/s² (10 rad/s).
+/// Default gain `k_N` of the joint task, in 1/s² (10 rad/s): the posture's pull and
+/// the clearance task's spring on each close pair's distance.
 pub const DEFAULT_POSTURE_GAIN: f64 = 100.0;
 
 /// Default damping `d_N` of the internal motion, in 1/s (critical for
@@ -92,18 +93,74 @@ impl JointTaskSettings {
         q: &JointVector,
         qd: &JointVector,
     ) -> JointVector {
-        chain.mass_matrix(q) * (self.pull(clearance, q) - self.kd * qd)
+        chain.mass_matrix(q) * (self.pull(chain, clearance, q) - self.kd * qd)
     }
 
     /// The task's joint acceleration before damping, in rad/s²: `k_N (q* − q)` for a
-    /// posture, `−(k_N/d_a) ∇C` for clearance (zero without obstacles), zero for none.
-    pub fn pull(&self, clearance: Option<&ChainClearance>, q: &JointVector) -> JointVector {
+    /// posture, the distance springs of [`JointTaskSettings::clearance_pull`] for
+    /// clearance (zero without obstacles), zero for none.
+    pub fn pull(
+        &self,
+        chain: &Chain,
+        clearance: Option<&ChainClearance>,
+        q: &JointVector,
+    ) -> JointVector {
         match (self.task, clearance) {
             (JointTask::Posture, _) => self.kp * (self.posture - q),
             (JointTask::Clearance, Some(c)) if self.activation > 0.0 => {
-                -(self.kp / self.activation) * c.cost_gradient(q, self.activation).1
+                self.clearance_pull(chain, c, q)
             }
             _ => JointVector::zeros(),
         }
     }
+
+    /// The clearance task's pull, in rad/s²: for every link–obstacle pair closer than
+    /// `d_a`, a spring of rate `k_N` on the pair's own distance, through the dynamically
+    /// consistent inverse of its distance Jacobian `g = ∂d/∂q = −J_pᵀn` (eqs. 5–6 with
+    /// the distance as the task coordinate):
+    ///
+    /// ```text
+    /// a = Σ k_N (d_a − d)₊ · M⁻¹g / (gᵀM⁻¹g) · ‖g‖² / (‖g‖² + ε²),   ε = 5 cm/rad
+    /// ```
+    ///
+    /// so the task torque `M a = Σ g Λ_d k_N (d_a − d)₊` is the operational-space force
+    /// of a spring on `d` (`Λ_d = (gᵀM⁻¹g)⁻¹`). Alone, a pair's distance is pushed at
+    /// `d̈ = gᵀ N a ≤ k_N (d_a − d)`, since `N M⁻¹ = M⁻¹ − M⁻¹JᵀΛJM⁻¹ ≼ M⁻¹`: critically
+    /// damped by `d_N` at the default gains. The last factor fades out pairs that the
+    /// joints can hardly move (a witness point near the base), whose `Λ_d` would grow
+    /// without bound. The gradient of the cost `C = Σ ½ (d_a − d)₊²` descended at
+    /// `k_N/d_a` (this release's first clearance task) was a spring of rate
+    /// `k_N ‖g‖²/d_a`, up to 14,000 1/s² for a 2.6 m arm, against the damping's 20 1/s:
+    /// the internal motion rang at 20 Hz, asked kN·m, and drifted 45–50 mm from its
+    /// prediction (contacts in `fuzz --links 4` and `5`).
+    pub fn clearance_pull(
+        &self,
+        chain: &Chain,
+        c: &ChainClearance,
+        q: &JointVector,
+    ) -> JointVector {
+        let Some(m) = chain.mass_cholesky(q) else {
+            return JointVector::zeros();
+        };
+        let mut a = JointVector::zeros();
+        c.for_each_pair_within(q, self.activation, |p| {
+            let gap = self.activation - p.distance;
+            if gap <= 0.0 {
+                return;
+            }
+            let g = c.gradient(p, q);
+            let g2 = g.norm_squared();
+            let mg = m.solve(&g);
+            let gmg = g.dot(&mg);
+            if gmg > 0.0 {
+                let fade = g2 / (g2 + FADE_GRADIENT * FADE_GRADIENT);
+                a += (self.kp * gap * fade / gmg) * mg;
+            }
+        });
+        a
+    }
 }
+
+/// The gradient norm `ε` below which the clearance task's springs fade out, in m/rad
+/// ([`JointTaskSettings::clearance_pull`]).
+const FADE_GRADIENT: f64 = 0.05;

@@ -8,8 +8,8 @@
 //! `Γ = Jᵀ(Λ̂ν + μ̂ + p̂) + Nᵀ M̂ (a − d_N q̇)` gives the joints
 //! `q̈ = J̄ (ν − J̇q̇) + N (a − d_N q̇ − M̂⁻¹(b̂ + ĝ))` (eqs. 5–8: `J̄ = M̂⁻¹JᵀΛ̂` the
 //! dynamically consistent inverse, `N = I − J̄J`, `a` the joint task's pull,
-//! [`JointTaskSettings::pull`]: `k_N (q* − q)` for a posture, `−(k_N/d_a) ∇C` for
-//! clearance, zero for none; `μ̂`, `p̂` cancel Coriolis and gravity for the tip only,
+//! [`JointTaskSettings::pull`]: `k_N (q* − q)` for a posture, a spring on each close
+//! pair's distance for clearance, zero for none; `μ̂`, `p̂` cancel Coriolis and gravity for the tip only,
 //! so their null-space part moves the internal coordinates), and with the tip on the
 //! plan `q̇ = J̄ẋ_ff + N q̇` holds at every sample, so, sample by sample (`h` the
 //! sample time),
@@ -60,7 +60,7 @@ impl InternalMotion<'_> {
         let free = self
             .chain
             .forward_dynamics(q, qd, &JointVector::zeros(), self.gravity);
-        self.task.pull(self.clearance, q) - self.task.kd * qd + free
+        self.task.pull(self.chain, self.clearance, q) - self.task.kd * qd + free
     }
 
     /// The velocity before projection `u = q̇ + h q̈_N` (rad/s) from the velocity `qd`
