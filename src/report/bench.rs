@@ -39,6 +39,10 @@
 //!   19) in closed loop with the n-link engine at `n` = 3 (`elbow`) and `n` = 6
 //!   ([`six_link_scene`]), both with the clearance joint task near a ball: median and
 //!   99th percentile over every step of several runs, and the engine step beside it.
+//! * **n-link planner** ([`crate::run::planned_controller`], issue 19) on
+//!   [`three_link_ball`]: the wall time of the plan's choice over its evaluations (each
+//!   a rollout of the predicted arm, an accepted step also its adjoint gradient), beside
+//!   one two-link learning iteration at the same `N` (the ratio).
 //! * **Closed loop**: the real-time factor (simulated time / wall time of
 //!   [`crate::run::run`], set-up included) of every built-in scenario with the
 //!   paper's schedule (`r = 1`, no iterations before motion) and with the default
@@ -62,7 +66,9 @@ use measure::{
 mod chain;
 mod measure;
 
-pub use chain::{chain_scenes, six_link_scene, ChainStepTiming};
+pub use chain::{
+    chain_scenes, six_link_scene, three_link_ball, ChainPlannerTiming, ChainStepTiming,
+};
 
 /// A plan has stalled when no planned position moves by more than this in one
 /// iteration, in m (the controller's default convergence tolerance).
@@ -361,6 +367,8 @@ pub struct Report {
     pub route: Vec<RouteTiming>,
     /// The n-link controller step at `n` = 3 and 6 ([`chain_scenes`]).
     pub chain_steps: Vec<ChainStepTiming>,
+    /// The n-link planner at `n` = 3 ([`three_link_ball`]).
+    pub chain_planner: ChainPlannerTiming,
     /// `/proc/loadavg` (1, 5, 15 min) at the start and the end, where readable.
     pub load: [Option<[f64; 3]>; 2],
     /// Logical processors seen (count).
@@ -498,9 +506,12 @@ pub fn run(settings: &BenchSettings, progress: &mut dyn FnMut(&str)) -> Result<R
         ));
         chain_steps.push(chain::measure_chain_steps(&s, settings.step_runs)?);
     }
+    progress("n-link planner: three_link with fig1c's ball");
+    let chain_planner = chain::measure_chain_planner(&three_link_ball()?, 3)?;
     Ok(Report {
         route,
         chain_steps,
+        chain_planner,
         settings: settings.clone(),
         sizes,
         structured_exponent,

@@ -2,13 +2,17 @@
 //! closed loop with the Rapier [`ChainEngine`], at `n` = 3 (the built-in `elbow`) and
 //! `n` = 6 ([`six_link_scene`]), both with the clearance joint task working against a
 //! ball the arm passes within its activation distance, so every step evaluates the
-//! whole-arm clearance gradient as well as `Λ`, `J̄` and `N`.
+//! whole-arm clearance gradient as well as `Λ`, `J̄` and `N`; and the n-link planner
+//! ([`crate::plan::chain::ChainPlanner`]) on `three_link` with fig1c's ball on its
+//! straight path ([`three_link_ball`]): its wall time per evaluation (one rollout of the
+//! predicted arm, and after an accepted step its adjoint gradient), to set beside one
+//! two-link learning iteration at the same `N`.
 //!
 //! [`ChainController`]: crate::control::chain::ChainController
 
 use super::{BenchError, Timing};
-use crate::run::{chain_controller, EpisodeError};
-use crate::scenario::ChainRun;
+use crate::run::{chain_controller, planned_controller, EpisodeError};
+use crate::scenario::{ChainRun, CHAIN_BUILT_IN};
 use crate::sim::engine::ChainEngine;
 use std::time::Instant;
 
@@ -123,6 +127,65 @@ pub(super) fn measure_chain_steps(
     })
 }
 
+/// `three_link` with fig1c's ball (5 cm, dead centre of the end effector's straight
+/// path, `path_fraction` 0.5): the scene of the n-link planner row.
+pub fn three_link_ball() -> Result<ChainRun, BenchError> {
+    let text = CHAIN_BUILT_IN
+        .iter()
+        .find(|(n, _)| *n == "three_link")
+        .ok_or_else(|| BenchError::Measurement("no built-in three_link".into()))?
+        .1;
+    let text = format!(
+        "{text}\n[[obstacles]]\nshape = \"ball\"\npath_fraction = 0.5\npath_offset_m = 0.0\nradius_m = 0.05\n"
+    );
+    Ok(ChainRun::from_toml("three_link_ball.toml", &text)?)
+}
+
+/// The n-link planner on one scene.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ChainPlannerTiming {
+    /// Scenario name.
+    pub scenario: String,
+    /// Links `n` (count).
+    pub links: usize,
+    /// Samples `N` of the motion (count).
+    pub samples: usize,
+    /// Evaluations of the search (count; the same in every run).
+    pub evaluations: usize,
+    /// Accepted steps, each with one adjoint gradient (count).
+    pub steps: usize,
+    /// The whole choice of the plan (least-norm check, set-up, search), per run.
+    pub total: Timing,
+    /// Median wall time per evaluation (`total` over `evaluations`), in s.
+    pub per_evaluation: f64,
+}
+
+/// Times [`planned_controller`] (the plan an n-link run follows) on `s`, `runs` times.
+pub(super) fn measure_chain_planner(
+    s: &ChainRun,
+    runs: usize,
+) -> Result<ChainPlannerTiming, BenchError> {
+    let mut walls = Vec::with_capacity(runs);
+    let mut planning = None;
+    for _ in 0..runs {
+        let t = Instant::now();
+        let (_, p) = planned_controller(s)?;
+        walls.push(t.elapsed().as_secs_f64());
+        planning = Some(p);
+    }
+    let p = planning.ok_or_else(|| BenchError::Measurement("no planner runs".into()))?;
+    let total = Timing::of(&walls);
+    Ok(ChainPlannerTiming {
+        scenario: s.arm.name.clone(),
+        links: s.arm.chain.n(),
+        samples: s.samples,
+        evaluations: p.evaluations,
+        steps: p.steps,
+        per_evaluation: total.median / p.evaluations.max(1) as f64,
+        total,
+    })
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -141,6 +204,15 @@ mod tests {
             "{}",
             e.min_clearance
         );
+    }
+
+    #[test]
+    fn the_planner_row_plans_around_the_ball() {
+        let s = three_link_ball().unwrap();
+        let t = measure_chain_planner(&s, 1).unwrap();
+        assert_eq!((t.links, t.samples, t.total.count), (3, s.samples, 1));
+        assert!(t.evaluations > 1 && t.steps >= 1, "{t:?}");
+        assert!(t.per_evaluation > 0.0 && t.per_evaluation <= t.total.median);
     }
 
     #[test]

@@ -245,6 +245,25 @@ fn render_chain_steps(out: &mut String, r: &Report) {
             us(c.engine_step.p99)
         );
     }
+    let p = &r.chain_planner;
+    let two_link = r.sizes.iter().find(|s| s.samples == p.samples);
+    let _ = writeln!(
+        out,
+        "n-link planner, n = {} ({}, N = {}): {} evaluations, {} steps, {:.1} ms in all (median of {}), {} µs per evaluation{}",
+        p.links,
+        p.scenario,
+        p.samples,
+        p.evaluations,
+        p.steps,
+        p.total.median * 1e3,
+        p.total.count,
+        us(p.per_evaluation),
+        two_link.map_or(String::new(), |s| format!(
+            " = {:.0}× one two-link learning iteration at N = {}",
+            p.per_evaluation / s.structured,
+            s.samples
+        ))
+    );
 }
 
 /// The closed loop's real-time factors.
@@ -439,6 +458,20 @@ fn chain_steps_json(r: &Report) -> Vec<Value> {
         .collect()
 }
 
+/// The n-link planner row.
+fn chain_planner_json(r: &Report) -> Value {
+    let p = &r.chain_planner;
+    json!({
+        "scenario": p.scenario,
+        "links": p.links,
+        "samples": p.samples,
+        "evaluations": p.evaluations,
+        "steps": p.steps,
+        "total": timing_json(&p.total),
+        "per_evaluation_s": p.per_evaluation,
+    })
+}
+
 /// The same numbers as [`table`], as JSON (SI units in every key's name).
 pub fn json(r: &Report) -> String {
     let obstacles: Vec<Value> = r
@@ -480,6 +513,7 @@ pub fn json(r: &Report) -> String {
         "closed_loop": loops_json(r),
         "route_search": route_json(r),
         "chain_controller_step": chain_steps_json(r),
+        "chain_planner": chain_planner_json(r),
         "load_average_start": r.load[0],
         "load_average_end": r.load[1],
         "processors": r.processors,
