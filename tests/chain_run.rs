@@ -188,22 +188,30 @@ fn what_n_link_runs_do_not_do_yet_is_refused_in_one_line() {
         "{}\n[[obstacles]]\nshape = \"ball\"\ncenter_m = [2.0, 0.5]\nradius_m = 0.05\nmotion = \"constant_velocity\"\nvelocity_mps = [0.1, 0.0]\n",
         three_link_text()
     );
-    let via = format!(
-        "{}\n[[via]]\ntime_s = 0.3\nposition_m = [0.4, 2.44]\n",
+    // Via points are read for n links (tests/chain_via.rs); one out of the workspace
+    // is a bad input naming its key.
+    let far = format!(
+        "{}\n[[via]]\ntime_s = 0.3\nposition_m = [4.0, 0.0]\n",
         three_link_text()
     );
-    for (name, text, key) in [
-        ("moving", moving.as_str(), "obstacles[0].motion"),
-        ("via", via.as_str(), "via"),
-    ] {
-        let (code, _, stderr, out) = cli_run(name, &[("three_link.toml", text)]);
-        assert_eq!(code, Some(2), "{name}: {stderr}");
-        assert!(
-            stderr.lines().count() == 1 && stderr.contains(NEEDS_TWO_LINKS) && stderr.contains(key),
-            "{name}: {stderr}"
-        );
-        assert!(!out.exists(), "{name}: nothing written");
-    }
+    let (code, _, stderr, out) = cli_run("far", &[("three_link.toml", &far)]);
+    assert_eq!(code, Some(2), "{stderr}");
+    assert!(
+        stderr.lines().count() == 1
+            && stderr.contains("via[0].position_m")
+            && stderr.contains("outside the arm's workspace"),
+        "{stderr}"
+    );
+    assert!(!out.exists(), "nothing written");
+    let (code, _, stderr, out) = cli_run("moving", &[("three_link.toml", &moving)]);
+    assert_eq!(code, Some(2), "{stderr}");
+    assert!(
+        stderr.lines().count() == 1
+            && stderr.contains(NEEDS_TWO_LINKS)
+            && stderr.contains("obstacles[0].motion"),
+        "{stderr}"
+    );
+    assert!(!out.exists(), "nothing written");
     // A two-link file beside an n-link one, and a joint task on a two-link arm.
     let two = common::built_in_text("free");
     let (code, _, stderr, _) = cli_run(
@@ -245,7 +253,7 @@ fn trajred_list_and_show_know_three_link() {
 /// A random scene of an `n`-link arm (seeded): links 0.3–0.8 m, a start away from
 /// singularities, an absolute target 10–40 cm from the start tip inside the workspace,
 /// gravity on or off, a random joint task.
-fn random_scene(rng: &mut common::Rng, n: usize, gravity: bool) -> String {
+pub(crate) fn random_scene(rng: &mut common::Rng, n: usize, gravity: bool) -> String {
     let mut text = format!(
         "name = \"random{n}\"\nduration_s = 0.6\ngravity_mps2 = {}\n",
         if gravity { 9.81 } else { 0.0 }

@@ -17,6 +17,8 @@ mod chain_plan;
 mod chain_run;
 #[path = "chain_scenario.rs"]
 mod chain_scenario;
+#[path = "chain_via.rs"]
+mod chain_via;
 #[path = "clearance_gradients.rs"]
 mod clearance_gradients;
 #[path = "cli.rs"]

@@ -20,13 +20,14 @@
 //! `blocked` ([`super::NO_ROUTE_WITHIN_BUDGET`]) and holds its start.
 
 use super::chain_plan::{planned_controller, ChainPlanKind, ChainPlanning};
-use super::outcome::{EpisodeError, Outcome};
+use super::judge::via_results_at;
+use super::outcome::{EpisodeError, Outcome, ViaResult};
 use crate::control::chain::{ChainController, ChainPlan};
 use crate::geometry::chain::ChainClearance;
 use crate::model::chain::{Chain, JointVector};
 use crate::model::lifted::LiftedModel;
-use crate::model::task::{Target, Task};
-use crate::scenario::ChainRun;
+use crate::model::task::Task;
+use crate::scenario::{task_through, ChainRun};
 use crate::sim::engine::ChainEngine;
 use nalgebra::{Point2, Vector2};
 
@@ -73,6 +74,10 @@ pub struct ChainEpisode {
     pub final_error: f64,
     /// End-effector speed at the last row, in m/s.
     pub final_speed: f64,
+    /// Each via point's result at its time (as for two links: met within the position
+    /// tolerance and [`super::VIA_VELOCITY_TOLERANCE_MPS`]; a run that misses one is not
+    /// `reached`).
+    pub vias: Vec<ViaResult>,
     /// Largest `|x − x_plan|` over the motion (`0..=N`), in m.
     pub max_tracking_error: f64,
     /// `Σ |Γ|² h` over the run, in N²·m²·s.
@@ -99,17 +104,10 @@ pub struct ChainEpisode {
     pub planning: ChainPlanning,
 }
 
-/// The task of an n-link scenario: its target at rest at `T`.
+/// The task of an n-link scenario: through its via points, and at its target at rest
+/// at `T`.
 pub(super) fn chain_task(s: &ChainRun) -> Result<Task, EpisodeError> {
-    Ok(Task::new(
-        s.samples,
-        2,
-        vec![Target {
-            sample: s.samples,
-            position: vec![s.target.x, s.target.y],
-            velocity: vec![0.0, 0.0],
-        }],
-    )?)
+    Ok(task_through(&s.vias, s.arm.dt, s.samples, &s.target)?)
 }
 
 /// The controller of an n-link scenario following the least-norm plan from its start
@@ -281,9 +279,15 @@ fn judge(
     let last = rows.last();
     let final_error = last.map_or(f64::NAN, |r| (r.x - s.target).norm());
     let final_speed = last.map_or(f64::NAN, |r| r.v.norm());
+    let vias = via_results_at(&s.vias, (s.arm.dt, s.position_tolerance), rows.len(), |j| {
+        (rows[j].x, rows[j].v)
+    });
     let outcome = if diverged_at.is_some() {
         Outcome::Diverged
-    } else if final_error <= s.position_tolerance && final_speed <= s.speed_tolerance {
+    } else if final_error <= s.position_tolerance
+        && final_speed <= s.speed_tolerance
+        && vias.iter().all(|v| v.met)
+    {
         Outcome::Reached
     } else {
         Outcome::Missed
@@ -306,6 +310,7 @@ fn judge(
         outcome,
         final_error,
         final_speed,
+        vias,
         max_tracking_error,
         effort,
         plan_min_singular_value: plan_sv,

@@ -8,8 +8,8 @@ use super::outcome::{
 };
 use crate::control::controller::Controller;
 use crate::plan::planner::Planner;
-use crate::scenario::Scenario;
-use nalgebra::Point2;
+use crate::scenario::{Scenario, Via};
+use nalgebra::{Point2, Vector2};
 
 /// What the sample loop recorded and set-up decided: everything [`judge`] needs.
 pub(super) struct Record<'a> {
@@ -253,22 +253,35 @@ fn planned_min_clearance(planner: &Planner) -> f64 {
 
 /// Each via point's errors at its time (the row of its sample).
 fn via_results(scenario: &Scenario, rows: &[Row]) -> Vec<ViaResult> {
-    scenario
-        .vias
-        .iter()
+    via_results_at(
+        &scenario.vias,
+        (scenario.dt, scenario.position_tolerance),
+        rows.len(),
+        |j| (rows[j].x, rows[j].v),
+    )
+}
+
+/// Each of `vias`' errors at its time, for samples of `dt` (s) and the position
+/// tolerance `tolerance` (m): `state(j)` is the end effector's position (m) and
+/// velocity (m/s) at row `j` of `rows` rows (the last row for a via past them).
+pub(super) fn via_results_at(
+    vias: &[Via],
+    (dt, tolerance): (f64, f64),
+    rows: usize,
+    state: impl Fn(usize) -> (Point2<f64>, Vector2<f64>),
+) -> Vec<ViaResult> {
+    vias.iter()
         .map(|v| {
-            let j = ((v.time / scenario.dt).round() as usize).min(rows.len() - 1);
-            let (position_error, velocity_error) = (
-                (rows[j].x - v.position).norm(),
-                (rows[j].v - v.velocity).norm(),
-            );
+            let j = ((v.time / dt).round() as usize).min(rows.saturating_sub(1));
+            let (x, xd) = state(j);
+            let (position_error, velocity_error) =
+                ((x - v.position).norm(), (xd - v.velocity).norm());
             ViaResult {
                 time: v.time,
                 position: v.position,
                 position_error,
                 velocity_error,
-                met: position_error <= scenario.position_tolerance
-                    && velocity_error <= VIA_VELOCITY_TOLERANCE_MPS,
+                met: position_error <= tolerance && velocity_error <= VIA_VELOCITY_TOLERANCE_MPS,
             }
         })
         .collect()

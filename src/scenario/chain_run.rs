@@ -1,13 +1,12 @@
 //! A scenario file with 3 to 6 links read for `trajred run`: the arm
-//! ([`ChainScenario`]), the horizon, the target, the feedback gains, the joint task of
+//! ([`ChainScenario`]), the horizon, the target and via points, the feedback gains, the joint task of
 //! the null space (`[controller] joint_task`, `posture_q_rad`, `joint_task_kp_per_s2`,
 //! `joint_task_kd_per_s`), the model error, the outcome tolerances and the engine's
 //! substeps.
 //!
 //! Static obstacles are read as for two links. What the n-link pipeline does not do yet
 //! is refused in one line naming the key, "… need n = 2 in this release" (exit status
-//! 2), never silently ignored: moving obstacles, via points, torque, joint and speed
-//! limits, sensor noise and torque disturbance, learning across trials, and `stretch`.
+//! 2), never silently ignored: moving obstacles, torque, joint and speed limits, sensor noise and torque disturbance, learning across trials, and `stretch`.
 //! Keys that only steer the two-link planner and safety filter (`objective`, `cost`,
 //! `paper_sigma_m`, the `safety_*` keys, the learning schedule) are read and checked and
 //! have no effect; `margin_m` is the clearance the plan's predicted arm must keep.
@@ -15,7 +14,7 @@
 use super::chain::ChainScenario;
 use super::raw::{self, Angles, Num, RawController, RawScenario};
 use super::validate::Cx;
-use super::ScenarioError;
+use super::{ScenarioError, Via};
 use crate::control::chain::{JointTask, JointTaskSettings};
 use crate::control::controller::ControllerSettings;
 use crate::geometry::obstacle::Obstacle;
@@ -46,6 +45,8 @@ pub struct ChainRun {
     pub samples: usize,
     /// Target end-effector position, reached at rest at `T`, in m.
     pub target: Point2<f64>,
+    /// The via points of the task, sorted by time (`[[via]]`, as for two links).
+    pub vias: Vec<Via>,
     /// Static obstacles, in world coordinates (moving ones are refused).
     pub obstacles: Vec<Obstacle>,
     /// Clearance margin, in m (`[controller] margin_m`): the plan's predicted arm must
@@ -110,6 +111,7 @@ impl ChainRun {
         cx.refuse_for_chains(raw, &arm)?;
         let (duration, dt, samples) = cx.horizon(raw)?;
         let target = cx.chain_target(raw, &arm)?;
+        let vias = cx.vias_within(raw, (dt, duration), |p| in_workspace(&arm.chain, p))?;
         let (controller, _, margin, ..) = cx.controller(&raw.controller, dt)?;
         let start = arm.chain.tip(&arm.start_q);
         let (obstacles, motions, _) = cx.obstacles(raw, (start, target))?;
@@ -128,6 +130,7 @@ impl ChainRun {
             duration,
             samples,
             target,
+            vias,
             obstacles,
             margin,
             controller,
@@ -152,6 +155,25 @@ impl ChainRun {
     }
 }
 
+/// `Ok` when `p` lies in the chain's workspace annulus `[max(0, 2 l_max − Σl), Σl]` with
+/// [`super::SINGULAR_START_M`] to spare at both edges (where the chain is singular),
+/// else the text of the error.
+fn in_workspace(chain: &Chain, p: &Point2<f64>) -> Result<(), String> {
+    let reach = chain.reach();
+    let longest = chain.links().iter().map(|l| l.length).fold(0.0, f64::max);
+    let inner = (2.0 * longest - reach).max(0.0);
+    let d = (p - chain.base).norm();
+    let spare = super::SINGULAR_START_M;
+    if d > inner + spare && d < reach - spare {
+        return Ok(());
+    }
+    Err(format!(
+        "({}, {}) m is {d:.3} m from the base, outside the arm's workspace ({inner:.3} m \
+         to {reach:.3} m, {spare} m inside either edge)",
+        p.x, p.y
+    ))
+}
+
 impl Cx<'_> {
     /// Refuses, in one line naming the key, what an n-link run does not do yet
     /// ([`NEEDS_TWO_LINKS`]).
@@ -162,9 +184,6 @@ impl Cx<'_> {
     ) -> Result<(), ScenarioError> {
         let refuse =
             |key: &str, what: &str| Err(self.err(key, format!("{what} {NEEDS_TWO_LINKS}")));
-        if !raw.via.is_empty() {
-            return refuse("via", "via points");
-        }
         if raw.stretch == Some(true) {
             return refuse("stretch", "stretch and limits");
         }
@@ -211,21 +230,7 @@ impl Cx<'_> {
                 return Err(self.err("target", "give `offset_m` or `position_m`, not both"))
             }
         };
-        let reach = chain.reach();
-        let longest = chain.links().iter().map(|l| l.length).fold(0.0, f64::max);
-        let inner = (2.0 * longest - reach).max(0.0);
-        let d = (target - chain.base).norm();
-        let spare = super::SINGULAR_START_M;
-        if !(d > inner + spare && d < reach - spare) {
-            return Err(self.err(
-                "target",
-                format!(
-                    "({}, {}) m is {d:.3} m from the base, outside the arm's workspace ({inner:.3} m \
-                     to {reach:.3} m, {spare} m inside either edge)",
-                    target.x, target.y
-                ),
-            ));
-        }
+        in_workspace(chain, &target).map_err(|e| self.err("target", e))?;
         Ok(target)
     }
 

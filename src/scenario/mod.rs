@@ -89,6 +89,31 @@ pub struct Via {
     pub velocity: Vector2<f64>,
 }
 
+/// The end-effector task of `samples` samples of `dt` (s): through `vias` at their
+/// times, and at `goal` at rest at the last sample: the target points `z_ref` and the
+/// task matrix `Φ` of eqs. 15–17.
+pub fn task_through(
+    vias: &[Via],
+    dt: f64,
+    samples: usize,
+    goal: &Point2<f64>,
+) -> Result<Task, crate::model::task::TaskError> {
+    let mut targets: Vec<Target> = vias
+        .iter()
+        .map(|v| Target {
+            sample: (v.time / dt).round() as usize,
+            position: vec![v.position.x, v.position.y],
+            velocity: vec![v.velocity.x, v.velocity.y],
+        })
+        .collect();
+    targets.push(Target {
+        sample: samples,
+        position: vec![goal.x, goal.y],
+        velocity: vec![0.0, 0.0],
+    });
+    Task::new(samples, 2, targets)
+}
+
 /// A validated scenario.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Scenario {
@@ -224,21 +249,7 @@ impl Scenario {
 
     /// The task for a final target `goal` (at rest at `T`) and the via points.
     pub fn task_to(&self, goal: &Point2<f64>) -> Result<Task, crate::model::task::TaskError> {
-        let mut targets: Vec<Target> = self
-            .vias
-            .iter()
-            .map(|v| Target {
-                sample: (v.time / self.dt).round() as usize,
-                position: vec![v.position.x, v.position.y],
-                velocity: vec![v.velocity.x, v.velocity.y],
-            })
-            .collect();
-        targets.push(Target {
-            sample: self.samples,
-            position: vec![goal.x, goal.y],
-            velocity: vec![0.0, 0.0],
-        });
-        Task::new(self.samples, 2, targets)
+        task_through(&self.vias, self.dt, self.samples, goal)
     }
 
     /// Parses and validates a scenario; `file` names it in errors. serde reads the

@@ -298,7 +298,8 @@ impl Cx<'_> {
         Ok(target)
     }
 
-    /// The via points, sorted by time: each before `T`, on a sample, within reach.
+    /// The via points of the two-link arm `robot` from `start_q`, sorted by time: each
+    /// before `T`, on a sample, within reach on the start's elbow branch.
     pub(super) fn vias(
         &self,
         raw: &RawScenario,
@@ -306,6 +307,22 @@ impl Cx<'_> {
         start_q: &Vector2<f64>,
         dt: f64,
         duration: f64,
+    ) -> Result<Vec<Via>, ScenarioError> {
+        self.vias_within(raw, (dt, duration), |p| {
+            robot
+                .inverse_kinematics(p, ElbowBranch::of(start_q), start_q[0])
+                .map(|_| ())
+                .ok_or_else(|| "out of the arm's reach".to_string())
+        })
+    }
+
+    /// The via points, sorted by time: each before `T` (`duration`, s), on a sample of
+    /// `dt` (s), and its position accepted by `reachable` (the error's text otherwise).
+    pub(super) fn vias_within(
+        &self,
+        raw: &RawScenario,
+        (dt, duration): (f64, f64),
+        reachable: impl Fn(&Point2<f64>) -> Result<(), String>,
     ) -> Result<Vec<Via>, ScenarioError> {
         let mut vias = Vec::with_capacity(raw.via.len());
         for (i, v) in raw.via.iter().enumerate() {
@@ -325,12 +342,7 @@ impl Cx<'_> {
                 ));
             }
             let position = Point2::new(x, y);
-            if robot
-                .inverse_kinematics(&position, ElbowBranch::of(start_q), start_q[0])
-                .is_none()
-            {
-                return Err(self.err(&format!("{key}.position_m"), "out of the arm's reach"));
-            }
+            reachable(&position).map_err(|e| self.err(&format!("{key}.position_m"), e))?;
             vias.push(Via {
                 time,
                 position,

@@ -87,7 +87,7 @@ pub fn episode(e: &ChainEpisode, csv: &str) -> Value {
     let n = s.arm.chain.n();
     let list = |v: &JointVector| v.iter().take(n).copied().collect::<Vec<f64>>();
     let final_q = e.rows.last().map(|r| list(&r.q)).unwrap_or_default();
-    json!({
+    let mut out = json!({
         "name": s.arm.name,
         "description": s.description,
         "links": n,
@@ -128,7 +128,13 @@ pub fn episode(e: &ChainEpisode, csv: &str) -> Value {
         "engine_substeps": s.engine_substeps,
         "robot": arm(&s.arm.chain.base, s.arm.chain.links()),
         "obstacles": s.obstacles.iter().map(obstacle).collect::<Vec<_>>(),
-    })
+    });
+    // A file with via points gets the two-link summary's `via` list; one without keeps
+    // its bytes.
+    if !e.vias.is_empty() {
+        out["via"] = e.vias.iter().map(super::json::via).collect();
+    }
+    out
 }
 
 /// The reason of a blocked run ([`NO_ROUTE_WITHIN_BUDGET`]), `null` otherwise.

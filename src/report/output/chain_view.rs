@@ -96,7 +96,10 @@ fn data(e: &ChainEpisode, csv: &str) -> Value {
         "initial_plan_m": plan,
         "series": series,
         "obstacle_tracks": vec![Value::Null; e.scenario.obstacles.len()],
-        "vias": Vec::<Value>::new(),
+        "vias": e.scenario.vias.iter().map(|v| json!({
+            "time_s": v.time,
+            "position_m": [v.position.x, v.position.y],
+        })).collect::<Vec<_>>(),
     })
 }
 

@@ -402,7 +402,7 @@ fn stretch(e: &Episode) -> Value {
 
 /// A via point's result: `time_s`, `position_m`, `position_error_m`,
 /// `velocity_error_mps` (at its time) and `met`.
-fn via(v: &crate::run::ViaResult) -> Value {
+pub(super) fn via(v: &crate::run::ViaResult) -> Value {
     json!({
         "time_s": v.time,
         "position_m": xy(&v.position),
