@@ -165,6 +165,14 @@ fn trajred_run_writes_n_columns_and_per_link_arrays() {
         worst = worst.max((tip.x - v[ix]).hypot(tip.y - v[iy]));
     }
     assert!(worst <= 1e-6, "{worst:.3e} m");
+    // The time series: one torque curve per joint, in the file and on the page.
+    let series = std::fs::read_to_string(out.join("three_link_series.svg")).unwrap();
+    for legend in ["— τ1", "— τ2", "— τ3", "— arm–obstacle", "— ν_y"] {
+        assert_eq!(series.matches(legend).count(), 1, "{legend}");
+    }
+    assert!(!series.contains("— τ4"));
+    let page = std::fs::read_to_string(out.join("three_link.html")).unwrap();
+    assert!(page.contains(&series), "the page embeds the figure");
     let summary: Value =
         serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
     let s = &summary["scenarios"][0];

@@ -1,6 +1,6 @@
 //! `trajred run FILE...` for arms of 3 to 6 links: each file read as a
 //! [`ChainRun`], run by [`trajred::run::run_chain`], its table printed and its CSV, its
-//! viewer page (`NAME.html`), `summary.json` and `paths.svg` (every link drawn)
+//! time series (`NAME_series.svg`), viewer page (`NAME.html`), `summary.json` and `paths.svg` (every link drawn)
 //! written. The files of one command are all n-link or all two-link.
 //! What the n-link pipeline does not do yet is refused (exit status 2, one line).
 
@@ -58,23 +58,7 @@ pub fn files(args: &FilesArgs) -> Result<(), Failure> {
     }
     super::running(None);
     print!("{}", out::table(&done));
-    let mut files: Vec<(String, String)> = Vec::new();
-    let mut listed = Vec::new();
-    for (e, _) in &done {
-        let csv = format!("{}.csv", e.scenario.arm.name);
-        files.push((csv.clone(), out::csv(e)));
-        files.push((
-            format!("{}.html", e.scenario.arm.name),
-            trajred::report::output::chain_view::chain_page(e, &csv),
-        ));
-        listed.push((e, csv));
-    }
-    files.push(("summary.json".into(), out::summary(&listed)));
-    let episodes: Vec<&ChainEpisode> = done.iter().map(|(e, _)| e).collect();
-    files.push((
-        "paths.svg".into(),
-        trajred::report::output::svg::chain_figure(&episodes, None),
-    ));
+    let files = output_files(&done);
     write_files(&args.run.out, &files)?;
     println!("wrote {} files to {}", files.len(), args.run.out.display());
     let broke: Vec<&str> = done
@@ -125,4 +109,31 @@ fn refuse_flags(args: &FilesArgs) -> Result<(), Failure> {
         }
     }
     Ok(())
+}
+
+/// The files of the n-link runs `done`: per run its CSV, `NAME_series.svg` and
+/// `NAME.html`, then `summary.json` and `paths.svg`.
+fn output_files(done: &[(ChainEpisode, f64)]) -> Vec<(String, String)> {
+    let mut files: Vec<(String, String)> = Vec::new();
+    let mut listed = Vec::new();
+    for (e, _) in done {
+        let csv = format!("{}.csv", e.scenario.arm.name);
+        files.push((csv.clone(), out::csv(e)));
+        files.push((
+            format!("{}_series.svg", e.scenario.arm.name),
+            trajred::report::output::series::chain_figure(e),
+        ));
+        files.push((
+            format!("{}.html", e.scenario.arm.name),
+            trajred::report::output::chain_view::chain_page(e, &csv),
+        ));
+        listed.push((e, csv));
+    }
+    files.push(("summary.json".into(), out::summary(&listed)));
+    let episodes: Vec<&ChainEpisode> = done.iter().map(|(e, _)| e).collect();
+    files.push((
+        "paths.svg".into(),
+        trajred::report::output::svg::chain_figure(&episodes, None),
+    ));
+    files
 }

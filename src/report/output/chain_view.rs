@@ -4,12 +4,13 @@
 //! The page is the two-link page's, with the same controls, world view, whole-arm inset
 //! and data blob, except:
 //! - `series` has one `q{i}_rad` column per link (`q1_rad … qn_rad`); `filter_active`
-//!   is all 0 (n-link runs have no safety filter yet); `obstacle_tracks` all `null` and
-//!   `vias` empty (n-link obstacles are static, and n-link runs take no via points);
+//!   is all 0 (n-link runs have no safety filter yet); `obstacle_tracks` all `null`
+//!   (n-link obstacles are static); `vias` the file's via points, as on the two-link page;
 //! - `summary` is the run's n-link `summary.json` entry ([`super::chain::episode`]);
 //! - `initial_plan_m` is the plan the run followed (`x_plan, y_plan` of samples
 //!   `0..=N`: the n-link plan is fixed before motion);
-//! - no time-series figure (its panels are the two-link run's);
+//! - the time-series figure is the two-link run's four panels with one torque curve
+//!   per joint (`τ1 … τn`, [`super::series::chain_figure`]);
 //! - the script is `viewer.js` with its two-link pieces ([`CHAIN_EDITS`]) replaced by
 //!   loops over the links, so the link capsules are `#link1 … #linkn`, the joints
 //!   `data-joints-m` of `#arm` are the base, the `n − 1` joints between links and the
@@ -17,6 +18,7 @@
 //!   as it is, byte for byte.
 
 use super::html::{page_text, Page, SCRIPT};
+use super::series;
 use crate::run::{ChainEpisode, ChainRow};
 use serde_json::{json, Map, Value};
 
@@ -110,7 +112,7 @@ pub fn chain_page(e: &ChainEpisode, csv: &str) -> String {
         description: &e.scenario.description,
         outcome: e.outcome.name(),
         samples: e.rows.len().saturating_sub(1),
-        series: "",
+        series: &series::chain_figure(e),
         trials_figure: "",
         data: &data(e, csv),
         script: &chain_script(),

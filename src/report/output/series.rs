@@ -9,47 +9,86 @@
 //! ([`super::html`]) can draw a time cursor over it.
 
 use super::plot::{f2, finite_range, linear_ticks, Axes, Frame, Margins, Plot, Scale, Svg};
-use crate::run::{Episode, Row};
+use crate::run::{ChainEpisode, Episode};
 
 const WIDTH: f64 = 560.0;
 /// Around the stack of panels; each panel is `PANEL` high, `GAP` apart, px.
 const MARGINS: Margins = Margins::new(76.0, 16.0, 40.0, 70.0);
 const PANEL: f64 = 104.0;
 const GAP: f64 = 22.0;
-const COLORS: [&str; 2] = ["#1f77b4", "#d62728"];
+/// Curve colours, in legend order (a two-link panel has at most two curves).
+const COLORS: [&str; 6] = [
+    "#1f77b4", "#d62728", "#2ca02c", "#9467bd", "#8c564b", "#e377c2",
+];
+/// Legend entries this far apart at most, px.
+const LEGEND_STEP: f64 = 110.0;
 
-/// A curve: its legend name and its value at a row, in SI units.
-type Curve = (&'static str, fn(&Row) -> f64);
-
-/// One panel: its title with unit, the factor from SI to the shown unit, and its curves
-/// (legend name, value of a row in SI units).
+/// One panel: its title with unit and its curves (legend name, one value per row in
+/// the shown unit).
 struct Panel {
     title: &'static str,
-    factor: f64,
-    curves: Vec<Curve>,
+    curves: Vec<(String, Vec<f64>)>,
 }
 
-fn panels() -> [Panel; 4] {
+/// What the figure shows of one run: its name and outcome, the rows' times (s), the
+/// four panels, the samples where the safety filter acted and how many, the safety
+/// distance to mark (mm, when the filter is on), the sample time and `T` (s).
+struct Series {
+    title: String,
+    times: Vec<f64>,
+    panels: [Panel; 4],
+    filter_active: Vec<bool>,
+    filter_count: usize,
+    safety_distance: Option<f64>,
+    dt: f64,
+    duration: f64,
+}
+
+/// The curve `name` of the values `f(row) · factor` over `rows`.
+fn curve<R>(name: &str, rows: &[R], factor: f64, f: impl Fn(&R) -> f64) -> (String, Vec<f64>) {
+    (
+        name.to_string(),
+        rows.iter().map(|r| f(r) * factor).collect(),
+    )
+}
+
+/// Where a row of a run keeps what the figure shows.
+struct Columns<R> {
+    /// Whole-arm clearance, in m.
+    clearance: fn(&R) -> f64,
+    /// `‖x − x_plan‖`, in m.
+    tracking: fn(&R) -> f64,
+    /// Joints (count) and the torque of joint `i`, in N·m.
+    torques: (usize, fn(&R, usize) -> f64),
+    /// The command `ν`, in m/s².
+    nu: fn(&R) -> (f64, f64),
+}
+
+/// The four panels of rows `rows`, read through `c`: clearance, tracking error, the
+/// joint torques and the command `ν`.
+fn panels<R>(rows: &[R], c: &Columns<R>) -> [Panel; 4] {
+    let (clearance, tracking, (torques, tau), nu) = (c.clearance, c.tracking, c.torques, c.nu);
     [
         Panel {
             title: "clearance (mm)",
-            factor: 1e3,
-            curves: vec![("arm–obstacle", |r| r.clearance)],
+            curves: vec![curve("arm–obstacle", rows, 1e3, clearance)],
         },
         Panel {
             title: "tracking error (mm)",
-            factor: 1e3,
-            curves: vec![("‖x − x_plan‖", |r| (r.x - r.x_plan).norm())],
+            curves: vec![curve("‖x − x_plan‖", rows, 1e3, tracking)],
         },
         Panel {
             title: "torque (N·m)",
-            factor: 1.0,
-            curves: vec![("τ1", |r| r.tau[0]), ("τ2", |r| r.tau[1])],
+            curves: (0..torques)
+                .map(|i| curve(&format!("τ{}", i + 1), rows, 1.0, |r| tau(r, i)))
+                .collect(),
         },
         Panel {
             title: "command ν (m/s²)",
-            factor: 1.0,
-            curves: vec![("ν_x", |r| r.a_cmd.x), ("ν_y", |r| r.a_cmd.y)],
+            curves: vec![
+                curve("ν_x", rows, 1.0, |r| nu(r).0),
+                curve("ν_y", rows, 1.0, |r| nu(r).1),
+            ],
         },
     ]
 }
@@ -60,21 +99,21 @@ fn height() -> f64 {
 }
 
 /// The runs of consecutive samples where the safety filter acted, as (first, last) times.
-fn interventions(rows: &[Row]) -> Vec<(f64, f64)> {
+fn interventions(times: &[f64], active: &[bool]) -> Vec<(f64, f64)> {
     let mut bands: Vec<(f64, f64)> = Vec::new();
     let mut open: Option<f64> = None;
-    for (k, r) in rows.iter().enumerate() {
-        match (r.filter_active, open) {
-            (true, None) => open = Some(r.t),
+    for (k, (&t, &a)) in times.iter().zip(active).enumerate() {
+        match (a, open) {
+            (true, None) => open = Some(t),
             (false, Some(t0)) => {
-                bands.push((t0, rows[k - 1].t));
+                bands.push((t0, times[k - 1]));
                 open = None;
             }
             _ => {}
         }
     }
-    if let (Some(t0), Some(last)) = (open, rows.last()) {
-        bands.push((t0, last.t));
+    if let (Some(t0), Some(&last)) = (open, times.last()) {
+        bands.push((t0, last));
     }
     bands
 }
@@ -90,14 +129,10 @@ struct Span {
     axis: (f64, f64),
 }
 
-/// The span of panel `k` (`p`) of `e`.
-fn span(e: &Episode, k: usize, p: &Panel) -> Span {
-    let values = p
-        .curves
-        .iter()
-        .flat_map(|(_, f)| e.rows.iter().map(|r| f(r) * p.factor));
-    let safety = e.scenario.controller.safety;
-    let extra = (k == 0 && safety.enabled).then_some(safety.distance * 1e3);
+/// The span of panel `k` (`p`) of `s`.
+fn span(s: &Series, k: usize, p: &Panel) -> Span {
+    let values = p.curves.iter().flat_map(|(_, v)| v.iter().copied());
+    let extra = if k == 0 { s.safety_distance } else { None };
     let range =
         finite_range(values).map(|(lo, hi)| extra.map_or((lo, hi), |d| (lo.min(d), hi.max(d))));
     let (lo, hi) = range.unwrap_or((0.0, 1.0));
@@ -112,10 +147,10 @@ fn span(e: &Episode, k: usize, p: &Panel) -> Span {
 
 /// Bands over the runs of samples where the safety filter acted, each widened by half
 /// a sample `dt` (s) on both sides and at least 2 px wide.
-fn draw_interventions(svg: &mut Svg, rows: &[Row], plot: &Plot, dt: f64) {
+fn draw_interventions(svg: &mut Svg, s: &Series, plot: &Plot) {
     let frame = plot.frame;
-    for (t0, t1) in interventions(rows) {
-        let (x0, x1) = (plot.px(t0 - 0.5 * dt), plot.px(t1 + 0.5 * dt));
+    for (t0, t1) in interventions(&s.times, &s.filter_active) {
+        let (x0, x1) = (plot.px(t0 - 0.5 * s.dt), plot.px(t1 + 0.5 * s.dt));
         svg.put(format_args!(
             r##"<rect x="{}" y="{}" width="{}" height="{}" fill="#ff7f0e" fill-opacity="0.35"/>"##,
             f2(x0),
@@ -128,7 +163,7 @@ fn draw_interventions(svg: &mut Svg, rows: &[Row], plot: &Plot, dt: f64) {
 
 /// The marks over a panel: the note of a clearance panel without obstacles, the safety
 /// distance (dashed) and the end of the motion `T` (dotted).
-fn draw_marks(svg: &mut Svg, e: &Episode, plot: &Plot, span: &Span) {
+fn draw_marks(svg: &mut Svg, s: &Series, plot: &Plot, span: &Span) {
     let frame = plot.frame;
     if span.range.is_none() {
         svg.text(
@@ -147,7 +182,7 @@ fn draw_marks(svg: &mut Svg, e: &Episode, plot: &Plot, span: &Span) {
             r##"stroke="#ff7f0e" stroke-dasharray="5,3""##,
         );
     }
-    let tx = plot.px(e.scenario.duration);
+    let tx = plot.px(s.duration);
     svg.line(
         (tx, frame.y),
         (tx, frame.y + frame.h),
@@ -155,19 +190,21 @@ fn draw_marks(svg: &mut Svg, e: &Episode, plot: &Plot, span: &Span) {
     );
 }
 
-/// The curves of panel `p` of `e`, each with its legend entry above the panel.
-fn draw_curves(svg: &mut Svg, e: &Episode, plot: &Plot, p: &Panel) {
+/// The curves of panel `p` of `s`, each with its legend entry above the panel (at most
+/// [`LEGEND_STEP`] apart, closer when there are many).
+fn draw_curves(svg: &mut Svg, s: &Series, plot: &Plot, p: &Panel) {
     let frame = plot.frame;
-    for (i, (name, f)) in p.curves.iter().enumerate() {
+    let step = LEGEND_STEP.min(frame.w / p.curves.len() as f64);
+    for (i, (name, values)) in p.curves.iter().enumerate() {
         let color = COLORS[i % COLORS.len()];
-        let pts = e
-            .rows
+        let pts = s
+            .times
             .iter()
-            .map(|r| (r.t, f(r) * p.factor))
+            .zip(values)
             .filter(|(_, v)| v.is_finite())
-            .map(|(t, v)| plot.p(t, v));
+            .map(|(&t, &v)| plot.p(t, v));
         svg.polyline(pts, &format!(r#"stroke="{color}" stroke-width="1.3""#));
-        let lx = frame.x + frame.w - 110.0 * (p.curves.len() - 1 - i) as f64;
+        let lx = frame.x + frame.w - step * (p.curves.len() - 1 - i) as f64;
         svg.text(
             lx,
             frame.y - 5.0,
@@ -178,25 +215,23 @@ fn draw_curves(svg: &mut Svg, e: &Episode, plot: &Plot, p: &Panel) {
     }
 }
 
-/// Draws panel `k` of `e` and its legend.
-fn panel(svg: &mut Svg, e: &Episode, k: usize, p: &Panel, time: Scale, dt: f64) {
+/// Draws panel `k` of `s` and its legend.
+fn panel(svg: &mut Svg, s: &Series, k: usize, time: Scale) {
+    let p = &s.panels[k];
     let frame = Frame {
         y: MARGINS.top + k as f64 * (PANEL + GAP),
         h: PANEL,
         ..MARGINS.frame(WIDTH, height())
     };
-    let span = span(e, k, p);
+    let span = span(s, k, p);
     let (y_lo, y_hi) = span.axis;
     let plot = Plot {
         frame,
         x: time,
         y: Scale::linear(y_lo, y_hi),
     };
-    draw_interventions(svg, &e.rows, &plot, dt);
-    let (t_lo, t_hi) = (
-        e.rows.first().map_or(0.0, |r| r.t),
-        e.rows.last().map_or(1.0, |r| r.t),
-    );
+    draw_interventions(svg, s, &plot);
+    let (t_lo, t_hi) = time_range(&s.times);
     plot.axes(
         svg,
         &Axes {
@@ -206,16 +241,68 @@ fn panel(svg: &mut Svg, e: &Episode, k: usize, p: &Panel, time: Scale, dt: f64) 
             y_title: p.title,
         },
     );
-    draw_marks(svg, e, &plot, &span);
-    draw_curves(svg, e, &plot, p);
+    draw_marks(svg, s, &plot, &span);
+    draw_curves(svg, s, &plot, p);
 }
 
-/// The SVG text of the time-series figure of `e`.
+/// The first and last time of `times` (0 and 1 s without any).
+fn time_range(times: &[f64]) -> (f64, f64) {
+    (
+        times.first().copied().unwrap_or(0.0),
+        times.last().copied().unwrap_or(1.0),
+    )
+}
+
+/// The SVG text of the time-series figure of the two-link run `e`.
 pub fn figure(e: &Episode) -> String {
-    let (t_lo, t_hi) = (
-        e.rows.first().map_or(0.0, |r| r.t),
-        e.rows.last().map_or(1.0, |r| r.t),
-    );
+    let safety = e.scenario.controller.safety;
+    draw(&Series {
+        title: format!("{}: {} against time", e.scenario.name, e.outcome.name()),
+        times: e.rows.iter().map(|r| r.t).collect(),
+        panels: panels(
+            &e.rows,
+            &Columns {
+                clearance: |r| r.clearance,
+                tracking: |r| (r.x - r.x_plan).norm(),
+                torques: (2, |r, i| r.tau[i]),
+                nu: |r| (r.a_cmd.x, r.a_cmd.y),
+            },
+        ),
+        filter_active: e.rows.iter().map(|r| r.filter_active).collect(),
+        filter_count: e.filter_interventions,
+        safety_distance: safety.enabled.then_some(safety.distance * 1e3),
+        dt: e.scenario.dt,
+        duration: e.scenario.duration,
+    })
+}
+
+/// The SVG text of the time-series figure of the n-link run `e`: the same panels, with
+/// one torque curve per joint (`τ1 … τn`).
+pub fn chain_figure(e: &ChainEpisode) -> String {
+    let s = &e.scenario;
+    draw(&Series {
+        title: format!("{}: {} against time", s.arm.name, e.outcome.name()),
+        times: e.rows.iter().map(|r| r.t).collect(),
+        panels: panels(
+            &e.rows,
+            &Columns {
+                clearance: |r| r.clearance,
+                tracking: |r| (r.x - r.x_plan).norm(),
+                torques: (s.arm.chain.n(), |r, i| r.tau[i]),
+                nu: |r| (r.a_cmd.x, r.a_cmd.y),
+            },
+        ),
+        filter_active: vec![false; e.rows.len()],
+        filter_count: 0,
+        safety_distance: None,
+        dt: s.arm.dt,
+        duration: s.duration,
+    })
+}
+
+/// The SVG text of the figure of `s`.
+fn draw(s: &Series) -> String {
+    let (t_lo, t_hi) = time_range(&s.times);
     let time = Scale::linear(t_lo, t_hi);
     let h = height();
     let area = MARGINS.frame(WIDTH, h);
@@ -230,15 +317,9 @@ pub fn figure(e: &Episode) -> String {
             f2(area.y + area.h)
         ),
     );
-    svg.text(
-        MARGINS.left,
-        22.0,
-        14.0,
-        "",
-        &format!("{}: {} against time", e.scenario.name, e.outcome.name()),
-    );
-    for (k, p) in panels().iter().enumerate() {
-        panel(&mut svg, e, k, p, time, e.scenario.dt);
+    svg.text(MARGINS.left, 22.0, 14.0, "", &s.title);
+    for k in 0..s.panels.len() {
+        panel(&mut svg, s, k, time);
     }
     let y = h - 14.0;
     svg.put(format_args!(
@@ -253,7 +334,7 @@ pub fn figure(e: &Episode) -> String {
         "",
         &format!(
             "safety filter changed ν ({} samples)   - - safety distance   ··· end of motion T = {} s",
-            e.filter_interventions, e.scenario.duration
+            s.filter_count, s.duration
         ),
     );
     svg.finish()
