@@ -211,3 +211,18 @@ fn fuzz_links_show_prints_the_scene_that_runs() {
         assert_eq!(out.status.code(), Some(2), "{args:?}");
     }
 }
+
+#[test]
+fn a_run_whose_state_blows_up_without_a_nan_is_judged_diverged() {
+    // Scene 137 of `fuzz --links 4 --seed 3`: its planned detour passes near a singular
+    // pose, the joints reach 650 rad/s and then 1e160 rad/s, all finite; it was judged
+    // `missed` (exit 0). A joint past BREAKDOWN_SPEED_RADPS is a state that broke down.
+    let r = fuzz::run_scene(4, 3, 137);
+    assert_eq!(r.run.outcome, SweepOutcome::Run(Outcome::Diverged));
+    let text = fuzz::scene(4, 3, 137).text;
+    let s = ChainRun::from_toml("s137.toml", &text).unwrap();
+    let e = run_chain(&s).unwrap();
+    assert_eq!(e.outcome, Outcome::Diverged);
+    let fastest = e.rows.iter().map(|r| r.qd.amax()).fold(0.0, f64::max);
+    assert!(fastest <= trajred::run::BREAKDOWN_SPEED_RADPS, "{fastest}");
+}

@@ -3,7 +3,8 @@
 //! redundancies (eqs. 5–8) and the Rapier [`ChainEngine`], sample by sample, then
 //! judged as the two-link run is at `T` plus the hold: reached when the end effector is
 //! within the position tolerance of the target and slower than the speed tolerance,
-//! missed otherwise, diverged when the state broke down.
+//! missed otherwise, diverged when the state broke down (not finite, or a joint faster
+//! than [`BREAKDOWN_SPEED_RADPS`]).
 //!
 //! Each row records the *true* state: the joint angles and rates read from the engine,
 //! and the end-effector position from the engine's pose of the last link (its frame
@@ -207,7 +208,7 @@ fn run_planned(
     for j in 0..=last {
         let t = j as f64 * s.arm.dt;
         let (q, qd) = engine.state();
-        if !(finite(&q) && finite(&qd)) {
+        if !sound(&q, &qd) {
             diverged_at = rows.last().map(|r: &ChainRow| r.t).or(Some(t));
             break;
         }
@@ -344,4 +345,17 @@ fn engine_tip(engine: &ChainEngine, chain: &Chain) -> Point2<f64> {
 /// True when every entry of `v` is finite.
 fn finite(v: &JointVector) -> bool {
     v.iter().all(|x| x.is_finite())
+}
+
+/// A joint faster than this (rad/s, about 160 turns a second) means the n-link state
+/// broke down even while its numbers stay finite: at `h` = 1 ms the joint would turn
+/// a radian in each of 16 engine substeps, which no step resolves. (Scene 137 of
+/// `fuzz --links 4 --seed 3` reached 650 rad/s and then 1e160 rad/s without a NaN, and
+/// was judged `missed`.)
+pub const BREAKDOWN_SPEED_RADPS: f64 = 1.0e3;
+
+/// True when the state `(q, q̇)` has not broken down: finite, no joint faster than
+/// [`BREAKDOWN_SPEED_RADPS`].
+fn sound(q: &JointVector, qd: &JointVector) -> bool {
+    finite(q) && finite(qd) && qd.amax() <= BREAKDOWN_SPEED_RADPS
 }
