@@ -4,11 +4,13 @@
 //! from every obstacle, else the one the n-link planner ([`ChainPlanner`]: trajectory redundancy
 //! on the whole-arm clearance of the predicted arm) finds within its budget. When the
 //! planner finds none, the run is blocked ([`NO_ROUTE_WITHIN_BUDGET`]: a search that
-//! ran out, not a proof that no route exists) and the arm holds still at its start.
+//! ran out, not a proof that no route exists) and the arm holds still at its start, its
+//! tip by the plan at rest and its internal motion by the posture task at the start
+//! pose.
 
 use super::chain::{chain_controller, chain_task, controller_for, predicted_clearance};
 use super::outcome::EpisodeError;
-use crate::control::chain::{ChainController, ChainPlan};
+use crate::control::chain::{ChainController, ChainPlan, JointTask};
 use crate::geometry::chain::ChainClearance;
 use crate::model::lifted::LiftedModel;
 use crate::plan::chain::{ChainPlanSettings, ChainPlanner};
@@ -84,19 +86,35 @@ pub fn planned_controller(s: &ChainRun) -> Result<(ChainController, ChainPlannin
         (z0, s.arm.start_q),
     )?
     .search();
-    let (plan, kind) = if found.clear {
-        (found.plan, ChainPlanKind::Planned)
-    } else {
-        let rest = vec![0.0; model.input_len()];
-        (
-            ChainPlan::from_input(model, rest, z0),
-            ChainPlanKind::NotFound,
-        )
-    };
     let planning = ChainPlanning {
-        kind,
+        kind: if found.clear {
+            ChainPlanKind::Planned
+        } else {
+            ChainPlanKind::NotFound
+        },
         evaluations: found.evaluations,
         steps: found.steps,
     };
-    Ok((controller_for(s, plan)?, planning))
+    if found.clear {
+        return Ok((controller_for(s, found.plan)?, planning));
+    }
+    Ok((holding_controller(s, model, z0)?, planning))
+}
+
+/// The controller of a blocked n-link run: the tip held at the start by a plan at rest,
+/// and the internal motion held at the start pose by the posture task (whatever the
+/// file's joint task). Holding the tip alone lets the rest of the arm move: the range
+/// torque compensates gravity for the tip only, so under `joint_task = "none"` the
+/// links fell into the ball they were kept from (24 of 35 blocked runs of `trajred
+/// compare --redundancy --count 50 --seed 1`, mode T).
+fn holding_controller(
+    s: &ChainRun,
+    model: LiftedModel,
+    z0: [f64; 4],
+) -> Result<ChainController, EpisodeError> {
+    let rest = ChainPlan::from_input(model, vec![0.0; model.input_len()], z0);
+    let mut hold = s.clone();
+    hold.joint_task.task = JointTask::Posture;
+    hold.joint_task.posture = s.arm.start_q;
+    controller_for(&hold, rest)
 }
