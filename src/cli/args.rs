@@ -87,7 +87,15 @@ with exit status 1; one in which a scene panicked (counted `panicked`) with 70."
     #[command(after_help = "\
 Modes: (a) the plan converged at t = 0, filter only; (b)-(d) learning during the motion
 with the frozen, constant_velocity and known predictions. A comparison in which any run
-touched the ball ends with exit status 1.")]
+touched the ball ends with exit status 1.
+
+--redundancy: seeded scenes of an arm of N links (3) with balls across an intermediate
+joint's path, run with (T) trajectory redundancy only (the n-link planner's plan,
+joint_task = \"none\"), (K) kinematic redundancy only (the straight-line plan,
+joint_task = \"clearance\") and (B) both (the planner's plan, \"clearance\"). Exit
+status 1 when a (T) or (B) run touched a ball or any run broke down, 70 when one
+panicked; a (K) run's contact is a measured outcome (its straight plan runs into the
+ball on purpose) and leaves the status 0.")]
     Compare(CompareArgs),
 }
 
@@ -100,6 +108,25 @@ pub struct CompareArgs {
     /// Add mode (e): a converged re-plan every sample ([controller] online = "replan").
     #[arg(long)]
     pub replan: bool,
+    /// Both redundancies on arms of more than two links instead: modes (T), (K), (B).
+    #[arg(long, conflicts_with_all = ["quick", "replan"])]
+    pub redundancy: bool,
+    /// With --redundancy: links of the arms (3 to 6; 3).
+    #[arg(long, value_name = "N", value_parser = clap::value_parser!(u8).range(3..=6),
+          requires = "redundancy")]
+    pub links: Option<u8>,
+    /// With --redundancy: seed from which every scene's seed is derived (0).
+    #[arg(long, value_name = "S", value_parser = seed, requires = "redundancy")]
+    pub seed: Option<u64>,
+    /// With --redundancy: number of scenes (12).
+    #[arg(long, value_name = "K", value_parser = count, requires = "redundancy")]
+    pub count: Option<usize>,
+    /// With --redundancy: worker threads (rayon's default: one per core).
+    #[arg(long, value_name = "N", value_parser = threads, requires = "redundancy")]
+    pub threads: Option<usize>,
+    /// With --redundancy: print scene I's file instead of running the scenes.
+    #[arg(long, value_name = "I", value_parser = index, requires = "redundancy")]
+    pub show: Option<usize>,
     /// compare.csv goes here.
     #[arg(long, value_name = "DIR", default_value = "out")]
     pub out: PathBuf,

@@ -19,6 +19,9 @@
 //! The outcome is judged [`CompareSettings::hold`] after `T` (the arm holding its goal
 //! by feedback, the filter on). The table and the CSV are written by
 //! [`crate::report::output::compare`].
+//!
+//! `trajred compare --redundancy`, what each of the two redundancies buys on arms of
+//! more than two links, is [`redundancy`].
 
 use crate::geometry::motion::{Motion, ObstacleMotion, Prediction};
 use crate::geometry::obstacle::Obstacle;
@@ -26,6 +29,8 @@ use crate::report::stats::quantile;
 use crate::run::{self as episode, Episode, Outcome};
 use crate::scenario::Scenario;
 use nalgebra::{Point2, Vector2};
+
+pub mod redundancy;
 
 /// The comparison's grid and settings.
 #[derive(Clone, Debug, PartialEq)]

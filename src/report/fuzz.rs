@@ -211,13 +211,13 @@ pub fn scene_seed(seed: u64, index: usize) -> u64 {
 }
 
 /// A number written to `decimals` places, and its value as the parser reads it.
-fn fixed(x: f64, decimals: usize) -> (f64, String) {
+pub(crate) fn fixed(x: f64, decimals: usize) -> (f64, String) {
     let text = format!("{x:.decimals$}");
     (text.parse().unwrap_or(x), text)
 }
 
 /// A point written to 0.1 mm, and the point as the parser reads it.
-fn point(p: Point2<f64>) -> (Point2<f64>, String) {
+pub(crate) fn point(p: Point2<f64>) -> (Point2<f64>, String) {
     let (x, xs) = fixed(p.x, 4);
     let (y, ys) = fixed(p.y, 4);
     (Point2::new(x, y), format!("[{xs}, {ys}]"))

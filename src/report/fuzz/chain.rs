@@ -137,6 +137,33 @@ fn draw_head(
     (links, seed, index): (usize, u64, usize),
 ) -> Option<(String, ChainRun, JointVector)> {
     let file = file_name(links, seed, index);
+    let header = format!(
+        "# trajred fuzz --links {links} --seed {seed} --show {index}\n\
+         name = \"fuzz-links{links}-{seed}-{index}\"\n\
+         description = \"random {links}-link scene {index} of seed {seed}\"\n"
+    );
+    let task = |rng: &mut SplitMix64| match rng.next_u64() % 4 {
+        0 | 1 => "clearance",
+        2 => "posture",
+        _ => "none",
+    };
+    let (text, s, motion) = draw_arm(rng, links, (&file, &header), &task)?;
+    let end = *motion.last()?;
+    Some((text, s, end))
+}
+
+/// An obstacle-free scene of `links` links drawn as the module doc says (links, start,
+/// absolute target, `T`, gravity, then the joint task `task` draws), its text starting
+/// with `header` (its comment, `name` and `description` lines) and read as file
+/// `file`; with the scenario it reads as and the predicted internal motion of its
+/// least-norm plan (one pose a sample, under the drawn joint task without obstacles).
+/// `None` when no draw met the conditions in [`MAX_DRAWS`] draws.
+pub(crate) fn draw_arm(
+    rng: &mut SplitMix64,
+    links: usize,
+    (file, header): (&str, &str),
+    task: &dyn Fn(&mut SplitMix64) -> &'static str,
+) -> Option<(String, ChainRun, Vec<JointVector>)> {
     for _ in 0..MAX_DRAWS {
         let robot = draw_links(rng, links);
         let q: Vec<String> = (0..links)
@@ -151,21 +178,14 @@ fn draw_head(
         let (d, a) = (rng.uniform(0.1, 0.4), rng.uniform(-PI, PI));
         let ms = 600 + rng.next_u64() % 601;
         let gravity = if rng.unit() < 0.5 { "9.81" } else { "0.0" };
-        let task = match rng.next_u64() % 4 {
-            0 | 1 => "clearance",
-            2 => "posture",
-            _ => "none",
-        };
+        let task = task(rng);
         let mut text = format!(
-            "# trajred fuzz --links {links} --seed {seed} --show {index}\n\
-             name = \"fuzz-links{links}-{seed}-{index}\"\n\
-             description = \"random {links}-link scene {index} of seed {seed}\"\n\
-             duration_s = {}\ndt_s = 0.001\ngravity_mps2 = {gravity}\n\n{robot}",
+            "{header}duration_s = {}\ndt_s = 0.001\ngravity_mps2 = {gravity}\n\n{robot}",
             fixed(ms as f64 / 1000.0, 3).1
         );
         let _ = writeln!(text, "[start]\nq_rad = [{}]\n", q.join(", "));
         let probe = format!("{text}[target]\noffset_m = [0.0, 0.0]\n");
-        let Ok(Some(start)) = ChainRun::from_toml(&file, &probe).map(|s| {
+        let Ok(Some(start)) = ChainRun::from_toml(file, &probe).map(|s| {
             let q0 = s.arm.start_q;
             (s.arm.chain.smallest_singular_value(&q0) >= 0.1).then(|| s.start_position())
         }) else {
@@ -176,16 +196,16 @@ fn draw_head(
             text,
             "[target]\nposition_m = {at}\n\n[controller]\njoint_task = \"{task}\""
         );
-        if let Some((s, end)) = well_posed(&file, &text) {
-            return Some((text, s, end));
+        if let Some((s, motion)) = well_posed(file, &text) {
+            return Some((text, s, motion));
         }
     }
     None
 }
 
-/// The scene `text` as read, and its target pose, when it reads and its obstacle-free
-/// least-norm plan keeps `σ_min(J) ≥ 0.05` m along its predicted internal motion.
-fn well_posed(file: &str, text: &str) -> Option<(ChainRun, JointVector)> {
+/// The scene `text` as read, and the predicted internal motion of its obstacle-free
+/// least-norm plan, when it reads and that motion keeps `σ_min(J) ≥ 0.05` m.
+fn well_posed(file: &str, text: &str) -> Option<(ChainRun, Vec<JointVector>)> {
     let s = ChainRun::from_toml(file, text).ok()?;
     let c = chain_controller(&s).ok()?;
     let motion = c.predicted_motion(&s.arm.start_q);
@@ -194,8 +214,7 @@ fn well_posed(file: &str, text: &str) -> Option<(ChainRun, JointVector)> {
         && motion
             .iter()
             .all(|q| chain.smallest_singular_value(q) >= 0.05);
-    let end = *motion.last()?;
-    ok.then_some((s, end))
+    ok.then_some((s, motion))
 }
 
 /// Up to three balls near the straight path, clear of the start and target poses.

@@ -1,7 +1,7 @@
 //! Writers for the run's outputs, one per format: CSV rows, `summary.json`, the console
 //! table and the SVG figure, the sweep's CSV and map ([`sweep`]), the fuzz's CSV
 //! and table ([`fuzz`], [`fuzz_moving`]), the benchmark's table and JSON ([`mod@bench`]) and the
-//! comparison's table and CSV ([`compare`]). Each turns
+//! comparison's table and CSV ([`compare`], [`compare_redundancy`]). Each turns
 //! [`crate::run::Episode`]s (or sweep runs) into text; writing files (atomically,
 //! through a temporary name) is [`write_atomic`]'s job. The writers of the
 //! `trajred dynamics` report are in [`dynamics`]. Beside each run's CSV go its
@@ -12,6 +12,7 @@ pub mod bench;
 pub mod chain;
 pub mod chain_view;
 pub mod compare;
+pub mod compare_redundancy;
 pub mod csv;
 pub mod dynamics;
 pub mod fuzz;
