@@ -21,6 +21,8 @@ mod chain_scenario;
 mod clearance_gradients;
 #[path = "cli.rs"]
 mod cli;
+#[path = "compare_redundancy.rs"]
+mod compare_redundancy;
 #[path = "docs.rs"]
 mod docs;
 #[path = "dynamics_report.rs"]

@@ -83,7 +83,8 @@ Each scene's file follows from the seed and its index: `trajred fuzz --show I --
 prints it, `trajred run FILE` runs it. A fuzz in which any run touched an obstacle ends
 with exit status 1; one in which a scene panicked (counted `panicked`) with 70.")]
     Fuzz(FuzzArgs),
-    /// A ball crossing the path: plan-only against online learning, per prediction
+    /// A ball crossing the path: plan-only against online learning; or (--redundancy) the
+    /// two redundancies on n-link arms
     #[command(after_help = "\
 Modes: (a) the plan converged at t = 0, filter only; (b)-(d) learning during the motion
 with the frozen, constant_velocity and known predictions. A comparison in which any run
@@ -94,8 +95,8 @@ joint's path, run with (T) trajectory redundancy only (the n-link planner's plan
 joint_task = \"none\"), (K) kinematic redundancy only (the straight-line plan,
 joint_task = \"clearance\") and (B) both (the planner's plan, \"clearance\"). Exit
 status 1 when a (T) or (B) run touched a ball or any run broke down, 70 when one
-panicked; a (K) run's contact is a measured outcome (its straight plan runs into the
-ball on purpose) and leaves the status 0.")]
+panicked; a (K) run's contact is a measured outcome (its straight plan is run on
+purpose where its arm would cross the ball) and leaves the status 0.")]
     Compare(CompareArgs),
 }
 

@@ -207,10 +207,10 @@ impl Metric {
     }
 }
 
-/// The measured quantities, in column order. The n-link safety filter's interventions
-/// go in as one more line, `Metric::total("filter_steps", "filter steps", |e|
-/// e.filter_steps as f64)`.
-pub const METRICS: [Metric; 4] = [
+/// The measured quantities, in column order (of `compare.csv` and of the table). The
+/// n-link safety filter's interventions go in as one more line at the end,
+/// `Metric::total("filter_steps", "filter steps", |e| e.filter_steps as f64),`.
+pub const METRICS: &[Metric] = &[
     Metric::runs("contact_steps", "contacts", |e| e.contact_steps as f64),
     Metric {
         column: "min_clearance_m",

@@ -16,7 +16,7 @@ use std::fmt::Write;
 pub fn table(summaries: &[RedundancySummary]) -> String {
     let mut t = String::from("| mode | runs | reached | blocked | missed | diverged | planned |");
     let mut rule = String::from("|---|---|---|---|---|---|---|");
-    for m in &METRICS {
+    for m in METRICS {
         let _ = write!(t, " {} |", m.header);
         rule.push_str("---|");
     }
