@@ -288,7 +288,8 @@ fn draw_ball(
 ) -> Option<(Obstacle, String)> {
     let n = s.arm.chain.n();
     let (start, target) = (s.start_position(), s.target);
-    let last = motion.len().checked_sub(1)?;
+    // A sample on either side of the ball's: at least three samples.
+    let last = motion.len().checked_sub(1).filter(|l| *l >= 2)?;
     for _ in 0..MAX_DRAWS {
         let k = 1 + (rng.next_u64() % (n as u64 - 1)) as usize;
         let j = ((rng.uniform(0.3, 0.7) * last as f64).round() as usize).clamp(1, last - 1);
