@@ -23,6 +23,8 @@ mod chain_via;
 mod clearance_gradients;
 #[path = "cli.rs"]
 mod cli;
+#[path = "compare_redundancy.rs"]
+mod compare_redundancy;
 #[path = "docs.rs"]
 mod docs;
 #[path = "dynamics_report.rs"]
