@@ -167,8 +167,29 @@ pub fn predicted_clearance(
     Ok(best)
 }
 
-/// Damping (1/s) of the fallback torque at a singular pose: `Γ = ĝ(q) − M̂ d q̇`.
-const FALLBACK_DAMPING: f64 = 20.0;
+/// Gains `(k, d)` (1/s², 1/s) of the fallback torque at a singular pose: gravity
+/// compensation with damping, `Γ = ĝ(q) − M̂ d q̇` ([`joint_hold`]).
+const FALLBACK_GAINS: (f64, f64) = (0.0, 20.0);
+
+/// Gains `(k, d)` (1/s², 1/s; 20 rad/s, critically damped) of the hold of a blocked
+/// run: the whole arm held at its start pose `q₀` in joint space ([`joint_hold`]). Holding
+/// only the tip, by operational space control on a plan at rest, left the internal
+/// motion to the joint task, and the range torque compensates gravity for the tip only:
+/// under `joint_task = "none"` the links of blocked runs sagged into the ball they had
+/// been kept from (24 of the 35 blocked mode-T runs of `trajred compare --redundancy
+/// --count 50 --seed 1`).
+const HOLD_GAINS: (f64, f64) = (400.0, 40.0);
+
+/// `Γ = ĝ(q) + M̂(q) (k (q₀ − q) − d q̇)` (N·m) of the estimated chain `e` under gravity
+/// `g` (m/s²) for the gains `(k, d)` (1/s², 1/s).
+fn joint_hold(
+    e: &Chain,
+    g: f64,
+    (q0, q, qd): (&JointVector, &JointVector, &JointVector),
+    (k, d): (f64, f64),
+) -> JointVector {
+    e.gravity(q, g) + e.mass_matrix(q) * (k * (q0 - q) - d * qd)
+}
 
 /// Runs an n-link scenario in the engine, end to end, on the plan
 /// [`planned_controller`] chooses.
@@ -203,6 +224,7 @@ fn run_planned(
     let plan_min_singular_value = min_singular(&truth, predicted.iter());
     let plan_min_clearance = predicted_clearance(s, &controller)?.0;
     let last = s.samples + s.hold_samples;
+    let holding = planning.kind == ChainPlanKind::NotFound;
     let mut rows = Vec::with_capacity(last + 1);
     let (mut singular_steps, mut diverged_at) = (0, None);
     for j in 0..=last {
@@ -212,27 +234,9 @@ fn run_planned(
             diverged_at = rows.last().map(|r: &ChainRow| r.t).or(Some(t));
             break;
         }
-        let cmd = controller.step(j, &q, &qd);
-        singular_steps += usize::from(cmd.is_none());
-        let (tau, tau_null, a_cmd, (x_plan, v_plan)) = match cmd {
-            Some(c) => (
-                c.torque,
-                c.null_torque,
-                c.acceleration,
-                (c.planned_position, c.planned_velocity),
-            ),
-            None => {
-                let e = controller.estimate();
-                let tau =
-                    e.gravity(&q, s.arm.gravity) - e.mass_matrix(&q) * (FALLBACK_DAMPING * qd);
-                (
-                    tau,
-                    JointVector::zeros(),
-                    Vector2::zeros(),
-                    controller.plan().state(j),
-                )
-            }
-        };
+        let (cmd, singular) = command(s, &controller, (j, &q, &qd), holding);
+        singular_steps += usize::from(singular);
+        let (tau, tau_null, a_cmd, (x_plan, v_plan)) = cmd;
         rows.push(ChainRow {
             t,
             q,
@@ -268,6 +272,44 @@ fn run_planned(
         e.outcome = Outcome::Blocked;
     }
     Ok(e)
+}
+
+/// What sample `j` applies at `(q, q̇)`: the torque, its null-space part, `ν` and the
+/// planned state, and whether operational space control was undefined there. A
+/// blocked run (`holding`) holds its start pose in joint space; a singular pose falls
+/// back to gravity compensation with damping.
+#[allow(clippy::type_complexity)]
+fn command(
+    s: &ChainRun,
+    controller: &ChainController,
+    (j, q, qd): (usize, &JointVector, &JointVector),
+    holding: bool,
+) -> (
+    (
+        JointVector,
+        JointVector,
+        Vector2<f64>,
+        (Point2<f64>, Vector2<f64>),
+    ),
+    bool,
+) {
+    if let Some(c) = (!holding).then(|| controller.step(j, q, qd)).flatten() {
+        let planned = (c.planned_position, c.planned_velocity);
+        return ((c.torque, c.null_torque, c.acceleration, planned), false);
+    }
+    let gains = if holding { HOLD_GAINS } else { FALLBACK_GAINS };
+    let tau = joint_hold(
+        controller.estimate(),
+        s.arm.gravity,
+        (&s.arm.start_q, q, qd),
+        gains,
+    );
+    let rest = (
+        JointVector::zeros(),
+        Vector2::zeros(),
+        controller.plan().state(j),
+    );
+    ((tau, rest.0, rest.1, rest.2), !holding)
 }
 
 /// The outcome and the figures of a run's rows.
