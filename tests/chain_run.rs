@@ -245,7 +245,7 @@ fn trajred_list_and_show_know_three_link() {
 /// A random scene of an `n`-link arm (seeded): links 0.3–0.8 m, a start away from
 /// singularities, an absolute target 10–40 cm from the start tip inside the workspace,
 /// gravity on or off, a random joint task.
-fn random_scene(rng: &mut common::Rng, n: usize, gravity: bool) -> String {
+pub(crate) fn random_scene(rng: &mut common::Rng, n: usize, gravity: bool) -> String {
     let mut text = format!(
         "name = \"random{n}\"\nduration_s = 0.6\ngravity_mps2 = {}\n",
         if gravity { 9.81 } else { 0.0 }
@@ -361,10 +361,11 @@ fn the_clearance_joint_task_keeps_the_elbow_off_a_ball_the_straight_plan_would_h
         "{:.3e} m",
         e.max_tracking_error
     );
-    // Without the joint task the same (least-norm) plan drives the arm through the
-    // ball ...
+    // Without the joint task (and without the safety filter, which would stop it:
+    // `chain_filter.rs`) the same (least-norm) plan drives the arm through the ball ...
     let mut none = s.clone();
     none.joint_task.task = JointTask::None;
+    none.controller.safety.enabled = false;
     let hit = run_chain_with(&none, chain_controller(&none).unwrap()).unwrap();
     println!(
         "none: {} contact steps, min {:.2} mm",

@@ -9,6 +9,8 @@ mod common;
 
 #[path = "bad_input.rs"]
 mod bad_input;
+#[path = "chain_filter.rs"]
+mod chain_filter;
 #[path = "chain_model.rs"]
 mod chain_model;
 #[path = "chain_plan.rs"]

@@ -34,6 +34,9 @@ pub fn files(args: &FilesArgs) -> Result<(), Failure> {
         let stress = &args.run.stress;
         s.mass_scale = stress.mass_scale.unwrap_or(s.mass_scale);
         s.inertia_scale = stress.inertia_scale.unwrap_or(s.inertia_scale);
+        if stress.no_filter {
+            s.controller.safety.enabled = false;
+        }
         if runs
             .iter()
             .any(|(o, _): &(ChainRun, String)| o.arm.name == s.arm.name)
@@ -98,7 +101,7 @@ pub fn files(args: &FilesArgs) -> Result<(), Failure> {
 }
 
 /// Refuses the flags an n-link run does not take yet (only `--mass-scale`,
-/// `--inertia-scale` and `--out` act).
+/// `--inertia-scale`, `--no-filter` and `--out` act).
 fn refuse_flags(args: &FilesArgs) -> Result<(), Failure> {
     let s = &args.run.stress;
     let given = [
@@ -109,7 +112,6 @@ fn refuse_flags(args: &FilesArgs) -> Result<(), Failure> {
         ("--qd-noise", s.qd_noise.is_some()),
         ("--torque-noise", s.torque_noise.is_some()),
         ("--hold", s.hold.is_some()),
-        ("--no-filter", s.no_filter),
     ];
     if let Some((flag, _)) = given.iter().find(|(_, g)| *g) {
         return Err(usage(format!(

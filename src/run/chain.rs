@@ -22,6 +22,7 @@
 use super::chain_plan::{planned_controller, ChainPlanKind, ChainPlanning};
 use super::outcome::{EpisodeError, Outcome};
 use crate::control::chain::{ChainController, ChainPlan};
+use crate::control::safety::ChainSafetyFilter;
 use crate::geometry::chain::ChainClearance;
 use crate::model::chain::{Chain, JointVector};
 use crate::model::lifted::LiftedModel;
@@ -39,9 +40,11 @@ pub struct ChainRow {
     pub q: JointVector,
     /// Joint velocities, in rad/s.
     pub qd: JointVector,
-    /// Torque commanded (and applied) for the step that starts here, in N·m.
+    /// Torque applied for the step that starts here (the controller's, as the safety
+    /// filter let it through or changed it), in N·m.
     pub tau: JointVector,
-    /// Its null-space part `Γ_N` (eq. 7), in N·m.
+    /// The null-space part `Γ_N` (eq. 7) of the controller's torque, before the filter,
+    /// in N·m.
     pub tau_null: JointVector,
     /// End-effector position from the engine's link poses, in m.
     pub x: Point2<f64>,
@@ -58,6 +61,10 @@ pub struct ChainRow {
     pub clearance: f64,
     /// Rapier's narrow phase held a link–obstacle contact point with distance ≤ 0.
     pub contact: bool,
+    /// The safety filter changed the controller's torque at this sample.
+    pub filter_active: bool,
+    /// `‖Γ − Γ_c‖`, the safety filter's change of the torque, in N·m.
+    pub filter_dtau: f64,
 }
 
 /// A complete n-link run: the scenario, its rows and what they add up to.
@@ -92,6 +99,11 @@ pub struct ChainEpisode {
     pub min_clearance: f64,
     /// Rows in contact with an obstacle (count).
     pub contact_steps: usize,
+    /// Rows where the safety filter changed the controller's torque (count).
+    pub filter_steps: usize,
+    /// Rows where no torque met every half-space of the filter and it took the
+    /// least-worst one (count).
+    pub filter_infeasible_steps: usize,
     /// When the state broke down, the time of the last finite row, in s.
     pub diverged_at: Option<f64>,
     /// How the plan was found; a plan not found makes the run `blocked`
@@ -168,6 +180,19 @@ pub fn predicted_clearance(
     Ok(best)
 }
 
+/// The safety filter of an n-link scenario on joint torques
+/// ([`ChainSafetyFilter`]): its `[controller] safety_*` settings, the controller's
+/// estimated chain and gravity, the scene's obstacles.
+pub fn chain_filter(s: &ChainRun) -> Result<ChainSafetyFilter, EpisodeError> {
+    Ok(ChainSafetyFilter::new(
+        s.controller.safety,
+        &s.estimate(),
+        s.arm.gravity,
+        s.arm.dt,
+        &s.obstacles,
+    )?)
+}
+
 /// Damping (1/s) of the fallback torque at a singular pose: `Γ = ĝ(q) − M̂ d q̇`.
 const FALLBACK_DAMPING: f64 = 20.0;
 
@@ -200,6 +225,8 @@ fn run_planned(
         .with_substeps(s.engine_substeps)?
         .with_obstacles(&s.obstacles)?;
     let geometry = ChainClearance::new(&truth, &s.obstacles)?;
+    let mut filter = chain_filter(s)?;
+    let mut infeasible = 0;
     let predicted = controller.predicted_motion(&s.arm.start_q);
     let plan_min_singular_value = min_singular(&truth, predicted.iter());
     let plan_min_clearance = predicted_clearance(s, &controller)?.0;
@@ -215,7 +242,7 @@ fn run_planned(
         }
         let cmd = controller.step(j, &q, &qd);
         singular_steps += usize::from(cmd.is_none());
-        let (tau, tau_null, a_cmd, (x_plan, v_plan)) = match cmd {
+        let (tau_c, tau_null, a_cmd, (x_plan, v_plan)) = match cmd {
             Some(c) => (
                 c.torque,
                 c.null_torque,
@@ -234,6 +261,8 @@ fn run_planned(
                 )
             }
         };
+        let (tau, filtered) = filter.filter(&q, &qd, &tau_c);
+        infeasible += usize::from(filtered.infeasible);
         rows.push(ChainRow {
             t,
             q,
@@ -247,6 +276,8 @@ fn run_planned(
             a_cmd,
             clearance: geometry.min_distance(&q),
             contact: false,
+            filter_active: filtered.active,
+            filter_dtau: filtered.change,
         });
         if !finite(&tau) {
             diverged_at = Some(t);
@@ -264,6 +295,7 @@ fn run_planned(
         (plan_min_singular_value, singular_steps, diverged_at),
     );
     e.plan_min_clearance = plan_min_clearance;
+    e.filter_infeasible_steps = infeasible;
     e.planning = planning;
     if planning.kind == ChainPlanKind::NotFound && e.outcome != Outcome::Diverged {
         e.outcome = Outcome::Blocked;
@@ -300,6 +332,7 @@ fn judge(
         .map(|r| r.clearance)
         .fold(f64::INFINITY, f64::min);
     let contact_steps = rows.iter().filter(|r| r.contact).count();
+    let filter_steps = rows.iter().filter(|r| r.filter_active).count();
     ChainEpisode {
         scenario: s.clone(),
         rows,
@@ -314,6 +347,8 @@ fn judge(
         plan_min_clearance: f64::INFINITY,
         min_clearance,
         contact_steps,
+        filter_steps,
+        filter_infeasible_steps: 0,
         diverged_at,
         planning: ChainPlanning::LEAST_NORM,
     }

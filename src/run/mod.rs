@@ -93,7 +93,8 @@ pub use budget::{
 };
 pub use build::{build_controller, engine_for, new_motion_planner, planner_from};
 pub use chain::{
-    chain_controller, predicted_clearance, run_chain, run_chain_with, ChainEpisode, ChainRow,
+    chain_controller, chain_filter, predicted_clearance, run_chain, run_chain_with, ChainEpisode,
+    ChainRow,
 };
 pub use chain_plan::{planned_controller, ChainPlanKind, ChainPlanning, NO_ROUTE_WITHIN_BUDGET};
 pub use duration::{

@@ -8,9 +8,11 @@
 //! is refused in one line naming the key, "… need n = 2 in this release" (exit status
 //! 2), never silently ignored: moving obstacles, via points, torque, joint and speed
 //! limits, sensor noise and torque disturbance, learning across trials, and `stretch`.
-//! Keys that only steer the two-link planner and safety filter (`objective`, `cost`,
-//! `paper_sigma_m`, the `safety_*` keys, the learning schedule) are read and checked and
-//! have no effect; `margin_m` is the clearance the plan's predicted arm must keep.
+//! The `safety_*` keys set the n-link safety filter on joint torques
+//! ([`crate::control::safety::ChainSafetyFilter`]) as they set the two-link one. Keys
+//! that only steer the two-link planner (`objective`, `cost`, `paper_sigma_m`, the
+//! learning schedule) are read and checked and have no effect; `margin_m` is the
+//! clearance the plan's predicted arm must keep.
 
 use super::chain::ChainScenario;
 use super::raw::{self, Angles, Num, RawController, RawScenario};
@@ -51,7 +53,8 @@ pub struct ChainRun {
     /// Clearance margin, in m (`[controller] margin_m`): the plan's predicted arm must
     /// clear every obstacle by it.
     pub margin: f64,
-    /// Controller gains (`K_p`, `K_d` act; see the module documentation).
+    /// Controller gains and the safety filter's settings (`K_p`, `K_d` and `safety`
+    /// act; see the module documentation).
     pub controller: ControllerSettings,
     /// The null-space joint task.
     pub joint_task: JointTaskSettings,

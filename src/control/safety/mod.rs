@@ -228,10 +228,14 @@ use crate::geometry::clearance::{ArmClearance, PairClearance};
 use crate::model::arm::Robot;
 use nalgebra::{Matrix2, Vector2};
 
+mod chain;
+mod ldp;
 mod qp;
 mod step;
+pub use chain::{ChainFilterReport, ChainSafetyFilter};
+pub use ldp::{least_distance, HalfSpace};
 pub use qp::{project, Constraint, Projection};
-pub use step::{least_push, JointMap, BRAKING_SHARE};
+pub use step::{least_push, stop_half_time, JointMap, BRAKING_SHARE};
 
 /// The command bound's half-planes at the head of the constraint list.
 const BOUND: usize = 4;
@@ -324,6 +328,14 @@ pub struct SafetyError {
 }
 
 impl SafetySettings {
+    /// True when a pair at clearance `d` (m) closing at `−ḋ` (m/s) is constrained by
+    /// (B1) (module doc, *Activation*, (B5)): `d ≤ d_a`, or `h ≤ h_a + max(0, −ḋ)/p₁`.
+    pub fn is_active(&self, d: f64, d_dot: f64) -> bool {
+        let (p1, _) = self.poles();
+        d <= self.activation
+            || d - self.distance <= self.activation - self.distance + (-d_dot).max(0.0) / p1
+    }
+
     /// The barrier's poles `(p₁, p₂)`, in 1/s (`p₁ ≤ p₂`; NaN when complex).
     pub fn poles(&self) -> (f64, f64) {
         let disc = (self.k1 * self.k1 - 4.0 * self.k0).sqrt();
@@ -600,9 +612,7 @@ impl SafetyFilter {
     /// True when the pair at clearance `d` (m) closing at `−ḋ` (m/s) is constrained
     /// (module doc, *Activation*): `d ≤ d_a`, or `h ≤ h_a + max(0, −ḋ)/p₁`.
     pub fn is_active(&self, d: f64, d_dot: f64) -> bool {
-        let s = &self.settings;
-        let (p1, _) = s.poles();
-        d <= s.activation || d - s.distance <= s.activation - s.distance + (-d_dot).max(0.0) / p1
+        self.settings.is_active(d, d_dot)
     }
 
     /// An upper bound on the speed of any point of the arm at `q̇`, in m/s: a point of

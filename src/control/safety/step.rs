@@ -42,6 +42,19 @@ pub fn least_push(gap: f64, rate: f64, h: f64, k: f64) -> f64 {
     -(gap + k * rate) / (0.5 * h * h + k * h)
 }
 
+/// The half-time `k` (s) of (S2)'s stop after a sample of `h` s: every joint run down
+/// at [`BRAKING_SHARE`]` · q̈̄` (`bound`, rad/s²) from at most `‖q̇⁺‖∞ ≤ ‖q̇‖∞ + h q̈̄`
+/// (`fastest`, rad/s, is `‖q̇‖∞`), so `k = ‖q̇⁺‖∞ / (2 β q̈̄)`.
+///
+/// ```
+/// use trajred::control::safety::stop_half_time;
+/// // 2 rad/s at 1000 rad/s², half of it for the stop: 2.001 rad/s in 4.002 ms, k = 2.001 ms.
+/// assert!((stop_half_time(2.0, 1000.0, 1e-3) - 2.001e-3).abs() < 1e-15);
+/// ```
+pub fn stop_half_time(fastest: f64, bound: f64, h: f64) -> f64 {
+    0.5 * (fastest + h * bound) / (BRAKING_SHARE * bound)
+}
+
 /// The controller's model of the joint accelerations at one sample: `q̈ = J⁻¹ν − β`
 /// with `β = J⁻¹J̇q̇` (rad/s²), from which the bound and the barriers are written in
 /// the command `ν`.
@@ -99,8 +112,7 @@ impl SafetyFilter {
         let gap = drift.distance - s.distance - deficit - 0.5 * h * h * m.unpredicted;
         // (S2): the stop after the sample runs every joint down at `BRAKING_SHARE · q̈̄`
         // along `−q̇⁺`, in `‖q̇⁺‖∞ / (BRAKING_SHARE · q̈̄)`; `‖q̇⁺‖∞ ≤ ‖q̇‖∞ + h q̈̄`.
-        let fastest_joint = qd.x.abs().max(qd.y.abs()) + h * s.joint_accel_max;
-        let k = 0.5 * fastest_joint / (BRAKING_SHARE * s.joint_accel_max);
+        let k = stop_half_time(qd.x.abs().max(qd.y.abs()), s.joint_accel_max, h);
         let u = least_push(gap, g_f.dot(qd), h, k);
         let (a, b) = map.half_plane(&g_f, u);
         Some(Constraint {

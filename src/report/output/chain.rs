@@ -9,16 +9,21 @@
 //! command `ν` (m/s²); `clearance` the exact minimum link–obstacle distance of the
 //! engine state (m, `inf` without obstacles) and `contact` 1 when Rapier's narrow phase
 //! held a link–obstacle contact point with distance ≤ 0 (obstacles are static, listed
-//! in `summary.json`).
+//! in `summary.json`); `filter_active` 1 when the safety filter changed the
+//! controller's torque at the row ([`crate::control::safety::ChainSafetyFilter`]; the
+//! `tau` columns are what was applied, `taun` the controller's null-space part before
+//! the filter) and `filter_dtau` how much (N·m, `‖Γ − Γ_c‖`).
 //!
 //! `summary.json` keys as the two-link runs have them where they mean the same
 //! (`outcome`, `final_error_m`, `final_speed_mps`, `peak_tracking_error_m`, `robot`,
 //! `start_q_rad`, `target_m`, …), per-link arrays of length `n` (`start_q_rad`,
 //! `final_q_rad`, `peak_torque_nm`, `peak_null_torque_nm`), the joint task, the
 //! smallest singular value of `J` and the whole-arm clearance along the predicted
-//! internal motion and the run, and the obstacles.
+//! internal motion and the run, the safety filter's counts (`filter_interventions`,
+//! `filter_infeasible_steps`, the two-link names) and whether it was on
+//! (`safety_filter`), and the obstacles.
 
-use super::json::{arm, obstacle, to_text};
+use super::json::{arm, extend, obstacle, to_text};
 use super::{csv_text, num};
 use crate::model::chain::JointVector;
 use crate::run::{ChainEpisode, ChainPlanKind, ChainRow, NO_ROUTE_WITHIN_BUDGET};
@@ -33,7 +38,10 @@ pub fn header(n: usize) -> String {
             let _ = write!(h, ",{name}{i}");
         }
     }
-    h.push_str(",x,y,vx,vy,x_plan,y_plan,vx_plan,vy_plan,ax_cmd,ay_cmd,clearance,contact");
+    h.push_str(
+        ",x,y,vx,vy,x_plan,y_plan,vx_plan,vy_plan,ax_cmd,ay_cmd,clearance,contact,filter_active,\
+         filter_dtau",
+    );
     h
 }
 
@@ -66,6 +74,8 @@ pub fn csv(e: &ChainEpisode) -> String {
                 w.write_field(num(x))?;
             }
             w.write_field(u8::from(r.contact).to_string())?;
+            w.write_field(u8::from(r.filter_active).to_string())?;
+            w.write_field(num(r.filter_dtau))?;
             w.write_record(None::<&[u8]>)?;
         }
         Ok(())
@@ -87,7 +97,7 @@ pub fn episode(e: &ChainEpisode, csv: &str) -> Value {
     let n = s.arm.chain.n();
     let list = |v: &JointVector| v.iter().take(n).copied().collect::<Vec<f64>>();
     let final_q = e.rows.last().map(|r| list(&r.q)).unwrap_or_default();
-    json!({
+    let mut j = json!({
         "name": s.arm.name,
         "description": s.description,
         "links": n,
@@ -107,28 +117,38 @@ pub fn episode(e: &ChainEpisode, csv: &str) -> Value {
         "min_clearance_m": e.min_clearance,
         "plan_min_clearance_m": e.plan_min_clearance,
         "contact_steps": e.contact_steps,
-        "csv": csv,
-        "duration_s": s.duration,
-        "dt_s": s.arm.dt,
-        "samples": s.samples,
-        "hold_s": s.hold,
-        "gravity_mps2": s.arm.gravity,
-        "start_q_rad": list(&s.arm.start_q),
-        "final_q_rad": final_q,
-        "start_m": [s.start_position().x, s.start_position().y],
-        "target_m": [s.target.x, s.target.y],
-        "joint_task": s.joint_task.task.name(),
-        "posture_q_rad": list(&s.joint_task.posture),
-        "joint_task_kp_per_s2": s.joint_task.kp,
-        "joint_task_kd_per_s": s.joint_task.kd,
-        "kp_per_s2": s.controller.kp,
-        "kd_per_s": s.controller.kd,
-        "mass_scale": s.mass_scale,
-        "inertia_scale": s.inertia_scale,
-        "engine_substeps": s.engine_substeps,
-        "robot": arm(&s.arm.chain.base, s.arm.chain.links()),
-        "obstacles": s.obstacles.iter().map(obstacle).collect::<Vec<_>>(),
-    })
+    });
+    extend(
+        &mut j,
+        json!({
+            "filter_interventions": e.filter_steps,
+            "filter_peak_dtau_nm": e.rows.iter().map(|r| r.filter_dtau).fold(0.0, f64::max),
+            "filter_infeasible_steps": e.filter_infeasible_steps,
+            "safety_filter": s.controller.safety.enabled,
+            "csv": csv,
+            "duration_s": s.duration,
+            "dt_s": s.arm.dt,
+            "samples": s.samples,
+            "hold_s": s.hold,
+            "gravity_mps2": s.arm.gravity,
+            "start_q_rad": list(&s.arm.start_q),
+            "final_q_rad": final_q,
+            "start_m": [s.start_position().x, s.start_position().y],
+            "target_m": [s.target.x, s.target.y],
+            "joint_task": s.joint_task.task.name(),
+            "posture_q_rad": list(&s.joint_task.posture),
+            "joint_task_kp_per_s2": s.joint_task.kp,
+            "joint_task_kd_per_s": s.joint_task.kd,
+            "kp_per_s2": s.controller.kp,
+            "kd_per_s": s.controller.kd,
+            "mass_scale": s.mass_scale,
+            "inertia_scale": s.inertia_scale,
+            "engine_substeps": s.engine_substeps,
+            "robot": arm(&s.arm.chain.base, s.arm.chain.links()),
+            "obstacles": s.obstacles.iter().map(obstacle).collect::<Vec<_>>(),
+        }),
+    );
+    j
 }
 
 /// The reason of a blocked run ([`NO_ROUTE_WITHIN_BUDGET`]), `null` otherwise.

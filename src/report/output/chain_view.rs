@@ -4,7 +4,8 @@
 //! The page is the two-link page's, with the same controls, world view, whole-arm inset
 //! and data blob, except:
 //! - `series` has one `q{i}_rad` column per link (`q1_rad … qn_rad`); `filter_active`
-//!   is all 0 (n-link runs have no safety filter yet); `obstacle_tracks` all `null` and
+//!   is 1 where the n-link safety filter changed the torque (the CSV's column, drawn as
+//!   the two-link page draws it: dots on the path); `obstacle_tracks` all `null` and
 //!   `vias` empty (n-link obstacles are static, and n-link runs take no via points);
 //! - `summary` is the run's n-link `summary.json` entry ([`super::chain::episode`]);
 //! - `initial_plan_m` is the plan the run followed (`x_plan, y_plan` of samples
@@ -83,7 +84,10 @@ fn data(e: &ChainEpisode, csv: &str) -> Value {
     series.insert("x_plan_m".into(), column(&|r| r.x_plan.x));
     series.insert("y_plan_m".into(), column(&|r| r.x_plan.y));
     series.insert("clearance_m".into(), column(&|r| r.clearance));
-    series.insert("filter_active".into(), column(&|_| 0.0));
+    series.insert(
+        "filter_active".into(),
+        column(&|r| f64::from(u8::from(r.filter_active))),
+    );
     let plan: Vec<[f64; 2]> = e
         .rows
         .iter()

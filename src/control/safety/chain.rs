@@ -1,0 +1,342 @@
+//! The safety filter of an n-link chain (issue 19, n = 3 to 6), acting on the joint
+//! torques: the two-link filter's barrier (B1)–(B5) and sampled-data braking condition
+//! (S1)–(S2) of the [module doc](super), written in joint space for every link–obstacle
+//! pair of [`ChainClearance`], and the least change of the commanded torque that meets
+//! them.
+//!
+//! # The half-spaces, in the joint accelerations
+//!
+//! For a pair with exact signed distance `d(q)` and gradient `∇d = ∂d/∂q = −J_pᵀ n`
+//! (m/rad, [`ChainClearance::gradient`]), (B2) reads `d̈ = ∇d·q̈ + q̇ᵀ∇²d q̇` with no
+//! task-space map in between, so (B1) is one half-space in `q̈`:
+//!
+//! ```text
+//! ∇d·q̈ ≥ −q̇ᵀ∇²d q̇ − k₁ ḋ − k₀ (d − d_s),    ḋ = ∇d·q̇                           (C1)
+//! q̇ᵀ∇²d q̇ ≈ [∇d(q + εq̇) − ∇d(q − εq̇)]·q̇ / (2ε),    ε = h                       (C2)
+//! ```
+//!
+//! ((B4)'s central difference of the exact gradient: the witness point's own
+//! velocity-product acceleration, the normal turning and the witness point sliding, all
+//! at once), for every pair that (B5) activates ([`SafetySettings::is_active`]: `d ≤ d_a`
+//! or closing fast). Every pair, active or not, also gets the sampled-data condition
+//! over the held sample, integrated in joint space:
+//!
+//! ```text
+//! q_f = q + h q̇,   d⁺ ≈ d(q_f) + ½h² ∇d(q_f)·q̈,   ḋ⁺ ≈ ∇d(q_f)·(q̇ + h q̈)           (C3)
+//! d⁺ − d_s + k·min(0, ḋ⁺) ≥ min(0, d − d_s),   k = (‖q̇‖∞ + h q̈̄) / (2β q̈̄)           (C4)
+//! ```
+//!
+//! ((S1)–(S2), the stop after the sample running every joint down at `β q̈̄`,
+//! [`stop_half_time`]); it is `∇d(q_f)·q̈ ≥ u_min` ([`least_push`]), one more
+//! half-space. When the filter acts, `|q̈ᵢ| ≤ q̈̄` for every joint bounds what it puts
+//! out (the two-link bound, `2n` half-spaces; [`SafetySettings::joint_accel_max`]).
+//!
+//! # In the torque: the controller's model, and the metric of `M̂`
+//!
+//! The controller's estimated model gives the joint accelerations of a torque at the
+//! measured state, `q̈ = M̂⁻¹(Γ − b̂ − ĝ)` (eq. 1), so each half-space in `q̈` is one in
+//! `Γ`. Of all torques that meet them, the filter takes the least change of the commanded
+//! acceleration `q̈_c = M̂⁻¹(Γ_c − b̂ − ĝ)` in the metric of `M̂`,
+//!
+//! ```text
+//! min (q̈ − q̈_c)ᵀ M̂ (q̈ − q̈_c) = δΓᵀ M̂⁻¹ δΓ,    δΓ = M̂ (q̈ − q̈_c),                 (C5)
+//! ```
+//!
+//! the change of the least kinetic-energy rate (Gauss's principle of least constraint
+//! for the filter's own push): a push along a light joint costs less than along a heavy
+//! one, and the chain's redundancy is used where it is cheaper than stopping the tip.
+//! With `M̂ = LLᵀ` (Cholesky) and `y = Lᵀ(q̈ − q̈_c)`, (C5) is the shortest `y` with
+//!
+//! ```text
+//! (L⁻¹aᵢ)ᵀ y ≥ bᵢ − aᵢ·q̈_c   for every half-space aᵢ·q̈ ≥ bᵢ,     Γ = Γ_c + L y        (C6)
+//! ```
+//!
+//! a least-distance problem of at most 6 unknowns and `2n + 2·(pairs)` half-spaces,
+//! solved exactly by a dual active-set method ([`least_distance`]). As for two links
+//! the filter meets everything if it can; else the bound and (C4) alone (the hard part);
+//! else **least-worst**: the bound held, every (C4) relaxed by the same `s` (m/s² of
+//! clearance acceleration), the least `s` that can be met found by bisection (to 2⁻²⁴
+//! of the violation of the bound-clipped command), and the sample counted infeasible
+//! (`filter_infeasible_steps`).
+//!
+//! **It never acts on motion that is clear.** When `q̈_c` meets every barrier (C1), (C4)
+//! (to round-off, as the two-link `meets`), the commanded torque is returned as it is,
+//! bit for bit; without obstacles nothing is computed at all.
+//!
+//! The filter allocates nothing per step: its pair and half-space lists are sized for
+//! every pair when it is built.
+
+use super::ldp::{least_distance, tolerance, HalfSpace};
+use super::{least_push, stop_half_time, SafetySettings};
+use crate::geometry::chain::ChainClearance;
+use crate::geometry::clearance::GeometryError;
+use crate::geometry::obstacle::Obstacle;
+use crate::model::chain::{Chain, JointMatrix, JointVector};
+
+/// Distance range asked of the clearance queries, in m: every pair counts.
+const FAR: f64 = 1.0e3;
+
+/// Bisection steps of the least-worst relaxation (module doc, (C6)).
+const RELAX_STEPS: usize = 24;
+
+/// What the n-link filter did at one sample.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct ChainFilterReport {
+    /// The torque was changed.
+    pub active: bool,
+    /// `‖Γ − Γ_c‖`, in N·m.
+    pub change: f64,
+    /// Half-spaces of the barriers considered ((C1) of active pairs and (C4) of all).
+    pub constraints: usize,
+    /// No torque met every half-space; the least-worst one was taken.
+    pub infeasible: bool,
+}
+
+/// One pair's clearance and gradient at the poses the filter looks at.
+#[derive(Clone, Copy, Debug, Default)]
+struct PairState {
+    /// `d` (m) and `∇d` (m/rad) at `q`, at `q_f = q + hq̇` (which is also (C2)'s
+    /// `q + εq̇`, `ε = h`) and at `q − εq̇`.
+    at: [Option<(f64, JointVector)>; 3],
+}
+
+/// The poses of [`PairState::at`].
+const NOW: usize = 0;
+const DRIFTED: usize = 1;
+const BEHIND: usize = 2;
+
+/// The safety filter of an n-link chain (module doc): its settings, the controller's
+/// estimated chain and gravity, the clearance queries and its working memory.
+#[derive(Clone, Debug)]
+pub struct ChainSafetyFilter {
+    settings: SafetySettings,
+    estimate: Chain,
+    gravity: f64,
+    /// The control sample `h` (and the difference step `ε` of (C2)), in s.
+    h: f64,
+    clearance: ChainClearance,
+    /// Per pair (index `obstacle · n + link`).
+    pairs: Vec<PairState>,
+    /// (C4) of every pair, in `q̈`.
+    sampled: Vec<HalfSpace>,
+    /// (C1) of every active pair, in `q̈`.
+    smooth: Vec<HalfSpace>,
+    /// The half-spaces of (C6) in `y`, as handed to [`least_distance`].
+    qp: Vec<HalfSpace>,
+}
+
+impl ChainSafetyFilter {
+    /// A filter with `settings` for the controller's estimated chain `estimate` under
+    /// its estimated gravity `gravity` (m/s², along −y) against `obstacles`, for
+    /// torques held over `h` s. Errors: an obstacle without exact clearance geometry.
+    pub fn new(
+        settings: SafetySettings,
+        estimate: &Chain,
+        gravity: f64,
+        h: f64,
+        obstacles: &[Obstacle],
+    ) -> Result<Self, GeometryError> {
+        let pairs = estimate.n() * obstacles.len();
+        Ok(ChainSafetyFilter {
+            settings,
+            estimate: *estimate,
+            gravity,
+            h,
+            clearance: ChainClearance::new(estimate, obstacles)?,
+            pairs: vec![PairState::default(); pairs],
+            sampled: Vec::with_capacity(pairs),
+            smooth: Vec::with_capacity(pairs),
+            qp: Vec::with_capacity(2 * estimate.n() + 2 * pairs),
+        })
+    }
+
+    /// The settings in use.
+    pub fn settings(&self) -> &SafetySettings {
+        &self.settings
+    }
+
+    /// The barrier half-spaces in `q̈` of the last call to [`ChainSafetyFilter::filter`]
+    /// ((C4) of every pair, then (C1) of the active ones), as `aᵢ·q̈ ≥ bᵢ`.
+    pub fn constraints(&self) -> impl Iterator<Item = &HalfSpace> {
+        self.sampled.iter().chain(&self.smooth)
+    }
+
+    /// The torque (N·m) to apply instead of the commanded `torque` at the measured
+    /// `(q, q̇)` (rad, rad/s), and what was done (module doc): `torque` itself, bit for
+    /// bit, when it meets every barrier, when there is no obstacle, or when the filter
+    /// is off. Allocates nothing.
+    pub fn filter(
+        &mut self,
+        q: &JointVector,
+        qd: &JointVector,
+        torque: &JointVector,
+    ) -> (JointVector, ChainFilterReport) {
+        self.sampled.clear();
+        self.smooth.clear();
+        let mut report = ChainFilterReport::default();
+        if !self.settings.enabled || self.pairs.is_empty() {
+            return (*torque, report);
+        }
+        self.gather(q, qd);
+        report.constraints = self.sampled.len() + self.smooth.len();
+        let Some(chol) = self.estimate.mass_cholesky(q) else {
+            return (*torque, report);
+        };
+        let bias = self
+            .estimate
+            .inverse_dynamics(q, qd, &JointVector::zeros(), self.gravity);
+        let qdd = chol.solve(&(torque - bias));
+        let barriers = self.sampled.iter().chain(&self.smooth);
+        let tol = tolerance(&self.sampled).max(tolerance(&self.smooth));
+        if barriers.clone().all(|c| c.slack(&qdd) >= -tol) {
+            return (*torque, report);
+        }
+        let l = chol.l();
+        let y = match self.solve(&l, &qdd, true, 0.0) {
+            Some(y) => y,
+            None => match self.solve(&l, &qdd, false, 0.0) {
+                Some(y) => y,
+                None => {
+                    report.infeasible = true;
+                    self.least_worst(&l, &qdd)
+                }
+            },
+        };
+        let gamma = torque + l * y;
+        report.active = gamma != *torque;
+        report.change = (gamma - torque).norm();
+        (gamma, report)
+    }
+
+    /// (C6) for the commanded acceleration `qdd` (rad/s²) with `M̂ = L Lᵀ`: the bound,
+    /// every (C4) relaxed by `relax` (m/s²) and, when `smooth`, every (C1). `None` when
+    /// they cannot all be met.
+    fn solve(
+        &mut self,
+        l: &JointMatrix,
+        qdd: &JointVector,
+        smooth: bool,
+        relax: f64,
+    ) -> Option<JointVector> {
+        self.qp.clear();
+        let bound = self.settings.joint_accel_max;
+        for i in 0..self.estimate.n() {
+            for sign in [1.0, -1.0] {
+                let mut a = JointVector::zeros();
+                a[i] = sign;
+                push_transformed(&mut self.qp, l, qdd, &HalfSpace { a, b: -bound }, 0.0);
+            }
+        }
+        for c in &self.sampled {
+            push_transformed(&mut self.qp, l, qdd, c, relax);
+        }
+        if smooth {
+            for c in &self.smooth {
+                push_transformed(&mut self.qp, l, qdd, c, 0.0);
+            }
+        }
+        least_distance(&self.qp)
+    }
+
+    /// The least-worst `y` of (C6) when the bound and (C4) cannot all be met (module
+    /// doc): every (C4) relaxed by the least `s` that can be met, by bisection between
+    /// 0 and the worst violation of the command clipped into the bound.
+    fn least_worst(&mut self, l: &JointMatrix, qdd: &JointVector) -> JointVector {
+        let bound = self.settings.joint_accel_max;
+        let n = self.estimate.n();
+        let mut clipped = *qdd;
+        for (i, x) in clipped.iter_mut().enumerate() {
+            *x = if i < n { x.clamp(-bound, bound) } else { 0.0 };
+        }
+        let worst = self
+            .sampled
+            .iter()
+            .map(|c| -c.slack(&clipped))
+            .fold(0.0, f64::max);
+        // The clipped command meets the bound and every (C4) relaxed by `worst`.
+        let mut best = l.transpose() * (clipped - qdd);
+        let (mut lo, mut hi) = (0.0, worst);
+        for _ in 0..RELAX_STEPS {
+            let mid = 0.5 * (lo + hi);
+            match self.solve(l, qdd, false, mid) {
+                Some(y) => (best, hi) = (y, mid),
+                None => lo = mid,
+            }
+        }
+        best
+    }
+
+    /// Fills [`ChainSafetyFilter::sampled`] ((C3)–(C4) of every pair) and `smooth`
+    /// ((C1)–(C2) of every pair (B5) activates) at `(q, q̇)`. Allocates nothing.
+    fn gather(&mut self, q: &JointVector, qd: &JointVector) {
+        for p in self.pairs.iter_mut() {
+            *p = PairState::default();
+        }
+        let h = self.h;
+        self.sweep(q, NOW);
+        self.sweep(&(q + h * qd), DRIFTED);
+        let s = self.settings;
+        let k = stop_half_time(qd.amax(), s.joint_accel_max, h);
+        let mut any_active = false;
+        for p in &self.pairs {
+            let (Some((d, g)), Some((d_f, g_f))) = (p.at[NOW], p.at[DRIFTED]) else {
+                continue;
+            };
+            // (C4): inside the safety distance, only asked not to get closer.
+            let gap = d_f - s.distance - (d - s.distance).min(0.0);
+            let b = least_push(gap, g_f.dot(qd), h, k);
+            self.sampled.push(HalfSpace { a: g_f, b });
+            any_active |= s.is_active(d, g.dot(qd));
+        }
+        if !any_active {
+            return;
+        }
+        let moving = qd.norm_squared() > 0.0;
+        if moving {
+            self.sweep(&(q - h * qd), BEHIND);
+        }
+        for p in &self.pairs {
+            let Some((d, g)) = p.at[NOW] else { continue };
+            let d_dot = g.dot(qd);
+            if !s.is_active(d, d_dot) {
+                continue;
+            }
+            // (C2): the curvature term from the gradient at q ± ε q̇.
+            let curvature = match (p.at[DRIFTED], p.at[BEHIND]) {
+                (Some((_, up)), Some((_, down))) if moving => (up - down).dot(qd) / (2.0 * h),
+                _ => 0.0,
+            };
+            let b = -curvature - s.k1 * d_dot - s.k0 * (d - s.distance);
+            self.smooth.push(HalfSpace { a: g, b });
+        }
+    }
+
+    /// Every pair's clearance and gradient at `q`, into slot `slot` of its state.
+    fn sweep(&mut self, q: &JointVector, slot: usize) {
+        let n = self.estimate.n();
+        let (clearance, pairs) = (&self.clearance, &mut self.pairs);
+        clearance.for_each_pair_within(q, FAR, |p| {
+            if let Some(state) = pairs.get_mut(p.obstacle * n + p.link) {
+                state.at[slot] = Some((p.distance, clearance.gradient(p, q)));
+            }
+        });
+    }
+}
+
+/// Pushes the half-space `c` in `q̈` (relaxed by `relax`) as (C6) has it in `y`:
+/// `(L⁻¹a)ᵀy ≥ b − relax − a·q̈_c`.
+fn push_transformed(
+    list: &mut Vec<HalfSpace>,
+    l: &JointMatrix,
+    qdd: &JointVector,
+    c: &HalfSpace,
+    relax: f64,
+) {
+    let a = l
+        .solve_lower_triangular(&c.a)
+        .unwrap_or_else(JointVector::zeros);
+    list.push(HalfSpace {
+        a,
+        b: c.b - relax - c.a.dot(qdd),
+    });
+}
