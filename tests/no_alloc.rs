@@ -1,4 +1,5 @@
-//! After set-up, a controller step allocates nothing on the heap.
+//! After set-up, a controller step allocates nothing on the heap (nor does the n-link
+//! safety filter on joint torques while it acts).
 //!
 //! A counting global allocator counts every allocation, reallocation and free made by
 //! the thread under watch. Each test builds a controller (set-up may allocate), then
@@ -329,4 +330,31 @@ fn chain_controller_step_allocates_nothing_for_every_joint_task_and_near_obstacl
         }
         assert_eq!(total, 0, "{name}: {}", task.name());
     }
+}
+
+#[test]
+fn chain_safety_filter_allocates_nothing_while_it_acts() {
+    use trajred::control::chain::JointTask;
+    use trajred::scenario::ChainRun;
+    // `elbow`'s straight plan without a joint task runs into the ball: the filter acts.
+    let mut s = ChainRun::built_in("elbow").unwrap().unwrap();
+    s.joint_task.task = JointTask::None;
+    let controller = trajred::run::chain_controller(&s).unwrap();
+    let mut filter = trajred::run::chain_filter(&s).unwrap();
+    let chain = s.arm.chain;
+    let (mut q, mut qd) = (s.arm.start_q, trajred::model::chain::JointVector::zeros());
+    let (mut total, mut acted) = (0, 0);
+    for j in 0..=s.samples {
+        let ((tau, report), ops) = heap_operations(|| {
+            let cmd = controller.step(j, &q, &qd).unwrap();
+            filter.filter(&q, &qd, &cmd.torque)
+        });
+        total += ops;
+        acted += usize::from(report.active);
+        let qdd = chain.forward_dynamics(&q, &qd, &tau, s.arm.gravity);
+        qd += s.arm.dt * qdd;
+        q += s.arm.dt * qd;
+    }
+    assert!(acted > 100, "{acted} filtered steps");
+    assert_eq!(total, 0, "{total} heap operations");
 }

@@ -370,8 +370,8 @@ fn samples_dict<'py>(
     Ok(out)
 }
 
-/// The n-link scenario `c` with the stress applied: `mass_scale` and `inertia_scale`
-/// act, as `trajred run`'s flags do for n-link files; any other keyword set is refused
+/// The n-link scenario `c` with the stress applied: `mass_scale`, `inertia_scale` and
+/// `no_filter` act, as `trajred run`'s flags do for n-link files; any other keyword set is refused
 /// as the binary refuses its flag.
 fn chain_stressed(c: &ChainRun, stress: Option<&Bound<'_, PyDict>>) -> PyResult<ChainRun> {
     let o = overrides(stress)?;
@@ -380,7 +380,6 @@ fn chain_stressed(c: &ChainRun, stress: Option<&Bound<'_, PyDict>>) -> PyResult<
         ("q_noise", o.q_noise.is_some()),
         ("qd_noise", o.qd_noise.is_some()),
         ("torque_noise", o.torque_noise.is_some()),
-        ("no_filter", o.filter.is_some()),
         ("hold", o.hold.is_some()),
     ];
     if let Some((key, _)) = given.iter().find(|(_, g)| *g) {
@@ -389,6 +388,9 @@ fn chain_stressed(c: &ChainRun, stress: Option<&Bound<'_, PyDict>>) -> PyResult<
         )));
     }
     let mut s = c.clone();
+    if let Some(on) = o.filter {
+        s.controller.safety.enabled = on;
+    }
     for (key, x, slot) in [
         ("mass_scale", o.mass_scale, &mut s.mass_scale),
         ("inertia_scale", o.inertia_scale, &mut s.inertia_scale),

@@ -2,12 +2,15 @@
 //! closed loop with the Rapier [`ChainEngine`], at `n` = 3 (the built-in `elbow`) and
 //! `n` = 6 ([`six_link_scene`]), both with the clearance joint task working against a
 //! ball the arm passes within its activation distance, so every step evaluates the
-//! whole-arm clearance gradient as well as `Λ`, `J̄` and `N`.
+//! whole-arm clearance gradient as well as `Λ`, `J̄` and `N`; and the same step followed
+//! by the safety filter on joint torques where it acts (the scenes without their joint
+//! task, whose straight plans run into the ball).
 //!
 //! [`ChainController`]: crate::control::chain::ChainController
 
 use super::{BenchError, Timing};
-use crate::run::{chain_controller, EpisodeError};
+use crate::control::chain::JointTask;
+use crate::run::{chain_controller, chain_filter, EpisodeError};
 use crate::scenario::ChainRun;
 use crate::sim::engine::ChainEngine;
 use std::time::Instant;
@@ -81,6 +84,11 @@ pub struct ChainStepTiming {
     pub step: Timing,
     /// One engine step per control sample, same runs.
     pub engine_step: Timing,
+    /// The controller step and the safety filter on its torque
+    /// ([`crate::control::safety::ChainSafetyFilter`]) at the samples where the filter
+    /// changed it, on the same scene without a joint task (its straight plan runs the
+    /// links into the ball, so the filter acts from there on).
+    pub filtered_step: Timing,
 }
 
 /// Controller and engine steps of `runs` closed-loop runs of `s` over its motion
@@ -94,10 +102,7 @@ pub(super) fn measure_chain_steps(
     let (mut control, mut physics) = (Vec::new(), Vec::new());
     for _ in 0..runs {
         let controller = chain_controller(s)?;
-        let mut engine = ChainEngine::new(&s.arm.chain, &s.arm.start_q, s.arm.dt, s.arm.gravity)
-            .and_then(|e| e.with_substeps(s.engine_substeps))
-            .and_then(|e| e.with_obstacles(&s.obstacles))
-            .map_err(EpisodeError::Engine)?;
+        let mut engine = engine_for(s)?;
         for j in 0..=s.samples {
             let (q, qd) = engine.state();
             let t = Instant::now();
@@ -120,7 +125,48 @@ pub(super) fn measure_chain_steps(
         samples: s.samples,
         step: Timing::of(&control),
         engine_step: Timing::of(&physics),
+        filtered_step: measure_filtered_steps(s, runs)?,
     })
+}
+
+/// The engine of `s` at its start, as [`crate::run::run_chain`] builds it.
+fn engine_for(s: &ChainRun) -> Result<ChainEngine, BenchError> {
+    Ok(
+        ChainEngine::new(&s.arm.chain, &s.arm.start_q, s.arm.dt, s.arm.gravity)
+            .and_then(|e| e.with_substeps(s.engine_substeps))
+            .and_then(|e| e.with_obstacles(&s.obstacles))
+            .map_err(EpisodeError::Engine)?,
+    )
+}
+
+/// The controller step plus the safety filter at the samples where the filter acts,
+/// over `runs` closed-loop runs of `s` without its joint task (module doc).
+fn measure_filtered_steps(s: &ChainRun, runs: usize) -> Result<Timing, BenchError> {
+    let mut s = s.clone();
+    s.joint_task.task = JointTask::None;
+    let mut acting = Vec::new();
+    for _ in 0..runs {
+        let (controller, mut filter) = (chain_controller(&s)?, chain_filter(&s)?);
+        let mut engine = engine_for(&s)?;
+        for j in 0..=s.samples {
+            let (q, qd) = engine.state();
+            let t = Instant::now();
+            let cmd = controller.step(j, &q, &qd);
+            let filtered = cmd.map(|c| filter.filter(&q, &qd, &c.torque));
+            let wall = t.elapsed().as_secs_f64();
+            let Some((tau, report)) = filtered else {
+                return Err(BenchError::Measurement(format!(
+                    "{}: a singular step at sample {j}",
+                    s.arm.name
+                )));
+            };
+            if report.active {
+                acting.push(wall);
+            }
+            engine.step(&tau);
+        }
+    }
+    Ok(Timing::of(&acting))
 }
 
 #[cfg(test)]
@@ -150,6 +196,7 @@ mod tests {
             assert_eq!(t.step.count, s.samples + 1);
             assert_eq!(t.engine_step.count, s.samples + 1);
             assert!(t.step.median > 0.0 && t.step.p99 >= t.step.median);
+            assert!(t.filtered_step.count > 0, "{}: the filter acts", s.arm.name);
         }
     }
 }

@@ -293,6 +293,7 @@ fn record(info: SceneInfo, s: &ChainRun, e: &ChainEpisode) -> ChainFuzzRun {
     run.min_clearance = csv_clearance(e);
     run.plan_min_clearance = e.plan_min_clearance;
     run.contact_steps = e.contact_steps;
+    run.filter_interventions = e.filter_steps;
     run.peak_torque = e.rows.iter().map(|r| r.tau.amax()).fold(0.0, f64::max);
     run.peak_tracking_error = e.max_tracking_error;
     ChainFuzzRun {

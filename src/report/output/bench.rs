@@ -244,6 +244,14 @@ fn render_chain_steps(out: &mut String, r: &Report) {
             us(c.engine_step.median),
             us(c.engine_step.p99)
         );
+        let _ = writeln!(
+            out,
+            "n-link controller step + safety filter acting, n = {} ({} without its joint task, {} steps): {}",
+            c.links,
+            c.scenario,
+            c.filtered_step.count,
+            spread(&c.filtered_step)
+        );
     }
 }
 
@@ -434,6 +442,7 @@ fn chain_steps_json(r: &Report) -> Vec<Value> {
                 "samples": c.samples,
                 "controller_step": timing_json(&c.step),
                 "engine_step": timing_json(&c.engine_step),
+                "filtered_step": timing_json(&c.filtered_step),
             })
         })
         .collect()
