@@ -31,12 +31,7 @@ pub fn files(args: &FilesArgs) -> Result<(), Failure> {
             )));
         }
         let mut s = ChainRun::from_toml(f, &text).map_err(|e| fail(e, 2))?;
-        let stress = &args.run.stress;
-        s.mass_scale = stress.mass_scale.unwrap_or(s.mass_scale);
-        s.inertia_scale = stress.inertia_scale.unwrap_or(s.inertia_scale);
-        if stress.no_filter {
-            s.controller.safety.enabled = false;
-        }
+        apply_flags(&mut s, args);
         if runs
             .iter()
             .any(|(o, _): &(ChainRun, String)| o.arm.name == s.arm.name)
@@ -98,6 +93,17 @@ pub fn files(args: &FilesArgs) -> Result<(), Failure> {
         );
     }
     super::touched_or_failed(touched, broke.len())
+}
+
+/// The flags an n-link run takes, applied to `s`: `--mass-scale`, `--inertia-scale` and
+/// `--no-filter`.
+fn apply_flags(s: &mut ChainRun, args: &FilesArgs) {
+    let stress = &args.run.stress;
+    s.mass_scale = stress.mass_scale.unwrap_or(s.mass_scale);
+    s.inertia_scale = stress.inertia_scale.unwrap_or(s.inertia_scale);
+    if stress.no_filter {
+        s.controller.safety.enabled = false;
+    }
 }
 
 /// Refuses the flags an n-link run does not take yet (only `--mass-scale`,

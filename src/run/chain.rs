@@ -242,25 +242,17 @@ fn run_planned(
         }
         let cmd = controller.step(j, &q, &qd);
         singular_steps += usize::from(cmd.is_none());
-        let (tau_c, tau_null, a_cmd, (x_plan, v_plan)) = match cmd {
-            Some(c) => (
-                c.torque,
-                c.null_torque,
-                c.acceleration,
-                (c.planned_position, c.planned_velocity),
-            ),
-            None => {
-                let e = controller.estimate();
-                let tau =
-                    e.gravity(&q, s.arm.gravity) - e.mass_matrix(&q) * (FALLBACK_DAMPING * qd);
+        let (tau_c, tau_null, a_cmd, (x_plan, v_plan)) = cmd.map_or_else(
+            || fallback(s, &controller, j, &q, &qd),
+            |c| {
                 (
-                    tau,
-                    JointVector::zeros(),
-                    Vector2::zeros(),
-                    controller.plan().state(j),
+                    c.torque,
+                    c.null_torque,
+                    c.acceleration,
+                    (c.planned_position, c.planned_velocity),
                 )
-            }
-        };
+            },
+        );
         let (tau, filtered) = filter.filter(&q, &qd, &tau_c);
         infeasible += usize::from(filtered.infeasible);
         rows.push(ChainRow {
@@ -301,6 +293,32 @@ fn run_planned(
         e.outcome = Outcome::Blocked;
     }
     Ok(e)
+}
+
+/// What a sample where operational space control is not defined commands: gravity
+/// compensation with joint damping, `Γ = ĝ(q) − M̂ d q̇` ([`FALLBACK_DAMPING`]), no
+/// null-space part and no `ν`, and the plan's sample `j`.
+#[allow(clippy::type_complexity)]
+fn fallback(
+    s: &ChainRun,
+    controller: &ChainController,
+    j: usize,
+    q: &JointVector,
+    qd: &JointVector,
+) -> (
+    JointVector,
+    JointVector,
+    Vector2<f64>,
+    (Point2<f64>, Vector2<f64>),
+) {
+    let e = controller.estimate();
+    let tau = e.gravity(q, s.arm.gravity) - e.mass_matrix(q) * (FALLBACK_DAMPING * qd);
+    (
+        tau,
+        JointVector::zeros(),
+        Vector2::zeros(),
+        controller.plan().state(j),
+    )
 }
 
 /// The outcome and the figures of a run's rows.
