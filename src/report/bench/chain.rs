@@ -4,12 +4,13 @@
 //! ball the arm passes within its activation distance, so every step evaluates the
 //! whole-arm clearance gradient as well as `Λ`, `J̄` and `N`; and the same step followed
 //! by the safety filter on joint torques where it acts (the scenes without their joint
-//! task, whose straight plans run into the ball).
+//! task, the ball moved onto the straight plan's path: [`ChainStepTiming::filtered_step`]).
 //!
 //! [`ChainController`]: crate::control::chain::ChainController
 
 use super::{BenchError, Timing};
 use crate::control::chain::JointTask;
+use crate::geometry::obstacle::Obstacle;
 use crate::run::{chain_controller, chain_filter, EpisodeError};
 use crate::scenario::ChainRun;
 use crate::sim::engine::ChainEngine;
@@ -86,8 +87,9 @@ pub struct ChainStepTiming {
     pub engine_step: Timing,
     /// The controller step and the safety filter on its torque
     /// ([`crate::control::safety::ChainSafetyFilter`]) at the samples where the filter
-    /// changed it, on the same scene without a joint task (its straight plan runs the
-    /// links into the ball, so the filter acts from there on).
+    /// changed it, on the same arm and plan without a joint task with the ball (3 cm)
+    /// moved onto the middle of link `n/2` (from 0) of the straight plan's predicted arm
+    /// at mid-motion, so that the plan runs into it and the filter acts.
     pub filtered_step: Timing,
 }
 
@@ -144,6 +146,16 @@ fn engine_for(s: &ChainRun) -> Result<ChainEngine, BenchError> {
 fn measure_filtered_steps(s: &ChainRun, runs: usize) -> Result<Timing, BenchError> {
     let mut s = s.clone();
     s.joint_task.task = JointTask::None;
+    // The ball moved onto the middle link of the straight plan's arm at mid-motion.
+    let path = chain_controller(&s)?.predicted_motion(&s.arm.start_q);
+    let (a, b) = s
+        .arm
+        .chain
+        .link_segment(s.arm.chain.n() / 2, &path[path.len() / 2]);
+    s.obstacles = vec![Obstacle::Ball {
+        center: a + 0.5 * (b - a),
+        radius: 0.03,
+    }];
     let mut acting = Vec::new();
     for _ in 0..runs {
         let (controller, mut filter) = (chain_controller(&s)?, chain_filter(&s)?);
@@ -192,11 +204,21 @@ mod tests {
     #[test]
     fn every_step_of_both_scenes_is_timed() {
         for s in chain_scenes().unwrap() {
-            let t = measure_chain_steps(&s, 1).unwrap();
-            assert_eq!(t.step.count, s.samples + 1);
-            assert_eq!(t.engine_step.count, s.samples + 1);
+            let t = measure_chain_steps(&s, 3).unwrap();
+            assert_eq!(t.step.count, 3 * (s.samples + 1));
+            assert_eq!(t.engine_step.count, 3 * (s.samples + 1));
             assert!(t.step.median > 0.0 && t.step.p99 >= t.step.median);
             assert!(t.filtered_step.count > 0, "{}: the filter acts", s.arm.name);
+            println!(
+                "n = {}: step median {:.1} µs p99 {:.1} µs; with the filter acting ({} steps) \
+                 median {:.1} µs p99 {:.1} µs",
+                t.links,
+                1e6 * t.step.median,
+                1e6 * t.step.p99,
+                t.filtered_step.count,
+                1e6 * t.filtered_step.median,
+                1e6 * t.filtered_step.p99
+            );
         }
     }
 }

@@ -246,7 +246,7 @@ fn render_chain_steps(out: &mut String, r: &Report) {
         );
         let _ = writeln!(
             out,
-            "n-link controller step + safety filter acting, n = {} ({} without its joint task, {} steps): {}",
+            "n-link controller step + safety filter acting, n = {} ({} without its joint task, its ball on the straight path, {} steps): {}",
             c.links,
             c.scenario,
             c.filtered_step.count,
