@@ -275,3 +275,53 @@ fn no_filter_turns_it_off_for_n_link_runs() {
         .unwrap()
         .ends_with(",contact,filter_active,filter_dtau"));
 }
+
+#[test]
+fn with_no_torque_meeting_every_half_space_the_least_worst_is_taken_and_counted() {
+    // `elbow` at its start, its links swung towards the ball at 3 rad/s along the
+    // closest pair's gradient, with a joint-acceleration bound of 1 rad/s²: no bounded
+    // command can stop the arm in time. The filter relaxes every (C4) by the least
+    // common amount the bound allows, and takes the least change among those.
+    let mut s = ChainRun::built_in("elbow").unwrap().unwrap();
+    s.controller.safety.joint_accel_max = 1.0;
+    let q = s.arm.start_q;
+    let g = trajred::geometry::chain::ChainClearance::new(&s.estimate(), &s.obstacles).unwrap();
+    let mut closest = None;
+    g.for_each_pair_within(&q, 1e3, |p| {
+        if closest.is_none_or(|(d, _)| p.distance < d) {
+            closest = Some((p.distance, g.gradient(p, &q)));
+        }
+    });
+    let (_, grad) = closest.unwrap();
+    let qd = -3.0 * grad / grad.norm();
+    let mut filter = chain_filter(&s).unwrap();
+    let gravity = s.arm.gravity;
+    let model = s.estimate();
+    // Full speed ahead: the torque of zero joint acceleration.
+    let tau = model.inverse_dynamics(&q, &qd, &JointVector::zeros(), gravity);
+    let (out, report) = filter.filter(&q, &qd, &tau);
+    assert!(report.active && report.infeasible, "{report:?}");
+    let qdd = model.forward_dynamics(&q, &qd, &out, gravity);
+    println!("least-worst q̈ = {:?} rad/s²", &qdd.as_slice()[..3]);
+    assert!(qdd.iter().all(|x| x.abs() <= 1.0 + 1e-9), "the bound holds");
+    // Least-worst: no corner of the bound's box (where a linear worst case is least)
+    // leaves a smaller worst violation of the sampled-data half-spaces (C4), which come
+    // first in the list, one per pair.
+    let sampled: Vec<_> = filter
+        .constraints()
+        .take(s.arm.chain.n())
+        .copied()
+        .collect();
+    let worst = |x: &JointVector| sampled.iter().map(|c| -c.slack(x)).fold(0.0, f64::max);
+    for corner in 0..8 {
+        let sign = |k: usize| if corner >> k & 1 == 1 { 1.0 } else { -1.0 };
+        let c = Chain::joint_vector(&[sign(0), sign(1), sign(2)]);
+        assert!(worst(&qdd) <= worst(&c) * (1.0 + 1e-6), "corner {corner}");
+    }
+    // And the pair that is worst off opens as fast as the bound lets it.
+    let tightest = sampled
+        .iter()
+        .max_by(|a, b| (-a.slack(&qdd)).total_cmp(&-b.slack(&qdd)))
+        .unwrap();
+    assert!(tightest.a.dot(&qdd) >= tightest.a.abs().sum() * (1.0 - 1e-3));
+}

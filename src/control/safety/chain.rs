@@ -56,8 +56,9 @@
 //! the filter meets everything if it can; else the bound and (C4) alone (the hard part);
 //! else **least-worst**: the bound held, every (C4) relaxed by the same `s` (m/s² of
 //! clearance acceleration), the least `s` that can be met found by bisection (to 2⁻²⁴
-//! of the violation of the bound-clipped command), and the sample counted infeasible
-//! (`filter_infeasible_steps`).
+//! of the violation of the bound-clipped command) and, at that `s`, the least change
+//! (C5); the sample is counted infeasible (`filter_infeasible_steps`). This minimises
+//! the worst pair's violation only: the others get what the least change leaves them.
 //!
 //! **It never acts on motion that is clear.** When `q̈_c` meets every barrier (C1), (C4)
 //! (to round-off, as the two-link `meets`), the commanded torque is returned as it is,
