@@ -48,8 +48,9 @@ pub fn least_push(gap: f64, rate: f64, h: f64, k: f64) -> f64 {
 ///
 /// ```
 /// use trajred::control::safety::stop_half_time;
-/// // 2 rad/s at 1000 rad/s², half of it for the stop: 2.001 rad/s in 4.002 ms, k = 2.001 ms.
-/// assert!((stop_half_time(2.0, 1000.0, 1e-3) - 2.001e-3).abs() < 1e-15);
+/// // 2 rad/s, 1000 rad/s² over a 1 ms sample: up to 3 rad/s after it, stopped at
+/// // half the bound in 6 ms, so k = 3 ms.
+/// assert!((stop_half_time(2.0, 1000.0, 1e-3) - 3e-3).abs() < 1e-15);
 /// ```
 pub fn stop_half_time(fastest: f64, bound: f64, h: f64) -> f64 {
     0.5 * (fastest + h * bound) / (BRAKING_SHARE * bound)
