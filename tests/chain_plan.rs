@@ -215,14 +215,19 @@ fn fuzz_links_show_prints_the_scene_that_runs() {
 #[test]
 fn a_run_whose_state_blows_up_without_a_nan_is_judged_diverged() {
     // Scene 137 of `fuzz --links 4 --seed 3`: its planned detour passes near a singular
-    // pose, the joints reach 650 rad/s and then 1e160 rad/s, all finite; it was judged
-    // `missed` (exit 0). A joint past BREAKDOWN_SPEED_RADPS is a state that broke down.
-    let r = fuzz::run_scene(4, 3, 137);
-    assert_eq!(r.run.outcome, SweepOutcome::Run(Outcome::Diverged));
-    let text = fuzz::scene(4, 3, 137).text;
+    // pose; without the safety filter the joints reach 650 rad/s and then 1e160 rad/s,
+    // all finite, and the run was judged `missed` (exit 0). A joint past
+    // BREAKDOWN_SPEED_RADPS is a state that broke down.
+    let text = fuzz::scene(4, 3, 137)
+        .text
+        .replace("[controller]\n", "[controller]\nsafety_filter = false\n");
     let s = ChainRun::from_toml("s137.toml", &text).unwrap();
     let e = run_chain(&s).unwrap();
     assert_eq!(e.outcome, Outcome::Diverged);
     let fastest = e.rows.iter().map(|r| r.qd.amax()).fold(0.0, f64::max);
     assert!(fastest <= trajred::run::BREAKDOWN_SPEED_RADPS, "{fastest}");
+    // With the filter (the fuzz's run) the arm is held off the ball instead.
+    let r = fuzz::run_scene(4, 3, 137);
+    assert_ne!(r.run.outcome, SweepOutcome::Run(Outcome::Diverged));
+    assert_eq!(r.run.contact_steps, 0);
 }

@@ -377,10 +377,11 @@ fn the_clearance_joint_task_keeps_the_elbow_off_a_ball_the_straight_plan_would_h
         "{:.3e} m",
         e.max_tracking_error
     );
-    // Without the joint task the same (least-norm) plan drives the arm through the
-    // ball ...
+    // Without the joint task (and without the safety filter, which would stop it:
+    // `chain_filter.rs`) the same (least-norm) plan drives the arm through the ball ...
     let mut none = s.clone();
     none.joint_task.task = JointTask::None;
+    none.controller.safety.enabled = false;
     let hit = run_chain_with(&none, chain_controller(&none).unwrap()).unwrap();
     println!(
         "none: {} contact steps, min {:.2} mm",

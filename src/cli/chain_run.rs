@@ -31,9 +31,7 @@ pub fn files(args: &FilesArgs) -> Result<(), Failure> {
             )));
         }
         let mut s = ChainRun::from_toml(f, &text).map_err(|e| fail(e, 2))?;
-        let stress = &args.run.stress;
-        s.mass_scale = stress.mass_scale.unwrap_or(s.mass_scale);
-        s.inertia_scale = stress.inertia_scale.unwrap_or(s.inertia_scale);
+        apply_flags(&mut s, args);
         if runs
             .iter()
             .any(|(o, _): &(ChainRun, String)| o.arm.name == s.arm.name)
@@ -81,8 +79,19 @@ pub fn files(args: &FilesArgs) -> Result<(), Failure> {
     super::touched_or_failed(touched, broke.len())
 }
 
+/// The flags an n-link run takes, applied to `s`: `--mass-scale`, `--inertia-scale` and
+/// `--no-filter`.
+fn apply_flags(s: &mut ChainRun, args: &FilesArgs) {
+    let stress = &args.run.stress;
+    s.mass_scale = stress.mass_scale.unwrap_or(s.mass_scale);
+    s.inertia_scale = stress.inertia_scale.unwrap_or(s.inertia_scale);
+    if stress.no_filter {
+        s.controller.safety.enabled = false;
+    }
+}
+
 /// Refuses the flags an n-link run does not take yet (only `--mass-scale`,
-/// `--inertia-scale` and `--out` act).
+/// `--inertia-scale`, `--no-filter` and `--out` act).
 fn refuse_flags(args: &FilesArgs) -> Result<(), Failure> {
     let s = &args.run.stress;
     let given = [
@@ -93,7 +102,6 @@ fn refuse_flags(args: &FilesArgs) -> Result<(), Failure> {
         ("--qd-noise", s.qd_noise.is_some()),
         ("--torque-noise", s.torque_noise.is_some()),
         ("--hold", s.hold.is_some()),
-        ("--no-filter", s.no_filter),
     ];
     if let Some((flag, _)) = given.iter().find(|(_, g)| *g) {
         return Err(usage(format!(

@@ -6,12 +6,16 @@
 //! ([`crate::plan::chain::ChainPlanner`]) on `three_link` with fig1c's ball on its
 //! straight path ([`three_link_ball`]): its wall time per evaluation (one rollout of the
 //! predicted arm, and after an accepted step its adjoint gradient), to set beside one
-//! two-link learning iteration at the same `N`.
+//! two-link learning iteration at the same `N`; and the controller step followed by
+//! the safety filter on joint torques where it acts (the scenes without their joint
+//! task, the ball moved onto the straight plan's path: [`ChainStepTiming::filtered_step`]).
 //!
 //! [`ChainController`]: crate::control::chain::ChainController
 
 use super::{BenchError, Timing};
-use crate::run::{chain_controller, planned_controller, EpisodeError};
+use crate::control::chain::JointTask;
+use crate::geometry::obstacle::Obstacle;
+use crate::run::{chain_controller, chain_filter, planned_controller, EpisodeError};
 use crate::scenario::{ChainRun, CHAIN_BUILT_IN};
 use crate::sim::engine::ChainEngine;
 use std::time::Instant;
@@ -85,6 +89,12 @@ pub struct ChainStepTiming {
     pub step: Timing,
     /// One engine step per control sample, same runs.
     pub engine_step: Timing,
+    /// The controller step and the safety filter on its torque
+    /// ([`crate::control::safety::ChainSafetyFilter`]) at the samples where the filter
+    /// changed it, on the same arm and plan without a joint task with the ball (3 cm)
+    /// moved onto the middle of link `n/2` (from 0) of the straight plan's predicted arm
+    /// at mid-motion, so that the plan runs into it and the filter acts.
+    pub filtered_step: Timing,
 }
 
 /// Controller and engine steps of `runs` closed-loop runs of `s` over its motion
@@ -98,10 +108,7 @@ pub(super) fn measure_chain_steps(
     let (mut control, mut physics) = (Vec::new(), Vec::new());
     for _ in 0..runs {
         let controller = chain_controller(s)?;
-        let mut engine = ChainEngine::new(&s.arm.chain, &s.arm.start_q, s.arm.dt, s.arm.gravity)
-            .and_then(|e| e.with_substeps(s.engine_substeps))
-            .and_then(|e| e.with_obstacles(&s.obstacles))
-            .map_err(EpisodeError::Engine)?;
+        let mut engine = engine_for(s)?;
         for j in 0..=s.samples {
             let (q, qd) = engine.state();
             let t = Instant::now();
@@ -124,6 +131,7 @@ pub(super) fn measure_chain_steps(
         samples: s.samples,
         step: Timing::of(&control),
         engine_step: Timing::of(&physics),
+        filtered_step: measure_filtered_steps(s, runs)?,
     })
 }
 
@@ -186,6 +194,56 @@ pub(super) fn measure_chain_planner(
     })
 }
 
+/// The engine of `s` at its start, as [`crate::run::run_chain`] builds it.
+fn engine_for(s: &ChainRun) -> Result<ChainEngine, BenchError> {
+    Ok(
+        ChainEngine::new(&s.arm.chain, &s.arm.start_q, s.arm.dt, s.arm.gravity)
+            .and_then(|e| e.with_substeps(s.engine_substeps))
+            .and_then(|e| e.with_obstacles(&s.obstacles))
+            .map_err(EpisodeError::Engine)?,
+    )
+}
+
+/// The controller step plus the safety filter at the samples where the filter acts,
+/// over `runs` closed-loop runs of `s` without its joint task (module doc).
+fn measure_filtered_steps(s: &ChainRun, runs: usize) -> Result<Timing, BenchError> {
+    let mut s = s.clone();
+    s.joint_task.task = JointTask::None;
+    // The ball moved onto the middle link of the straight plan's arm at mid-motion.
+    let path = chain_controller(&s)?.predicted_motion(&s.arm.start_q);
+    let (a, b) = s
+        .arm
+        .chain
+        .link_segment(s.arm.chain.n() / 2, &path[path.len() / 2]);
+    s.obstacles = vec![Obstacle::Ball {
+        center: a + 0.5 * (b - a),
+        radius: 0.03,
+    }];
+    let mut acting = Vec::new();
+    for _ in 0..runs {
+        let (controller, mut filter) = (chain_controller(&s)?, chain_filter(&s)?);
+        let mut engine = engine_for(&s)?;
+        for j in 0..=s.samples {
+            let (q, qd) = engine.state();
+            let t = Instant::now();
+            let cmd = controller.step(j, &q, &qd);
+            let filtered = cmd.map(|c| filter.filter(&q, &qd, &c.torque));
+            let wall = t.elapsed().as_secs_f64();
+            let Some((tau, report)) = filtered else {
+                return Err(BenchError::Measurement(format!(
+                    "{}: a singular step at sample {j}",
+                    s.arm.name
+                )));
+            };
+            if report.active {
+                acting.push(wall);
+            }
+            engine.step(&tau);
+        }
+    }
+    Ok(Timing::of(&acting))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -218,10 +276,21 @@ mod tests {
     #[test]
     fn every_step_of_both_scenes_is_timed() {
         for s in chain_scenes().unwrap() {
-            let t = measure_chain_steps(&s, 1).unwrap();
-            assert_eq!(t.step.count, s.samples + 1);
-            assert_eq!(t.engine_step.count, s.samples + 1);
+            let t = measure_chain_steps(&s, 3).unwrap();
+            assert_eq!(t.step.count, 3 * (s.samples + 1));
+            assert_eq!(t.engine_step.count, 3 * (s.samples + 1));
             assert!(t.step.median > 0.0 && t.step.p99 >= t.step.median);
+            assert!(t.filtered_step.count > 0, "{}: the filter acts", s.arm.name);
+            println!(
+                "n = {}: step median {:.1} µs p99 {:.1} µs; with the filter acting ({} steps) \
+                 median {:.1} µs p99 {:.1} µs",
+                t.links,
+                1e6 * t.step.median,
+                1e6 * t.step.p99,
+                t.filtered_step.count,
+                1e6 * t.filtered_step.median,
+                1e6 * t.filtered_step.p99
+            );
         }
     }
 }

@@ -244,6 +244,14 @@ fn render_chain_steps(out: &mut String, r: &Report) {
             us(c.engine_step.median),
             us(c.engine_step.p99)
         );
+        let _ = writeln!(
+            out,
+            "n-link controller step + safety filter acting, n = {} ({} without its joint task, its ball on the straight path, {} steps): {}",
+            c.links,
+            c.scenario,
+            c.filtered_step.count,
+            spread(&c.filtered_step)
+        );
     }
     let p = &r.chain_planner;
     let two_link = r.sizes.iter().find(|s| s.samples == p.samples);
@@ -453,6 +461,7 @@ fn chain_steps_json(r: &Report) -> Vec<Value> {
                 "samples": c.samples,
                 "controller_step": timing_json(&c.step),
                 "engine_step": timing_json(&c.engine_step),
+                "filtered_step": timing_json(&c.filtered_step),
             })
         })
         .collect()
