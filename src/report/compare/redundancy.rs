@@ -207,9 +207,8 @@ impl Metric {
     }
 }
 
-/// The measured quantities, in column order (of `compare.csv` and of the table). The
-/// n-link safety filter's interventions go in as one more line at the end,
-/// `Metric::total("filter_steps", "filter steps", |e| e.filter_steps as f64),`.
+/// The measured quantities, in column order (of `compare.csv` and of the table), the
+/// n-link safety filter's interventions last.
 pub const METRICS: &[Metric] = &[
     Metric::runs("contact_steps", "contacts", |e| e.contact_steps as f64),
     Metric {
@@ -236,6 +235,7 @@ pub const METRICS: &[Metric] = &[
         scale: 1.0,
         decimals: 3,
     },
+    Metric::total("filter_steps", "filter steps", |e| e.filter_steps as f64),
 ];
 
 /// The executed task-space command `∫|ν|² dt` of a run, in m²/s³.
