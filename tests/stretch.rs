@@ -3,8 +3,8 @@
 //! and the run stretched to it (`stretch = true`).
 
 use trajred::run::{
-    breach, feasible, feasible_with_margin, least_duration, plan_peak_torque, prepare, run,
-    stretch_duration, BlockReason, Breach, Outcome,
+    breach, feasible, feasible_from, least_duration, least_duration_planned, plan_peak_torque,
+    prepare, run, stretch_duration, BlockReason, Breach, Outcome, Prepared,
 };
 use trajred::scenario::Scenario;
 
@@ -34,14 +34,21 @@ fn limited(t: f64, g: f64, fraction: f64) -> Scenario {
     short(t, g, [&line(0), &line(1)])
 }
 
-/// The first horizon, in samples, of `from..=last` (1 ms steps) that is feasible.
-fn scan(s: &Scenario, from: usize, last: usize) -> Option<usize> {
-    (from..=last).find(|&n| feasible(s, n).expect("prepared"))
+/// The first horizon, in samples, of `from..=last` (1 ms steps) that is feasible
+/// (`margin`: with half the plan's margin), each warm-started from `seed`'s plan.
+fn scan(s: &Scenario, from: usize, last: usize, margin: bool, seed: &Prepared) -> Option<usize> {
+    (from..=last).find(|&n| {
+        feasible_from(s, n, margin, Some(seed))
+            .expect("prepared")
+            .is_some()
+    })
 }
 
 /// The bisection finds the first feasible horizon of a scan in 1 ms steps over the
-/// 8 ms below it (and `T` itself is infeasible), on two short scenes with torque limits
-/// at 50 % and 30 % of their unlimited plan's peaks, and reports the plans it built.
+/// 8 ms below it, each horizon warm-started from the least duration's plan as the
+/// bisection's are (and `T` itself is infeasible, cold and warm), on two short scenes
+/// with torque limits at 50 % and 30 % of their unlimited plan's peaks, and reports the
+/// plans it built.
 #[test]
 fn the_bisection_finds_the_first_feasible_horizon_of_a_scan() {
     for (t, fraction) in [(0.3, 0.5), (0.2, 0.3)] {
@@ -52,11 +59,22 @@ fn the_bisection_finds_the_first_feasible_horizon_of_a_scan() {
             "T = {t}: the plan at T breaks a limit"
         );
         assert!(!feasible(&s, s.samples).expect("prepared"));
-        let least = least_duration(&s).expect("searched");
+        let (least, plan) = least_duration_planned(&s).expect("searched");
+        let plan = plan.expect("a plan over the least duration");
+        assert_eq!(least, least_duration(&s).expect("searched"));
         let n = least.samples;
         assert!(n > s.samples + 8, "T = {t}: {least:?}");
         assert!(least.plans <= 4 + 20, "{least:?}");
-        assert_eq!(scan(&s, n - 8, n + 1), Some(n), "T = {t}: {least:?}");
+        assert_eq!(
+            scan(&s, n - 8, n, false, &plan),
+            Some(n),
+            "T = {t}: {least:?}"
+        );
+        let at_t = feasible_from(&s, s.samples, false, Some(&plan)).expect("prepared");
+        assert!(
+            at_t.is_none(),
+            "T = {t}: T itself is infeasible warm-started too"
+        );
         assert_eq!(least.seconds, Some(n as f64 / 1000.0));
         println!(
             "T = {t} s, limits at {fraction}: least {n} ms, {} plans",
@@ -72,19 +90,19 @@ fn the_bisection_finds_the_first_feasible_horizon_of_a_scan() {
 #[test]
 fn a_stretched_run_reaches_within_its_limits() {
     let mut s = limited(0.3, 0.0, 0.5);
-    let least = least_duration(&s).expect("searched");
-    let to = stretch_duration(&s, &least).expect("searched");
-    let n = to.samples;
+    let (least, least_plan) = least_duration_planned(&s).expect("searched");
+    let (to, plan) = stretch_duration(&s, &least, least_plan.as_ref()).expect("searched");
+    let (n, plan) = (to.samples, plan.expect("a stretched plan"));
     assert!(n >= least.samples, "{least:?} {to:?}");
-    assert!(feasible_with_margin(&s, n).expect("prepared"));
     if n > least.samples {
-        assert!(!feasible_with_margin(&s, n - 1).expect("prepared"));
+        assert_eq!(scan(&s, n - 1, n, true, &plan), Some(n), "{to:?}");
     }
     s.stretch = true;
     let e = run(&s).expect("ran");
     assert_eq!(e.stretch.stretched_to, to.seconds);
     assert_eq!(e.stretch.least_duration, least.seconds);
-    assert_eq!(e.stretch.plans, least.plans + to.plans);
+    // The searches' plans and the one that judges `T` again from the least's plan.
+    assert_eq!(e.stretch.plans, least.plans + 1 + to.plans);
     assert_eq!(e.scenario.duration, to.seconds.unwrap());
     assert_eq!(e.outcome, Outcome::Reached, "{e:?}");
     assert_eq!(e.contact_steps, 0);

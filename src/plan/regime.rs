@@ -60,6 +60,13 @@ pub const SPEED_SCALE_TIME: f64 = 1e-3;
 /// that the feedback terms have room before the motor saturates.
 pub const LIMIT_MARGIN: f64 = 0.01;
 
+/// The margin a plan keeps inside a torque or speed limit while the least duration is
+/// searched (dimensionless, 0.1 %): the question there is whether a plan within the
+/// exact limits exists, so the plan aims just inside them, by twice the excess that
+/// the augmented Lagrangian's feasibility tolerance allows a torque bound (0.05 % of
+/// the limit, [`TORQUE_SCALE`]).
+pub const SEARCH_MARGIN: f64 = 0.001;
+
 /// The margin a plan keeps inside a joint's stops, in rad.
 pub const JOINT_MARGIN: f64 = 0.01;
 
@@ -92,6 +99,10 @@ pub struct RegimeSettings {
     pub speed_limits: [Option<f64>; 2],
     /// Gravity along −y, in m/s² (for the torque bounds).
     pub gravity: f64,
+    /// The margin the plan keeps inside a torque or speed limit, as a fraction of the
+    /// limit (dimensionless; [`LIMIT_MARGIN`] by default, [`SEARCH_MARGIN`] when the
+    /// least duration is searched).
+    pub limit_margin: f64,
 }
 
 impl Default for RegimeSettings {
@@ -103,16 +114,17 @@ impl Default for RegimeSettings {
             joint_limits: [None; 2],
             speed_limits: [None; 2],
             gravity: 0.0,
+            limit_margin: LIMIT_MARGIN,
         }
     }
 }
 
 impl RegimeSettings {
     /// The speed bound of `joint` (rad/s): the tighter of [`RegimeSettings::joint_speed_max`]
-    /// and `(1 − `[`LIMIT_MARGIN`]`)` of its speed limit.
+    /// and `(1 − `[`RegimeSettings::limit_margin`]`)` of its speed limit.
     pub fn speed_bound(&self, joint: usize) -> f64 {
         self.speed_limits[joint].map_or(self.joint_speed_max, |l| {
-            self.joint_speed_max.min((1.0 - LIMIT_MARGIN) * l)
+            self.joint_speed_max.min((1.0 - self.limit_margin) * l)
         })
     }
 }
@@ -482,7 +494,8 @@ impl Regime {
     /// `s_min` to 90 % of the smallest `|sin q₂|` of `ends` (the targets' poses) and
     /// the start, the speed bound to 110 % of the start's fastest joint `qd0` (rad/s),
     /// a joint's stops (with [`JOINT_MARGIN`]) to the ends' angles, a torque bound
-    /// (`(1 − `[`LIMIT_MARGIN`]`)·limit`) up to the holding torque at the last end.
+    /// (`(1 − m)·limit`, `m` = [`RegimeSettings::limit_margin`]) up to the holding
+    /// torque at the last end.
     pub fn new(
         settings: &RegimeSettings,
         robot: &Robot,
@@ -523,7 +536,7 @@ impl Regime {
                 continue;
             };
             let hold = holding.map_or(0.0, |h| h[joint].abs()).min(limit);
-            let max = ((1.0 - LIMIT_MARGIN) * limit).max(hold);
+            let max = ((1.0 - settings.limit_margin) * limit).max(hold);
             bounds.push(Bound::Torque { joint, max });
         }
         let reads_angles = bounds

@@ -28,16 +28,26 @@
 //! [`STRETCH_CAP`]` · T` (and [`MAX_SAMPLES`] samples); none feasible there gives no
 //! least duration. Bisection over the whole samples between them then stops when the
 //! two ends are at most 1 ms apart (or one sample, when `h` > 1 ms): the feasible end
-//! is the least duration. Deterministic: each [`prepare`] counts its budget in
-//! evaluations, not time. It builds at most `log₂(STRETCH_CAP)` plans for the bracket
+//! is the least duration. Each bisected horizon is learned from the plan of the
+//! shortest feasible horizon found so far, time-scaled to it with its multipliers
+//! ([`crate::run::time_scaled_input`], [`crate::plan::planner::Planner::seed_multipliers`]):
+//! from the least-norm plan at `λ = 0` the augmented Lagrangian first trades the limits
+//! for effort and, near the least duration, spends its budget before it finds them again
+//! (`fuzz --limits --seed 1` scene 9 gave 1.220 s so, 1.217 s warm-started). While the
+//! least duration is searched the plan aims [`SEARCH_MARGIN`] inside the torque and
+//! speed limits instead of [`LIMIT_MARGIN`]: the question is whether a plan within the
+//! exact limits exists (with the full margin, scene 8, whose holding torque is 99 % of
+//! its limit, had none below 0.775 s; IPOPT has one at its own 0.705 s). Once a least
+//! duration is found, `T` itself is judged again from its plan ([`prepare_stretched`]).
+//! Deterministic: each [`prepare`] counts its budget in evaluations, not time. It builds at most `log₂(STRETCH_CAP)` plans for the bracket
 //! and `⌈log₂((STRETCH_CAP − 1) T / 1 ms)⌉` for the bisection (18 for `T` = 0.6 s),
-//! counted in [`LeastDuration::plans`]. The stretched horizon's search brackets from the
+//! counted in [`LeastDuration::plans`] (and one more for `T` judged again). The stretched horizon's search brackets from the
 //! least duration upward by gaps of 2, 4, 8, … ms and bisects the same way.
 
 use super::limits::plan_breach;
 use super::outcome::{BlockReason, EpisodeError};
-use super::prepare::{prepare, Prepared};
-use crate::plan::regime::{JOINT_MARGIN, LIMIT_MARGIN};
+use super::prepare::{prepare, prepare_seeded, Prepared};
+use crate::plan::regime::{JOINT_MARGIN, LIMIT_MARGIN, SEARCH_MARGIN};
 use crate::scenario::{Scenario, MAX_SAMPLES};
 
 /// The longest horizon the bisection tries, as a multiple of the scenario's `T`.
@@ -134,26 +144,57 @@ pub fn breach(prepared: &Prepared) -> Option<Breach> {
 /// position and speed tolerances of its goal at rest (a plan that gives up the target
 /// to keep a limit is no plan of the task; the other half is the tracking's).
 pub fn feasible(scenario: &Scenario, samples: usize) -> Result<bool, EpisodeError> {
-    judged(scenario, samples, false)
+    Ok(judged(scenario, samples, false, None)?.is_some())
 }
 
 /// True when the run of `scenario` over `samples` samples is [`feasible`] and its plan
 /// keeps half its margin inside every limit (`(1 − LIMIT_MARGIN/2)` of a torque or speed
 /// limit, `JOINT_MARGIN/2` inside a joint's stops; [`half_margin`]).
 pub fn feasible_with_margin(scenario: &Scenario, samples: usize) -> Result<bool, EpisodeError> {
-    judged(scenario, samples, true)
+    Ok(judged(scenario, samples, true, None)?.is_some())
 }
 
-/// [`feasible`], and with `margin` [`feasible_with_margin`].
-fn judged(scenario: &Scenario, samples: usize, margin: bool) -> Result<bool, EpisodeError> {
-    let s = scaled(scenario, samples);
-    let prepared = prepare(&s)?;
+/// [`feasible`] (with `margin`, [`feasible_with_margin`]) of the run of `scenario` over
+/// `samples` samples, its learning started from the plan of `seed` time-scaled to it
+/// ([`crate::run::time_scaled_input`], its multipliers too) when given: the prepared run when feasible.
+pub fn feasible_from(
+    scenario: &Scenario,
+    samples: usize,
+    margin: bool,
+    seed: Option<&Prepared>,
+) -> Result<Option<Prepared>, EpisodeError> {
+    judged(scenario, samples, margin, seed)
+}
+
+/// [`feasible_from`] of `scenario` [`scaled`] to `samples` samples.
+fn judged(
+    scenario: &Scenario,
+    samples: usize,
+    margin: bool,
+    seed: Option<&Prepared>,
+) -> Result<Option<Prepared>, EpisodeError> {
+    judge_as_is(&scaled(scenario, samples), margin, seed)
+}
+
+/// [`feasible_from`] of `s` over its own horizon.
+fn judge_as_is(
+    s: &Scenario,
+    margin: bool,
+    seed: Option<&Prepared>,
+) -> Result<Option<Prepared>, EpisodeError> {
+    let seed = seed.map(|p| p.controller.planner());
+    let prepared = match (seed, margin) {
+        (None, true) => prepare(s)?,
+        (seed, true) => prepare_seeded(s, seed, LIMIT_MARGIN)?,
+        (seed, false) => prepare_seeded(s, seed, SEARCH_MARGIN)?,
+    };
     let planner = prepared.controller.planner();
     let (x, v) = planner.state(s.samples);
     let at_rest = (x - prepared.goal).norm() <= 0.5 * s.position_tolerance
         && v.norm() <= 0.5 * s.speed_tolerance;
     let kept = breach(&prepared).is_none();
-    Ok(at_rest && kept && !(margin && plan_breach(planner, &half_margin(&s)).is_some()))
+    let ok = at_rest && kept && !(margin && plan_breach(planner, &half_margin(s)).is_some());
+    Ok(ok.then_some(prepared))
 }
 
 /// `scenario` with its limits drawn in by half the plan's margin: torque and speed limits
@@ -171,14 +212,18 @@ pub fn half_margin(scenario: &Scenario) -> Scenario {
 }
 
 /// The first horizon of `tries` (increasing, in samples) above `lo` (infeasible) that
-/// `test` finds feasible, none above `cap`, then bisected down to `step` samples:
-/// `(least, infeasible end, plans)`, `least` `None` when no try is feasible.
+/// `test` finds feasible, none above `cap`, each try learned from `seed` (when given),
+/// then bisected down to `step` samples, each horizon learned from the plan of the
+/// shortest feasible horizon found so far (a warm start, [`feasible_from`]):
+/// `(least, infeasible end, plans)` and the least's prepared run, `least` `None` when no
+/// try is feasible.
 fn search(
     mut lo: usize,
     tries: impl Iterator<Item = usize>,
     step: usize,
-    mut test: impl FnMut(usize) -> Result<bool, EpisodeError>,
-) -> Result<LeastDuration, EpisodeError> {
+    seed: Option<&Prepared>,
+    mut test: impl FnMut(usize, Option<&Prepared>) -> Result<Option<Prepared>, EpisodeError>,
+) -> Result<(LeastDuration, Option<Prepared>), EpisodeError> {
     let mut plans = 0;
     let mut hi = None;
     for try_n in tries {
@@ -186,35 +231,37 @@ fn search(
             continue;
         }
         plans += 1;
-        if test(try_n)? {
-            hi = Some(try_n);
+        if let Some(p) = test(try_n, seed)? {
+            hi = Some((try_n, p));
             break;
         }
         lo = try_n;
     }
-    let Some(mut hi) = hi else {
-        return Ok(LeastDuration {
+    let Some((mut hi, mut plan)) = hi else {
+        let none = LeastDuration {
             seconds: None,
             samples: 0,
             plans,
             infeasible: lo,
-        });
+        };
+        return Ok((none, None));
     };
     while hi - lo > step {
         let mid = lo + (hi - lo) / 2;
         plans += 1;
-        if test(mid)? {
-            hi = mid;
+        if let Some(p) = test(mid, Some(&plan))? {
+            (hi, plan) = (mid, p);
         } else {
             lo = mid;
         }
     }
-    Ok(LeastDuration {
+    let found = LeastDuration {
         seconds: None,
         samples: hi,
         plans,
         infeasible: lo,
-    })
+    };
+    Ok((found, Some(plan)))
 }
 
 /// The bisection's resolution for `scenario`, in samples: 1 ms, at least one sample.
@@ -232,25 +279,38 @@ fn with_seconds(scenario: &Scenario, mut found: LeastDuration) -> LeastDuration 
 
 /// The least duration of `scenario`, whose plan over `T` breaks a limit: bracketed by
 /// doubling and found by bisection to [`DURATION_RESOLUTION`] (see the module
-/// documentation), judged by [`feasible`] (the exact limits).
+/// documentation), judged by [`feasible`] (the exact limits), each bisected horizon
+/// warm-started from the plan of the shortest feasible one found so far.
 pub fn least_duration(scenario: &Scenario) -> Result<LeastDuration, EpisodeError> {
+    Ok(least_duration_planned(scenario)?.0)
+}
+
+/// [`least_duration`] and the prepared run over it (`None` when none was found).
+pub fn least_duration_planned(
+    scenario: &Scenario,
+) -> Result<(LeastDuration, Option<Prepared>), EpisodeError> {
     let n = scenario.samples;
     let cap = (STRETCH_CAP * n).min(MAX_SAMPLES);
     let tries = std::iter::successors(Some((2 * n).min(cap)), move |&t| {
         (t < cap).then(|| (2 * t).min(cap))
     });
-    let found = search(n, tries, resolution(scenario), |k| feasible(scenario, k))?;
-    Ok(with_seconds(scenario, found))
+    let (found, plan) = search(n, tries, resolution(scenario), None, |k, seed| {
+        judged(scenario, k, false, seed)
+    })?;
+    Ok((with_seconds(scenario, found), plan))
 }
 
-/// The horizon a stretched run of `scenario` uses, given its `least` duration: the
-/// shortest at or above it that is [`feasible_with_margin`], bracketed upward from
-/// `least` by gaps of 2, 4, 8, … ms (up to [`STRETCH_CAP`]` · T`) and bisected to
-/// [`DURATION_RESOLUTION`]. `least.infeasible` is infeasible for it too.
+/// The horizon a stretched run of `scenario` uses, given its `least` duration and the
+/// prepared run over it (`least_plan`, [`least_duration_planned`]): the shortest at or
+/// above it that is [`feasible_with_margin`], bracketed upward from `least` by gaps of
+/// 2, 4, 8, … ms (up to [`STRETCH_CAP`]` · T`), each try warm-started from `least_plan`,
+/// and bisected to [`DURATION_RESOLUTION`] as [`least_duration`] is.
+/// `least.infeasible` is infeasible for it too. Returns the prepared run over it too.
 pub fn stretch_duration(
     scenario: &Scenario,
     least: &LeastDuration,
-) -> Result<LeastDuration, EpisodeError> {
+    least_plan: Option<&Prepared>,
+) -> Result<(LeastDuration, Option<Prepared>), EpisodeError> {
     let cap = (STRETCH_CAP * scenario.samples).min(MAX_SAMPLES);
     let step = resolution(scenario);
     let from = least.samples;
@@ -260,18 +320,20 @@ pub fn stretch_duration(
             .take_while(move |&t| t < cap)
             .chain(std::iter::once(cap)),
     );
-    let found = search(least.infeasible, tries, step, |k| {
-        feasible_with_margin(scenario, k)
+    let (found, plan) = search(least.infeasible, tries, step, least_plan, |k, seed| {
+        judged(scenario, k, true, seed)
     })?;
-    Ok(with_seconds(scenario, found))
+    Ok((with_seconds(scenario, found), plan))
 }
 
 /// [`prepare`] for a run of `scenario`, and the scenario the run uses: its own, or,
 /// when it asks to `stretch` and its plan breaks a torque or speed limit
-/// ([`Breach::Plan`]), the scenario scaled to its [`stretch_duration`], prepared again.
-/// The least duration is searched when the run stretches or is blocked by such a breach
-/// (reported with the block), never otherwise; the stretched horizon only when it
-/// stretches.
+/// ([`Breach::Plan`]), the scenario scaled to its [`stretch_duration`] with that
+/// search's plan. The least duration is searched when the run stretches or is blocked
+/// by such a breach (reported with the block), never otherwise; the stretched horizon
+/// only when it stretches. When a least duration is found, `T` itself is judged once
+/// more, warm-started from the least duration's plan: a plan within the limits found
+/// so runs over `T` (no block, nothing stretched).
 pub fn prepare_stretched(
     scenario: &Scenario,
 ) -> Result<(Prepared, Option<Scenario>, StretchUse), EpisodeError> {
@@ -280,23 +342,34 @@ pub fn prepare_stretched(
     if !plan_breach || !(scenario.stretch || prepared.blocked.is_some()) {
         return Ok((prepared, None, StretchUse::default()));
     }
-    let least = least_duration(scenario)?;
+    let (least, least_plan) = least_duration_planned(scenario)?;
     let mut used = StretchUse {
         least_duration: least.seconds,
         stretched_to: None,
         plans: least.plans,
     };
-    if !scenario.stretch || least.seconds.is_none() {
+    let Some(least_plan) = least_plan else {
+        return Ok((prepared, None, used));
+    };
+    used.plans += 1;
+    if let Some(p) = judge_as_is(scenario, false, Some(&least_plan))? {
+        let used = StretchUse {
+            plans: used.plans,
+            ..StretchUse::default()
+        };
+        return Ok((p, None, used));
+    }
+    if !scenario.stretch {
         return Ok((prepared, None, used));
     }
-    let run = stretch_duration(scenario, &least)?;
+    let (run, plan) = stretch_duration(scenario, &least, Some(&least_plan))?;
     used.plans += run.plans;
-    if run.seconds.is_none() {
+    let Some(plan) = plan else {
         return Ok((prepared, None, used));
-    }
+    };
     let s = scaled(scenario, run.samples);
     used.stretched_to = Some(s.duration);
-    Ok((prepare(&s)?, Some(s), used))
+    Ok((plan, Some(s), used))
 }
 
 #[cfg(test)]

@@ -86,6 +86,7 @@ mod outcome;
 mod prepare;
 mod sample_loop;
 pub mod trials;
+mod warm;
 
 pub use blocked::{blocked_target, blocked_via, target_occupied, via_occupied, VIA_WINDOW_S};
 pub use budget::{
@@ -97,8 +98,9 @@ pub use chain::{
 };
 pub use chain_plan::{planned_controller, ChainPlanKind, ChainPlanning, NO_ROUTE_WITHIN_BUDGET};
 pub use duration::{
-    breach, feasible, feasible_with_margin, half_margin, least_duration, prepare_stretched, scaled,
-    stretch_duration, Breach, LeastDuration, StretchUse, DURATION_RESOLUTION, STRETCH_CAP,
+    breach, feasible, feasible_from, feasible_with_margin, half_margin, least_duration,
+    least_duration_planned, prepare_stretched, scaled, stretch_duration, Breach, LeastDuration,
+    StretchUse, DURATION_RESOLUTION, STRETCH_CAP,
 };
 pub use judge::{end_speed, BLOCKED_REST_SPEED_MPS};
 pub use limits::{
@@ -111,3 +113,4 @@ pub use outcome::{
 pub use prepare::{plan_clearance, prepare, waypoints_for, Prepared, ROUTE_AFTER_ITERATIONS};
 pub use sample_loop::{run, run_timed, REJUDGE_EVERY_S, REJUDGE_LEAD_S};
 pub use trials::{run_trials, TrialCampaign, TrialRow, TrialSettings, Trials};
+pub use warm::time_scaled_input;

@@ -3,14 +3,16 @@
 
 use super::blocked::stop_point;
 use super::budget::{learn_within, Stop, ROUTE_AFTER_EVALUATIONS};
-use super::build::{build_controller, controller_to};
+use super::build::{build_controller, controller_to, regime_settings};
 use super::limits::plan_breach;
 use super::outcome::{BlockReason, Blocked, EpisodeError, RouteUse};
+use super::warm::time_scaled_input;
 use crate::control::controller::Controller;
 use crate::geometry::clearance::ArmPoints;
 use crate::model::arm::ElbowBranch;
 use crate::plan::cost::Objective;
 use crate::plan::planner::Planner;
+use crate::plan::regime::RegimeSettings;
 use crate::plan::route::{NoRoute, RouteGrid, RouteSettings, Waypoint};
 use crate::scenario::Scenario;
 use nalgebra::{Point2, Vector2};
@@ -112,15 +114,48 @@ pub(super) fn prepare_corrected(
     scenario: &Scenario,
     correction: Option<&[f64]>,
 ) -> Result<Prepared, EpisodeError> {
-    let prepared = learn(scenario, correction)?;
+    let prepared = learn(scenario, correction, None)?;
     blocked_by_limits(scenario, prepared)
 }
 
-/// The body of [`prepare_corrected`] up to the limits' judgement.
-fn learn(scenario: &Scenario, correction: Option<&[f64]>) -> Result<Prepared, EpisodeError> {
+/// [`prepare`] with the plan aiming at `limit_margin` inside the torque and speed
+/// limits ([`crate::plan::regime::RegimeSettings::limit_margin`]) and, when `seed` is
+/// given and the run is not blocked, its learning warm-started from that effort plan of
+/// the same task over a nearby horizon: its input time-scaled to this horizon
+/// ([`time_scaled_input`], [`Planner::seed_null_space`]) and its multipliers
+/// ([`Planner::seed_multipliers`]) instead of the least-norm plan at `λ = 0`.
+pub(super) fn prepare_seeded(
+    scenario: &Scenario,
+    seed: Option<&Planner>,
+    limit_margin: f64,
+) -> Result<Prepared, EpisodeError> {
+    let prepared = learn(scenario, None, Some((seed, limit_margin)))?;
+    blocked_by_limits(scenario, prepared)
+}
+
+/// The body of [`prepare_corrected`] and [`prepare_seeded`] up to the limits' judgement
+/// (`seeded`: the seed and the limit margin of [`prepare_seeded`]).
+fn learn(
+    scenario: &Scenario,
+    correction: Option<&[f64]>,
+    seeded: Option<(Option<&Planner>, f64)>,
+) -> Result<Prepared, EpisodeError> {
     let (mut controller, blocked, goal) = build_controller(scenario)?;
     if let (Some(c), None) = (correction, &blocked) {
         controller.planner_mut().correct_learned_range(c);
+    }
+    if let (Some((seed, limit_margin)), None) = (seeded, &blocked) {
+        let settings = RegimeSettings {
+            limit_margin,
+            ..regime_settings(scenario)
+        };
+        let planner = controller.planner().clone().with_regime(&settings);
+        *controller.planner_mut() = planner;
+        if let Some(from) = seed {
+            let planner = controller.planner_mut();
+            planner.seed_null_space(&time_scaled_input(from, scenario.samples));
+            planner.seed_multipliers(from);
+        }
     }
     let settings = *controller.settings();
     let (max, tol) = (settings.pre_iterations_max, settings.convergence);

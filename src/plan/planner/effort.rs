@@ -10,6 +10,7 @@ use crate::plan::cost::{CostKind, Objective, RegimeSlots};
 use crate::plan::lbfgs::{dot, Lbfgs};
 use crate::plan::regime::{Regime, RegimeSettings};
 use nalgebra::{Point2, Vector2};
+mod warm;
 
 /// Curvature pairs the effort objective's L-BFGS keeps (count), allocated once.
 pub const LBFGS_MEMORY: usize = 16;

@@ -156,7 +156,7 @@ fn via_lines(out: &mut String, e: &Episode) {
              margin inside the limits (least duration {least:.3} s; {} plans)",
             e.stretch.plans
         );
-    } else if e.scenario.stretch && e.stretch.plans > 0 {
+    } else if e.scenario.stretch && e.stretch.plans > 0 && e.blocked.is_some() {
         let _ = writeln!(
             out,
             "{name}: no horizon up to {}x T keeps the limits ({} plans); not stretched",
