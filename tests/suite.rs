@@ -45,6 +45,8 @@ mod layers;
 mod lifted_operators;
 #[path = "limits.rs"]
 mod limits;
+#[path = "limits_oracle_scenes.rs"]
+mod limits_oracle_scenes;
 #[path = "moving.rs"]
 mod moving;
 #[path = "moving_fuzz.rs"]
