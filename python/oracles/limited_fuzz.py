@@ -8,8 +8,8 @@ shares no code with trajred) what the limits allow:
 
 - trajred planned within the limits: IPOPT's phase 1 at ``T`` must find a plan too, and
   IPOPT's limited optimum (warm-started from trajred's plan, the limits without
-  trajred's 1 % margin) gives the effort gap; IPOPT's optimum with the limits × 0.99
-  says how much of the gap is the margin's;
+  trajred's 0.25 % margin) gives the effort gap; IPOPT's optimum with the limits ×
+  0.9975 says how much of the gap is the margin's;
 - trajred blocked by ``torque limit`` with a least duration ``L``: phase 1 must be
   infeasible at ``T``, feasible at ``L + 2 ms`` and infeasible at ``L − 3 ms`` (so the
   shortest feasible horizon on the 1 ms grid is within 2 ms of ``L``), each warm-started
@@ -40,9 +40,9 @@ import least_effort as le
 #: The least duration's tolerance of issue 17, s, and the 1 ms grid of the horizons.
 DURATION_TOL_S = 0.002
 GRID_S = 0.001
-#: trajred's plans keep 1 % inside a torque limit (AGREEMENTS 5): IPOPT at the limits
-#: times this says what that margin costs.
-MARGIN = 0.99
+#: trajred's plans keep 0.25 % inside a torque limit (AGREEMENTS 5,
+#: ``LIMIT_MARGIN``): IPOPT at the limits times this says what that margin costs.
+MARGIN = 0.9975
 
 
 def scene_text(seed: int, index: int, binary: Optional[str]) -> str:
@@ -125,7 +125,7 @@ def check_scene(seed: int, index: int, binary: Optional[str]) -> dict:
 def markdown(rows: list) -> str:
     """The rows as docs/limits.md's table."""
     out = ["| scene | T s | gravity | obstacles, vias | trajred | trajred E | IPOPT E | gap | "
-           "IPOPT E at 99 % | IPOPT least peak ratio at T | least duration | "
+           "IPOPT E at 99.75 % | IPOPT least peak ratio at T | least duration | "
            "IPOPT's ratio at L + 2 ms, L − 3 ms | agree |",
            "|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for r in rows:

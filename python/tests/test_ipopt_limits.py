@@ -27,9 +27,10 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "oracles"))
 import least_effort as le  # noqa: E402
 
 REFERENCE = json.loads((Path(le.__file__).parent / "limited_reference.json").read_text())
-# Far enough from the shortest horizon (0.624 s) that a plan kept ~1 % inside the limits
-# (AGREEMENTS 5) stays within 1 % of the exact optimum: at 0.7 s a 1 % torque margin
-# costs 0.43 % of effort, at 0.65 s 1.55 % (docs/limits.md).
+# Far enough from the shortest horizon (0.624 s) that a plan kept a little inside the
+# limits (AGREEMENTS 5) stays within 1 % of the exact optimum: at 0.7 s a 1 % torque
+# margin cost 0.43 % of effort, at 0.65 s 1.55 %; trajred's 0.25 % costs 0.10 % at 0.7 s
+# (docs/limits.md).
 FEASIBLE_T_S = 0.7
 
 

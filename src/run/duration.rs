@@ -24,25 +24,28 @@
 //! least duration's bracket ([`stretch_duration`]).
 //!
 //! **Bisection.** The plan at `T` breaks a limit, so `T` is the infeasible lower end.
-//! The upper end doubles from `2T` until a horizon is feasible, up to
-//! [`STRETCH_CAP`]` · T` (and [`MAX_SAMPLES`] samples); none feasible there gives no
-//! least duration. Bisection over the whole samples between them then stops when the
-//! two ends are at most 1 ms apart (or one sample, when `h` > 1 ms): the feasible end
-//! is the least duration. Each bisected horizon is learned from the plan of the
-//! shortest feasible horizon found so far, time-scaled to it with its multipliers
-//! ([`crate::run::time_scaled_input`], [`crate::plan::planner::Planner::seed_multipliers`]):
-//! from the least-norm plan at `λ = 0` the augmented Lagrangian first trades the limits
-//! for effort and, near the least duration, spends its budget before it finds them again
-//! (`fuzz --limits --seed 1` scene 9 gave 1.220 s so, 1.217 s warm-started). While the
-//! least duration is searched the plan aims [`SEARCH_MARGIN`] inside the torque and
-//! speed limits instead of [`LIMIT_MARGIN`]: the question is whether a plan within the
-//! exact limits exists (with the full margin, scene 8, whose holding torque is 99 % of
-//! its limit, had none below 0.775 s; IPOPT has one at its own 0.705 s). Once a least
-//! duration is found, `T` itself is judged again from its plan ([`prepare_stretched`]).
-//! Deterministic: each [`prepare`] counts its budget in evaluations, not time. It builds at most `log₂(STRETCH_CAP)` plans for the bracket
-//! and `⌈log₂((STRETCH_CAP − 1) T / 1 ms)⌉` for the bisection (18 for `T` = 0.6 s),
-//! counted in [`LeastDuration::plans`] (and one more for `T` judged again). The stretched horizon's search brackets from the
-//! least duration upward by gaps of 2, 4, 8, … ms and bisects the same way.
+//! The upper end doubles from `2T` until a horizon is feasible, up to [`STRETCH_CAP`]`
+//! · T` (and [`MAX_SAMPLES`] samples); none feasible there gives no least duration.
+//! Bisection over the whole samples between them then stops when the two ends are at
+//! most 1 ms apart (or one sample, when `h` > 1 ms): the feasible end is the least
+//! duration. Each bisected horizon is learned from the plan of the shortest feasible
+//! horizon found so far, time-scaled to it with its multipliers
+//! ([`crate::run::time_scaled_input`],
+//! [`crate::plan::planner::Planner::seed_multipliers`]): from the least-norm plan at `λ
+//! = 0` the augmented Lagrangian first trades the limits for effort and, near the least
+//! duration, spends its budget before it finds them again (`fuzz --limits --seed 1`
+//! scene 9 gave 1.220 s so, 1.217 s warm-started). While the least duration is searched
+//! the plan aims [`SEARCH_MARGIN`] inside the torque and speed limits instead of
+//! [`LIMIT_MARGIN`]: the question is whether a plan within the exact limits exists
+//! (with an earlier 1 % margin, scene 8, whose holding torque is 99 % of its limit, had
+//! none below 0.775 s; IPOPT has one at its own 0.705 s). Once a least duration is
+//! found, `T` itself is judged again from its plan ([`prepare_stretched`]).
+//! Deterministic: each [`prepare`] counts its budget in evaluations, not time. It
+//! builds at most `log₂(STRETCH_CAP)` plans for the bracket and `⌈log₂((STRETCH_CAP −
+//! 1) T / 1 ms)⌉` for the bisection (18 for `T` = 0.6 s), counted in
+//! [`LeastDuration::plans`] (and one more for `T` judged again). The stretched
+//! horizon's search brackets from the least duration upward by gaps of 2, 4, 8, … ms
+//! and bisects the same way.
 
 use super::limits::plan_breach;
 use super::outcome::{BlockReason, EpisodeError};
@@ -156,7 +159,9 @@ pub fn feasible_with_margin(scenario: &Scenario, samples: usize) -> Result<bool,
 
 /// [`feasible`] (with `margin`, [`feasible_with_margin`]) of the run of `scenario` over
 /// `samples` samples, its learning started from the plan of `seed` time-scaled to it
-/// ([`crate::run::time_scaled_input`], its multipliers too) when given: the prepared run when feasible.
+/// ([`crate::run::time_scaled_input`], its multipliers too) when given, the plan aiming
+/// [`SEARCH_MARGIN`] inside the limits (with `margin`, [`LIMIT_MARGIN`]): the prepared
+/// run when feasible.
 pub fn feasible_from(
     scenario: &Scenario,
     samples: usize,
