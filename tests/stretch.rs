@@ -35,13 +35,15 @@ fn limited(t: f64, g: f64, fraction: f64) -> Scenario {
 }
 
 /// The first horizon, in samples, of `from..=last` (1 ms steps) that is feasible
-/// (`margin`: with half the plan's margin), each warm-started from `seed`'s plan.
+/// (`margin`: with half the plan's margin), each warm-started from `seed`'s plan or,
+/// when that finds none, from the least-norm plan (as the bisection judges).
 fn scan(s: &Scenario, from: usize, last: usize, margin: bool, seed: &Prepared) -> Option<usize> {
-    (from..=last).find(|&n| {
-        feasible_from(s, n, margin, Some(seed))
+    let judged = |n: usize, seed: Option<&Prepared>| {
+        feasible_from(s, n, margin, seed)
             .expect("prepared")
             .is_some()
-    })
+    };
+    (from..=last).find(|&n| judged(n, Some(seed)) || judged(n, None))
 }
 
 /// The bisection finds the first feasible horizon of a scan in 1 ms steps over the
@@ -64,7 +66,8 @@ fn the_bisection_finds_the_first_feasible_horizon_of_a_scan() {
         assert_eq!(least, least_duration(&s).expect("searched"));
         let n = least.samples;
         assert!(n > s.samples + 8, "T = {t}: {least:?}");
-        assert!(least.plans <= 4 + 20, "{least:?}");
+        // The bracket's tries, and up to two plans per bisected horizon (warm, cold).
+        assert!(least.plans <= 4 + 2 * 20, "{least:?}");
         assert_eq!(
             scan(&s, n - 8, n, false, &plan),
             Some(n),

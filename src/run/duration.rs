@@ -219,7 +219,8 @@ pub fn half_margin(scenario: &Scenario) -> Scenario {
 /// The first horizon of `tries` (increasing, in samples) above `lo` (infeasible) that
 /// `test` finds feasible, none above `cap`, each try learned from `seed` (when given),
 /// then bisected down to `step` samples, each horizon learned from the plan of the
-/// shortest feasible horizon found so far (a warm start, [`feasible_from`]):
+/// shortest feasible horizon found so far (a warm start, [`feasible_from`]), and from
+/// the least-norm plan when that finds none ([`warm_or_cold`]):
 /// `(least, infeasible end, plans)` and the least's prepared run, `least` `None` when no
 /// try is feasible.
 fn search(
@@ -235,8 +236,7 @@ fn search(
         if try_n <= lo {
             continue;
         }
-        plans += 1;
-        if let Some(p) = test(try_n, seed)? {
+        if let Some(p) = warm_or_cold(&mut test, try_n, seed, &mut plans)? {
             hi = Some((try_n, p));
             break;
         }
@@ -253,8 +253,7 @@ fn search(
     };
     while hi - lo > step {
         let mid = lo + (hi - lo) / 2;
-        plans += 1;
-        if let Some(p) = test(mid, Some(&plan))? {
+        if let Some(p) = warm_or_cold(&mut test, mid, Some(&plan), &mut plans)? {
             (hi, plan) = (mid, p);
         } else {
             lo = mid;
@@ -267,6 +266,28 @@ fn search(
         infeasible: lo,
     };
     Ok((found, Some(plan)))
+}
+
+/// `test` of horizon `n` warm-started from `seed`, and when that is infeasible from the
+/// least-norm plan (`seed` `None`): a warm start continues the shape of a longer
+/// horizon's plan, which near the least duration is not always the better start
+/// (`fuzz --limits --seed 1` scene 4: 0.567 s warm only, against IPOPT's 0.564 s).
+/// Counts the plans built into `plans`.
+fn warm_or_cold(
+    test: &mut impl FnMut(usize, Option<&Prepared>) -> Result<Option<Prepared>, EpisodeError>,
+    n: usize,
+    seed: Option<&Prepared>,
+    plans: &mut usize,
+) -> Result<Option<Prepared>, EpisodeError> {
+    *plans += 1;
+    if let Some(p) = test(n, seed)? {
+        return Ok(Some(p));
+    }
+    if seed.is_none() {
+        return Ok(None);
+    }
+    *plans += 1;
+    test(n, None)
 }
 
 /// The bisection's resolution for `scenario`, in samples: 1 ms, at least one sample.
