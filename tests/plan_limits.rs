@@ -4,7 +4,7 @@
 //! `fig1c` is a KKT point within its limits that executes without saturating.
 
 use nalgebra::{Point2, Vector2};
-use trajred::plan::regime::{Bound, Regime, RegimeSettings};
+use trajred::plan::regime::{Bound, Regime, RegimeSettings, LIMIT_MARGIN, SEARCH_MARGIN};
 use trajred::run::build_controller;
 use trajred::scenario::Scenario;
 
@@ -94,8 +94,9 @@ fn check_bound(
     n
 }
 
-/// The regime is built from the scenario's limits: the tighter of 20 rad/s and 99 %
-/// of a speed limit, the joint stops with 0.01 rad inside, 99 % of a torque limit.
+/// The regime is built from the scenario's limits: the tighter of 20 rad/s and 99.75 %
+/// of a speed limit, the joint stops with 0.01 rad inside, 99.75 % of a torque limit;
+/// with the least-duration search's margin, 99.9 % of each.
 #[test]
 fn the_regime_reads_the_limits_with_their_margins() {
     let settings = RegimeSettings {
@@ -104,7 +105,13 @@ fn the_regime_reads_the_limits_with_their_margins() {
         joint_limits: [None, Some([0.2, 2.8])],
         ..RegimeSettings::default()
     };
-    assert_eq!(settings.speed_bound(0), 0.99 * 3.0);
+    assert_eq!(LIMIT_MARGIN, 0.0025);
+    assert_eq!(settings.speed_bound(0), 0.9975 * 3.0);
+    let search = RegimeSettings {
+        limit_margin: SEARCH_MARGIN,
+        ..settings
+    };
+    assert_eq!(search.speed_bound(0), 0.999 * 3.0);
     assert_eq!(settings.speed_bound(1), 20.0);
     let robot = trajred::model::arm::Robot::default();
     let q0 = Vector2::new(0.785, 1.57);
@@ -122,7 +129,7 @@ fn the_regime_reads_the_limits_with_their_margins() {
     }));
     assert!(bounds.contains(&Bound::JointSpeed {
         joint: 0,
-        max: 0.99 * 3.0
+        max: 0.9975 * 3.0
     }));
     assert!(bounds.contains(&Bound::JointSpeed {
         joint: 1,
@@ -132,7 +139,7 @@ fn the_regime_reads_the_limits_with_their_margins() {
         Bound::JointAngle { joint: 1, lo, hi } if (lo - 0.21).abs() < 1e-12 && (hi - 2.79).abs() < 1e-12)));
     assert!(bounds.contains(&Bound::Torque {
         joint: 0,
-        max: 0.99 * 2.0
+        max: 0.9975 * 2.0
     }));
 }
 

@@ -59,11 +59,13 @@ pub const SPEED_SCALE_TIME: f64 = 1e-3;
 /// limit (dimensionless, 0.25 %): the plan's torque stays within 99.75 % of the limit,
 /// so that the feedback terms have room before the motor saturates. The controller's
 /// torque along a tracked plan differs from the plan's by about 0.05 % of the limit
-/// (`fig1c` at 50 % of its peaks: ~1e-3 N·m of 2.153 N·m); at 0.25 % no run of
-/// `fuzz --limits --seed 1 --count 20`, the limited `fig1c` runs or the oracle's scenes
-/// saturates a motor, and near the least duration, where the optimum is steep in the
-/// limits, the plan's effort is 0.1–7 % above the optimum at the exact limits instead
-/// of 0.4–49 % at 1 % (docs/limits.md).
+/// (`fig1c` at 50 % of its peaks: ~1e-3 N·m of 2.153 N·m); at 0.25 % no run planned
+/// within its limits of `fuzz --limits --seed 1 --count 20` (the oracle's scenes among
+/// them) or of the limited `fig1c` runs saturates a motor; near the least duration,
+/// where the optimum is steep in the limits, the plan's effort is 0.03–7.4 % above the
+/// optimum at the exact limits on those scenes instead of 0.14–49 % at 1 %, except
+/// where a limit lies just above the holding torque (docs/limits.md, "The torque
+/// margin").
 pub const LIMIT_MARGIN: f64 = 0.0025;
 
 /// The margin a plan keeps inside a torque or speed limit while the least duration is

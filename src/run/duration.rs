@@ -41,8 +41,9 @@
 //! none below 0.775 s; IPOPT has one at its own 0.705 s). Once a least duration is
 //! found, `T` itself is judged again from its plan ([`prepare_stretched`]).
 //! Deterministic: each [`prepare`] counts its budget in evaluations, not time. It
-//! builds at most `log₂(STRETCH_CAP)` plans for the bracket and `⌈log₂((STRETCH_CAP −
-//! 1) T / 1 ms)⌉` for the bisection (18 for `T` = 0.6 s), counted in
+//! builds at most `log₂(STRETCH_CAP)` plans for the bracket and
+//! `⌈log₂((STRETCH_CAP − 1) T / 1 ms)⌉` horizons for the bisection (18 for
+//! `T` = 0.6 s), two plans for a horizon the warm start finds infeasible, counted in
 //! [`LeastDuration::plans`] (and one more for `T` judged again). The stretched
 //! horizon's search brackets from the least duration upward by gaps of 2, 4, 8, … ms
 //! and bisects the same way.
