@@ -56,9 +56,24 @@ pub const JOINT_SPEED_MAX: f64 = 20.0;
 pub const SPEED_SCALE_TIME: f64 = 1e-3;
 
 /// The margin a plan keeps inside a torque or joint-speed limit, as a fraction of the
-/// limit (dimensionless, 1 %): the plan's torque stays within 99 % of the limit, so
-/// that the feedback terms have room before the motor saturates.
-pub const LIMIT_MARGIN: f64 = 0.01;
+/// limit (dimensionless, 0.25 %): the plan's torque stays within 99.75 % of the limit,
+/// so that the feedback terms have room before the motor saturates. The controller's
+/// torque along a tracked plan differs from the plan's by about 0.05 % of the limit
+/// (`fig1c` at 50 % of its peaks: ~1e-3 N·m of 2.153 N·m); at 0.25 % no run planned
+/// within its limits of `fuzz --limits --seed 1 --count 20` (the oracle's scenes among
+/// them) or of the limited `fig1c` runs saturates a motor; near the least duration,
+/// where the optimum is steep in the limits, the plan's effort is 0.03–7.4 % above the
+/// optimum at the exact limits on those scenes instead of 0.14–49 % at 1 %, except
+/// where a limit lies just above the holding torque (docs/limits.md, "The torque
+/// margin").
+pub const LIMIT_MARGIN: f64 = 0.0025;
+
+/// The margin a plan keeps inside a torque or speed limit while the least duration is
+/// searched (dimensionless, 0.1 %): the question there is whether a plan within the
+/// exact limits exists, so the plan aims just inside them, by twice the excess that
+/// the augmented Lagrangian's feasibility tolerance allows a torque bound (0.05 % of
+/// the limit, [`TORQUE_SCALE`]).
+pub const SEARCH_MARGIN: f64 = 0.001;
 
 /// The margin a plan keeps inside a joint's stops, in rad.
 pub const JOINT_MARGIN: f64 = 0.01;
@@ -92,6 +107,10 @@ pub struct RegimeSettings {
     pub speed_limits: [Option<f64>; 2],
     /// Gravity along −y, in m/s² (for the torque bounds).
     pub gravity: f64,
+    /// The margin the plan keeps inside a torque or speed limit, as a fraction of the
+    /// limit (dimensionless; [`LIMIT_MARGIN`] by default, [`SEARCH_MARGIN`] when the
+    /// least duration is searched).
+    pub limit_margin: f64,
 }
 
 impl Default for RegimeSettings {
@@ -103,16 +122,17 @@ impl Default for RegimeSettings {
             joint_limits: [None; 2],
             speed_limits: [None; 2],
             gravity: 0.0,
+            limit_margin: LIMIT_MARGIN,
         }
     }
 }
 
 impl RegimeSettings {
     /// The speed bound of `joint` (rad/s): the tighter of [`RegimeSettings::joint_speed_max`]
-    /// and `(1 − `[`LIMIT_MARGIN`]`)` of its speed limit.
+    /// and `(1 − `[`RegimeSettings::limit_margin`]`)` of its speed limit.
     pub fn speed_bound(&self, joint: usize) -> f64 {
         self.speed_limits[joint].map_or(self.joint_speed_max, |l| {
-            self.joint_speed_max.min((1.0 - LIMIT_MARGIN) * l)
+            self.joint_speed_max.min((1.0 - self.limit_margin) * l)
         })
     }
 }
@@ -482,7 +502,8 @@ impl Regime {
     /// `s_min` to 90 % of the smallest `|sin q₂|` of `ends` (the targets' poses) and
     /// the start, the speed bound to 110 % of the start's fastest joint `qd0` (rad/s),
     /// a joint's stops (with [`JOINT_MARGIN`]) to the ends' angles, a torque bound
-    /// (`(1 − `[`LIMIT_MARGIN`]`)·limit`) up to the holding torque at the last end.
+    /// (`(1 − m)·limit`, `m` = [`RegimeSettings::limit_margin`]) up to the holding
+    /// torque at the last end.
     pub fn new(
         settings: &RegimeSettings,
         robot: &Robot,
@@ -523,7 +544,7 @@ impl Regime {
                 continue;
             };
             let hold = holding.map_or(0.0, |h| h[joint].abs()).min(limit);
-            let max = ((1.0 - LIMIT_MARGIN) * limit).max(hold);
+            let max = ((1.0 - settings.limit_margin) * limit).max(hold);
             bounds.push(Bound::Torque { joint, max });
         }
         let reads_angles = bounds
