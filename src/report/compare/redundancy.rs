@@ -57,7 +57,7 @@ use crate::geometry::chain::ChainClearance;
 use crate::geometry::clearance::point_segment_distance;
 use crate::geometry::obstacle::Obstacle;
 use crate::model::chain::JointVector;
-use crate::report::fuzz::chain::{csv_clearance, draw_arm};
+use crate::report::fuzz::chain::{csv_clearance, draw_arm, with_balls};
 use crate::report::fuzz::{each, fixed, on_threads, point, scene_seed, Scene, SceneInfo};
 use crate::report::fuzz::{MAX_DRAWS, START_CLEARANCE_M};
 use crate::report::panics::catch;
@@ -68,7 +68,6 @@ use crate::run::{chain_controller, run_chain, run_chain_with, ChainEpisode, Chai
 use crate::run::{EpisodeError, Outcome};
 use crate::scenario::ChainRun;
 use nalgebra::{Point2, Vector2};
-use std::fmt::Write;
 
 /// XORed (with `N`) into a scene's seed to seed its draws ("redund" in ASCII).
 pub const REDUNDANCY_SALT: u64 = 0x7265_6475_6e64;
@@ -321,7 +320,7 @@ fn draw_ball(
 /// same arguments give the same text, byte for byte.
 pub fn scene(links: usize, seed: u64, index: usize) -> Scene {
     let mut rng = SplitMix64::new(scene_seed(seed, index) ^ REDUNDANCY_SALT ^ links as u64);
-    let mut info = SceneInfo::unknown(index, scene_seed(seed, index));
+    let info = SceneInfo::unknown(index, scene_seed(seed, index));
     let file = file_name(links, seed, index);
     let header = format!(
         "# trajred compare --redundancy --links {links} --seed {seed} --show {index}\n\
@@ -329,8 +328,7 @@ pub fn scene(links: usize, seed: u64, index: usize) -> Scene {
          description = \"a ball across an intermediate joint's path, scene {index} of seed {seed}\"\n"
     );
     for _ in 0..MAX_DRAWS {
-        let Some((mut text, s, motion)) =
-            draw_arm(&mut rng, links, (&file, &header), &|_| "clearance")
+        let Some((text, s, motion)) = draw_arm(&mut rng, links, (&file, &header), &|_| "clearance")
         else {
             break;
         };
@@ -341,18 +339,10 @@ pub fn scene(links: usize, seed: u64, index: usize) -> Scene {
         if rng.unit() < 0.5 {
             balls.extend(draw_ball(&mut rng, &s, &motion));
         }
-        for (_, lines) in &balls {
-            let _ = writeln!(text, "\n[[obstacles]]\nshape = \"ball\"\n{lines}");
+        // A ball was placed, so the motion has its samples (draw_ball needs three).
+        if let Some(end) = motion.last() {
+            return with_balls(Scene { info, text }, &s, balls, end);
         }
-        let all: Vec<Obstacle> = balls.into_iter().map(|(b, _)| b).collect();
-        info.duration = s.duration;
-        info.distance = (s.target - s.start_position()).norm();
-        info.gravity = s.arm.gravity;
-        info.shapes = vec!["ball"; all.len()];
-        info.target_clearance = ChainClearance::new(&s.arm.chain, &all).map_or(f64::NAN, |c| {
-            motion.last().map_or(f64::NAN, |q| c.min_distance(q))
-        });
-        return Scene { info, text };
     }
     Scene {
         info,

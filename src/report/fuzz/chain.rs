@@ -252,25 +252,39 @@ fn draw_balls(rng: &mut SplitMix64, s: &ChainRun, end: &JointVector) -> Vec<(Obs
 /// arguments give the same text, byte for byte.
 pub fn scene(links: usize, seed: u64, index: usize) -> Scene {
     let mut rng = SplitMix64::new(scene_seed(seed, index) ^ LINKS_SALT ^ links as u64);
-    let mut info = SceneInfo::unknown(index, scene_seed(seed, index));
-    let Some((mut text, s, end)) = draw_head(&mut rng, (links, seed, index)) else {
+    let info = SceneInfo::unknown(index, scene_seed(seed, index));
+    let Some((text, s, end)) = draw_head(&mut rng, (links, seed, index)) else {
         return Scene {
             info,
             text: format!("# no scene met the conditions in {MAX_DRAWS} draws\n"),
         };
     };
     let balls = draw_balls(&mut rng, &s, &end);
+    with_balls(Scene { info, text }, &s, balls, &end)
+}
+
+/// `scene` (its head drawn, `s` read from it) with the balls `balls` (each an obstacle
+/// and its lines of the file) written into its file and its information filled: the
+/// duration, the start–target distance, gravity, the shapes and the clearance of the
+/// arm at the target pose `end` (rad).
+pub(crate) fn with_balls(
+    mut scene: Scene,
+    s: &ChainRun,
+    balls: Vec<(Obstacle, String)>,
+    end: &JointVector,
+) -> Scene {
     for (_, lines) in &balls {
-        let _ = writeln!(text, "\n[[obstacles]]\nshape = \"ball\"\n{lines}");
+        let _ = writeln!(scene.text, "\n[[obstacles]]\nshape = \"ball\"\n{lines}");
     }
     let all: Vec<Obstacle> = balls.into_iter().map(|(b, _)| b).collect();
+    let info = &mut scene.info;
     info.duration = s.duration;
     info.distance = (s.target - s.start_position()).norm();
     info.gravity = s.arm.gravity;
     info.shapes = vec!["ball"; all.len()];
     info.target_clearance =
-        ChainClearance::new(&s.arm.chain, &all).map_or(f64::NAN, |c| c.min_distance(&end));
-    Scene { info, text }
+        ChainClearance::new(&s.arm.chain, &all).map_or(f64::NAN, |c| c.min_distance(end));
+    scene
 }
 
 /// The least whole-arm clearance (m, `+∞` without obstacles) of the run `e`
