@@ -5,6 +5,8 @@
 //! when complete. A panic (an internal error) is caught here and ends with one line,
 //! `trajred: internal error: PLACE: MESSAGE (scenario NAME)`, and exit status 70: no
 //! panic prints its own message or a backtrace ([`trajred::report::panics::quiet`]).
+//! A standard output closed early (`trajred … | head`) ends quietly with 141, as a tool
+//! stopped by SIGPIPE.
 
 mod cli;
 
@@ -17,9 +19,17 @@ use trajred::report::panics;
 
 fn main() -> ExitCode {
     panics::quiet();
-    let result = panics::catch(parse_and_dispatch).unwrap_or_else(|p| Err(internal_error(&p)));
+    let result = panics::catch(parse_and_dispatch).unwrap_or_else(|p| {
+        if closed_output(&p) {
+            // Standard output went away (`trajred … | head`): stop as a tool stopped by
+            // SIGPIPE does, quietly, with 128 + 13.
+            return Err(Failure(String::new(), CLOSED_OUTPUT));
+        }
+        Err(internal_error(&p))
+    });
     match result {
         Ok(()) => ExitCode::SUCCESS,
+        Err(Failure(_, CLOSED_OUTPUT)) => ExitCode::from(CLOSED_OUTPUT),
         Err(Failure(msg, code)) => {
             let kind = if code == INTERNAL_ERROR {
                 "internal error"
@@ -30,6 +40,16 @@ fn main() -> ExitCode {
             ExitCode::from(code)
         }
     }
+}
+
+/// The exit status when standard output was closed before trajred finished writing to
+/// it: 128 + SIGPIPE, what a shell reports for a tool that signal stopped.
+const CLOSED_OUTPUT: u8 = 141;
+
+/// True when the panic `p` is the standard library's on a write to a closed standard
+/// output (`failed printing to stdout: Broken pipe`).
+fn closed_output(p: &panics::Panic) -> bool {
+    p.message.contains("failed printing to stdout") && p.message.contains("Broken pipe")
 }
 
 fn parse_and_dispatch() -> Result<(), Failure> {

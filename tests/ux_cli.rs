@@ -225,3 +225,19 @@ fn errors_after_parsing_carry_the_line_and_a_plain_table_gets_a_hint() {
         assert!(err.contains(want), "{err}");
     }
 }
+
+#[test]
+fn a_standard_output_closed_early_ends_quietly_with_141_not_an_internal_error() {
+    // `trajred schema | head -1` closes the pipe under trajred: the standard library's
+    // print then panics with a broken pipe, which was reported as an internal error (70).
+    let (reader, writer) = std::io::pipe().unwrap();
+    drop(reader);
+    let out = bin()
+        .arg("schema")
+        .stdout(writer)
+        .stderr(std::process::Stdio::piped())
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(141), "{}", stderr(&out));
+    assert!(out.stderr.is_empty(), "{}", stderr(&out));
+}

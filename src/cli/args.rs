@@ -21,7 +21,8 @@ and exit status 2; nothing is written for a run that fails.
 
 Exit status: 0 every run ended without contact or internal error (reached, blocked,
 stopped and missed are outcomes); 1 a run touched an obstacle or its state broke down;
-2 bad input or usage; 70 an internal error (a panic), reported as one line.";
+2 bad input or usage; 70 an internal error (a panic), reported as one line; 141 (quietly)
+standard output closed before trajred finished writing it, as after SIGPIPE.";
 
 /// trajred: trajectory redundancy on a Rapier-simulated two-link arm
 #[derive(Debug, Parser)]
