@@ -191,7 +191,7 @@ impl Decomposition {
     /// (m·N entries) the least-norm input that moves the target states by `c` (`p·L`
     /// entries, stacked as `z_ref` is, eq. 17). O(N·L) through the Gram block, as
     /// [`Decomposition::tracking_input`]; the point-to-point learning update of the
-    /// paper's ref. [7] (the run layer's `trials` module).
+    /// paper's ref. \[7\] (the run layer's `trials` module).
     pub fn add_range_input(&mut self, c: &[f64], nu: &mut [f64]) {
         let (m, n) = (self.model.axes(), self.model.samples());
         let l_count = self.samples.len();

@@ -23,10 +23,10 @@
 //! Lipschitz, and gradient descent decreases it for `α < 2/(σ̄²(PGΞ) L_c)`. The planner
 //! takes `α = step_scale / (σ̄²(PGΞ) L_c)`, with `σ̄²(PGΞ)` from power iteration and `L_c`
 //! from [`ObstacleCost::curvature_bound`]; `step_scale` (default 1, the bound is 2)
-//! scales it. That is the **clear** objective ([`Objective::Clear`]): the plan is left
+//! scales it. That is the **clear** objective ([`Objective::Clear`](crate::plan::cost::Objective::Clear)): the plan is left
 //! alone once the cost is zero.
 //!
-//! **Effort objective** ([`Objective::Effort`], [`Planner::with_objective`]): the least
+//! **Effort objective** ([`Objective::Effort`](crate::plan::cost::Objective::Effort), [`Planner::with_objective`]): the least
 //! effort at the margin,
 //!
 //! ```text
@@ -455,7 +455,7 @@ impl Planner {
     /// move the targets, eq. 23) and its convergence are those of the uncorrected
     /// targets: the plan whose clearance is learned is the one the arm is made to meet
     /// at the targets, while the served plan is offset by what the model error moves the
-    /// arm off it. The learning-across-trials update of the paper's ref. [7] passes
+    /// arm off it. The learning-across-trials update of the paper's ref. \[7\] passes
     /// `c = Σ β e` (the run layer's `trials` module). Returns `false` (and changes
     /// nothing) when `c` has the wrong length.
     pub fn correct_range(&mut self, c: &[f64]) -> bool {

@@ -442,7 +442,7 @@ pub struct TorqueJet {
 impl TorqueJet {
     /// The jet at `s` for `robot` under gravity `g` (m/s²): `∂Γ/∂ẋ = (∂Γ/∂q̇) J⁻¹` with
     /// `∂Γ/∂q̇` by a central difference of unit steps, exact since `Γ` is quadratic in
-    /// `q̇`; `∂Γ/∂q` by a central difference of [`ANGLE_STEP`]. `None` without an input
+    /// `q̇`; `∂Γ/∂q` by a central difference of `ANGLE_STEP`. `None` without an input
     /// (the last sample) or at a singular Jacobian.
     pub fn at(s: &Sample, robot: &Robot, g: f64) -> Option<Self> {
         let nu = s.nu?;

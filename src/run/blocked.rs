@@ -12,7 +12,7 @@ use nalgebra::{Point2, Vector2};
 /// holds the obstacles as measured at `t = 0`. The target is blocked when the arm
 /// there comes within the margin of an obstacle at some sample of `[T, T + hold]`
 /// where the scenario's prediction from that measurement puts the obstacles
-/// ([`occupied_in_hold`]; a static scene: where they are); the stop point is walked
+/// (`occupied_in_hold`; a static scene: where they are); the stop point is walked
 /// against the obstacles at the first such time.
 pub fn blocked_target(scenario: &Scenario, clearance: &ArmClearance) -> Option<Blocked> {
     let robot = clearance.robot();

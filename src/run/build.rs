@@ -15,7 +15,7 @@ use crate::sim::engine::Engine;
 use nalgebra::{Point2, Vector2};
 
 /// A planner for `task` from the measured joint state `(q, q̇)`, under the scenario's
-/// cost, objective, regime bounds and limits ([`regime_settings`]) and the controller's
+/// cost, objective, regime bounds and limits (`regime_settings`) and the controller's
 /// model `estimate`: set up (Gram matrix, `ν_R*`, step size, the objective's working
 /// memory), not iterated.
 pub fn planner_from(

@@ -136,7 +136,7 @@ fn mean_end_speed(scenario: &Scenario, rows: &[Row]) -> f64 {
 }
 
 /// The speed a run ended at, as `blocked` judges it: the smaller of the last row's
-/// end-effector speed and [`mean_end_speed`], in m/s. A blocked run ends at most
+/// end-effector speed and `mean_end_speed`, in m/s. A blocked run ends at most
 /// [`BLOCKED_REST_SPEED_MPS`].
 pub fn end_speed(scenario: &Scenario, rows: &[Row]) -> f64 {
     rows[rows.len() - 1]

@@ -115,7 +115,7 @@ fn for_each_planned(
 }
 
 /// Per joint, the largest |Γ| (N·m) along the plan of `planner`, at its samples
-/// `j = 0..N−1` ([`for_each_planned`]).
+/// `j = 0..N−1` (`for_each_planned`).
 pub fn plan_peak_torque(planner: &Planner, estimate: &Robot, gravity: f64) -> [f64; 2] {
     let mut peak = [0.0_f64; 2];
     for_each_planned(planner, estimate, gravity, |_, _, _, gamma| {

@@ -64,7 +64,7 @@
 //!
 //! **Trials.** [`run_trials`] runs a scene several times, correcting the tracking input
 //! after each trial from the errors it measured at the targets ([`trials`], the
-//! point-to-point learning of the paper's ref. [7]).
+//! point-to-point learning of the paper's ref. \[7\]).
 //!
 //! **Stretch.** A run whose plan breaks a torque or speed limit has its least duration
 //! searched by bisection over `T`, and with `stretch` runs over it ([`least_duration`],

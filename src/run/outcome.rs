@@ -427,7 +427,7 @@ pub struct Episode {
     /// (see [`super::limits::plan_peak_torque`]), in N·m.
     pub plan_peak_torque: [f64; 2],
     /// What the stretch to the least duration did (`stretch = true`;
-    /// [`super::duration`]).
+    /// the run layer's `duration` module).
     pub stretch: super::duration::StretchUse,
 }
 

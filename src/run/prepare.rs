@@ -90,7 +90,7 @@ pub(super) fn enough_clearance(scenario: &Scenario, planner: &Planner) -> f64 {
 /// blocked run's plan, to its stop point, learns the same way):
 /// [`ROUTE_AFTER_ITERATIONS`] iterations (or the schedule's `pre_iterations_max`, when
 /// smaller) or [`ROUTE_AFTER_EVALUATIONS`] cost evaluations from the least-norm plan,
-/// each plan within the budgets of [`super::budget`]; a plan that still clears some
+/// each plan within the budgets of the run layer's `budget` module; a plan that still clears some
 /// obstacle by less than half the margin (or 90 % of the start pose's clearance, when
 /// that is smaller) then has the global route searched. No route makes the run
 /// `blocked`. With a route and iterations left, a second planner is seeded from it
@@ -99,8 +99,8 @@ pub(super) fn enough_clearance(scenario: &Scenario, planner: &Planner) -> f64 {
 ///
 /// An effort plan that is infeasible, worse or beyond a limit then falls back to the
 /// clear plan, and one over its evaluation budget does unless it clears more than the
-/// clear plan ([`Fallback`]); a plan that still breaks a limit is not
-/// run: the run is `blocked` before moving ([`blocked_by_limits`]).
+/// clear plan (`Fallback`); a plan that still breaks a limit is not
+/// run: the run is `blocked` before moving (`blocked_by_limits`).
 pub fn prepare(scenario: &Scenario) -> Result<Prepared, EpisodeError> {
     prepare_corrected(scenario, None)
 }

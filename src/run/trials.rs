@@ -1,5 +1,5 @@
 //! Learning across trials: the point-to-point iterative learning control of the
-//! paper's ref. [7] on top of the online controller (Sec. III–IV).
+//! paper's ref. \[7\] on top of the online controller (Sec. III–IV).
 //!
 //! A scene is run `K` times from the same start state. After trial `k` the errors at
 //! every target point are measured from the engine's state (the rows of the episode):
@@ -217,7 +217,7 @@ fn trial_row(trial: usize, e: &Episode, errors: Option<&[f64]>) -> TrialRow {
 /// **Step-size safeguard.** A trial whose error `‖e‖₂` exceeds the best trial's so far
 /// adds no correction of its own: the gain halves and the next trial runs from the best
 /// trial's correction, `c ← c_best + (β/2) e_best`, with the plan the best trial ran
-/// (served or learned afresh, [`served_clear`]). Where the linear map
+/// (served or learned afresh, `served_clear`). Where the linear map
 /// `e ↦ (I − βJ) e` holds this never acts before the noise floor; it keeps a trial that
 /// went wrong (a plan learned afresh that the arm tracks worse) from compounding.
 pub fn run_trials(scenario: &Scenario, trials: usize, gain: f64) -> Result<Trials, EpisodeError> {

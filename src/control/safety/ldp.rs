@@ -123,7 +123,7 @@ fn most_violated(cs: &[HalfSpace], y: &JointVector, active: &Active, tol: f64) -
 }
 
 /// The shortest `y` with `aᵢᵀy ≥ bᵢ` for every half-space of `cs` (to round-off,
-/// [`tolerance`]), by the dual active-set method of the module doc; `None` when no `y`
+/// `tolerance`), by the dual active-set method of the module doc; `None` when no `y`
 /// meets them all (L2), or, as a guard against round-off cycling, when more than
 /// `8 (|cs| + 6)` rounds were needed. Allocates nothing.
 ///

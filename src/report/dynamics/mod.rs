@@ -54,7 +54,7 @@
 //! switched matrices between the steps). No small-`h` limit is needed, so the only
 //! error left is the round-off of reading `q̈` back as `(q̇⁺ − q̇)/h`, ~`ε |q̇| / h`.
 //!
-//! * `M(q)`: [`Engine::mass_matrix`], Rapier's own assembled matrix.
+//! * `M(q)`: [`Engine::mass_matrix`](crate::sim::engine::Engine::mass_matrix), Rapier's own assembled matrix.
 //! * `b(q, q̇)`: `f` at `(q, q̇)` with gravity off.
 //! * `g(q)`: `f` at `(q, 0)` under gravity.
 //! * `C_R(q, q̇)`: `(N − M_e)/h` at `(q, q̇)`, against [`rapier_coriolis_matrix`].

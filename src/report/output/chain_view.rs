@@ -63,7 +63,7 @@ pub const CHAIN_EDITS: [(&str, &str); 7] = [
     ("for (k = 0; k < 3; k++) {", "for (k = 0; k < dots.length; k++) {"),
 ];
 
-/// The viewer script of an n-link page: [`SCRIPT`] with [`CHAIN_EDITS`] made.
+/// The viewer script of an n-link page: `SCRIPT` with [`CHAIN_EDITS`] made.
 pub fn chain_script() -> String {
     CHAIN_EDITS
         .iter()
