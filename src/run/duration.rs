@@ -60,6 +60,10 @@ pub const STRETCH_CAP: usize = 16;
 /// The resolution of the least duration, in s.
 pub const DURATION_RESOLUTION: f64 = 1e-3;
 
+/// The infeasible horizons in a row, one resolution apart, that end the least
+/// duration's walk down from the bisection's result (count).
+pub const DESCENT_MISSES: usize = 2;
+
 /// What keeps a prepared plan from running within its scenario's limits.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Breach {
@@ -188,26 +192,42 @@ fn judge_as_is(
     margin: bool,
     seed: Option<&Prepared>,
 ) -> Result<Option<Prepared>, EpisodeError> {
+    judge_at_margin(s, margin.then_some(LIMIT_MARGIN), seed)
+}
+
+/// [`judge_as_is`] with the plan aiming `margin` inside the torque and speed limits and
+/// judged at half of it (`None`: [`SEARCH_MARGIN`], judged at the exact limits).
+pub(super) fn judge_at_margin(
+    s: &Scenario,
+    margin: Option<f64>,
+    seed: Option<&Prepared>,
+) -> Result<Option<Prepared>, EpisodeError> {
     let seed = seed.map(|p| p.controller.planner());
     let prepared = match (seed, margin) {
-        (None, true) => prepare(s)?,
-        (seed, true) => prepare_seeded(s, seed, LIMIT_MARGIN)?,
-        (seed, false) => prepare_seeded(s, seed, SEARCH_MARGIN)?,
+        (None, Some(m)) if m == LIMIT_MARGIN => prepare(s)?,
+        (seed, Some(m)) => prepare_seeded(s, seed, m)?,
+        (seed, None) => prepare_seeded(s, seed, SEARCH_MARGIN)?,
     };
     let planner = prepared.controller.planner();
     let (x, v) = planner.state(s.samples);
     let at_rest = (x - prepared.goal).norm() <= 0.5 * s.position_tolerance
         && v.norm() <= 0.5 * s.speed_tolerance;
     let kept = breach(&prepared).is_none();
-    let ok = at_rest && kept && !(margin && plan_breach(planner, &half_margin(s)).is_some());
-    Ok(ok.then_some(prepared))
+    let halved = margin.is_some_and(|m| plan_breach(planner, &half_of(s, m)).is_some());
+    Ok((at_rest && kept && !halved).then_some(prepared))
 }
 
 /// `scenario` with its limits drawn in by half the plan's margin: torque and speed limits
 /// times `1 − LIMIT_MARGIN/2`, joint stops `JOINT_MARGIN/2` inside.
 pub fn half_margin(scenario: &Scenario) -> Scenario {
+    half_of(scenario, LIMIT_MARGIN)
+}
+
+/// [`half_margin`] for a plan margin of `margin` (a fraction of each torque and speed
+/// limit).
+fn half_of(scenario: &Scenario, margin: f64) -> Scenario {
     let mut s = scenario.clone();
-    let k = 1.0 - 0.5 * LIMIT_MARGIN;
+    let k = 1.0 - 0.5 * margin;
     for i in 0..2 {
         s.torque_limits[i] = s.torque_limits[i].map(|l| k * l);
         s.velocity_limits[i] = s.velocity_limits[i].map(|l| k * l);
@@ -321,10 +341,45 @@ pub fn least_duration_planned(
     let tries = std::iter::successors(Some((2 * n).min(cap)), move |&t| {
         (t < cap).then(|| (2 * t).min(cap))
     });
-    let (found, plan) = search(n, tries, resolution(scenario), None, |k, seed| {
+    let step = resolution(scenario);
+    let (found, plan) = search(n, tries, step, None, |k, seed| {
         judged(scenario, k, false, seed)
     })?;
+    let (found, plan) = descend(scenario, found, plan, step)?;
     Ok((with_seconds(scenario, found), plan))
+}
+
+/// After the bisection: the least duration `found` walked down by `step` samples at a
+/// time, each horizon warm-started from the plan of the shortest feasible one
+/// (`plan`), and from the least-norm plan when that finds none ([`warm_or_cold`]), until [`DESCENT_MISSES`] horizons in a row are infeasible (or the next is
+/// `T`, infeasible). The bisection's horizons are warm-started from plans up to half
+/// the bracket away, and its feasible end depends on them (`fuzz --limits --seed 2`
+/// scene 2: 1.233 s from `T` = 0.999 s, 1.230 s from 1.225 s); a plan 1 ms longer is
+/// the closest start there is. The longest infeasible horizon becomes the one just
+/// below the result.
+fn descend(
+    scenario: &Scenario,
+    mut found: LeastDuration,
+    plan: Option<Prepared>,
+    step: usize,
+) -> Result<(LeastDuration, Option<Prepared>), EpisodeError> {
+    let Some(mut best) = plan else {
+        return Ok((found, None));
+    };
+    let mut misses = 0;
+    while misses < DESCENT_MISSES {
+        let k = found.samples.saturating_sub(step * (misses + 1));
+        if k <= scenario.samples {
+            break;
+        }
+        let mut test = |k, seed: Option<&Prepared>| judged(scenario, k, false, seed);
+        match warm_or_cold(&mut test, k, Some(&best), &mut found.plans)? {
+            Some(p) => (found.samples, best, misses) = (k, p, 0),
+            None => misses += 1,
+        }
+    }
+    found.infeasible = found.samples.saturating_sub(step).max(scenario.samples);
+    Ok((found, Some(best)))
 }
 
 /// The horizon a stretched run of `scenario` uses, given its `least` duration and the
@@ -338,6 +393,17 @@ pub fn stretch_duration(
     least: &LeastDuration,
     least_plan: Option<&Prepared>,
 ) -> Result<(LeastDuration, Option<Prepared>), EpisodeError> {
+    stretch_duration_at(scenario, least, least_plan, LIMIT_MARGIN)
+}
+
+/// [`stretch_duration`] with the plans aiming `margin` inside the torque and speed
+/// limits (a fraction of each), judged at half of it.
+pub(super) fn stretch_duration_at(
+    scenario: &Scenario,
+    least: &LeastDuration,
+    least_plan: Option<&Prepared>,
+    margin: f64,
+) -> Result<(LeastDuration, Option<Prepared>), EpisodeError> {
     let cap = (STRETCH_CAP * scenario.samples).min(MAX_SAMPLES);
     let step = resolution(scenario);
     let from = least.samples;
@@ -348,7 +414,7 @@ pub fn stretch_duration(
             .chain(std::iter::once(cap)),
     );
     let (found, plan) = search(least.infeasible, tries, step, least_plan, |k, seed| {
-        judged(scenario, k, true, seed)
+        judge_at_margin(&scaled(scenario, k), Some(margin), seed)
     })?;
     Ok((with_seconds(scenario, found), plan))
 }
@@ -361,7 +427,19 @@ pub fn stretch_duration(
 /// only when it stretches. When a least duration is found, `T` itself is judged once
 /// more, warm-started from the least duration's plan: a plan within the limits found
 /// so runs over `T` (no block, nothing stretched).
+///
+/// A plan with torque limits is then checked in a rollout of the closed loop on the
+/// controller's own model, and planned again with a wider margin when the motor would
+/// saturate in it ([`super::tracked`]).
 pub fn prepare_stretched(
+    scenario: &Scenario,
+) -> Result<(Prepared, Option<Scenario>, StretchUse), EpisodeError> {
+    let planned = plan_stretched(scenario)?;
+    super::tracked::within_limits(scenario, planned)
+}
+
+/// [`prepare_stretched`] before the rollout's check.
+fn plan_stretched(
     scenario: &Scenario,
 ) -> Result<(Prepared, Option<Scenario>, StretchUse), EpisodeError> {
     let prepared = prepare(scenario)?;

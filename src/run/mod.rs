@@ -85,6 +85,7 @@ mod limits;
 mod outcome;
 mod prepare;
 mod sample_loop;
+mod tracked;
 pub mod trials;
 mod warm;
 
@@ -113,5 +114,6 @@ pub use outcome::{
 };
 pub use prepare::{plan_clearance, prepare, waypoints_for, Prepared, ROUTE_AFTER_ITERATIONS};
 pub use sample_loop::{run, run_timed, REJUDGE_EVERY_S, REJUDGE_LEAD_S};
+pub use tracked::{saturates, TRACKING_MARGINS};
 pub use trials::{run_trials, TrialCampaign, TrialRow, TrialSettings, Trials};
 pub use warm::time_scaled_input;
