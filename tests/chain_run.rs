@@ -8,7 +8,7 @@ use serde_json::Value;
 use trajred::control::chain::{ChainController, JointTask};
 use trajred::model::chain::Chain;
 use trajred::run::{chain_controller, run_chain, run_chain_with, ChainEpisode, Outcome};
-use trajred::scenario::{ChainRun, CHAIN_BUILT_IN, NEEDS_TWO_LINKS};
+use trajred::scenario::{ChainRun, CHAIN_BUILT_IN};
 
 use crate::common;
 use common::{bin, scratch};
@@ -211,12 +211,13 @@ fn what_n_link_runs_do_not_do_yet_is_refused_in_one_line() {
         "{stderr}"
     );
     assert!(!out.exists(), "nothing written");
-    let (code, _, stderr, out) = cli_run("moving", &[("three_link.toml", &moving)]);
+    // Moving obstacles are read for n links (tests/chain_moving.rs); a re-plan every
+    // sample is refused, naming its key.
+    let replan = moving.replacen("[controller]\n", "[controller]\nonline = \"replan\"\n", 1);
+    let (code, _, stderr, out) = cli_run("moving", &[("three_link.toml", &replan)]);
     assert_eq!(code, Some(2), "{stderr}");
     assert!(
-        stderr.lines().count() == 1
-            && stderr.contains(NEEDS_TWO_LINKS)
-            && stderr.contains("obstacles[0].motion"),
+        stderr.lines().count() == 1 && stderr.contains("controller.online"),
         "{stderr}"
     );
     assert!(!out.exists(), "nothing written");

@@ -13,6 +13,8 @@ mod bad_input;
 mod chain_filter;
 #[path = "chain_model.rs"]
 mod chain_model;
+#[path = "chain_moving.rs"]
+mod chain_moving;
 #[path = "chain_plan.rs"]
 mod chain_plan;
 #[path = "chain_run.rs"]

@@ -128,6 +128,9 @@ impl ChainController {
     /// measured joint state `(q, q̇)`. `None` where operational space control is not
     /// defined (a kinematic singularity of the estimate). Allocates nothing.
     pub fn step(&self, j: usize, q: &JointVector, qd: &JointVector) -> Option<ChainCommand> {
+        if let Some(c) = &self.clearance {
+            c.set_time(j as f64 * self.sample_time);
+        }
         let (x_ff, v_ff) = self.plan.state(j);
         let c = &self.estimate;
         let x = c.tip(q);

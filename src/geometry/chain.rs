@@ -10,12 +10,25 @@
 //!                          normal from the link towards the obstacle)
 //! ∇C    = Σ (d_a − d_ik)₊ J_pᵀ n                                       (m²/rad)
 //! ```
+//!
+//! **Moving obstacles** ([`ChainClearance::with_motions`]): each obstacle is then
+//! queried where its known path puts it at a time, `c(t) = c₀ + offset(t)`, and only
+//! while it exists (`appear ≤ t ≤ vanish`). By translation invariance the query moves
+//! the link segment by `−offset(t)` instead of the obstacle and the witness point back
+//! by `+offset(t)`, so a query allocates nothing and changes nothing shared. The time is
+//! an argument of the `_at` queries (the planner's sample `j` at `j·h`); the queries
+//! without one (those of the joint task, which the controller and its prediction call)
+//! see the obstacles at the time last set by [`ChainClearance::set_time`] (a `Cell`:
+//! the prediction holds the clearance by shared reference). Without motions every
+//! query is the static one, bit for bit.
 
 use super::clearance::{ArmClearance, GeometryError};
+use super::motion::ObstacleMotion;
 use super::obstacle::Obstacle;
 use crate::model::arm::Robot;
 use crate::model::chain::{Chain, JointVector};
 use nalgebra::{Point2, Vector2};
+use std::cell::Cell;
 
 /// Distance range asked when the exact value is wanted whatever it is, in m.
 const FAR: f64 = 1.0e3;
@@ -35,11 +48,16 @@ pub struct ChainPair {
     pub normal: Vector2<f64>,
 }
 
-/// Clearance queries of one chain against fixed obstacles. Allocates nothing per query.
+/// Clearance queries of one chain against fixed obstacles, or obstacles on known
+/// paths (module doc). Allocates nothing per query.
 #[derive(Clone, Debug)]
 pub struct ChainClearance {
     chain: Chain,
     queries: ArmClearance,
+    /// Per obstacle, its motion; empty when every obstacle stands still.
+    motions: Vec<ObstacleMotion>,
+    /// The time the queries without a time argument see the obstacles at, in s.
+    time: Cell<f64>,
 }
 
 impl ChainClearance {
@@ -56,7 +74,41 @@ impl ChainClearance {
         Ok(ChainClearance {
             chain: *chain,
             queries: ArmClearance::new(&robot, obstacles)?,
+            motions: Vec::new(),
+            time: Cell::new(0.0),
         })
+    }
+
+    /// The same queries with obstacle `k` on the path `motions[k]` (missing entries:
+    /// still), module doc. Without a dynamic motion
+    /// ([`ObstacleMotion::is_dynamic`]) nothing changes.
+    pub fn with_motions(mut self, motions: &[ObstacleMotion]) -> Self {
+        if motions.iter().any(ObstacleMotion::is_dynamic) {
+            self.motions = (0..self.obstacle_count())
+                .map(|k| motions.get(k).cloned().unwrap_or_default())
+                .collect();
+        }
+        self
+    }
+
+    /// True when some obstacle moves, appears or vanishes.
+    pub fn is_moving(&self) -> bool {
+        !self.motions.is_empty()
+    }
+
+    /// Sets the time (s) the queries without a time argument see the obstacles at.
+    pub fn set_time(&self, t: f64) {
+        self.time.set(t);
+    }
+
+    /// Obstacle `k`'s displacement from its reference centre at `t` (s), m; `None`
+    /// when it does not exist then.
+    pub fn offset_at(&self, k: usize, t: f64) -> Option<Vector2<f64>> {
+        match self.motions.get(k) {
+            None => Some(Vector2::zeros()),
+            Some(m) if m.present(t) => Some(m.motion.offset(t)),
+            Some(_) => None,
+        }
     }
 
     /// Number of obstacles.
@@ -66,20 +118,48 @@ impl ChainClearance {
 
     /// Calls `f` for every link–obstacle pair whose signed distance at `q` is at most
     /// `within` (m): obstacles in order, links from the base for each.
-    pub fn for_each_pair_within(
+    /// Obstacles where they are at the time last set ([`ChainClearance::set_time`]).
+    pub fn for_each_pair_within(&self, q: &JointVector, within: f64, f: impl FnMut(&ChainPair)) {
+        self.for_each_pair_within_at(q, self.time.get(), within, f);
+    }
+
+    /// [`ChainClearance::for_each_pair_within`] with every obstacle where its path puts
+    /// it at `t` (s); one that does not exist then has no pairs.
+    pub fn for_each_pair_within_at(
+        &self,
+        q: &JointVector,
+        t: f64,
+        within: f64,
+        f: impl FnMut(&ChainPair),
+    ) {
+        self.for_each_pair_within_moved(q, within, |k| self.offset_at(k, t), f);
+    }
+
+    /// [`ChainClearance::for_each_pair_within`] with obstacle `k` displaced by
+    /// `offset(k)` (m) from its reference centre, absent where it is `None`.
+    pub fn for_each_pair_within_moved(
         &self,
         q: &JointVector,
         within: f64,
+        offset: impl Fn(usize) -> Option<Vector2<f64>>,
         mut f: impl FnMut(&ChainPair),
     ) {
         let pose = self.chain.pose(q);
         let links = self.chain.links();
         for k in 0..self.obstacle_count() {
+            let Some(shift) = offset(k) else { continue };
+            let still = shift == Vector2::zeros();
             for (i, link) in links.iter().enumerate() {
-                let segment = (pose.points[i], pose.points[i + 1]);
-                if let Some((distance, link_point, normal)) =
+                let mut segment = (pose.points[i], pose.points[i + 1]);
+                if !still {
+                    segment = (segment.0 - shift, segment.1 - shift);
+                }
+                if let Some((distance, mut link_point, normal)) =
                     self.queries.segment_pair(segment, link.radius, k, within)
                 {
+                    if !still {
+                        link_point += shift;
+                    }
                     f(&ChainPair {
                         link: i,
                         obstacle: k,
@@ -97,6 +177,13 @@ impl ChainClearance {
     pub fn min_distance(&self, q: &JointVector) -> f64 {
         let mut best = f64::INFINITY;
         self.for_each_pair_within(q, FAR, |p| best = best.min(p.distance));
+        best
+    }
+
+    /// [`ChainClearance::min_distance`] with the obstacles where they are at `t` (s).
+    pub fn min_distance_at(&self, q: &JointVector, t: f64) -> f64 {
+        let mut best = f64::INFINITY;
+        self.for_each_pair_within_at(q, t, FAR, |p| best = best.min(p.distance));
         best
     }
 

@@ -20,12 +20,12 @@
 //! ([`super::planned_controller`]); a run whose planner found no clear plan is
 //! `blocked` ([`super::NO_ROUTE_WITHIN_BUDGET`]) and holds its start.
 
+use super::chain_moving::{scene_clearance, sized_for_motion, ChainMotion};
 use super::chain_plan::{planned_controller, ChainPlanKind, ChainPlanning};
 use super::judge::via_results_at;
 use super::outcome::{EpisodeError, Outcome, ViaResult};
 use crate::control::chain::{ChainController, ChainPlan};
 use crate::control::safety::ChainSafetyFilter;
-use crate::geometry::chain::ChainClearance;
 use crate::model::chain::{Chain, JointVector};
 use crate::model::lifted::LiftedModel;
 use crate::model::task::Task;
@@ -153,7 +153,7 @@ pub(super) fn controller_for(
     Ok(if s.obstacles.is_empty() {
         controller
     } else {
-        controller.with_obstacles(ChainClearance::new(&estimate, &s.obstacles)?)
+        controller.with_obstacles(scene_clearance(&estimate, s)?)
     })
 }
 
@@ -167,10 +167,14 @@ pub fn predicted_clearance(
     if s.obstacles.is_empty() {
         return Ok((f64::INFINITY, None));
     }
-    let geometry = ChainClearance::new(controller.estimate(), &s.obstacles)?;
+    let geometry = scene_clearance(controller.estimate(), s)?;
     let mut best = (f64::INFINITY, None);
-    for q in controller.predicted_motion(&s.arm.start_q) {
-        geometry.for_each_pair_within(&q, 1e3, |p| {
+    for (j, q) in controller
+        .predicted_motion(&s.arm.start_q)
+        .iter()
+        .enumerate()
+    {
+        geometry.for_each_pair_within_at(q, j as f64 * s.arm.dt, 1e3, |p| {
             if p.distance < best.0 {
                 best = (p.distance, Some(p.obstacle));
             }
@@ -183,13 +187,16 @@ pub fn predicted_clearance(
 /// ([`ChainSafetyFilter`]): its `[controller] safety_*` settings, the controller's
 /// estimated chain and gravity, the scene's obstacles.
 pub fn chain_filter(s: &ChainRun) -> Result<ChainSafetyFilter, EpisodeError> {
-    Ok(ChainSafetyFilter::new(
-        s.controller.safety,
-        &s.estimate(),
-        s.arm.gravity,
-        s.arm.dt,
-        &s.obstacles,
-    )?)
+    Ok(sized_for_motion(
+        ChainSafetyFilter::new(
+            s.controller.safety,
+            &s.estimate(),
+            s.arm.gravity,
+            s.arm.dt,
+            &s.obstacles,
+        )?,
+        s,
+    ))
 }
 
 /// Gains `(k, d)` (1/s², 1/s) of the fallback torque at a singular pose: gravity
@@ -244,8 +251,9 @@ fn run_planned(
     let mut engine = ChainEngine::new(&truth, &s.arm.start_q, s.arm.dt, s.arm.gravity)?
         .with_substeps(s.engine_substeps)?
         .with_obstacles(&s.obstacles)?;
-    let geometry = ChainClearance::new(&truth, &s.obstacles)?;
+    let geometry = scene_clearance(&truth, s)?;
     let mut filter = chain_filter(s)?;
+    let moving = ChainMotion::new(s, &engine);
     let mut infeasible = 0;
     let predicted = controller.predicted_motion(&s.arm.start_q);
     let plan_min_singular_value = min_singular(&truth, predicted.iter());
@@ -256,6 +264,9 @@ fn run_planned(
     let (mut singular_steps, mut diverged_at) = (0, None);
     for j in 0..=last {
         let t = j as f64 * s.arm.dt;
+        if let Some(m) = &moving {
+            m.at(s, t, (&mut engine, &mut filter, &geometry));
+        }
         let (q, qd) = engine.state();
         if !sound(&q, &qd) {
             diverged_at = rows.last().map(|r: &ChainRow| r.t).or(Some(t));

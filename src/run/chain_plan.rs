@@ -9,9 +9,9 @@
 //! pose.
 
 use super::chain::{chain_controller, chain_task, controller_for, predicted_clearance};
+use super::chain_moving::scene_clearance;
 use super::outcome::EpisodeError;
 use crate::control::chain::{ChainController, ChainPlan, JointTask};
-use crate::geometry::chain::ChainClearance;
 use crate::model::lifted::LiftedModel;
 use crate::plan::chain::{ChainPlanSettings, ChainPlanner};
 use crate::scenario::ChainRun;
@@ -77,7 +77,7 @@ pub fn planned_controller(s: &ChainRun) -> Result<(ChainController, ChainPlannin
     let task = chain_task(s)?;
     let x0 = s.start_position();
     let z0 = [x0.x, x0.y, 0.0, 0.0];
-    let obstacles = ChainClearance::new(straight.estimate(), &s.obstacles)?;
+    let obstacles = scene_clearance(straight.estimate(), s)?;
     let found = ChainPlanner::new(
         straight.internal_motion(),
         &obstacles,

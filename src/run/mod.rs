@@ -78,6 +78,7 @@ mod blocked;
 mod budget;
 mod build;
 mod chain;
+mod chain_moving;
 mod chain_plan;
 mod duration;
 mod judge;

@@ -6,7 +6,10 @@
 //!
 //! Static obstacles are read as for two links. What the n-link pipeline does not do yet
 //! is refused in one line naming the key, "… need n = 2 in this release" (exit status
-//! 2), never silently ignored: moving obstacles, torque, joint and speed limits, sensor noise and torque disturbance, learning across trials, and `stretch`.
+//! 2), never silently ignored: torque, joint and speed limits, sensor noise and torque disturbance, learning across trials, and `stretch`.
+//! Moving obstacles are read with the two-link keys (the `chain_moving` module); the
+//! n-link plan is made once, before motion, so `[controller] online = "replan"` is
+//! refused.
 //! The `safety_*` keys set the n-link safety filter on joint torques
 //! ([`crate::control::safety::ChainSafetyFilter`]) as they set the two-link one. Keys
 //! that only steer the two-link planner (`objective`, `cost`, `paper_sigma_m`, the
@@ -19,6 +22,7 @@ use super::validate::Cx;
 use super::{ScenarioError, Via};
 use crate::control::chain::{JointTask, JointTaskSettings};
 use crate::control::controller::ControllerSettings;
+use crate::geometry::motion::{ObstacleMotion, Prediction};
 use crate::geometry::obstacle::Obstacle;
 use crate::model::chain::{Chain, JointVector};
 use nalgebra::{Point2, Vector2};
@@ -49,8 +53,13 @@ pub struct ChainRun {
     pub target: Point2<f64>,
     /// The via points of the task, sorted by time (`[[via]]`, as for two links).
     pub vias: Vec<Via>,
-    /// Static obstacles, in world coordinates (moving ones are refused).
+    /// The obstacles at their reference poses, in world coordinates.
     pub obstacles: Vec<Obstacle>,
+    /// Each obstacle's motion (one per obstacle; all static in a static scene).
+    pub motions: Vec<ObstacleMotion>,
+    /// `[controller] obstacle_prediction`: what the filter assumes of a moving
+    /// obstacle's acceleration (the plan is made against the known paths).
+    pub obstacle_prediction: Prediction,
     /// Clearance margin, in m (`[controller] margin_m`): the plan's predicted arm must
     /// clear every obstacle by it.
     pub margin: f64,
@@ -118,12 +127,7 @@ impl ChainRun {
         let (controller, _, margin, ..) = cx.controller(&raw.controller, dt)?;
         let start = arm.chain.tip(&arm.start_q);
         let (obstacles, motions, _) = cx.obstacles(raw, (start, target))?;
-        if let Some(k) = motions.iter().position(|m| m.is_dynamic()) {
-            return Err(cx.err(
-                &format!("obstacles[{k}].motion"),
-                format!("moving obstacles {NEEDS_TWO_LINKS}"),
-            ));
-        }
+        let obstacle_prediction = cx.chain_motions(raw, &arm, &obstacles, &motions)?;
         let joint_task = cx.joint_task(&raw.controller, &arm.start_q, n)?;
         let e = &raw.estimate;
         let o = &raw.outcome;
@@ -135,6 +139,8 @@ impl ChainRun {
             target,
             vias,
             obstacles,
+            motions,
+            obstacle_prediction,
             margin,
             controller,
             joint_task,

@@ -16,6 +16,7 @@ use nalgebra::{Point2, Vector2};
 use validate::Cx;
 
 mod chain;
+mod chain_moving;
 mod chain_run;
 mod locate;
 mod motion;

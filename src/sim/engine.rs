@@ -101,7 +101,7 @@ use crate::model::arm::{Link, Robot};
 mod chain;
 mod physics;
 
-pub use chain::ChainEngine;
+pub use chain::{ChainEngine, ObstaclePoses};
 use physics::Physics;
 
 /// Engine substeps per control sample unless [`Engine::with_substeps`] sets another

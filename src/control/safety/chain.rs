@@ -66,13 +66,26 @@
 //!
 //! The filter allocates nothing per step: its pair and half-space lists are sized for
 //! every pair when it is built.
+//!
+//! # Moving obstacles
+//!
+//! An obstacle that moves ([`ChainSafetyFilter::set_obstacle`]: where it is, its
+//! measured velocity `w`, its predicted acceleration `α` and the bound `ā` on what the
+//! prediction leaves out, the two-link [`ObstacleKinematics`]) enters as it does the
+//! two-link filter's (B6)–(B8) and (S4), in joint space: `ḋ = ∇d·q̇ + n·w` in (C1) and
+//! in the activation (the relative closing speed), (C2)'s difference taken along the
+//! joint *and* the obstacle motion (`q ± εq̇` with the obstacle at `c ± εw`, the drifted
+//! pose's `+½h²α` included), `+ n·α − ā` in (C1)'s right side, and (C3)–(C4) with the
+//! obstacle at `c + hw + ½h²α` and `½h²ā` off the gap. An obstacle that does not exist
+//! has no pairs. A still obstacle takes the static path, bit for bit.
 
 use super::ldp::{least_distance, tolerance, HalfSpace};
-use super::{least_push, stop_half_time, SafetySettings};
+use super::{least_push, stop_half_time, ObstacleKinematics, SafetySettings};
 use crate::geometry::chain::ChainClearance;
 use crate::geometry::clearance::GeometryError;
 use crate::geometry::obstacle::Obstacle;
 use crate::model::chain::{Chain, JointMatrix, JointVector};
+use nalgebra::Vector2;
 
 /// Distance range asked of the clearance queries, in m: every pair counts.
 const FAR: f64 = 1.0e3;
@@ -97,8 +110,17 @@ pub struct ChainFilterReport {
 #[derive(Clone, Copy, Debug, Default)]
 struct PairState {
     /// `d` (m) and `∇d` (m/rad) at `q`, at `q_f = q + hq̇` (which is also (C2)'s
-    /// `q + εq̇`, `ε = h`) and at `q − εq̇`.
-    at: [Option<(f64, JointVector)>; 3],
+    /// `q + εq̇`, `ε = h`) and at `q − εq̇`, with the unit normal `n` there.
+    at: [Option<(f64, JointVector, Vector2<f64>)>; 3],
+}
+
+/// An obstacle as the filter takes it at one sample (module doc, *Moving obstacles*).
+#[derive(Clone, Copy, Debug, Default)]
+struct Placed {
+    /// Its displacement from its reference centre, in m; `None` when it does not exist.
+    offset: Option<Vector2<f64>>,
+    /// Its motion as the filter assumes it.
+    kinematics: ObstacleKinematics,
 }
 
 /// The poses of [`PairState::at`].
@@ -124,6 +146,9 @@ pub struct ChainSafetyFilter {
     smooth: Vec<HalfSpace>,
     /// The half-spaces of (C6) in `y`, as handed to [`least_distance`].
     qp: Vec<HalfSpace>,
+    /// Per obstacle, where it is and how it moves; empty while every obstacle stands
+    /// still ([`ChainSafetyFilter::with_moving_obstacles`]).
+    placed: Vec<Placed>,
 }
 
 impl ChainSafetyFilter {
@@ -148,7 +173,38 @@ impl ChainSafetyFilter {
             sampled: Vec::with_capacity(pairs),
             smooth: Vec::with_capacity(pairs),
             qp: Vec::with_capacity(2 * estimate.n() + 2 * pairs),
+            placed: Vec::new(),
         })
+    }
+
+    /// Sizes the per-obstacle motion (all still, at their reference poses) once at
+    /// set-up, so that [`ChainSafetyFilter::set_obstacle`] allocates nothing.
+    pub fn with_moving_obstacles(mut self) -> Self {
+        let still = Placed {
+            offset: Some(Vector2::zeros()),
+            kinematics: ObstacleKinematics::default(),
+        };
+        self.placed = vec![still; self.clearance.obstacle_count()];
+        self
+    }
+
+    /// Obstacle `k` from now on: displaced by `offset` (m) from its reference centre
+    /// (`None`: it does not exist), moving as `kinematics` says (module doc). Ignored
+    /// unless [`ChainSafetyFilter::with_moving_obstacles`] sized it. Allocates nothing.
+    pub fn set_obstacle(
+        &mut self,
+        k: usize,
+        offset: Option<Vector2<f64>>,
+        kinematics: ObstacleKinematics,
+    ) {
+        if let Some(p) = self.placed.get_mut(k) {
+            *p = Placed { offset, kinematics };
+        }
+    }
+
+    /// Obstacle `k`'s motion as the filter assumes it (still when not set).
+    fn kinematics(&self, k: usize) -> ObstacleKinematics {
+        self.placed.get(k).map(|p| p.kinematics).unwrap_or_default()
     }
 
     /// The settings in use.
@@ -274,53 +330,100 @@ impl ChainSafetyFilter {
             *p = PairState::default();
         }
         let h = self.h;
-        self.sweep(q, NOW);
-        self.sweep(&(q + h * qd), DRIFTED);
+        self.sweep(q, NOW, 0.0);
+        self.sweep(&(q + h * qd), DRIFTED, h);
         let s = self.settings;
         let k = stop_half_time(qd.amax(), s.joint_accel_max, h);
         let mut any_active = false;
-        for p in &self.pairs {
-            let (Some((d, g)), Some((d_f, g_f))) = (p.at[NOW], p.at[DRIFTED]) else {
+        let n = self.estimate.n();
+        for (index, p) in self.pairs.iter().enumerate() {
+            let (Some((d, g, normal)), Some((d_f, g_f, _))) = (p.at[NOW], p.at[DRIFTED]) else {
                 continue;
             };
-            // (C4): inside the safety distance, only asked not to get closer.
-            let gap = d_f - s.distance - (d - s.distance).min(0.0);
+            let m = self.kinematics(index / n);
+            // (C4): inside the safety distance, only asked not to get closer; (S4)'s
+            // margin for the acceleration the prediction leaves out.
+            let mut gap = d_f - s.distance - (d - s.distance).min(0.0);
+            if m.unpredicted != 0.0 {
+                gap -= 0.5 * h * h * m.unpredicted;
+            }
             let b = least_push(gap, g_f.dot(qd), h, k);
             self.sampled.push(HalfSpace { a: g_f, b });
-            any_active |= s.is_active(d, g.dot(qd));
+            any_active |= s.is_active(d, closing(&g, qd, &normal, &m));
         }
         if !any_active {
             return;
         }
-        let moving = qd.norm_squared() > 0.0;
+        let still = Vector2::zeros();
+        let moving =
+            qd.norm_squared() > 0.0 || self.placed.iter().any(|p| p.kinematics.velocity != still);
         if moving {
-            self.sweep(&(q - h * qd), BEHIND);
+            self.sweep(&(q - h * qd), BEHIND, -h);
         }
-        for p in &self.pairs {
-            let Some((d, g)) = p.at[NOW] else { continue };
-            let d_dot = g.dot(qd);
+        for (index, p) in self.pairs.iter().enumerate() {
+            let Some((d, g, normal)) = p.at[NOW] else {
+                continue;
+            };
+            let m = self.kinematics(index / n);
+            let d_dot = closing(&g, qd, &normal, &m);
             if !s.is_active(d, d_dot) {
                 continue;
             }
-            // (C2): the curvature term from the gradient at q ± ε q̇.
+            // (C2): the curvature term from the gradient at q ± ε q̇ (and the obstacle
+            // at c ± εw).
             let curvature = match (p.at[DRIFTED], p.at[BEHIND]) {
-                (Some((_, up)), Some((_, down))) if moving => (up - down).dot(qd) / (2.0 * h),
+                (Some((_, up, _)), Some((_, down, _))) if moving && m.velocity == still => {
+                    (up - down).dot(qd) / (2.0 * h)
+                }
+                (Some((_, up, n_up)), Some((_, down, n_down))) if moving => {
+                    (closing(&up, qd, &n_up, &m) - closing(&down, qd, &n_down, &m)) / (2.0 * h)
+                }
                 _ => 0.0,
             };
-            let b = -curvature - s.k1 * d_dot - s.k0 * (d - s.distance);
+            let mut b = -curvature - s.k1 * d_dot - s.k0 * (d - s.distance);
+            if m != ObstacleKinematics::default() {
+                b -= normal.dot(&m.acceleration) - m.unpredicted;
+            }
             self.smooth.push(HalfSpace { a: g, b });
         }
     }
 
-    /// Every pair's clearance and gradient at `q`, into slot `slot` of its state.
-    fn sweep(&mut self, q: &JointVector, slot: usize) {
+    /// Every pair's clearance and gradient at `q`, into slot `slot` of its state, each
+    /// obstacle where it is assumed `tau` s from now (`c + τw + ½τ²α`).
+    fn sweep(&mut self, q: &JointVector, slot: usize, tau: f64) {
         let n = self.estimate.n();
-        let (clearance, pairs) = (&self.clearance, &mut self.pairs);
-        clearance.for_each_pair_within(q, FAR, |p| {
+        let (clearance, pairs, placed) = (&self.clearance, &mut self.pairs, &self.placed);
+        let offset = |k: usize| match placed.get(k) {
+            None => Some(Vector2::zeros()),
+            Some(p) => p.offset.map(|o| {
+                let m = &p.kinematics;
+                if m.velocity == Vector2::zeros() && m.acceleration == Vector2::zeros() {
+                    o
+                } else {
+                    o + tau * m.velocity + 0.5 * tau * tau * m.acceleration
+                }
+            }),
+        };
+        clearance.for_each_pair_within_moved(q, FAR, offset, |p| {
             if let Some(state) = pairs.get_mut(p.obstacle * n + p.link) {
-                state.at[slot] = Some((p.distance, clearance.gradient(p, q)));
+                state.at[slot] = Some((p.distance, clearance.gradient(p, q), p.normal));
             }
         });
+    }
+}
+
+/// A pair's clearance rate `ḋ = ∇d·q̇ + n·w` (m/s), with the obstacle's velocity `w`
+/// when it moves (module doc; exactly `∇d·q̇` for a still obstacle).
+fn closing(
+    g: &JointVector,
+    qd: &JointVector,
+    normal: &Vector2<f64>,
+    m: &ObstacleKinematics,
+) -> f64 {
+    if m.velocity == Vector2::zeros() {
+        g.dot(qd)
+    } else {
+        g.dot(qd) + normal.dot(&m.velocity)
     }
 }
 

@@ -292,7 +292,8 @@ impl<'a> ChainPlanner<'a> {
         let (mut cost, mut least, mut least_sv) = (0.0, f64::INFINITY, f64::INFINITY);
         self.cost_q.clear();
         let chain = self.motion.chain;
-        for q in &self.qs {
+        for (j, q) in self.qs.iter().enumerate() {
+            let t = j as f64 * self.motion.sample_time;
             let sv = chain.smallest_singular_value(q);
             least_sv = least_sv.min(sv);
             let mut grad_q = JointVector::zeros();
@@ -306,7 +307,7 @@ impl<'a> ChainPlanner<'a> {
                     grad_q[k] -= gap * dsv;
                 }
             }
-            obstacles.for_each_pair_within(q, within, |p| {
+            obstacles.for_each_pair_within_at(q, t, within, |p| {
                 least = least.min(p.distance);
                 let gap = within - p.distance;
                 if gap > 0.0 {
@@ -341,6 +342,7 @@ impl<'a> ChainPlanner<'a> {
         self.grad_z.iter_mut().for_each(|g| *g = 0.0);
         let (mut lq, mut lv) = (self.cost_q[n], JointVector::zeros());
         for j in (0..n).rev() {
+            self.motion.at_time(j as f64 * h);
             let next = j + 1;
             let g: Vector2<f64> = self.inverses[next].transpose() * lv;
             self.grad_z[j * 4 + 2] = g.x;
@@ -404,6 +406,7 @@ impl<'a> ChainPlanner<'a> {
         self.projectors.clear();
         let (mut q, mut v, mut u) = (self.q0, JointVector::zeros(), JointVector::zeros());
         for j in 0..=n {
+            self.motion.at_time(j as f64 * h);
             if j > 0 {
                 u = self.motion.carried(&v, &self.accs[j - 1]);
                 q += h * v;

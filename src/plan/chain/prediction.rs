@@ -63,6 +63,14 @@ impl InternalMotion<'_> {
         self.task.pull(self.chain, self.clearance, q) - self.task.kd * qd + free
     }
 
+    /// Sets the time (s) the clearance task sees the obstacles at, when they move
+    /// ([`ChainClearance::set_time`]): sample `j`'s is `j·h`.
+    pub fn at_time(&self, t: f64) {
+        if let Some(c) = self.clearance {
+            c.set_time(t);
+        }
+    }
+
     /// The velocity before projection `u = q̇ + h q̈_N` (rad/s) from the velocity `qd`
     /// and the acceleration `acc` ([`InternalMotion::acceleration`]) there.
     pub fn carried(&self, qd: &JointVector, acc: &JointVector) -> JointVector {
@@ -92,6 +100,7 @@ impl InternalMotion<'_> {
         let (mut q, mut qd) = (*q0, JointVector::zeros());
         out.push(q);
         for j in 0..n {
+            self.at_time(j as f64 * self.sample_time);
             let u = self.carried(&qd, &self.acceleration(&q, &qd));
             q += self.sample_time * qd;
             let Some((next, _, _)) = self.velocity(&q, &plan.state(j + 1).1, &u) else {

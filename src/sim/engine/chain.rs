@@ -7,6 +7,9 @@
 //! ([`ChainEngine::with_obstacles`]) are fixed colliders whose contacts with the links
 //! are detected, never resolved, as the two-link engine's are.
 
+mod moving;
+pub use moving::ObstaclePoses;
+
 use nalgebra::Point2;
 use rapier2d::prelude::*;
 
