@@ -201,11 +201,12 @@ fn fuzz_links_show_prints_the_scene_that_runs() {
     assert_eq!(r.run.outcome, SweepOutcome::Run(e.outcome));
     assert_eq!(r.run.final_error, e.final_error);
     assert_eq!(r.run.min_clearance, fuzz::csv_clearance(&e));
-    // Out of range or mixed with another kind of fuzz: a usage error.
+    // Out of range or mixed with the limited fuzz: a usage error (`--moving` is
+    // tests/chain_moving.rs').
     for args in [
         &["fuzz", "--links", "2"][..],
         &["fuzz", "--links", "7"],
-        &["fuzz", "--links", "3", "--moving"],
+        &["fuzz", "--links", "3", "--limits"],
     ] {
         let out = bin().args(args).output().unwrap();
         assert_eq!(out.status.code(), Some(2), "{args:?}");

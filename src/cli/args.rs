@@ -373,10 +373,11 @@ pub struct FuzzArgs {
     /// (with --show: print a limited scene's file, its limits included).
     #[arg(long, conflicts_with = "moving")]
     pub limits: bool,
-    /// Random scenes of an arm of N links (3 to 6) around static balls, planned by the
-    /// n-link planner (with --show: print such a scene's file).
+    /// Random scenes of an arm of N links (3 to 6) around static balls (with --moving:
+    /// moving balls), planned by the n-link planner (with --show: print such a scene's
+    /// file).
     #[arg(long, value_name = "N", value_parser = clap::value_parser!(u8).range(3..=6),
-          conflicts_with_all = ["moving", "limits", "no_filter", "trials", "model_error", "q_noise"])]
+          conflicts_with_all = ["limits", "no_filter", "trials", "model_error", "q_noise"])]
     pub links: Option<u8>,
 }
 

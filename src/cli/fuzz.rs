@@ -103,6 +103,9 @@ fn limited(args: &FuzzArgs, settings: &fuzz::FuzzSettings) -> Result<(), Failure
 /// `fuzz.csv` and table.
 fn chain(args: &FuzzArgs, settings: &fuzz::FuzzSettings, links: usize) -> Result<(), Failure> {
     let seed = settings.seed;
+    if args.moving {
+        return chain_moving(args, settings, links);
+    }
     if let Some(i) = args.show {
         super::running(Some(&format!("fuzz-links{links}-{seed}-{i}")));
         print!("{}", fuzz::chain::scene(links, seed, i).text);
@@ -119,6 +122,37 @@ fn chain(args: &FuzzArgs, settings: &fuzz::FuzzSettings, links: usize) -> Result
     write_files(&args.out, &[("fuzz.csv", output::fuzz_chain::csv(&runs))])?;
     print!("{}", output::fuzz_chain::table((links, seed), &runs));
     let runs: Vec<fuzz::FuzzRun> = runs.into_iter().map(|r| r.run).collect();
+    finish(args, settings, start, &runs)
+}
+
+/// `trajred fuzz --links N --moving`: the n-link scenes among moving balls (or
+/// `--show I`'s file), their `fuzz.csv` and table.
+fn chain_moving(
+    args: &FuzzArgs,
+    settings: &fuzz::FuzzSettings,
+    links: usize,
+) -> Result<(), Failure> {
+    let seed = settings.seed;
+    if let Some(i) = args.show {
+        super::running(Some(&format!("fuzz-links{links}-moving-{seed}-{i}")));
+        print!("{}", fuzz::chain_moving::scene(links, seed, i).text);
+        return Ok(());
+    }
+    check_out(&args.out)?;
+    let (bar, counts) = progress(settings.count);
+    let progress = |r: &fuzz::chain_moving::ChainMovingRun| counts(&r.chain.run);
+    let start = Instant::now();
+    let runs = fuzz::chain_moving::run_with_threads(
+        (links, seed, settings.count),
+        args.threads,
+        &progress,
+    )
+    .map_err(|e| fail(e, 1))?;
+    bar.finish_and_clear();
+    let csv = output::fuzz_chain_moving::csv(&runs);
+    write_files(&args.out, &[("fuzz.csv", csv)])?;
+    print!("{}", output::fuzz_chain_moving::table((links, seed), &runs));
+    let runs: Vec<fuzz::FuzzRun> = runs.into_iter().map(|r| r.chain.run).collect();
     finish(args, settings, start, &runs)
 }
 
@@ -164,6 +198,7 @@ fn finish(
                 "{} (scenario fuzz{}-{}-{}; {} of {} scenes panicked, listed above and in fuzz.csv)",
                 first.reason,
                 match (args.moving, args.limits, args.links) {
+                    (true, _, Some(n)) => format!("-links{n}-moving"),
                     (true, ..) => "-moving".to_string(),
                     (_, true, _) => "-limits".to_string(),
                     (.., Some(n)) => format!("-links{n}"),

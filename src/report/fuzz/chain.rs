@@ -142,14 +142,18 @@ fn draw_head(
          name = \"fuzz-links{links}-{seed}-{index}\"\n\
          description = \"random {links}-link scene {index} of seed {seed}\"\n"
     );
-    let task = |rng: &mut SplitMix64| match rng.next_u64() % 4 {
+    let (text, s, motion) = draw_arm(rng, links, (&file, &header), &draw_task)?;
+    let end = *motion.last()?;
+    Some((text, s, end))
+}
+
+/// The joint task (module doc): `clearance` with odds 1/2, `posture` or `none`.
+pub(super) fn draw_task(rng: &mut SplitMix64) -> &'static str {
+    match rng.next_u64() % 4 {
         0 | 1 => "clearance",
         2 => "posture",
         _ => "none",
-    };
-    let (text, s, motion) = draw_arm(rng, links, (&file, &header), &task)?;
-    let end = *motion.last()?;
-    Some((text, s, end))
+    }
 }
 
 /// An obstacle-free scene of `links` links drawn as the module doc says (links, start,
@@ -288,29 +292,29 @@ pub(crate) fn with_balls(
 }
 
 /// The least whole-arm clearance (m, `+∞` without obstacles) of the run `e`
-/// recomputed from its CSV's joint angles `q1..qn` alone, on the true chain.
+/// recomputed from its CSV's joint angles `q1..qn` alone (and each row's time `t`,
+/// for obstacles on known paths), on the true chain.
 pub fn csv_clearance(e: &ChainEpisode) -> f64 {
     let s = &e.scenario;
     let n = s.arm.chain.n();
     let Ok(geometry) = ChainClearance::new(&s.arm.chain, &s.obstacles) else {
         return f64::NAN;
     };
+    // Moving obstacles where their known paths put them at the row's time `t`.
+    let geometry = geometry.with_motions(&s.motions);
     let text = csv(e);
     let mut least = f64::INFINITY;
     for line in text.lines().skip(1) {
-        let q: Vec<f64> = line
-            .split(',')
-            .skip(1)
-            .take(n)
-            .map(|x| x.parse().unwrap_or(f64::NAN))
-            .collect();
-        least = least.min(geometry.min_distance(&Chain::joint_vector(&q)));
+        let mut cells = line.split(',').map(|x| x.parse().unwrap_or(f64::NAN));
+        let t = cells.next().unwrap_or(f64::NAN);
+        let q: Vec<f64> = cells.take(n).collect();
+        least = least.min(geometry.min_distance_at(&Chain::joint_vector(&q), t));
     }
     least
 }
 
 /// The run of a parsed scene in the static fuzz's terms, and what it adds.
-fn record(info: SceneInfo, s: &ChainRun, e: &ChainEpisode) -> ChainFuzzRun {
+pub(super) fn record(info: SceneInfo, s: &ChainRun, e: &ChainEpisode) -> ChainFuzzRun {
     let mut run = FuzzRun::not_run(info, SweepOutcome::Run(e.outcome), String::new());
     run.reason = match e.outcome {
         Outcome::Blocked => crate::run::NO_ROUTE_WITHIN_BUDGET.to_string(),

@@ -181,11 +181,34 @@ struct MovingDraw {
 }
 
 /// A point near the path (module doc).
-fn near_path(rng: &mut SplitMix64, m: &Drawn) -> Point2<f64> {
-    let (_, n) = m.frame();
+fn near_path(rng: &mut SplitMix64, m: &PathFrame) -> Point2<f64> {
+    let e = (m.target - m.start) / (m.target - m.start).norm();
+    let n = Vector2::new(-e.y, e.x);
     let f = rng.uniform(0.15, 0.95);
     let o = rng.uniform(-0.10, 0.10);
     m.start + f * (m.target - m.start) + o * n
+}
+
+/// What an obstacle's path is drawn about: the straight path from `start` to `target`
+/// (m) over `duration_ms` (ms).
+#[derive(Clone, Copy, Debug)]
+pub(super) struct PathFrame {
+    /// The start of the end effector, in m.
+    pub start: Point2<f64>,
+    /// Its target, in m.
+    pub target: Point2<f64>,
+    /// `T`, in ms.
+    pub duration_ms: u64,
+}
+
+impl PathFrame {
+    fn of(m: &Drawn) -> Self {
+        PathFrame {
+            start: m.start,
+            target: m.target,
+            duration_ms: m.duration_ms,
+        }
+    }
 }
 
 /// A unit vector at an angle `U(−π, π)`.
@@ -202,7 +225,11 @@ fn vector(v: Vector2<f64>) -> (Vector2<f64>, String) {
 
 /// Draws one obstacle's motion (module doc): its motion, reference centre, the motion's
 /// lines and (for waypoints) the waypoint tables.
-fn draw_path(rng: &mut SplitMix64, m: &Drawn) -> (Motion, Point2<f64>, Vec<String>, Vec<String>) {
+#[allow(clippy::type_complexity)]
+pub(super) fn draw_path(
+    rng: &mut SplitMix64,
+    m: &PathFrame,
+) -> (Motion, Point2<f64>, Vec<String>, Vec<String>) {
     let t_end = m.duration_ms as f64 * 1e-3;
     match rng.next_u64() % 4 {
         0 => (
@@ -274,39 +301,51 @@ fn draw_path(rng: &mut SplitMix64, m: &Drawn) -> (Motion, Point2<f64>, Vec<Strin
     }
 }
 
+/// Draws when an obstacle exists (module doc): with odds 1/3 `appear_s = U(0.05, 1)·T`,
+/// independently with odds 1/3 `vanish_s = appear_s + U(0.1, 1.2)·T` (`T` =
+/// `duration_ms`, ms); their lines pushed onto `lines`. `(appear, vanish)` in s.
+pub(super) fn draw_presence(
+    rng: &mut SplitMix64,
+    duration_ms: u64,
+    lines: &mut Vec<String>,
+) -> (f64, f64) {
+    let t_end = duration_ms as f64 * 1e-3;
+    let appear = if rng.uniform(0.0, 3.0) < 1.0 {
+        fixed(rng.uniform(0.05, 1.0) * t_end, 3)
+    } else {
+        (0.0, String::new())
+    };
+    let vanish = if rng.uniform(0.0, 3.0) < 1.0 {
+        fixed(appear.0 + rng.uniform(0.1, 1.2) * t_end, 3)
+    } else {
+        (f64::INFINITY, String::new())
+    };
+    if !appear.1.is_empty() {
+        lines.push(format!("appear_s = {}", appear.1));
+    }
+    if !vanish.1.is_empty() {
+        lines.push(format!("vanish_s = {}", vanish.1));
+    }
+    (appear.0, vanish.0)
+}
+
 /// Draws one moving obstacle (module doc), present at `t = 0` only clear of the start
 /// arm; `None` after [`MAX_DRAWS`] failed draws.
 fn draw_moving(rng: &mut SplitMix64, robot: &Robot, m: &Drawn) -> Option<MovingDraw> {
     for _ in 0..MAX_DRAWS {
-        let (motion, center, mut lines, waypoints) = draw_path(rng, m);
+        let (motion, center, mut lines, waypoints) = draw_path(rng, &PathFrame::of(m));
         let Some(mut shape) = draw_shape(rng, center) else {
             continue;
         };
-        let t_end = m.duration_ms as f64 * 1e-3;
-        let appear = if rng.uniform(0.0, 3.0) < 1.0 {
-            fixed(rng.uniform(0.05, 1.0) * t_end, 3)
-        } else {
-            (0.0, String::new())
-        };
-        let vanish = if rng.uniform(0.0, 3.0) < 1.0 {
-            fixed(appear.0 + rng.uniform(0.1, 1.2) * t_end, 3)
-        } else {
-            (f64::INFINITY, String::new())
-        };
-        if !appear.1.is_empty() {
-            lines.push(format!("appear_s = {}", appear.1));
-        }
-        if !vanish.1.is_empty() {
-            lines.push(format!("vanish_s = {}", vanish.1));
-        }
+        let (appear, vanish) = draw_presence(rng, m.duration_ms, &mut lines);
         if !waypoints.is_empty() {
             // A waypoints obstacle takes its centre from its waypoints.
             shape.lines.remove(0);
         }
         let motion = ObstacleMotion {
             motion,
-            appear: appear.0,
-            vanish: vanish.0,
+            appear,
+            vanish,
         };
         let at_start = shape.obstacle.translated(&motion.motion.offset(0.0));
         let clear = !motion.present(0.0)

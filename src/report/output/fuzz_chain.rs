@@ -29,22 +29,27 @@ pub fn csv(runs: &[ChainFuzzRun]) -> String {
         let header = format!("{},{EXTRA}", super::fuzz::HEADER);
         w.write_record(header.split(','))?;
         for r in runs {
-            let mut cells: Vec<String> = row(&r.run).into_iter().collect();
-            cells.extend([
-                r.links.to_string(),
-                r.joint_task.to_string(),
-                r.plan.map_or("", |p| p.name()).to_string(),
-                r.plan_evaluations.to_string(),
-                opt(r.min_singular_value),
-            ]);
-            w.write_record(cells)?;
+            w.write_record(cells(r))?;
         }
         Ok(())
     })
 }
 
+/// The cells of a run's row: the static fuzz's, then [`EXTRA`]'s.
+pub fn cells(r: &ChainFuzzRun) -> Vec<String> {
+    let mut cells: Vec<String> = row(&r.run).into_iter().collect();
+    cells.extend([
+        r.links.to_string(),
+        r.joint_task.to_string(),
+        r.plan.map_or("", |p| p.name()).to_string(),
+        r.plan_evaluations.to_string(),
+        opt(r.min_singular_value),
+    ]);
+    cells
+}
+
 /// A line of the table: a name and a figure.
-fn line(out: &mut String, name: &str, cell: String) {
+pub(super) fn line(out: &mut String, name: &str, cell: String) {
     let _ = writeln!(out, "{name:<52} {cell:>18}");
 }
 

@@ -17,6 +17,7 @@ pub mod csv;
 pub mod dynamics;
 pub mod fuzz;
 pub mod fuzz_chain;
+pub mod fuzz_chain_moving;
 pub mod fuzz_limits;
 pub mod fuzz_moving;
 pub mod html;
