@@ -2,9 +2,12 @@
 //! crossing the path of the arm's middle joint, which the straight (least-norm) plan's
 //! predicted arm would hit, is planned against the ball's known path (reached, no
 //! contact, whole-arm clearance recomputed from `q1..q3` and the ball's path ≥ 1 mm);
-//! the run is deterministic; the scenario keys are read as for two links, a ball on the
-//! start arm at `t = 0` and `online = "replan"` are refused.
+//! the run is deterministic and its CSV places the ball on its path; the scenario keys
+//! are read as for two links, a ball on the start arm at `t = 0` and `online =
+//! "replan"` are refused; a seeded slice of `fuzz --links 3/4 --moving` has no contact
+//! of the controller's.
 
+use crate::common;
 use trajred::model::chain::JointVector;
 use trajred::run::{
     chain_controller, predicted_clearance, run_chain, ChainEpisode, ChainPlanKind, Outcome,
@@ -133,4 +136,111 @@ fn a_ball_crossing_the_middle_joints_path_is_planned_against_its_known_path() {
         "{lowest} against {}",
         e.min_clearance
     );
+}
+
+#[test]
+fn the_crossing_run_is_deterministic_and_its_csv_places_the_ball_on_its_path() {
+    let (_, a) = run();
+    let (s, b) = run();
+    assert_eq!(a.rows, b.rows, "two runs of the same scene differ");
+    let text = trajred::report::output::chain::csv(&a);
+    let mut lines = text.lines();
+    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+    assert_eq!(header[header.len() - 3..], ["o0_x", "o0_y", "o0_present"]);
+    let n = s.arm.chain.n();
+    let mut least = f64::INFINITY;
+    for line in lines {
+        let cells: Vec<f64> = line.split(',').map(|x| x.parse().unwrap()).collect();
+        let t = cells[0];
+        let o = &cells[cells.len() - 3..];
+        assert!(
+            (o[0] - (1.25 - t)).abs() < 1e-12 && o[1] == 1.80 && o[2] == 1.0,
+            "{line}"
+        );
+        // The whole-arm clearance from the CSV's q1..q3 and the ball's known path.
+        least = least.min(crossing_clearance(&s, t, &cells[1..=n]));
+    }
+    assert!(least >= 1e-3, "{least} m");
+    let summary = trajred::report::output::chain::episode(&a, "x.csv");
+    assert_eq!(summary["obstacles"][0]["motion"], "constant_velocity");
+    assert_eq!(summary["obstacle_prediction"], "constant_velocity");
+}
+
+#[test]
+fn moving_keys_are_read_for_n_links_and_what_cannot_be_done_is_refused() {
+    // Waypoints, appearing and vanishing, as for two links.
+    let waypoints = CROSSING.replace(
+        "center_m = [1.25, 1.80]\nradius_m = 0.03\nmotion = \"constant_velocity\"\nvelocity_mps = [-1.0, 0.0]\n",
+        "radius_m = 0.03\nmotion = \"waypoints\"\nappear_s = 0.1\nvanish_s = 0.5\n\
+         [[obstacles.waypoints]]\ntime_s = 0.0\ncenter_m = [1.25, 1.80]\n\
+         [[obstacles.waypoints]]\ntime_s = 0.6\ncenter_m = [0.65, 1.80]\n",
+    );
+    let s = ChainRun::from_toml("w.toml", &waypoints).unwrap();
+    let m = &s.motions[0];
+    assert!(m.is_dynamic() && m.appear == 0.1 && m.vanish == 0.5);
+    assert!((m.motion.offset(0.3).x + 0.3).abs() < 1e-12);
+    // A ball on the start arm at t = 0, and a re-plan every sample: one line each.
+    let on_arm = CROSSING.replace("[1.25, 1.80]", "[1.0, 1.73]");
+    let e = ChainRun::from_toml("a.toml", &on_arm)
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("obstacles[0]") && e.contains("start pose at t = 0"),
+        "{e}"
+    );
+    let replan = CROSSING.replace("[start]", "[controller]\nonline = \"replan\"\n[start]");
+    let e = ChainRun::from_toml("r.toml", &replan)
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("controller.online") && e.lines().count() == 1,
+        "{e}"
+    );
+}
+
+#[test]
+fn a_seeded_slice_of_fuzz_links_moving_has_no_contact_of_the_controllers() {
+    use trajred::report::fuzz::chain_moving::{run_scene, scene};
+    use trajred::report::fuzz::moving::ContactKind;
+    use trajred::report::sweep::SweepOutcome;
+    let mut summary = Vec::new();
+    for (links, count) in [(3, 6), (4, 4)] {
+        for i in 0..count {
+            let r = run_scene(links, 1, i);
+            let run = &r.chain.run;
+            assert!(
+                matches!(run.outcome, SweepOutcome::Run(_)),
+                "{links} links, scene {i}: {:?} {}",
+                run.outcome,
+                run.reason
+            );
+            assert_ne!(
+                r.contact,
+                Some(ContactKind::Other),
+                "{links} links, scene {i}"
+            );
+            if r.contact.is_none() {
+                assert!(
+                    run.min_clearance >= 1e-3,
+                    "{links} links, scene {i}: {}",
+                    run.min_clearance
+                );
+            }
+            summary.push(format!(
+                "{links}/{i} {} {:.2} mm",
+                run.outcome.name(),
+                1e3 * run.min_clearance
+            ));
+        }
+    }
+    println!("{}", summary.join("; "));
+    // The same arguments give the same scene, byte for byte, and `--show` prints it.
+    assert_eq!(scene(3, 1, 2).text, scene(3, 1, 2).text);
+    let shown = common::bin()
+        .args([
+            "fuzz", "--links", "3", "--moving", "--seed", "1", "--show", "2",
+        ])
+        .output()
+        .unwrap();
+    assert_eq!(String::from_utf8_lossy(&shown.stdout), scene(3, 1, 2).text);
 }

@@ -98,6 +98,7 @@ pub use chain::{
     chain_controller, chain_filter, predicted_clearance, run_chain, run_chain_with, ChainEpisode,
     ChainRow, BREAKDOWN_SPEED_RADPS,
 };
+pub use chain_moving::is_moving as chain_is_moving;
 pub use chain_plan::{planned_controller, ChainPlanKind, ChainPlanning, NO_ROUTE_WITHIN_BUDGET};
 pub use duration::{
     breach, feasible, feasible_from, feasible_with_margin, half_margin, least_duration,

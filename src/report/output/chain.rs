@@ -21,7 +21,8 @@
 //! smallest singular value of `J` and the whole-arm clearance along the predicted
 //! internal motion and the run, the safety filter's counts (`filter_interventions`,
 //! `filter_infeasible_steps`, the two-link names) and whether it was on
-//! (`safety_filter`), and the obstacles.
+//! (`safety_filter`), and the obstacles. A scene with moving obstacles adds what
+//! [`super::chain_moving`] says.
 
 use super::json::{arm, extend, obstacle, to_text};
 use super::{csv_text, num};
@@ -49,7 +50,8 @@ pub fn header(n: usize) -> String {
 pub fn csv(e: &ChainEpisode) -> String {
     let n = e.scenario.arm.chain.n();
     csv_text(&mut ::csv::WriterBuilder::new(), |w| {
-        w.write_record(header(n).split(','))?;
+        let head = header(n) + &super::chain_moving::header(e);
+        w.write_record(head.split(','))?;
         for r in &e.rows {
             w.write_field(num(r.t))?;
             for v in [&r.q, &r.qd, &r.tau, &r.tau_null] {
@@ -76,6 +78,9 @@ pub fn csv(e: &ChainEpisode) -> String {
             w.write_field(u8::from(r.contact).to_string())?;
             w.write_field(u8::from(r.filter_active).to_string())?;
             w.write_field(num(r.filter_dtau))?;
+            for c in super::chain_moving::cells(e, r.t) {
+                w.write_field(c)?;
+            }
             w.write_record(None::<&[u8]>)?;
         }
         Ok(())
@@ -152,6 +157,9 @@ pub fn episode(e: &ChainEpisode, csv: &str) -> Value {
     // its bytes.
     if !e.vias.is_empty() {
         j["via"] = e.vias.iter().map(super::json::via).collect();
+    }
+    if let Some(moving) = super::chain_moving::summary(e) {
+        extend(&mut j, moving);
     }
     j
 }

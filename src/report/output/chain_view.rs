@@ -5,8 +5,9 @@
 //! and data blob, except:
 //! - `series` has one `q{i}_rad` column per link (`q1_rad … qn_rad`); `filter_active`
 //!   is 1 where the n-link safety filter changed the torque (the CSV's column, drawn as
-//!   the two-link page draws it: dots on the path); `obstacle_tracks` all `null`
-//!   (n-link obstacles are static); `vias` the file's via points, as on the two-link page;
+//!   the two-link page draws it: dots on the path); `obstacle_tracks` as the two-link
+//!   page has them ([`super::chain_moving::tracks`], all `null` in a static scene);
+//!   `vias` the file's via points, as on the two-link page;
 //! - `summary` is the run's n-link `summary.json` entry ([`super::chain::episode`]);
 //! - `initial_plan_m` is the plan the run followed (`x_plan, y_plan` of samples
 //!   `0..=N`: the n-link plan is fixed before motion);
@@ -101,7 +102,7 @@ fn data(e: &ChainEpisode, csv: &str) -> Value {
         "summary": super::chain::episode(e, csv),
         "initial_plan_m": plan,
         "series": series,
-        "obstacle_tracks": vec![Value::Null; e.scenario.obstacles.len()],
+        "obstacle_tracks": super::chain_moving::tracks(e),
         "vias": e.scenario.vias.iter().map(|v| json!({
             "time_s": v.time,
             "position_m": [v.position.x, v.position.y],

@@ -93,18 +93,22 @@ fn data(e: &Episode, csv: &str, trials: Option<&[TrialRow]>) -> Value {
     })
 }
 
+/// The times (s) of an obstacle track: every 10 ms of a run's row times `times`
+/// (rows `dt` s apart), and the last.
+pub(super) fn track_times(times: impl ExactSizeIterator<Item = f64>, dt: f64) -> Vec<f64> {
+    let every = ((0.01 / dt).round() as usize).max(1);
+    let last = times.len().saturating_sub(1);
+    times
+        .enumerate()
+        .filter(|(j, _)| j % every == 0 || *j == last)
+        .map(|(_, t)| t)
+        .collect()
+}
+
 /// Per obstacle, `null` when it is static, else its track (module doc).
 fn tracks(e: &Episode) -> Value {
     let s = &e.scenario;
-    let every = ((0.01 / s.dt).round() as usize).max(1);
-    let last = e.rows.len().saturating_sub(1);
-    let times: Vec<f64> = e
-        .rows
-        .iter()
-        .enumerate()
-        .filter(|(j, _)| j % every == 0 || *j == last)
-        .map(|(_, r)| r.t)
-        .collect();
+    let times = track_times(e.rows.iter().map(|r| r.t), s.dt);
     (0..s.obstacles.len())
         .map(|k| {
             let m = s.motion_of(k);

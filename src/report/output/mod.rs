@@ -10,6 +10,7 @@
 
 pub mod bench;
 pub mod chain;
+pub mod chain_moving;
 pub mod chain_view;
 pub mod compare;
 pub mod compare_redundancy;

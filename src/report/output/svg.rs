@@ -14,6 +14,7 @@
 //! (each `<text class="legend">` line, 12 px, at most [`CHAR_PX`] px per character).
 
 use super::plot::{f2 as r, Svg};
+use crate::geometry::motion::ObstacleMotion;
 use crate::geometry::obstacle::Obstacle;
 use crate::run::{ChainEpisode, Episode};
 use nalgebra::Point2;
@@ -149,14 +150,24 @@ fn obstacle(out: &mut Svg, v: &View, o: &Obstacle) {
 /// faded at a few instants (`t = 0`, T/3, 2T/3, T, where it exists), later darker.
 fn moving_obstacle(out: &mut Svg, v: &View, e: &Episode, k: usize) {
     let s = &e.scenario;
-    let motion = s.motion_of(k);
+    let track = |t: f64| s.described_position(k, t);
+    let times: Vec<f64> = e.rows.iter().step_by(5).map(|r| r.t).collect();
+    let at = |t: f64| s.obstacle_at(k, t);
+    moving_drawn(out, v, (&s.motion_of(k), s.duration), (&times, &track), &at);
+}
+
+/// [`moving_obstacle`] for an obstacle moving as `motion` over a motion of `duration`
+/// (s): its track (`track` at `times`, s, dashed) when it moves, and the obstacle as
+/// `at` puts it at `t = 0`, T/3, 2T/3 and T where it exists.
+fn moving_drawn(
+    out: &mut Svg,
+    v: &View,
+    (motion, duration): (&ObstacleMotion, f64),
+    (times, track): (&[f64], &dyn Fn(f64) -> Point2<f64>),
+    at: &dyn Fn(f64) -> Obstacle,
+) {
     if motion.motion.moves() {
-        let track: Vec<Point2<f64>> = e
-            .rows
-            .iter()
-            .step_by(5)
-            .map(|r| s.described_position(k, r.t))
-            .collect();
+        let track: Vec<Point2<f64>> = times.iter().map(|t| track(*t)).collect();
         polyline(
             out,
             v,
@@ -165,9 +176,9 @@ fn moving_obstacle(out: &mut Svg, v: &View, e: &Episode, k: usize) {
         );
     }
     for (i, opacity) in ["0.15", "0.3", "0.45", "0.6"].iter().enumerate() {
-        let t = s.duration * i as f64 / 3.0;
+        let t = duration * i as f64 / 3.0;
         if motion.present(t) {
-            obstacle_faded(out, v, &s.obstacle_at(k, t), opacity);
+            obstacle_faded(out, v, &at(t), opacity);
         }
     }
 }
@@ -256,11 +267,20 @@ fn obstacles(out: &mut Svg, view: &View, e: PathsRun) {
                 }
             }
         }
-        PathsRun::Chain(e) => e
-            .scenario
-            .obstacles
-            .iter()
-            .for_each(|o| obstacle(out, view, o)),
+        PathsRun::Chain(e) => {
+            let s = &e.scenario;
+            let times: Vec<f64> = e.rows.iter().step_by(5).map(|r| r.t).collect();
+            for (k, o) in s.obstacles.iter().enumerate() {
+                match s.motions.get(k).filter(|m| m.is_dynamic()) {
+                    Some(m) => {
+                        let track = |t: f64| o.center() + m.motion.offset(t);
+                        let at = |t: f64| o.translated(&m.motion.offset(t));
+                        moving_drawn(out, view, (m, s.duration), (&times, &track), &at);
+                    }
+                    None => obstacle(out, view, o),
+                }
+            }
+        }
     }
 }
 
