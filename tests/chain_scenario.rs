@@ -1,8 +1,8 @@
 //! n-link arms from scenario files: `[[robot.links]]` repeated n times and `[start]
 //! q_rad` with n angles. A two-link file reads as the same chain as its `Robot`; a
 //! 3-link file gives `trajred dynamics --state … --json` the chain model's M, b, g and
-//! q̈ exactly, and the engine's q̈ beside it; a run of it with limits is refused in one
-//! line (limits need n = 2 in this release).
+//! q̈ exactly, and the engine's q̈ beside it; a run of it reads its limits (and is
+//! refused for its missing target only).
 
 use serde_json::Value;
 use trajred::model::chain::Chain;
@@ -162,12 +162,13 @@ fn dynamics_of_a_three_link_file_is_the_chain_model_and_the_engine() {
             "{args:?}: {err}"
         );
     }
-    // Its limits are what an n-link run does not take yet (issue 19's first slice).
+    // An n-link run takes its limits now: the file is refused for its missing target
+    // only.
     let out = bin().arg("run").arg(&file).output().unwrap();
     let err = String::from_utf8_lossy(&out.stderr);
     assert_eq!(out.status.code(), Some(2), "{err}");
     assert!(
-        err.lines().count() == 1 && err.contains(NEEDS_TWO_LINKS),
+        err.lines().count() == 1 && err.contains("target") && !err.contains(NEEDS_TWO_LINKS),
         "{err}"
     );
     let _ = std::fs::remove_dir_all(&dir);

@@ -11,6 +11,8 @@ mod common;
 mod bad_input;
 #[path = "chain_filter.rs"]
 mod chain_filter;
+#[path = "chain_limits.rs"]
+mod chain_limits;
 #[path = "chain_model.rs"]
 mod chain_model;
 #[path = "chain_plan.rs"]

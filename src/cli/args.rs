@@ -376,8 +376,12 @@ pub struct FuzzArgs {
     /// Random scenes of an arm of N links (3 to 6) around static balls, planned by the
     /// n-link planner (with --show: print such a scene's file).
     #[arg(long, value_name = "N", value_parser = clap::value_parser!(u8).range(3..=6),
-          conflicts_with_all = ["moving", "limits", "no_filter", "trials", "model_error", "q_noise"])]
+          conflicts_with_all = ["moving", "no_filter", "trials", "model_error", "q_noise"])]
     pub links: Option<u8>,
+    /// With --links N --limits: run each scene whose plan breaks a torque or speed limit
+    /// over its least duration (`stretch = true`).
+    #[arg(long, requires = "limits", requires = "links")]
+    pub stretch: bool,
 }
 
 impl FuzzArgs {

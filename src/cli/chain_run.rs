@@ -79,9 +79,10 @@ pub fn files(args: &FilesArgs) -> Result<(), Failure> {
     super::touched_or_failed(touched, broke.len())
 }
 
-/// The flags an n-link run takes, applied to `s`: `--mass-scale`, `--inertia-scale` and
-/// `--no-filter`.
+/// The flags an n-link run takes, applied to `s`: `--mass-scale`, `--inertia-scale`,
+/// `--no-filter` and `--stretch`.
 fn apply_flags(s: &mut ChainRun, args: &FilesArgs) {
+    s.stretch |= args.stretch;
     let stress = &args.run.stress;
     s.mass_scale = stress.mass_scale.unwrap_or(s.mass_scale);
     s.inertia_scale = stress.inertia_scale.unwrap_or(s.inertia_scale);
@@ -91,12 +92,11 @@ fn apply_flags(s: &mut ChainRun, args: &FilesArgs) {
 }
 
 /// Refuses the flags an n-link run does not take yet (only `--mass-scale`,
-/// `--inertia-scale`, `--no-filter` and `--out` act).
+/// `--inertia-scale`, `--no-filter`, `--stretch` and `--out` act).
 fn refuse_flags(args: &FilesArgs) -> Result<(), Failure> {
     let s = &args.run.stress;
     let given = [
         ("--trials", args.trials.is_some()),
-        ("--stretch", args.stretch),
         ("--paper", s.paper),
         ("--q-noise", s.q_noise.is_some()),
         ("--qd-noise", s.qd_noise.is_some()),

@@ -105,10 +105,18 @@ fn chain(args: &FuzzArgs, settings: &fuzz::FuzzSettings, links: usize) -> Result
     let seed = settings.seed;
     if let Some(i) = args.show {
         super::running(Some(&format!("fuzz-links{links}-{seed}-{i}")));
-        print!("{}", fuzz::chain::scene(links, seed, i).text);
+        let text = if args.limits {
+            fuzz::chain_limits::scene(links, seed, i).scene.text
+        } else {
+            fuzz::chain::scene(links, seed, i).text
+        };
+        print!("{text}");
         return Ok(());
     }
     check_out(&args.out)?;
+    if args.limits {
+        return chain_limited(args, settings, links);
+    }
     let (bar, counts) = progress(settings.count);
     let progress = |r: &fuzz::chain::ChainFuzzRun| counts(&r.run);
     let start = Instant::now();
@@ -119,6 +127,34 @@ fn chain(args: &FuzzArgs, settings: &fuzz::FuzzSettings, links: usize) -> Result
     write_files(&args.out, &[("fuzz.csv", output::fuzz_chain::csv(&runs))])?;
     print!("{}", output::fuzz_chain::table((links, seed), &runs));
     let runs: Vec<fuzz::FuzzRun> = runs.into_iter().map(|r| r.run).collect();
+    finish(args, settings, start, &runs)
+}
+
+/// `trajred fuzz --links N --limits [--stretch]`: the limited n-link scenes, their
+/// `fuzz.csv` and table.
+fn chain_limited(
+    args: &FuzzArgs,
+    settings: &fuzz::FuzzSettings,
+    links: usize,
+) -> Result<(), Failure> {
+    let (seed, stretch) = (settings.seed, args.stretch);
+    let (bar, counts) = progress(settings.count);
+    let progress = |r: &fuzz::chain_limits::ChainLimitedRun| counts(&r.run.run);
+    let start = Instant::now();
+    let runs = fuzz::chain_limits::run_with_threads(
+        (links, seed, settings.count),
+        (args.threads, stretch),
+        &progress,
+    )
+    .map_err(|e| fail(e, 1))?;
+    bar.finish_and_clear();
+    let csv = output::fuzz_chain_limits::csv(&runs);
+    write_files(&args.out, &[("fuzz.csv", csv)])?;
+    print!(
+        "{}",
+        output::fuzz_chain_limits::table((links, seed, stretch), &runs)
+    );
+    let runs: Vec<fuzz::FuzzRun> = runs.into_iter().map(|r| r.run.run).collect();
     finish(args, settings, start, &runs)
 }
 

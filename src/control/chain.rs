@@ -144,6 +144,20 @@ impl ChainController {
         })
     }
 
+    /// The torque this controller applies at sample `j` at the state `(q, q̇)` with the
+    /// tip on its plan (no feedback, `ν = ν_T(j)`), in N·m: `Γ = M̂ q̈ + b̂ + ĝ` (eq. 1)
+    /// with `q̈ = J̄(ν − J̇q̇) + N(a − d_N q̇ − M̂⁻¹(b̂ + ĝ))` (eqs. 5–8), held over the
+    /// sample as [`ChainController::step`] holds it. `None` at a singular pose.
+    pub fn planned_torque(
+        &self,
+        j: usize,
+        q: &JointVector,
+        qd: &JointVector,
+    ) -> Option<JointVector> {
+        self.torque_over_sample(q, qd, &self.plan.input(j))
+            .map(|(tau, _)| tau)
+    }
+
     /// `Γ = Γ_R + Γ_N` (eq. 7) and `Γ_N` of the command `ν` at `(q, q̇)`, both in N·m.
     fn torque_at(
         &self,

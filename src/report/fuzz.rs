@@ -69,6 +69,7 @@ use std::fmt::Write;
 use std::time::Instant;
 
 pub mod chain;
+pub mod chain_limits;
 pub mod limits;
 pub mod moving;
 

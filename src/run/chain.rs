@@ -20,7 +20,8 @@
 //! ([`super::planned_controller`]); a run whose planner found no clear plan is
 //! `blocked` ([`super::NO_ROUTE_WITHIN_BUDGET`]) and holds its start.
 
-use super::chain_plan::{planned_controller, ChainPlanKind, ChainPlanning};
+use super::chain_limits::{conclude, prepare_chain, ChainLimitUse};
+use super::chain_plan::{ChainPlanKind, ChainPlanning};
 use super::judge::via_results_at;
 use super::outcome::{EpisodeError, Outcome, ViaResult};
 use crate::control::chain::{ChainController, ChainPlan};
@@ -45,6 +46,9 @@ pub struct ChainRow {
     /// Torque applied for the step that starts here (the controller's, as the safety
     /// filter let it through or changed it), in N·m.
     pub tau: JointVector,
+    /// What the motors applied of it: [`ChainRow::tau`] saturated at the torque limits
+    /// (equal to it without limits), in N·m.
+    pub tau_applied: JointVector,
     /// The null-space part `Γ_N` (eq. 7) of the controller's torque, before the filter,
     /// in N·m.
     pub tau_null: JointVector,
@@ -115,6 +119,8 @@ pub struct ChainEpisode {
     /// How the plan was found; a plan not found makes the run `blocked`
     /// ([`super::NO_ROUTE_WITHIN_BUDGET`]).
     pub planning: ChainPlanning,
+    /// What the torque, joint and speed limits did ([`super::chain_limits`]).
+    pub limits: ChainLimitUse,
 }
 
 /// The task of an n-link scenario: through its via points, and at its target at rest
@@ -219,8 +225,8 @@ fn joint_hold(
 /// Runs an n-link scenario in the engine, end to end, on the plan
 /// [`planned_controller`] chooses.
 pub fn run_chain(s: &ChainRun) -> Result<ChainEpisode, EpisodeError> {
-    let (controller, planning) = planned_controller(s)?;
-    run_planned(s, controller, planning)
+    let ((s, controller, planning), limits) = prepare_chain(s)?;
+    run_planned(&s, controller, planning, limits)
 }
 
 /// [`run_chain`] with the controller `controller` (the same scenario with another
@@ -230,20 +236,27 @@ pub fn run_chain_with(
     s: &ChainRun,
     controller: ChainController,
 ) -> Result<ChainEpisode, EpisodeError> {
-    run_planned(s, controller, ChainPlanning::LEAST_NORM)
+    run_planned(
+        s,
+        controller,
+        ChainPlanning::LEAST_NORM,
+        ChainLimitUse::default(),
+    )
 }
 
 /// [`run_chain`] with the controller `controller` whose plan was found as `planning`
-/// says.
+/// says, and what the limits did (`limits`: blocked by one, the run holds its start).
 fn run_planned(
     s: &ChainRun,
     controller: ChainController,
     planning: ChainPlanning,
+    limits: ChainLimitUse,
 ) -> Result<ChainEpisode, EpisodeError> {
     let truth = s.arm.chain;
     let mut engine = ChainEngine::new(&truth, &s.arm.start_q, s.arm.dt, s.arm.gravity)?
         .with_substeps(s.engine_substeps)?
-        .with_obstacles(&s.obstacles)?;
+        .with_obstacles(&s.obstacles)?
+        .with_limits(&s.arm.torque_limits, &s.arm.joint_limits)?;
     let geometry = ChainClearance::new(&truth, &s.obstacles)?;
     let mut filter = chain_filter(s)?;
     let mut infeasible = 0;
@@ -251,7 +264,7 @@ fn run_planned(
     let plan_min_singular_value = min_singular(&truth, predicted.iter());
     let plan_min_clearance = predicted_clearance(s, &controller)?.0;
     let last = s.samples + s.hold_samples;
-    let holding = planning.kind == ChainPlanKind::NotFound;
+    let holding = planning.kind == ChainPlanKind::NotFound || limits.blocked.is_some();
     let mut rows = Vec::with_capacity(last + 1);
     let (mut singular_steps, mut diverged_at) = (0, None);
     for j in 0..=last {
@@ -271,6 +284,7 @@ fn run_planned(
             q,
             qd,
             tau,
+            tau_applied: tau,
             tau_null,
             x: engine_tip(&engine, &truth),
             v: truth.jacobian(&q) * qd,
@@ -290,6 +304,7 @@ fn run_planned(
         engine.step(&tau);
         if let Some(r) = rows.last_mut() {
             r.contact = engine.in_contact();
+            r.tau_applied = engine.last_applied_torque();
         }
     }
     let mut e = judge(
@@ -303,6 +318,7 @@ fn run_planned(
     if planning.kind == ChainPlanKind::NotFound && e.outcome != Outcome::Diverged {
         e.outcome = Outcome::Blocked;
     }
+    conclude(&mut e, limits);
     Ok(e)
 }
 
@@ -399,6 +415,7 @@ fn judge(
         filter_infeasible_steps: 0,
         diverged_at,
         planning: ChainPlanning::LEAST_NORM,
+        limits: ChainLimitUse::default(),
     }
 }
 

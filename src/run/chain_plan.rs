@@ -70,7 +70,8 @@ pub fn planned_controller(s: &ChainRun) -> Result<(ChainController, ChainPlannin
     // The least-norm plan is kept when its predicted arm clears what a planned one is
     // planned to (the margin and the spare for the prediction's error).
     let wanted = settings.margin + settings.spare;
-    if s.obstacles.is_empty() || predicted_clearance(s, &straight)?.0 >= wanted {
+    let clear = s.obstacles.is_empty() || predicted_clearance(s, &straight)?.0 >= wanted;
+    if clear && super::chain_limits::within_stops(s, &straight) {
         return Ok((straight, ChainPlanning::LEAST_NORM));
     }
     let model = LiftedModel::new(s.arm.dt, s.samples, 2);
@@ -85,6 +86,7 @@ pub fn planned_controller(s: &ChainRun) -> Result<(ChainController, ChainPlannin
         (model, &task),
         (z0, s.arm.start_q),
     )?
+    .with_stops(&s.arm.joint_limits)
     .search();
     let planning = ChainPlanning {
         kind: if found.clear {

@@ -104,42 +104,60 @@ pub struct StretchUse {
 /// `scenario` over a horizon of `samples` samples (`T' = samples · h`), its via
 /// points' times scaled by `T'/T` to the nearest sample and their velocities by `T/T'`.
 pub fn scaled(scenario: &Scenario, samples: usize) -> Scenario {
-    let ratio = samples as f64 / scenario.samples as f64;
     let mut out = scenario.clone();
-    // Times to the nearest ns, so that 344 samples of 1 ms read 0.344 s.
-    let time = |k: f64| (k * scenario.dt * 1e9).round() / 1e9;
     out.samples = samples;
-    out.duration = time(samples as f64);
-    for v in &mut out.vias {
-        v.time = time((v.time / scenario.dt * ratio).round());
+    out.duration = scale_vias(&mut out.vias, scenario.dt, (scenario.samples, samples));
+    out
+}
+
+/// Scales the via points `vias` of a task of `from` samples of `dt` (s) to one of `to`
+/// samples ([`scaled`]: times by `to/from` to the nearest sample, velocities by
+/// `from/to`); the new horizon `to · dt`, in s (to the ns).
+pub(super) fn scale_vias(
+    vias: &mut [crate::scenario::Via],
+    dt: f64,
+    (from, to): (usize, usize),
+) -> f64 {
+    let ratio = to as f64 / from as f64;
+    // Times to the nearest ns, so that 344 samples of 1 ms read 0.344 s.
+    let time = |k: f64| (k * dt * 1e9).round() / 1e9;
+    for v in vias {
+        v.time = time((v.time / dt * ratio).round());
         v.velocity /= ratio;
     }
-    out
+    time(to as f64)
 }
 
 /// The limit that the prepared run `prepared` breaks, if any: read off the limit
 /// block of [`prepare`] (which blocks every plan that breaks a limit).
 pub fn breach(prepared: &Prepared) -> Option<Breach> {
     if let Some(b) = &prepared.blocked {
-        return match b.reason {
-            // The plan (and its fallback) broke a torque or speed limit
-            // ([`crate::run::plan_breach`]): a longer horizon may keep it.
-            BlockReason::TorqueLimit {
-                joint,
-                in_plan: true,
-                ..
-            }
-            | BlockReason::SpeedLimit { joint, .. } => Some(Breach::Plan { joint }),
-            // A block said from the target alone (the holding torque, the target's
-            // pose outside the stops), or a plan outside the joint stops, holds for
-            // every horizon.
-            BlockReason::TorqueLimit { .. } | BlockReason::JointLimit { .. } => Some(Breach::Fixed),
-            _ => None,
-        };
+        return breach_of(&b.reason);
     }
     // Not blocked: `prepare` blocks every plan that breaks a limit
     // ([`crate::run::plan_breach`]), so this plan keeps them all.
     None
+}
+
+/// What a block `reason` says of the horizon: a torque or speed limit the plan broke
+/// ([`Breach::Plan`]), a limit no horizon changes ([`Breach::Fixed`]), or none (not a
+/// limit block).
+pub fn breach_of(reason: &BlockReason) -> Option<Breach> {
+    match *reason {
+        // The plan (and its fallback) broke a torque or speed limit
+        // ([`crate::run::plan_breach`]): a longer horizon may keep it.
+        BlockReason::TorqueLimit {
+            joint,
+            in_plan: true,
+            ..
+        }
+        | BlockReason::SpeedLimit { joint, .. } => Some(Breach::Plan { joint }),
+        // A block said from the target alone (the holding torque, the target's
+        // pose outside the stops), or a plan outside the joint stops, holds for
+        // every horizon.
+        BlockReason::TorqueLimit { .. } | BlockReason::JointLimit { .. } => Some(Breach::Fixed),
+        _ => None,
+    }
 }
 
 /// True when the run of `scenario` over `samples` samples is feasible (see the module
@@ -221,23 +239,23 @@ pub fn half_margin(scenario: &Scenario) -> Scenario {
 /// `test` finds feasible, none above `cap`, each try learned from `seed` (when given),
 /// then bisected down to `step` samples, each horizon learned from the plan of the
 /// shortest feasible horizon found so far (a warm start, [`feasible_from`]), and from
-/// the least-norm plan when that finds none ([`warm_or_cold`]):
+/// the least-norm plan when that finds none and `cold` ([`warm_or_cold`]):
 /// `(least, infeasible end, plans)` and the least's prepared run, `least` `None` when no
-/// try is feasible.
-fn search(
+/// try is feasible. Generic in the prepared run `P` (two links or n).
+pub(super) fn search<P>(
     mut lo: usize,
     tries: impl Iterator<Item = usize>,
-    step: usize,
-    seed: Option<&Prepared>,
-    mut test: impl FnMut(usize, Option<&Prepared>) -> Result<Option<Prepared>, EpisodeError>,
-) -> Result<(LeastDuration, Option<Prepared>), EpisodeError> {
+    (step, cold): (usize, bool),
+    seed: Option<&P>,
+    mut test: impl FnMut(usize, Option<&P>) -> Result<Option<P>, EpisodeError>,
+) -> Result<(LeastDuration, Option<P>), EpisodeError> {
     let mut plans = 0;
     let mut hi = None;
     for try_n in tries {
         if try_n <= lo {
             continue;
         }
-        if let Some(p) = warm_or_cold(&mut test, try_n, seed, &mut plans)? {
+        if let Some(p) = warm_or_cold(&mut test, try_n, seed, (cold, &mut plans))? {
             hi = Some((try_n, p));
             break;
         }
@@ -254,7 +272,7 @@ fn search(
     };
     while hi - lo > step {
         let mid = lo + (hi - lo) / 2;
-        if let Some(p) = warm_or_cold(&mut test, mid, Some(&plan), &mut plans)? {
+        if let Some(p) = warm_or_cold(&mut test, mid, Some(&plan), (cold, &mut plans))? {
             (hi, plan) = (mid, p);
         } else {
             lo = mid;
@@ -273,18 +291,19 @@ fn search(
 /// least-norm plan (`seed` `None`): a warm start continues the shape of a longer
 /// horizon's plan, which near the least duration is not always the better start
 /// (`fuzz --limits --seed 1` scene 4: 0.567 s warm only, against IPOPT's 0.564 s).
-/// Counts the plans built into `plans`.
-fn warm_or_cold(
-    test: &mut impl FnMut(usize, Option<&Prepared>) -> Result<Option<Prepared>, EpisodeError>,
+/// Without `cold` (a `test` that ignores its seed) only the one try. Counts the plans
+/// built into `plans`.
+fn warm_or_cold<P>(
+    test: &mut impl FnMut(usize, Option<&P>) -> Result<Option<P>, EpisodeError>,
     n: usize,
-    seed: Option<&Prepared>,
-    plans: &mut usize,
-) -> Result<Option<Prepared>, EpisodeError> {
+    seed: Option<&P>,
+    (cold, plans): (bool, &mut usize),
+) -> Result<Option<P>, EpisodeError> {
     *plans += 1;
     if let Some(p) = test(n, seed)? {
         return Ok(Some(p));
     }
-    if seed.is_none() {
+    if seed.is_none() || !cold {
         return Ok(None);
     }
     *plans += 1;
@@ -293,7 +312,20 @@ fn warm_or_cold(
 
 /// The bisection's resolution for `scenario`, in samples: 1 ms, at least one sample.
 fn resolution(scenario: &Scenario) -> usize {
-    ((DURATION_RESOLUTION / scenario.dt).round() as usize).max(1)
+    resolution_samples(scenario.dt)
+}
+
+/// [`DURATION_RESOLUTION`] in samples of `dt` (s), at least one.
+pub(super) fn resolution_samples(dt: f64) -> usize {
+    ((DURATION_RESOLUTION / dt).round() as usize).max(1)
+}
+
+/// The bracket's tries from a horizon of `n` samples: `2n, 4n, …` up to `cap`
+/// (included).
+pub(super) fn doubling_tries(n: usize, cap: usize) -> impl Iterator<Item = usize> {
+    std::iter::successors(Some((2 * n).min(cap)), move |&t| {
+        (t < cap).then(|| (2 * t).min(cap))
+    })
 }
 
 /// `found` with its duration in s (the [`scaled`] scenario's, to the ns).
@@ -318,10 +350,8 @@ pub fn least_duration_planned(
 ) -> Result<(LeastDuration, Option<Prepared>), EpisodeError> {
     let n = scenario.samples;
     let cap = (STRETCH_CAP * n).min(MAX_SAMPLES);
-    let tries = std::iter::successors(Some((2 * n).min(cap)), move |&t| {
-        (t < cap).then(|| (2 * t).min(cap))
-    });
-    let (found, plan) = search(n, tries, resolution(scenario), None, |k, seed| {
+    let tries = doubling_tries(n, cap);
+    let (found, plan) = search(n, tries, (resolution(scenario), true), None, |k, seed| {
         judged(scenario, k, false, seed)
     })?;
     Ok((with_seconds(scenario, found), plan))
@@ -347,9 +377,13 @@ pub fn stretch_duration(
             .take_while(move |&t| t < cap)
             .chain(std::iter::once(cap)),
     );
-    let (found, plan) = search(least.infeasible, tries, step, least_plan, |k, seed| {
-        judged(scenario, k, true, seed)
-    })?;
+    let (found, plan) = search(
+        least.infeasible,
+        tries,
+        (step, true),
+        least_plan,
+        |k, seed| judged(scenario, k, true, seed),
+    )?;
     Ok((with_seconds(scenario, found), plan))
 }
 

@@ -24,14 +24,27 @@ pub struct LimitSteps {
 /// Counts, per link, the rows of `rows` that met a limit of `scenario`.
 pub fn limit_steps(scenario: &Scenario, rows: &[Row]) -> [LimitSteps; 2] {
     std::array::from_fn(|i| {
-        let count = |f: &dyn Fn(&Row) -> bool| rows.iter().filter(|r| f(r)).count();
-        LimitSteps {
-            saturated: count(&|r| r.tau_applied[i] != r.tau[i]),
-            joint_limit: scenario.joint_limits[i]
-                .map_or(0, |[lo, hi]| count(&|r| r.q[i] < lo || r.q[i] > hi)),
-            speed_limit: scenario.velocity_limits[i].map_or(0, |l| count(&|r| r.qd[i].abs() > l)),
-        }
+        let limits = (scenario.joint_limits[i], scenario.velocity_limits[i]);
+        joint_steps(rows, limits, |r| {
+            [r.q[i], r.qd[i], r.tau[i], r.tau_applied[i]]
+        })
     })
+}
+
+/// The [`LimitSteps`] of one joint over `rows` (two links or n), its stops and speed
+/// limit `(stops, speed)` (`None`: none), `pick` giving a row's joint angle (rad), rate
+/// (rad/s), commanded and applied torque (N·m).
+pub(super) fn joint_steps<R>(
+    rows: &[R],
+    (stops, speed): (Option<[f64; 2]>, Option<f64>),
+    pick: impl Fn(&R) -> [f64; 4],
+) -> LimitSteps {
+    let count = |f: &dyn Fn([f64; 4]) -> bool| rows.iter().filter(|r| f(pick(r))).count();
+    LimitSteps {
+        saturated: count(&|[_, _, tau, applied]| applied != tau),
+        joint_limit: stops.map_or(0, |[lo, hi]| count(&|[q, ..]| q < lo || q > hi)),
+        speed_limit: speed.map_or(0, |l| count(&|[_, qd, ..]| qd.abs() > l)),
+    }
 }
 
 /// The block a scenario's limits make before moving, if any: the target's inverse

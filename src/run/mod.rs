@@ -78,6 +78,7 @@ mod blocked;
 mod budget;
 mod build;
 mod chain;
+mod chain_limits;
 mod chain_plan;
 mod duration;
 mod judge;
@@ -96,6 +97,11 @@ pub use build::{build_controller, engine_for, new_motion_planner, planner_from};
 pub use chain::{
     chain_controller, chain_filter, predicted_clearance, run_chain, run_chain_with, ChainEpisode,
     ChainRow, BREAKDOWN_SPEED_RADPS,
+};
+pub use chain_limits::{
+    chain_feasible, chain_least_duration, chain_plan_breach, chain_scaled, planned_limits,
+    prepare_chain, ChainLimitUse, ChainPrepared, PlannedLimits, CHAIN_LIMIT_MARGIN,
+    CHAIN_STRETCH_CAP,
 };
 pub use chain_plan::{planned_controller, ChainPlanKind, ChainPlanning, NO_ROUTE_WITHIN_BUDGET};
 pub use duration::{

@@ -107,7 +107,41 @@ impl ChainScenario {
     }
 }
 
+impl ChainScenario {
+    /// True when some link sets a torque, joint or speed limit.
+    pub fn has_limits(&self) -> bool {
+        self.torque_limits.iter().any(Option::is_some)
+            || self.joint_limits.iter().any(Option::is_some)
+            || self.velocity_limits.iter().any(Option::is_some)
+    }
+}
+
 impl Cx<'_> {
+    /// Refuses a posture of the joint task (`controller.posture_q_rad`) with a joint
+    /// outside its stops: the posture pull would push the arm against them.
+    pub(super) fn posture_within_stops(
+        &self,
+        task: &crate::control::chain::JointTaskSettings,
+        arm: &ChainScenario,
+    ) -> Result<(), ScenarioError> {
+        for (i, stops) in arm.joint_limits.iter().enumerate() {
+            let (Some([lo, hi]), q) = (stops, task.posture[i]) else {
+                continue;
+            };
+            if !(*lo..=*hi).contains(&q) {
+                return Err(self.err(
+                    "controller.posture_q_rad",
+                    format!(
+                        "joint {} is at {q} rad, outside its joint_limits_rad [{lo}, {hi}] \
+                         (robot.links[{i}]): the posture would push it against its stops",
+                        i + 1
+                    ),
+                ));
+            }
+        }
+        Ok(())
+    }
+
     /// Link `i`'s table `lt` (a key left out keeps `d`'s value) and the torque limit of
     /// its joint (N·m, `None` when not given).
     pub(super) fn link(

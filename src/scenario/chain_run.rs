@@ -6,7 +6,10 @@
 //!
 //! Static obstacles are read as for two links. What the n-link pipeline does not do yet
 //! is refused in one line naming the key, "… need n = 2 in this release" (exit status
-//! 2), never silently ignored: moving obstacles, torque, joint and speed limits, sensor noise and torque disturbance, learning across trials, and `stretch`.
+//! 2), never silently ignored: moving obstacles, sensor noise and torque disturbance, and learning across trials.
+//! The per-link limits (`torque_limit_nm`, `joint_limits_rad`, `velocity_limit_radps`)
+//! and `stretch` act as for two links (`crate::run::chain_limits`); a start or a
+//! `posture_q_rad` outside a joint's stops is refused.
 //! The `safety_*` keys set the n-link safety filter on joint torques
 //! ([`crate::control::safety::ChainSafetyFilter`]) as they set the two-link one. Keys
 //! that only steer the two-link planner (`objective`, `cost`, `paper_sigma_m`, the
@@ -37,7 +40,7 @@ pub const NEEDS_TWO_LINKS: &str = "need n = 2 in this release";
 /// A validated n-link (3 to 6 links) scenario for a run.
 #[derive(Clone, Debug, PartialEq)]
 pub struct ChainRun {
-    /// The arm, its start and its (unused, all `None`) limits.
+    /// The arm, its start and its per-joint limits.
     pub arm: ChainScenario,
     /// One line on what the scenario shows.
     pub description: String,
@@ -73,6 +76,9 @@ pub struct ChainRun {
     pub hold_samples: usize,
     /// Engine substeps per control sample (count).
     pub engine_substeps: usize,
+    /// Run over the least duration whose plan keeps the limits when the plan over `T`
+    /// breaks a torque or speed limit (`stretch = true`, `--stretch`).
+    pub stretch: bool,
 }
 
 impl ChainRun {
@@ -111,7 +117,7 @@ impl ChainRun {
                 "has two links: a two-link file is read as a scenario of the two-link arm",
             ));
         }
-        cx.refuse_for_chains(raw, &arm)?;
+        cx.refuse_for_chains(raw)?;
         let (duration, dt, samples) = cx.horizon(raw)?;
         let target = cx.chain_target(raw, &arm)?;
         let vias = cx.vias_within(raw, (dt, duration), |p| in_workspace(&arm.chain, p))?;
@@ -125,6 +131,7 @@ impl ChainRun {
             ));
         }
         let joint_task = cx.joint_task(&raw.controller, &arm.start_q, n)?;
+        cx.posture_within_stops(&joint_task, &arm)?;
         let e = &raw.estimate;
         let o = &raw.outcome;
         let (hold, hold_samples) = cx.hold(o.hold_s, dt, samples)?;
@@ -153,6 +160,7 @@ impl ChainRun {
             hold,
             hold_samples,
             engine_substeps: cx.engine_substeps(raw.engine.substeps_per_sample)?,
+            stretch: raw.stretch == Some(true),
             arm,
         })
     }
@@ -180,22 +188,9 @@ fn in_workspace(chain: &Chain, p: &Point2<f64>) -> Result<(), String> {
 impl Cx<'_> {
     /// Refuses, in one line naming the key, what an n-link run does not do yet
     /// ([`NEEDS_TWO_LINKS`]).
-    fn refuse_for_chains(
-        &self,
-        raw: &RawScenario,
-        arm: &ChainScenario,
-    ) -> Result<(), ScenarioError> {
+    fn refuse_for_chains(&self, raw: &RawScenario) -> Result<(), ScenarioError> {
         let refuse =
             |key: &str, what: &str| Err(self.err(key, format!("{what} {NEEDS_TWO_LINKS}")));
-        if raw.stretch == Some(true) {
-            return refuse("stretch", "stretch and limits");
-        }
-        let limits = arm.torque_limits.iter().any(Option::is_some)
-            || arm.joint_limits.iter().any(Option::is_some)
-            || arm.velocity_limits.iter().any(Option::is_some);
-        if limits {
-            return refuse("robot.links", "torque, joint and speed limits");
-        }
         let s = &raw.stress;
         let noisy = [s.q_noise_rad, s.qd_noise_rad_per_s, s.torque_noise_nm]
             .iter()

@@ -1,7 +1,31 @@
 //! The motor's amplifier: the torque a joint can apply (no Rapier here; the engine
 //! applies what [`saturate`] lets through).
 
+use crate::model::chain::{JointVector, MAX_LINKS};
 use nalgebra::Vector2;
+
+/// The torque one motor applies for the command `tau` (N·m): clamped to `±limit` (N·m;
+/// `None`: no limit), and whether it was clamped (saturated).
+pub fn saturate_joint(tau: f64, limit: Option<f64>) -> (f64, bool) {
+    match limit {
+        Some(l) if tau.abs() > l => (l.copysign(tau), true),
+        _ => (tau, false),
+    }
+}
+
+/// [`saturate`] for an n-link chain: each of the first `limits.len()` joints of `tau`
+/// clamped by [`saturate_joint`] (entries past them left as they are).
+pub fn saturate_chain(
+    tau: &JointVector,
+    limits: &[Option<f64>],
+) -> (JointVector, [bool; MAX_LINKS]) {
+    let mut applied = *tau;
+    let mut saturated = [false; MAX_LINKS];
+    for (i, l) in limits.iter().enumerate().take(MAX_LINKS) {
+        (applied[i], saturated[i]) = saturate_joint(tau[i], *l);
+    }
+    (applied, saturated)
+}
 
 /// The torque the motors apply for the commanded `tau` (N·m): each joint's command
 /// clamped to `±limits[i]` (N·m; `None`: no limit), and per joint whether it was
@@ -10,12 +34,7 @@ pub fn saturate(tau: &Vector2<f64>, limits: &[Option<f64>; 2]) -> (Vector2<f64>,
     let mut applied = *tau;
     let mut saturated = [false; 2];
     for i in 0..2 {
-        if let Some(l) = limits[i] {
-            if applied[i].abs() > l {
-                applied[i] = l.copysign(applied[i]);
-                saturated[i] = true;
-            }
-        }
+        (applied[i], saturated[i]) = saturate_joint(tau[i], limits[i]);
     }
     (applied, saturated)
 }

@@ -7,6 +7,7 @@ mod joint_task;
 mod plan;
 mod planner;
 mod prediction;
+mod stops;
 
 pub use joint_task::{
     JointTask, JointTaskSettings, DEFAULT_CLEARANCE_ACTIVATION, DEFAULT_NULL_DAMPING,
@@ -15,3 +16,4 @@ pub use joint_task::{
 pub use plan::ChainPlan;
 pub use planner::{ChainPlanSettings, ChainPlanner, PlanSearch};
 pub use prediction::{InternalMotion, TaskInverse};
+pub use stops::{stop_penalty, Stops, STOP_AIM_RAD};

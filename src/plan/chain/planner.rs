@@ -39,6 +39,7 @@
 
 use super::plan::ChainPlan;
 use super::prediction::{InternalMotion, TaskInverse};
+use super::stops::{stop_penalty, Stops};
 use crate::geometry::chain::ChainClearance;
 use crate::model::chain::{JointMatrix, JointVector};
 use crate::model::lifted::LiftedModel;
@@ -151,6 +152,7 @@ pub struct ChainPlanner<'a> {
     cost_q: Vec<JointVector>,
     inverses: Vec<TaskInverse>,
     projectors: Vec<JointMatrix>,
+    stops: Stops,
 }
 
 impl<'a> ChainPlanner<'a> {
@@ -195,7 +197,19 @@ impl<'a> ChainPlanner<'a> {
             cost_q: Vec::with_capacity(n + 1),
             inverses: Vec::with_capacity(n + 1),
             projectors: Vec::with_capacity(n + 1),
+            stops: [None; crate::model::chain::MAX_LINKS],
         })
+    }
+
+    /// The same planner keeping the predicted arm inside the joint stops `stops`
+    /// (per joint `[lo, hi]` in rad, `None`: none): `J₂` adds the penalty of
+    /// [`super::stops::stop_penalty`] at every sample (zero once each angle is
+    /// [`super::stops::STOP_AIM_RAD`] inside).
+    pub fn with_stops(mut self, stops: &[Option<[f64; 2]>]) -> Self {
+        for (slot, s) in self.stops.iter_mut().zip(stops) {
+            *slot = *s;
+        }
+        self
     }
 
     /// Searches for a plan whose predicted arm clears every obstacle (module doc).
@@ -306,6 +320,7 @@ impl<'a> ChainPlanner<'a> {
                     grad_q[k] -= gap * dsv;
                 }
             }
+            cost += stop_penalty(&self.stops, q, &mut grad_q);
             obstacles.for_each_pair_within(q, within, |p| {
                 least = least.min(p.distance);
                 let gap = within - p.distance;

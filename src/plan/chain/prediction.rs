@@ -87,10 +87,23 @@ impl InternalMotion<'_> {
     /// The configurations `q(j)`, `j = 0..=N`, along `plan` from `q0` at rest (module
     /// doc). Stops early, returning what it has, at a singular pose.
     pub fn along(&self, plan: &ChainPlan, q0: &JointVector) -> Vec<JointVector> {
+        self.states_along(plan, q0)
+            .into_iter()
+            .map(|(q, _)| q)
+            .collect()
+    }
+
+    /// The predicted states `(q(j), q̇(j))` (rad, rad/s), `j = 0..=N`, along `plan` from
+    /// `q0` at rest ([`InternalMotion::along`] with the joint velocities).
+    pub fn states_along(
+        &self,
+        plan: &ChainPlan,
+        q0: &JointVector,
+    ) -> Vec<(JointVector, JointVector)> {
         let n = plan.samples();
         let mut out = Vec::with_capacity(n + 1);
         let (mut q, mut qd) = (*q0, JointVector::zeros());
-        out.push(q);
+        out.push((q, qd));
         for j in 0..n {
             let u = self.carried(&qd, &self.acceleration(&q, &qd));
             q += self.sample_time * qd;
@@ -98,7 +111,7 @@ impl InternalMotion<'_> {
                 break;
             };
             qd = next;
-            out.push(q);
+            out.push((q, qd));
         }
         out
     }

@@ -107,7 +107,7 @@ impl AsMut<FuzzRun> for ChainFuzzRun {
 }
 
 /// The file name of scene `index` of `fuzz --links links --seed seed`.
-fn file_name(links: usize, seed: u64, index: usize) -> String {
+pub(super) fn file_name(links: usize, seed: u64, index: usize) -> String {
     format!("fuzz-links{links}-{seed}-{index}.toml")
 }
 
@@ -310,7 +310,7 @@ pub fn csv_clearance(e: &ChainEpisode) -> f64 {
 }
 
 /// The run of a parsed scene in the static fuzz's terms, and what it adds.
-fn record(info: SceneInfo, s: &ChainRun, e: &ChainEpisode) -> ChainFuzzRun {
+pub(super) fn record(info: SceneInfo, s: &ChainRun, e: &ChainEpisode) -> ChainFuzzRun {
     let mut run = FuzzRun::not_run(info, SweepOutcome::Run(e.outcome), String::new());
     run.reason = match e.outcome {
         Outcome::Blocked => crate::run::NO_ROUTE_WITHIN_BUDGET.to_string(),

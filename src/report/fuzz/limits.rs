@@ -148,26 +148,10 @@ pub fn scene(seed: u64, index: usize) -> LimitedScene {
     let mut limits = [None; 2];
     let mut tables = String::new();
     for i in 0..2 {
-        let (h, f) = (holding[i], fractions[i]);
-        let (limit, text) = super::fixed(h + f * (peaks[i] - h), LIMIT_DECIMALS);
         let _ = writeln!(tables, "[[robot.links]]");
-        if limit.is_finite() && limit > 0.0 {
+        if let Some((limit, lines)) = drawn_limit(i, peaks[i], holding[i], fractions[i]) {
             limits[i] = Some(limit);
-            let from = if h > 0.0 {
-                format!(
-                    "h + {f:.3} (peak − h): the unlimited plan's peak |Γ{}| = {:.6} N·m, \
-                     the holding torque h = {h:.6} N·m",
-                    i + 1,
-                    peaks[i]
-                )
-            } else {
-                format!(
-                    "{f:.3} of the unlimited plan's peak |Γ{}| = {:.6} N·m",
-                    i + 1,
-                    peaks[i]
-                )
-            };
-            let _ = writeln!(tables, "# {from}\ntorque_limit_nm = {text}");
+            tables.push_str(&lines);
         }
         tables.push('\n');
     }
@@ -184,15 +168,44 @@ pub fn scene(seed: u64, index: usize) -> LimitedScene {
     }
 }
 
+/// The torque limit of joint `joint` (0 at the base) drawn at the fraction `f` between
+/// its holding torque `h` and the unlimited plan's `peak` (N·m): `h + f (peak − h)`
+/// written to [`LIMIT_DECIMALS`], and its lines of a `[[robot.links]]` table (a comment
+/// saying where it came from, then `torque_limit_nm = …`); `None` when it is not
+/// positive (module doc).
+pub(super) fn drawn_limit(joint: usize, peak: f64, h: f64, f: f64) -> Option<(f64, String)> {
+    let (limit, text) = super::fixed(h + f * (peak - h), LIMIT_DECIMALS);
+    if !(limit.is_finite() && limit > 0.0) {
+        return None;
+    }
+    let from = if h > 0.0 {
+        format!(
+            "h + {f:.3} (peak − h): the unlimited plan's peak |Γ{}| = {peak:.6} N·m, the \
+             holding torque h = {h:.6} N·m",
+            joint + 1
+        )
+    } else {
+        format!(
+            "{f:.3} of the unlimited plan's peak |Γ{}| = {peak:.6} N·m",
+            joint + 1
+        )
+    };
+    Some((limit, format!("# {from}\ntorque_limit_nm = {text}\n")))
+}
+
 /// How `e` was blocked (module doc), if it was.
 fn block_of(e: &Episode) -> Option<LimitBlock> {
-    let b = e.blocked.as_ref()?;
-    Some(match b.reason {
+    e.blocked.as_ref().map(|b| limit_block(&b.reason))
+}
+
+/// The [`LimitBlock`] of a block `reason`.
+pub(super) fn limit_block(reason: &BlockReason) -> LimitBlock {
+    match reason {
         BlockReason::TorqueLimit { in_plan: true, .. } => LimitBlock::TorquePlan,
         BlockReason::TorqueLimit { .. } => LimitBlock::TorqueHolding,
         BlockReason::JointLimit { .. } | BlockReason::SpeedLimit { .. } => LimitBlock::OtherLimit,
         _ => LimitBlock::Other,
-    })
+    }
 }
 
 /// Generates, plans, limits and runs scene `index` of `trajred fuzz --limits --seed

@@ -48,8 +48,13 @@ pub fn header(n: usize) -> String {
 /// The CSV text of an n-link run.
 pub fn csv(e: &ChainEpisode) -> String {
     let n = e.scenario.arm.chain.n();
+    let limits = super::chain_limits::shown(e);
+    let mut head = header(n);
+    if limits {
+        head.push_str(&super::chain_limits::applied_header(n));
+    }
     csv_text(&mut ::csv::WriterBuilder::new(), |w| {
-        w.write_record(header(n).split(','))?;
+        w.write_record(head.split(','))?;
         for r in &e.rows {
             w.write_field(num(r.t))?;
             for v in [&r.q, &r.qd, &r.tau, &r.tau_null] {
@@ -76,6 +81,9 @@ pub fn csv(e: &ChainEpisode) -> String {
             w.write_field(u8::from(r.contact).to_string())?;
             w.write_field(u8::from(r.filter_active).to_string())?;
             w.write_field(num(r.filter_dtau))?;
+            for x in r.tau_applied.iter().take(if limits { n } else { 0 }) {
+                w.write_field(num(*x))?;
+            }
             w.write_record(None::<&[u8]>)?;
         }
         Ok(())
@@ -153,12 +161,15 @@ pub fn episode(e: &ChainEpisode, csv: &str) -> Value {
     if !e.vias.is_empty() {
         j["via"] = e.vias.iter().map(super::json::via).collect();
     }
+    extend(&mut j, super::chain_limits::summary_keys(e));
     j
 }
 
 /// The reason of a blocked run ([`NO_ROUTE_WITHIN_BUDGET`]), `null` otherwise.
 fn blocked_reason(e: &ChainEpisode) -> Option<&'static str> {
-    (e.planning.kind == ChainPlanKind::NotFound).then_some(NO_ROUTE_WITHIN_BUDGET)
+    (e.planning.kind == ChainPlanKind::NotFound)
+        .then_some(NO_ROUTE_WITHIN_BUDGET)
+        .or_else(|| super::chain_limits::blocked_reason(e))
 }
 
 /// The whole `summary.json` text of n-link runs and their CSV file names.
@@ -190,10 +201,10 @@ pub fn table(runs: &[(ChainEpisode, f64)]) -> String {
         "wall ms"
     );
     for (e, wall) in runs {
-        let peak = peaks(e, |r| r.tau).into_iter().fold(0.0, f64::max);
+        let peak = super::chain_limits::peak_cell(e, &peaks(e, |r| r.tau));
         let _ = writeln!(
             out,
-            "{:<w$} {:>5} {:<8} {:<9} {:>10.3} {:>11.3} {:>12.4} {:>14.3} {:>8} {:>10.2} {:>9.0}",
+            "{:<w$} {:>5} {:<8} {:<9} {:>10.3} {:>11.3} {:>12.4} {:>14.3} {:>8} {:>10} {:>9.0}",
             e.scenario.arm.name,
             e.scenario.arm.chain.n(),
             e.outcome.name(),

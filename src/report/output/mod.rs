@@ -10,6 +10,7 @@
 
 pub mod bench;
 pub mod chain;
+pub mod chain_limits;
 pub mod chain_view;
 pub mod compare;
 pub mod compare_redundancy;
@@ -17,6 +18,7 @@ pub mod csv;
 pub mod dynamics;
 pub mod fuzz;
 pub mod fuzz_chain;
+pub mod fuzz_chain_limits;
 pub mod fuzz_limits;
 pub mod fuzz_moving;
 pub mod html;

@@ -13,7 +13,7 @@ use rapier2d::prelude::*;
 use super::physics::{self, Physics};
 use super::{check_link, to_vec, EngineError, ARM_SOLVER, MAX_SUBSTEPS, OBSTACLE_SOLVER};
 use crate::geometry::obstacle::Obstacle;
-use crate::model::chain::{Chain, JointMatrix, JointVector};
+use crate::model::chain::{Chain, JointMatrix, JointVector, MAX_LINKS};
 
 /// An n-link chain simulated by Rapier (f64, reduced coordinates).
 pub struct ChainEngine {
@@ -35,6 +35,10 @@ pub struct ChainEngine {
     layout: Vec<(usize, usize)>,
     /// Joint accelerations of the last step, rad/s².
     last_acceleration: JointVector,
+    /// Per joint, the motor's torque limit, in N·m (`None`: none).
+    torque_limits: [Option<f64>; MAX_LINKS],
+    /// The torque applied over the last step (after saturation), in N·m.
+    last_applied: JointVector,
 }
 
 /// Checks the inputs of [`ChainEngine::new`].
@@ -130,6 +134,8 @@ impl ChainEngine {
             obstacle_colliders: Vec::new(),
             layout: Vec::new(),
             last_acceleration: JointVector::zeros(),
+            torque_limits: [None; MAX_LINKS],
+            last_applied: JointVector::zeros(),
         };
         engine.collapse_root(chain.n())?;
         engine.set_state(q0, &JointVector::zeros());
@@ -218,6 +224,53 @@ impl ChainEngine {
         Ok(self)
     }
 
+    /// The same engine with motors that saturate at `torque` (N·m per joint, `None`: no
+    /// limit) and end stops at `joints` (`[lo, hi]` in rad per joint, its own angle,
+    /// `None`: none), as [`Engine::with_limits`](super::Engine::with_limits) sets them:
+    /// Rapier's multibody joint limits on each revolute axis (a joint driven into its
+    /// stop overshoots a little before it rests there). Entries past `n` are ignored.
+    ///
+    /// Errors: a limit that is not finite, a torque limit ≤ 0 or stops with `lo ≥ hi`.
+    pub fn with_limits(
+        mut self,
+        torque: &[Option<f64>],
+        joints: &[Option<[f64; 2]>],
+    ) -> Result<Self, EngineError> {
+        let n = self.n();
+        if torque
+            .iter()
+            .take(n)
+            .flatten()
+            .any(|l| !(l.is_finite() && *l > 0.0))
+        {
+            return Err(EngineError::NonFinite("torque limit (> 0)"));
+        }
+        let bad = |[lo, hi]: &[f64; 2]| !(lo.is_finite() && hi.is_finite() && lo < hi);
+        if joints.iter().take(n).flatten().any(bad) {
+            return Err(EngineError::NonFinite("joint limits (lo < hi)"));
+        }
+        for (slot, l) in self.torque_limits.iter_mut().zip(torque.iter().take(n)) {
+            *slot = *l;
+        }
+        for (j, stops) in joints.iter().enumerate().take(n) {
+            let Some(stops) = stops else { continue };
+            let id = self.layout[j].0;
+            let link = self
+                .multibody_joints
+                .get_mut(self.joints[j])
+                .and_then(|(mb, _)| mb.link_mut(id))
+                .ok_or(EngineError::Build("finding a joint to limit"))?;
+            link.joint.data.set_limits(JointAxis::AngX, *stops);
+        }
+        Ok(self)
+    }
+
+    /// The torque the motors applied over the last [`ChainEngine::step`] (the command
+    /// saturated at the limits), in N·m; zero before the first step.
+    pub fn last_applied_torque(&self) -> JointVector {
+        self.last_applied
+    }
+
     /// Number of links (and joints).
     pub fn n(&self) -> usize {
         self.links.len()
@@ -225,9 +278,14 @@ impl ChainEngine {
 
     /// Applies joint torques `tau` (N·m, entries past `n` ignored) held over one control
     /// sample and advances (one pipeline step; link `i`'s body gets `τ_i − τ_{i+1}`).
+    /// Each joint's torque is first saturated at its motor's limit
+    /// ([`ChainEngine::with_limits`], [`crate::sim::limits::saturate_chain`]); what was
+    /// applied is [`ChainEngine::last_applied_torque`].
     pub fn step(&mut self, tau: &JointVector) {
         let qd_before = self.qd();
         let n = self.n();
+        let (tau, _) = crate::sim::limits::saturate_chain(tau, &self.torque_limits[..n]);
+        self.last_applied = tau;
         for (i, h) in self.links.iter().enumerate() {
             let next = if i + 1 < n { tau[i + 1] } else { 0.0 };
             if let Some(rb) = self.bodies.get_mut(*h) {
