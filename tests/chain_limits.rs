@@ -271,7 +271,10 @@ fn a_joint_limit_block_has_no_least_duration() {
 fn without_limit_keys_an_n_link_run_adds_no_output() {
     let s = ChainRun::built_in("three_link").unwrap().unwrap();
     let e = run_chain(&s).unwrap();
-    assert_eq!((&e.limits.blocked, e.limits.plan_peak_torque.len()), (&None, 0));
+    assert_eq!(
+        (&e.limits.blocked, e.limits.plan_peak_torque.len()),
+        (&None, 0)
+    );
     let csv = trajred::report::output::chain::csv(&e);
     assert!(!csv.lines().next().unwrap().contains("applied"));
     let j = trajred::report::output::chain::episode(&e, "x.csv");
@@ -288,4 +291,57 @@ fn without_limit_keys_an_n_link_run_adds_no_output() {
         head.ends_with("filter_dtau,tau1_applied,tau2_applied,tau3_applied"),
         "{head}"
     );
+}
+
+#[test]
+fn the_filter_chooses_within_the_torque_limits() {
+    use trajred::control::chain::JointTask;
+    // `elbow`'s straight plan without a joint task runs into the ball: the filter acts.
+    let mut s = ChainRun::built_in("elbow").unwrap().unwrap();
+    s.joint_task.task = JointTask::None;
+    let controller = trajred::run::chain_controller(&s).unwrap();
+    let run = |s: &ChainRun| {
+        let mut filter = trajred::run::chain_filter(s).unwrap();
+        let (mut q, mut qd) = (s.arm.start_q, trajred::model::chain::JointVector::zeros());
+        let mut out = Vec::new();
+        for j in 0..=s.samples {
+            let cmd = controller.step(j, &q, &qd).unwrap();
+            let (tau, report) = filter.filter(&q, &qd, &cmd.torque);
+            out.push((tau, report));
+            let qdd = s.arm.chain.forward_dynamics(&q, &qd, &tau, s.arm.gravity);
+            qd += s.arm.dt * qdd;
+            q += s.arm.dt * qd;
+        }
+        out
+    };
+    let free = run(&s);
+    let peak: Vec<f64> = (0..3)
+        .map(|i| free.iter().map(|(t, _)| t[i].abs()).fold(0.0, f64::max))
+        .collect();
+    let filtered_peak: Vec<f64> = (0..3)
+        .map(|i| {
+            free.iter()
+                .filter(|(_, r)| r.active)
+                .map(|(t, _)| t[i].abs())
+                .fold(0.0, f64::max)
+        })
+        .collect();
+    // Limits below what the unlimited filter asked of each joint.
+    s.arm.torque_limits = filtered_peak.iter().map(|p| Some(0.8 * p)).collect();
+    let limited = run(&s);
+    let (mut acted, mut within) = (0, 0);
+    for (tau, r) in &limited {
+        if r.active && !r.infeasible {
+            acted += 1;
+            for i in 0..3 {
+                let l = s.arm.torque_limits[i].unwrap();
+                assert!(
+                    tau[i].abs() <= l * (1.0 + 1e-9),
+                    "{tau:?} vs {l} ({peak:?})"
+                );
+            }
+            within += 1;
+        }
+    }
+    assert!(acted > 20 && within == acted, "{acted} filtered samples");
 }

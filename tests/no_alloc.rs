@@ -340,21 +340,28 @@ fn chain_safety_filter_allocates_nothing_while_it_acts() {
     let mut s = ChainRun::built_in("elbow").unwrap().unwrap();
     s.joint_task.task = JointTask::None;
     let controller = trajred::run::chain_controller(&s).unwrap();
-    let mut filter = trajred::run::chain_filter(&s).unwrap();
-    let chain = s.arm.chain;
-    let (mut q, mut qd) = (s.arm.start_q, trajred::model::chain::JointVector::zeros());
-    let (mut total, mut acted) = (0, 0);
-    for j in 0..=s.samples {
-        let ((tau, report), ops) = heap_operations(|| {
-            let cmd = controller.step(j, &q, &qd).unwrap();
-            filter.filter(&q, &qd, &cmd.torque)
-        });
-        total += ops;
-        acted += usize::from(report.active);
-        let qdd = chain.forward_dynamics(&q, &qd, &tau, s.arm.gravity);
-        qd += s.arm.dt * qdd;
-        q += s.arm.dt * qd;
+    // Unlimited, then with every motor limited to 60 % of the unlimited run's peak (the
+    // torque box (C7) in the filter's least-distance problem).
+    let mut peak = 0.0_f64;
+    for limit in [None, Some(0.6)] {
+        s.arm.torque_limits = vec![limit.map(|f| f * peak); 3];
+        let mut filter = trajred::run::chain_filter(&s).unwrap();
+        let chain = s.arm.chain;
+        let (mut q, mut qd) = (s.arm.start_q, trajred::model::chain::JointVector::zeros());
+        let (mut total, mut acted) = (0, 0);
+        for j in 0..=s.samples {
+            let ((tau, report), ops) = heap_operations(|| {
+                let cmd = controller.step(j, &q, &qd).unwrap();
+                filter.filter(&q, &qd, &cmd.torque)
+            });
+            total += ops;
+            acted += usize::from(report.active);
+            peak = peak.max(tau.amax());
+            let qdd = chain.forward_dynamics(&q, &qd, &tau, s.arm.gravity);
+            qd += s.arm.dt * qdd;
+            q += s.arm.dt * qd;
+        }
+        assert!(acted > 100, "{acted} filtered steps ({limit:?})");
+        assert_eq!(total, 0, "{total} heap operations ({limit:?})");
     }
-    assert!(acted > 100, "{acted} filtered steps");
-    assert_eq!(total, 0, "{total} heap operations");
 }

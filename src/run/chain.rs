@@ -195,7 +195,8 @@ pub fn chain_filter(s: &ChainRun) -> Result<ChainSafetyFilter, EpisodeError> {
         s.arm.gravity,
         s.arm.dt,
         &s.obstacles,
-    )?)
+    )?
+    .with_torque_limits(&s.arm.torque_limits))
 }
 
 /// Gains `(k, d)` (1/s², 1/s) of the fallback torque at a singular pose: gravity

@@ -64,6 +64,19 @@
 //! (to round-off, as the two-link `meets`), the commanded torque is returned as it is,
 //! bit for bit; without obstacles nothing is computed at all.
 //!
+//! **Torque limits.** With the motors' limits
+//! ([`ChainSafetyFilter::with_torque_limits`]) the filter chooses within them: every
+//! solve above also holds, for each limited joint,
+//!
+//! ```text
+//! −limitᵢ ≤ Γ_c,i + (L y)ᵢ ≤ limitᵢ                                                  (C7)
+//! ```
+//!
+//! (two half-spaces in `y`, beside the acceleration bound), so a sample whose braking
+//! cannot keep the margin within the limits falls to the least-worst answer and is
+//! counted infeasible. A command that meets every barrier is returned as it is (the
+//! motor then saturates it, `crate::sim::limits`).
+//!
 //! The filter allocates nothing per step: its pair and half-space lists are sized for
 //! every pair when it is built.
 
@@ -72,7 +85,7 @@ use super::{least_push, stop_half_time, SafetySettings};
 use crate::geometry::chain::ChainClearance;
 use crate::geometry::clearance::GeometryError;
 use crate::geometry::obstacle::Obstacle;
-use crate::model::chain::{Chain, JointMatrix, JointVector};
+use crate::model::chain::{Chain, JointMatrix, JointVector, MAX_LINKS};
 
 /// Distance range asked of the clearance queries, in m: every pair counts.
 const FAR: f64 = 1.0e3;
@@ -124,6 +137,10 @@ pub struct ChainSafetyFilter {
     smooth: Vec<HalfSpace>,
     /// The half-spaces of (C6) in `y`, as handed to [`least_distance`].
     qp: Vec<HalfSpace>,
+    /// Per joint, the motor's torque limit, in N·m (`None`: none; module doc (C7)).
+    torque_limits: [Option<f64>; MAX_LINKS],
+    /// The commanded torque of the sample being filtered, in N·m.
+    command: JointVector,
 }
 
 impl ChainSafetyFilter {
@@ -147,8 +164,19 @@ impl ChainSafetyFilter {
             pairs: vec![PairState::default(); pairs],
             sampled: Vec::with_capacity(pairs),
             smooth: Vec::with_capacity(pairs),
-            qp: Vec::with_capacity(2 * estimate.n() + 2 * pairs),
+            qp: Vec::with_capacity(4 * estimate.n() + 2 * pairs),
+            torque_limits: [None; MAX_LINKS],
+            command: JointVector::zeros(),
         })
+    }
+
+    /// The same filter choosing within the motors' torque limits `limits` (N·m per
+    /// joint, `None`: none): (C7) of the module doc.
+    pub fn with_torque_limits(mut self, limits: &[Option<f64>]) -> Self {
+        for (slot, l) in self.torque_limits.iter_mut().zip(limits) {
+            *slot = *l;
+        }
+        self
     }
 
     /// The settings in use.
@@ -193,6 +221,7 @@ impl ChainSafetyFilter {
             return (*torque, report);
         }
         let l = chol.l();
+        self.command = *torque;
         let y = match self.solve(&l, &qdd, true, 0.0) {
             Some(y) => y,
             None => match self.solve(&l, &qdd, false, 0.0) {
@@ -228,6 +257,7 @@ impl ChainSafetyFilter {
                 push_transformed(&mut self.qp, l, qdd, &HalfSpace { a, b: -bound }, 0.0);
             }
         }
+        self.push_torque_box(l);
         for c in &self.sampled {
             push_transformed(&mut self.qp, l, qdd, c, relax);
         }
@@ -237,6 +267,24 @@ impl ChainSafetyFilter {
             }
         }
         least_distance(&self.qp)
+    }
+
+    /// (C7): `|Γ_c,i + (L y)_i| ≤ limit_i` for every joint with a torque limit, two
+    /// half-spaces in `y` each.
+    fn push_torque_box(&mut self, l: &JointMatrix) {
+        let torque = self.command;
+        for (i, limit) in self.torque_limits.iter().enumerate() {
+            let Some(limit) = limit else { continue };
+            let row: JointVector = l.row(i).transpose();
+            self.qp.push(HalfSpace {
+                a: -row,
+                b: torque[i] - limit,
+            });
+            self.qp.push(HalfSpace {
+                a: row,
+                b: -limit - torque[i],
+            });
+        }
     }
 
     /// The least-worst `y` of (C6) when the bound and (C4) cannot all be met (module
