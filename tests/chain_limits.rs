@@ -345,3 +345,29 @@ fn the_filter_chooses_within_the_torque_limits() {
     }
     assert!(acted > 20 && within == acted, "{acted} filtered samples");
 }
+
+#[test]
+fn the_planner_keeps_a_joint_inside_tight_stops_through_the_null_space() {
+    // `three_link`'s least-norm plan turns joint 3 by about 0.2 rad; stops of ±20 mrad
+    // are kept by the planner's stop term and the joint task's push back from them.
+    let text = three_link_text();
+    let third = text.rfind("[[robot.links]]\n").unwrap() + "[[robot.links]]\n".len();
+    let mut text = text.to_string();
+    text.insert_str(third, "joint_limits_rad = [-0.02, 0.02]\n");
+    let s = ChainRun::from_toml("stops.toml", &text).unwrap();
+    assert_eq!(s.joint_task.stops[2], Some([-0.02, 0.02]));
+    let e = run_chain(&s).unwrap();
+    assert_eq!(e.outcome, Outcome::Reached, "{:?}", e.limits.blocked);
+    assert_eq!(e.planning.kind, trajred::run::ChainPlanKind::Planned);
+    assert_eq!(e.limits.steps[2].joint_limit, 0);
+    let (lo, hi) = e
+        .rows
+        .iter()
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), r| {
+            (lo.min(r.q[2]), hi.max(r.q[2]))
+        });
+    assert!(lo > -0.02 && hi < 0.02, "q3 in [{lo}, {hi}] rad");
+    let free = run_chain(&ChainRun::built_in("three_link").unwrap().unwrap()).unwrap();
+    let most = free.rows.iter().map(|r| r.q[2].abs()).fold(0.0, f64::max);
+    assert!(most > 0.1, "without stops joint 3 turns by {most} rad");
+}

@@ -117,13 +117,14 @@ impl ChainScenario {
 }
 
 impl Cx<'_> {
-    /// Refuses a posture of the joint task (`controller.posture_q_rad`) with a joint
-    /// outside its stops: the posture pull would push the arm against them.
+    /// The joint task `task` with the arm's stops (its pull pushes back from them),
+    /// refusing a posture (`controller.posture_q_rad`) with a joint outside its stops:
+    /// the posture pull would push the arm against them.
     pub(super) fn posture_within_stops(
         &self,
-        task: &crate::control::chain::JointTaskSettings,
+        mut task: crate::control::chain::JointTaskSettings,
         arm: &ChainScenario,
-    ) -> Result<(), ScenarioError> {
+    ) -> Result<crate::control::chain::JointTaskSettings, ScenarioError> {
         for (i, stops) in arm.joint_limits.iter().enumerate() {
             let (Some([lo, hi]), q) = (stops, task.posture[i]) else {
                 continue;
@@ -139,7 +140,10 @@ impl Cx<'_> {
                 ));
             }
         }
-        Ok(())
+        for (slot, stops) in task.stops.iter_mut().zip(&arm.joint_limits) {
+            *slot = *stops;
+        }
+        Ok(task)
     }
 
     /// Link `i`'s table `lt` (a key left out keeps `d`'s value) and the torque limit of

@@ -131,7 +131,7 @@ impl ChainRun {
             ));
         }
         let joint_task = cx.joint_task(&raw.controller, &arm.start_q, n)?;
-        cx.posture_within_stops(&joint_task, &arm)?;
+        let joint_task = cx.posture_within_stops(joint_task, &arm)?;
         let e = &raw.estimate;
         let o = &raw.outcome;
         let (hold, hold_samples) = cx.hold(o.hold_s, dt, samples)?;

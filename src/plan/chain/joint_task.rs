@@ -4,8 +4,9 @@
 //! because the plan's predicted internal motion ([`super::InternalMotion`]) follows
 //! the same task the n-link controller (the control layer's `chain` module) runs.
 
+use super::stops::{stop_pull, Stops};
 use crate::geometry::chain::ChainClearance;
-use crate::model::chain::{Chain, JointVector};
+use crate::model::chain::{Chain, JointVector, MAX_LINKS};
 
 /// The secondary joint task carried by the null-space torque `Γ_N` (eq. 7).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -68,6 +69,11 @@ pub struct JointTaskSettings {
     /// Activation distance `d_a` of [`JointTask::Clearance`], in m (default
     /// [`DEFAULT_CLEARANCE_ACTIVATION`]).
     pub activation: f64,
+    /// Per joint, its stops `[lo, hi]` in rad (`None`: none, the default): in every
+    /// mode the pull adds a spring of rate `k_N` pushing a joint back from within
+    /// [`super::STOP_AIM_RAD`] of a stop ([`super::stop_pull`]), so the task never
+    /// pushes against them.
+    pub stops: Stops,
 }
 
 impl JointTaskSettings {
@@ -80,6 +86,7 @@ impl JointTaskSettings {
             kp: DEFAULT_POSTURE_GAIN,
             kd: DEFAULT_NULL_DAMPING,
             activation: DEFAULT_CLEARANCE_ACTIVATION,
+            stops: [None; MAX_LINKS],
         }
     }
 
@@ -105,13 +112,17 @@ impl JointTaskSettings {
         clearance: Option<&ChainClearance>,
         q: &JointVector,
     ) -> JointVector {
-        match (self.task, clearance) {
+        let pull = match (self.task, clearance) {
             (JointTask::Posture, _) => self.kp * (self.posture - q),
             (JointTask::Clearance, Some(c)) if self.activation > 0.0 => {
                 self.clearance_pull(chain, c, q)
             }
             _ => JointVector::zeros(),
+        };
+        if self.stops.iter().all(Option::is_none) {
+            return pull;
         }
+        pull + stop_pull(&self.stops, q, self.kp)
     }
 
     /// The clearance task's pull, in rad/s²: for every link–obstacle pair closer than

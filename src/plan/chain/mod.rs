@@ -16,4 +16,4 @@ pub use joint_task::{
 pub use plan::ChainPlan;
 pub use planner::{ChainPlanSettings, ChainPlanner, PlanSearch};
 pub use prediction::{InternalMotion, TaskInverse};
-pub use stops::{stop_penalty, Stops, STOP_AIM_RAD};
+pub use stops::{stop_penalty, stop_pull, Stops, STOP_AIM_RAD};

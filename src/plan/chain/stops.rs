@@ -1,6 +1,7 @@
 //! The joint stops in the n-link planner's cost ([`super::ChainPlanner::with_stops`]):
 //! a one-sided quadratic penalty on each predicted angle that comes within
-//! [`STOP_AIM_RAD`] of a stop, added to `J₂` beside the clearance term.
+//! [`STOP_AIM_RAD`] of a stop, added to `J₂` beside the clearance term; and in the joint
+//! task ([`super::JointTaskSettings::stops`]), the push back its gradient gives.
 
 use crate::model::chain::{JointVector, MAX_LINKS};
 use crate::plan::regime::JOINT_MARGIN;
@@ -31,6 +32,15 @@ pub fn stop_penalty(stops: &Stops, q: &JointVector, grad_q: &mut JointVector) ->
         }
     }
     cost
+}
+
+/// The joint task's push back from the stops (rad/s²): `−k ∇P(q)` of
+/// [`stop_penalty`]'s `P`, a spring of rate `k` (1/s²) on each joint within
+/// [`STOP_AIM_RAD`] of a stop.
+pub fn stop_pull(stops: &Stops, q: &JointVector, k: f64) -> JointVector {
+    let mut g = JointVector::zeros();
+    stop_penalty(stops, q, &mut g);
+    -k * g
 }
 
 #[cfg(test)]
