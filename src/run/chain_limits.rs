@@ -11,9 +11,14 @@
 //! prediction's `q̇(j)`, the angles its `q(j)`.
 //!
 //! **The margins.** A plan keeps its limits when `|Γᵢ| ≤ (1 − m)·limit` and
-//! `|q̇ᵢ| ≤ (1 − m)·limit` with `m` = [`CHAIN_LIMIT_MARGIN`] (1 %: the prediction's own
-//! error and the feedback terms have that room before the motor saturates; the two-link
-//! plan, which optimises the torque itself, keeps 0.25 %), every joint faster than
+//! `|q̇ᵢ| ≤ (1 − m)·limit` with `m` = [`CHAIN_LIMIT_MARGIN`] (2.5 %: the prediction's
+//! own error and the feedback terms have that room before the motor saturates; the
+//! two-link plan, whose torque is exact along its inverse kinematics, keeps 0.25 %). At
+//! 1 % a 4-link run stretched to its least duration saturated joint 3 for 18 samples
+//! (`fuzz --links 4 --limits --stretch --seed 1` scene 8: the run's `|Γ₃|` 1.9 % above
+//! the prediction's, its null-space part following the predicted internal motion only
+//! so closely); the 60 stretched or limited runs of `--seed 1` at 3, 4 and 5 links
+//! otherwise stayed within 0.8 % of their predicted peak. Every joint faster than
 //! [`TRACKING_SPEED_MAX`] breaks the tracking whatever the limits, and every predicted
 //! angle keeps `JOINT_MARGIN/2` (5 mrad) inside its stops (the planner aims at
 //! `JOINT_MARGIN`, [`crate::plan::chain::ChainPlanner::with_stops`]).
@@ -45,7 +50,7 @@ use crate::scenario::{ChainRun, MAX_SAMPLES};
 
 /// The margin an n-link plan keeps inside its torque and speed limits, as a fraction of
 /// the limit (module doc).
-pub const CHAIN_LIMIT_MARGIN: f64 = 0.01;
+pub const CHAIN_LIMIT_MARGIN: f64 = 0.025;
 
 /// The longest horizon the n-link least-duration search tries, as a multiple of `T`
 /// (the two-link search's [`super::STRETCH_CAP`] is 16): each try plans afresh, with the
