@@ -370,7 +370,8 @@ pub struct FuzzArgs {
     #[arg(long)]
     pub moving: bool,
     /// The static scenes with torque limits at 30–80 % of their unlimited plan's peaks
-    /// (with --show: print a limited scene's file, its limits included).
+    /// (with --links N: the n-link scenes; with --show: print a limited scene's file,
+    /// its limits included).
     #[arg(long, conflicts_with = "moving")]
     pub limits: bool,
     /// Random scenes of an arm of N links (3 to 6) around static balls, planned by the

@@ -8,7 +8,7 @@
 //! is refused in one line naming the key, "… need n = 2 in this release" (exit status
 //! 2), never silently ignored: moving obstacles, sensor noise and torque disturbance, and learning across trials.
 //! The per-link limits (`torque_limit_nm`, `joint_limits_rad`, `velocity_limit_radps`)
-//! and `stretch` act as for two links (`crate::run::chain_limits`); a start or a
+//! and `stretch` act as for two links (the run layer's `chain_limits`); a start or a
 //! `posture_q_rad` outside a joint's stops is refused.
 //! The `safety_*` keys set the n-link safety filter on joint torques
 //! ([`crate::control::safety::ChainSafetyFilter`]) as they set the two-link one. Keys

@@ -75,7 +75,7 @@
 //! (two half-spaces in `y`, beside the acceleration bound), so a sample whose braking
 //! cannot keep the margin within the limits falls to the least-worst answer and is
 //! counted infeasible. A command that meets every barrier is returned as it is (the
-//! motor then saturates it, `crate::sim::limits`).
+//! motor then saturates it, in the engine).
 //!
 //! The filter allocates nothing per step: its pair and half-space lists are sized for
 //! every pair when it is built.
