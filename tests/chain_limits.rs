@@ -371,3 +371,28 @@ fn the_planner_keeps_a_joint_inside_tight_stops_through_the_null_space() {
     let most = free.rows.iter().map(|r| r.q[2].abs()).fold(0.0, f64::max);
     assert!(most > 0.1, "without stops joint 3 turns by {most} rad");
 }
+
+#[test]
+fn a_speed_limit_blocks_with_a_least_duration_and_stretch_keeps_it() {
+    // `three_link`'s plan turns joint 1 at up to 0.19 rad/s over 0.6 s.
+    let mut s = three_link_with("", "velocity_limit_radps = 0.15");
+    let e = run_chain(&s).unwrap();
+    assert_eq!(e.outcome, Outcome::Blocked);
+    assert!(
+        matches!(
+            e.limits.blocked,
+            Some(BlockReason::SpeedLimit { joint: 0, .. })
+        ),
+        "{:?}",
+        e.limits.blocked
+    );
+    let least = e.limits.stretch.least_duration.expect("a least duration");
+    assert!(least > s.duration && least < 2.0 * s.duration, "{least} s");
+    s.stretch = true;
+    let e = run_chain(&s).unwrap();
+    assert_eq!(e.outcome, Outcome::Reached);
+    assert_eq!(e.limits.stretch.stretched_to, Some(least));
+    let fastest = e.rows.iter().map(|r| r.qd[0].abs()).fold(0.0, f64::max);
+    assert!(fastest <= 0.15, "{fastest} rad/s");
+    assert_eq!(e.limits.steps[0].speed_limit, 0);
+}
