@@ -201,12 +201,12 @@ fn fuzz_links_show_prints_the_scene_that_runs() {
     assert_eq!(r.run.outcome, SweepOutcome::Run(e.outcome));
     assert_eq!(r.run.final_error, e.final_error);
     assert_eq!(r.run.min_clearance, fuzz::csv_clearance(&e));
-    // Out of range or mixed with the limited fuzz: a usage error (`--moving` is
-    // tests/chain_moving.rs').
+    // Out of range, or moving and limited at once: a usage error (`--moving` alone is
+    // tests/chain_moving.rs', `--limits` tests/chain_limits.rs').
     for args in [
         &["fuzz", "--links", "2"][..],
         &["fuzz", "--links", "7"],
-        &["fuzz", "--links", "3", "--limits"],
+        &["fuzz", "--links", "3", "--limits", "--moving"],
     ] {
         let out = bin().args(args).output().unwrap();
         assert_eq!(out.status.code(), Some(2), "{args:?}");

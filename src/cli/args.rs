@@ -370,15 +370,20 @@ pub struct FuzzArgs {
     #[arg(long)]
     pub moving: bool,
     /// The static scenes with torque limits at 30–80 % of their unlimited plan's peaks
-    /// (with --show: print a limited scene's file, its limits included).
+    /// (with --links N: the n-link scenes; with --show: print a limited scene's file,
+    /// its limits included).
     #[arg(long, conflicts_with = "moving")]
     pub limits: bool,
     /// Random scenes of an arm of N links (3 to 6) around static balls (with --moving:
     /// moving balls), planned by the n-link planner (with --show: print such a scene's
     /// file).
     #[arg(long, value_name = "N", value_parser = clap::value_parser!(u8).range(3..=6),
-          conflicts_with_all = ["limits", "no_filter", "trials", "model_error", "q_noise"])]
+          conflicts_with_all = ["no_filter", "trials", "model_error", "q_noise"])]
     pub links: Option<u8>,
+    /// With --links N --limits: run each scene whose plan breaks a torque or speed limit
+    /// over its least duration (`stretch = true`).
+    #[arg(long, requires = "limits", requires = "links")]
+    pub stretch: bool,
 }
 
 impl FuzzArgs {

@@ -108,42 +108,60 @@ pub struct StretchUse {
 /// `scenario` over a horizon of `samples` samples (`T' = samples · h`), its via
 /// points' times scaled by `T'/T` to the nearest sample and their velocities by `T/T'`.
 pub fn scaled(scenario: &Scenario, samples: usize) -> Scenario {
-    let ratio = samples as f64 / scenario.samples as f64;
     let mut out = scenario.clone();
-    // Times to the nearest ns, so that 344 samples of 1 ms read 0.344 s.
-    let time = |k: f64| (k * scenario.dt * 1e9).round() / 1e9;
     out.samples = samples;
-    out.duration = time(samples as f64);
-    for v in &mut out.vias {
-        v.time = time((v.time / scenario.dt * ratio).round());
+    out.duration = scale_vias(&mut out.vias, scenario.dt, (scenario.samples, samples));
+    out
+}
+
+/// Scales the via points `vias` of a task of `from` samples of `dt` (s) to one of `to`
+/// samples ([`scaled`]: times by `to/from` to the nearest sample, velocities by
+/// `from/to`); the new horizon `to · dt`, in s (to the ns).
+pub(super) fn scale_vias(
+    vias: &mut [crate::scenario::Via],
+    dt: f64,
+    (from, to): (usize, usize),
+) -> f64 {
+    let ratio = to as f64 / from as f64;
+    // Times to the nearest ns, so that 344 samples of 1 ms read 0.344 s.
+    let time = |k: f64| (k * dt * 1e9).round() / 1e9;
+    for v in vias {
+        v.time = time((v.time / dt * ratio).round());
         v.velocity /= ratio;
     }
-    out
+    time(to as f64)
 }
 
 /// The limit that the prepared run `prepared` breaks, if any: read off the limit
 /// block of [`prepare`] (which blocks every plan that breaks a limit).
 pub fn breach(prepared: &Prepared) -> Option<Breach> {
     if let Some(b) = &prepared.blocked {
-        return match b.reason {
-            // The plan (and its fallback) broke a torque or speed limit
-            // ([`crate::run::plan_breach`]): a longer horizon may keep it.
-            BlockReason::TorqueLimit {
-                joint,
-                in_plan: true,
-                ..
-            }
-            | BlockReason::SpeedLimit { joint, .. } => Some(Breach::Plan { joint }),
-            // A block said from the target alone (the holding torque, the target's
-            // pose outside the stops), or a plan outside the joint stops, holds for
-            // every horizon.
-            BlockReason::TorqueLimit { .. } | BlockReason::JointLimit { .. } => Some(Breach::Fixed),
-            _ => None,
-        };
+        return breach_of(&b.reason);
     }
     // Not blocked: `prepare` blocks every plan that breaks a limit
     // ([`crate::run::plan_breach`]), so this plan keeps them all.
     None
+}
+
+/// What a block `reason` says of the horizon: a torque or speed limit the plan broke
+/// ([`Breach::Plan`]), a limit no horizon changes ([`Breach::Fixed`]), or none (not a
+/// limit block).
+pub fn breach_of(reason: &BlockReason) -> Option<Breach> {
+    match *reason {
+        // The plan (and its fallback) broke a torque or speed limit
+        // ([`crate::run::plan_breach`]): a longer horizon may keep it.
+        BlockReason::TorqueLimit {
+            joint,
+            in_plan: true,
+            ..
+        }
+        | BlockReason::SpeedLimit { joint, .. } => Some(Breach::Plan { joint }),
+        // A block said from the target alone (the holding torque, the target's
+        // pose outside the stops), or a plan outside the joint stops, holds for
+        // every horizon.
+        BlockReason::TorqueLimit { .. } | BlockReason::JointLimit { .. } => Some(Breach::Fixed),
+        _ => None,
+    }
 }
 
 /// True when the run of `scenario` over `samples` samples is feasible (see the module
@@ -241,23 +259,23 @@ fn half_of(scenario: &Scenario, margin: f64) -> Scenario {
 /// `test` finds feasible, none above `cap`, each try learned from `seed` (when given),
 /// then bisected down to `step` samples, each horizon learned from the plan of the
 /// shortest feasible horizon found so far (a warm start, [`feasible_from`]), and from
-/// the least-norm plan when that finds none ([`warm_or_cold`]):
+/// the least-norm plan when that finds none and `cold` ([`warm_or_cold`]):
 /// `(least, infeasible end, plans)` and the least's prepared run, `least` `None` when no
-/// try is feasible.
-fn search(
+/// try is feasible. Generic in the prepared run `P` (two links or n).
+pub(super) fn search<P>(
     mut lo: usize,
     tries: impl Iterator<Item = usize>,
-    step: usize,
-    seed: Option<&Prepared>,
-    mut test: impl FnMut(usize, Option<&Prepared>) -> Result<Option<Prepared>, EpisodeError>,
-) -> Result<(LeastDuration, Option<Prepared>), EpisodeError> {
+    (step, cold): (usize, bool),
+    seed: Option<&P>,
+    mut test: impl FnMut(usize, Option<&P>) -> Result<Option<P>, EpisodeError>,
+) -> Result<(LeastDuration, Option<P>), EpisodeError> {
     let mut plans = 0;
     let mut hi = None;
     for try_n in tries {
         if try_n <= lo {
             continue;
         }
-        if let Some(p) = warm_or_cold(&mut test, try_n, seed, &mut plans)? {
+        if let Some(p) = warm_or_cold(&mut test, try_n, seed, (cold, &mut plans))? {
             hi = Some((try_n, p));
             break;
         }
@@ -274,7 +292,7 @@ fn search(
     };
     while hi - lo > step {
         let mid = lo + (hi - lo) / 2;
-        if let Some(p) = warm_or_cold(&mut test, mid, Some(&plan), &mut plans)? {
+        if let Some(p) = warm_or_cold(&mut test, mid, Some(&plan), (cold, &mut plans))? {
             (hi, plan) = (mid, p);
         } else {
             lo = mid;
@@ -293,18 +311,19 @@ fn search(
 /// least-norm plan (`seed` `None`): a warm start continues the shape of a longer
 /// horizon's plan, which near the least duration is not always the better start
 /// (`fuzz --limits --seed 1` scene 4: 0.567 s warm only, against IPOPT's 0.564 s).
-/// Counts the plans built into `plans`.
-fn warm_or_cold(
-    test: &mut impl FnMut(usize, Option<&Prepared>) -> Result<Option<Prepared>, EpisodeError>,
+/// Without `cold` (a `test` that ignores its seed) only the one try. Counts the plans
+/// built into `plans`.
+fn warm_or_cold<P>(
+    test: &mut impl FnMut(usize, Option<&P>) -> Result<Option<P>, EpisodeError>,
     n: usize,
-    seed: Option<&Prepared>,
-    plans: &mut usize,
-) -> Result<Option<Prepared>, EpisodeError> {
+    seed: Option<&P>,
+    (cold, plans): (bool, &mut usize),
+) -> Result<Option<P>, EpisodeError> {
     *plans += 1;
     if let Some(p) = test(n, seed)? {
         return Ok(Some(p));
     }
-    if seed.is_none() {
+    if seed.is_none() || !cold {
         return Ok(None);
     }
     *plans += 1;
@@ -313,7 +332,20 @@ fn warm_or_cold(
 
 /// The bisection's resolution for `scenario`, in samples: 1 ms, at least one sample.
 fn resolution(scenario: &Scenario) -> usize {
-    ((DURATION_RESOLUTION / scenario.dt).round() as usize).max(1)
+    resolution_samples(scenario.dt)
+}
+
+/// [`DURATION_RESOLUTION`] in samples of `dt` (s), at least one.
+pub(super) fn resolution_samples(dt: f64) -> usize {
+    ((DURATION_RESOLUTION / dt).round() as usize).max(1)
+}
+
+/// The bracket's tries from a horizon of `n` samples: `2n, 4n, …` up to `cap`
+/// (included).
+pub(super) fn doubling_tries(n: usize, cap: usize) -> impl Iterator<Item = usize> {
+    std::iter::successors(Some((2 * n).min(cap)), move |&t| {
+        (t < cap).then(|| (2 * t).min(cap))
+    })
 }
 
 /// `found` with its duration in s (the [`scaled`] scenario's, to the ns).
@@ -338,11 +370,9 @@ pub fn least_duration_planned(
 ) -> Result<(LeastDuration, Option<Prepared>), EpisodeError> {
     let n = scenario.samples;
     let cap = (STRETCH_CAP * n).min(MAX_SAMPLES);
-    let tries = std::iter::successors(Some((2 * n).min(cap)), move |&t| {
-        (t < cap).then(|| (2 * t).min(cap))
-    });
+    let tries = doubling_tries(n, cap);
     let step = resolution(scenario);
-    let (found, plan) = search(n, tries, step, None, |k, seed| {
+    let (found, plan) = search(n, tries, (step, true), None, |k, seed| {
         judged(scenario, k, false, seed)
     })?;
     let (found, plan) = descend(scenario, found, plan, step)?;
@@ -351,8 +381,9 @@ pub fn least_duration_planned(
 
 /// After the bisection: the least duration `found` walked down by `step` samples at a
 /// time, each horizon warm-started from the plan of the shortest feasible one
-/// (`plan`), and from the least-norm plan when that finds none ([`warm_or_cold`]), until [`DESCENT_MISSES`] horizons in a row are infeasible (or the next is
-/// `T`, infeasible). The bisection's horizons are warm-started from plans up to half
+/// (`plan`), and from the least-norm plan when that finds none ([`warm_or_cold`]),
+/// until [`DESCENT_MISSES`] horizons in a row are infeasible (or the next is `T`,
+/// infeasible). The bisection's horizons are warm-started from plans up to half
 /// the bracket away, and its feasible end depends on them (`fuzz --limits --seed 2`
 /// scene 2: 1.233 s from `T` = 0.999 s, 1.230 s from 1.225 s); a plan 1 ms longer is
 /// the closest start there is. The longest infeasible horizon becomes the one just
@@ -373,7 +404,7 @@ fn descend(
             break;
         }
         let mut test = |k, seed: Option<&Prepared>| judged(scenario, k, false, seed);
-        match warm_or_cold(&mut test, k, Some(&best), &mut found.plans)? {
+        match warm_or_cold(&mut test, k, Some(&best), (true, &mut found.plans))? {
             Some(p) => (found.samples, best, misses) = (k, p, 0),
             None => misses += 1,
         }
@@ -413,9 +444,13 @@ pub(super) fn stretch_duration_at(
             .take_while(move |&t| t < cap)
             .chain(std::iter::once(cap)),
     );
-    let (found, plan) = search(least.infeasible, tries, step, least_plan, |k, seed| {
-        judge_at_margin(&scaled(scenario, k), Some(margin), seed)
-    })?;
+    let (found, plan) = search(
+        least.infeasible,
+        tries,
+        (step, true),
+        least_plan,
+        |k, seed| judge_at_margin(&scaled(scenario, k), Some(margin), seed),
+    )?;
     Ok((with_seconds(scenario, found), plan))
 }
 

@@ -107,7 +107,7 @@ impl AsMut<FuzzRun> for ChainFuzzRun {
 }
 
 /// The file name of scene `index` of `fuzz --links links --seed seed`.
-fn file_name(links: usize, seed: u64, index: usize) -> String {
+pub(super) fn file_name(links: usize, seed: u64, index: usize) -> String {
     format!("fuzz-links{links}-{seed}-{index}.toml")
 }
 

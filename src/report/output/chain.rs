@@ -49,8 +49,13 @@ pub fn header(n: usize) -> String {
 /// The CSV text of an n-link run.
 pub fn csv(e: &ChainEpisode) -> String {
     let n = e.scenario.arm.chain.n();
+    let limits = super::chain_limits::shown(e);
+    let mut head = header(n);
+    if limits {
+        head.push_str(&super::chain_limits::applied_header(n));
+    }
+    head.push_str(&super::chain_moving::header(e));
     csv_text(&mut ::csv::WriterBuilder::new(), |w| {
-        let head = header(n) + &super::chain_moving::header(e);
         w.write_record(head.split(','))?;
         for r in &e.rows {
             w.write_field(num(r.t))?;
@@ -78,6 +83,9 @@ pub fn csv(e: &ChainEpisode) -> String {
             w.write_field(u8::from(r.contact).to_string())?;
             w.write_field(u8::from(r.filter_active).to_string())?;
             w.write_field(num(r.filter_dtau))?;
+            for x in r.tau_applied.iter().take(if limits { n } else { 0 }) {
+                w.write_field(num(*x))?;
+            }
             for c in super::chain_moving::cells(e, r.t) {
                 w.write_field(c)?;
             }
@@ -158,6 +166,7 @@ pub fn episode(e: &ChainEpisode, csv: &str) -> Value {
     if !e.vias.is_empty() {
         j["via"] = e.vias.iter().map(super::json::via).collect();
     }
+    extend(&mut j, super::chain_limits::summary_keys(e));
     if let Some(moving) = super::chain_moving::summary(e) {
         extend(&mut j, moving);
     }
@@ -166,7 +175,9 @@ pub fn episode(e: &ChainEpisode, csv: &str) -> Value {
 
 /// The reason of a blocked run ([`NO_ROUTE_WITHIN_BUDGET`]), `null` otherwise.
 fn blocked_reason(e: &ChainEpisode) -> Option<&'static str> {
-    (e.planning.kind == ChainPlanKind::NotFound).then_some(NO_ROUTE_WITHIN_BUDGET)
+    (e.planning.kind == ChainPlanKind::NotFound)
+        .then_some(NO_ROUTE_WITHIN_BUDGET)
+        .or_else(|| super::chain_limits::blocked_reason(e))
 }
 
 /// The whole `summary.json` text of n-link runs and their CSV file names.
@@ -198,10 +209,10 @@ pub fn table(runs: &[(ChainEpisode, f64)]) -> String {
         "wall ms"
     );
     for (e, wall) in runs {
-        let peak = peaks(e, |r| r.tau).into_iter().fold(0.0, f64::max);
+        let peak = super::chain_limits::peak_cell(e, &peaks(e, |r| r.tau));
         let _ = writeln!(
             out,
-            "{:<w$} {:>5} {:<8} {:<9} {:>10.3} {:>11.3} {:>12.4} {:>14.3} {:>8} {:>10.2} {:>9.0}",
+            "{:<w$} {:>5} {:<8} {:<9} {:>10.3} {:>11.3} {:>12.4} {:>14.3} {:>8} {:>10} {:>9.0}",
             e.scenario.arm.name,
             e.scenario.arm.chain.n(),
             e.outcome.name(),

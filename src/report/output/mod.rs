@@ -10,6 +10,7 @@
 
 pub mod bench;
 pub mod chain;
+pub mod chain_limits;
 pub mod chain_moving;
 pub mod chain_view;
 pub mod compare;
@@ -18,6 +19,7 @@ pub mod csv;
 pub mod dynamics;
 pub mod fuzz;
 pub mod fuzz_chain;
+pub mod fuzz_chain_limits;
 pub mod fuzz_chain_moving;
 pub mod fuzz_limits;
 pub mod fuzz_moving;
