@@ -57,6 +57,7 @@ use nalgebra::{Point2, Vector2};
 use std::f64::consts::{PI, TAU};
 
 mod stops;
+pub mod timing;
 
 /// Cells around an endpoint (each way) that may be made passable for it.
 pub const ENDPOINT_BOX_CELLS: usize = 12;
@@ -679,48 +680,16 @@ impl Route {
         let mut r = Vec::with_capacity(samples + 1);
         let (mut s0, mut va) = (0usize, v0);
         for (leg, w) in self.legs.iter().zip(waypoints) {
-            // Dense tip points along the leg and their cumulative arc length.
-            let mut pts = Vec::new();
-            for seg in leg.windows(2) {
-                let n = ((seg[1] - seg[0]).amax() / 0.002).ceil().max(1.0) as usize;
-                for k in 0..n {
-                    let q = seg[0] + (seg[1] - seg[0]) * (k as f64 / n as f64);
-                    pts.push(robot.tip(&q));
-                }
-            }
-            pts.push(robot.tip(leg.last().expect("a leg has points")));
-            if pts.len() == 1 {
-                // A leg of one point stays there: a segment of no length.
-                pts.push(pts[0]);
-            }
-            let mut arc = vec![0.0];
-            for p in pts.windows(2) {
-                arc.push(arc.last().copied().unwrap_or(0.0) + (p[1] - p[0]).norm());
-            }
-            let total = arc.last().copied().unwrap_or(0.0);
-            // A waypoint at the previous one's sample (or before it) gives a leg of no
-            // time: it is at its end at once.
+            // Dense tip points along the leg, timed from its start sample to its
+            // waypoint's; a waypoint at the previous one's sample (or before it) gives
+            // a leg of no time: it is at its end at once.
+            let pts = timing::dense_tips(leg, 0.002, |q| robot.tip(q));
             let steps = w.sample.saturating_sub(s0);
-            let tau = steps as f64 * h;
-            let start = if r.is_empty() { 0 } else { 1 };
-            let mut cursor = 0;
-            for j in start..=steps {
-                let u = if steps == 0 { 1.0 } else { j as f64 * h / tau };
-                let s = u * u * u * (10.0 - 15.0 * u + 6.0 * u * u) * total;
-                while cursor + 2 < arc.len() && arc[cursor + 1] < s {
-                    cursor += 1;
-                }
-                let span = (arc[cursor + 1] - arc[cursor]).max(1e-15);
-                let f = ((s - arc[cursor]) / span).clamp(0.0, 1.0);
-                let p = pts[cursor] + (pts[cursor + 1] - pts[cursor]) * f;
-                let h10 = u * u * u - 2.0 * u * u + u;
-                let h11 = u * u * u - u * u;
-                r.push(p + tau * (va * h10 + w.velocity * h11));
-            }
+            timing::time_leg(&mut r, &pts, (steps, h), (va, w.velocity));
             s0 = s0.max(w.sample);
             va = w.velocity;
         }
-        smooth(&r, ((SMOOTHING_S / h).round() as usize).max(1))
+        timing::smooth(&r, ((SMOOTHING_S / h).round() as usize).max(1))
     }
 
     /// The double integrator's input (eq. 6) that follows [`Route::tip_path`]: with
@@ -735,48 +704,9 @@ impl Route {
         waypoints: &[Waypoint],
     ) -> Vec<f64> {
         let r = self.tip_path(robot, h, v0, waypoints);
-        let n = r.len().saturating_sub(1);
         let vend = waypoints.last().map_or(Vector2::zeros(), |w| w.velocity);
-        let v = |j: usize| -> Vector2<f64> {
-            if j == 0 {
-                v0
-            } else if j == n {
-                vend
-            } else {
-                (r[j + 1] - r[j - 1]) / (2.0 * h)
-            }
-        };
-        let mut nu = Vec::with_capacity(2 * n);
-        for j in 0..n {
-            let a = (v(j + 1) - v(j)) / h;
-            nu.push(a.x);
-            nu.push(a.y);
-        }
-        nu
+        timing::path_input(&r, h, v0, vend)
     }
-}
-
-/// Two passes of a moving average of half-width `w` samples, the ends held.
-fn smooth(r: &[Point2<f64>], w: usize) -> Vec<Point2<f64>> {
-    let n = r.len();
-    if n < 3 {
-        return r.to_vec();
-    }
-    let pass = |x: &[Point2<f64>]| -> Vec<Point2<f64>> {
-        let at = |k: isize| x[k.clamp(0, n as isize - 1) as usize].coords;
-        let mut out = Vec::with_capacity(n);
-        let mut sum: Vector2<f64> = (-(w as isize)..=w as isize).map(at).sum();
-        let count = (2 * w + 1) as f64;
-        for k in 0..n as isize {
-            out.push(Point2::from(sum / count));
-            sum += at(k + w as isize + 1) - at(k - w as isize);
-        }
-        out
-    };
-    let mut out = pass(&pass(r));
-    out[0] = r[0];
-    out[n - 1] = r[n - 1];
-    out
 }
 
 /// The cells of a leg's path strictly between its ends: none when the ends share a cell
