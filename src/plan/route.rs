@@ -676,20 +676,13 @@ impl Route {
         v0: Vector2<f64>,
         waypoints: &[Waypoint],
     ) -> Vec<Point2<f64>> {
-        let samples = waypoints.last().map_or(0, |w| w.sample);
-        let mut r = Vec::with_capacity(samples + 1);
-        let (mut s0, mut va) = (0usize, v0);
-        for (leg, w) in self.legs.iter().zip(waypoints) {
-            // Dense tip points along the leg, timed from its start sample to its
-            // waypoint's; a waypoint at the previous one's sample (or before it) gives
-            // a leg of no time: it is at its end at once.
-            let pts = timing::dense_tips(leg, 0.002, |q| robot.tip(q));
-            let steps = w.sample.saturating_sub(s0);
-            timing::time_leg(&mut r, &pts, (steps, h), (va, w.velocity));
-            s0 = s0.max(w.sample);
-            va = w.velocity;
-        }
-        timing::smooth(&r, ((SMOOTHING_S / h).round() as usize).max(1))
+        let legs: Vec<_> = self
+            .legs
+            .iter()
+            .map(|leg| timing::dense_tips(leg, 0.002, |q| robot.tip(q)))
+            .collect();
+        let smoothing = ((SMOOTHING_S / h).round() as usize).max(1);
+        timing::tip_path(&legs, h, v0, (waypoints, smoothing))
     }
 
     /// The double integrator's input (eq. 6) that follows [`Route::tip_path`]: with

@@ -5,6 +5,7 @@
 //! velocities, the samples smoothed by two passes of a moving average, and the
 //! double integrator's input (eq. 6) that follows them.
 
+use super::Waypoint;
 use nalgebra::{Point2, SVector, Vector2};
 
 /// Dense tip points (m) along a polyline of joint-space points `leg`, at most
@@ -29,6 +30,30 @@ pub fn dense_tips<const D: usize>(
         pts.push(pts[0]);
     }
     pts
+}
+
+/// The tip path of a route, sampled at the plan's samples `0..=N` of `h` (s): leg `k`
+/// through its dense tip points `legs[k]` (m), timed from its start sample to its
+/// waypoint's by [`time_leg`] (from the start velocity `v0`, m/s, to each waypoint's),
+/// then smoothed over `smoothing` samples each way ([`smooth`]). A waypoint at the
+/// previous one's sample (or before it) gives a leg of no time: it is at its end at
+/// once.
+pub fn tip_path(
+    legs: &[Vec<Point2<f64>>],
+    h: f64,
+    v0: Vector2<f64>,
+    (waypoints, smoothing): (&[Waypoint], usize),
+) -> Vec<Point2<f64>> {
+    let samples = waypoints.last().map_or(0, |w| w.sample);
+    let mut r = Vec::with_capacity(samples + 1);
+    let (mut s0, mut va) = (0usize, v0);
+    for (pts, w) in legs.iter().zip(waypoints) {
+        let steps = w.sample.saturating_sub(s0);
+        time_leg(&mut r, pts, (steps, h), (va, w.velocity));
+        s0 = s0.max(w.sample);
+        va = w.velocity;
+    }
+    smooth(&r, smoothing)
 }
 
 /// Appends to `r` the samples of one leg through the dense tip points `pts` (m), over
