@@ -5,6 +5,7 @@
 //! ≥ 1 mm, none missed or stopped); its bytes do not depend on the thread count; and
 //! `--show` prints the scene that was run.
 
+use trajred::control::chain::ChainController;
 use trajred::geometry::chain::ChainClearance;
 use trajred::model::lifted::LiftedModel;
 use trajred::model::task::{Target, Task};
@@ -12,8 +13,8 @@ use trajred::plan::chain::{ChainPlanSettings, ChainPlanner};
 use trajred::report::fuzz::chain as fuzz;
 use trajred::report::sweep::SweepOutcome;
 use trajred::run::{
-    chain_controller, predicted_clearance, run_chain, ChainPlanKind, Outcome,
-    NO_ROUTE_WITHIN_BUDGET,
+    chain_controller, predicted_clearance, predicted_tip_drift, run_chain, run_chain_with,
+    ChainPlanKind, Outcome, MAX_TIP_DRIFT_M, NO_ROUTE_WITHIN_BUDGET,
 };
 use trajred::scenario::{ChainRun, CHAIN_BUILT_IN};
 
@@ -95,11 +96,51 @@ fn a_search_that_runs_out_is_not_clear_and_a_run_without_a_plan_is_blocked() {
     .search();
     assert!(!found.clear && found.evaluations == 1);
     assert_eq!(found.plan, *c.plan(), "one evaluation: the least-norm plan");
-    // A blocked scene of the fuzz (seed 1, 4 links, scene 61) says what its search was.
+    // A scene of the fuzz the descent alone blocked (seed 1, 4 links, scene 61) is
+    // reached from the sampling route's seed; a scene no route reaches is `blocked`,
+    // NO_ROUTE_WITHIN_BUDGET (`chain_route.rs`).
     let r = fuzz::run_scene(4, 1, 61);
-    assert_eq!(r.run.outcome, SweepOutcome::Run(Outcome::Blocked));
-    assert_eq!(r.run.reason, NO_ROUTE_WITHIN_BUDGET);
+    assert_eq!(r.run.outcome, SweepOutcome::Run(Outcome::Reached));
+    assert_eq!(r.plan, Some(ChainPlanKind::Routed));
     assert_eq!(r.run.contact_steps, 0);
+    assert_eq!(NO_ROUTE_WITHIN_BUDGET, "no route found within budget");
+}
+
+/// The controller following the plan of the planner's descent from the least-norm plan
+/// of `s`, whatever it is (not checked for clearance or for its predicted tip).
+fn descent_controller(s: &ChainRun) -> ChainController {
+    let c = chain_controller(s).unwrap();
+    let obstacles = ChainClearance::new(c.estimate(), &s.obstacles).unwrap();
+    let task = Task::new(
+        s.samples,
+        2,
+        vec![Target {
+            sample: s.samples,
+            position: vec![s.target.x, s.target.y],
+            velocity: vec![0.0, 0.0],
+        }],
+    )
+    .unwrap();
+    let x0 = s.start_position();
+    let found = ChainPlanner::new(
+        c.internal_motion(),
+        &obstacles,
+        ChainPlanSettings::for_margin(s.margin),
+        (LiftedModel::new(s.arm.dt, s.samples, 2), &task),
+        ([x0.x, x0.y, 0.0, 0.0], s.arm.start_q),
+    )
+    .unwrap()
+    .search();
+    let estimate = s.estimate();
+    ChainController::new(
+        found.plan,
+        estimate,
+        s.arm.gravity,
+        (s.controller.kp, s.controller.kd),
+        s.joint_task,
+        s.arm.dt,
+    )
+    .with_obstacles(ChainClearance::new(&estimate, &s.obstacles).unwrap())
 }
 
 #[test]
@@ -222,7 +263,13 @@ fn a_run_whose_state_blows_up_without_a_nan_is_judged_diverged() {
         .text
         .replace("[controller]\n", "[controller]\nsafety_filter = false\n");
     let s = ChainRun::from_toml("s137.toml", &text).unwrap();
-    let e = run_chain(&s).unwrap();
+    // Its descent's plan is no longer run: its predicted tip drifts off the plan by
+    // more than MAX_TIP_DRIFT_M (the run takes the sampling route's plan and reaches);
+    // run as it was, it still breaks down.
+    let planned = descent_controller(&s);
+    assert!(predicted_tip_drift(&planned, &s.arm.start_q) > MAX_TIP_DRIFT_M);
+    assert_eq!(run_chain(&s).unwrap().outcome, Outcome::Reached);
+    let e = run_chain_with(&s, planned).unwrap();
     assert_eq!(e.outcome, Outcome::Diverged);
     let fastest = e.rows.iter().map(|r| r.qd.amax()).fold(0.0, f64::max);
     assert!(fastest <= trajred::run::BREAKDOWN_SPEED_RADPS, "{fastest}");

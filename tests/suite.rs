@@ -15,6 +15,8 @@ mod chain_filter;
 mod chain_model;
 #[path = "chain_plan.rs"]
 mod chain_plan;
+#[path = "chain_route.rs"]
+mod chain_route;
 #[path = "chain_run.rs"]
 mod chain_run;
 #[path = "chain_scenario.rs"]

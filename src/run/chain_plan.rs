@@ -2,18 +2,20 @@
 //! (eq. 21) when its predicted arm ([`predicted_clearance`]) keeps the margin and the
 //! planner's spare ([`ChainPlanSettings::spare`], room for the prediction's own error)
 //! from every obstacle, else the one the n-link planner ([`ChainPlanner`]: trajectory redundancy
-//! on the whole-arm clearance of the predicted arm) finds within its budget. When the
+//! on the whole-arm clearance of the predicted arm) finds within its budget, else the
+//! one it finds from the seed of a sampling route ([`super::chain_route`]). When the
 //! planner finds none, the run is blocked ([`NO_ROUTE_WITHIN_BUDGET`]: a search that
 //! ran out, not a proof that no route exists) and the arm holds still at its start, its
 //! tip by the plan at rest and its internal motion by the posture task at the start
 //! pose.
 
 use super::chain::{chain_controller, chain_task, controller_for, predicted_clearance};
+use super::chain_route::{predicted_tip_drift, routed_search, MAX_TIP_DRIFT_M};
 use super::outcome::EpisodeError;
 use crate::control::chain::{ChainController, ChainPlan, JointTask};
 use crate::geometry::chain::ChainClearance;
 use crate::model::lifted::LiftedModel;
-use crate::plan::chain::{ChainPlanSettings, ChainPlanner};
+use crate::plan::chain::{ChainPlanSettings, ChainPlanner, ChainRouteSettings};
 use crate::scenario::ChainRun;
 
 /// The reason of an n-link run whose planner found no clear plan: `blocked`, with the
@@ -29,15 +31,21 @@ pub enum ChainPlanKind {
     Planned,
     /// None found within budget: the run is blocked and holds the start.
     NotFound,
+    /// The planner's plan from the sampling route's seed ([`super::chain_route`]),
+    /// after the descent from the least-norm plan found none; its predicted arm keeps
+    /// the margin.
+    Routed,
 }
 
 impl ChainPlanKind {
-    /// The word in `summary.json` (`plan`): `least-norm`, `planned` or `none found`.
+    /// The word in `summary.json` (`plan`): `least-norm`, `planned`, `routed` or `none
+    /// found`.
     pub fn name(&self) -> &'static str {
         match self {
             ChainPlanKind::LeastNorm => "least-norm",
             ChainPlanKind::Planned => "planned",
             ChainPlanKind::NotFound => "none found",
+            ChainPlanKind::Routed => "routed",
         }
     }
 }
@@ -86,7 +94,7 @@ pub fn planned_controller(s: &ChainRun) -> Result<(ChainController, ChainPlannin
         (z0, s.arm.start_q),
     )?
     .search();
-    let planning = ChainPlanning {
+    let mut planning = ChainPlanning {
         kind: if found.clear {
             ChainPlanKind::Planned
         } else {
@@ -96,7 +104,22 @@ pub fn planned_controller(s: &ChainRun) -> Result<(ChainController, ChainPlannin
         steps: found.steps,
     };
     if found.clear {
-        return Ok((controller_for(s, found.plan)?, planning));
+        let planned = controller_for(s, found.plan)?;
+        if predicted_tip_drift(&planned, &s.arm.start_q) <= MAX_TIP_DRIFT_M {
+            return Ok((planned, planning));
+        }
+        planning.kind = ChainPlanKind::NotFound;
+    }
+    let route = ChainRouteSettings::default();
+    let routed = routed_search(s, &straight, &obstacles, (settings, route))?;
+    if let Some(again) = routed.found {
+        planning.evaluations += again.evaluations;
+        planning.steps += again.steps;
+        let planned = controller_for(s, again.plan)?;
+        if again.clear && predicted_tip_drift(&planned, &s.arm.start_q) <= MAX_TIP_DRIFT_M {
+            planning.kind = ChainPlanKind::Routed;
+            return Ok((planned, planning));
+        }
     }
     Ok((holding_controller(s, model, z0)?, planning))
 }

@@ -79,6 +79,7 @@ mod budget;
 mod build;
 mod chain;
 mod chain_plan;
+mod chain_route;
 mod duration;
 mod judge;
 mod limits;
@@ -98,6 +99,9 @@ pub use chain::{
     ChainRow, BREAKDOWN_SPEED_RADPS,
 };
 pub use chain_plan::{planned_controller, ChainPlanKind, ChainPlanning, NO_ROUTE_WITHIN_BUDGET};
+pub use chain_route::{
+    chain_waypoints, predicted_tip_drift, routed_search, Routed, MAX_TIP_DRIFT_M,
+};
 pub use duration::{
     breach, feasible, feasible_from, feasible_with_margin, half_margin, least_duration,
     least_duration_planned, prepare_stretched, scaled, stretch_duration, Breach, LeastDuration,

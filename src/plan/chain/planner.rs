@@ -198,6 +198,21 @@ impl<'a> ChainPlanner<'a> {
         })
     }
 
+    /// The planner started from the reference input `nu_ref` (m/s², the layout of
+    /// `ν`; a route's, [`super::ChainRoute::reference_input`]) rather than from the
+    /// least-norm plan: its first `ν_N` is `nu_ref − ν_R*` projected onto the inputs
+    /// that keep the targets (eq. 23), so the search starts at the plan nearest the
+    /// reference that meets them. An input of the wrong length is ignored.
+    pub fn seeded(mut self, nu_ref: &[f64]) -> Self {
+        if nu_ref.len() == self.trial.len() {
+            for ((t, r), x) in self.trial.iter_mut().zip(&self.nu_r).zip(nu_ref) {
+                *t = x - r;
+            }
+            self.decomposition.project(&mut self.trial);
+        }
+        self
+    }
+
     /// Searches for a plan whose predicted arm clears every obstacle (module doc).
     pub fn search(mut self) -> PlanSearch {
         let budget = self.settings.evaluations.max(1);

@@ -82,6 +82,16 @@ pub fn table((links, seed): (usize, u64), runs: &[ChainFuzzRun]) -> String {
         let k = count(&|r| r.plan == Some(p));
         line(&mut out, &format!("plan: {}", p.name()), share(k));
     }
+    // The sampling route's line only where it was used, so a table without one keeps
+    // its bytes.
+    let routed = count(&|r| r.plan == Some(ChainPlanKind::Routed));
+    if routed > 0 {
+        line(
+            &mut out,
+            "plan: routed (sampling route + descent)",
+            share(routed),
+        );
+    }
     line(
         &mut out,
         "with a contact",
