@@ -31,7 +31,7 @@ pub enum ChainPlanKind {
     Planned,
     /// None found within budget: the run is blocked and holds the start.
     NotFound,
-    /// The planner's plan from the sampling route's seed ([`super::chain_route`]),
+    /// The planner's plan from the sampling route's seed ([`super::routed_search`]),
     /// after the descent from the least-norm plan found none; its predicted arm keeps
     /// the margin.
     Routed,

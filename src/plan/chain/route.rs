@@ -30,9 +30,9 @@
 //! distances).
 //!
 //! **The goal set** of a leg is the free configurations with the tip at its waypoint:
-//! damped least squares (`Δq = Jᵀ(JJᵀ + λ²I)⁻¹ e`, λ = [`space::IK_DAMPING_M`], its null
+//! damped least squares (`Δq = Jᵀ(JJᵀ + λ²I)⁻¹ e`, λ = [`IK_DAMPING_M`], its null
 //! space pushed down the whole-arm clearance cost, then undamped steps to
-//! [`space::IK_TOLERANCE_M`]) from the hints the caller gives (the least-norm plan's
+//! [`IK_TOLERANCE_M`]) from the hints the caller gives (the least-norm plan's
 //! predicted last pose, the leg's start) and seeded random poses of the box, up to
 //! [`ChainRouteSettings::goals`] distinct ones. They are the roots of the goal tree.
 //!

@@ -171,7 +171,7 @@ impl<'a> RouteSpace<'a> {
     /// configuration on it keeps the threshold and the floor. Walks the edge by
     /// conservative advancement: from `s`, where every link clears the threshold by
     /// `g_i` and `σ_min(J)` the floor by `g_σ`, every `s' ≤ s + min(g_i/B_i, g_σ/B_J)` is
-    /// certified (the bounds of [`super`]); the edge is refused as soon as a gap is
+    /// certified (the bounds of the route's module doc); the edge is refused as soon as a gap is
     /// below `min_gap` (m), so an edge costs at most about `B/min_gap` checks.
     pub fn edge_free(&mut self, a: &JointVector, b: &JointVector, min_gap: f64) -> bool {
         let dq = b - a;
@@ -186,11 +186,11 @@ impl<'a> RouteSpace<'a> {
                 f64::INFINITY
             };
             let mut least = gap_j;
-            for i in 0..self.n() {
-                let gap = m.links[i] - self.threshold;
+            for (d, b) in m.links.iter().zip(&bound).take(self.n()) {
+                let gap = d - self.threshold;
                 least = least.min(gap);
-                if bound[i] > 0.0 {
-                    advance = advance.min(gap / bound[i]);
+                if *b > 0.0 {
+                    advance = advance.min(gap / b);
                 }
             }
             if least < min_gap {
