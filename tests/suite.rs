@@ -19,6 +19,8 @@ mod chain_model;
 mod chain_moving;
 #[path = "chain_plan.rs"]
 mod chain_plan;
+#[path = "chain_route.rs"]
+mod chain_route;
 #[path = "chain_run.rs"]
 mod chain_run;
 #[path = "chain_scenario.rs"]

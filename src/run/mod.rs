@@ -81,6 +81,7 @@ mod chain;
 mod chain_limits;
 mod chain_moving;
 mod chain_plan;
+mod chain_route;
 mod duration;
 mod judge;
 mod limits;
@@ -107,6 +108,9 @@ pub use chain_limits::{
 };
 pub use chain_moving::is_moving as chain_is_moving;
 pub use chain_plan::{planned_controller, ChainPlanKind, ChainPlanning, NO_ROUTE_WITHIN_BUDGET};
+pub use chain_route::{
+    chain_waypoints, predicted_tip_drift, routed_search, Routed, MAX_TIP_DRIFT_M,
+};
 pub use duration::{
     breach, feasible, feasible_from, feasible_with_margin, half_margin, least_duration,
     least_duration_planned, prepare_stretched, scaled, stretch_duration, Breach, LeastDuration,
