@@ -443,7 +443,8 @@ pub struct RedundancySummary {
     pub diverged: usize,
     /// Runs that could not run (failed or panicked, count).
     pub not_run: usize,
-    /// Runs on the planner's plan (count).
+    /// Runs on the planner's plan, from the least-norm plan or from a sampling route
+    /// (`planned` or `routed`, count).
     pub planned: usize,
     /// Each of [`METRICS`] summed up as its [`Summary`] says (NaN: no run to sum).
     pub cells: Vec<f64>,
@@ -492,7 +493,7 @@ pub fn summarise(runs: &[RedundancyRun], mode: RedundancyMode) -> RedundancySumm
         not_run: of.len() - ran.len(),
         planned: of
             .iter()
-            .filter(|r| r.plan == Some(ChainPlanKind::Planned))
+            .filter(|r| matches!(r.plan, Some(ChainPlanKind::Planned | ChainPlanKind::Routed)))
             .count(),
         cells,
     }
