@@ -396,3 +396,22 @@ fn a_speed_limit_blocks_with_a_least_duration_and_stretch_keeps_it() {
     assert!(fastest <= 0.15, "{fastest} rad/s");
     assert_eq!(e.limits.steps[0].speed_limit, 0);
 }
+
+/// Scene 25 of `fuzz --links 3 --limits --seed 1`, stretched, reaches without a
+/// saturated sample: its least duration's plan ends near a singular pose, where the
+/// run's torque on joint 1 ran to 29.9 N·m against a predicted 22.6 (limit 23.7) and it
+/// missed, before a stretched plan was checked in a rollout on the controller's own
+/// model (`trajred::run::chain_saturates`) and the horizon grown until it keeps the
+/// limits there.
+#[test]
+fn a_stretched_run_whose_prediction_falls_short_is_checked_in_a_rollout() {
+    let r = run_scene(3, 1, 25, true);
+    let name = format!("scene 25: {}", r.run.run.reason);
+    assert_eq!(
+        r.run.run.outcome,
+        trajred::report::sweep::SweepOutcome::Run(Outcome::Reached),
+        "{name}"
+    );
+    assert_eq!(r.saturated_steps, 0, "{name}");
+    assert_eq!(r.run.run.contact_steps, 0, "{name}");
+}

@@ -254,7 +254,7 @@ pub fn run_chain_with(
 
 /// [`run_chain`] with the controller `controller` whose plan was found as `planning`
 /// says, and what the limits did (`limits`: blocked by one, the run holds its start).
-fn run_planned(
+pub(super) fn run_planned(
     s: &ChainRun,
     controller: ChainController,
     planning: ChainPlanning,

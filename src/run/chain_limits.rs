@@ -241,6 +241,8 @@ pub fn prepare_chain(s: &ChainRun) -> Result<(ChainPrepared, ChainLimitUse), Epi
     used.stretch.plans = least.plans;
     match plan {
         Some(p) if s.stretch => {
+            let (p, plans) = super::chain_tracked::tracked_stretch(s, p)?;
+            used.stretch.plans += plans;
             used.stretch.stretched_to = Some(p.0.duration);
             used.plan_peak_torque = planned_limits(&p.0, &p.1).peak_torque;
             Ok((p, used))

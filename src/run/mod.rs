@@ -82,6 +82,7 @@ mod chain_limits;
 mod chain_moving;
 mod chain_plan;
 mod chain_route;
+mod chain_tracked;
 mod duration;
 mod judge;
 mod limits;
@@ -111,6 +112,7 @@ pub use chain_plan::{planned_controller, ChainPlanKind, ChainPlanning, NO_ROUTE_
 pub use chain_route::{
     chain_waypoints, predicted_tip_drift, routed_search, Routed, MAX_TIP_DRIFT_M,
 };
+pub use chain_tracked::chain_saturates;
 pub use duration::{
     breach, feasible, feasible_from, feasible_with_margin, half_margin, least_duration,
     least_duration_planned, prepare_stretched, scaled, stretch_duration, Breach, LeastDuration,
