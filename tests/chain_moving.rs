@@ -5,7 +5,8 @@
 //! the run is deterministic and its CSV places the ball on its path; the scenario keys
 //! are read as for two links, a ball on the start arm at `t = 0` and `online =
 //! "replan"` are refused; a seeded slice of `fuzz --links 3/4 --moving` has no contact
-//! of the controller's.
+//! of the controller's, nor have the campaign's blocked scenes 129 and 132, where balls
+//! closed on a link from both sides.
 
 use crate::common;
 use trajred::model::chain::JointVector;
@@ -243,4 +244,23 @@ fn a_seeded_slice_of_fuzz_links_moving_has_no_contact_of_the_controllers() {
         .output()
         .unwrap();
     assert_eq!(String::from_utf8_lossy(&shown.stdout), scene(3, 1, 2).text);
+}
+
+/// Scenes 129 and 132 of `trajred fuzz --links 3 --moving --seed 1` (kept as
+/// `tests/scenes/fuzz-links3-moving-1-129.toml` and `…-132.toml`): blocked runs among
+/// moving balls that touched a ball by the controller's fault (−0.1 mm and −1.3 mm).
+/// Among moving obstacles the blocked hold is damping only (no spring pulling the arm
+/// back into the balls the filter pushes it from) and a filter that cannot meet every
+/// barrier (C1) keeps them all, relaxed by the least common amount: no contact.
+#[test]
+fn blocked_runs_among_closing_balls_evade_without_contact() {
+    for scene in [129, 132] {
+        let name = format!("fuzz-links3-moving-1-{scene}.toml");
+        let path = format!("{}/tests/scenes/{name}", env!("CARGO_MANIFEST_DIR"));
+        let s = ChainRun::from_toml(&name, &std::fs::read_to_string(path).unwrap()).unwrap();
+        let e = run_chain(&s).unwrap();
+        assert_eq!(e.outcome, Outcome::Blocked, "scene {scene}");
+        assert_eq!(e.contact_steps, 0, "scene {scene}");
+        assert!(e.min_clearance > 0.0, "scene {scene}: {}", e.min_clearance);
+    }
 }

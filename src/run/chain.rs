@@ -20,7 +20,7 @@
 //! ([`super::planned_controller`]); a run whose planner found no clear plan is
 //! `blocked` ([`super::NO_ROUTE_WITHIN_BUDGET`]) and holds its start.
 
-use super::chain_moving::{scene_clearance, sized_for_motion, ChainMotion};
+use super::chain_moving::{hold_gains, scene_clearance, sized_for_motion, ChainMotion};
 use super::chain_plan::{planned_controller, ChainPlanKind, ChainPlanning};
 use super::judge::via_results_at;
 use super::outcome::{EpisodeError, Outcome, ViaResult};
@@ -340,7 +340,11 @@ fn command(
         let planned = (c.planned_position, c.planned_velocity);
         return ((c.torque, c.null_torque, c.acceleration, planned), false);
     }
-    let gains = if holding { HOLD_GAINS } else { FALLBACK_GAINS };
+    let gains = if holding {
+        hold_gains(s, HOLD_GAINS)
+    } else {
+        FALLBACK_GAINS
+    };
     let tau = joint_hold(
         controller.estimate(),
         s.arm.gravity,

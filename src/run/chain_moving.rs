@@ -57,6 +57,26 @@ pub fn kinematics(s: &ChainRun, k: usize, t: f64) -> ObstacleKinematics {
     }
 }
 
+/// Gains `(k, d)` (1/s², 1/s) of the hold of a blocked run among moving obstacles:
+/// gravity compensation with damping only (`k = 0`, `d` = 40 1/s, the static hold's
+/// damping), so the arm stays where the safety filter pushes it instead of being pulled
+/// back into the balls it evades. With the static hold's spring (400 1/s²) toward the
+/// start pose, the spring held a link against one ball until a second one closed the gap
+/// from the other side (`trajred fuzz --links 3 --moving --seed 1`, scene 132: −1.3 mm).
+/// Like the two-link blocked run among moving obstacles, it evades rather than holds.
+/// The price: with an inexact model, `ĝ`'s error makes the arm drift at `ΔΓ/(M̂ d)`.
+const MOVING_HOLD_GAINS: (f64, f64) = (0.0, 40.0);
+
+/// The gains of a blocked run's hold in `s`: `still` (the static hold's) unless an
+/// obstacle moves, appears or vanishes ([`MOVING_HOLD_GAINS`]).
+pub(super) fn hold_gains(s: &ChainRun, still: (f64, f64)) -> (f64, f64) {
+    if is_moving(s) {
+        MOVING_HOLD_GAINS
+    } else {
+        still
+    }
+}
+
 /// The per-sample placing of a moving scene's obstacles.
 #[derive(Clone, Debug)]
 pub(super) struct ChainMotion {

@@ -78,6 +78,15 @@
 //! pose's `+½h²α` included), `+ n·α − ā` in (C1)'s right side, and (C3)–(C4) with the
 //! obstacle at `c + hw + ½h²α` and `½h²ā` off the gap. An obstacle that does not exist
 //! has no pairs. A still obstacle takes the static path, bit for bit.
+//!
+//! When the bound, (C4) and every (C1) cannot all be met among moving obstacles, (C1)
+//! is not dropped (a ball closing faster than the arm can brake has no other barrier
+//! until it is within the stop's reach): the bound and (C4) held, every (C1) relaxed by
+//! the least common `s` that can be met (bisection, as the least-worst); and when even
+//! the bound and (C4) cannot be met, the least-worst relaxes every (C1) and (C4) by the
+//! same `s`, so the worst barrier of either kind is made as good as it can be. Two balls
+//! closing on one link from both sides (`trajred fuzz --links 3 --moving --seed 1`,
+//! scene 129) are then evaded without contact.
 
 use super::ldp::{least_distance, tolerance, HalfSpace};
 use super::{least_push, stop_half_time, ObstacleKinematics, SafetySettings};
@@ -252,7 +261,8 @@ impl ChainSafetyFilter {
         let y = match self.solve(&l, &qdd, true, 0.0) {
             Some(y) => y,
             None => match self.solve(&l, &qdd, false, 0.0) {
-                Some(y) => y,
+                Some(y) if self.placed.is_empty() => y,
+                Some(y) => self.least_worst_smooth(&l, &qdd, y),
                 None => {
                     report.infeasible = true;
                     self.least_worst(&l, &qdd)
@@ -275,6 +285,18 @@ impl ChainSafetyFilter {
         smooth: bool,
         relax: f64,
     ) -> Option<JointVector> {
+        self.solve_relaxed(l, qdd, smooth, (relax, 0.0))
+    }
+
+    /// [`ChainSafetyFilter::solve`] with every (C4) relaxed by `relax.0` and every (C1)
+    /// by `relax.1` (m/s²).
+    fn solve_relaxed(
+        &mut self,
+        l: &JointMatrix,
+        qdd: &JointVector,
+        smooth: bool,
+        relax: (f64, f64),
+    ) -> Option<JointVector> {
         self.qp.clear();
         let bound = self.settings.joint_accel_max;
         for i in 0..self.estimate.n() {
@@ -285,11 +307,11 @@ impl ChainSafetyFilter {
             }
         }
         for c in &self.sampled {
-            push_transformed(&mut self.qp, l, qdd, c, relax);
+            push_transformed(&mut self.qp, l, qdd, c, relax.0);
         }
         if smooth {
             for c in &self.smooth {
-                push_transformed(&mut self.qp, l, qdd, c, 0.0);
+                push_transformed(&mut self.qp, l, qdd, c, relax.1);
             }
         }
         least_distance(&self.qp)
@@ -311,11 +333,57 @@ impl ChainSafetyFilter {
             .map(|c| -c.slack(&clipped))
             .fold(0.0, f64::max);
         // The clipped command meets the bound and every (C4) relaxed by `worst`.
-        let mut best = l.transpose() * (clipped - qdd);
-        let (mut lo, mut hi) = (0.0, worst);
+        let best = l.transpose() * (clipped - qdd);
+        if self.placed.is_empty() {
+            return self.bisect(l, qdd, best, worst, |s| (s, None));
+        }
+        // Among moving obstacles every (C1) is relaxed by the same `s`: a pair closing
+        // faster than the arm can brake keeps its barrier (module doc, *Moving
+        // obstacles*).
+        let worst = self
+            .smooth
+            .iter()
+            .map(|c| -c.slack(&clipped))
+            .fold(worst, f64::max);
+        self.bisect(l, qdd, best, worst, |s| (s, Some(s)))
+    }
+
+    /// Among moving obstacles, when the bound and (C4) can be met but not with every
+    /// (C1) (module doc, *Moving obstacles*): (C4) held and every (C1) relaxed by the
+    /// least `s` that can be met, from `y0`, the least change meeting (C4) alone.
+    fn least_worst_smooth(
+        &mut self,
+        l: &JointMatrix,
+        qdd: &JointVector,
+        y0: JointVector,
+    ) -> JointVector {
+        let at = qdd + l.transpose().solve_upper_triangular(&y0).unwrap_or(y0);
+        let worst = self
+            .smooth
+            .iter()
+            .map(|c| -c.slack(&at))
+            .fold(0.0, f64::max);
+        self.bisect(l, qdd, y0, worst, |s| (0.0, Some(s)))
+    }
+
+    /// The `y` of (C6) at the least relaxation `s` in `[0, hi]` that can be met, by
+    /// bisection ([`RELAX_STEPS`]); `best` meets `relax(hi)`. `relax(s)` gives the
+    /// relaxation of (C4) and of (C1) (`None`: (C1) dropped).
+    fn bisect(
+        &mut self,
+        l: &JointMatrix,
+        qdd: &JointVector,
+        mut best: JointVector,
+        mut hi: f64,
+        relax: impl Fn(f64) -> (f64, Option<f64>),
+    ) -> JointVector {
+        let mut lo = 0.0;
         for _ in 0..RELAX_STEPS {
             let mid = 0.5 * (lo + hi);
-            match self.solve(l, qdd, false, mid) {
+            let (sampled, smooth) = relax(mid);
+            let met =
+                self.solve_relaxed(l, qdd, smooth.is_some(), (sampled, smooth.unwrap_or(0.0)));
+            match met {
                 Some(y) => (best, hi) = (y, mid),
                 None => lo = mid,
             }
