@@ -676,13 +676,7 @@ impl Route {
         v0: Vector2<f64>,
         waypoints: &[Waypoint],
     ) -> Vec<Point2<f64>> {
-        let legs: Vec<_> = self
-            .legs
-            .iter()
-            .map(|leg| timing::dense_tips(leg, 0.002, |q| robot.tip(q)))
-            .collect();
-        let smoothing = ((SMOOTHING_S / h).round() as usize).max(1);
-        timing::tip_path(&legs, h, v0, (waypoints, smoothing))
+        timing::route_tip_path(&self.legs, |q| robot.tip(q), (h, v0), waypoints)
     }
 
     /// The double integrator's input (eq. 6) that follows [`Route::tip_path`]: with
@@ -696,9 +690,7 @@ impl Route {
         v0: Vector2<f64>,
         waypoints: &[Waypoint],
     ) -> Vec<f64> {
-        let r = self.tip_path(robot, h, v0, waypoints);
-        let vend = waypoints.last().map_or(Vector2::zeros(), |w| w.velocity);
-        timing::path_input(&r, h, v0, vend)
+        timing::route_input(&self.tip_path(robot, h, v0, waypoints), h, v0, waypoints)
     }
 }
 

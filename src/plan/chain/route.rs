@@ -56,7 +56,7 @@ pub use space::{RouteSpace, IK_DAMPING_M, IK_ITERATIONS, IK_TOLERANCE_M};
 use super::planner::SINGULAR_FLOOR_M;
 use crate::geometry::chain::ChainClearance;
 use crate::model::chain::{Chain, JointVector, MAX_LINKS};
-use crate::plan::route::{timing, Waypoint, SMOOTHING_S};
+use crate::plan::route::{timing, Waypoint};
 use crate::rng::{mix, SplitMix64};
 use nalgebra::{Point2, Vector2};
 use std::f64::consts::PI;
@@ -372,7 +372,7 @@ impl<'a> ChainRouteSearch<'a> {
 impl ChainRoute {
     /// The route's tip path at the plan's samples `0..=N` of `h` (s): each leg's
     /// forward kinematics timed as the two-link route's ([`timing::tip_path`], from the
-    /// start velocity `v0`, m/s), smoothed over [`SMOOTHING_S`].
+    /// start velocity `v0`, m/s), smoothed over [`crate::plan::route::SMOOTHING_S`].
     pub fn tip_path(
         &self,
         chain: &Chain,
@@ -380,13 +380,7 @@ impl ChainRoute {
         v0: Vector2<f64>,
         waypoints: &[Waypoint],
     ) -> Vec<Point2<f64>> {
-        let legs: Vec<_> = self
-            .legs
-            .iter()
-            .map(|leg| timing::dense_tips(leg, 0.002, |q| chain.tip(q)))
-            .collect();
-        let smoothing = ((SMOOTHING_S / h).round() as usize).max(1);
-        timing::tip_path(&legs, h, v0, (waypoints, smoothing))
+        timing::route_tip_path(&self.legs, |q| chain.tip(q), (h, v0), waypoints)
     }
 
     /// The double integrator's input (eq. 6) that follows [`ChainRoute::tip_path`], in
@@ -398,8 +392,6 @@ impl ChainRoute {
         v0: Vector2<f64>,
         waypoints: &[Waypoint],
     ) -> Vec<f64> {
-        let r = self.tip_path(chain, h, v0, waypoints);
-        let vend = waypoints.last().map_or(Vector2::zeros(), |w| w.velocity);
-        timing::path_input(&r, h, v0, vend)
+        timing::route_input(&self.tip_path(chain, h, v0, waypoints), h, v0, waypoints)
     }
 }

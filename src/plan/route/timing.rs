@@ -32,6 +32,38 @@ pub fn dense_tips<const D: usize>(
     pts
 }
 
+/// The tip path of a route through the joint-space legs `legs` (rad), sampled at the
+/// plan's samples `0..=N` of `h` (s): each leg's tips every 2 mrad by `tip`
+/// ([`dense_tips`]), timed by [`tip_path`] from the start velocity `v0` (m/s) and
+/// smoothed over [`super::SMOOTHING_S`]. For either arm: the two-link grid's route and
+/// the n-link sampling route.
+pub fn route_tip_path<const D: usize>(
+    legs: &[Vec<SVector<f64, D>>],
+    tip: impl Fn(&SVector<f64, D>) -> Point2<f64>,
+    (h, v0): (f64, Vector2<f64>),
+    waypoints: &[Waypoint],
+) -> Vec<Point2<f64>> {
+    let dense: Vec<_> = legs
+        .iter()
+        .map(|leg| dense_tips(leg, 0.002, &tip))
+        .collect();
+    let smoothing = ((super::SMOOTHING_S / h).round() as usize).max(1);
+    tip_path(&dense, h, v0, (waypoints, smoothing))
+}
+
+/// The double integrator's input (eq. 6) that follows the tip path `r` of a route with
+/// `waypoints` ([`route_tip_path`]), from the start velocity `v0` (m/s) to the last
+/// waypoint's ([`path_input`]).
+pub fn route_input(
+    r: &[Point2<f64>],
+    h: f64,
+    v0: Vector2<f64>,
+    waypoints: &[Waypoint],
+) -> Vec<f64> {
+    let vend = waypoints.last().map_or(Vector2::zeros(), |w| w.velocity);
+    path_input(r, h, v0, vend)
+}
+
 /// The tip path of a route, sampled at the plan's samples `0..=N` of `h` (s): leg `k`
 /// through its dense tip points `legs[k]` (m), timed from its start sample to its
 /// waypoint's by [`time_leg`] (from the start velocity `v0`, m/s, to each waypoint's),
