@@ -34,7 +34,9 @@
 //! A joint-limit or holding-torque block has none (`null`). With `stretch` the run uses
 //! that horizon ([`chain_scaled`]: via-point times scaled with it) and reports it as
 //! `stretched_to_s`: the plan at the least duration keeps the margin, so the stretched
-//! horizon is the least duration itself.
+//! horizon is the least duration itself unless the rollout of its plan on the
+//! controller's own model saturates a motor, when it grows until it does not
+//! ([`super::chain_tracked`]).
 
 use super::chain::{ChainEpisode, ChainRow};
 use super::chain_plan::{planned_controller, ChainPlanKind, ChainPlanning};
