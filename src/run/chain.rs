@@ -119,7 +119,7 @@ pub struct ChainEpisode {
     /// How the plan was found; a plan not found makes the run `blocked`
     /// ([`super::NO_ROUTE_WITHIN_BUDGET`]).
     pub planning: ChainPlanning,
-    /// What the torque, joint and speed limits did ([`super::chain_limits`]).
+    /// What the torque, joint and speed limits did (the run layer's `chain_limits`).
     pub limits: ChainLimitUse,
 }
 

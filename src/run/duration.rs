@@ -465,7 +465,7 @@ pub(super) fn stretch_duration_at(
 ///
 /// A plan with torque limits is then checked in a rollout of the closed loop on the
 /// controller's own model, and planned again with a wider margin when the motor would
-/// saturate in it ([`super::tracked`]).
+/// saturate in it ([`crate::run::saturates`]).
 pub fn prepare_stretched(
     scenario: &Scenario,
 ) -> Result<(Prepared, Option<Scenario>, StretchUse), EpisodeError> {
